@@ -1,0 +1,37 @@
+# Fresh-machine set-up and the two user commands (see README).
+#   make demo   run the main job on a built-in song
+#   make test   run the whole test suite
+PYTHON ?= python3.11
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed-$(shell cat requirements.lock pyproject.toml | cksum | cut -d' ' -f1)
+
+.PHONY: demo test bench system-deps venv clean
+
+venv: $(STAMP)
+
+$(STAMP): requirements.lock pyproject.toml scripts/install-system-deps.sh
+	bash scripts/install-system-deps.sh
+	@test -x $(BIN)/python || { command -v $(PYTHON) >/dev/null || { echo "error: $(PYTHON) not found (Python 3.11 is required)" >&2; exit 2; }; $(PYTHON) -m venv $(VENV); }
+	$(BIN)/python -m pip install --quiet --upgrade pip==24.3.1
+	$(BIN)/python -m pip install --quiet -r requirements.lock
+	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation -e .
+	rm -f $(VENV)/.installed-*
+	touch $@
+
+system-deps:
+	bash scripts/install-system-deps.sh
+
+demo: $(STAMP)
+	$(BIN)/robot-drummer songs
+	$(BIN)/robot-drummer analyze builtin:rock-beat builtin:fill-groove builtin:funk-16ths builtin:five-four
+
+test: $(STAMP)
+	@# pytest exits 5 when it collected nothing: treat that as a failure.
+	$(BIN)/python -m pytest -q; rc=$$?; [ $$rc -ne 5 ] || echo "error: no tests were collected" >&2; exit $$rc
+
+bench: $(STAMP)
+	$(BIN)/robot-drummer bench --device cpu
+
+clean:
+	rm -rf $(VENV) build *.egg-info src/*.egg-info

@@ -1,0 +1,270 @@
+"""The Rhythmic Contact Chain (paper, Sec. "Rhythmic Contact Chain").
+
+A chain is the sequence of contact steps C_i = (D_i, t_i, V_i, S_i) at the
+control rate ``fps`` (50 Hz by default):
+
+* D_i — the set of kit drums to strike in control step ``step[i]``;
+* t_i — its time, ``step[i] / fps`` seconds;
+* V_i — per-drum MIDI velocity (0 where the drum is not in D_i);
+* S_i — allowed sticks ``(left, right)``; both False means "either stick".
+
+Quantization rule: an onset at time ``t`` goes to control step
+``floor(t * fps + 0.5)`` (nearest step, halves round up). Onsets of one drum
+that fall into the same step merge into one strike whose velocity is the
+maximum of theirs; different drums in one step form a polyphonic step.
+
+The dense view ``targets[T, 6]`` / ``velocities[T, 6]`` is what the simulator
+reads; ``T`` covers the whole song (at least up to the last contact step).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from robot_drummer.music.kit import DRUM_INDEX, DRUMS, NUM_DRUMS
+
+CHAIN_FORMAT_VERSION = 1
+
+
+@dataclass(frozen=True)
+class ContactStep:
+    """One contact step C_i of the chain."""
+
+    index: int
+    step: int
+    time: float
+    drums: tuple[str, ...]
+    velocities: dict[str, int]
+    sticks: tuple[str, ...]  # () = either stick
+
+
+def quantize(times_s: np.ndarray, fps: float) -> np.ndarray:
+    """Nearest control step of each time (halves round up)."""
+    return np.floor(np.asarray(times_s, dtype=np.float64) * fps + 0.5).astype(np.int64)
+
+
+class ContactChain:
+    """Contact steps of a song at a fixed control rate.
+
+    Arrays (N = number of contact steps):
+        steps: ``[N]`` int, strictly increasing control-step indices.
+        drums: ``[N, 6]`` bool, D_i as a mask in kit order.
+        velocities: ``[N, 6]`` int, MIDI velocity per drum (0 off-target).
+        sticks: ``[N, 2]`` bool, allowed sticks (left, right); all False = either.
+    """
+
+    def __init__(
+        self,
+        steps: np.ndarray,
+        drums: np.ndarray,
+        velocities: np.ndarray | None = None,
+        sticks: np.ndarray | None = None,
+        fps: float = 50.0,
+        num_steps: int | None = None,
+        name: str = "",
+    ):
+        steps = np.asarray(steps, dtype=np.int64).reshape(-1)
+        drums = np.asarray(drums, dtype=bool).reshape(-1, NUM_DRUMS)
+        n = steps.shape[0]
+        if drums.shape[0] != n:
+            raise ValueError(f"drums has {drums.shape[0]} rows for {n} steps")
+        if velocities is None:
+            velocities = np.where(drums, 100, 0)
+        velocities = np.asarray(velocities, dtype=np.int64).reshape(-1, NUM_DRUMS)
+        if sticks is None:
+            sticks = np.zeros((n, 2), dtype=bool)
+        sticks = np.asarray(sticks, dtype=bool).reshape(-1, 2)
+        if velocities.shape[0] != n or sticks.shape[0] != n:
+            raise ValueError("velocities/sticks must have one row per contact step")
+        if n and (np.any(np.diff(steps) <= 0) or steps[0] < 0):
+            raise ValueError("contact steps must be non-negative and strictly increasing")
+        if n and not np.all(drums.any(axis=1)):
+            raise ValueError("every contact step must strike at least one drum")
+        if fps <= 0:
+            raise ValueError("fps must be positive")
+        last = int(steps[-1]) + 1 if n else 0
+        self.steps = steps
+        self.drums = drums
+        self.velocities = np.where(drums, velocities, 0)
+        self.sticks = sticks
+        self.fps = float(fps)
+        self.num_steps = max(int(num_steps or 0), last)
+        self.name = name
+
+    # ------------------------------------------------------------------ build
+    @classmethod
+    def from_hits(
+        cls,
+        times_s: np.ndarray,
+        drum_ids: np.ndarray,
+        velocities: np.ndarray | None = None,
+        fps: float = 50.0,
+        duration_s: float | None = None,
+        name: str = "",
+    ) -> "ContactChain":
+        """Build a chain from individual drum onsets (times in s, kit drum indices)."""
+        times_s = np.asarray(times_s, dtype=np.float64).reshape(-1)
+        drum_ids = np.asarray(drum_ids, dtype=np.int64).reshape(-1)
+        if velocities is None:
+            velocities = np.full(times_s.shape, 100)
+        velocities = np.asarray(velocities, dtype=np.int64).reshape(-1)
+        if not (times_s.shape == drum_ids.shape == velocities.shape):
+            raise ValueError("times, drums and velocities must have the same length")
+        if np.any(drum_ids < 0) or np.any(drum_ids >= NUM_DRUMS):
+            raise ValueError("drum index out of range")
+        q = np.maximum(quantize(times_s, fps), 0)
+        uniq, inverse = np.unique(q, return_inverse=True)
+        drums = np.zeros((uniq.shape[0], NUM_DRUMS), dtype=bool)
+        vel = np.zeros((uniq.shape[0], NUM_DRUMS), dtype=np.int64)
+        drums[inverse, drum_ids] = True
+        np.maximum.at(vel, (inverse, drum_ids), velocities)
+        # The tolerance keeps tick rounding in MIDI files from adding a step.
+        num_steps = int(np.ceil(duration_s * fps - 1e-6)) if duration_s is not None else None
+        return cls(uniq, drums, vel, fps=fps, num_steps=num_steps, name=name)
+
+    # ------------------------------------------------------------------ views
+    def __len__(self) -> int:
+        return int(self.steps.shape[0])
+
+    def __getitem__(self, i: int) -> ContactStep:
+        i = int(i)
+        if i < 0:
+            i += len(self)
+        if not 0 <= i < len(self):
+            raise IndexError(i)
+        names = tuple(DRUMS[d] for d in np.flatnonzero(self.drums[i]))
+        sticks = tuple(s for s, ok in zip(("left", "right"), self.sticks[i]) if ok)
+        return ContactStep(
+            index=i,
+            step=int(self.steps[i]),
+            time=float(self.steps[i] / self.fps),
+            drums=names,
+            velocities={n: int(self.velocities[i, DRUM_INDEX[n]]) for n in names},
+            sticks=sticks,
+        )
+
+    def __iter__(self):
+        return (self[i] for i in range(len(self)))
+
+    @property
+    def times(self) -> np.ndarray:
+        """t_i in seconds, ``[N]``."""
+        return self.steps / self.fps
+
+    @property
+    def duration_s(self) -> float:
+        return self.num_steps / self.fps
+
+    @property
+    def targets(self) -> np.ndarray:
+        """Dense ``[T, 6]`` float32 0/1 target matrix over all control steps."""
+        out = np.zeros((self.num_steps, NUM_DRUMS), dtype=np.float32)
+        out[self.steps] = self.drums
+        return out
+
+    @property
+    def dense_velocities(self) -> np.ndarray:
+        """Dense ``[T, 6]`` float32 MIDI velocities (0 where nothing is struck)."""
+        out = np.zeros((self.num_steps, NUM_DRUMS), dtype=np.float32)
+        out[self.steps] = self.velocities
+        return out
+
+    @property
+    def hits_per_drum(self) -> dict[str, int]:
+        counts = self.drums.sum(axis=0)
+        return {d: int(c) for d, c in zip(DRUMS, counts)}
+
+    @property
+    def num_hits(self) -> int:
+        return int(self.drums.sum())
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, ContactChain):
+            return NotImplemented
+        return (
+            self.fps == other.fps
+            and self.num_steps == other.num_steps
+            and np.array_equal(self.steps, other.steps)
+            and np.array_equal(self.drums, other.drums)
+            and np.array_equal(self.velocities, other.velocities)
+            and np.array_equal(self.sticks, other.sticks)
+        )
+
+    def __repr__(self) -> str:
+        return f"ContactChain({self.name!r}, {len(self)} contact steps, {self.num_hits} hits, {self.num_steps} steps @ {self.fps:g} Hz)"
+
+    # ------------------------------------------------------------- save/load
+    def save(self, path: str | Path) -> Path:
+        """Write the chain as ``.npz`` (or ``.json`` by suffix), atomically."""
+        path = Path(path)
+        tmp = path.with_name(path.name + ".tmp")
+        if path.suffix == ".json":
+            tmp.write_text(json.dumps(self.to_dict(), indent=1))
+        else:
+            with open(tmp, "wb") as fh:
+                np.savez(
+                    fh,
+                    version=CHAIN_FORMAT_VERSION,
+                    steps=self.steps,
+                    drums=self.drums,
+                    velocities=self.velocities,
+                    sticks=self.sticks,
+                    fps=self.fps,
+                    num_steps=self.num_steps,
+                    name=np.array(self.name),
+                    drum_names=np.array(DRUMS),
+                )
+        tmp.replace(path)
+        return path
+
+    def to_dict(self) -> dict:
+        return {
+            "version": CHAIN_FORMAT_VERSION,
+            "name": self.name,
+            "fps": self.fps,
+            "num_steps": self.num_steps,
+            "drum_names": list(DRUMS),
+            "steps": self.steps.tolist(),
+            "drums": self.drums.astype(int).tolist(),
+            "velocities": self.velocities.tolist(),
+            "sticks": self.sticks.astype(int).tolist(),
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "ContactChain":
+        if tuple(d.get("drum_names", DRUMS)) != DRUMS:
+            raise ValueError("chain was saved with a different kit")
+        n = len(d["steps"])
+        return cls(
+            np.array(d["steps"], dtype=np.int64),
+            np.array(d["drums"], dtype=bool).reshape(n, NUM_DRUMS),
+            np.array(d["velocities"], dtype=np.int64).reshape(n, NUM_DRUMS),
+            np.array(d["sticks"], dtype=bool).reshape(n, 2),
+            fps=float(d["fps"]),
+            num_steps=int(d["num_steps"]),
+            name=str(d.get("name", "")),
+        )
+
+    @classmethod
+    def load(cls, path: str | Path) -> "ContactChain":
+        path = Path(path)
+        if path.suffix == ".json":
+            return cls.from_dict(json.loads(path.read_text()))
+        with np.load(path, allow_pickle=False) as z:
+            d = {k: z[k] for k in z.files}
+        return cls.from_dict(
+            {
+                "name": str(d["name"]),
+                "fps": float(d["fps"]),
+                "num_steps": int(d["num_steps"]),
+                "drum_names": [str(x) for x in d["drum_names"]],
+                "steps": d["steps"],
+                "drums": d["drums"],
+                "velocities": d["velocities"],
+                "sticks": d["sticks"],
+            }
+        )

@@ -1,0 +1,127 @@
+"""Built-in debug songs, generated in code so tests and the demo need no data files.
+
+Each song is a few bars of a common drum pattern written on a beat grid and
+rendered to a ``pretty_midi.PrettyMIDI`` with GM percussion notes on channel 10
+(plus kick notes, which the kit mapping drops, as in real files).
+"""
+
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import pretty_midi
+
+# GM notes used below.
+KICK, SNARE, CLOSED_HH, PEDAL_HH, CRASH, RIDE, HIGH_TOM, LOW_TOM = 36, 38, 42, 44, 49, 51, 48, 45
+
+Hit = tuple[float, int, int]  # (beat from song start, GM note, velocity)
+
+
+@dataclass(frozen=True)
+class BuiltinSong:
+    name: str
+    bpm: float
+    beats_per_bar: int
+    bars: int
+    description: str
+    pattern: Callable[[], list[Hit]]
+
+    def to_pretty_midi(self) -> pretty_midi.PrettyMIDI:
+        """The song as a MIDI file would give it (so file and memory agree to the tick)."""
+        buf = io.BytesIO()
+        self._build().write(buf)
+        buf.seek(0)
+        return pretty_midi.PrettyMIDI(buf)
+
+    def _build(self) -> pretty_midi.PrettyMIDI:
+        pm = pretty_midi.PrettyMIDI(initial_tempo=self.bpm)
+        pm.time_signature_changes.append(pretty_midi.TimeSignature(self.beats_per_bar, 4, 0.0))
+        drums = pretty_midi.Instrument(program=0, is_drum=True, name="Drums")
+        beat_s = 60.0 / self.bpm
+        for beat, note, vel in sorted(self.pattern()):
+            start = beat * beat_s
+            drums.notes.append(pretty_midi.Note(velocity=vel, pitch=note, start=start, end=start + 0.1))
+        pm.instruments.append(drums)
+        return pm
+
+    def write(self, path: str | Path) -> Path:
+        path = Path(path)
+        self._build().write(str(path))
+        return path
+
+
+def _rock_beat(bars: int = 4, offset_bars: int = 0) -> list[Hit]:
+    hits: list[Hit] = []
+    for bar in range(offset_bars, offset_bars + bars):
+        b0 = 4 * bar
+        for k in range(8):
+            hits.append((b0 + 0.5 * k, CLOSED_HH, 90 if k % 2 == 0 else 70))
+        hits += [(b0 + 1, SNARE, 100), (b0 + 3, SNARE, 100)]
+        hits += [(b0 + 0, KICK, 100), (b0 + 2, KICK, 100), (b0 + 2.5, KICK, 80)]
+    return hits
+
+
+def _fill_groove() -> list[Hit]:
+    hits: list[Hit] = [(0.0, CRASH, 110), (0.0, KICK, 110)]
+    hits += [h for h in _rock_beat(bars=2) if not (h[0] == 0.0 and h[1] == CLOSED_HH)]
+    # Bar 3 on the ride.
+    for k in range(8):
+        hits.append((8 + 0.5 * k, RIDE, 90))
+    hits += [(9, SNARE, 100), (11, SNARE, 100), (8, KICK, 100), (10, KICK, 100)]
+    # Bar 4: half a bar of groove, then a tom fill in 8ths.
+    hits += [(12, CLOSED_HH, 90), (12.5, CLOSED_HH, 70), (13, SNARE, 100), (13.5, CLOSED_HH, 70), (12, KICK, 100)]
+    hits += [(14, HIGH_TOM, 100), (14.5, HIGH_TOM, 95), (15, LOW_TOM, 105), (15.5, LOW_TOM, 110)]
+    # Downbeat accent: crash + snare + low tom together (a 3-drum step).
+    hits += [(16, CRASH, 120), (16, SNARE, 110), (16, LOW_TOM, 110), (16, KICK, 120)]
+    return hits
+
+
+def _funk_16ths() -> list[Hit]:
+    hits: list[Hit] = []
+    for bar in range(2):
+        b0 = 4 * bar
+        for k in range(16):
+            hits.append((b0 + 0.25 * k, CLOSED_HH, 100 if k % 2 == 0 else 55))
+        hits += [(b0 + 1, SNARE, 110), (b0 + 3, SNARE, 110)]
+        hits += [(b0 + 1.75, SNARE, 40), (b0 + 2.25, SNARE, 40), (b0 + 3.75, SNARE, 45)]
+        hits += [(b0 + 0, KICK, 110), (b0 + 0.75, KICK, 90), (b0 + 2.5, KICK, 100)]
+    hits.append((8.0, CRASH, 110))
+    return hits
+
+
+def _five_four() -> list[Hit]:
+    hits: list[Hit] = []
+    for bar in range(4):
+        b0 = 5 * bar
+        for beat in range(5):
+            hits.append((b0 + beat, RIDE, 95 if beat in (0, 3) else 80))
+        hits += [(b0 + 1 + 2 / 3, RIDE, 70), (b0 + 3 + 2 / 3, RIDE, 70)]
+        hits += [(b0 + 1, PEDAL_HH, 70), (b0 + 3, PEDAL_HH, 70)]
+        hits += [(b0 + 2 + 2 / 3, SNARE, 90), (b0 + 4, SNARE, 95)]
+        hits += [(b0 + 0, KICK, 100), (b0 + 3, KICK, 100)]
+    return hits
+
+
+BUILTIN_SONGS: dict[str, BuiltinSong] = {
+    s.name: s
+    for s in (
+        BuiltinSong("rock-beat", 100.0, 4, 4, "straight rock beat: hi-hat 8ths, snare on 2 and 4", lambda: _rock_beat(4)),
+        BuiltinSong("fill-groove", 110.0, 4, 4, "rock groove with ride bar, tom fill and crash accents", _fill_groove),
+        BuiltinSong("funk-16ths", 96.0, 4, 2, "16th-note funk hi-hat with ghost snares", _funk_16ths),
+        BuiltinSong("five-four", 160.0, 5, 4, "5/4 jazz pattern on the ride with hi-hat foot", _five_four),
+    )
+}
+DEFAULT_SONG = "rock-beat"
+BUILTIN_PREFIX = "builtin:"
+
+
+def get_builtin(name: str) -> BuiltinSong:
+    if name.startswith(BUILTIN_PREFIX):
+        name = name[len(BUILTIN_PREFIX) :]
+    try:
+        return BUILTIN_SONGS[name]
+    except KeyError:
+        raise KeyError(f"unknown built-in song {name!r} (available: {', '.join(BUILTIN_SONGS)})") from None

@@ -1,0 +1,1 @@
+"""Rendering: performance MIDI, audio, video and plots."""

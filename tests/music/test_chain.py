@@ -1,0 +1,53 @@
+import numpy as np
+import pytest
+
+from robot_drummer.music.chain import ContactChain, quantize
+from robot_drummer.music.kit import DRUM_INDEX
+
+
+def test_quantize_nearest_step_halves_up():
+    assert quantize([0.0, 0.009, 0.01, 0.0101, 0.029, 1.0], 50).tolist() == [0, 0, 1, 1, 1, 50]
+
+
+def test_from_hits_merges_same_drum_and_keeps_max_velocity():
+    sn, hh = DRUM_INDEX["snare"], DRUM_INDEX["hihat"]
+    chain = ContactChain.from_hits([0.0, 0.004, 0.0, 0.5], [sn, sn, hh, sn], [60, 90, 70, 100], fps=50, duration_s=1.0)
+    assert chain.steps.tolist() == [0, 25]
+    assert chain[0].drums == ("snare", "hihat")
+    assert chain[0].velocities == {"snare": 90, "hihat": 70}
+    assert chain[1].time == pytest.approx(0.5)
+    assert chain.num_steps == 50
+    assert chain.num_hits == 3
+    t = chain.targets
+    assert t.shape == (50, 6) and t.sum() == 3 and t[25, sn] == 1
+    assert chain.dense_velocities[0, sn] == 90
+
+
+def test_sticks_default_to_either():
+    chain = ContactChain([3], np.eye(6, dtype=bool)[[0]])
+    assert chain[0].sticks == ()
+    chain = ContactChain([3], np.eye(6, dtype=bool)[[0]], sticks=[[True, False]])
+    assert chain[0].sticks == ("left",)
+
+
+def test_invalid_chains_rejected():
+    with pytest.raises(ValueError):
+        ContactChain([5, 5], np.ones((2, 6), dtype=bool))
+    with pytest.raises(ValueError):
+        ContactChain([1], np.zeros((1, 6), dtype=bool))
+    with pytest.raises(ValueError):
+        ContactChain.from_hits([0.1], [7])
+
+
+@pytest.mark.parametrize("suffix", [".npz", ".json"])
+def test_save_load_round_trip(tmp_path, suffix):
+    rng = np.random.default_rng(0)
+    drums = rng.random((20, 6)) < 0.3
+    drums[:, 0] |= ~drums.any(axis=1)
+    vel = rng.integers(1, 128, size=(20, 6))
+    sticks = rng.random((20, 2)) < 0.2
+    chain = ContactChain(np.arange(20) * 7 + 3, drums, vel, sticks, fps=60, num_steps=200, name="x")
+    path = chain.save(tmp_path / f"chain{suffix}")
+    back = ContactChain.load(path)
+    assert back == chain and back.name == "x"
+    assert not list(tmp_path.glob("*.tmp"))
