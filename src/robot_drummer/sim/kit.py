@@ -1,0 +1,126 @@
+"""The six-piece drum kit as an mjlab entity: collision heads, visual shells, stands.
+
+The arrangement is the paper's, from Barsky et al. 2019 (positions in metres
+before a Baxter robot, +y to the robot's left). It is scaled uniformly
+(positions and radii, so the figure stays similar) and translated so it
+stands around the G1: with the default pose both stick tips hover a few
+centimetres above snare (right stick) and hi-hat (left stick), and every head
+is reachable by at least one tip (``tests/sim/test_kit.py`` proves it by IK).
+
+Each head is a collision cylinder whose *top face* is the drum head. It is
+``HEAD_THICKNESS`` thick so that a tip moving at 8 m/s (4 cm per 5 ms physics
+step) cannot pass through it between two physics steps unseen.
+Toms are tilted towards the player, cymbals slightly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from mjlab.entity import EntityCfg
+from robot_drummer.music.kit import DRUMS
+from robot_drummer.sim.robot import DRUM_CONAFFINITY
+
+# Barsky et al. 2019: (x, y, z) centre of the head and radius, metres.
+BARSKY_KIT: dict[str, tuple[tuple[float, float, float], float]] = {
+    "snare": ((0.798, -0.582, 0.922), 0.21),
+    "hihat": ((0.892, 0.531, 0.895), 0.22),
+    "cymbal1": ((0.932, 0.671, 1.404), 0.22),
+    "cymbal2": ((0.957, -0.413, 1.406), 0.22),
+    "tom1": ((1.204, 0.260, 1.152), 0.19),
+    "tom2": ((1.201, -0.253, 1.147), 0.19),
+}
+# Tilt of each head towards the player (rad, rotation about the y axis).
+TILT: dict[str, float] = {"snare": 0.0, "hihat": 0.0, "tom1": 0.35, "tom2": 0.35, "cymbal1": 0.17, "cymbal2": 0.17}
+COLORS: dict[str, tuple[float, float, float, float]] = {
+    "snare": (0.18, 0.55, 0.34, 1),
+    "tom1": (0.63, 0.32, 0.18, 1),
+    "tom2": (0.55, 0.0, 0.0, 1),
+    "hihat": (1.0, 0.55, 0.0, 1),
+    "cymbal1": (0.42, 0.26, 0.15, 1),
+    "cymbal2": (0.70, 0.13, 0.13, 1),
+}
+HEAD_THICKNESS = 0.05
+
+
+@dataclass
+class KitCfg:
+    """Scale and placement of the Barsky kit around the G1 (world frame, metres)."""
+
+    scale: float = 0.45
+    # Translation applied after scaling. Chosen so the default-pose stick tips
+    # at rest (gravity equilibrium of the default pose) are 4-6 cm above the
+    # snare and hi-hat heads (see module docstring).
+    offset: tuple[float, float, float] = (0.185, 0.0115, 0.187)
+    tilt: dict[str, float] = field(default_factory=lambda: dict(TILT))
+
+    def heads(self) -> dict[str, tuple[np.ndarray, float, float]]:
+        """``{drum: (centre xyz of the head surface, radius, tilt)}`` in kit order."""
+        out = {}
+        for d in DRUMS:
+            pos, r = BARSKY_KIT[d]
+            out[d] = (np.asarray(pos) * self.scale + np.asarray(self.offset), r * self.scale, self.tilt[d])
+        return out
+
+    def centres(self) -> np.ndarray:
+        """``[6, 3]`` head centres in kit order."""
+        return np.stack([h[0] for h in self.heads().values()])
+
+    def normals(self) -> np.ndarray:
+        """``[6, 3]`` upward unit normals of the heads (tilted towards -x, the player)."""
+        return np.stack([[-np.sin(t), 0.0, np.cos(t)] for _, _, t in self.heads().values()])
+
+
+def head_geom_name(drum: str) -> str:
+    return f"{drum}_head"
+
+
+def kit_spec(cfg: KitCfg = KitCfg()) -> mujoco.MjSpec:
+    spec = mujoco.MjSpec()
+    root = spec.worldbody.add_body(name="kit")
+    for drum, (centre, radius, tilt) in cfg.heads().items():
+        quat = np.array([np.cos(-tilt / 2), 0.0, np.sin(-tilt / 2), 0.0])
+        body = root.add_body(name=drum, pos=centre, quat=quat)
+        cymbal = drum.startswith("cymbal") or drum == "hihat"
+        # Collision: the top face of this cylinder is the head surface.
+        body.add_geom(
+            name=head_geom_name(drum),
+            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+            size=[radius, HEAD_THICKNESS / 2, 0],
+            pos=[0, 0, -HEAD_THICKNESS / 2],
+            contype=0,
+            conaffinity=DRUM_CONAFFINITY,
+            condim=1,
+            rgba=list(COLORS[drum]),
+            group=0,
+        )
+        if not cymbal:  # a visual shell below the head
+            depth = 0.35 * radius if drum != "snare" else 0.25 * radius
+            body.add_geom(
+                type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                size=[radius * 1.02, depth / 2, 0],
+                pos=[0, 0, -HEAD_THICKNESS - depth / 2],
+                contype=0,
+                conaffinity=0,
+                rgba=[0.25, 0.25, 0.28, 1],
+                group=2,
+            )
+        # Stand: a visual pole down to the floor.
+        root.add_geom(
+            type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+            fromto=[centre[0] + 0.02, centre[1], centre[2] - HEAD_THICKNESS - 0.02, centre[0] + 0.02, centre[1], 0.0],
+            size=[0.008, 0, 0],
+            contype=0,
+            conaffinity=0,
+            rgba=[0.5, 0.5, 0.55, 1],
+            group=2,
+        )
+    return spec
+
+
+def kit_entity_cfg(cfg: KitCfg | None = None) -> EntityCfg:
+    cfg = cfg or KitCfg()
+    return EntityCfg(spec_fn=lambda: kit_spec(cfg))

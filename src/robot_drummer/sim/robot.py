@@ -1,0 +1,238 @@
+"""The drummer: mjlab's Unitree G1 with a fixed base, 15 actuated joints and two sticks.
+
+MjSpec edits on the asset-zoo G1 (``mjlab.asset_zoo.robots.unitree_g1``):
+
+* the free joint is removed and the pelvis is welded at standing height;
+* legs and waist roll/pitch joints are deleted, which locks those bodies at
+  their zero pose (the robot only drums with the upper body);
+* every robot geom stops colliding (contype = conaffinity = 0): only the stick
+  tips touch anything, and only the drum heads (see ``sim/kit.py``);
+* a 0.40 m, ≈14 mm, 50 g drumstick is mounted rigidly in each hand, with a
+  collision sphere and a site at its tip.
+
+The 15 joints are PD position-controlled with the paper's gains (appendix
+table "PD Controller Parameters"); effort limits and armature come from the
+G1 motor constants. No gravity compensation is used: the stiff gains hold the
+arms (the paper's remedy for sagging arms).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from mjlab.actuator import BuiltinPositionActuatorCfg
+from mjlab.asset_zoo.robots.unitree_g1 import g1_constants as g1
+from mjlab.entity import EntityArticulationInfoCfg, EntityCfg
+
+# Bits: stick tips collide only with drum heads (contype 2 vs conaffinity 2).
+TIP_CONTYPE = 2
+DRUM_CONAFFINITY = 2
+
+WAIST = ("waist_yaw_joint",)
+ARM_JOINTS = (
+    "shoulder_pitch_joint",
+    "shoulder_roll_joint",
+    "shoulder_yaw_joint",
+    "elbow_joint",
+    "wrist_roll_joint",
+    "wrist_pitch_joint",
+    "wrist_yaw_joint",
+)
+ACTUATED_JOINTS: tuple[str, ...] = WAIST + tuple(f"{s}_{j}" for s in ("left", "right") for j in ARM_JOINTS)
+NUM_JOINTS = len(ACTUATED_JOINTS)  # 15
+
+STICKS = ("left", "right")
+TIP_GEOMS = ("left_stick_tip", "right_stick_tip")
+TIP_SITES = ("left_stick_tip_site", "right_stick_tip_site")
+
+
+@dataclass(frozen=True)
+class PDGains:
+    """Kp (N·m/rad) and Kd (N·m·s/rad) per joint group, the paper's table."""
+
+    waist: tuple[float, float] = (100.0, 2.0)
+    shoulder_pitch: tuple[float, float] = (90.0, 2.0)
+    shoulder_roll: tuple[float, float] = (60.0, 1.0)
+    shoulder_yaw: tuple[float, float] = (20.0, 0.4)
+    elbow: tuple[float, float] = (60.0, 1.0)
+    wrist_roll: tuple[float, float] = (20.0, 0.1)
+    wrist_pitch: tuple[float, float] = (4.0, 0.2)
+    wrist_yaw: tuple[float, float] = (4.0, 0.2)
+
+    def for_joint(self, name: str) -> tuple[float, float]:
+        for key in ("shoulder_pitch", "shoulder_roll", "shoulder_yaw", "elbow", "wrist_roll", "wrist_pitch", "wrist_yaw"):
+            if key in name:
+                return getattr(self, key)
+        if name.startswith("waist"):
+            return self.waist
+        raise KeyError(name)
+
+
+@dataclass(frozen=True)
+class StickCfg:
+    """Drumstick geometry, in the hand (wrist-yaw link) frame."""
+
+    length: float = 0.40
+    radius: float = 0.007  # ≈14 mm diameter
+    mass: float = 0.05
+    grip_from_butt: float = 0.10  # the hand holds the stick 10 cm from its butt
+    grip_pos: tuple[float, float, float] = (0.08, 0.0, 0.0)  # the palm site
+    # Direction of the stick in the hand frame: forward, slightly down.
+    direction: tuple[float, float, float] = (1.0, 0.0, -0.25)
+    tip_radius: float = 0.012  # collision sphere at the tip
+
+
+# Default pose q0 (rad): elbows bent, sticks forward and down over snare/hi-hat.
+DEFAULT_POSE: dict[str, float] = {
+    "waist_yaw_joint": 0.0,
+    "left_shoulder_pitch_joint": -0.35,
+    "left_shoulder_roll_joint": 0.25,
+    "left_shoulder_yaw_joint": 0.0,
+    "left_elbow_joint": 0.55,
+    "left_wrist_roll_joint": 0.0,
+    "left_wrist_pitch_joint": 0.0,
+    "left_wrist_yaw_joint": 0.0,
+    "right_shoulder_pitch_joint": -0.35,
+    "right_shoulder_roll_joint": -0.25,
+    "right_shoulder_yaw_joint": 0.0,
+    "right_elbow_joint": 0.55,
+    "right_wrist_roll_joint": 0.0,
+    "right_wrist_pitch_joint": 0.0,
+    "right_wrist_yaw_joint": 0.0,
+}
+
+PELVIS_HEIGHT = 0.793
+
+
+def _add_stick(spec: mujoco.MjSpec, side: str, cfg: StickCfg) -> None:
+    hand = spec.body(f"{side}_wrist_yaw_link")
+    d = np.asarray(cfg.direction, dtype=float)
+    d /= np.linalg.norm(d)
+    grip = np.asarray(cfg.grip_pos, dtype=float)
+    butt = grip - d * cfg.grip_from_butt
+    tip = butt + d * cfg.length
+    stick = hand.add_body(name=f"{side}_stick")
+    volume = np.pi * cfg.radius**2 * cfg.length + 4 / 3 * np.pi * cfg.radius**3
+    stick.add_geom(
+        name=f"{side}_stick_shaft",
+        type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+        fromto=np.concatenate([butt, tip - d * cfg.tip_radius]),
+        size=[cfg.radius, 0, 0],
+        density=cfg.mass / volume,
+        contype=0,
+        conaffinity=0,
+        group=1,
+        rgba=[0.85, 0.7, 0.45, 1.0],
+    )
+    stick.add_geom(
+        name=f"{side}_stick_tip",
+        type=mujoco.mjtGeom.mjGEOM_SPHERE,
+        pos=tip,
+        size=[cfg.tip_radius, 0, 0],
+        density=0.0,  # its mass is part of the shaft's 50 g
+        contype=TIP_CONTYPE,
+        conaffinity=0,
+        condim=1,
+        group=1,
+        rgba=[0.95, 0.9, 0.8, 1.0],
+    )
+    stick.add_site(name=f"{side}_stick_tip_site", pos=tip, size=[0.005, 0, 0])
+
+
+def drummer_spec(stick: StickCfg = StickCfg()) -> mujoco.MjSpec:
+    """MjSpec of the fixed-base, 15-joint G1 with sticks."""
+    spec = g1.get_spec()
+    keep = set(ACTUATED_JOINTS)
+    for j in list(spec.joints):
+        if j.name not in keep:
+            spec.delete(j)
+    for s in list(spec.sensors):
+        spec.delete(s)  # IMU sensors of the walking robot are of no use here
+    for k in list(spec.keys):
+        spec.delete(k)
+    for g in spec.geoms:
+        g.contype = 0
+        g.conaffinity = 0
+    spec.body("pelvis").pos = [0.0, 0.0, PELVIS_HEIGHT]
+    for side in STICKS:
+        _add_stick(spec, side, stick)
+    return spec
+
+
+def actuator_cfgs(gains: PDGains = PDGains()) -> tuple[BuiltinPositionActuatorCfg, ...]:
+    """One PD actuator config per joint, with the G1 motor's effort limit and armature."""
+    motor_of = {}
+    for act in g1.G1_ARTICULATION.actuators:
+        for expr in act.target_names_expr:
+            motor_of[expr] = act
+    import re
+
+    cfgs = []
+    for name in ACTUATED_JOINTS:
+        motor = next(a for expr, a in motor_of.items() if re.fullmatch(expr, name))
+        kp, kd = gains.for_joint(name)
+        cfgs.append(
+            BuiltinPositionActuatorCfg(
+                target_names_expr=(name,),
+                stiffness=kp,
+                damping=kd,
+                effort_limit=motor.effort_limit,
+                armature=motor.armature,
+            )
+        )
+    return tuple(cfgs)
+
+
+@dataclass
+class DrummerCfg:
+    """Everything that defines the simulated drummer."""
+
+    stick: StickCfg = field(default_factory=StickCfg)
+    gains: PDGains = field(default_factory=PDGains)
+    default_pose: dict[str, float] = field(default_factory=lambda: dict(DEFAULT_POSE))
+
+
+def drummer_entity_cfg(cfg: DrummerCfg | None = None) -> EntityCfg:
+    """mjlab EntityCfg of the drummer (fixed base, 15 PD joints, sticks).
+
+    The initial state is the gravity rest pose of ``default_pose``; actions are
+    offsets from ``default_pose`` itself (q_d = β·a + q0), set in the env config.
+    """
+    cfg = cfg or DrummerCfg()
+    stick = cfg.stick
+    return EntityCfg(
+        spec_fn=lambda: drummer_spec(stick),
+        articulation=EntityArticulationInfoCfg(actuators=actuator_cfgs(cfg.gains), soft_joint_pos_limit_factor=0.95),
+        init_state=EntityCfg.InitialStateCfg(
+            pos=(0.0, 0.0, 0.0),  # the spec already puts the pelvis at PELVIS_HEIGHT
+            joint_pos=rest_pose(cfg),  # start at rest, not sagging onto the drums
+            joint_vel={".*": 0.0},
+        ),
+        sort_actuators=True,
+    )
+
+
+def rest_pose(cfg: DrummerCfg | None = None, iterations: int = 100) -> dict[str, float]:
+    """Joint angles where the PD controller holding ``default_pose`` balances gravity.
+
+    With the paper's gains the arms sag visibly under gravity (≈0.12 rad at the
+    wrists), so episodes start in this equilibrium rather than in the commanded
+    pose — otherwise every reset would drop the sticks onto the drums. Solved by
+    the fixed point q = q0 − τ_gravity(q) / Kp on the plain MuJoCo model.
+    """
+    cfg = cfg or DrummerCfg()
+    model = drummer_spec(cfg.stick).compile()
+    data = mujoco.MjData(model)
+    adr = np.array([model.joint(j).qposadr[0] for j in ACTUATED_JOINTS])
+    dof = np.array([model.joint(j).dofadr[0] for j in ACTUATED_JOINTS])
+    q0 = np.array([cfg.default_pose[j] for j in ACTUATED_JOINTS])
+    kp = np.array([cfg.gains.for_joint(j)[0] for j in ACTUATED_JOINTS])
+    q = q0.copy()
+    for _ in range(iterations):
+        data.qpos[adr] = q
+        mujoco.mj_forward(model, data)
+        q = 0.5 * q + 0.5 * (q0 - data.qfrc_bias[dof] / kp)
+    return {j: float(v) for j, v in zip(ACTUATED_JOINTS, q)}

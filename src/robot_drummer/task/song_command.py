@@ -1,0 +1,141 @@
+"""The song command: where each environment is in the score.
+
+Each env plays one segment of the ContactChain (temporal decomposition; envs
+are spread evenly over the M segments). An episode starts ``lead_in_steps``
+before a contact step of its segment — a random one with *music state
+initialization*, the segment's first one without — with the robot in its
+default pose, and ends ``tail_steps`` after the segment's last contact step.
+
+``step`` is the song control step the env is about to play. Rewards and
+observations read the targets of that step; the command advances it by one
+after every env step (mjlab computes commands after rewards).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+from mjlab.managers.command_manager import CommandTerm, CommandTermCfg
+from robot_drummer.music.chain import ContactChain
+from robot_drummer.music.kit import NUM_DRUMS
+from robot_drummer.music.segments import Segment
+
+
+class SongCommand(CommandTerm):
+    cfg: "SongCommandCfg"
+
+    def __init__(self, cfg: "SongCommandCfg", env):
+        super().__init__(cfg, env)
+        chain = ContactChain.from_dict(cfg.chain)
+        segs = [Segment(**s) for s in cfg.segments]
+        self.num_segments = len(segs)
+        self.lookahead = cfg.lookahead_steps
+        # Targets padded on both sides so any window lookup is in range.
+        self.pad = cfg.lead_in_steps + 1
+        t = chain.targets
+        pad_after = cfg.lookahead_steps + cfg.tail_steps + cfg.tolerance_steps + 2
+        padded = np.concatenate([np.zeros((self.pad, NUM_DRUMS)), t, np.zeros((pad_after, NUM_DRUMS))])
+        self.targets_padded = torch.tensor(padded, dtype=torch.float32, device=self.device)
+        self.song_steps = chain.num_steps
+        self.contact_steps = torch.tensor(chain.steps, dtype=torch.long, device=self.device)
+        self.seg_first = torch.tensor([s.first_contact for s in segs], dtype=torch.long, device=self.device)
+        self.seg_last = torch.tensor([s.last_contact for s in segs], dtype=torch.long, device=self.device)
+        self.seg_start_step = torch.tensor([s.first_step for s in segs], dtype=torch.long, device=self.device)
+        self.seg_end_step = torch.tensor([s.last_step for s in segs], dtype=torch.long, device=self.device)
+        n = self.num_envs
+        self.segment = torch.arange(n, device=self.device) % self.num_segments
+        self.step = torch.zeros(n, dtype=torch.long, device=self.device)
+        self.start_step = torch.zeros(n, dtype=torch.long, device=self.device)
+        self.end_step = torch.zeros(n, dtype=torch.long, device=self.device)
+        # Recent hits [B, H, 6] (index 0 = previous step) for tolerance/re-strike terms.
+        self.hit_history = torch.zeros(n, max(1, cfg.history_steps), NUM_DRUMS, dtype=torch.bool, device=self.device)
+        # Score counters of the paper's metric over the steps seen (training F1).
+        self.tp = torch.zeros((), device=self.device)
+        self.fp = torch.zeros((), device=self.device)
+        self.fn = torch.zeros((), device=self.device)
+
+    # ---------------------------------------------------------------- views
+    @property
+    def command(self) -> torch.Tensor:
+        """Contact goals ``[B, (L+1)·6]``: target rows for steps t … t+L."""
+        return self.goals(self.lookahead).flatten(1)
+
+    def goals(self, lookahead: int) -> torch.Tensor:
+        """``[B, L+1, 6]`` targets of steps t … t+L, zero past the episode's segment end."""
+        offs = torch.arange(lookahead + 1, device=self.device)
+        idx = self.step[:, None] + offs[None, :]
+        rows = self.targets_padded[(idx + self.pad).clamp(0, self.targets_padded.shape[0] - 1)]
+        inside = (idx <= self.seg_end_step[self.segment][:, None]) & (idx >= 0)
+        return rows * inside[..., None]
+
+    def current_targets(self) -> torch.Tensor:
+        """``[B, 6]`` targets D_t of the step being played."""
+        return self.goals(0)[:, 0]
+
+    @property
+    def phase(self) -> torch.Tensor:
+        """``[B]`` progress through the episode's segment in [0, 1]."""
+        span = (self.end_step - self.start_step).clamp(min=1)
+        return ((self.step - self.start_step).float() / span.float()).clamp(0.0, 1.0)
+
+    # --------------------------------------------------------------- updates
+    def _resample_command(self, env_ids: torch.Tensor) -> None:
+        seg = self.segment[env_ids]
+        first, last = self.seg_first[seg], self.seg_last[seg]
+        if self.cfg.music_state_init:
+            k = first + (torch.rand(len(env_ids), device=self.device) * (last - first + 1).float()).long().clamp(max=last - first)
+        else:
+            k = first
+        start = self.contact_steps[k] - self.cfg.lead_in_steps
+        self.step[env_ids] = start
+        self.start_step[env_ids] = start
+        self.end_step[env_ids] = self.seg_end_step[seg] + self.cfg.tail_steps
+        self.hit_history[env_ids] = False
+
+    def record_hits(self, drum_hits: torch.Tensor) -> None:
+        """Push this step's ``[B, 6]`` hits into the history and the score counters."""
+        targets = self.current_targets() > 0
+        inside = (self.step >= 0) & (self.step < self.song_steps)
+        hits = drum_hits & inside[:, None]
+        self.tp += (hits & targets).sum()
+        self.fp += (hits & ~targets).sum()
+        self.fn += (~hits & targets).sum()
+        self.hit_history = torch.roll(self.hit_history, 1, dims=1)
+        self.hit_history[:, 0] = drum_hits
+
+    def _update_command(self, env_ids: torch.Tensor | None) -> None:
+        if env_ids is None:
+            self.step += 1
+
+    def _update_metrics(self) -> None:
+        pass
+
+    def pop_score(self) -> dict[str, float]:
+        """Training P/R/F1 (paper metric) since the last call, then reset."""
+        tp, fp, fn = float(self.tp), float(self.fp), float(self.fn)
+        self.tp.zero_(), self.fp.zero_(), self.fn.zero_()
+        p = tp / (tp + fp) if tp + fp else 0.0
+        r = tp / (tp + fn) if tp + fn else 0.0
+        f1 = 2 * p * r / (p + r) if p + r else 0.0
+        return {"precision": p, "recall": r, "f1": f1}
+
+
+@dataclass(kw_only=True)
+class SongCommandCfg(CommandTermCfg):
+    """Config of the song command (the chain and segments are stored as plain data)."""
+
+    chain: dict = field(default_factory=dict)  # ContactChain.to_dict()
+    segments: list[dict] = field(default_factory=list)  # Segment fields
+    lookahead_steps: int = 25  # L: 0.5 s at 50 Hz
+    lead_in_steps: int = 10
+    tail_steps: int = 10
+    music_state_init: bool = True
+    tolerance_steps: int = 0
+    history_steps: int = 8
+    resampling_time_range: tuple[float, float] = (1.0e9, 1.0e9)  # never: episodes end by termination
+
+    def build(self, env) -> SongCommand:
+        return SongCommand(self, env)
