@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from pathlib import Path
 
 from robot_drummer import __version__
@@ -151,6 +152,131 @@ def _print_table(songs, reports) -> None:
         )
 
 
+# ---------------------------------------------------------------------- train
+def _song_for_training(args):
+    from robot_drummer.music.midi import MidiError
+    from robot_drummer.music.song import load_song
+
+    try:
+        return load_song(args.song, fps=50.0, user_mapping=_load_user_mapping(args.mapping), merge_articulations=args.merge_articulations)
+    except MidiError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _device(args) -> str:
+    import torch
+
+    if args.gpu_ids and len(args.gpu_ids) > 1:
+        raise UsageError(
+            "several --gpu-ids: multi-GPU training runs through mjlab's launcher: "
+            "`train RobotDrummer-G1-v0 --gpu-ids " + " ".join(map(str, args.gpu_ids)) + "` (see docs/training.md)"
+        )
+    if args.device == "cpu":
+        return "cpu"
+    if not torch.cuda.is_available():
+        raise UsageError("--device cuda: no CUDA GPU is available on this machine (use --device cpu)")
+    gpu = args.gpu_ids[0] if args.gpu_ids else 0
+    if gpu >= torch.cuda.device_count():
+        raise UsageError(f"--gpu-ids {gpu}: only {torch.cuda.device_count()} GPU(s) visible")
+    return f"cuda:{gpu}"
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    from robot_drummer import train as tr
+    from robot_drummer.task.env_cfg import RewardWeights, TaskOptions
+
+    if args.iterations < 1:
+        raise UsageError("--iterations must be >= 1")
+    if args.resume:
+        run_dir = Path(args.resume)
+        try:
+            cfg, chain = tr.load_run(run_dir)
+        except (FileNotFoundError, ValueError, KeyError) as exc:
+            raise UsageError(str(exc)) from None
+        if tr.latest_checkpoint(run_dir) is None:
+            raise UsageError(f"{run_dir}: has no checkpoint to resume from")
+        print(f"resuming {run_dir} from {tr.latest_checkpoint(run_dir).name} for {args.iterations} more iterations")
+        stats = tr.train(cfg, chain, run_dir, args.iterations, resume=True, progress=not args.no_progress)
+        _print_train_summary(run_dir, stats)
+        return 0
+    if not args.song:
+        raise UsageError("train needs --song SONG (a MIDI file or builtin:NAME), or --resume RUN_DIR")
+    for name, val in (("--num-envs", args.num_envs), ("--segment-seconds", args.segment_seconds), ("--lr", args.lr), ("--init-std", args.init_std)):
+        if val <= 0:
+            raise UsageError(f"{name} must be positive")
+    device = _device(args)
+    song = _song_for_training(args)
+    weights = RewardWeights(restrike=args.restrike_weight)
+    for term in args.disable_reward or []:
+        if not hasattr(weights, term):
+            raise UsageError(f"--disable-reward {term}: unknown term (one of {', '.join(vars(weights))})")
+        setattr(weights, term, 0.0)
+    task = TaskOptions(
+        num_envs=args.num_envs,
+        decomposition=not args.no_decomposition,
+        segment_seconds=args.segment_seconds,
+        music_state_init=not args.no_music_state_init,
+        lookahead_s=args.lookahead,
+        observation=args.observation,
+        rewards=weights,
+        tolerance_steps=args.tolerance,
+        action_scale=args.action_scale,
+        force_threshold=args.force_threshold,
+    )
+    ppo = tr.PPOOptions(learning_rate=args.lr, schedule=args.schedule, init_std=args.init_std, entropy_coef=args.entropy_coef, save_interval=args.save_interval)
+    cfg = tr.RunConfig(
+        song=args.song,
+        mapping=song.mapping.as_json(),
+        merge_articulations=args.merge_articulations,
+        task=task,
+        ppo=ppo,
+        seed=args.seed,
+        device=device,
+    )
+    run_dir = Path(args.run_dir) if args.run_dir else Path("runs") / f"{song.name}-{time.strftime('%Y%m%d-%H%M%S')}"
+    if run_dir.exists() and any(run_dir.iterdir()):
+        raise UsageError(f"{run_dir}: run directory exists and is not empty (use --resume {run_dir} to continue it)")
+    print(f"training on {song.name}: {len(song.chain)} contact steps, {task.num_envs} envs, {args.iterations} iterations, device {device}")
+    print(f"run directory: {run_dir}  (TensorBoard: tensorboard --logdir {run_dir})")
+    stats = tr.train(cfg, song.chain, run_dir, args.iterations, progress=not args.no_progress)
+    _print_train_summary(run_dir, stats)
+    return 0
+
+
+def _print_train_summary(run_dir: Path, stats: dict) -> None:
+    from robot_drummer.train import latest_checkpoint
+
+    if stats:
+        print(
+            f"done: iteration {stats['iteration']}, {stats['env_steps']} env-steps, "
+            f"mean reward {stats['mean_reward']:.2f}, training F1 {stats['train_f1']:.3f}"
+        )
+    print(f"checkpoint: {latest_checkpoint(run_dir)}")
+
+# ---------------------------------------------------------------------- bench
+def cmd_bench(args: argparse.Namespace) -> int:
+    from robot_drummer.bench import bench_env
+
+    if any(n < 1 for n in args.num_envs) or args.steps < 1:
+        raise UsageError("--num-envs and --steps must be >= 1")
+    if args.device == "cuda":
+        import torch
+
+        if not torch.cuda.is_available():
+            raise UsageError("--device cuda: no CUDA GPU is available on this machine")
+    rows = []
+    for n in args.num_envs:
+        rows.append(bench_env(n, device=args.device, steps=args.steps))
+        if not args.json:
+            r = rows[-1]
+            if len(rows) == 1:
+                print(f"{'num_envs':>9} | {'env-steps/s':>12} | {'raw mj_step env-steps/s':>24} | {'ratio':>6}")
+            print(f"{r['num_envs']:>9} | {r['env_steps_per_s']:>12.0f} | {r['raw_mj_env_steps_per_s']:>24.0f} | {r['ratio']:>6.2f}")
+    if args.json:
+        print(json.dumps(rows, indent=2))
+    return 0
+
+
 # ---------------------------------------------------------------------- main
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="robot-drummer", description="A simulated humanoid learns to play drum tracks from MIDI.")
@@ -169,10 +295,50 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--fps", type=float, default=50.0, help="control rate of the contact chain in Hz (default 50)")
     a.add_argument("--plot", metavar="OUT.png", help="draw the contact chain as a drum-roll PNG (one per song)")
     a.set_defaults(func=cmd_analyze)
+
+    t = sub.add_parser("train", help="train a drumming policy with PPO on a song")
+    t.add_argument("--song", help="MIDI file or builtin:NAME")
+    t.add_argument("--mapping", metavar="F", help="TOML note → drum mapping override")
+    t.add_argument("--merge-articulations", action="store_true")
+    t.add_argument("--num-envs", type=int, default=128, help="parallel environments (default 128; the paper: 8192 on a GPU)")
+    t.add_argument("--iterations", type=int, default=100, help="PPO iterations (default 100; the paper: 1500)")
+    t.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
+    t.add_argument("--gpu-ids", type=int, nargs="+", help="GPU index (one; several → use mjlab's launcher)")
+    t.add_argument("--seed", type=int, default=1)
+    t.add_argument("--run-dir", help="where to write the run (default runs/<song>-<time>)")
+    t.add_argument("--resume", metavar="RUN_DIR", help="continue a run from its last checkpoint for --iterations more")
+    t.add_argument("--no-decomposition", action="store_true", help="train on the whole song per episode (ablation)")
+    t.add_argument("--segment-seconds", type=float, default=4.0, help="target segment length (default 4 s)")
+    t.add_argument("--no-music-state-init", action="store_true", help="always start episodes at the segment start")
+    t.add_argument("--lookahead", type=float, default=0.5, help="contact-goal lookahead in seconds (default 0.5)")
+    t.add_argument("--observation", choices=("goals", "phase", "none"), default="goals", help="contact goals (default), phase variable, or neither (ablations)")
+    t.add_argument("--tolerance", type=int, default=0, help="credit strikes within ±N control steps (default 0 = the paper)")
+    t.add_argument("--restrike-weight", type=float, default=0.0, help="penalty per re-strike of a drum within 3 steps (default 0 = off)")
+    t.add_argument("--disable-reward", nargs="+", metavar="TERM", help="switch reward terms off: correct wrong missed proximity action_rate joint_acc")
+    t.add_argument("--action-scale", type=float, default=0.5, help="β in q_d = β·a + q0 (default 0.5)")
+    t.add_argument("--force-threshold", type=float, default=5.0, help="minimum normal force of a hit in N (default 5)")
+    t.add_argument("--lr", type=float, default=1e-3, help="learning rate (default 1e-3)")
+    t.add_argument("--schedule", choices=("adaptive", "fixed"), default="adaptive")
+    t.add_argument("--init-std", type=float, default=1.0, help="initial action std (default 1.0)")
+    t.add_argument("--entropy-coef", type=float, default=0.005)
+    t.add_argument("--save-interval", type=int, default=25, help="checkpoint every N iterations (default 25)")
+    t.add_argument("--no-progress", action="store_true", help="no progress bar")
+    t.set_defaults(func=cmd_train)
+
+    b = sub.add_parser("bench", help="env-steps/s of the training environment vs raw mj_step")
+    b.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
+    b.add_argument("--num-envs", type=int, nargs="+", default=[64, 256, 1024])
+    b.add_argument("--steps", type=int, default=50, help="timed env steps per size (default 50)")
+    b.add_argument("--json", action="store_true")
+    b.set_defaults(func=cmd_bench)
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
+    import os
+
+    # Keep MuJoCo Warp's kernel-compilation lines out of the user's terminal.
+    os.environ.setdefault("MJLAB_WARP_QUIET", "1")
     parser = build_parser()
     try:
         args = parser.parse_args(argv)

@@ -66,6 +66,18 @@ class DrumHitSensorCfg(SensorCfg):
         return DrumHitSensor(self)
 
 
+def advance_hits(
+    engaged: torch.Tensor, touching: torch.Tensor, force: torch.Tensor, threshold: float
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """One substep of the hit state machine (pure; all tensors the same shape).
+
+    Returns (onset, engaged'): onset where a contact starts pushing harder than
+    ``threshold`` while not already engaged; engaged stays set while touching.
+    """
+    onset = ~engaged & touching & (force > threshold)
+    return onset, (engaged | onset) & touching
+
+
 class DrumHitSensor(Sensor[DrumHitData]):
     """Per-substep stick/drum hit detection (see module docstring)."""
 
@@ -119,8 +131,7 @@ class DrumHitSensor(Sensor[DrumHitData]):
             self._substep = 0
         touching, force = self._read_contacts()
         force = torch.where(touching, force, torch.zeros_like(force))
-        onset = ~self.engaged & touching & (force > self.cfg.force_threshold)
-        self.engaged = (self.engaged | onset) & touching
+        onset, self.engaged = advance_hits(self.engaged, touching, force, self.cfg.force_threshold)
         self._onset = torch.where(onset & ~self._hits, torch.full_like(self._onset, self._substep), self._onset)
         self._hits |= onset
         self._peak = torch.maximum(self._peak, torch.where(self.engaged, force, torch.zeros_like(force)))

@@ -115,7 +115,8 @@ def _add_stick(spec: mujoco.MjSpec, side: str, cfg: StickCfg) -> None:
     butt = grip - d * cfg.grip_from_butt
     tip = butt + d * cfg.length
     stick = hand.add_body(name=f"{side}_stick")
-    volume = np.pi * cfg.radius**2 * cfg.length + 4 / 3 * np.pi * cfg.radius**3
+    shaft_len = cfg.length - cfg.tip_radius
+    volume = np.pi * cfg.radius**2 * shaft_len + 4 / 3 * np.pi * cfg.radius**3
     stick.add_geom(
         name=f"{side}_stick_shaft",
         type=mujoco.mjtGeom.mjGEOM_CAPSULE,

@@ -1,0 +1,57 @@
+"""Throughput benchmark of the real training environment (``robot-drummer bench``).
+
+For each number of envs N the full drumming env (observations, rewards, hit
+detection, song command) is stepped with uniform random actions, and
+compared with the raw single-thread ``mujoco.mj_step`` rate of the same
+compiled model (physics steps/s ÷ decimation = env-steps/s one core would
+give without any of mjlab, MuJoCo Warp or the MDP).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+
+def raw_mj_env_steps_per_s(mj_model, decimation: int, seconds: float = 1.0) -> float:
+    import mujoco
+
+    data = mujoco.MjData(mj_model)
+    mujoco.mj_forward(mj_model, data)
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        for _ in range(100):
+            data.ctrl[:] = np.random.uniform(-0.5, 0.5, mj_model.nu)
+            mujoco.mj_step(mj_model, data)
+        n += 100
+    return n / (time.perf_counter() - t0) / decimation
+
+
+def bench_env(num_envs: int, device: str = "cpu", steps: int = 50, song: str = "builtin:rock-beat") -> dict:
+    import torch
+
+    from robot_drummer.music.song import load_song
+    from robot_drummer.task.env_cfg import TaskOptions
+    from robot_drummer.train import make_env
+
+    chain = load_song(song).chain
+    env = make_env(chain, TaskOptions(num_envs=num_envs), device).unwrapped
+    try:
+        env.reset()
+        act = lambda: torch.rand(num_envs, env.action_manager.total_action_dim, device=device) * 2 - 1
+        for _ in range(5):  # warm-up: kernel compilation, caches
+            env.step(act())
+        if device.startswith("cuda"):
+            torch.cuda.synchronize()
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            env.step(act())
+        if device.startswith("cuda"):
+            torch.cuda.synchronize()
+        dt = time.perf_counter() - t0
+        raw = raw_mj_env_steps_per_s(env.sim.mj_model, env.cfg.decimation)
+    finally:
+        env.close()
+    rate = num_envs * steps / dt
+    return {"num_envs": num_envs, "env_steps_per_s": round(rate, 1), "raw_mj_env_steps_per_s": round(raw, 1), "ratio": round(rate / raw, 3)}
