@@ -1,0 +1,26 @@
+"""`robot-drummer bench` output and mjlab's view of the registered task."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+from robot_drummer.cli import main
+
+
+def test_bench_json(capsys):
+    rc = main(["bench", "--num-envs", "2", "--steps", "2", "--json"])
+    out = capsys.readouterr().out
+    assert rc == 0
+    (row,) = json.loads(out)
+    assert set(row) == {"num_envs", "env_steps_per_s", "raw_mj_env_steps_per_s", "ratio"}
+    assert row["num_envs"] == 2 and row["env_steps_per_s"] > 0 and row["raw_mj_env_steps_per_s"] > 0
+    assert abs(row["ratio"] - row["env_steps_per_s"] / row["raw_mj_env_steps_per_s"]) < 0.01
+
+
+def test_mjlab_list_envs_shows_the_task():
+    exe = Path(sys.executable).parent / "list-envs"
+    p = subprocess.run([str(exe)], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0
+    assert "RobotDrummer-G1-v0" in p.stdout
+    assert "Failed to load task package" not in p.stderr
