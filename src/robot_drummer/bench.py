@@ -33,10 +33,12 @@ def bench_env(num_envs: int, device: str = "cpu", steps: int = 50, song: str = "
 
     from robot_drummer.music.song import load_song
     from robot_drummer.task.env_cfg import TaskOptions
-    from robot_drummer.train import make_env
+    from robot_drummer.train import _quiet, make_env
 
     chain = load_song(song).chain
     env = make_env(chain, TaskOptions(num_envs=num_envs), device).unwrapped
+    quiet = _quiet(True)
+    quiet.__enter__()  # warp prints kernel loads on the first steps
     try:
         env.reset()
         act = lambda: torch.rand(num_envs, env.action_manager.total_action_dim, device=device) * 2 - 1
@@ -52,6 +54,7 @@ def bench_env(num_envs: int, device: str = "cpu", steps: int = 50, song: str = "
         dt = time.perf_counter() - t0
         raw = raw_mj_env_steps_per_s(env.sim.mj_model, env.cfg.decimation)
     finally:
+        quiet.__exit__(None, None, None)
         env.close()
     rate = num_envs * steps / dt
     return {"num_envs": num_envs, "env_steps_per_s": round(rate, 1), "raw_mj_env_steps_per_s": round(raw, 1), "ratio": round(rate / raw, 3)}

@@ -337,8 +337,13 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     import os
 
-    # Keep MuJoCo Warp's kernel-compilation lines out of the user's terminal.
+    # Keep MuJoCo Warp's kernel-load lines out of the user's terminal (and out
+    # of --json output); warp 1.20 reads this at import time.
     os.environ.setdefault("MJLAB_WARP_QUIET", "1")
+    if "warp" in sys.modules or any(a in (argv or sys.argv) for a in ("train", "bench")):
+        import warp as wp
+
+        wp.config.log_level = wp.LOG_WARNING
     parser = build_parser()
     try:
         args = parser.parse_args(argv)

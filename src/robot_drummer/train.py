@@ -156,14 +156,14 @@ def _quiet(enabled: bool):
         return
     import warp as wp
 
-    old = wp.config.quiet
-    wp.config.quiet = True
+    old = wp.config.log_level
+    wp.config.log_level = wp.LOG_WARNING
     buf = io.StringIO()
     try:
         with contextlib.redirect_stdout(buf):
             yield
     finally:
-        wp.config.quiet = old
+        wp.config.log_level = old
 
 
 def _make_runner(env, cfg: RunConfig, run_dir: Path, iterations: int):
