@@ -120,3 +120,11 @@ def test_builtin_songs_cover_the_kit_and_a_5_4_metre():
     five = load_song("builtin:five-four").track
     assert five.time_signatures[0][1:] == (5, 4)
     assert load_song("builtin:fill-groove").features.polyphony > 0
+
+
+def test_riff_wrapped_midi(tmp_path):
+    smf = BUILTIN_SONGS["rock-beat"].write(tmp_path / "a.mid").read_bytes()
+    body = b"RMID" + b"data" + len(smf).to_bytes(4, "little") + smf
+    rmi = tmp_path / "a.rmi.mid"
+    rmi.write_bytes(b"RIFF" + len(body).to_bytes(4, "little") + body)
+    assert load_song(rmi).chain == load_song(tmp_path / "a.mid").chain

@@ -87,6 +87,8 @@ def read_midi(path: str | Path) -> pretty_midi.PrettyMIDI:
         raise MidiError(f"{path}: cannot read file ({exc.strerror or exc})") from None
     if not data:
         raise MidiError(f"{path}: file is empty")
+    if data.startswith(b"RIFF") and data[8:12] == b"RMID" and b"MThd" in data:
+        data = data[data.index(b"MThd") :]  # RIFF-wrapped MIDI (.rmi): the SMF is inside
     if not data.startswith(b"MThd"):
         raise MidiError(f"{path}: not a MIDI file (no MThd header)")
     try:
