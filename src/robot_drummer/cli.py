@@ -253,6 +253,128 @@ def _print_train_summary(run_dir: Path, stats: dict) -> None:
         )
     print(f"checkpoint: {latest_checkpoint(run_dir)}")
 
+# ------------------------------------------------------------ evaluate / play
+def _load_run(run_dir: str, rollouts: int, device: str, stochastic: bool):
+    from robot_drummer.evaluate.rollout import load_run_policy
+
+    try:
+        return load_run_policy(run_dir, rollouts, device=device, stochastic=stochastic)
+    except FileNotFoundError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _check_song_matches(args, chain) -> None:
+    if args.song:
+        song = _song_for_training(args)
+        if song.chain != chain:
+            raise UsageError(f"--song {args.song} is not the song this run was trained on; evaluate it with --policy or train on it")
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    from robot_drummer.evaluate.report import report, score_rollouts
+    from robot_drummer.evaluate.rollout import rollout
+    from robot_drummer.task.env_cfg import TaskOptions
+
+    if args.rollouts < 1:
+        raise UsageError("--rollouts must be >= 1")
+    if args.window <= 0:
+        raise UsageError("--window must be positive")
+    if bool(args.runs) == bool(args.policy):
+        raise UsageError("give RUN_DIR... or --policy zero|random (with --song)")
+    if args.json and Path(args.json).parent and not Path(args.json).parent.is_dir():
+        raise UsageError(f"--json {args.json}: folder {Path(args.json).parent} does not exist")
+    device = "cpu" if args.device == "cpu" else _device(args)
+    scores, song_name = {}, None
+    if args.policy:
+        if not args.song:
+            raise UsageError(f"--policy {args.policy} needs --song SONG")
+        song = _song_for_training(args)
+        song_name = args.song
+        ro = rollout(song.chain, TaskOptions(), args.policy, num_rollouts=args.rollouts, device=device, seed=args.seed)
+        scores[f"policy:{args.policy}"] = score_rollouts(ro, args.window)
+    else:
+        for run_dir in args.runs:
+            cfg, chain, task, env, policy = _load_run(run_dir, args.rollouts, device, args.stochastic)
+            try:
+                _check_song_matches(args, chain)
+                ro = rollout(chain, task, policy, num_rollouts=args.rollouts, device=device, seed=args.seed, env=env)
+            finally:
+                env.close()
+            song_name = song_name or cfg.song
+            scores[str(run_dir)] = score_rollouts(ro, args.window)
+    rep = report(song_name, scores)
+    _print_eval_table(rep)
+    if args.json:
+        _write_json(Path(args.json), rep)
+        print(f"report: {args.json}")
+    return 0
+
+
+def _write_json(path: Path, data) -> None:
+    import os
+
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(data, indent=2, default=float))
+    os.replace(tmp, path)
+
+
+def _print_eval_table(rep: dict) -> None:
+    def ms(x):
+        return f"{x['mean']:.3f} ± {x['std']:.3f}"
+
+    header = f"{'Song':<22} | {'Policy':<30} | {'P':^13} | {'R':^13} | {'F1':^13} | {'Onset F1':^13}"
+    print(header)
+    print("-" * len(header))
+    for name, s in rep["runs"].items():
+        label = name if len(name) <= 30 else "…" + name[-29:]
+        print(f"{rep['song'][:22]:<22} | {label:<30} | {ms(s['precision'])} | {ms(s['recall'])} | {ms(s['f1'])} | {ms(s['onset_f1'])}")
+    if rep["num_runs"] > 1:
+        print(f"{rep['song'][:22]:<22} | {'mean ± std over runs':<30} | {ms(rep['precision'])} | {ms(rep['recall'])} | {ms(rep['f1'])} | {ms(rep['onset_f1'])}")
+
+
+def cmd_play(args: argparse.Namespace) -> int:
+    from robot_drummer.evaluate.report import score_rollouts
+    from robot_drummer.evaluate.rollout import rollout
+    from robot_drummer.task.env_cfg import TaskOptions
+
+    if bool(args.run) == bool(args.policy):
+        raise UsageError("give RUN_DIR or --policy zero|random (with --song)")
+    want = {k for k in ("video", "audio", "midi", "plot") if getattr(args, k)} or {"midi", "plot", "audio"}  # default: all but video
+    if args.with_band and "audio" not in want and "video" not in want:
+        raise UsageError("--with-band needs --audio or --video")
+    device = "cpu" if args.device == "cpu" else _device(args)
+    if args.policy:
+        if not args.song:
+            raise UsageError(f"--policy {args.policy} needs --song SONG")
+        song = _song_for_training(args)
+        chain, task, song_spec = song.chain, TaskOptions(), args.song
+        ro = rollout(chain, task, args.policy, num_rollouts=1, device=device, seed=args.seed)
+        out = Path(args.out) if args.out else Path("outputs") / f"{song.name}-{args.policy}"
+    else:
+        cfg, chain, task, env, policy = _load_run(args.run, 1, device, args.stochastic)
+        try:
+            _check_song_matches(args, chain)
+            ro = rollout(chain, task, policy, num_rollouts=1, device=device, seed=args.seed, env=env)
+        finally:
+            env.close()
+        song_spec = cfg.song
+        out = Path(args.out) if args.out else Path(args.run) / "play"
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out}: exists and is not a directory")
+    out.mkdir(parents=True, exist_ok=True)
+    score = score_rollouts(ro)
+    log = ro.hit_log(0)
+    from robot_drummer.render import performance
+
+    written = performance.write_outputs(ro, log, song_spec, out, want, with_band=args.with_band, progress=not args.no_progress)
+    _write_json(out / "hits.json", {"song": song_spec, "policy": ro.policy, "hits": log})
+    print(f"{song_spec}: F1 {score['f1']['mean']:.3f}, onset F1 {score['onset_f1']['mean']:.3f}, "
+          f"{sum(h['result'] == 'correct' for h in log)} correct, {sum(h['result'] == 'wrong' for h in log)} wrong, "
+          f"{sum(h['result'] == 'missed' for h in log)} missed")
+    for p in written + [out / "hits.json"]:
+        print(f"  {p}")
+    return 0
+
 # ---------------------------------------------------------------------- bench
 def cmd_bench(args: argparse.Namespace) -> int:
     from robot_drummer.bench import bench_env
@@ -325,6 +447,40 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--no-progress", action="store_true", help="no progress bar")
     t.set_defaults(func=cmd_train)
 
+    e = sub.add_parser("evaluate", help="full-song rollouts: P/R/F1 (paper metric) and onset F1")
+    e.add_argument("runs", nargs="*", metavar="RUN_DIR", help="trained run directories (several = several seeds)")
+    e.add_argument("--policy", choices=("zero", "random"), help="baseline policy instead of a run (needs --song)")
+    e.add_argument("--song", help="MIDI file or builtin:NAME (baselines; checked against the run's song)")
+    e.add_argument("--mapping", metavar="F")
+    e.add_argument("--merge-articulations", action="store_true")
+    e.add_argument("--rollouts", type=int, default=20, help="parallel rollouts per run (default 20)")
+    e.add_argument("--stochastic", action="store_true", help="sample actions instead of the mean action")
+    e.add_argument("--window", type=float, default=0.05, help="onset-F1 tolerance in seconds (default 0.05)")
+    e.add_argument("--json", metavar="OUT", help="write the JSON report here")
+    e.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
+    e.add_argument("--gpu-ids", type=int, nargs="+")
+    e.add_argument("--seed", type=int, default=0)
+    e.set_defaults(func=cmd_evaluate)
+
+    pl = sub.add_parser("play", help="one rollout → performance.mid, drumroll.png, performance.wav, performance.mp4")
+    pl.add_argument("run", nargs="?", metavar="RUN_DIR")
+    pl.add_argument("--policy", choices=("zero", "random"), help="baseline policy instead of a run (needs --song)")
+    pl.add_argument("--song", help="MIDI file or builtin:NAME")
+    pl.add_argument("--mapping", metavar="F")
+    pl.add_argument("--merge-articulations", action="store_true")
+    pl.add_argument("--out", metavar="DIR", help="output folder (default RUN_DIR/play, or outputs/<song>-<policy>)")
+    pl.add_argument("--video", action="store_true", help="performance.mp4 with sound")
+    pl.add_argument("--audio", action="store_true", help="performance.wav")
+    pl.add_argument("--midi", action="store_true", help="performance.mid")
+    pl.add_argument("--plot", action="store_true", help="drumroll.png (target vs executed)")
+    pl.add_argument("--with-band", action="store_true", help="mix the song's other instruments into the audio")
+    pl.add_argument("--stochastic", action="store_true")
+    pl.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
+    pl.add_argument("--gpu-ids", type=int, nargs="+")
+    pl.add_argument("--seed", type=int, default=0)
+    pl.add_argument("--no-progress", action="store_true")
+    pl.set_defaults(func=cmd_play)
+
     b = sub.add_parser("bench", help="env-steps/s of the training environment vs raw mj_step")
     b.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
     b.add_argument("--num-envs", type=int, nargs="+", default=[64, 256, 1024])
@@ -340,7 +496,7 @@ def main(argv: list[str] | None = None) -> int:
     # Keep MuJoCo Warp's kernel-load lines out of the user's terminal (and out
     # of --json output); warp 1.20 reads this at import time.
     os.environ.setdefault("MJLAB_WARP_QUIET", "1")
-    if "warp" in sys.modules or any(a in (argv or sys.argv) for a in ("train", "bench")):
+    if "warp" in sys.modules or any(a in (argv or sys.argv) for a in ("train", "bench", "evaluate", "play")):
         import warp as wp
 
         wp.config.log_level = wp.LOG_WARNING

@@ -78,9 +78,16 @@ def head_geom_name(drum: str) -> str:
     return f"{drum}_head"
 
 
+def skin_geom_name(drum: str) -> str:
+    return f"{drum}_skin"
+
+
 def kit_spec(cfg: KitCfg = KitCfg()) -> mujoco.MjSpec:
     spec = mujoco.MjSpec()
     root = spec.worldbody.add_body(name="kit")
+    # A visual floor and a light for rendering (no collisions).
+    root.add_geom(type=mujoco.mjtGeom.mjGEOM_PLANE, size=[3, 3, 0.1], rgba=[0.32, 0.34, 0.38, 1], contype=0, conaffinity=0, group=2)
+    root.add_light(pos=[1.5, 0.0, 3.0], dir=[-0.4, 0.0, -1.0], diffuse=[0.8, 0.8, 0.8])
     for drum, (centre, radius, tilt) in cfg.heads().items():
         quat = np.array([np.cos(-tilt / 2), 0.0, np.sin(-tilt / 2), 0.0])
         body = root.add_body(name=drum, pos=centre, quat=quat)
@@ -94,15 +101,26 @@ def kit_spec(cfg: KitCfg = KitCfg()) -> mujoco.MjSpec:
             contype=0,
             conaffinity=DRUM_CONAFFINITY,
             condim=1,
+            rgba=[0.5, 0.5, 0.5, 0.3],
+            group=3,  # collision only: not drawn by the renderer
+        )
+        # What the camera sees: a thin coloured skin at the head surface.
+        body.add_geom(
+            name=skin_geom_name(drum),
+            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+            size=[radius, 0.004 if cymbal else 0.006, 0],
+            pos=[0, 0, -0.004 if cymbal else -0.006],
+            contype=0,
+            conaffinity=0,
             rgba=list(COLORS[drum]),
-            group=0,
+            group=2,
         )
         if not cymbal:  # a visual shell below the head
-            depth = 0.35 * radius if drum != "snare" else 0.25 * radius
+            depth = 0.7 * radius if drum != "snare" else 0.5 * radius
             body.add_geom(
                 type=mujoco.mjtGeom.mjGEOM_CYLINDER,
                 size=[radius * 1.02, depth / 2, 0],
-                pos=[0, 0, -HEAD_THICKNESS - depth / 2],
+                pos=[0, 0, -0.012 - depth / 2],
                 contype=0,
                 conaffinity=0,
                 rgba=[0.25, 0.25, 0.28, 1],

@@ -18,10 +18,14 @@ TASK_ID = "RobotDrummer-G1-v0"
 def _register() -> None:
     if TASK_ID in list_tasks():
         return
-    partial = sys.modules.get("robot_drummer.task.env_cfg")
-    if partial is not None and not hasattr(partial, "drumming_env_cfg"):
-        # mjlab loads entry points while robot_drummer itself is importing mjlab:
-        # this process uses the task directly and needs no registry entry.
+    if any(
+        getattr(getattr(mod, "__spec__", None), "_initializing", False)
+        for name, mod in list(sys.modules.items())
+        if name.startswith("robot_drummer.") and name != __name__
+    ):
+        # mjlab loads entry points while one of our modules is importing mjlab:
+        # importing the task now would be circular, and this process uses the
+        # task directly, without mjlab's registry.
         return
     from robot_drummer.music.song import load_song
     from robot_drummer.music.songs import DEFAULT_SONG

@@ -1,0 +1,159 @@
+"""Performance metrics: pure functions on target and hit arrays, inputs validated.
+
+* :func:`timestep_prf` — the paper's metric. Every (control step, drum) pair is
+  one decision: TP = hit and targeted, FP = hit and not targeted, FN =
+  targeted and not hit, **pooled over all steps of the song**; precision =
+  TP/(TP+FP), recall = TP/(TP+FN), F1 their harmonic mean. Per-step F1s are
+  *not* averaged (that would inflate scores on sparse music, where most steps
+  are empty).
+* :func:`onset_prf` — onset F1 with a tolerance window (±50 ms by default),
+  per drum: executed onsets are matched one-to-one to target onsets within
+  the window with a maximum matching (as mir_eval's onset evaluation); the
+  per-drum counts are pooled for the overall score. Musically closer to what
+  a listener hears: a strike one control step early is wrong for the paper's
+  metric but right here.
+* :func:`timing_stats` — mean and spread of executed − target onset time of
+  matched strikes.
+
+Conventions for empty inputs: precision is 1 when nothing was played (no
+false strike was made), recall is 1 when nothing was asked, and F1 is 1 when
+both are empty; otherwise F1 = 0 if P+R = 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from robot_drummer.music.kit import DRUMS, NUM_DRUMS
+
+
+@dataclass(frozen=True)
+class PRF:
+    precision: float
+    recall: float
+    f1: float
+    tp: int
+    fp: int
+    fn: int
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def prf_from_counts(tp: int, fp: int, fn: int) -> PRF:
+    """Precision/recall/F1 from counts, with the empty-input conventions above."""
+    if min(tp, fp, fn) < 0:
+        raise ValueError("counts must be non-negative")
+    p = tp / (tp + fp) if tp + fp else 1.0
+    r = tp / (tp + fn) if tp + fn else 1.0
+    f = 2 * p * r / (p + r) if p + r else 0.0
+    return PRF(float(p), float(r), float(f), int(tp), int(fp), int(fn))
+
+
+def _binary(name: str, a) -> np.ndarray:
+    a = np.asarray(a)
+    if a.ndim != 2 or a.shape[1] != NUM_DRUMS:
+        raise ValueError(f"{name} must have shape [T, {NUM_DRUMS}], got {a.shape}")
+    if a.dtype != bool and not np.isin(a, (0, 1)).all():
+        raise ValueError(f"{name} must be 0/1")
+    return a.astype(bool)
+
+
+def timestep_prf(targets, hits) -> PRF:
+    """The paper's per-timestep P/R/F1 of ``hits[T, 6]`` against ``targets[T, 6]``."""
+    t, h = _binary("targets", targets), _binary("hits", hits)
+    if t.shape != h.shape:
+        raise ValueError(f"targets {t.shape} and hits {h.shape} differ in shape")
+    return prf_from_counts(int((t & h).sum()), int((~t & h).sum()), int((t & ~h).sum()))
+
+
+def per_drum_timestep_prf(targets, hits) -> dict[str, PRF]:
+    """:func:`timestep_prf` of each drum column."""
+    t, h = _binary("targets", targets), _binary("hits", hits)
+    if t.shape != h.shape:
+        raise ValueError("targets and hits differ in shape")
+    return {d: prf_from_counts(int((t[:, i] & h[:, i]).sum()), int((~t[:, i] & h[:, i]).sum()), int((t[:, i] & ~h[:, i]).sum())) for i, d in enumerate(DRUMS)}
+
+
+def _sorted_times(name: str, x) -> np.ndarray:
+    x = np.asarray(x, dtype=np.float64).reshape(-1)
+    if not np.all(np.isfinite(x)):
+        raise ValueError(f"{name} must be finite")
+    return np.sort(x)
+
+
+def match_onsets(targets_s, executed_s, window_s: float = 0.05) -> list[tuple[int, int]]:
+    """Maximum one-to-one matching of executed to target onsets within ±window (one drum).
+
+    Returns index pairs (target index, executed index) into the *sorted* arrays.
+    On a line with a symmetric window, scanning both sorted lists and matching
+    each target to the earliest unmatched onset within its window is a maximum
+    matching (an exchange argument: any other matching can be rewritten into
+    this one without losing pairs).
+    """
+    if window_s < 0:
+        raise ValueError("window must be >= 0")
+    t, e = _sorted_times("targets", targets_s), _sorted_times("executed", executed_s)
+    pairs, j = [], 0
+    for i, ti in enumerate(t):
+        while j < len(e) and e[j] < ti - window_s - 1e-12:
+            j += 1
+        if j < len(e) and e[j] <= ti + window_s + 1e-12:
+            pairs.append((i, j))
+            j += 1
+    return pairs
+
+
+def onset_prf(
+    target_onsets: dict[str, np.ndarray], executed_onsets: dict[str, np.ndarray], window_s: float = 0.05
+) -> tuple[PRF, dict[str, PRF]]:
+    """Onset P/R/F1 per drum and pooled over drums.
+
+    Args:
+        target_onsets / executed_onsets: ``{drum: onset times in s}`` (missing drums = none).
+    """
+    unknown = (set(target_onsets) | set(executed_onsets)) - set(DRUMS)
+    if unknown:
+        raise ValueError(f"unknown drums: {sorted(unknown)}")
+    per, tp, fp, fn = {}, 0, 0, 0
+    for d in DRUMS:
+        t = np.asarray(target_onsets.get(d, []), dtype=float)
+        e = np.asarray(executed_onsets.get(d, []), dtype=float)
+        m = len(match_onsets(t, e, window_s))
+        per[d] = prf_from_counts(m, len(e) - m, len(t) - m)
+        tp, fp, fn = tp + m, fp + len(e) - m, fn + len(t) - m
+    return prf_from_counts(tp, fp, fn), per
+
+
+def timing_stats(
+    target_onsets: dict[str, np.ndarray], executed_onsets: dict[str, np.ndarray], window_s: float = 0.05
+) -> dict[str, float]:
+    """Mean and std (s) of executed − target time over matched strikes (NaN if none)."""
+    errs = []
+    for d in DRUMS:
+        t = _sorted_times("targets", target_onsets.get(d, []))
+        e = _sorted_times("executed", executed_onsets.get(d, []))
+        errs += [e[j] - t[i] for i, j in match_onsets(t, e, window_s)]
+    if not errs:
+        return {"mean_s": float("nan"), "std_s": float("nan"), "matched": 0}
+    return {"mean_s": float(np.mean(errs)), "std_s": float(np.std(errs)), "matched": len(errs)}
+
+
+def onsets_from_matrix(matrix, fps: float, times: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """``[T, 6]`` 0/1 matrix → ``{drum: onset times}`` (step/fps, or given per-cell times ``[T, 6]``)."""
+    m = _binary("matrix", matrix)
+    out = {}
+    for i, d in enumerate(DRUMS):
+        steps = np.flatnonzero(m[:, i])
+        out[d] = (times[steps, i] if times is not None else steps / fps).astype(float)
+    return out
+
+
+def mean_std(values) -> dict[str, float]:
+    """``{"mean", "std"}`` of a list of numbers (population std; 0 for one value)."""
+    v = np.asarray(list(values), dtype=float)
+    if v.size == 0:
+        return {"mean": float("nan"), "std": float("nan")}
+    return {"mean": float(v.mean()), "std": float(v.std())}

@@ -1,0 +1,92 @@
+"""Scores of rollouts: the paper's metric, onset F1, per-drum numbers, timing, mean ± std."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from robot_drummer import __version__
+from robot_drummer.evaluate.metrics import mean_std, onset_prf, onsets_from_matrix, per_drum_timestep_prf, timestep_prf, timing_stats
+from robot_drummer.evaluate.rollout import Rollouts
+from robot_drummer.music.kit import DRUMS
+
+KEYS = ("precision", "recall", "f1", "onset_f1")
+
+
+def executed_onsets(ro: Rollouts, r: int) -> dict[str, np.ndarray]:
+    """``{drum: onset times (s)}`` of rollout r, at physics-substep resolution, inside the song."""
+    fps = ro.chain.fps
+    out = {d: [] for d in DRUMS}
+    for k, s in enumerate(ro.steps):
+        if not 0 <= s < ro.chain.num_steps:
+            continue
+        for d in range(len(DRUMS)):
+            subs = ro.substep[r, k, :, d][ro.hits[r, k, :, d]]
+            if subs.size:  # both sticks in one step count once (as in the step metric)
+                out[DRUMS[d]].append((s + subs.min() / ro.decimation) / fps)
+    return {d: np.array(v) for d, v in out.items()}
+
+
+def score_rollouts(ro: Rollouts, window_s: float = 0.05) -> dict:
+    """Per-rollout scores and their mean ± std."""
+    targets = ro.chain.targets
+    target_onsets = onsets_from_matrix(targets, ro.chain.fps)
+    per_rollout = []
+    for r in range(ro.num_rollouts):
+        ex = ro.executed(r)
+        step = timestep_prf(targets, ex)
+        ex_on = executed_onsets(ro, r)
+        onset, onset_per = onset_prf(target_onsets, ex_on, window_s)
+        per_rollout.append(
+            {
+                "precision": step.precision,
+                "recall": step.recall,
+                "f1": step.f1,
+                "onset_f1": onset.f1,
+                "onset_precision": onset.precision,
+                "onset_recall": onset.recall,
+                "tp": step.tp,
+                "fp": step.fp,
+                "fn": step.fn,
+                "per_drum": {
+                    d: {"precision": p.precision, "recall": p.recall, "f1": p.f1, "onset_f1": onset_per[d].f1, "targets": int(targets[:, i].sum())}
+                    for i, (d, p) in enumerate(per_drum_timestep_prf(targets, ex).items())
+                },
+                "timing": timing_stats(target_onsets, ex_on, window_s),
+            }
+        )
+    summary = {k: mean_std(x[k] for x in per_rollout) for k in KEYS}
+    per_drum = {
+        d: {k: mean_std(x["per_drum"][d][k] for x in per_rollout) for k in ("precision", "recall", "f1", "onset_f1")} | {"targets": per_rollout[0]["per_drum"][d]["targets"]}
+        for d in DRUMS
+    }
+    timing = [x["timing"] for x in per_rollout if x["timing"]["matched"]]
+    return {
+        **summary,
+        "per_drum": per_drum,
+        "timing": {
+            "mean_s": mean_std(t["mean_s"] for t in timing)["mean"] if timing else float("nan"),
+            "std_s": mean_std(t["std_s"] for t in timing)["mean"] if timing else float("nan"),
+        },
+        "rollouts": len(per_rollout),
+        "onset_window_s": window_s,
+        "per_rollout": per_rollout,
+        "policy": ro.policy,
+    }
+
+
+def combine_runs(run_scores: list[dict]) -> dict:
+    """Mean ± std over runs (seeds) of each run's mean score."""
+    return {k: mean_std(s[k]["mean"] for s in run_scores) for k in KEYS}
+
+
+def report(song: str, run_scores: dict[str, dict]) -> dict:
+    """The JSON report of ``robot-drummer evaluate``."""
+    scores = list(run_scores.values())
+    overall = scores[0] if len(scores) == 1 else combine_runs(scores)
+    return {
+        "version": __version__,
+        "song": song,
+        **{k: overall[k] for k in KEYS},
+        "runs": run_scores,
+        "num_runs": len(scores),
+    }

@@ -1,0 +1,52 @@
+"""Executed hits → ``performance.mid``: General MIDI drum notes on channel 10.
+
+Each hit becomes a short note on the drum's GM note (snare 38, tom1 48, tom2
+45, hi-hat 42, cymbal1 49 crash, cymbal2 51 ride — ``music.kit.DRUM_TO_GM_NOTE``),
+the MIDI file an electronic kit would record from the robot. The velocity
+comes from the peak impact force: ``velocity = clip(round(127·√(F / F_full)), 1, 127)``
+with ``F_full = 150 N`` (the square root spreads the wide force range over
+audible dynamics).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pretty_midi
+
+from robot_drummer.music.kit import DRUM_TO_GM_NOTE
+
+F_FULL = 150.0
+NOTE_LENGTH_S = 0.1
+
+
+def force_to_velocity(force_n: float, full_scale_n: float = F_FULL) -> int:
+    """MIDI velocity of a strike with the given peak normal force."""
+    if force_n <= 0:
+        return 1
+    return int(min(127, max(1, round(127 * math.sqrt(force_n / full_scale_n)))))
+
+
+def hits_to_midi(hits: list[dict], tempo_bpm: float = 120.0, name: str = "Robot Drummer") -> pretty_midi.PrettyMIDI:
+    """A PrettyMIDI with one drum instrument holding the executed hits of a hit log."""
+    pm = pretty_midi.PrettyMIDI(initial_tempo=tempo_bpm)
+    drums = pretty_midi.Instrument(program=0, is_drum=True, name=name)
+    for h in hits:
+        if h.get("result") == "missed":
+            continue
+        t = max(0.0, float(h["time_s"]))
+        drums.notes.append(
+            pretty_midi.Note(velocity=force_to_velocity(h["force_n"]), pitch=DRUM_TO_GM_NOTE[h["drum"]], start=t, end=t + NOTE_LENGTH_S)
+        )
+    drums.notes.sort(key=lambda n: (n.start, n.pitch))
+    pm.instruments.append(drums)
+    return pm
+
+
+def write_performance_midi(hits: list[dict], path: str | Path, tempo_bpm: float = 120.0) -> Path:
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    hits_to_midi(hits, tempo_bpm).write(str(tmp))
+    tmp.replace(path)
+    return path
