@@ -301,7 +301,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             finally:
                 env.close()
             song_name = song_name or cfg.song
-            scores[str(run_dir)] = score_rollouts(ro, args.window)
+            key = str(run_dir) if str(run_dir) not in scores else f"{run_dir}#{len(scores) + 1}"
+            scores[key] = score_rollouts(ro, args.window)
     rep = report(song_name, scores)
     _print_eval_table(rep)
     if args.json:

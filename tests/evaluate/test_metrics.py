@@ -1,0 +1,116 @@
+"""Metric functions against hand-made cases and known values."""
+
+import itertools
+
+import numpy as np
+import pytest
+
+from robot_drummer.evaluate.metrics import (
+    match_onsets,
+    mean_std,
+    onset_prf,
+    onsets_from_matrix,
+    per_drum_timestep_prf,
+    prf_from_counts,
+    timestep_prf,
+    timing_stats,
+)
+
+T = 20
+
+
+def grid(*cells):
+    m = np.zeros((T, 6), dtype=bool)
+    for s, d in cells:
+        m[s, d] = True
+    return m
+
+
+TARGETS = grid((2, 0), (2, 3), (6, 3), (10, 0), (10, 1), (10, 4), (14, 3))  # 7 hits, one 3-drum step
+
+
+def test_perfect_play():
+    r = timestep_prf(TARGETS, TARGETS)
+    assert (r.precision, r.recall, r.f1, r.tp, r.fp, r.fn) == (1, 1, 1, 7, 0, 0)
+
+
+def test_all_misses():
+    r = timestep_prf(TARGETS, np.zeros_like(TARGETS))
+    assert (r.precision, r.recall, r.f1, r.tp, r.fn) == (1.0, 0.0, 0.0, 0, 7)
+
+
+def test_extra_hits_on_empty_steps():
+    hits = TARGETS | grid((0, 5), (4, 2), (18, 0))
+    r = timestep_prf(TARGETS, hits)
+    assert r.tp == 7 and r.fp == 3 and r.fn == 0
+    assert r.precision == pytest.approx(0.7) and r.recall == 1
+    assert r.f1 == pytest.approx(2 * 0.7 / 1.7)
+
+
+def test_polyphonic_step_partially_hit():
+    hits = grid((2, 0), (2, 3), (6, 3), (10, 0), (14, 3))  # two of the three drums of step 10 missed
+    r = timestep_prf(TARGETS, hits)
+    assert (r.tp, r.fp, r.fn) == (5, 0, 2)
+    per = per_drum_timestep_prf(TARGETS, hits)
+    assert per["tom1"].recall == 0 and per["snare"].f1 == 1 and per["cymbal1"].fn == 1
+
+
+def test_one_step_early_is_wrong_for_the_paper_but_right_for_onset_f1():
+    early = np.roll(TARGETS, -1, axis=0)
+    step = timestep_prf(TARGETS, early)
+    assert step.f1 == 0
+    fps = 50.0  # one step = 20 ms < 50 ms window
+    onset, per = onset_prf(onsets_from_matrix(TARGETS, fps), onsets_from_matrix(early, fps))
+    assert onset.f1 == 1 and per["hihat"].tp == 3
+    t = timing_stats(onsets_from_matrix(TARGETS, fps), onsets_from_matrix(early, fps))
+    assert t["mean_s"] == pytest.approx(-0.02) and t["std_s"] == pytest.approx(0, abs=1e-12) and t["matched"] == 7
+
+
+def test_empty_inputs_are_defined():
+    z = np.zeros((0, 6))
+    r = timestep_prf(z, z)
+    assert (r.precision, r.recall, r.f1) == (1, 1, 1)
+    onset, _ = onset_prf({}, {})
+    assert onset.f1 == 1
+    assert np.isnan(timing_stats({}, {})["mean_s"])
+    assert np.isnan(mean_std([])["mean"])
+    assert prf_from_counts(0, 3, 0).f1 == 0
+
+
+def test_inputs_validated():
+    with pytest.raises(ValueError):
+        timestep_prf(np.zeros((5, 6)), np.zeros((6, 6)))
+    with pytest.raises(ValueError):
+        timestep_prf(np.zeros((5, 5)), np.zeros((5, 5)))
+    with pytest.raises(ValueError):
+        timestep_prf(np.full((2, 6), 2), np.zeros((2, 6)))
+    with pytest.raises(ValueError):
+        onset_prf({"cowbell": [1.0]}, {})
+    with pytest.raises(ValueError):
+        match_onsets([0.0], [np.nan])
+
+
+def _brute_force_max_matching(t, e, w):
+    best = 0
+    for k in range(min(len(t), len(e)), 0, -1):
+        for ts in itertools.combinations(range(len(t)), k):
+            for es in itertools.permutations(range(len(e)), k):
+                if all(abs(t[i] - e[j]) <= w for i, j in zip(ts, es)):
+                    return k
+    return best
+
+
+def test_greedy_matching_is_maximum():
+    rng = np.random.default_rng(3)
+    for _ in range(150):
+        t = np.sort(rng.uniform(0, 0.5, rng.integers(0, 5)))
+        e = np.sort(rng.uniform(0, 0.5, rng.integers(0, 5)))
+        assert len(match_onsets(t, e, 0.05)) == _brute_force_max_matching(t, e, 0.05)
+
+
+def test_onset_matching_known_values():
+    # Targets at 0, 0.1, 0.2; strikes at 0.04 (ok), 0.16 (ok for 0.2 or 0.1, not both), 0.5 (no).
+    pairs = match_onsets([0.0, 0.1, 0.2], [0.04, 0.16, 0.5], 0.05)
+    assert len(pairs) == 2
+    onset, _ = onset_prf({"snare": [0.0, 0.1, 0.2]}, {"snare": [0.04, 0.16, 0.5]})
+    assert onset.precision == pytest.approx(2 / 3) and onset.recall == pytest.approx(2 / 3)

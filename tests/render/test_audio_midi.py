@@ -1,0 +1,65 @@
+"""Performance MIDI round trip and FluidSynth audio of a known hit list."""
+
+import numpy as np
+import pretty_midi
+import pytest
+from scipy.io import wavfile
+
+from robot_drummer.music.kit import DRUM_TO_GM_NOTE
+from robot_drummer.render.audio import SAMPLE_RATE, performance_audio, shift, write_wav
+from robot_drummer.render.midi_out import force_to_velocity, hits_to_midi, write_performance_midi
+
+HITS = [
+    {"time_s": 0.25, "drum": "snare", "stick": "right", "force_n": 80.0, "result": "correct"},
+    {"time_s": 0.75, "drum": "hihat", "stick": "left", "force_n": 20.0, "result": "wrong"},
+    {"time_s": 1.25, "drum": "tom2", "stick": "right", "force_n": 150.0, "result": "correct"},
+    {"time_s": 1.50, "drum": "cymbal1", "stick": None, "force_n": 0.0, "result": "missed"},
+    {"time_s": 1.75, "drum": "cymbal1", "stick": "left", "force_n": 300.0, "result": "correct"},
+]
+
+
+def test_performance_midi_round_trip(tmp_path):
+    path = write_performance_midi(HITS, tmp_path / "performance.mid")
+    pm = pretty_midi.PrettyMIDI(str(path))
+    (inst,) = pm.instruments
+    assert inst.is_drum
+    got = [(round(n.start, 3), n.pitch, n.velocity) for n in inst.notes]
+    played = [h for h in HITS if h["result"] != "missed"]
+    assert got == [(h["time_s"], DRUM_TO_GM_NOTE[h["drum"]], force_to_velocity(h["force_n"])) for h in played]
+    assert force_to_velocity(150.0) == 127 and force_to_velocity(300.0) == 127 and force_to_velocity(0.0) == 1
+    assert force_to_velocity(20.0) < force_to_velocity(80.0) < force_to_velocity(150.0)
+
+
+def _energy_onsets(wave, fs, frame=0.005):
+    """Frames where the RMS energy jumps well above the previous 30 ms (attacks, not decays)."""
+    n = int(frame * fs)
+    env = np.array([np.sqrt(np.mean(wave[i : i + n] ** 2)) for i in range(0, len(wave) - n, n)])
+    floor = 0.02 * env.max()
+    out = []
+    for i in range(6, len(env)):
+        if env[i] > floor and env[i] > 3 * env[i - 6 : i].mean() + 1e-9:
+            t = i * frame
+            if not out or t - out[-1] > 0.1:
+                out.append(t)
+    return np.array(out)
+
+
+def test_audio_not_silent_and_onsets_on_time(tmp_path):
+    even = [dict(h, force_n=100.0) for h in HITS]  # equal loudness: this test is about timing
+    wave = performance_audio(hits_to_midi(even))
+    assert np.abs(wave).max() > 0.5  # normalized, not silent
+    path = write_wav(wave, tmp_path / "performance.wav")
+    fs, data = wavfile.read(path)
+    assert fs == SAMPLE_RATE and data.dtype == np.int16
+    onsets = _energy_onsets(data.astype(float) / 32767, fs)
+    expected = [h["time_s"] for h in HITS if h["result"] != "missed"]
+    # A frame of 5 ms marks the attack; the start of that frame may be up to 5 ms early.
+    assert len(onsets) == len(expected), onsets
+    assert np.all(np.abs(onsets - expected) < 0.02), onsets
+
+
+def test_shift_pads_and_trims():
+    wave = np.arange(10, dtype=np.float32)
+    fs = 10
+    assert shift(wave, -0.2, 0.5, fs).tolist() == [0, 0, 0, 1, 2]
+    assert shift(wave, 0.8, 0.5, fs).tolist() == [8, 9, 0, 0, 0]

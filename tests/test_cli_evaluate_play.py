@@ -1,0 +1,98 @@
+"""`evaluate` and `play` on a run written by a short CPU training, and with baseline policies."""
+
+import json
+
+import pretty_midi
+import pytest
+
+from robot_drummer.cli import main
+from robot_drummer.render.video import probe
+from tests.helpers import make_midi
+
+# A 1.6 s song: snare/hi-hat alternating every 0.2 s.
+NOTES = [(38 if i % 2 else 42, 0.2 + 0.2 * i, 100) for i in range(7)]
+
+
+@pytest.fixture(scope="module")
+def song(tmp_path_factory):
+    return make_midi(tmp_path_factory.mktemp("song") / "short.mid", [NOTES])
+
+
+@pytest.fixture(scope="module")
+def run_dir(song, tmp_path_factory):
+    run = tmp_path_factory.mktemp("runs") / "short"
+    rc = main(["train", "--song", str(song), "--num-envs", "4", "--iterations", "1", "--run-dir", str(run), "--no-progress"])
+    assert rc == 0
+    return run
+
+
+def test_evaluate_run_prints_table_and_writes_report(run_dir, tmp_path, capsys):
+    out = tmp_path / "report.json"
+    rc = main(["evaluate", str(run_dir), "--rollouts", "2", "--json", str(out)])
+    text = capsys.readouterr().out
+    assert rc == 0
+    assert "F1" in text and "Onset F1" in text and "short" in text
+    rep = json.loads(out.read_text())
+    for k in ("precision", "recall", "f1", "onset_f1"):
+        assert set(rep[k]) == {"mean", "std"} and 0 <= rep[k]["mean"] <= 1
+    assert rep["version"] and rep["num_runs"] == 1
+    run = rep["runs"][str(run_dir)]
+    assert run["rollouts"] == 2 and len(run["per_rollout"]) == 2 and set(run["per_drum"]) >= {"snare", "hihat"}
+
+
+def test_evaluate_two_runs_gives_std_over_runs(run_dir, capsys):
+    rc = main(["evaluate", str(run_dir), str(run_dir), "--rollouts", "1"])
+    assert rc == 0 and "mean ± std over runs" in capsys.readouterr().out
+
+
+def test_evaluate_zero_policy(song, tmp_path, capsys):
+    out = tmp_path / "zero.json"
+    rc = main(["evaluate", "--policy", "zero", "--song", str(song), "--rollouts", "2", "--json", str(out)])
+    assert rc == 0
+    rep = json.loads(out.read_text())
+    assert rep["recall"]["mean"] == 0.0  # holding still plays nothing
+    assert rep["runs"]["policy:zero"]["per_rollout"][0]["fn"] == 7
+
+
+def test_play_run_writes_everything(run_dir, song, tmp_path, capsys):
+    out = tmp_path / "play"
+    rc = main(["play", str(run_dir), "--out", str(out), "--video", "--audio", "--midi", "--plot", "--no-progress"])
+    text = capsys.readouterr().out
+    assert rc == 0, text
+    for name in ("performance.mid", "performance.wav", "performance.mp4", "drumroll.png", "hits.json"):
+        assert (out / name).is_file(), name
+    assert not list(out.glob(".*"))  # no temporary files left
+    log = json.loads((out / "hits.json").read_text())["hits"]
+    played = sorted((round(h["time_s"], 3), h["drum"]) for h in log if h["result"] != "missed")
+    pm = pretty_midi.PrettyMIDI(str(out / "performance.mid"))
+    notes = sorted(pm.instruments[0].notes, key=lambda n: (n.start, n.pitch)) if pm.instruments else []
+    assert len(notes) == len([p for p in played if p[0] >= 0])
+    info = probe(out / "performance.mp4")
+    assert info["has_video"] and info["has_audio"] and info["fps"] == 30
+    # Rollout: lead-in 10 steps before the first hit (0.2 s → step 10) to last hit + tail 10 steps.
+    steps = (70 + 10) - (10 - 10) + 1
+    assert abs(info["duration_s"] - int(steps / 50 * 30) / 30) <= 1 / 30 + 0.03
+
+
+def test_play_zero_policy_default_outputs(song, tmp_path, capsys):
+    out = tmp_path / "zero"
+    rc = main(["play", "--policy", "zero", "--song", str(song), "--out", str(out), "--no-progress"])
+    assert rc == 0
+    assert sorted(p.name for p in out.iterdir()) == ["drumroll.png", "hits.json", "performance.mid", "performance.wav"]
+
+
+@pytest.mark.parametrize(
+    "argv, fragment",
+    [
+        (["evaluate"], "RUN_DIR"),
+        (["evaluate", "--policy", "zero"], "--song"),
+        (["evaluate", "/nonexistent/run"], "not a Robot Drummer run directory"),
+        (["play", "--policy", "random"], "--song"),
+        (["play", "--policy", "zero", "--song", "builtin:nope"], "unknown built-in song"),
+        (["evaluate", "--policy", "zero", "--song", "builtin:rock-beat", "--rollouts", "0"], "--rollouts"),
+    ],
+)
+def test_usage_errors(argv, fragment, capsys):
+    rc = main(argv)
+    err = capsys.readouterr().err
+    assert rc == 2 and len(err.strip().splitlines()) == 1 and fragment in err, err
