@@ -23,8 +23,7 @@ system-deps:
 	bash scripts/install-system-deps.sh
 
 demo: $(STAMP)
-	$(BIN)/robot-drummer songs
-	$(BIN)/robot-drummer analyze builtin:rock-beat builtin:fill-groove builtin:funk-16ths builtin:five-four
+	bash scripts/demo.sh
 
 test: $(STAMP)
 	@# pytest exits 5 when it collected nothing: treat that as a failure.

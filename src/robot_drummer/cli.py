@@ -181,12 +181,23 @@ def _device(args) -> str:
     return f"cuda:{gpu}"
 
 
+# Reward presets: "paper" is the paper's exact-step reward; "fast" credits strikes
+# within ±1 control step and penalizes re-strikes (learns visibly on a CPU in
+# minutes, see BENCHMARKS.md). Evaluation always uses the paper's metric.
+PRESETS = {
+    "paper": {"tolerance": 0, "restrike_weight": 0.0},
+    "fast": {"tolerance": 1, "restrike_weight": -0.5},
+}
+
+
 def cmd_train(args: argparse.Namespace) -> int:
     from robot_drummer import train as tr
     from robot_drummer.task.env_cfg import RewardWeights, TaskOptions
 
     if args.iterations < 1:
         raise UsageError("--iterations must be >= 1")
+    if args.tolerance is not None and args.tolerance < 0:
+        raise UsageError("--tolerance must be >= 0")
     if args.resume:
         run_dir = Path(args.resume)
         try:
@@ -206,7 +217,10 @@ def cmd_train(args: argparse.Namespace) -> int:
             raise UsageError(f"{name} must be positive")
     device = _device(args)
     song = _song_for_training(args)
-    weights = RewardWeights(restrike=args.restrike_weight)
+    preset = PRESETS[args.preset]
+    tolerance = args.tolerance if args.tolerance is not None else preset["tolerance"]
+    restrike = args.restrike_weight if args.restrike_weight is not None else preset["restrike_weight"]
+    weights = RewardWeights(restrike=restrike)
     for term in args.disable_reward or []:
         if not hasattr(weights, term):
             raise UsageError(f"--disable-reward {term}: unknown term (one of {', '.join(vars(weights))})")
@@ -219,7 +233,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         lookahead_s=args.lookahead,
         observation=args.observation,
         rewards=weights,
-        tolerance_steps=args.tolerance,
+        tolerance_steps=tolerance,
         action_scale=args.action_scale,
         force_threshold=args.force_threshold,
     )
@@ -435,14 +449,15 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--no-music-state-init", action="store_true", help="always start episodes at the segment start")
     t.add_argument("--lookahead", type=float, default=0.5, help="contact-goal lookahead in seconds (default 0.5)")
     t.add_argument("--observation", choices=("goals", "phase", "none"), default="goals", help="contact goals (default), phase variable, or neither (ablations)")
-    t.add_argument("--tolerance", type=int, default=0, help="credit strikes within ±N control steps (default 0 = the paper)")
-    t.add_argument("--restrike-weight", type=float, default=0.0, help="penalty per re-strike of a drum within 3 steps (default 0 = off)")
+    t.add_argument("--preset", choices=("paper", "fast"), default="paper", help="reward preset: paper (exact step, default) or fast (±1 step tolerance + re-strike penalty)")
+    t.add_argument("--tolerance", type=int, help="credit strikes within ±N control steps (paper preset: 0)")
+    t.add_argument("--restrike-weight", type=float, help="penalty per re-strike of a drum within 3 steps (paper preset: 0 = off)")
     t.add_argument("--disable-reward", nargs="+", metavar="TERM", help="switch reward terms off: correct wrong missed proximity action_rate joint_acc")
     t.add_argument("--action-scale", type=float, default=0.5, help="β in q_d = β·a + q0 (default 0.5)")
     t.add_argument("--force-threshold", type=float, default=5.0, help="minimum normal force of a hit in N (default 5)")
-    t.add_argument("--lr", type=float, default=1e-3, help="learning rate (default 1e-3)")
-    t.add_argument("--schedule", choices=("adaptive", "fixed"), default="adaptive")
-    t.add_argument("--init-std", type=float, default=1.0, help="initial action std (default 1.0)")
+    t.add_argument("--lr", type=float, default=3e-4, help="learning rate (default 3e-4)")
+    t.add_argument("--schedule", choices=("adaptive", "fixed"), default="fixed", help="learning-rate schedule (default fixed)")
+    t.add_argument("--init-std", type=float, default=0.3, help="initial action std (default 0.3)")
     t.add_argument("--entropy-coef", type=float, default=0.005)
     t.add_argument("--save-interval", type=int, default=25, help="checkpoint every N iterations (default 25)")
     t.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -38,9 +38,12 @@ class PPOOptions:
     """PPO hyperparameters (the paper's network; everything overridable)."""
 
     hidden_dims: tuple[int, ...] = (128, 64, 32)
-    init_std: float = 1.0
-    learning_rate: float = 1.0e-3
-    schedule: str = "adaptive"  # adaptive | fixed
+    # Measured on CPU (BENCHMARKS.md): with init std 1.0 the joint-acceleration
+    # penalty dwarfs the musical terms, and the adaptive schedule pins the
+    # learning rate at 1e-5..4e-5; std 0.3 with a fixed 3e-4 learns.
+    init_std: float = 0.3
+    learning_rate: float = 3.0e-4
+    schedule: str = "fixed"  # adaptive | fixed
     desired_kl: float = 0.01
     entropy_coef: float = 0.005
     gamma: float = 0.99

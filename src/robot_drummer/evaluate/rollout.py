@@ -25,7 +25,7 @@ from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUMS
 from robot_drummer.task.env_cfg import TaskOptions
 
-BASELINES = ("zero", "random")
+BASELINES = ("zero", "random", "planner")
 STICK_NAMES = ("left", "right")
 
 
@@ -107,7 +107,7 @@ def rollout(
 ) -> Rollouts:
     """Play the whole song ``num_rollouts`` times in parallel.
 
-    ``policy`` is "zero", "random" or a callable ``obs TensorDict -> actions [N, 15]``.
+    ``policy`` is "zero", "random", "planner" or a callable ``obs TensorDict -> actions [N, 15]``.
     """
     from robot_drummer.train import _quiet, make_env
 
@@ -131,12 +131,18 @@ def rollout(
             robot = base.scene["robot"]
             rec_steps, hits, force, sub, qpos = [], [], [], [], []
             qpos_start = robot.data.joint_pos[0].cpu().numpy().copy()
+            if policy == "planner":
+                from robot_drummer.planner.plan import Planner
+
+                plan = Planner(chain, opts, start_step=start, end_step=end)
             for _ in range(n_steps):
                 rec_steps.append(int(song.step[0]))
                 if policy == "zero":
                     a = torch.zeros(num_rollouts, act_dim, device=base.device)
                 elif policy == "random":
                     a = (torch.rand(num_rollouts, act_dim, generator=gen) * 2 - 1).to(base.device)
+                elif policy == "planner":
+                    a = torch.tensor(plan.action_at(song.step.cpu().numpy()), dtype=torch.float32, device=base.device)
                 else:
                     a = policy(obs)
                 obs, _, _, _ = env.step(a)

@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# `make demo`: the main job on a built-in song, on a CPU, in about 10 minutes:
+# score → PPO training → full-song evaluation → performance MIDI/WAV/MP4/plot.
+set -euo pipefail
+RD="${RD:-.venv/bin/robot-drummer}"
+SONG="${SONG:-builtin:rock-beat}"
+RUN="${RUN:-runs/demo}"
+ITERS="${ITERS:-100}"
+
+echo "== 1/4 the score"
+"$RD" songs
+"$RD" analyze "$SONG"
+
+echo "== 2/4 training (PPO, 128 envs, $ITERS iterations, CPU; reward preset 'fast')"
+rm -rf "$RUN"
+"$RD" train --song "$SONG" --preset fast --num-envs 128 --iterations "$ITERS" --run-dir "$RUN"
+
+echo "== 3/4 full-song evaluation (paper's per-timestep F1 and onset F1)"
+"$RD" evaluate "$RUN" --rollouts 4 --json "$RUN/eval.json"
+"$RD" evaluate --policy random --song "$SONG" --rollouts 4 --json "$RUN/eval_random.json" | tail -n 1
+
+echo "== 4/4 the performance: MIDI, drum-roll plot, audio, video with sound"
+"$RD" play "$RUN" --video --audio --midi --plot
+
+f1=$(.venv/bin/python -c "import json; r = json.load(open('$RUN/eval.json')); print(f\"F1 {r['f1']['mean']:.3f}, onset F1 {r['onset_f1']['mean']:.3f}\")")
+echo
+echo "Demo done: the policy reached $f1 on $SONG (random policy: see above)."
+echo "Outputs: $RUN/play/ (performance.mp4, performance.wav, performance.mid, drumroll.png, hits.json); TensorBoard: tensorboard --logdir $RUN"
