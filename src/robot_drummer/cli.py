@@ -294,7 +294,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if args.window <= 0:
         raise UsageError("--window must be positive")
     if bool(args.runs) == bool(args.policy):
-        raise UsageError("give RUN_DIR... or --policy zero|random (with --song)")
+        raise UsageError("give RUN_DIR... or --policy zero|random|planner (with --song)")
     if args.json and Path(args.json).parent and not Path(args.json).parent.is_dir():
         raise UsageError(f"--json {args.json}: folder {Path(args.json).parent} does not exist")
     device = "cpu" if args.device == "cpu" else _device(args)
@@ -353,7 +353,7 @@ def cmd_play(args: argparse.Namespace) -> int:
     from robot_drummer.task.env_cfg import TaskOptions
 
     if bool(args.run) == bool(args.policy):
-        raise UsageError("give RUN_DIR or --policy zero|random (with --song)")
+        raise UsageError("give RUN_DIR or --policy zero|random|planner (with --song)")
     want = {k for k in ("video", "audio", "midi", "plot") if getattr(args, k)} or {"midi", "plot", "audio"}  # default: all but video
     if args.with_band and "audio" not in want and "video" not in want:
         raise UsageError("--with-band needs --audio or --video")
@@ -465,7 +465,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     e = sub.add_parser("evaluate", help="full-song rollouts: P/R/F1 (paper metric) and onset F1")
     e.add_argument("runs", nargs="*", metavar="RUN_DIR", help="trained run directories (several = several seeds)")
-    e.add_argument("--policy", choices=("zero", "random"), help="baseline policy instead of a run (needs --song)")
+    e.add_argument("--policy", choices=("zero", "random", "planner"), help="policy without a run: zero, random or the planner (needs --song)")
     e.add_argument("--song", help="MIDI file or builtin:NAME (baselines; checked against the run's song)")
     e.add_argument("--mapping", metavar="F")
     e.add_argument("--merge-articulations", action="store_true")
@@ -480,7 +480,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     pl = sub.add_parser("play", help="one rollout → performance.mid, drumroll.png, performance.wav, performance.mp4")
     pl.add_argument("run", nargs="?", metavar="RUN_DIR")
-    pl.add_argument("--policy", choices=("zero", "random"), help="baseline policy instead of a run (needs --song)")
+    pl.add_argument("--policy", choices=("zero", "random", "planner"), help="policy without a run: zero, random or the planner (needs --song)")
     pl.add_argument("--song", help="MIDI file or builtin:NAME")
     pl.add_argument("--mapping", metavar="F")
     pl.add_argument("--merge-articulations", action="store_true")

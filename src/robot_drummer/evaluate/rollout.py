@@ -120,41 +120,50 @@ def rollout(
         env = make_env(chain, opts, device, play=True, seed=seed)
     base = env.unwrapped
     gen = torch.Generator(device="cpu").manual_seed(seed)
+    name = policy if isinstance(policy, str) else getattr(policy, "description", "policy")
     try:
         with _quiet(True), torch.inference_mode():
-            obs, _ = env.reset()
-            song = base.command_manager.get_term("song")
-            start = int(song.step[0])
-            end = int(song.end_step[0])
-            n_steps = end - start + 1
             act_dim = base.action_manager.total_action_dim
-            robot = base.scene["robot"]
-            rec_steps, hits, force, sub, qpos = [], [], [], [], []
-            qpos_start = robot.data.joint_pos[0].cpu().numpy().copy()
+            song = base.command_manager.get_term("song")
+
+            def act(obs):
+                if policy == "zero":
+                    return torch.zeros(num_rollouts, act_dim, device=base.device)
+                if policy == "random":
+                    return (torch.rand(num_rollouts, act_dim, generator=gen) * 2 - 1).to(base.device)
+                if policy == "planner":
+                    return torch.tensor(plan.action_at(song.step.cpu().numpy()), dtype=torch.float32, device=base.device)
+                return policy(obs)
+
+            plan = None
             if policy == "planner":
                 from robot_drummer.planner.plan import Planner
 
-                plan = Planner(chain, opts, start_step=start, end_step=end)
-            for _ in range(n_steps):
-                rec_steps.append(int(song.step[0]))
-                if policy == "zero":
-                    a = torch.zeros(num_rollouts, act_dim, device=base.device)
-                elif policy == "random":
-                    a = (torch.rand(num_rollouts, act_dim, generator=gen) * 2 - 1).to(base.device)
-                elif policy == "planner":
-                    a = torch.tensor(plan.action_at(song.step.cpu().numpy()), dtype=torch.float32, device=base.device)
-                else:
-                    a = policy(obs)
-                obs, _, _, _ = env.step(a)
-                d = base.scene["drum_hits"].data
-                hits.append(d.hits.cpu().numpy())
-                force.append(d.peak_force.cpu().numpy())
-                sub.append(d.onset_substep.cpu().numpy())
-                qpos.append(robot.data.joint_pos[0].cpu().numpy().copy())
+                env.reset()
+                plan = Planner(chain, opts, start_step=int(song.step[0]), end_step=int(song.end_step[0]))
+            ro = _play(env, base, act, chain, opts, name)
     finally:
         if own_env:
             env.close()
-    name = policy if isinstance(policy, str) else getattr(policy, "description", "policy")
+    return ro
+
+
+def _play(env, base, act, chain: ContactChain, opts: TaskOptions, name: str) -> Rollouts:
+    """One batch of rollouts from a fresh reset to the end of the song."""
+    obs, _ = env.reset()
+    song = base.command_manager.get_term("song")
+    start, end = int(song.step[0]), int(song.end_step[0])
+    robot = base.scene["robot"]
+    rec_steps, hits, force, sub, qpos = [], [], [], [], []
+    qpos_start = robot.data.joint_pos[0].cpu().numpy().copy()
+    for _ in range(end - start + 1):
+        rec_steps.append(int(song.step[0]))
+        obs, _, _, _ = env.step(act(obs))
+        d = base.scene["drum_hits"].data
+        hits.append(d.hits.cpu().numpy())
+        force.append(d.peak_force.cpu().numpy())
+        sub.append(d.onset_substep.cpu().numpy())
+        qpos.append(robot.data.joint_pos[0].cpu().numpy().copy())
     return Rollouts(
         chain=chain,
         steps=np.array(rec_steps),

@@ -198,6 +198,8 @@ class Planner:
         self.end_step = max(chain.num_steps, last + self.task.tail_steps + 1) if end_step is None else end_step
         self.commands = self._commands()
 
+
+
     def _rest_tips(self) -> np.ndarray:
         heads = self.task.kit.heads()
         return np.stack([heads["hihat"][0], heads["snare"][0]]) + np.array([0, 0, 0.05])
@@ -225,7 +227,7 @@ class Planner:
                 gap = st.step - prev_step
                 h = lift_for_gap(gap)
                 lead = int(p.lead[s, st.drum, h])
-                down_from = max(st.step - lead, prev_step + 2, cursor)
+                down_from = min(max(st.step - lead, prev_step + 2, cursor), st.step)
                 # Lift over this drum until the downstroke, then strike; release after the step.
                 for t in range(cursor, down_from):
                     cmd[t - self.start_step, idx] = p.lift[s, st.drum, h, idx]

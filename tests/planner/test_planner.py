@@ -1,0 +1,81 @@
+"""The planner drummer: stick assignment, IK strike poses, and its score against the baselines."""
+
+import numpy as np
+import pytest
+
+from robot_drummer.evaluate.report import score_rollouts
+from robot_drummer.evaluate.rollout import rollout
+from robot_drummer.music.chain import ContactChain
+from robot_drummer.music.kit import DRUM_INDEX
+from robot_drummer.music.song import load_song
+from robot_drummer.planner.assign import LEFT, RIGHT, assign_sticks
+from robot_drummer.planner.plan import PRESS, build_poses, ik_joints
+from robot_drummer.sim.kit import KitCfg
+from robot_drummer.task.env_cfg import TaskOptions
+
+HEADS = KitCfg().heads()
+DRUM_POS = np.stack([HEADS[d][0] for d in HEADS])
+REST = np.stack([HEADS["hihat"][0], HEADS["snare"][0]]) + [0, 0, 0.05]
+
+
+def _chain(rows, steps, sticks=None):
+    drums = np.zeros((len(rows), 6), dtype=bool)
+    for i, r in enumerate(rows):
+        drums[i, [DRUM_INDEX[d] for d in r]] = True
+    return ContactChain(steps, drums, sticks=sticks)
+
+
+def test_no_stick_in_two_places_and_polyphony_drops_reported():
+    chain = _chain([["snare", "hihat"], ["snare", "hihat", "cymbal1", "tom1"], ["tom2"], ["hihat"]], [10, 30, 50, 51])
+    a = assign_sticks(chain, DRUM_POS, REST)
+    per_step = {}
+    for s in a.strikes:
+        per_step.setdefault(s.step, []).append(s.stick)
+    assert all(len(v) == len(set(v)) for v in per_step.values())  # one drum per stick per step
+    assert sum(len(v) for v in per_step.values()) == 2 + 2 + 1 + 1
+    assert len(a.dropped) == 2 and all(step == 30 for step, _ in a.dropped)
+    # Two strikes one step apart go to different sticks.
+    assert {s.stick for s in a.strikes if s.step in (50, 51)} == {LEFT, RIGHT}
+
+
+def test_explicit_sticks_are_honoured():
+    sticks = np.array([[False, True], [True, False], [False, False]])  # right, left, either
+    chain = _chain([["hihat"], ["snare"], ["snare"]], [10, 40, 70], sticks=sticks)
+    a = assign_sticks(chain, DRUM_POS, REST)
+    by_step = {s.step: s.stick for s in a.strikes}
+    assert by_step[10] == RIGHT and by_step[40] == LEFT
+
+
+def test_natural_sticking_for_a_rock_beat():
+    a = assign_sticks(load_song("builtin:rock-beat").chain, DRUM_POS, REST)
+    snare = [s.stick for s in a.strikes if s.drum == DRUM_INDEX["snare"]]
+    assert snare and all(st == RIGHT for st in snare)  # snare is on the robot's right
+
+
+def test_strike_poses_reach_every_head_within_limits():
+    poses = build_poses(TaskOptions())
+    assert np.all(poses.reach_error < 3e-3), poses.reach_error
+    from robot_drummer.planner.plan import _scene_model
+
+    m = _scene_model(TaskOptions())
+    names = [m.joint(i).name for i in range(m.njnt)]
+    from robot_drummer.sim.robot import ACTUATED_JOINTS
+
+    lo, hi = np.array([m.jnt_range[names.index(f"robot/{j}")] for j in ACTUATED_JOINTS]).T
+    # The commanded strike poses include gravity feed-forward; the IK solutions (within limits) sit below them.
+    assert np.all(poses.lift >= lo - 0.3) and np.all(poses.lift <= hi + 0.3)
+    assert PRESS > 0 and len(ik_joints(LEFT)) == 8
+
+
+@pytest.fixture(scope="module")
+def scores():
+    chain = load_song("builtin:rock-beat").chain
+    out = {}
+    for policy in ("planner", "zero", "random"):
+        out[policy] = score_rollouts(rollout(chain, TaskOptions(), policy, num_rollouts=1))["f1"]["mean"]
+    return out
+
+
+def test_planner_beats_the_baselines_by_a_margin(scores):
+    assert scores["zero"] == 0.0
+    assert scores["planner"] > scores["random"] + 0.4, scores
