@@ -5,7 +5,7 @@ set -euo pipefail
 RD="${RD:-.venv/bin/robot-drummer}"
 SONG="${SONG:-builtin:rock-beat}"
 RUN="${RUN:-runs/demo}"
-ITERS="${ITERS:-100}"
+ITERS="${ITERS:-150}"
 
 echo "== 1/4 the score"
 "$RD" songs
@@ -17,12 +17,14 @@ rm -rf "$RUN"
 
 echo "== 3/4 full-song evaluation (paper's per-timestep F1 and onset F1)"
 "$RD" evaluate "$RUN" --rollouts 4 --json "$RUN/eval.json"
+echo "-- for comparison: the random baseline and the planner drummer (no training)"
 "$RD" evaluate --policy random --song "$SONG" --rollouts 4 --json "$RUN/eval_random.json" | tail -n 1
+"$RD" evaluate --policy planner --song "$SONG" --rollouts 1 --json "$RUN/eval_planner.json" | tail -n 1
 
 echo "== 4/4 the performance: MIDI, drum-roll plot, audio, video with sound"
 "$RD" play "$RUN" --video --audio --midi --plot
 
 f1=$(.venv/bin/python -c "import json; r = json.load(open('$RUN/eval.json')); print(f\"F1 {r['f1']['mean']:.3f}, onset F1 {r['onset_f1']['mean']:.3f}\")")
 echo
-echo "Demo done: the policy reached $f1 on $SONG (random policy: see above)."
+echo "Demo done: the trained policy reached $f1 on $SONG (random policy and planner: see above)."
 echo "Outputs: $RUN/play/ (performance.mp4, performance.wav, performance.mid, drumroll.png, hits.json); TensorBoard: tensorboard --logdir $RUN"
