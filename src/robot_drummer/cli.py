@@ -234,6 +234,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         observation=args.observation,
         rewards=weights,
         tolerance_steps=tolerance,
+        guidance="residual" if args.guidance == "residual" else "none",
         action_scale=args.action_scale,
         force_threshold=args.force_threshold,
     )
@@ -246,6 +247,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         ppo=ppo,
         seed=args.seed,
         device=device,
+        warm_start=args.guidance == "warm-start",
     )
     run_dir = Path(args.run_dir) if args.run_dir else Path("runs") / f"{song.name}-{time.strftime('%Y%m%d-%H%M%S')}"
     if run_dir.exists() and any(run_dir.iterdir()):
@@ -449,6 +451,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--no-music-state-init", action="store_true", help="always start episodes at the segment start")
     t.add_argument("--lookahead", type=float, default=0.5, help="contact-goal lookahead in seconds (default 0.5)")
     t.add_argument("--observation", choices=("goals", "phase", "none"), default="goals", help="contact goals (default), phase variable, or neither (ablations)")
+    t.add_argument("--guidance", choices=("none", "residual", "warm-start"), default="none", help="planner guidance: none (pure PPO, the paper), residual (learn a correction to the planner), warm-start (behaviour-clone the planner first)")
     t.add_argument("--preset", choices=("paper", "fast"), default="paper", help="reward preset: paper (exact step, default) or fast (±1 step tolerance + re-strike penalty)")
     t.add_argument("--tolerance", type=int, help="credit strikes within ±N control steps (paper preset: 0)")
     t.add_argument("--restrike-weight", type=float, help="penalty per re-strike of a drum within 3 steps (paper preset: 0 = off)")

@@ -65,6 +65,10 @@ class RunConfig:
     ppo: PPOOptions = field(default_factory=PPOOptions)
     seed: int = 1
     device: str = "cpu"
+    # Warm start: behaviour-clone the planner drummer into the actor before PPO.
+    warm_start: bool = False
+    bc_steps: int = 48  # env steps of planner demonstrations per env
+    bc_epochs: int = 40
     version: str = __version__
 
     def to_json(self) -> dict:
@@ -204,6 +208,7 @@ def train(
         chain.save(run_dir / CHAIN_FILE)
         _atomic_json(run_dir / RUN_FILE, cfg.to_json())
     torch.manual_seed(cfg.seed)
+    t_start = time.time()
     env = make_env(chain, cfg.task, cfg.device, seed=cfg.seed)
     runner = _make_runner(env, cfg, run_dir, iterations)
     start_it = 0
@@ -216,6 +221,9 @@ def train(
         start_it = runner.current_learning_iteration + 1
         runner.current_learning_iteration = start_it
     song_cmd = env.unwrapped.command_manager.get_term("song")
+    if cfg.warm_start and not resume:
+        bc = behaviour_clone(runner, env, chain, cfg)
+        print(f"warm start: behaviour-cloned the planner on {bc['samples']} samples, action MSE {bc['mse_before']:.3f} → {bc['mse_after']:.3f}")
     song_cmd.pop_score()
     steps_per_it = cfg.ppo.num_steps_per_env * cfg.task.num_envs
     stats: dict = {}
@@ -235,6 +243,7 @@ def train(
         mean_reward = float(sum(logger.rewbuffer) / len(logger.rewbuffer)) if len(logger.rewbuffer) else float("nan")
         stats.update(
             iteration=it,
+            wall_s=round(now - t_start, 2),  # since this train() call began (env build and warm start included)
             env_steps=(it + 1) * steps_per_it,
             env_steps_per_s=steps_per_it / max(now - t_last, 1e-9),
             mean_reward=mean_reward,
@@ -265,3 +274,53 @@ def train(
         bar.close()
         env.close()
     return stats
+
+
+def behaviour_clone(runner, env, chain: ContactChain, cfg: RunConfig) -> dict:
+    """Fit the actor's mean action to the planner drummer's actions (warm start).
+
+    Demonstrations come from the training env itself (segments, music state
+    initialization) driven by the planner with small action noise, so the
+    states cover what PPO will see. The observation normalizer is updated on
+    the same data. Returns sample count and the action MSE before/after.
+    """
+    import torch
+    from tensordict import TensorDict
+
+    from robot_drummer.planner.plan import Planner
+
+    base = env.unwrapped
+    song = base.command_manager.get_term("song")
+    plan = Planner(chain, cfg.task)
+    actor = runner.alg.get_policy()
+    gen = torch.Generator(device="cpu").manual_seed(cfg.seed)
+    xs, ys = [], []
+    with torch.inference_mode(), _quiet(True):
+        obs = env.get_observations()
+        for _ in range(cfg.bc_steps):
+            target = torch.tensor(plan.action_at(song.step.cpu().numpy()), dtype=torch.float32, device=base.device)
+            xs.append(obs["actor"].clone())
+            ys.append(target.clone())
+            actor.update_normalization(obs)
+            noise = 0.05 * torch.randn(target.shape, generator=gen).to(base.device)
+            obs, _, _, _ = env.step(target + noise)
+        env.reset()  # PPO starts from fresh episodes (inside inference mode, like its rollouts)
+    x = torch.cat(xs).to(cfg.device).clone()
+    y = torch.cat(ys).to(cfg.device).clone()
+
+    def mse() -> float:
+        with torch.no_grad():
+            return float(((actor(TensorDict({"actor": x}, batch_size=[len(x)])) - y) ** 2).mean())
+
+    before = mse()
+    opt = torch.optim.Adam(actor.parameters(), lr=1e-3)
+    batch = 512
+    for _ in range(cfg.bc_epochs):
+        perm = torch.randperm(len(x), generator=gen).to(x.device)
+        for i in range(0, len(x), batch):
+            idx = perm[i : i + batch]
+            loss = ((actor(TensorDict({"actor": x[idx]}, batch_size=[len(idx)])) - y[idx]) ** 2).mean()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+    return {"samples": len(x), "mse_before": before, "mse_after": mse()}

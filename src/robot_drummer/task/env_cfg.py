@@ -28,6 +28,7 @@ from robot_drummer.sim.hits import DrumHitSensorCfg
 from robot_drummer.sim.kit import KitCfg, kit_entity_cfg
 from robot_drummer.sim.robot import ACTUATED_JOINTS, DrummerCfg, drummer_entity_cfg
 from robot_drummer.task import mdp
+from robot_drummer.task.guidance import ResidualJointPositionActionCfg, planner_targets
 from robot_drummer.task.song_command import SongCommandCfg
 
 OBS_VARIANTS = ("goals", "phase", "none")
@@ -68,10 +69,16 @@ class TaskOptions:
     decimation: int = 4  # 50 Hz policy with 5 ms physics
     lead_in_steps: int = 10
     tail_steps: int = 10
+    # Planner guidance: "none" (pure RL, the paper) or "residual" (the policy
+    # corrects the planner drummer's actions by at most residual_scale).
+    guidance: str = "none"
+    residual_scale: float = 0.25
     kit: KitCfg = field(default_factory=KitCfg)
     drummer: DrummerCfg = field(default_factory=DrummerCfg)
 
     def validate(self) -> None:
+        if self.guidance not in ("none", "residual"):
+            raise ValueError(f"guidance must be 'none' or 'residual', got {self.guidance!r}")
         if self.observation not in OBS_VARIANTS:
             raise ValueError(f"observation must be one of {OBS_VARIANTS}, got {self.observation!r}")
         if self.num_envs < 1:
@@ -145,6 +152,8 @@ def drumming_env_cfg(chain: ContactChain, opts: TaskOptions | None = None, play:
         actor["contact_goals"] = ObservationTermCfg(func=mdp.contact_goals)
     elif opts.observation == "phase":
         actor["phase"] = ObservationTermCfg(func=mdp.segment_phase)
+    if opts.guidance == "residual":
+        actor["planner_targets"] = ObservationTermCfg(func=planner_targets)
     observations = {
         "actor": ObservationGroupCfg(dict(actor), enable_corruption=False),
         "critic": ObservationGroupCfg(dict(actor), enable_corruption=False),
@@ -170,6 +179,18 @@ def drumming_env_cfg(chain: ContactChain, opts: TaskOptions | None = None, play:
         ),
         "record_hits": EventTermCfg(func=mdp.record_hits, mode="step"),
     }
+    action_kw = dict(
+        entity_name="robot",
+        actuator_names=ACTUATED_JOINTS,
+        scale=opts.action_scale,
+        use_default_offset=False,  # offset q0 = the commanded default pose, not the rest pose
+        offset=dict(opts.drummer.default_pose),
+        preserve_order=True,
+    )
+    if opts.guidance == "residual":
+        action = ResidualJointPositionActionCfg(residual_scale=opts.residual_scale, task=opts.to_dict(), **action_kw)
+    else:
+        action = JointPositionActionCfg(**action_kw)
     longest = max(s.last_step - s.first_step for s in segments) + opts.lead_in_steps + opts.tail_steps + 2
     return ManagerBasedRlEnvCfg(
         decimation=opts.decimation,
@@ -181,14 +202,7 @@ def drumming_env_cfg(chain: ContactChain, opts: TaskOptions | None = None, play:
             sensors=(DrumHitSensorCfg(force_threshold=opts.force_threshold, decimation=opts.decimation),),
         ),
         observations=observations,
-        actions={
-            "joint_pos": JointPositionActionCfg(
-                entity_name="robot", actuator_names=ACTUATED_JOINTS, scale=opts.action_scale,
-                use_default_offset=False,  # offset q0 = the commanded default pose, not the rest pose
-                offset=dict(opts.drummer.default_pose),
-                preserve_order=True,
-            )
-        },
+        actions={"joint_pos": action},
         commands={"song": song_cmd},
         events=events,
         rewards=rewards,
