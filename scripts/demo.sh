@@ -18,8 +18,8 @@ rm -rf "$RUN"
 echo "== 3/4 full-song evaluation (paper's per-timestep F1 and onset F1)"
 "$RD" evaluate "$RUN" --rollouts 4 --json "$RUN/eval.json"
 echo "-- for comparison: the random baseline and the planner drummer (no training)"
-"$RD" evaluate --policy random --song "$SONG" --rollouts 4 --json "$RUN/eval_random.json" | tail -n 1
-"$RD" evaluate --policy planner --song "$SONG" --rollouts 1 --json "$RUN/eval_planner.json" | tail -n 1
+"$RD" evaluate --policy random --song "$SONG" --rollouts 4 --json "$RUN/eval_random.json" | sed -n 3p
+"$RD" evaluate --policy planner --song "$SONG" --rollouts 1 --json "$RUN/eval_planner.json" | sed -n 3p
 
 echo "== 4/4 the performance: MIDI, drum-roll plot, audio, video with sound"
 "$RD" play "$RUN" --video --audio --midi --plot

@@ -515,6 +515,10 @@ def main(argv: list[str] | None = None) -> int:
     # Keep MuJoCo Warp's kernel-load lines out of the user's terminal (and out
     # of --json output); warp 1.20 reads this at import time.
     os.environ.setdefault("MJLAB_WARP_QUIET", "1")
+    import warnings
+
+    # torch.jit deprecation notices from rsl_rl's import are not the user's concern.
+    warnings.filterwarnings("ignore", category=FutureWarning, module=r"torch\.jit.*")
     if "warp" in sys.modules or any(a in (argv or sys.argv) for a in ("train", "bench", "evaluate", "play")):
         import warp as wp
 
