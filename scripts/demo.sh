@@ -23,8 +23,10 @@ echo "-- for comparison: the random baseline and the planner drummer (no trainin
 
 echo "== 4/4 the performance: MIDI, drum-roll plot, audio, video with sound"
 "$RD" play "$RUN" --video --audio --midi --plot
+echo "-- and the planner drummer playing the same song (no training)"
+"$RD" play --policy planner --song "$SONG" --video --audio --midi --plot --out "$RUN/planner"
 
 f1=$(.venv/bin/python -c "import json; r = json.load(open('$RUN/eval.json')); print(f\"F1 {r['f1']['mean']:.3f}, onset F1 {r['onset_f1']['mean']:.3f}\")")
 echo
 echo "Demo done: the trained policy reached $f1 on $SONG (random policy and planner: see above)."
-echo "Outputs: $RUN/play/ (performance.mp4, performance.wav, performance.mid, drumroll.png, hits.json); TensorBoard: tensorboard --logdir $RUN"
+echo "Outputs: $RUN/play/ (performance.mp4, performance.wav, performance.mid, drumroll.png, hits.json), the planner's in $RUN/planner/; TensorBoard: tensorboard --logdir $RUN"

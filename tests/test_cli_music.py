@@ -135,6 +135,7 @@ def test_folder_is_searched_recursively_and_bad_files_reported(tmp_path, capsys)
         (["analyze", "builtin:nope"], "unknown built-in song"),
         (["analyze", "builtin:rock-beat", "--fps", "0"], "--fps"),
         (["analyze", "builtin:rock-beat", "--fps", "abc"], "invalid float"),
+        (["analyze", "builtin:rock-beat", "--fps", "1e9"], "--fps"),
         (["analyze", "builtin:rock-beat", "--mapping", "/nonexistent.toml"], "no such mapping file"),
         (["analyze", "builtin:rock-beat", "--plot", "/nonexistent/dir/x.png"], "does not exist"),
         (["analyze"], "required"),

@@ -92,8 +92,8 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     from robot_drummer.music.midi import MidiError
     from robot_drummer.music.song import load_song
 
-    if args.fps <= 0:
-        raise UsageError(f"--fps must be positive, got {args.fps:g}")
+    if not 0 < args.fps <= 1000:
+        raise UsageError(f"--fps must be in (0, 1000] Hz, got {args.fps:g}")
     if args.plot and Path(args.plot).suffix.lower() not in ("", ".png"):
         raise UsageError(f"--plot {args.plot}: only PNG output is supported")
     user_mapping = _load_user_mapping(args.mapping)

@@ -128,3 +128,29 @@ def test_riff_wrapped_midi(tmp_path):
     rmi = tmp_path / "a.rmi.mid"
     rmi.write_bytes(b"RIFF" + len(body).to_bytes(4, "little") + body)
     assert load_song(rmi).chain == load_song(tmp_path / "a.mid").chain
+
+
+def test_format0_file_with_mixed_channels_and_zero_length_notes(tmp_path):
+    """Type-0 files (one track, all channels) are common in the wild; zero-length notes too."""
+    mid = mido.MidiFile(type=0, ticks_per_beat=TPB)
+    tr = mido.MidiTrack()
+    tr.append(mido.MetaMessage("set_tempo", tempo=600000, time=0))  # 100 BPM
+    events = []
+    for b in range(8):
+        events.append((b * TPB, mido.Message("note_on", channel=9, note=42, velocity=90)))
+        events.append((b * TPB, mido.Message("note_off", channel=9, note=42, velocity=0)))  # zero length
+        events.append((b * TPB, mido.Message("note_on", channel=0, note=60, velocity=70)))
+        events.append((b * TPB + 200, mido.Message("note_off", channel=0, note=60, velocity=0)))
+    events.append((2 * TPB, mido.Message("note_on", channel=9, note=38, velocity=110)))
+    events.append((2 * TPB + 30, mido.Message("note_off", channel=9, note=38, velocity=0)))
+    events.sort(key=lambda e: e[0])
+    now = 0
+    for t, msg in events:
+        tr.append(msg.copy(time=t - now))
+        now = t
+    mid.tracks.append(tr)
+    path = tmp_path / "type0.mid"
+    mid.save(str(path))
+    song = load_song(path)
+    assert song.features.hits_per_drum["hihat"] == 8 and song.features.hits_per_drum["snare"] == 1
+    assert song.chain.steps.tolist()[:3] == [0, 30, 60]  # 0.6 s per beat at 100 BPM

@@ -32,3 +32,10 @@ def test_guided_training_runs_and_is_playable(guidance, song, tmp_path, capsys):
     assert 0 <= json.loads(rep.read_text())["f1"]["mean"] <= 1
     assert main(["play", str(run), "--midi", "--out", str(tmp_path / "play"), "--no-progress"]) == 0
     assert (tmp_path / "play" / "performance.mid").is_file()
+
+
+def test_play_planner_policy(song, tmp_path, capsys):
+    out = tmp_path / "planner"
+    assert main(["play", "--policy", "planner", "--song", str(song), "--midi", "--plot", "--out", str(out), "--no-progress"]) == 0
+    assert "F1" in capsys.readouterr().out
+    assert sorted(p.name for p in out.iterdir()) == ["drumroll.png", "hits.json", "performance.mid"]

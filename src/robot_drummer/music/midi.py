@@ -17,6 +17,7 @@ import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import mido
 import numpy as np
 import pretty_midi
 
@@ -96,10 +97,45 @@ def read_midi(path: str | Path) -> pretty_midi.PrettyMIDI:
             # pretty_midi warns about meta events on non-zero tracks, which is
             # normal in real files and not actionable by the user.
             warnings.simplefilter("ignore")
-            return pretty_midi.PrettyMIDI(io.BytesIO(data))
+            mid = mido.MidiFile(file=io.BytesIO(data))
+            _lengthen_zero_length_notes(mid)
+            return pretty_midi.PrettyMIDI(mido_object=mid)
     except Exception as exc:  # mido/pretty_midi raise many types on bad bytes
         reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise MidiError(f"{path}: corrupt or truncated MIDI file ({reason})") from None
+
+
+def _lengthen_zero_length_notes(mid: "mido.MidiFile") -> int:
+    """Move note-offs that share the tick of their note-on one tick later, in place.
+
+    Drum files often close a hit in the same tick it starts; pretty_midi
+    treats such a note-off as belonging to a later note and drops the hit.
+    Returns how many notes were lengthened.
+    """
+    fixed = 0
+    for track in mid.tracks:
+        abs_t, now = [], 0
+        for msg in track:
+            now += msg.time
+            abs_t.append(now)
+        open_at: dict[tuple[int, int], int] = {}
+        shift = [0] * len(track)
+        for i, msg in enumerate(track):
+            if msg.type == "note_on" and msg.velocity > 0:
+                open_at[(msg.channel, msg.note)] = abs_t[i]
+            elif msg.type in ("note_off", "note_on"):
+                key = (msg.channel, msg.note)
+                if open_at.get(key) == abs_t[i]:
+                    shift[i] = 1
+                    fixed += 1
+                open_at.pop(key, None)
+        if any(shift):
+            events = sorted(((t + sh, i, m) for i, (t, sh, m) in enumerate(zip(abs_t, shift, track))), key=lambda e: (e[0], e[1]))
+            prev = 0
+            for k, (t, _, m) in enumerate(events):
+                track[k] = m.copy(time=t - prev)
+                prev = t
+    return fixed
 
 
 def drum_track_from_midi(pm: pretty_midi.PrettyMIDI, name: str, source: str | None = None) -> DrumTrack:
