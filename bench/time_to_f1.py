@@ -39,7 +39,7 @@ def main() -> None:
     import warp as wp
 
     wp.config.log_level = wp.LOG_WARNING
-    from robot_drummer.cli import PRESETS
+    from robot_drummer.cli import PRESETS, WARM_START_STD
     from robot_drummer.evaluate.report import score_rollouts
     from robot_drummer.evaluate.rollout import load_run_policy, rollout
     from robot_drummer.music.song import load_song
@@ -63,7 +63,7 @@ def main() -> None:
             rewards=RewardWeights(restrike=preset["restrike_weight"]),
             guidance="residual" if mode == "residual" else "none",
         )
-        cfg = RunConfig(song=args.song, task=task, ppo=PPOOptions(save_interval=args.eval_every), seed=args.seed, device=args.device, warm_start=mode == "warm-start")
+        cfg = RunConfig(song=args.song, task=task, ppo=PPOOptions(save_interval=args.eval_every, **({"init_std": WARM_START_STD} if mode == "warm-start" else {})), seed=args.seed, device=args.device, warm_start=mode == "warm-start")
         t0 = time.time()
         train(cfg, song.chain, run, args.iterations, progress=False)
         print(f"{mode}: trained {args.iterations} iterations in {time.time() - t0:.0f} s", flush=True)

@@ -190,6 +190,11 @@ PRESETS = {
 }
 
 
+# Measured (BENCHMARKS.md): with std 0.3 PPO's exploration drifts a cloned
+# planner policy from F1 0.82 to 0 on rock-beat; with 0.1 it climbs to 1.0.
+WARM_START_STD = 0.1
+
+
 def cmd_train(args: argparse.Namespace) -> int:
     from robot_drummer import train as tr
     from robot_drummer.task.env_cfg import RewardWeights, TaskOptions
@@ -212,6 +217,8 @@ def cmd_train(args: argparse.Namespace) -> int:
         return 0
     if not args.song:
         raise UsageError("train needs --song SONG (a MIDI file or builtin:NAME), or --resume RUN_DIR")
+    if args.init_std is None:
+        args.init_std = WARM_START_STD if args.guidance == "warm-start" else tr.PPOOptions().init_std
     for name, val in (("--num-envs", args.num_envs), ("--segment-seconds", args.segment_seconds), ("--lr", args.lr), ("--init-std", args.init_std)):
         if val <= 0:
             raise UsageError(f"{name} must be positive")
@@ -460,7 +467,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--force-threshold", type=float, default=5.0, help="minimum normal force of a hit in N (default 5)")
     t.add_argument("--lr", type=float, default=3e-4, help="learning rate (default 3e-4)")
     t.add_argument("--schedule", choices=("adaptive", "fixed"), default="fixed", help="learning-rate schedule (default fixed)")
-    t.add_argument("--init-std", type=float, default=0.3, help="initial action std (default 0.3)")
+    t.add_argument("--init-std", type=float, help="initial action std (default 0.3; 0.1 with --guidance warm-start, so exploration does not wash out the clone)")
     t.add_argument("--entropy-coef", type=float, default=0.005)
     t.add_argument("--save-interval", type=int, default=25, help="checkpoint every N iterations (default 25)")
     t.add_argument("--no-progress", action="store_true", help="no progress bar")
