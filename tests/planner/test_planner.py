@@ -52,19 +52,36 @@ def test_natural_sticking_for_a_rock_beat():
     assert snare and all(st == RIGHT for st in snare)  # snare is on the robot's right
 
 
-def test_strike_poses_reach_every_head_within_limits():
-    poses = build_poses(TaskOptions())
+def test_strike_poses_reach_every_head_and_lifts_hold_under_gravity():
+    """IK reaches every head; a commanded lift pose, held by the PD under gravity, puts the tip where planned."""
+    import math
+
+    import mujoco
+
+    from robot_drummer.planner.plan import LIFTS, _joint_index, _scene_model
+
+    task = TaskOptions()
+    poses = build_poses(task)
     assert np.all(poses.reach_error < 3e-3), poses.reach_error
-    from robot_drummer.planner.plan import _scene_model
-
-    m = _scene_model(TaskOptions())
-    names = [m.joint(i).name for i in range(m.njnt)]
-    from robot_drummer.sim.robot import ACTUATED_JOINTS
-
-    lo, hi = np.array([m.jnt_range[names.index(f"robot/{j}")] for j in ACTUATED_JOINTS]).T
-    # The commanded strike poses include gravity feed-forward; the IK solutions (within limits) sit below them.
-    assert np.all(poses.lift >= lo - 0.3) and np.all(poses.lift <= hi + 0.3)
-    assert PRESS > 0 and len(ik_joints(LEFT)) == 8
+    assert len(ik_joints(LEFT)) == 8 and PRESS > 0
+    m = _scene_model(task)
+    d = mujoco.MjData(m)
+    qadr, dadr, act = _joint_index(m)
+    kp = m.actuator_gainprm[act, 0]
+    tips = {s: next(m.site(i).name for i in range(m.nsite) if m.site(i).name.endswith(f"{side}_stick_tip_site")) for s, side in ((LEFT, "left"), (RIGHT, "right"))}
+    for s, drum in ((LEFT, "hihat"), (RIGHT, "snare"), (RIGHT, "tom2"), (LEFT, "cymbal1")):
+        k = list(HEADS).index(drum)
+        q_cmd = poses.lift[s, k, 2]
+        q = q_cmd.copy()
+        for _ in range(100):  # equilibrium of the PD holding q_cmd: kp (q_cmd - q) = gravity(q)
+            d.qpos[qadr] = q
+            mujoco.mj_forward(m, d)
+            q = 0.5 * q + 0.5 * (q_cmd - d.qfrc_bias[dadr] / kp)
+        d.qpos[qadr] = q
+        mujoco.mj_kinematics(m, d)
+        centre, _, tilt = HEADS[drum]
+        want = centre + np.array([-math.sin(tilt), 0, math.cos(tilt)]) * LIFTS[2]
+        assert np.linalg.norm(d.site(tips[s]).xpos - want) < 0.01, (drum, d.site(tips[s]).xpos, want)
 
 
 @pytest.fixture(scope="module")
