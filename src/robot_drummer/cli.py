@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 from robot_drummer import __version__
+from robot_drummer.atomic import write_json
 
 EXIT_USAGE = 2
 
@@ -329,17 +330,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     rep = report(song_name, scores)
     _print_eval_table(rep)
     if args.json:
-        _write_json(Path(args.json), rep)
+        write_json(Path(args.json), rep)
         print(f"report: {args.json}")
     return 0
-
-
-def _write_json(path: Path, data) -> None:
-    import os
-
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(data, indent=2, default=float))
-    os.replace(tmp, path)
 
 
 def _print_eval_table(rep: dict) -> None:
@@ -391,7 +384,7 @@ def cmd_play(args: argparse.Namespace) -> int:
     from robot_drummer.render import performance
 
     written = performance.write_outputs(ro, log, song_spec, out, want, with_band=args.with_band, progress=not args.no_progress)
-    _write_json(out / "hits.json", {"song": song_spec, "policy": ro.policy, "hits": log})
+    write_json(out / "hits.json", {"song": song_spec, "policy": ro.policy, "hits": log})
     print(f"{song_spec}: F1 {score['f1']['mean']:.3f}, onset F1 {score['onset_f1']['mean']:.3f}, "
           f"{sum(h['result'] == 'correct' for h in log)} correct, {sum(h['result'] == 'wrong' for h in log)} wrong, "
           f"{sum(h['result'] == 'missed' for h in log)} missed")

@@ -25,6 +25,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from robot_drummer import __version__
+from robot_drummer.atomic import write_json
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.task.env_cfg import TaskOptions
 
@@ -127,12 +128,6 @@ def latest_checkpoint(run_dir: Path) -> Path | None:
     return max(ckpts)[1] if ckpts else None
 
 
-def _atomic_json(path: Path, data: dict) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=2))
-    os.replace(tmp, path)
-
-
 def load_run(run_dir: str | Path) -> tuple[RunConfig, ContactChain]:
     run_dir = Path(run_dir)
     if not (run_dir / RUN_FILE).is_file() or not (run_dir / CHAIN_FILE).is_file():
@@ -206,7 +201,7 @@ def train(
     run_dir.mkdir(parents=True, exist_ok=True)
     if not resume:
         chain.save(run_dir / CHAIN_FILE)
-        _atomic_json(run_dir / RUN_FILE, cfg.to_json())
+        write_json(run_dir / RUN_FILE, cfg.to_json())
     torch.manual_seed(cfg.seed)
     t_start = time.time()
     env = make_env(chain, cfg.task, cfg.device, seed=cfg.seed)

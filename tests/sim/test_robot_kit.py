@@ -117,3 +117,14 @@ def test_8_m_per_s_tip_cannot_tunnel_through_a_head():
             seen |= any({d.contact[i].geom[0], d.contact[i].geom[1]} >= {head} for i in range(d.ncon))
         assert seen, drum
         assert HEAD_THICKNESS + 2 * 0.012 > 8.0 * 0.005
+
+
+def test_arms_sag_under_gravity_with_the_paper_gains(model):
+    """Why episodes start at the rest pose: holding q0, the tips settle well below where q0 puts them."""
+    q0_left, q0_right = _tips_at(model, DEFAULT_POSE)
+    rest_left, rest_right = _tips_at(model, rest_pose())
+    for before, after in ((q0_left, rest_left), (q0_right, rest_right)):
+        drop = np.linalg.norm(before - after)
+        assert 0.05 < drop < 0.12, drop  # ≈8 cm (docs/training.md)
+    rest = rest_pose()
+    assert abs(rest["left_wrist_pitch_joint"] - DEFAULT_POSE["left_wrist_pitch_joint"]) > 0.08  # ≈0.12 rad

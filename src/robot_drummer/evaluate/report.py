@@ -13,17 +13,20 @@ KEYS = ("precision", "recall", "f1", "onset_f1")
 
 
 def executed_onsets(ro: Rollouts, r: int) -> dict[str, np.ndarray]:
-    """``{drum: onset times (s)}`` of rollout r, at physics-substep resolution, inside the song."""
-    fps = ro.chain.fps
-    out = {d: [] for d in DRUMS}
-    for k, s in enumerate(ro.steps):
-        if not 0 <= s < ro.chain.num_steps:
-            continue
-        for d in range(len(DRUMS)):
-            subs = ro.substep[r, k, :, d][ro.hits[r, k, :, d]]
-            if subs.size:  # both sticks in one step count once (as in the step metric)
-                out[DRUMS[d]].append((s + subs.min() / ro.decimation) / fps)
-    return {d: np.array(v) for d, v in out.items()}
+    """``{drum: onset times (s)}`` of rollout r, at physics-substep resolution, inside the song.
+
+    A drum struck by both sticks in one step counts once (as in the step
+    metric), at the earlier of the two onsets.
+    """
+    inside = (ro.steps >= 0) & (ro.steps < ro.chain.num_steps)
+    hit = ro.hits[r][inside]  # [S, 2, 6]
+    sub = np.where(hit, ro.substep[r][inside], ro.decimation).min(axis=1)  # [S, 6]
+    steps = ro.steps[inside]
+    out = {}
+    for d, name in enumerate(DRUMS):
+        k = np.flatnonzero(hit[:, :, d].any(axis=1))
+        out[name] = (steps[k] + sub[k, d] / ro.decimation) / ro.chain.fps
+    return out
 
 
 def score_rollouts(ro: Rollouts, window_s: float = 0.05) -> dict:

@@ -14,7 +14,7 @@ actions in [-1, 1]).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
@@ -25,7 +25,6 @@ from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUMS
 from robot_drummer.task.env_cfg import TaskOptions
 
-BASELINES = ("zero", "random", "planner")
 STICK_NAMES = ("left", "right")
 
 
@@ -52,7 +51,6 @@ class Rollouts:
     qpos: np.ndarray
     decimation: int
     policy: str
-    qpos_start: np.ndarray = field(default_factory=lambda: np.zeros(0))
     mj_model: object = None  # the compiled scene, for rendering
 
     @property
@@ -155,7 +153,6 @@ def _play(env, base, act, chain: ContactChain, opts: TaskOptions, name: str) -> 
     start, end = int(song.step[0]), int(song.end_step[0])
     robot = base.scene["robot"]
     rec_steps, hits, force, sub, qpos = [], [], [], [], []
-    qpos_start = robot.data.joint_pos[0].cpu().numpy().copy()
     for _ in range(end - start + 1):
         rec_steps.append(int(song.step[0]))
         obs, _, _, _ = env.step(act(obs))
@@ -173,7 +170,6 @@ def _play(env, base, act, chain: ContactChain, opts: TaskOptions, name: str) -> 
         qpos=np.stack(qpos),
         decimation=opts.decimation,
         policy=name,
-        qpos_start=qpos_start,
         mj_model=base.sim.mj_model,
     )
 
@@ -191,7 +187,7 @@ def load_run_policy(run_dir: str | Path, num_rollouts: int, device: str = "cpu",
     task = TaskOptions.from_dict(cfg.task.to_dict())
     task.num_envs = num_rollouts
     env = make_env(chain, task, device, play=True, seed=cfg.seed)
-    # The runner writes nothing unless it learns; point it at a scratch dir anyway.
+    # Constructing the runner writes nothing (its logger starts in learn()).
     runner = _make_runner(env, cfg, run_dir, iterations=1)
     with _quiet(True):
         runner.load(str(ckpt), map_location=device)

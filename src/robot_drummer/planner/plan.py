@@ -65,10 +65,9 @@ class Poses:
 def _scene_model(task: TaskOptions) -> mujoco.MjModel:
     from mjlab.scene import Scene
 
-    from robot_drummer.music.chain import ContactChain as _C
     from robot_drummer.task.env_cfg import drumming_env_cfg
 
-    dummy = _C([0], np.eye(6, dtype=bool)[[0]], fps=1.0 / (task.physics_dt * task.decimation))
+    dummy = ContactChain([0], np.eye(6, dtype=bool)[[0]], fps=1.0 / (task.physics_dt * task.decimation))
     cfg = drumming_env_cfg(dummy, task)
     return Scene(cfg.scene, "cpu").compile()
 

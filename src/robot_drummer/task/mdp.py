@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import torch
 
-from mjlab.managers.scene_entity_config import SceneEntityCfg
 
 SONG = "song"
 HITS = "drum_hits"
@@ -162,5 +161,3 @@ def segment_done(env) -> torch.Tensor:
     song = _song(env)
     return song.step >= song.end_step
 
-
-ROBOT = SceneEntityCfg("robot")

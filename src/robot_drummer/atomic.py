@@ -1,0 +1,18 @@
+"""Atomic file writes: a temporary file in the same folder, then a rename.
+
+A run killed mid-write leaves the previous file (or none), never half a file.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+
+def write_json(path: str | Path, data) -> Path:
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(data, indent=2, default=float))
+    os.replace(tmp, path)
+    return path
