@@ -30,7 +30,7 @@ def main() -> None:
     ap.add_argument("--iterations", type=int, default=60)
     ap.add_argument("--eval-every", type=int, default=15)
     ap.add_argument("--modes", nargs="+", default=["none", "residual", "warm-start"])
-    ap.add_argument("--preset", choices=("paper", "fast"), default="paper")
+    ap.add_argument("--preset", default="paper", help="a preset of config/g1/env_cfgs.PRESETS")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--out", default="bench/results")
@@ -39,17 +39,17 @@ def main() -> None:
     import warp as wp
 
     wp.config.log_level = wp.LOG_WARNING
-    from robot_drummer.cli import PRESETS, WARM_START_STD
     from robot_drummer.evaluate.report import score_rollouts
     from robot_drummer.evaluate.rollout import load_run_policy, rollout
     from robot_drummer.music.song import load_song
-    from robot_drummer.task.env_cfg import RewardWeights, TaskOptions
-    from robot_drummer.train import PPOOptions, RunConfig, train
+    from robot_drummer.runs import new_run_config
+    from robot_drummer.tasks.drumming.config.g1.rl_cfg import PPOOptions
+    from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
+    from robot_drummer.train import train
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     song = load_song(args.song)
-    preset = PRESETS[args.preset]
     rows = []
     for mode in args.modes:
         run = out / f"run-{mode}"
@@ -57,13 +57,15 @@ def main() -> None:
             import shutil
 
             shutil.rmtree(run)
-        task = TaskOptions(
-            num_envs=args.num_envs,
-            tolerance_steps=preset["tolerance"],
-            rewards=RewardWeights(restrike=preset["restrike_weight"]),
-            guidance="residual" if mode == "residual" else "none",
+        cfg = new_run_config(
+            args.song,
+            TaskOptions(num_envs=args.num_envs),
+            PPOOptions(save_interval=args.eval_every),
+            preset=args.preset,
+            guidance=mode,
+            seed=args.seed,
+            device=args.device,
         )
-        cfg = RunConfig(song=args.song, task=task, ppo=PPOOptions(save_interval=args.eval_every, **({"init_std": WARM_START_STD} if mode == "warm-start" else {})), seed=args.seed, device=args.device, warm_start=mode == "warm-start")
         t0 = time.time()
         train(cfg, song.chain, run, args.iterations, progress=False)
         print(f"{mode}: trained {args.iterations} iterations in {time.time() - t0:.0f} s", flush=True)

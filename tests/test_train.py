@@ -5,7 +5,7 @@ import json
 
 from robot_drummer.cli import main
 from robot_drummer.music.chain import ContactChain
-from robot_drummer.train import latest_checkpoint
+from robot_drummer.runs import latest_checkpoint
 
 
 def test_train_then_resume(tmp_path, capsys):

@@ -32,29 +32,30 @@ def bench_env(num_envs: int, device: str = "cpu", steps: int = 50, song: str = "
     import torch
 
     from robot_drummer.music.song import load_song
-    from robot_drummer.task.env_cfg import TaskOptions
-    from robot_drummer.train import _quiet, make_env
+    from robot_drummer.runs import make_env, quiet
+    from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
 
     chain = load_song(song).chain
     env = make_env(chain, TaskOptions(num_envs=num_envs), device).unwrapped
-    quiet = _quiet(True)
-    quiet.__enter__()  # warp prints kernel loads on the first steps
     try:
-        env.reset()
-        act = lambda: torch.rand(num_envs, env.action_manager.total_action_dim, device=device) * 2 - 1
-        for _ in range(5):  # warm-up: kernel compilation, caches
-            env.step(act())
-        if device.startswith("cuda"):
-            torch.cuda.synchronize()
-        t0 = time.perf_counter()
-        for _ in range(steps):
-            env.step(act())
-        if device.startswith("cuda"):
-            torch.cuda.synchronize()
-        dt = time.perf_counter() - t0
-        raw = raw_mj_env_steps_per_s(env.sim.mj_model, env.cfg.decimation)
+        with quiet():  # warp prints kernel loads on the first steps
+            env.reset()
+
+            def act() -> torch.Tensor:
+                return torch.rand(num_envs, env.action_manager.total_action_dim, device=device) * 2 - 1
+
+            for _ in range(5):  # warm-up: kernel compilation, caches
+                env.step(act())
+            if device.startswith("cuda"):
+                torch.cuda.synchronize()
+            t0 = time.perf_counter()
+            for _ in range(steps):
+                env.step(act())
+            if device.startswith("cuda"):
+                torch.cuda.synchronize()
+            dt = time.perf_counter() - t0
+            raw = raw_mj_env_steps_per_s(env.sim.mj_model, env.cfg.decimation)
     finally:
-        quiet.__exit__(None, None, None)
         env.close()
     rate = num_envs * steps / dt
     return {"num_envs": num_envs, "env_steps_per_s": round(rate, 1), "raw_mj_env_steps_per_s": round(raw, 1), "ratio": round(rate / raw, 3)}

@@ -7,9 +7,11 @@ stderr and exit with status 2; they never show a traceback.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import time
+import typing
 from pathlib import Path
 
 from robot_drummer import __version__
@@ -182,23 +184,11 @@ def _device(args) -> str:
     return f"cuda:{gpu}"
 
 
-# Reward presets: "paper" is the paper's exact-step reward; "fast" credits strikes
-# within ±1 control step and penalizes re-strikes (learns visibly on a CPU in
-# minutes, see BENCHMARKS.md). Evaluation always uses the paper's metric.
-PRESETS = {
-    "paper": {"tolerance": 0, "restrike_weight": 0.0},
-    "fast": {"tolerance": 1, "restrike_weight": -0.5},
-}
-
-
-# Measured (BENCHMARKS.md): with std 0.3 PPO's exploration drifts a cloned
-# planner policy from F1 0.82 to 0 on rock-beat; with 0.1 it climbs to 1.0.
-WARM_START_STD = 0.1
-
-
 def cmd_train(args: argparse.Namespace) -> int:
-    from robot_drummer import train as tr
-    from robot_drummer.task.env_cfg import RewardWeights, TaskOptions
+    from robot_drummer import runs
+    from robot_drummer.tasks.drumming.config.g1.rl_cfg import PPOOptions
+    from robot_drummer.tasks.drumming.drumming_env_cfg import REWARD_TERMS, TaskOptions
+    from robot_drummer.train import train
 
     if args.iterations < 1:
         raise UsageError("--iterations must be >= 1")
@@ -207,32 +197,23 @@ def cmd_train(args: argparse.Namespace) -> int:
     if args.resume:
         run_dir = Path(args.resume)
         try:
-            cfg, chain = tr.load_run(run_dir)
-        except (FileNotFoundError, ValueError, KeyError) as exc:
+            cfg, chain = runs.load_run(run_dir)
+        except (FileNotFoundError, ValueError) as exc:
             raise UsageError(str(exc)) from None
-        if tr.latest_checkpoint(run_dir) is None:
+        ckpt = runs.latest_checkpoint(run_dir)
+        if ckpt is None:
             raise UsageError(f"{run_dir}: has no checkpoint to resume from")
-        print(f"resuming {run_dir} from {tr.latest_checkpoint(run_dir).name} for {args.iterations} more iterations")
-        stats = tr.train(cfg, chain, run_dir, args.iterations, resume=True, progress=not args.no_progress)
+        print(f"resuming {run_dir} from {ckpt.name} for {args.iterations} more iterations")
+        stats = train(cfg, chain, run_dir, args.iterations, resume=True, progress=not args.no_progress)
         _print_train_summary(run_dir, stats)
         return 0
     if not args.song:
         raise UsageError("train needs --song SONG (a MIDI file or builtin:NAME), or --resume RUN_DIR")
-    if args.init_std is None:
-        args.init_std = WARM_START_STD if args.guidance == "warm-start" else tr.PPOOptions().init_std
     for name, val in (("--num-envs", args.num_envs), ("--segment-seconds", args.segment_seconds), ("--lr", args.lr), ("--init-std", args.init_std)):
-        if val <= 0:
+        if val is not None and val <= 0:
             raise UsageError(f"{name} must be positive")
     device = _device(args)
     song = _song_for_training(args)
-    preset = PRESETS[args.preset]
-    tolerance = args.tolerance if args.tolerance is not None else preset["tolerance"]
-    restrike = args.restrike_weight if args.restrike_weight is not None else preset["restrike_weight"]
-    weights = RewardWeights(restrike=restrike)
-    for term in args.disable_reward or []:
-        if not hasattr(weights, term):
-            raise UsageError(f"--disable-reward {term}: unknown term (one of {', '.join(vars(weights))})")
-        setattr(weights, term, 0.0)
     task = TaskOptions(
         num_envs=args.num_envs,
         decomposition=not args.no_decomposition,
@@ -240,35 +221,42 @@ def cmd_train(args: argparse.Namespace) -> int:
         music_state_init=not args.no_music_state_init,
         lookahead_s=args.lookahead,
         observation=args.observation,
-        rewards=weights,
-        tolerance_steps=tolerance,
-        guidance="residual" if args.guidance == "residual" else "none",
         action_scale=args.action_scale,
         force_threshold=args.force_threshold,
     )
-    ppo = tr.PPOOptions(learning_rate=args.lr, schedule=args.schedule, init_std=args.init_std, entropy_coef=args.entropy_coef, save_interval=args.save_interval)
-    cfg = tr.RunConfig(
-        song=args.song,
+    ppo = PPOOptions(learning_rate=args.lr, schedule=args.schedule, entropy_coef=args.entropy_coef, save_interval=args.save_interval)
+    cfg = runs.new_run_config(
+        args.song,
+        task,
+        ppo,
+        preset=args.preset,
+        guidance=args.guidance,
+        tolerance=args.tolerance,
+        restrike_weight=args.restrike_weight,
+        init_std=args.init_std,
         mapping=song.mapping.as_json(),
         merge_articulations=args.merge_articulations,
-        task=task,
-        ppo=ppo,
         seed=args.seed,
         device=device,
-        warm_start=args.guidance == "warm-start",
     )
+    weights = set(REWARD_TERMS.values())  # RewardWeights fields: correct, wrong, …
+    for term in args.disable_reward or []:
+        name = term if term in weights else REWARD_TERMS.get(term)  # a field or an env-config term name
+        if name is None:
+            raise UsageError(f"--disable-reward {term}: unknown term (one of {', '.join(REWARD_TERMS.values())})")
+        cfg.task = cfg.task.replace(rewards=dataclasses.replace(cfg.task.rewards, **{name: 0.0}))
     run_dir = Path(args.run_dir) if args.run_dir else Path("runs") / f"{song.name}-{time.strftime('%Y%m%d-%H%M%S')}"
     if run_dir.exists() and any(run_dir.iterdir()):
         raise UsageError(f"{run_dir}: run directory exists and is not empty (use --resume {run_dir} to continue it)")
     print(f"training on {song.name}: {len(song.chain)} contact steps, {task.num_envs} envs, {args.iterations} iterations, device {device}")
     print(f"run directory: {run_dir}  (TensorBoard: tensorboard --logdir {run_dir})")
-    stats = tr.train(cfg, song.chain, run_dir, args.iterations, progress=not args.no_progress)
+    stats = train(cfg, song.chain, run_dir, args.iterations, progress=not args.no_progress)
     _print_train_summary(run_dir, stats)
     return 0
 
 
 def _print_train_summary(run_dir: Path, stats: dict) -> None:
-    from robot_drummer.train import latest_checkpoint
+    from robot_drummer.runs import latest_checkpoint
 
     if stats:
         print(
@@ -297,7 +285,7 @@ def _check_song_matches(args, chain) -> None:
 def cmd_evaluate(args: argparse.Namespace) -> int:
     from robot_drummer.evaluate.report import report, score_rollouts
     from robot_drummer.evaluate.rollout import rollout
-    from robot_drummer.task.env_cfg import TaskOptions
+    from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
 
     if args.rollouts < 1:
         raise UsageError("--rollouts must be >= 1")
@@ -339,20 +327,31 @@ def _print_eval_table(rep: dict) -> None:
     def ms(x):
         return f"{x['mean']:.3f} ± {x['std']:.3f}"
 
+    def cut(text: str, width: int) -> str:
+        return text if len(text) <= width else text[: width - 1] + "…"
+
+    song = cut(_song_label(rep["song"]), 22)
     header = f"{'Song':<22} | {'Policy':<30} | {'P':^13} | {'R':^13} | {'F1':^13} | {'Onset F1':^13}"
     print(header)
     print("-" * len(header))
     for name, s in rep["runs"].items():
         label = name if len(name) <= 30 else "…" + name[-29:]
-        print(f"{rep['song'][:22]:<22} | {label:<30} | {ms(s['precision'])} | {ms(s['recall'])} | {ms(s['f1'])} | {ms(s['onset_f1'])}")
+        print(f"{song:<22} | {label:<30} | {ms(s['precision'])} | {ms(s['recall'])} | {ms(s['f1'])} | {ms(s['onset_f1'])}")
     if rep["num_runs"] > 1:
-        print(f"{rep['song'][:22]:<22} | {'mean ± std over runs':<30} | {ms(rep['precision'])} | {ms(rep['recall'])} | {ms(rep['f1'])} | {ms(rep['onset_f1'])}")
+        print(f"{song:<22} | {'mean ± std over runs':<30} | {ms(rep['precision'])} | {ms(rep['recall'])} | {ms(rep['f1'])} | {ms(rep['onset_f1'])}")
+
+
+def _song_label(spec: str) -> str:
+    """What the tables call a song: the built-in name, or the MIDI file's stem (not a cut path)."""
+    from robot_drummer.music.song import is_builtin
+
+    return spec.split(":", 1)[1] if is_builtin(spec) else Path(spec).stem
 
 
 def cmd_play(args: argparse.Namespace) -> int:
     from robot_drummer.evaluate.report import score_rollouts
     from robot_drummer.evaluate.rollout import rollout
-    from robot_drummer.task.env_cfg import TaskOptions
+    from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
 
     if bool(args.run) == bool(args.policy):
         raise UsageError("give RUN_DIR or --policy zero|random|planner (with --song)")
@@ -417,7 +416,60 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 # ---------------------------------------------------------------------- main
-def build_parser() -> argparse.ArgumentParser:
+def _train_arguments(t: argparse.ArgumentParser) -> None:
+    """The train flags; every default is read from its dataclass (one home per default)."""
+    from robot_drummer.runs import GUIDANCE_MODES, RunConfig
+    from robot_drummer.tasks.drumming.config.g1.env_cfgs import PAPER_NUM_ENVS, PRESETS
+    from robot_drummer.tasks.drumming.config.g1.rl_cfg import WARM_START_STD, PPOOptions, Schedule
+    from robot_drummer.tasks.drumming.drumming_env_cfg import OBSERVATIONS, REWARD_TERMS, TaskOptions
+
+    task, ppo, run = TaskOptions(), PPOOptions(), RunConfig(song="")
+    t.add_argument("--song", help="MIDI file or builtin:NAME")
+    t.add_argument("--mapping", metavar="F", help="TOML note → drum mapping override")
+    t.add_argument("--merge-articulations", action="store_true")
+    t.add_argument("--num-envs", type=int, default=task.num_envs, help=f"parallel environments (default {task.num_envs}; the paper: {PAPER_NUM_ENVS} on a GPU)")
+    t.add_argument("--iterations", type=int, default=100, help="PPO iterations (default 100; the paper: 1500)")
+    t.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
+    t.add_argument("--gpu-ids", type=int, nargs="+", help="GPU index (one; several → use mjlab's launcher)")
+    t.add_argument("--seed", type=int, default=run.seed)
+    t.add_argument("--run-dir", help="where to write the run (default runs/<song>-<time>)")
+    t.add_argument("--resume", metavar="RUN_DIR", help="continue a run from its last checkpoint for --iterations more")
+    t.add_argument("--no-decomposition", action="store_true", help="train on the whole song per episode (ablation)")
+    t.add_argument("--segment-seconds", type=float, default=task.segment_seconds, help=f"target segment length (default {task.segment_seconds:g} s)")
+    t.add_argument("--no-music-state-init", action="store_true", help="always start episodes at the segment start")
+    t.add_argument("--lookahead", type=float, default=task.lookahead_s, help=f"contact-goal lookahead in seconds (default {task.lookahead_s:g})")
+    t.add_argument("--observation", choices=OBSERVATIONS, default=task.observation, help=f"contact goals, phase variable, or neither (ablations; default {task.observation})")
+    t.add_argument(
+        "--guidance",
+        choices=GUIDANCE_MODES,
+        default="none",
+        help="planner guidance: none (pure PPO, the paper), residual (learn a correction to the planner), warm-start (behaviour-clone the planner first)",
+    )
+    t.add_argument("--preset", choices=tuple(PRESETS), default="paper", help="reward preset: paper (exact step, default) or fast (±1 step tolerance + re-strike penalty)")
+    t.add_argument("--tolerance", type=int, help="credit strikes within ±N control steps (paper preset: 0)")
+    t.add_argument("--restrike-weight", type=float, help=f"penalty per re-strike of a drum within {task.restrike_window} steps (paper preset: 0 = off)")
+    t.add_argument("--disable-reward", nargs="+", metavar="TERM", help="switch reward terms off: " + " ".join(REWARD_TERMS.values()))
+    t.add_argument("--action-scale", type=float, default=task.action_scale, help=f"β in q_d = β·a + q0 (default {task.action_scale:g})")
+    t.add_argument("--force-threshold", type=float, default=task.force_threshold, help=f"minimum normal force of a hit in N (default {task.force_threshold:g})")
+    t.add_argument("--lr", type=float, default=ppo.learning_rate, help=f"learning rate (default {ppo.learning_rate:g})")
+    t.add_argument("--schedule", choices=typing.get_args(Schedule), default=ppo.schedule, help=f"learning-rate schedule (default {ppo.schedule})")
+    t.add_argument(
+        "--init-std",
+        type=float,
+        help=f"initial action std (default {ppo.init_std:g}; {WARM_START_STD:g} with --guidance warm-start, so exploration does not wash out the clone)",
+    )
+    t.add_argument("--entropy-coef", type=float, default=ppo.entropy_coef, help=f"default {ppo.entropy_coef:g}")
+    t.add_argument("--save-interval", type=int, default=ppo.save_interval, help=f"checkpoint every N iterations (default {ppo.save_interval})")
+    t.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _selected_command(argv: list[str] | None) -> str | None:
+    """The subcommand named on the command line (the first word that is not an option)."""
+    return next((a for a in (sys.argv[1:] if argv is None else argv) if not a.startswith("-")), None)
+
+
+def build_parser(selected: str | None = None) -> argparse.ArgumentParser:
+    """The CLI parser; only the ``selected`` subcommand's mjlab-dependent flags are built."""
     p = _Parser(prog="robot-drummer", description="A simulated humanoid learns to play drum tracks from MIDI.")
     p.add_argument("--version", action="version", version=f"robot-drummer {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -436,34 +488,8 @@ def build_parser() -> argparse.ArgumentParser:
     a.set_defaults(func=cmd_analyze)
 
     t = sub.add_parser("train", help="train a drumming policy with PPO on a song")
-    t.add_argument("--song", help="MIDI file or builtin:NAME")
-    t.add_argument("--mapping", metavar="F", help="TOML note → drum mapping override")
-    t.add_argument("--merge-articulations", action="store_true")
-    t.add_argument("--num-envs", type=int, default=128, help="parallel environments (default 128; the paper: 8192 on a GPU)")
-    t.add_argument("--iterations", type=int, default=100, help="PPO iterations (default 100; the paper: 1500)")
-    t.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
-    t.add_argument("--gpu-ids", type=int, nargs="+", help="GPU index (one; several → use mjlab's launcher)")
-    t.add_argument("--seed", type=int, default=1)
-    t.add_argument("--run-dir", help="where to write the run (default runs/<song>-<time>)")
-    t.add_argument("--resume", metavar="RUN_DIR", help="continue a run from its last checkpoint for --iterations more")
-    t.add_argument("--no-decomposition", action="store_true", help="train on the whole song per episode (ablation)")
-    t.add_argument("--segment-seconds", type=float, default=4.0, help="target segment length (default 4 s)")
-    t.add_argument("--no-music-state-init", action="store_true", help="always start episodes at the segment start")
-    t.add_argument("--lookahead", type=float, default=0.5, help="contact-goal lookahead in seconds (default 0.5)")
-    t.add_argument("--observation", choices=("goals", "phase", "none"), default="goals", help="contact goals (default), phase variable, or neither (ablations)")
-    t.add_argument("--guidance", choices=("none", "residual", "warm-start"), default="none", help="planner guidance: none (pure PPO, the paper), residual (learn a correction to the planner), warm-start (behaviour-clone the planner first)")
-    t.add_argument("--preset", choices=("paper", "fast"), default="paper", help="reward preset: paper (exact step, default) or fast (±1 step tolerance + re-strike penalty)")
-    t.add_argument("--tolerance", type=int, help="credit strikes within ±N control steps (paper preset: 0)")
-    t.add_argument("--restrike-weight", type=float, help="penalty per re-strike of a drum within 3 steps (paper preset: 0 = off)")
-    t.add_argument("--disable-reward", nargs="+", metavar="TERM", help="switch reward terms off: correct wrong missed proximity action_rate joint_acc")
-    t.add_argument("--action-scale", type=float, default=0.5, help="β in q_d = β·a + q0 (default 0.5)")
-    t.add_argument("--force-threshold", type=float, default=5.0, help="minimum normal force of a hit in N (default 5)")
-    t.add_argument("--lr", type=float, default=3e-4, help="learning rate (default 3e-4)")
-    t.add_argument("--schedule", choices=("adaptive", "fixed"), default="fixed", help="learning-rate schedule (default fixed)")
-    t.add_argument("--init-std", type=float, help="initial action std (default 0.3; 0.1 with --guidance warm-start, so exploration does not wash out the clone)")
-    t.add_argument("--entropy-coef", type=float, default=0.005)
-    t.add_argument("--save-interval", type=int, default=25, help="checkpoint every N iterations (default 25)")
-    t.add_argument("--no-progress", action="store_true", help="no progress bar")
+    if selected == "train":  # its defaults come from the option dataclasses (which import mjlab)
+        _train_arguments(t)
     t.set_defaults(func=cmd_train)
 
     e = sub.add_parser("evaluate", help="full-song rollouts: P/R/F1 (paper metric) and onset F1")
@@ -523,7 +549,7 @@ def main(argv: list[str] | None = None) -> int:
         import warp as wp
 
         wp.config.log_level = wp.LOG_WARNING
-    parser = build_parser()
+    parser = build_parser(_selected_command(argv))
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # usage errors, --help, --version

@@ -9,9 +9,9 @@ from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUM_INDEX
 from robot_drummer.music.song import load_song
 from robot_drummer.planner.assign import LEFT, RIGHT, assign_sticks
-from robot_drummer.planner.plan import PRESS, build_poses, ik_joints
+from robot_drummer.planner.poses import LIFTS, PRESS, build_poses, ik_joints, joint_index
 from robot_drummer.sim.kit import KitCfg
-from robot_drummer.task.env_cfg import TaskOptions
+from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
 
 HEADS = KitCfg().heads()
 DRUM_POS = np.stack([HEADS[d][0] for d in HEADS])
@@ -58,17 +58,18 @@ def test_strike_poses_reach_every_head_and_lifts_hold_under_gravity():
 
     import mujoco
 
-    from robot_drummer.planner.plan import LIFTS, _joint_index, _scene_model
+    from robot_drummer.sim.names import ROBOT, TIP_SITES, scoped
+    from robot_drummer.sim.scene import compile_scene
 
     task = TaskOptions()
-    poses = build_poses(task)
+    poses = build_poses(task.planner_cfg())
     assert np.all(poses.reach_error < 3e-3), poses.reach_error
     assert len(ik_joints(LEFT)) == 8 and PRESS > 0
-    m = _scene_model(task)
+    m = compile_scene(task.drummer, task.kit, task.physics_dt)
     d = mujoco.MjData(m)
-    qadr, dadr, act = _joint_index(m)
+    qadr, dadr, act = joint_index(m)
     kp = m.actuator_gainprm[act, 0]
-    tips = {s: next(m.site(i).name for i in range(m.nsite) if m.site(i).name.endswith(f"{side}_stick_tip_site")) for s, side in ((LEFT, "left"), (RIGHT, "right"))}
+    tips = {s: scoped(ROBOT, TIP_SITES[s]) for s in (LEFT, RIGHT)}
     for s, drum in ((LEFT, "hihat"), (RIGHT, "snare"), (RIGHT, "tom2"), (LEFT, "cymbal1")):
         k = list(HEADS).index(drum)
         q_cmd = poses.lift[s, k, 2]

@@ -23,7 +23,11 @@ import torch
 
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUMS
-from robot_drummer.task.env_cfg import TaskOptions
+from robot_drummer.planner.plan import Planner
+from robot_drummer.runs import load_policy, load_run, make_env, quiet
+from robot_drummer.sim.names import HIT_SENSOR, ROBOT
+from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
+from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND
 
 STICK_NAMES = ("left", "right")
 
@@ -107,12 +111,9 @@ def rollout(
 
     ``policy`` is "zero", "random", "planner" or a callable ``obs TensorDict -> actions [N, 15]``.
     """
-    from robot_drummer.train import _quiet, make_env
-
     if num_rollouts < 1:
         raise ValueError("num_rollouts must be >= 1")
-    opts = TaskOptions.from_dict(task.to_dict())
-    opts.num_envs = num_rollouts
+    opts = task.replace(num_envs=num_rollouts)
     own_env = env is None
     if own_env:
         env = make_env(chain, opts, device, play=True, seed=seed)
@@ -120,9 +121,9 @@ def rollout(
     gen = torch.Generator(device="cpu").manual_seed(seed)
     name = policy if isinstance(policy, str) else getattr(policy, "description", "policy")
     try:
-        with _quiet(True), torch.inference_mode():
+        with quiet(), torch.inference_mode():
             act_dim = base.action_manager.total_action_dim
-            song = base.command_manager.get_term("song")
+            song = base.command_manager.get_term(SONG_COMMAND)
 
             def act(obs):
                 if policy == "zero":
@@ -135,10 +136,8 @@ def rollout(
 
             plan = None
             if policy == "planner":
-                from robot_drummer.planner.plan import Planner
-
                 env.reset()
-                plan = Planner(chain, opts, start_step=int(song.step[0]), end_step=int(song.end_step[0]))
+                plan = Planner(chain, opts.planner_cfg(), start_step=int(song.step[0]), end_step=int(song.end_step[0]))
             ro = _play(env, base, act, chain, opts, name)
     finally:
         if own_env:
@@ -149,14 +148,14 @@ def rollout(
 def _play(env, base, act, chain: ContactChain, opts: TaskOptions, name: str) -> Rollouts:
     """One batch of rollouts from a fresh reset to the end of the song."""
     obs, _ = env.reset()
-    song = base.command_manager.get_term("song")
+    song = base.command_manager.get_term(SONG_COMMAND)
     start, end = int(song.step[0]), int(song.end_step[0])
-    robot = base.scene["robot"]
+    robot = base.scene[ROBOT]
     rec_steps, hits, force, sub, qpos = [], [], [], [], []
     for _ in range(end - start + 1):
         rec_steps.append(int(song.step[0]))
         obs, _, _, _ = env.step(act(obs))
-        d = base.scene["drum_hits"].data
+        d = base.scene[HIT_SENSOR].data
         hits.append(d.hits.cpu().numpy())
         force.append(d.peak_force.cpu().numpy())
         sub.append(d.onset_substep.cpu().numpy())
@@ -175,26 +174,19 @@ def _play(env, base, act, chain: ContactChain, opts: TaskOptions, name: str) -> 
 
 
 def load_run_policy(run_dir: str | Path, num_rollouts: int, device: str = "cpu", stochastic: bool = False, checkpoint: str | None = None):
-    """(run config, chain, play env, policy callable) of a trained run directory."""
-    from robot_drummer.train import _make_runner, _quiet, latest_checkpoint, load_run, make_env
-
+    """(run config, chain, task options, play env, policy callable) of a trained run directory."""
     run_dir = Path(run_dir)
     cfg, chain = load_run(run_dir)
-    ckpt = Path(checkpoint) if checkpoint else latest_checkpoint(run_dir)
-    if ckpt is None or not ckpt.is_file():
-        raise FileNotFoundError(f"{run_dir}: no checkpoint (model_*.pt) to evaluate")
-    cfg.device = device
-    task = TaskOptions.from_dict(cfg.task.to_dict())
-    task.num_envs = num_rollouts
+    task = cfg.task.replace(num_envs=num_rollouts)
     env = make_env(chain, task, device, play=True, seed=cfg.seed)
-    # Constructing the runner writes nothing (its logger starts in learn()).
-    runner = _make_runner(env, cfg, run_dir, iterations=1)
-    with _quiet(True):
-        runner.load(str(ckpt), map_location=device)
-    model = runner.get_inference_policy(device)
+    try:
+        model, ckpt = load_policy(run_dir, env, device, checkpoint)
+    except BaseException:
+        env.close()
+        raise
 
     def policy(obs):
         return model(obs.to(device), stochastic_output=stochastic)
 
-    policy.description = f"{run_dir.name}/{ckpt.name}" + (" (stochastic)" if stochastic else "")
+    policy.description = f"{run_dir.name}/{ckpt.name}" + (" (stochastic)" if stochastic else "")  # type: ignore[attr-defined]
     return cfg, chain, task, env, policy

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from robot_drummer.music.chain import ContactChain
-from robot_drummer.music.kit import DRUM_INDEX, DRUMS, NUM_DRUMS
+from robot_drummer.music.kit import DRUM_INDEX, NUM_DRUMS
 
 REST = NUM_DRUMS  # "no drum yet": the stick is at its rest position
 PRIORITY = ("snare", "cymbal1", "tom1", "tom2", "cymbal2", "hihat")
@@ -150,13 +150,3 @@ def assign_sticks(
         key = prev
     strikes.sort(key=lambda s: (s.step, s.stick))
     return Assignment(strikes, sorted(dropped))
-
-
-def describe(assignment: Assignment) -> str:
-    n = {LEFT: 0, RIGHT: 0}
-    for s in assignment.strikes:
-        n[s.stick] += 1
-    return f"{len(assignment.strikes)} strikes (left {n[LEFT]}, right {n[RIGHT]}), {len(assignment.dropped)} dropped"
-
-
-__all__ = ["Assignment", "AssignCosts", "Strike", "assign_sticks", "describe", "DRUMS"]

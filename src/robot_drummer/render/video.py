@@ -24,7 +24,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np
 
 from robot_drummer.music.kit import DRUMS
-from robot_drummer.sim.kit import skin_geom_name
+from robot_drummer.sim.names import KIT, scoped, skin_geom_name
 
 FPS = 30
 FLASH_S = 0.12
@@ -61,7 +61,7 @@ def render_frames(
     _ensure_gl_backend()
     model = mj_model
     data = mujoco.MjData(model)
-    heads = {d: model.geom(f"kit/{skin_geom_name(d)}").id for d in DRUMS}
+    heads = {d: model.geom(scoped(KIT, skin_geom_name(d))).id for d in DRUMS}
     base_rgba = {d: model.geom_rgba[g].copy() for d, g in heads.items()}
     cam = mujoco.MjvCamera()
     cam.type = mujoco.mjtCamera.mjCAMERA_FREE

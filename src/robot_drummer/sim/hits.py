@@ -1,21 +1,12 @@
-"""Contact-based hit detection: which stick struck which drum, per control step.
+"""The hit sensor of the mjlab scene: which stick struck which drum, per control step.
 
-A *hit* of drum d by stick s in control step t is the onset, during one of
-the physics substeps of t, of a stick-tip/drum-head contact whose normal force
-exceeds ``force_threshold`` (the paper: a drum "registers an impact when struck
-with a sufficient force"). The contact then stays *engaged* until the tip
-leaves the head (no contact at all), so a stick resting on a drum — or a
-contact whose force wobbles around the threshold — is one hit, not one per
-step.
-
-Detection runs every physics substep (mjlab calls ``Sensor.update`` inside the
-decimation loop), so a tap that touches and leaves within one substep is seen;
-``ContactSensor.compute_first_contact`` would only see contacts still present
-at the end of the env step.
-
-Implementation: one MuJoCo contact sensor per drum (primary: both stick-tip
-geoms; secondary: that drum's head geom; ``maxforce`` reduction), wrapped in
-mjlab ``ContactSensor`` instances, plus the onset state machine here.
+One MuJoCo contact sensor per drum (primary: both stick-tip geoms;
+secondary: that drum's head geom; ``maxforce`` reduction), wrapped in mjlab
+``ContactSensor`` instances. Every physics substep (mjlab calls
+``Sensor.update`` inside the decimation loop) their data go through the
+onset state machine of :mod:`robot_drummer.sim.hit_detection`, so a tap that
+touches and leaves within one substep is seen; ``ContactSensor.compute_first_contact``
+would only see contacts still present at the end of the env step.
 """
 
 from __future__ import annotations
@@ -28,8 +19,8 @@ import torch
 from mjlab.sensor import ContactMatch, ContactSensorCfg
 from mjlab.sensor.sensor import Sensor, SensorCfg
 from robot_drummer.music.kit import DRUMS, NUM_DRUMS
-from robot_drummer.sim.kit import head_geom_name
-from robot_drummer.sim.robot import TIP_GEOMS
+from robot_drummer.functional.hits import HitState, hit_substep, new_hit_state, reset_hit_state
+from robot_drummer.sim.names import HIT_SENSOR, KIT, ROBOT, TIP_GEOMS, head_geom_name
 
 
 @dataclass
@@ -56,9 +47,9 @@ class DrumHitData:
 class DrumHitSensorCfg(SensorCfg):
     """Config of :class:`DrumHitSensor`."""
 
-    name: str = "drum_hits"
-    robot_name: str = "robot"
-    kit_name: str = "kit"
+    name: str = HIT_SENSOR
+    robot_name: str = ROBOT
+    kit_name: str = KIT
     force_threshold: float = 5.0  # N
     decimation: int = 4  # physics substeps per control step (set by the env config)
 
@@ -66,16 +57,9 @@ class DrumHitSensorCfg(SensorCfg):
         return DrumHitSensor(self)
 
 
-def advance_hits(
-    engaged: torch.Tensor, touching: torch.Tensor, force: torch.Tensor, threshold: float
-) -> tuple[torch.Tensor, torch.Tensor]:
-    """One substep of the hit state machine (pure; all tensors the same shape).
-
-    Returns (onset, engaged'): onset where a contact starts pushing harder than
-    ``threshold`` while not already engaged; engaged stays set while touching.
-    """
-    onset = ~engaged & touching & (force > threshold)
-    return onset, (engaged | onset) & touching
+def contact_sensor_name(sensor: str, drum: str) -> str:
+    """Name of the MuJoCo contact sensor of one drum."""
+    return f"{sensor}_{drum}"
 
 
 class DrumHitSensor(Sensor[DrumHitData]):
@@ -86,7 +70,7 @@ class DrumHitSensor(Sensor[DrumHitData]):
         self.cfg = cfg
         self._contacts = [
             ContactSensorCfg(
-                name=f"{cfg.name}_{drum}",
+                name=contact_sensor_name(cfg.name, drum),
                 primary=ContactMatch(mode="geom", pattern=TIP_GEOMS, entity=cfg.robot_name),
                 secondary=ContactMatch(mode="geom", pattern=head_geom_name(drum), entity=cfg.kit_name),
                 fields=("found", "force"),
@@ -94,7 +78,7 @@ class DrumHitSensor(Sensor[DrumHitData]):
             ).build()
             for drum in DRUMS
         ]
-        self._substep = 0
+        self.state: HitState = new_hit_state(0)
 
     def edit_spec(self, scene_spec: mujoco.MjSpec, entities) -> None:
         for c in self._contacts:
@@ -103,13 +87,12 @@ class DrumHitSensor(Sensor[DrumHitData]):
     def initialize(self, mj_model, model, data, device: str) -> None:
         for c in self._contacts:
             c.initialize(mj_model, model, data, device)
-        n = data.time.shape[0]
-        shape = (n, 2, NUM_DRUMS)
-        self.engaged = torch.zeros(shape, dtype=torch.bool, device=device)
-        self._hits = torch.zeros(shape, dtype=torch.bool, device=device)
-        self._peak = torch.zeros(shape, device=device)
-        self._onset = torch.full(shape, -1, dtype=torch.long, device=device)
-        self._substep = 0
+        self.state = new_hit_state(data.time.shape[0], device, NUM_DRUMS)
+
+    @property
+    def engaged(self) -> torch.Tensor:
+        """``[B, 2, 6]`` bool: the tip is resting on the head since its last hit."""
+        return self.state.engaged
 
     def _read_contacts(self) -> tuple[torch.Tensor, torch.Tensor]:
         """(touching [B, 2, 6] bool, normal force [B, 2, 6]) of the current substep."""
@@ -124,29 +107,15 @@ class DrumHitSensor(Sensor[DrumHitData]):
         super().update(dt)
         for c in self._contacts:
             c.update(dt)
-        if self._substep >= self.cfg.decimation:  # a new control step begins
-            self._hits.zero_()
-            self._peak.zero_()
-            self._onset.fill_(-1)
-            self._substep = 0
         touching, force = self._read_contacts()
-        force = torch.where(touching, force, torch.zeros_like(force))
-        onset, self.engaged = advance_hits(self.engaged, touching, force, self.cfg.force_threshold)
-        self._onset = torch.where(onset & ~self._hits, torch.full_like(self._onset, self._substep), self._onset)
-        self._hits |= onset
-        self._peak = torch.maximum(self._peak, torch.where(self.engaged, force, torch.zeros_like(force)))
-        self._substep += 1
+        self.state = hit_substep(self.state, touching, force, self.cfg.force_threshold, self.cfg.decimation)
 
     def reset(self, env_ids: torch.Tensor | slice | None = None) -> None:
         super().reset(env_ids)
         for c in self._contacts:
             c.reset(env_ids)
-        if env_ids is None:
-            env_ids = slice(None)
-        self.engaged[env_ids] = False
-        self._hits[env_ids] = False
-        self._peak[env_ids] = 0.0
-        self._onset[env_ids] = -1
+        reset_hit_state(self.state, slice(None) if env_ids is None else env_ids)
 
     def _compute_data(self) -> DrumHitData:
-        return DrumHitData(self._hits.clone(), self._peak.clone(), self._onset.clone())
+        s = self.state
+        return DrumHitData(s.hits.clone(), s.peak.clone(), s.onset.clone())

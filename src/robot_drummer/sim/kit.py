@@ -5,7 +5,7 @@ before a Baxter robot, +y to the robot's left). It is scaled uniformly
 (positions and radii, so the figure stays similar) and translated so it
 stands around the G1: with the default pose both stick tips hover a few
 centimetres above snare (right stick) and hi-hat (left stick), and every head
-is reachable by at least one tip (``tests/sim/test_kit.py`` proves it by IK).
+is reachable by at least one tip (``tests/sim/test_robot_kit.py`` proves it by IK).
 
 Each head is a collision cylinder whose *top face* is the drum head. It is
 ``HEAD_THICKNESS`` thick so that a tip moving at 8 m/s (4 cm per 5 ms physics
@@ -22,6 +22,7 @@ import numpy as np
 
 from mjlab.entity import EntityCfg
 from robot_drummer.music.kit import DRUMS
+from robot_drummer.sim.names import head_geom_name, skin_geom_name
 from robot_drummer.sim.robot import DRUM_CONAFFINITY
 
 # Barsky et al. 2019: (x, y, z) centre of the head and radius, metres.
@@ -69,17 +70,11 @@ class KitCfg:
         """``[6, 3]`` head centres in kit order."""
         return np.stack([h[0] for h in self.heads().values()])
 
-    def normals(self) -> np.ndarray:
-        """``[6, 3]`` upward unit normals of the heads (tilted towards -x, the player)."""
-        return np.stack([[-np.sin(t), 0.0, np.cos(t)] for _, _, t in self.heads().values()])
 
 
-def head_geom_name(drum: str) -> str:
-    return f"{drum}_head"
-
-
-def skin_geom_name(drum: str) -> str:
-    return f"{drum}_skin"
+def head_normal(tilt: float) -> np.ndarray:
+    """Upward unit normal of a head tilted by ``tilt`` towards the player (-x)."""
+    return np.array([-np.sin(tilt), 0.0, np.cos(tilt)])
 
 
 def kit_spec(cfg: KitCfg = KitCfg()) -> mujoco.MjSpec:

@@ -20,12 +20,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import re
+
 import mujoco
 import numpy as np
 
 from mjlab.actuator import BuiltinPositionActuatorCfg
 from mjlab.asset_zoo.robots.unitree_g1 import g1_constants as g1
 from mjlab.entity import EntityArticulationInfoCfg, EntityCfg
+from robot_drummer.sim.names import STICKS, TIP_GEOMS, TIP_SITES
 
 # Bits: stick tips collide only with drum heads (contype 2 vs conaffinity 2).
 TIP_CONTYPE = 2
@@ -41,12 +44,7 @@ ARM_JOINTS = (
     "wrist_pitch_joint",
     "wrist_yaw_joint",
 )
-ACTUATED_JOINTS: tuple[str, ...] = WAIST + tuple(f"{s}_{j}" for s in ("left", "right") for j in ARM_JOINTS)
-NUM_JOINTS = len(ACTUATED_JOINTS)  # 15
-
-STICKS = ("left", "right")
-TIP_GEOMS = ("left_stick_tip", "right_stick_tip")
-TIP_SITES = ("left_stick_tip_site", "right_stick_tip_site")
+ACTUATED_JOINTS: tuple[str, ...] = WAIST + tuple(f"{s}_{j}" for s in STICKS for j in ARM_JOINTS)
 
 
 @dataclass(frozen=True)
@@ -129,7 +127,7 @@ def _add_stick(spec: mujoco.MjSpec, side: str, cfg: StickCfg) -> None:
         rgba=[0.85, 0.7, 0.45, 1.0],
     )
     stick.add_geom(
-        name=f"{side}_stick_tip",
+        name=TIP_GEOMS[STICKS.index(side)],
         type=mujoco.mjtGeom.mjGEOM_SPHERE,
         pos=tip,
         size=[cfg.tip_radius, 0, 0],
@@ -140,7 +138,7 @@ def _add_stick(spec: mujoco.MjSpec, side: str, cfg: StickCfg) -> None:
         group=1,
         rgba=[0.95, 0.9, 0.8, 1.0],
     )
-    stick.add_site(name=f"{side}_stick_tip_site", pos=tip, size=[0.005, 0, 0])
+    stick.add_site(name=TIP_SITES[STICKS.index(side)], pos=tip, size=[0.005, 0, 0])
 
 
 def drummer_spec(stick: StickCfg = StickCfg()) -> mujoco.MjSpec:
@@ -169,8 +167,6 @@ def actuator_cfgs(gains: PDGains = PDGains()) -> tuple[BuiltinPositionActuatorCf
     for act in g1.G1_ARTICULATION.actuators:
         for expr in act.target_names_expr:
             motor_of[expr] = act
-    import re
-
     cfgs = []
     for name in ACTUATED_JOINTS:
         motor = next(a for expr, a in motor_of.items() if re.fullmatch(expr, name))

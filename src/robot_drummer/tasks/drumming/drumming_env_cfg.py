@@ -1,42 +1,48 @@
 """The drumming task's mjlab environment config, built by a factory from a song and options.
 
-``drumming_env_cfg(chain, TaskOptions(...))`` returns a plain
+``make_drumming_env_cfg(chain, TaskOptions(...))`` returns a plain
 ``ManagerBasedRlEnvCfg``: scene (drummer + kit + hit sensor), the song command,
 observations, joint-position actions, the paper's rewards, and the segment
-termination. Everything the paper ablates is a field of :class:`TaskOptions`.
+termination. Everything the paper ablates is a field of :class:`TaskOptions`;
+variants (``config/g1/env_cfgs.py``) edit options or terms by name.
 """
 
 from __future__ import annotations
 
-import math
+import dataclasses
 from dataclasses import asdict, dataclass, field
+from typing import Literal, get_args
 
 from mjlab.envs import ManagerBasedRlEnvCfg
-from mjlab.envs.mdp import action_rate_l2, joint_acc_l2, joint_pos_rel, joint_vel_rel, last_action, reset_joints_by_offset
+from mjlab.envs.mdp import action_rate_l2, joint_acc_l2, last_action, reset_joints_by_offset
 from mjlab.envs.mdp.actions import JointPositionActionCfg
 from mjlab.managers.event_manager import EventTermCfg
 from mjlab.managers.observation_manager import ObservationGroupCfg, ObservationTermCfg
 from mjlab.managers.reward_manager import RewardTermCfg
 from mjlab.managers.scene_entity_config import SceneEntityCfg
 from mjlab.managers.termination_manager import TerminationTermCfg
-from mjlab.scene import SceneCfg
-from mjlab.sim import MujocoCfg, SimulationCfg
+from mjlab.sim import SimulationCfg
 from mjlab.viewer import ViewerConfig
 from robot_drummer.music.chain import ContactChain
+from robot_drummer.music.kit import DRUMS
 from robot_drummer.music.segments import segment_chain
-from robot_drummer.sim.hits import DrumHitSensorCfg
-from robot_drummer.sim.kit import KitCfg, kit_entity_cfg
-from robot_drummer.sim.robot import ACTUATED_JOINTS, DrummerCfg, drummer_entity_cfg
-from robot_drummer.task import mdp
-from robot_drummer.task.guidance import ResidualJointPositionActionCfg, planner_targets
-from robot_drummer.task.song_command import SongCommandCfg
+from robot_drummer.planner.cfg import PlannerCfg
+from robot_drummer.planner.plan import Planner
+from robot_drummer.sim.kit import KitCfg
+from robot_drummer.sim.names import KIT, ROBOT, TIP_SITES
+from robot_drummer.sim.robot import ACTUATED_JOINTS, DrummerCfg, PDGains, StickCfg
+from robot_drummer.sim.scene import drumming_scene_cfg, mujoco_cfg
+from robot_drummer.tasks.drumming import mdp
 
-OBS_VARIANTS = ("goals", "phase", "none")
+Observation = Literal["goals", "phase", "none"]
+Guidance = Literal["none", "residual"]
+OBSERVATIONS: tuple[str, ...] = get_args(Observation)
+GUIDANCES: tuple[str, ...] = get_args(Guidance)
 
 
 @dataclass
 class RewardWeights:
-    """The paper's reward table; 0 switches a term off."""
+    """The paper's reward table; weight 0 switches a term off (the term stays, by name)."""
 
     correct: float = 1.0
     wrong: float = -0.5
@@ -47,11 +53,23 @@ class RewardWeights:
     restrike: float = 0.0  # not in the paper: same drum again within restrike_window steps
 
 
+# Reward term name in the env config → RewardWeights field.
+REWARD_TERMS: dict[str, str] = {
+    "correct_strikes": "correct",
+    "wrong_strikes": "wrong",
+    "missed_strikes": "missed",
+    "proximity": "proximity",
+    "action_rate": "action_rate",
+    "joint_acc": "joint_acc",
+    "restrike": "restrike",
+}
+
+
 @dataclass
 class TaskOptions:
-    """Knobs of the drumming MDP (defaults: the paper's setup)."""
+    """Knobs of the drumming MDP (defaults: the paper's setup at CPU scale)."""
 
-    num_envs: int = 64
+    num_envs: int = 128  # the paper: 8192 on a GPU (config/g1 PAPER_NUM_ENVS)
     # Temporal decomposition: segment_seconds (or num_segments); decomposition=False
     # trains on the whole song per episode.
     decomposition: bool = True
@@ -59,7 +77,7 @@ class TaskOptions:
     num_segments: int | None = None
     music_state_init: bool = True
     lookahead_s: float = 0.5
-    observation: str = "goals"  # goals | phase | none
+    observation: Observation = "goals"
     rewards: RewardWeights = field(default_factory=RewardWeights)
     tolerance_steps: int = 0
     restrike_window: int = 3
@@ -71,16 +89,17 @@ class TaskOptions:
     tail_steps: int = 10
     # Planner guidance: "none" (pure RL, the paper) or "residual" (the policy
     # corrects the planner drummer's actions by at most residual_scale).
-    guidance: str = "none"
+    guidance: Guidance = "none"
     residual_scale: float = 0.25
     kit: KitCfg = field(default_factory=KitCfg)
     drummer: DrummerCfg = field(default_factory=DrummerCfg)
 
     def validate(self) -> None:
-        if self.guidance not in ("none", "residual"):
-            raise ValueError(f"guidance must be 'none' or 'residual', got {self.guidance!r}")
-        if self.observation not in OBS_VARIANTS:
-            raise ValueError(f"observation must be one of {OBS_VARIANTS}, got {self.observation!r}")
+        """Raise ValueError naming the first impossible option."""
+        if self.guidance not in GUIDANCES:
+            raise ValueError(f"guidance must be one of {GUIDANCES}, got {self.guidance!r}")
+        if self.observation not in OBSERVATIONS:
+            raise ValueError(f"observation must be one of {OBSERVATIONS}, got {self.observation!r}")
         if self.num_envs < 1:
             raise ValueError("num_envs must be >= 1")
         if self.segment_seconds <= 0 and self.num_segments is None:
@@ -88,11 +107,32 @@ class TaskOptions:
         if self.tolerance_steps < 0 or self.lookahead_s < 0:
             raise ValueError("tolerance and lookahead must be >= 0")
 
+    @property
+    def fps(self) -> float:
+        """Control rate (Hz)."""
+        return 1.0 / (self.physics_dt * self.decimation)
+
+    def planner_cfg(self) -> PlannerCfg:
+        return PlannerCfg(
+            drummer=self.drummer,
+            kit=self.kit,
+            physics_dt=self.physics_dt,
+            decimation=self.decimation,
+            force_threshold=self.force_threshold,
+            action_scale=self.action_scale,
+            lead_in_steps=self.lead_in_steps,
+            tail_steps=self.tail_steps,
+        )
+
+    def replace(self, **changes) -> TaskOptions:
+        """A copy with some fields changed."""
+        return dataclasses.replace(self, **changes)
+
     def to_dict(self) -> dict:
         return asdict(self)
 
     @classmethod
-    def from_dict(cls, d: dict) -> "TaskOptions":
+    def from_dict(cls, d: dict) -> TaskOptions:
         d = dict(d)
         d["rewards"] = RewardWeights(**d.get("rewards", {}))
         kit = dict(d.get("kit", {}))
@@ -100,27 +140,20 @@ class TaskOptions:
             kit["offset"] = tuple(kit["offset"])
         d["kit"] = KitCfg(**kit)
         dr = dict(d.get("drummer", {}))
-        from robot_drummer.sim.robot import PDGains, StickCfg
-
         stick = {k: tuple(v) if isinstance(v, list) else v for k, v in dr.get("stick", {}).items()}
         gains = {k: tuple(v) for k, v in dr.get("gains", {}).items()}
         d["drummer"] = DrummerCfg(stick=StickCfg(**stick), gains=PDGains(**gains), default_pose=dr.get("default_pose") or DrummerCfg().default_pose)
         return cls(**d)
 
 
-def control_hz(opts: TaskOptions) -> float:
-    return 1.0 / (opts.physics_dt * opts.decimation)
-
-
-def drumming_env_cfg(chain: ContactChain, opts: TaskOptions | None = None, play: bool = False) -> ManagerBasedRlEnvCfg:
+def make_drumming_env_cfg(chain: ContactChain, opts: TaskOptions | None = None, play: bool = False) -> ManagerBasedRlEnvCfg:
     """Env config for playing ``chain``. ``play=True``: whole song, no music state init."""
     opts = opts or TaskOptions()
     opts.validate()
-    hz = control_hz(opts)
+    hz = opts.fps
     if abs(hz - chain.fps) > 1e-6:
         raise ValueError(f"chain is at {chain.fps:g} Hz but the policy runs at {hz:g} Hz")
-    whole_song = play or not opts.decomposition
-    if whole_song:
+    if play or not opts.decomposition:
         segments = segment_chain(chain, num_segments=1)
     elif opts.num_segments is not None:
         segments = segment_chain(chain, num_segments=opts.num_segments)
@@ -129,7 +162,7 @@ def drumming_env_cfg(chain: ContactChain, opts: TaskOptions | None = None, play:
     lookahead = int(round(opts.lookahead_s * hz))
     w = opts.rewards
 
-    song_cmd = SongCommandCfg(
+    song_cmd = mdp.SongCommandCfg(
         chain=chain.to_dict(),
         segments=[asdict(s) for s in segments],
         lookahead_steps=lookahead,
@@ -140,47 +173,57 @@ def drumming_env_cfg(chain: ContactChain, opts: TaskOptions | None = None, play:
         history_steps=max(8, 2 * opts.tolerance_steps + 1, opts.restrike_window),
     )
 
-    robot_joints = SceneEntityCfg("robot", joint_names=ACTUATED_JOINTS, preserve_order=True)
+    def joints() -> SceneEntityCfg:
+        return SceneEntityCfg(ROBOT, joint_names=ACTUATED_JOINTS, preserve_order=True)
+
+    def drums() -> SceneEntityCfg:
+        return SceneEntityCfg(KIT, body_names=DRUMS, preserve_order=True)
+
+    def tips() -> SceneEntityCfg:
+        return SceneEntityCfg(ROBOT, site_names=TIP_SITES, preserve_order=True)
+
     actor = {
-        "joint_pos": ObservationTermCfg(func=joint_pos_rel, params={"asset_cfg": robot_joints}),
-        "joint_vel": ObservationTermCfg(func=joint_vel_rel, params={"asset_cfg": robot_joints}),
+        "joint_pos": ObservationTermCfg(func=mdp.joint_pos_rel, params={"asset_cfg": joints()}),
+        "joint_vel": ObservationTermCfg(func=mdp.joint_vel_rel, params={"asset_cfg": joints()}),
         "last_action": ObservationTermCfg(func=last_action),
-        "drum_positions": ObservationTermCfg(func=mdp.drum_positions),
-        "stick_tips": ObservationTermCfg(func=mdp.stick_tip_positions),
+        "drum_positions": ObservationTermCfg(func=mdp.drum_positions, params={"kit_cfg": drums(), "robot_cfg": SceneEntityCfg(ROBOT)}),
+        "stick_tips": ObservationTermCfg(func=mdp.stick_tip_positions, params={"tips_cfg": tips()}),
     }
     if opts.observation == "goals":
         actor["contact_goals"] = ObservationTermCfg(func=mdp.contact_goals)
     elif opts.observation == "phase":
         actor["phase"] = ObservationTermCfg(func=mdp.segment_phase)
     if opts.guidance == "residual":
-        actor["planner_targets"] = ObservationTermCfg(func=planner_targets)
+        actor["planner_targets"] = ObservationTermCfg(func=mdp.planner_targets)
     observations = {
         "actor": ObservationGroupCfg(dict(actor), enable_corruption=False),
         "critic": ObservationGroupCfg(dict(actor), enable_corruption=False),
     }
 
     tol = {"tolerance": opts.tolerance_steps}
-    candidates = {
-        "correct_strikes": (mdp.correct_strikes, w.correct, tol),
-        "wrong_strikes": (mdp.wrong_strikes, w.wrong, tol),
-        "missed_strikes": (mdp.missed_strikes, w.missed, tol),
-        "proximity": (mdp.proximity, w.proximity, {}),
-        "action_rate": (action_rate_l2, w.action_rate, {}),
-        "joint_acc": (joint_acc_l2, w.joint_acc, {"asset_cfg": robot_joints}),
-        "restrike": (mdp.restrikes, w.restrike, {"window": opts.restrike_window}),
+    terms = {
+        "correct_strikes": (mdp.correct_strikes, tol),
+        "wrong_strikes": (mdp.wrong_strikes, tol),
+        "missed_strikes": (mdp.missed_strikes, tol),
+        "proximity": (mdp.proximity, {"kit_cfg": drums(), "tips_cfg": tips()}),
+        "action_rate": (action_rate_l2, {}),
+        "joint_acc": (joint_acc_l2, {"asset_cfg": joints()}),
+        "restrike": (mdp.restrikes, {"window": opts.restrike_window}),
     }
-    rewards = {name: RewardTermCfg(func=f, weight=wt, params=p) for name, (f, wt, p) in candidates.items() if wt != 0}
+    # Every term stays in the config (weight 0 = off, and mjlab skips computing it),
+    # so a variant can switch any term back on by name.
+    rewards = {name: RewardTermCfg(func=f, weight=getattr(w, REWARD_TERMS[name]), params=p) for name, (f, p) in terms.items()}
 
     events = {
         "reset_robot": EventTermCfg(
             func=reset_joints_by_offset,
             mode="reset",
-            params={"position_range": (0.0, 0.0), "velocity_range": (0.0, 0.0), "asset_cfg": SceneEntityCfg("robot")},
+            params={"position_range": (0.0, 0.0), "velocity_range": (0.0, 0.0), "asset_cfg": SceneEntityCfg(ROBOT)},
         ),
         "record_hits": EventTermCfg(func=mdp.record_hits, mode="step"),
     }
     action_kw = dict(
-        entity_name="robot",
+        entity_name=ROBOT,
         actuator_names=ACTUATED_JOINTS,
         scale=opts.action_scale,
         use_default_offset=False,  # offset q0 = the commanded default pose, not the rest pose
@@ -188,30 +231,23 @@ def drumming_env_cfg(chain: ContactChain, opts: TaskOptions | None = None, play:
         preserve_order=True,
     )
     if opts.guidance == "residual":
-        action = ResidualJointPositionActionCfg(residual_scale=opts.residual_scale, task=opts.to_dict(), **action_kw)
+        plan = Planner(chain, opts.planner_cfg())
+        action: JointPositionActionCfg = mdp.ResidualJointPositionActionCfg(
+            residual_scale=opts.residual_scale, plan=plan.actions(), plan_start_step=plan.start_step, **action_kw
+        )
     else:
         action = JointPositionActionCfg(**action_kw)
     longest = max(s.last_step - s.first_step for s in segments) + opts.lead_in_steps + opts.tail_steps + 2
     return ManagerBasedRlEnvCfg(
         decimation=opts.decimation,
-        scene=SceneCfg(
-            num_envs=opts.num_envs,
-            env_spacing=3.0,
-            terrain=None,
-            entities={"robot": drummer_entity_cfg(opts.drummer), "kit": kit_entity_cfg(opts.kit)},
-            sensors=(DrumHitSensorCfg(force_threshold=opts.force_threshold, decimation=opts.decimation),),
-        ),
+        scene=drumming_scene_cfg(opts.drummer, opts.kit, opts.force_threshold, opts.decimation, opts.num_envs),
         observations=observations,
-        actions={"joint_pos": action},
-        commands={"song": song_cmd},
+        actions={mdp.ACTION_NAME: action},
+        commands={mdp.SONG_COMMAND: song_cmd},
         events=events,
         rewards=rewards,
         terminations={"segment_done": TerminationTermCfg(func=mdp.segment_done, time_out=False)},
-        sim=SimulationCfg(
-            nconmax=16,
-            njmax=64,
-            mujoco=MujocoCfg(timestep=opts.physics_dt, iterations=10, ls_iterations=20),
-        ),
+        sim=SimulationCfg(nconmax=16, njmax=64, mujoco=mujoco_cfg(opts.physics_dt)),
         viewer=ViewerConfig(origin_type=ViewerConfig.OriginType.WORLD, distance=2.2, elevation=-25.0, azimuth=200.0, lookat=(0.5, 0.0, 0.8)),
         episode_length_s=longest / hz,
         scale_rewards_by_dt=False,

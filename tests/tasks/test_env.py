@@ -6,12 +6,12 @@ import torch
 
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUM_INDEX
-from robot_drummer.sim.hits import advance_hits
+from robot_drummer.functional.hits import advance_hits
 from robot_drummer.sim.ik import solve_tip_ik
 from robot_drummer.sim.kit import KitCfg
 from robot_drummer.sim.robot import ACTUATED_JOINTS, DEFAULT_POSE, drummer_spec
-from robot_drummer.task.env_cfg import TaskOptions
-from robot_drummer.train import make_env
+from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
+from robot_drummer.runs import make_env
 
 SN = DRUM_INDEX["snare"]
 

@@ -13,26 +13,31 @@ planner's actions for steps t and t+1. The action-rate penalty and the
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
+import numpy as np
 import torch
 
 from mjlab.envs.mdp.actions import JointPositionActionCfg
 from mjlab.envs.mdp.actions.actions import JointPositionAction
+from robot_drummer.functional import mdp as F
+from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND
+from robot_drummer.tasks.drumming.mdp.observations import song_command
+
+if TYPE_CHECKING:
+    from mjlab.envs import ManagerBasedRlEnv
+
+ACTION_NAME = "joint_pos"  # the action term's name in the env config
 
 
 class ResidualJointPositionAction(JointPositionAction):
-    cfg: "ResidualJointPositionActionCfg"
+    cfg: ResidualJointPositionActionCfg
 
-    def __init__(self, cfg: "ResidualJointPositionActionCfg", env):
+    def __init__(self, cfg: ResidualJointPositionActionCfg, env: ManagerBasedRlEnv):
         super().__init__(cfg, env)
-        from robot_drummer.music.chain import ContactChain
-        from robot_drummer.planner.plan import Planner
-        from robot_drummer.task.env_cfg import TaskOptions
-
-        self._song = env.command_manager.get_term("song")
-        plan = Planner(ContactChain.from_dict(self._song.cfg.chain), TaskOptions.from_dict(cfg.task))
-        self._plan = torch.tensor(plan.actions(), dtype=torch.float32, device=self.device)
-        self._plan_start = plan.start_step
+        self._song = song_command(env, cfg.command_name)
+        self._plan = torch.tensor(np.asarray(cfg.plan), dtype=torch.float32, device=self.device)
+        self._plan_start = cfg.plan_start_step
 
     def planner_action(self, offset: int = 0) -> torch.Tensor:
         """The planner's action for song step t + offset. Shape: [B, 15]."""
@@ -40,20 +45,23 @@ class ResidualJointPositionAction(JointPositionAction):
         return self._plan[i]
 
     def process_actions(self, actions: torch.Tensor):
-        super().process_actions(self.planner_action() + self.cfg.residual_scale * actions.clamp(-1.0, 1.0))
+        super().process_actions(F.residual_action(self.planner_action(), actions, self.cfg.residual_scale))
         self._raw_actions[:] = actions  # regularizers and observations see the residual itself
 
 
 @dataclass(kw_only=True)
 class ResidualJointPositionActionCfg(JointPositionActionCfg):
     residual_scale: float = 0.25
-    task: dict = field(default_factory=dict)  # TaskOptions.to_dict(), to rebuild the planner
+    plan: np.ndarray = field(default_factory=lambda: np.zeros((1, 15)))  # [S, 15] planner actions of steps plan_start_step…
+    plan_start_step: int = 0
+    command_name: str = SONG_COMMAND
 
     def build(self, env) -> ResidualJointPositionAction:
         return ResidualJointPositionAction(self, env)
 
 
-def planner_targets(env, action_name: str = "joint_pos") -> torch.Tensor:
+def planner_targets(env: ManagerBasedRlEnv, action_name: str = ACTION_NAME) -> torch.Tensor:
     """The planner's actions for steps t and t+1. Shape: [B, 30]."""
     term = env.action_manager.get_term(action_name)
+    assert isinstance(term, ResidualJointPositionAction)
     return torch.cat([term.planner_action(0), term.planner_action(1)], dim=-1)

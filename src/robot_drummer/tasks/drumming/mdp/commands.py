@@ -22,6 +22,9 @@ from mjlab.managers.command_manager import CommandTerm, CommandTermCfg
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import NUM_DRUMS
 from robot_drummer.music.segments import Segment
+from robot_drummer.functional import mdp as F
+
+SONG_COMMAND = "song"  # the command's name in the env config
 
 
 class SongCommand(CommandTerm):
@@ -52,10 +55,9 @@ class SongCommand(CommandTerm):
         self.end_step = torch.zeros(n, dtype=torch.long, device=self.device)
         # Recent hits [B, H, 6] (index 0 = previous step) for tolerance/re-strike terms.
         self.hit_history = torch.zeros(n, max(1, cfg.history_steps), NUM_DRUMS, dtype=torch.bool, device=self.device)
-        # Score counters of the paper's metric over the steps seen (training F1).
-        self.tp = torch.zeros((), device=self.device)
-        self.fp = torch.zeros((), device=self.device)
-        self.fn = torch.zeros((), device=self.device)
+        # (TP, FP, FN) of the paper's metric over the song steps played since the
+        # last pop_counts(): the training F1, computed as evaluate computes it.
+        self.counts = torch.zeros(3, device=self.device)
 
     # ---------------------------------------------------------------- views
     @property
@@ -63,13 +65,18 @@ class SongCommand(CommandTerm):
         """Contact goals ``[B, (L+1)·6]``: target rows for steps t … t+L."""
         return self.goals(self.lookahead).flatten(1)
 
+    @property
+    def segment_last_step(self) -> torch.Tensor:
+        """``[B]`` last song step of each env's segment."""
+        return self.seg_end_step[self.segment]
+
     def goals(self, lookahead: int) -> torch.Tensor:
         """``[B, L+1, 6]`` targets of steps t … t+L, zero past the episode's segment end."""
-        offs = torch.arange(lookahead + 1, device=self.device)
-        idx = self.step[:, None] + offs[None, :]
-        rows = self.targets_padded[(idx + self.pad).clamp(0, self.targets_padded.shape[0] - 1)]
-        inside = (idx <= self.seg_end_step[self.segment][:, None]) & (idx >= 0)
-        return rows * inside[..., None]
+        return F.goal_window(self.targets_padded, self.pad, self.step, lookahead, self.segment_last_step)
+
+    def past_targets(self, window: int) -> torch.Tensor:
+        """``[B, 6]`` bool: targets in the steps [t−window, t) of the episode."""
+        return F.past_targets(self.targets_padded, self.pad, self.step, self.start_step, window)
 
     def current_targets(self) -> torch.Tensor:
         """``[B, 6]`` targets D_t of the step being played."""
@@ -78,8 +85,7 @@ class SongCommand(CommandTerm):
     @property
     def phase(self) -> torch.Tensor:
         """``[B]`` progress through the episode's segment in [0, 1]."""
-        span = (self.end_step - self.start_step).clamp(min=1)
-        return ((self.step - self.start_step).float() / span.float()).clamp(0.0, 1.0)
+        return F.segment_phase(self.step, self.start_step, self.end_step)
 
     # --------------------------------------------------------------- updates
     def _resample_command(self, env_ids: torch.Tensor) -> None:
@@ -96,13 +102,10 @@ class SongCommand(CommandTerm):
         self.hit_history[env_ids] = False
 
     def record_hits(self, drum_hits: torch.Tensor) -> None:
-        """Push this step's ``[B, 6]`` hits into the history and the score counters."""
+        """Push this step's ``[B, 6]`` hits into the history and the score counts."""
         targets = self.current_targets() > 0
         inside = (self.step >= 0) & (self.step < self.song_steps)
-        hits = drum_hits & inside[:, None]
-        self.tp += (hits & targets).sum()
-        self.fp += (hits & ~targets).sum()
-        self.fn += (~hits & targets).sum()
+        self.counts += F.strike_counts(drum_hits, targets, inside).sum(0)
         self.hit_history = torch.roll(self.hit_history, 1, dims=1)
         self.hit_history[:, 0] = drum_hits
 
@@ -111,16 +114,14 @@ class SongCommand(CommandTerm):
             self.step += 1
 
     def _update_metrics(self) -> None:
+        # Training F1 is pooled over all envs (see pop_counts), not a per-episode mean.
         pass
 
-    def pop_score(self) -> dict[str, float]:
-        """Training P/R/F1 (paper metric) since the last call, then reset."""
-        tp, fp, fn = float(self.tp), float(self.fp), float(self.fn)
-        self.tp.zero_(), self.fp.zero_(), self.fn.zero_()
-        p = tp / (tp + fp) if tp + fp else 0.0
-        r = tp / (tp + fn) if tp + fn else 0.0
-        f1 = 2 * p * r / (p + r) if p + r else 0.0
-        return {"precision": p, "recall": r, "f1": f1}
+    def pop_counts(self) -> tuple[int, int, int]:
+        """(TP, FP, FN) of the paper's metric since the last call, then reset."""
+        tp, fp, fn = (int(x) for x in self.counts.tolist())
+        self.counts.zero_()
+        return tp, fp, fn
 
 
 @dataclass(kw_only=True)

@@ -1,0 +1,146 @@
+"""The drumming MDP as pure functions of arrays (torch), shared by every backend.
+
+The mjlab terms in :mod:`robot_drummer.tasks.drumming.mdp` and the native
+MuJoCo rollouts call these same functions; this module imports neither mjlab
+nor warp. Shapes: B = batch of envs, drum order is the kit order (snare,
+tom1, tom2, hihat, cymbal1, cymbal2), stick order (left, right).
+
+Rewards follow the paper's table (weights live in the env config):
+
+* correct — Σ_{e∈E_t} 1{drum(e) ∈ D_t}
+* wrong — Σ_{e∈E_t} 1{drum(e) ∉ D_t}
+* missed — Σ_{d∈D_t} 1{d not hit}
+* proximity — 1{|D_t|>0} Σ_s min_{d∈D_t} ‖p_s − p_d‖
+
+E_t is the set of drums hit in step t (a drum struck by both sticks counts
+once). With a tolerance τ > 0 a strike within ±τ steps of a target counts as
+correct, and a target is missed only when no strike came within ±τ (that
+verdict is given τ steps late). τ = 0 is the paper's exact-step reward.
+"""
+
+from __future__ import annotations
+
+import torch
+
+
+# ---------------------------------------------------------------- actions
+def joint_targets(action: torch.Tensor, scale: float, offset: torch.Tensor) -> torch.Tensor:
+    """PD targets q_d = β·a + q0. ``action [B, J]``, ``offset [J]`` → ``[B, J]``."""
+    return action * scale + offset
+
+
+def residual_action(planner_action: torch.Tensor, policy_action: torch.Tensor, residual_scale: float) -> torch.Tensor:
+    """Planner-guided action a = a_planner + s·clip(a_policy, −1, 1). All ``[B, J]``."""
+    return planner_action + residual_scale * policy_action.clamp(-1.0, 1.0)
+
+
+# ----------------------------------------------------------- observations
+def joint_pos_rel(joint_pos: torch.Tensor, default_joint_pos: torch.Tensor) -> torch.Tensor:
+    """Joint positions relative to the episode's initial (rest) pose. ``[B, J]``."""
+    return joint_pos - default_joint_pos
+
+
+def points_in_robot_frame(points_w: torch.Tensor, robot_origin_w: torch.Tensor) -> torch.Tensor:
+    """``[B, K, 3]`` world points relative to the fixed base (identity orientation) → ``[B, 3K]``."""
+    return (points_w - robot_origin_w[:, None, :]).flatten(1)
+
+
+def goal_window(
+    targets_padded: torch.Tensor, pad: int, step: torch.Tensor, lookahead: int, last_step: torch.Tensor
+) -> torch.Tensor:
+    """Contact goals: target rows of steps t … t+L, zero after ``last_step``.
+
+    Args:
+        targets_padded: ``[pad + T + pad_after, 6]`` the chain's target matrix padded with zeros.
+        step: ``[B]`` song step t of each env; last_step: ``[B]`` last step of its segment.
+    Returns: ``[B, L+1, 6]``.
+    """
+    offs = torch.arange(lookahead + 1, device=step.device)
+    idx = step[:, None] + offs[None, :]
+    rows = targets_padded[(idx + pad).clamp(0, targets_padded.shape[0] - 1)]
+    inside = (idx <= last_step[:, None]) & (idx >= 0)
+    return rows * inside[..., None]
+
+
+def past_targets(targets_padded: torch.Tensor, pad: int, step: torch.Tensor, start_step: torch.Tensor, window: int) -> torch.Tensor:
+    """``[B, 6]`` bool: a drum is a target in one of the steps [t−window, t) of the episode."""
+    idx = step[:, None] - torch.arange(1, window + 1, device=step.device)[None, :]
+    rows = targets_padded[(idx + pad).clamp(0, targets_padded.shape[0] - 1)]
+    inside = idx >= start_step[:, None]
+    return (rows * inside[..., None]).any(dim=1) > 0
+
+
+def targets_within(
+    targets_padded: torch.Tensor, pad: int, step: torch.Tensor, start_step: torch.Tensor, last_step: torch.Tensor, tolerance: int
+) -> torch.Tensor:
+    """``[B, 6]`` bool: targets of the steps [t−τ, t+τ] (inside the episode's segment)."""
+    ahead = goal_window(targets_padded, pad, step, tolerance, last_step).any(dim=1)
+    if tolerance == 0:
+        return ahead
+    return ahead | past_targets(targets_padded, pad, step, start_step, tolerance)
+
+
+def missed_late(
+    targets_padded: torch.Tensor,
+    pad: int,
+    step: torch.Tensor,
+    start_step: torch.Tensor,
+    hits: torch.Tensor,
+    hit_history: torch.Tensor,
+    tolerance: int,
+) -> torch.Tensor:
+    """Missed targets under a tolerance τ > 0, judged τ steps late. Shape: [B].
+
+    A target of step t−τ is missed when no strike on its drum came in [t−2τ, t].
+    ``hits [B, 6]`` of step t, ``hit_history [B, H, 6]`` (index 0 = step t−1).
+    """
+    idx = step - tolerance
+    rows = targets_padded[(idx + pad).clamp(0, targets_padded.shape[0] - 1)] > 0
+    rows &= (idx >= start_step)[:, None]
+    recent = hits | hit_history[:, : 2 * tolerance].any(dim=1)
+    return missed_strikes(recent, rows)
+
+
+def restrikes(hits: torch.Tensor, hit_history: torch.Tensor, window: int) -> torch.Tensor:
+    """Drums hit again within ``window`` steps of their previous hit. ``[B, 6]``, ``[B, H, 6]`` → ``[B]``."""
+    return (hits & hit_history[:, :window].any(dim=1)).sum(-1).float()
+
+
+def segment_phase(step: torch.Tensor, start_step: torch.Tensor, end_step: torch.Tensor) -> torch.Tensor:
+    """``[B]`` progress through the episode in [0, 1]."""
+    span = (end_step - start_step).clamp(min=1)
+    return ((step - start_step).float() / span.float()).clamp(0.0, 1.0)
+
+
+# ---------------------------------------------------------------- rewards
+def correct_strikes(hits: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
+    """Hit drums that are targets. ``hits, targets [B, 6]`` bool → ``[B]``."""
+    return (hits & targets).sum(-1).float()
+
+
+def wrong_strikes(hits: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
+    """Hit drums that are not targets. ``[B, 6]`` bool → ``[B]``."""
+    return (hits & ~targets).sum(-1).float()
+
+
+def missed_strikes(hits: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
+    """Targets not hit. ``[B, 6]`` bool → ``[B]``."""
+    return (~hits & targets).sum(-1).float()
+
+
+def proximity(tips_w: torch.Tensor, drums_w: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
+    """Σ over sticks of the distance to the nearest target drum, 0 without targets.
+
+    ``tips_w [B, 2, 3]``, ``drums_w [B, 6, 3]``, ``targets [B, 6]`` bool → ``[B]``.
+    """
+    dist = torch.linalg.norm(tips_w[:, :, None, :] - drums_w[:, None, :, :], dim=-1)  # [B, 2, 6]
+    dist = torch.where(targets[:, None, :], dist, torch.full_like(dist, float("inf")))
+    nearest = dist.min(dim=-1).values  # [B, 2]
+    return torch.where(targets.any(-1), nearest.sum(-1), torch.zeros_like(nearest[:, 0]))
+
+
+def strike_counts(hits: torch.Tensor, targets: torch.Tensor, inside: torch.Tensor) -> torch.Tensor:
+    """Per-env (TP, FP, FN) of the paper's metric for one step. ``inside [B]``: step is in the song → ``[B, 3]``."""
+    h = hits & inside[:, None]
+    t = targets & inside[:, None]
+    return torch.stack([(h & t).sum(-1), (h & ~t).sum(-1), (~h & t).sum(-1)], dim=-1).float()

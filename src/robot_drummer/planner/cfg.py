@@ -1,0 +1,33 @@
+"""What the planner needs to know of the task: the robot, the kit, the control timing."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+from robot_drummer.sim.kit import KitCfg
+from robot_drummer.sim.robot import DrummerCfg
+
+
+@dataclass
+class PlannerCfg:
+    """Everything the planner drummer depends on (built by the task from its options)."""
+
+    drummer: DrummerCfg
+    kit: KitCfg
+    physics_dt: float  # s per physics step
+    decimation: int  # physics steps per control step
+    force_threshold: float  # N, minimum normal force of a hit
+    action_scale: float  # β in q_d = β·a + q0
+    lead_in_steps: int  # control steps before the first contact
+    tail_steps: int  # control steps after the last contact
+
+    @property
+    def fps(self) -> float:
+        return 1.0 / (self.physics_dt * self.decimation)
+
+    def model_key(self) -> str:
+        """What the poses and leads depend on (robot, kit, physics), as a stable string."""
+        d = asdict(self)
+        for k in ("action_scale", "lead_in_steps", "tail_steps"):
+            d.pop(k)
+        return repr(sorted(d.items()))

@@ -1,0 +1,164 @@
+"""Strike and lift poses of the planner drummer, and the downstroke leads.
+
+For each (stick, drum) the planner solves inverse kinematics (damped least
+squares on MuJoCo Jacobians, the waist and that arm's 7 joints, within joint
+limits) for a *strike pose* (tip 2 cm below the head surface, so the stick
+presses in) and *lift poses* (tip 2, 4 or 7 cm above the head). Poses are
+commanded with a gravity feed-forward (q_cmd = q + τ_gravity(q)/Kp) so the
+PD-held arm really reaches them. The *lead* — how many control steps before
+the target step the downstroke must be commanded so the tip lands in that
+step — is calibrated per (stick, drum, lift height) by simulating the strike
+in plain MuJoCo on the scene the env compiles (same actuators, same 5 ms step).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from robot_drummer.planner.assign import LEFT, RIGHT
+from robot_drummer.planner.cfg import PlannerCfg
+from robot_drummer.sim.ik import solve_tip_ik
+from robot_drummer.sim.kit import head_normal
+from robot_drummer.sim.names import KIT, ROBOT, STICKS, TIP_GEOMS, TIP_SITES, head_geom_name, scoped
+from robot_drummer.sim.robot import ACTUATED_JOINTS, ARM_JOINTS, rest_pose
+from robot_drummer.sim.scene import compile_scene
+
+LIFTS = (0.02, 0.04, 0.07)  # metres above the head
+PRESS = 0.02  # strike target below the head surface
+
+
+WAIST = "waist_yaw_joint"
+
+
+def arm_joints(stick: int) -> tuple[str, ...]:
+    return tuple(f"{STICKS[stick]}_{j}" for j in ARM_JOINTS)
+
+
+def ik_joints(stick: int) -> tuple[str, ...]:
+    """Joints the planner moves for one stick: the waist (toms need the torso turned) and that arm."""
+    return (WAIST,) + arm_joints(stick)
+
+
+def lift_for_gap(gap_steps: int) -> int:
+    """Index into LIFTS for the time (control steps) a stick has between strikes."""
+    return 2 if gap_steps >= 14 else 1 if gap_steps >= 8 else 0
+
+
+@dataclass
+class Poses:
+    """Commanded 15-joint poses per (stick, drum): strike and lifts; leads in control steps."""
+
+    strike: np.ndarray  # [2, 6, 15]
+    lift: np.ndarray  # [2, 6, len(LIFTS), 15]
+    lead: np.ndarray  # [2, 6, len(LIFTS)] int
+    reach_error: np.ndarray  # [2, 6] IK error of the strike pose (m)
+    rest: np.ndarray  # [15] commanded rest (= default pose q0)
+
+
+def joint_index(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """qpos adr, dof adr and actuator id of each ACTUATED_JOINT in the scene model."""
+    jid = [model.joint(scoped(ROBOT, j)).id for j in ACTUATED_JOINTS]
+    qadr = np.array([model.jnt_qposadr[j] for j in jid])
+    dadr = np.array([model.jnt_dofadr[j] for j in jid])
+    act = np.array([next(a for a in range(model.nu) if model.actuator_trnid[a, 0] == j) for j in jid])
+    return qadr, dadr, act
+
+
+def _gravity_feedforward(model, data, qadr, dadr, act, q: np.ndarray) -> np.ndarray:
+    data.qpos[qadr] = q
+    data.qvel[:] = 0
+    mujoco.mj_forward(model, data)
+    kp = model.actuator_gainprm[act, 0]
+    return q + data.qfrc_bias[dadr] / kp
+
+
+_POSE_CACHE: dict[str, Poses] = {}
+
+
+def build_poses(cfg: PlannerCfg) -> Poses:
+    """Poses and leads for a robot and kit (cached per configuration)."""
+    key = cfg.model_key()
+    if key not in _POSE_CACHE:
+        _POSE_CACHE[key] = _build_poses(cfg)
+    return _POSE_CACHE[key]
+
+
+def _build_poses(task: PlannerCfg) -> Poses:
+    model = compile_scene(task.drummer, task.kit, task.physics_dt, task.force_threshold, task.decimation)
+    data = mujoco.MjData(model)
+    qadr, dadr, act = joint_index(model)
+    rest = rest_pose(task.drummer)
+    q_rest = np.array([rest[j] for j in ACTUATED_JOINTS])
+    q0 = np.array([task.drummer.default_pose[j] for j in ACTUATED_JOINTS])
+    heads = task.kit.heads()
+    drums = list(heads)
+    site = {s: scoped(ROBOT, TIP_SITES[s]) for s in (LEFT, RIGHT)}
+    strike = np.tile(q0, (2, 6, 1))
+    lift = np.tile(q0, (2, 6, len(LIFTS), 1))
+    err = np.zeros((2, 6))
+    for s in (LEFT, RIGHT):
+        joints = ik_joints(s)
+        idx = [ACTUATED_JOINTS.index(j) for j in joints]
+        for d, name in enumerate(drums):
+            centre, _, tilt = heads[name]
+            normal = head_normal(tilt)
+
+            def solve(offset: float, q_init: np.ndarray) -> tuple[np.ndarray, float]:
+                res = _ik_in_scene(model, site[s], centre + normal * offset, q_init, joints)
+                q = q_rest.copy()
+                q[idx] = res.qpos
+                return _gravity_feedforward(model, data, qadr, dadr, act, q), res.error
+
+            q_strike, e = solve(-PRESS, q_rest[idx])
+            strike[s, d], err[s, d] = q_strike, e
+            for h, height in enumerate(LIFTS):
+                lift[s, d, h], _ = solve(height, q_rest[idx])
+    lead = _calibrate_leads(model, task, qadr, act, q_rest, strike, lift, drums)
+    return Poses(strike, lift, lead, err, q0)
+
+
+def _ik_in_scene(model, site, target, q_init_arm, joints, restarts: int = 8):
+    """Best of several IK solves (rest-pose start plus seeded random starts within limits)."""
+    # solve_tip_ik looks joints up by name; scene joints carry an entity prefix.
+    names = tuple(scoped(ROBOT, j) for j in joints)
+    lo, hi = model.jnt_range[[model.joint(n).id for n in names]].T
+    rng = np.random.default_rng(0)
+    best = None
+    for k in range(restarts):
+        q_init = q_init_arm if k == 0 else np.clip(q_init_arm + rng.normal(0, 0.4, len(q_init_arm)), lo, hi)
+        res = solve_tip_ik(model, site, target, q_init, joints=names, max_iters=400)
+        # Prefer solutions close to the rest posture among converged ones (smooth, natural arms).
+        score = res.error + (0.002 * float(np.linalg.norm(res.qpos - q_init_arm)) if res.converged else 1.0)
+        if best is None or score < best[0]:
+            best = (score, res)
+    return best[1]
+
+
+def _calibrate_leads(model, task: PlannerCfg, qadr, act, q_rest, strike, lift, drums) -> np.ndarray:
+    """Control steps from commanding the downstroke (from a settled lift) to tip contact."""
+    data = mujoco.MjData(model)
+    tips = [model.geom(scoped(ROBOT, TIP_GEOMS[s])).id for s in (LEFT, RIGHT)]
+    heads = [model.geom(scoped(KIT, head_geom_name(d))).id for d in drums]
+    lead = np.zeros((2, 6, len(LIFTS)), dtype=int)
+    for s in (LEFT, RIGHT):
+        for d in range(6):
+            for h in range(len(LIFTS)):
+                mujoco.mj_resetData(model, data)
+                data.qpos[qadr] = q_rest
+                data.ctrl[act] = lift[s, d, h]
+                for _ in range(80):  # settle 0.4 s in the lift
+                    mujoco.mj_step(model, data)
+                data.ctrl[act] = strike[s, d]
+                n = None
+                for k in range(1, 60):
+                    mujoco.mj_step(model, data)
+                    if any({data.contact[c].geom[0], data.contact[c].geom[1]} == {tips[s], heads[d]} for c in range(data.ncon)):
+                        n = k
+                        break
+                lead[s, d, h] = (n - 1) // task.decimation if n else 3
+    return lead
+
+

@@ -1,0 +1,192 @@
+"""Run directories and the public API to rebuild what a run trained.
+
+A run directory holds everything needed to rebuild the exact environment:
+
+    run.json          format_version, song source, task options, PPO config, seed, device, package version
+    chain.npz         the ContactChain that was learned (exact score)
+    model_<it>.pt     checkpoints (written atomically: temp file, then rename)
+    events.out.*      TensorBoard logs (rsl_rl's writer)
+    progress.csv      one row per iteration: env-steps/s, mean reward, training F1
+
+:func:`load_run` reads run.json of any earlier format and upgrades it
+(:data:`FORMAT_VERSION` is bumped here whenever the layout changes).
+:func:`make_env` builds the mjlab env of a chain, :func:`load_policy` the
+inference policy of a checkpoint, :func:`quiet` silences mjlab/warp start-up
+chatter.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import io
+import json
+import re
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterator, Literal, get_args
+
+from robot_drummer import __version__
+from robot_drummer.music.chain import ContactChain
+from robot_drummer.tasks.drumming.config.g1.env_cfgs import PRESETS
+from robot_drummer.tasks.drumming.config.g1.rl_cfg import WARM_START_STD, PPOOptions, unitree_g1_drumming_ppo_runner_cfg
+from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions, make_drumming_env_cfg
+
+RUN_FILE = "run.json"
+CHAIN_FILE = "chain.npz"
+CKPT_RE = re.compile(r"model_(\d+)\.pt$")
+# 1: session-1 run directories (no format_version field); 2: format_version added.
+FORMAT_VERSION = 2
+
+
+@dataclass
+class RunConfig:
+    song: str
+    mapping: dict[str, str] | None = None
+    merge_articulations: bool = False
+    task: TaskOptions = field(default_factory=TaskOptions)
+    ppo: PPOOptions = field(default_factory=PPOOptions)
+    seed: int = 1
+    device: str = "cpu"
+    # Warm start: behaviour-clone the planner drummer into the actor before PPO.
+    warm_start: bool = False
+    bc_steps: int = 48  # env steps of planner demonstrations per env
+    bc_epochs: int = 40
+    version: str = __version__
+    format_version: int = FORMAT_VERSION
+
+    def to_json(self) -> dict:
+        d = asdict(self)
+        d["ppo"]["hidden_dims"] = list(self.ppo.hidden_dims)
+        return d
+
+    @classmethod
+    def from_json(cls, d: dict) -> RunConfig:
+        d = upgrade_run_json(d)
+        d["task"] = TaskOptions.from_dict(d["task"])
+        ppo = dict(d["ppo"])
+        ppo["hidden_dims"] = tuple(ppo["hidden_dims"])
+        d["ppo"] = PPOOptions(**ppo)
+        return cls(**d)
+
+
+def upgrade_run_json(d: dict) -> dict:
+    """run.json of any earlier format → the current format (a new dict)."""
+    d = dict(d)
+    version = int(d.get("format_version", 1))
+    if version > FORMAT_VERSION:
+        raise ValueError(f"run.json has format_version {version}; this robot-drummer ({__version__}) reads up to {FORMAT_VERSION}")
+    if version == 1:  # identical fields, the version was implicit
+        d["format_version"] = version = 2
+    return d
+
+
+def latest_checkpoint(run_dir: str | Path) -> Path | None:
+    """The checkpoint with the highest iteration in ``run_dir`` (None if there is none)."""
+    ckpts = [(int(m.group(1)), p) for p in Path(run_dir).glob("model_*.pt") if (m := CKPT_RE.search(p.name))]
+    return max(ckpts)[1] if ckpts else None
+
+
+def load_run(run_dir: str | Path) -> tuple[RunConfig, ContactChain]:
+    """(config, chain) of a run directory; FileNotFoundError/ValueError name what is wrong."""
+    run_dir = Path(run_dir)
+    if not (run_dir / RUN_FILE).is_file() or not (run_dir / CHAIN_FILE).is_file():
+        raise FileNotFoundError(f"{run_dir}: not a Robot Drummer run directory (no {RUN_FILE}/{CHAIN_FILE})")
+    try:
+        cfg = RunConfig.from_json(json.loads((run_dir / RUN_FILE).read_text()))
+    except (json.JSONDecodeError, KeyError, TypeError) as exc:
+        raise ValueError(f"{run_dir / RUN_FILE}: unreadable run configuration ({exc})") from None
+    return cfg, ContactChain.load(run_dir / CHAIN_FILE)
+
+
+@contextlib.contextmanager
+def quiet(enabled: bool = True) -> Iterator[None]:
+    """Silence mjlab/warp start-up chatter (manager tables, kernel compile lines) on stdout."""
+    if not enabled:
+        yield
+        return
+    import warp as wp
+
+    old = wp.config.log_level
+    wp.config.log_level = wp.LOG_WARNING
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):
+            yield
+    finally:
+        wp.config.log_level = old
+
+
+def make_env(chain: ContactChain, task: TaskOptions, device: str, play: bool = False, seed: int | None = None):
+    """The mjlab env (wrapped for rsl_rl) of a chain."""
+    from mjlab.envs import ManagerBasedRlEnv
+    from mjlab.rl import RslRlVecEnvWrapper
+
+    cfg = make_drumming_env_cfg(chain, task, play=play)
+    cfg.seed = seed
+    with quiet():
+        env = ManagerBasedRlEnv(cfg=cfg, device=device)
+    return RslRlVecEnvWrapper(env)
+
+
+def make_runner(env, cfg: RunConfig, run_dir: str | Path, iterations: int):
+    """The drumming runner for a run (constructing it writes nothing; logging starts in learn())."""
+    from robot_drummer.tasks.drumming.rl.runner import DrummerRunner
+
+    agent = asdict(unitree_g1_drumming_ppo_runner_cfg(cfg.ppo, cfg.seed, iterations))
+    with quiet():
+        return DrummerRunner(env, agent, str(run_dir), cfg.device)
+
+
+def load_policy(run_dir: str | Path, env, device: str = "cpu", checkpoint: str | Path | None = None) -> tuple[Callable, Path]:
+    """(inference policy ``obs TensorDict → actions``, checkpoint path) of a run, for ``env``."""
+    run_dir = Path(run_dir)
+    cfg, _ = load_run(run_dir)
+    ckpt = Path(checkpoint) if checkpoint else latest_checkpoint(run_dir)
+    if ckpt is None or not ckpt.is_file():
+        raise FileNotFoundError(f"{run_dir}: no checkpoint (model_*.pt) to evaluate")
+    cfg.device = device
+    runner = make_runner(env, cfg, run_dir, iterations=1)
+    with quiet():
+        runner.load(str(ckpt), map_location=device)
+    return runner.get_inference_policy(device), ckpt
+
+
+GuidanceMode = Literal["none", "residual", "warm-start"]
+GUIDANCE_MODES: tuple[str, ...] = get_args(GuidanceMode)
+
+
+def new_run_config(
+    song: str,
+    task: TaskOptions | None = None,
+    ppo: PPOOptions | None = None,
+    preset: str = "paper",
+    guidance: GuidanceMode = "none",
+    tolerance: int | None = None,
+    restrike_weight: float | None = None,
+    init_std: float | None = None,
+    **run: Any,
+) -> RunConfig:
+    """The RunConfig of a new run, as ``robot-drummer train`` builds it (shared with the benchmarks).
+
+    ``preset`` names a variant of ``config/g1/env_cfgs.PRESETS``; ``tolerance`` and
+    ``restrike_weight`` override it. ``guidance``: none (pure PPO), residual (the
+    policy corrects the planner) or warm-start (behaviour-clone the planner, then
+    PPO with initial std :data:`WARM_START_STD` unless ``init_std`` is given).
+    ``run``: the other RunConfig fields (seed, device, mapping, …).
+    """
+    if preset not in PRESETS:
+        raise ValueError(f"unknown preset {preset!r} (one of {', '.join(PRESETS)})")
+    if guidance not in GUIDANCE_MODES:
+        raise ValueError(f"unknown guidance {guidance!r} (one of {', '.join(GUIDANCE_MODES)})")
+    task = PRESETS[preset](task or TaskOptions())
+    if tolerance is not None:
+        task = task.replace(tolerance_steps=tolerance)
+    if restrike_weight is not None:
+        task = task.replace(rewards=dataclasses.replace(task.rewards, restrike=restrike_weight))
+    task = task.replace(guidance="residual" if guidance == "residual" else "none")
+    ppo = ppo or PPOOptions()
+    if init_std is None and guidance == "warm-start":
+        init_std = WARM_START_STD
+    if init_std is not None:
+        ppo = dataclasses.replace(ppo, init_std=init_std)
+    return RunConfig(song=song, task=task, ppo=ppo, warm_start=guidance == "warm-start", **run)

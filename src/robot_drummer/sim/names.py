@@ -1,0 +1,31 @@
+"""Names shared by the scene, the MDP, the planner and the renderer.
+
+mjlab prefixes every element of an entity with ``"<entity>/"`` when it merges
+the entities into one scene; :func:`scoped` builds those names so nothing has
+to find an element by string suffix.
+"""
+
+from __future__ import annotations
+
+ROBOT = "robot"  # the drummer entity
+KIT = "kit"  # the drum-kit entity
+HIT_SENSOR = "drum_hits"  # the per-substep hit sensor
+
+STICKS = ("left", "right")
+TIP_GEOMS = ("left_stick_tip", "right_stick_tip")
+TIP_SITES = ("left_stick_tip_site", "right_stick_tip_site")
+
+
+def scoped(entity: str, name: str) -> str:
+    """The name of an entity's element in the compiled scene (``"kit/snare_head"``)."""
+    return f"{entity}/{name}"
+
+
+def head_geom_name(drum: str) -> str:
+    """Collision geom whose top face is the drum head."""
+    return f"{drum}_head"
+
+
+def skin_geom_name(drum: str) -> str:
+    """Visual geom of the head (what the camera sees and the video flashes)."""
+    return f"{drum}_skin"

@@ -1,0 +1,50 @@
+"""The drumming scene: drummer + kit + hit sensor, and its physics options.
+
+One place builds the scene for every consumer — the mjlab env config, the
+planner (IK, lead calibration) and the native MuJoCo rollouts — so they all
+simulate the same compiled model.
+"""
+
+from __future__ import annotations
+
+import mujoco
+
+from mjlab.scene import Scene, SceneCfg
+from mjlab.sim import MujocoCfg
+from robot_drummer.sim.hits import DrumHitSensorCfg
+from robot_drummer.sim.kit import KitCfg, kit_entity_cfg
+from robot_drummer.sim.names import KIT, ROBOT
+from robot_drummer.sim.robot import DrummerCfg, drummer_entity_cfg
+
+# Solver effort per physics step: contacts here are point-on-plane presses
+# with condim 1, which converge in a handful of iterations.
+SOLVER_ITERATIONS = 10
+LINESEARCH_ITERATIONS = 20
+
+
+def drumming_scene_cfg(
+    drummer: DrummerCfg, kit: KitCfg, force_threshold: float, decimation: int, num_envs: int = 1
+) -> SceneCfg:
+    """mjlab SceneCfg of ``num_envs`` drummers, each with a kit and a hit sensor."""
+    return SceneCfg(
+        num_envs=num_envs,
+        env_spacing=3.0,
+        terrain=None,
+        entities={ROBOT: drummer_entity_cfg(drummer), KIT: kit_entity_cfg(kit)},
+        sensors=(DrumHitSensorCfg(force_threshold=force_threshold, decimation=decimation),),
+    )
+
+
+def mujoco_cfg(physics_dt: float) -> MujocoCfg:
+    """Physics options of the scene (applied by mjlab, and by :func:`compile_scene`)."""
+    return MujocoCfg(timestep=physics_dt, iterations=SOLVER_ITERATIONS, ls_iterations=LINESEARCH_ITERATIONS)
+
+
+def compile_scene(
+    drummer: DrummerCfg, kit: KitCfg, physics_dt: float, force_threshold: float = 5.0, decimation: int = 4
+) -> mujoco.MjModel:
+    """The plain-MuJoCo model of one drummer's scene, with the env's physics options."""
+    cfg = drumming_scene_cfg(drummer, kit, force_threshold, decimation)
+    model = Scene(cfg, "cpu").compile()
+    mujoco_cfg(physics_dt).apply(model)
+    return model

@@ -1,0 +1,1 @@
+"""RL pieces of the drumming task: the runner and planner behaviour cloning."""
