@@ -93,7 +93,11 @@ def main() -> None:
             print(row, flush=True)
     planner = score_rollouts(rollout(song.chain, TaskOptions(), "planner", num_rollouts=1))
     meta = {
-        "command": "python bench/time_to_f1.py " + " ".join(f"--{k.replace('_', '-')} {' '.join(map(str, v)) if isinstance(v, list) else v}" for k, v in vars(args).items()),
+        "command": "python bench/time_to_f1.py "
+        + " ".join(
+            f"--{k.replace('_', '-')} {' '.join(map(str, v)) if isinstance(v, list) else v}"
+            for k, v in vars(args).items()
+        ),
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
         "date": time.strftime("%Y-%m-%d"),
         "planner_alone": {"f1": planner["f1"]["mean"], "onset_f1": planner["onset_f1"]["mean"]},
@@ -106,7 +110,10 @@ def main() -> None:
     _plot(rows, meta, out / "time_to_f1.png")
     print(f"\n{'mode':<11} {'it':>4} {'env-steps':>10} {'wall s':>7} {'F1':>6} {'onset F1':>9}")
     for r in rows:
-        print(f"{r['mode']:<11} {r['iteration']:>4} {r['env_steps']:>10} {r['wall_s']:>7.0f} {r['f1']:>6.3f} {r['onset_f1']:>9.3f}")
+        print(
+            f"{r['mode']:<11} {r['iteration']:>4} {r['env_steps']:>10} {r['wall_s']:>7.0f}"
+            f" {r['f1']:>6.3f} {r['onset_f1']:>9.3f}"
+        )
     print(f"planner alone: F1 {meta['planner_alone']['f1']:.3f}, onset F1 {meta['planner_alone']['onset_f1']:.3f}")
 
 

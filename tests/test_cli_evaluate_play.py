@@ -21,7 +21,9 @@ def song(tmp_path_factory):
 @pytest.fixture(scope="module")
 def run_dir(song, tmp_path_factory):
     run = tmp_path_factory.mktemp("runs") / "short"
-    rc = main(["train", "--song", str(song), "--num-envs", "4", "--iterations", "1", "--run-dir", str(run), "--no-progress"])
+    rc = main(
+        ["train", "--song", str(song), "--num-envs", "4", "--iterations", "1", "--run-dir", str(run), "--no-progress"]
+    )
     assert rc == 0
     return run
 

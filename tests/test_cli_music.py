@@ -11,8 +11,19 @@ from robot_drummer.music.songs import BUILTIN_SONGS
 from tests.helpers import make_midi
 
 REPORT_KEYS = {
-    "path", "drums", "entropy", "npvi", "bpm", "polyphony", "hits", "contact_steps",
-    "duration_s", "dropped_notes", "tempo_changes", "time_signature_changes", "mapping",
+    "path",
+    "drums",
+    "entropy",
+    "npvi",
+    "bpm",
+    "polyphony",
+    "hits",
+    "contact_steps",
+    "duration_s",
+    "dropped_notes",
+    "tempo_changes",
+    "time_signature_changes",
+    "mapping",
 }
 
 
@@ -26,7 +37,7 @@ def test_songs_lists_builtins(capsys):
     rc, out, _ = run(capsys, "songs")
     assert rc == 0
     lines = out.strip().splitlines()
-    assert [l.split()[0] for l in lines] == list(BUILTIN_SONGS)
+    assert [line.split()[0] for line in lines] == list(BUILTIN_SONGS)
     assert "BPM" in lines[0] and "bars" in lines[0]
 
 
@@ -96,7 +107,9 @@ def _bad_files(tmp_path):
     }
 
 
-@pytest.mark.parametrize("case", ["missing.mid", "empty.mid", "text.mid", "truncated.mid", "header_only.mid", "piano.mid", "kicks.mid"])
+@pytest.mark.parametrize(
+    "case", ["missing.mid", "empty.mid", "text.mid", "truncated.mid", "header_only.mid", "piano.mid", "kicks.mid"]
+)
 def test_bad_input_one_line_exit_2_no_outputs(tmp_path, capsys, case):
     expected = _bad_files(tmp_path)
     before = set(tmp_path.iterdir())
@@ -112,7 +125,9 @@ def test_bad_input_one_line_exit_2_no_outputs(tmp_path, capsys, case):
 
 def test_one_bad_path_among_good_ones(tmp_path, capsys):
     _bad_files(tmp_path)
-    rc, out, err = run(capsys, "analyze", str(tmp_path / "good.mid"), str(tmp_path / "empty.mid"), "builtin:five-four", "--json")
+    rc, out, err = run(
+        capsys, "analyze", str(tmp_path / "good.mid"), str(tmp_path / "empty.mid"), "builtin:five-four", "--json"
+    )
     assert rc == 2
     assert [r["path"].split("/")[-1] for r in json.loads(out)] == ["good.mid", "builtin:five-four"]
     assert len(err.strip().splitlines()) == 1 and "empty.mid" in err

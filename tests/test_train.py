@@ -10,7 +10,22 @@ from robot_drummer.runs import latest_checkpoint
 
 def test_train_then_resume(tmp_path, capsys):
     run = tmp_path / "run"
-    rc = main(["train", "--song", "builtin:rock-beat", "--num-envs", "8", "--iterations", "2", "--run-dir", str(run), "--save-interval", "1", "--no-progress"])
+    rc = main(
+        [
+            "train",
+            "--song",
+            "builtin:rock-beat",
+            "--num-envs",
+            "8",
+            "--iterations",
+            "2",
+            "--run-dir",
+            str(run),
+            "--save-interval",
+            "1",
+            "--no-progress",
+        ]
+    )
     assert rc == 0, capsys.readouterr().err
     meta = json.loads((run / "run.json").read_text())
     assert meta["song"] == "builtin:rock-beat" and meta["seed"] == 1 and meta["version"]

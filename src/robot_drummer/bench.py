@@ -58,4 +58,9 @@ def bench_env(num_envs: int, device: str = "cpu", steps: int = 50, song: str = "
     finally:
         env.close()
     rate = num_envs * steps / dt
-    return {"num_envs": num_envs, "env_steps_per_s": round(rate, 1), "raw_mj_env_steps_per_s": round(raw, 1), "ratio": round(rate / raw, 3)}
+    return {
+        "num_envs": num_envs,
+        "env_steps_per_s": round(rate, 1),
+        "raw_mj_env_steps_per_s": round(raw, 1),
+        "ratio": round(rate / raw, 3),
+    }

@@ -106,7 +106,9 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     songs = []
     for spec in specs:
         try:
-            songs.append(load_song(spec, fps=args.fps, user_mapping=user_mapping, merge_articulations=args.merge_articulations))
+            songs.append(
+                load_song(spec, fps=args.fps, user_mapping=user_mapping, merge_articulations=args.merge_articulations)
+            )
         except MidiError as exc:
             _fail(str(exc))
             errors.append(str(exc))
@@ -133,14 +135,14 @@ def _print_table(songs, reports) -> None:
     header = f"{'Song':<28} | #Drums | Entropy |   nPVI |    BPM | Polyphony (%) |  Hits | Duration (s)"
     print(header)
     print("-" * len(header))
-    for s, r in zip(songs, reports):
+    for s, r in zip(songs, reports, strict=False):
         name = s.name if len(s.name) <= 28 else s.name[:27] + "…"
         print(
             f"{name:<28} | {r['drums']:>6} | {r['entropy']:>7.2f} | {r['npvi']:>6.2f} | {r['bpm']:>6.1f} |"
             f" {r['polyphony']:>13.2f} | {r['hits']:>5} | {r['duration_s']:>12.1f}"
         )
     print()
-    for s, r in zip(songs, reports):
+    for s, r in zip(songs, reports, strict=False):
         d = s.details()
         dropped = ", ".join(f"{k} {v}" for k, v in r["dropped_notes"].items() if v) or "none"
         tempo = f"{r['bpm']:g} BPM"
@@ -148,7 +150,7 @@ def _print_table(songs, reports) -> None:
             tempo += f" ({r['tempo_changes']} changes, {d['bpm_min']:g}–{d['bpm_max']:g})"
         print(f"{s.name}: {s.source}")
         print(f"  mapping ({s.mapping.source}): {s.mapping.describe()}")
-        print(f"  hits per drum: " + ", ".join(f"{k} {v}" for k, v in d["hits_per_drum"].items() if v))
+        print("  hits per drum: " + ", ".join(f"{k} {v}" for k, v in d["hits_per_drum"].items() if v))
         print(
             f"  dropped notes: {dropped} · tempo {tempo} · time-signature changes {r['time_signature_changes']}"
             f" · {r['contact_steps']} contact steps @ {d['fps']:g} Hz · {d['drum_instruments']} drum track(s)"
@@ -161,7 +163,12 @@ def _song_for_training(args):
     from robot_drummer.music.song import load_song
 
     try:
-        return load_song(args.song, fps=50.0, user_mapping=_load_user_mapping(args.mapping), merge_articulations=args.merge_articulations)
+        return load_song(
+            args.song,
+            fps=50.0,
+            user_mapping=_load_user_mapping(args.mapping),
+            merge_articulations=args.merge_articulations,
+        )
     except MidiError as exc:
         raise UsageError(str(exc)) from None
 
@@ -209,7 +216,12 @@ def cmd_train(args: argparse.Namespace) -> int:
         return 0
     if not args.song:
         raise UsageError("train needs --song SONG (a MIDI file or builtin:NAME), or --resume RUN_DIR")
-    for name, val in (("--num-envs", args.num_envs), ("--segment-seconds", args.segment_seconds), ("--lr", args.lr), ("--init-std", args.init_std)):
+    for name, val in (
+        ("--num-envs", args.num_envs),
+        ("--segment-seconds", args.segment_seconds),
+        ("--lr", args.lr),
+        ("--init-std", args.init_std),
+    ):
         if val is not None and val <= 0:
             raise UsageError(f"{name} must be positive")
     device = _device(args)
@@ -224,7 +236,9 @@ def cmd_train(args: argparse.Namespace) -> int:
         action_scale=args.action_scale,
         force_threshold=args.force_threshold,
     )
-    ppo = PPOOptions(learning_rate=args.lr, schedule=args.schedule, entropy_coef=args.entropy_coef, save_interval=args.save_interval)
+    ppo = PPOOptions(
+        learning_rate=args.lr, schedule=args.schedule, entropy_coef=args.entropy_coef, save_interval=args.save_interval
+    )
     cfg = runs.new_run_config(
         args.song,
         task,
@@ -248,7 +262,10 @@ def cmd_train(args: argparse.Namespace) -> int:
     run_dir = Path(args.run_dir) if args.run_dir else Path("runs") / f"{song.name}-{time.strftime('%Y%m%d-%H%M%S')}"
     if run_dir.exists() and any(run_dir.iterdir()):
         raise UsageError(f"{run_dir}: run directory exists and is not empty (use --resume {run_dir} to continue it)")
-    print(f"training on {song.name}: {len(song.chain)} contact steps, {task.num_envs} envs, {args.iterations} iterations, device {device}")
+    print(
+        f"training on {song.name}: {len(song.chain)} contact steps, {task.num_envs} envs,"
+        f" {args.iterations} iterations, device {device}"
+    )
     print(f"run directory: {run_dir}  (TensorBoard: tensorboard --logdir {run_dir})")
     stats = train(cfg, song.chain, run_dir, args.iterations, progress=not args.no_progress)
     _print_train_summary(run_dir, stats)
@@ -265,6 +282,7 @@ def _print_train_summary(run_dir: Path, stats: dict) -> None:
         )
     print(f"checkpoint: {latest_checkpoint(run_dir)}")
 
+
 # ------------------------------------------------------------ evaluate / play
 def _load_run(run_dir: str, rollouts: int, device: str, stochastic: bool):
     from robot_drummer.evaluate.rollout import load_run_policy
@@ -279,7 +297,9 @@ def _check_song_matches(args, chain) -> None:
     if args.song:
         song = _song_for_training(args)
         if song.chain != chain:
-            raise UsageError(f"--song {args.song} is not the song this run was trained on; evaluate it with --policy or train on it")
+            raise UsageError(
+                f"--song {args.song} is not the song this run was trained on; evaluate it with --policy or train on it"
+            )
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
@@ -336,9 +356,14 @@ def _print_eval_table(rep: dict) -> None:
     print("-" * len(header))
     for name, s in rep["runs"].items():
         label = name if len(name) <= 30 else "…" + name[-29:]
-        print(f"{song:<22} | {label:<30} | {ms(s['precision'])} | {ms(s['recall'])} | {ms(s['f1'])} | {ms(s['onset_f1'])}")
+        print(
+            f"{song:<22} | {label:<30} | {ms(s['precision'])} | {ms(s['recall'])} | {ms(s['f1'])} | {ms(s['onset_f1'])}"
+        )
     if rep["num_runs"] > 1:
-        print(f"{song:<22} | {'mean ± std over runs':<30} | {ms(rep['precision'])} | {ms(rep['recall'])} | {ms(rep['f1'])} | {ms(rep['onset_f1'])}")
+        print(
+            f"{song:<22} | {'mean ± std over runs':<30} | {ms(rep['precision'])} | {ms(rep['recall'])}"
+            f" | {ms(rep['f1'])} | {ms(rep['onset_f1'])}"
+        )
 
 
 def _song_label(spec: str) -> str:
@@ -355,7 +380,11 @@ def cmd_play(args: argparse.Namespace) -> int:
 
     if bool(args.run) == bool(args.policy):
         raise UsageError("give RUN_DIR or --policy zero|random|planner (with --song)")
-    want = {k for k in ("video", "audio", "midi", "plot") if getattr(args, k)} or {"midi", "plot", "audio"}  # default: all but video
+    want = {k for k in ("video", "audio", "midi", "plot") if getattr(args, k)} or {
+        "midi",
+        "plot",
+        "audio",
+    }  # default: all but video
     if args.with_band and "audio" not in want and "video" not in want:
         raise UsageError("--with-band needs --audio or --video")
     device = "cpu" if args.device == "cpu" else _device(args)
@@ -382,14 +411,19 @@ def cmd_play(args: argparse.Namespace) -> int:
     log = ro.hit_log(0)
     from robot_drummer.render import performance
 
-    written = performance.write_outputs(ro, log, song_spec, out, want, with_band=args.with_band, progress=not args.no_progress)
+    written = performance.write_outputs(
+        ro, log, song_spec, out, want, with_band=args.with_band, progress=not args.no_progress
+    )
     write_json(out / "hits.json", {"song": song_spec, "policy": ro.policy, "hits": log})
-    print(f"{song_spec}: F1 {score['f1']['mean']:.3f}, onset F1 {score['onset_f1']['mean']:.3f}, "
-          f"{sum(h['result'] == 'correct' for h in log)} correct, {sum(h['result'] == 'wrong' for h in log)} wrong, "
-          f"{sum(h['result'] == 'missed' for h in log)} missed")
+    print(
+        f"{song_spec}: F1 {score['f1']['mean']:.3f}, onset F1 {score['onset_f1']['mean']:.3f}, "
+        f"{sum(h['result'] == 'correct' for h in log)} correct, {sum(h['result'] == 'wrong' for h in log)} wrong, "
+        f"{sum(h['result'] == 'missed' for h in log)} missed"
+    )
     for p in written + [out / "hits.json"]:
         print(f"  {p}")
     return 0
+
 
 # ---------------------------------------------------------------------- bench
 def cmd_bench(args: argparse.Namespace) -> int:
@@ -409,7 +443,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
             r = rows[-1]
             if len(rows) == 1:
                 print(f"{'num_envs':>9} | {'env-steps/s':>12} | {'raw mj_step env-steps/s':>24} | {'ratio':>6}")
-            print(f"{r['num_envs']:>9} | {r['env_steps_per_s']:>12.0f} | {r['raw_mj_env_steps_per_s']:>24.0f} | {r['ratio']:>6.2f}")
+            print(
+                f"{r['num_envs']:>9} | {r['env_steps_per_s']:>12.0f} | {r['raw_mj_env_steps_per_s']:>24.0f}"
+                f" | {r['ratio']:>6.2f}"
+            )
     if args.json:
         print(json.dumps(rows, indent=2))
     return 0
@@ -427,7 +464,12 @@ def _train_arguments(t: argparse.ArgumentParser) -> None:
     t.add_argument("--song", help="MIDI file or builtin:NAME")
     t.add_argument("--mapping", metavar="F", help="TOML note → drum mapping override")
     t.add_argument("--merge-articulations", action="store_true")
-    t.add_argument("--num-envs", type=int, default=task.num_envs, help=f"parallel environments (default {task.num_envs}; the paper: {PAPER_NUM_ENVS} on a GPU)")
+    t.add_argument(
+        "--num-envs",
+        type=int,
+        default=task.num_envs,
+        help=f"parallel environments (default {task.num_envs}; the paper: {PAPER_NUM_ENVS} on a GPU)",
+    )
     t.add_argument("--iterations", type=int, default=100, help="PPO iterations (default 100; the paper: 1500)")
     t.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
     t.add_argument("--gpu-ids", type=int, nargs="+", help="GPU index (one; several → use mjlab's launcher)")
@@ -435,31 +477,82 @@ def _train_arguments(t: argparse.ArgumentParser) -> None:
     t.add_argument("--run-dir", help="where to write the run (default runs/<song>-<time>)")
     t.add_argument("--resume", metavar="RUN_DIR", help="continue a run from its last checkpoint for --iterations more")
     t.add_argument("--no-decomposition", action="store_true", help="train on the whole song per episode (ablation)")
-    t.add_argument("--segment-seconds", type=float, default=task.segment_seconds, help=f"target segment length (default {task.segment_seconds:g} s)")
+    t.add_argument(
+        "--segment-seconds",
+        type=float,
+        default=task.segment_seconds,
+        help=f"target segment length (default {task.segment_seconds:g} s)",
+    )
     t.add_argument("--no-music-state-init", action="store_true", help="always start episodes at the segment start")
-    t.add_argument("--lookahead", type=float, default=task.lookahead_s, help=f"contact-goal lookahead in seconds (default {task.lookahead_s:g})")
-    t.add_argument("--observation", choices=OBSERVATIONS, default=task.observation, help=f"contact goals, phase variable, or neither (ablations; default {task.observation})")
+    t.add_argument(
+        "--lookahead",
+        type=float,
+        default=task.lookahead_s,
+        help=f"contact-goal lookahead in seconds (default {task.lookahead_s:g})",
+    )
+    t.add_argument(
+        "--observation",
+        choices=OBSERVATIONS,
+        default=task.observation,
+        help=f"contact goals, phase variable, or neither (ablations; default {task.observation})",
+    )
     t.add_argument(
         "--guidance",
         choices=GUIDANCE_MODES,
         default="none",
-        help="planner guidance: none (pure PPO, the paper), residual (learn a correction to the planner), warm-start (behaviour-clone the planner first)",
+        help="planner guidance: none (pure PPO, the paper), residual (learn a correction to the planner),"
+        " warm-start (behaviour-clone the planner first)",
     )
-    t.add_argument("--preset", choices=tuple(PRESETS), default="paper", help="reward preset: paper (exact step, default) or fast (±1 step tolerance + re-strike penalty)")
+    t.add_argument(
+        "--preset",
+        choices=tuple(PRESETS),
+        default="paper",
+        help="reward preset: paper (exact step, default) or fast (±1 step tolerance + re-strike penalty)",
+    )
     t.add_argument("--tolerance", type=int, help="credit strikes within ±N control steps (paper preset: 0)")
-    t.add_argument("--restrike-weight", type=float, help=f"penalty per re-strike of a drum within {task.restrike_window} steps (paper preset: 0 = off)")
-    t.add_argument("--disable-reward", nargs="+", metavar="TERM", help="switch reward terms off: " + " ".join(REWARD_TERMS.values()))
-    t.add_argument("--action-scale", type=float, default=task.action_scale, help=f"β in q_d = β·a + q0 (default {task.action_scale:g})")
-    t.add_argument("--force-threshold", type=float, default=task.force_threshold, help=f"minimum normal force of a hit in N (default {task.force_threshold:g})")
+    t.add_argument(
+        "--restrike-weight",
+        type=float,
+        help=f"penalty per re-strike of a drum within {task.restrike_window} steps (paper preset: 0 = off)",
+    )
+    t.add_argument(
+        "--disable-reward",
+        nargs="+",
+        metavar="TERM",
+        help="switch reward terms off: " + " ".join(REWARD_TERMS.values()),
+    )
+    t.add_argument(
+        "--action-scale",
+        type=float,
+        default=task.action_scale,
+        help=f"β in q_d = β·a + q0 (default {task.action_scale:g})",
+    )
+    t.add_argument(
+        "--force-threshold",
+        type=float,
+        default=task.force_threshold,
+        help=f"minimum normal force of a hit in N (default {task.force_threshold:g})",
+    )
     t.add_argument("--lr", type=float, default=ppo.learning_rate, help=f"learning rate (default {ppo.learning_rate:g})")
-    t.add_argument("--schedule", choices=typing.get_args(Schedule), default=ppo.schedule, help=f"learning-rate schedule (default {ppo.schedule})")
+    t.add_argument(
+        "--schedule",
+        choices=typing.get_args(Schedule),
+        default=ppo.schedule,
+        help=f"learning-rate schedule (default {ppo.schedule})",
+    )
     t.add_argument(
         "--init-std",
         type=float,
-        help=f"initial action std (default {ppo.init_std:g}; {WARM_START_STD:g} with --guidance warm-start, so exploration does not wash out the clone)",
+        help=f"initial action std (default {ppo.init_std:g}; {WARM_START_STD:g} with --guidance warm-start,"
+        " so exploration does not wash out the clone)",
     )
     t.add_argument("--entropy-coef", type=float, default=ppo.entropy_coef, help=f"default {ppo.entropy_coef:g}")
-    t.add_argument("--save-interval", type=int, default=ppo.save_interval, help=f"checkpoint every N iterations (default {ppo.save_interval})")
+    t.add_argument(
+        "--save-interval",
+        type=int,
+        default=ppo.save_interval,
+        help=f"checkpoint every N iterations (default {ppo.save_interval})",
+    )
     t.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -479,10 +572,16 @@ def build_parser(selected: str | None = None) -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_songs)
 
     a = sub.add_parser("analyze", help="drum-track features of MIDI files (the paper's Table I)")
-    a.add_argument("paths", nargs="+", metavar="PATH", help="MIDI files, folders (searched recursively) or builtin:NAME")
+    a.add_argument(
+        "paths", nargs="+", metavar="PATH", help="MIDI files, folders (searched recursively) or builtin:NAME"
+    )
     a.add_argument("--json", action="store_true", help="print a JSON list instead of the table")
     a.add_argument("--mapping", metavar="F", help="TOML file overriding the note → drum mapping")
-    a.add_argument("--merge-articulations", action="store_true", help="keep every articulation of a drum (default: the most frequent only)")
+    a.add_argument(
+        "--merge-articulations",
+        action="store_true",
+        help="keep every articulation of a drum (default: the most frequent only)",
+    )
     a.add_argument("--fps", type=float, default=50.0, help="control rate of the contact chain in Hz (default 50)")
     a.add_argument("--plot", metavar="OUT.png", help="draw the contact chain as a drum-roll PNG (one per song)")
     a.set_defaults(func=cmd_analyze)
@@ -494,7 +593,11 @@ def build_parser(selected: str | None = None) -> argparse.ArgumentParser:
 
     e = sub.add_parser("evaluate", help="full-song rollouts: P/R/F1 (paper metric) and onset F1")
     e.add_argument("runs", nargs="*", metavar="RUN_DIR", help="trained run directories (several = several seeds)")
-    e.add_argument("--policy", choices=("zero", "random", "planner"), help="policy without a run: zero, random or the planner (needs --song)")
+    e.add_argument(
+        "--policy",
+        choices=("zero", "random", "planner"),
+        help="policy without a run: zero, random or the planner (needs --song)",
+    )
     e.add_argument("--song", help="MIDI file or builtin:NAME (baselines; checked against the run's song)")
     e.add_argument("--mapping", metavar="F")
     e.add_argument("--merge-articulations", action="store_true")
@@ -509,7 +612,11 @@ def build_parser(selected: str | None = None) -> argparse.ArgumentParser:
 
     pl = sub.add_parser("play", help="one rollout → performance.mid, drumroll.png, performance.wav, performance.mp4")
     pl.add_argument("run", nargs="?", metavar="RUN_DIR")
-    pl.add_argument("--policy", choices=("zero", "random", "planner"), help="policy without a run: zero, random or the planner (needs --song)")
+    pl.add_argument(
+        "--policy",
+        choices=("zero", "random", "planner"),
+        help="policy without a run: zero, random or the planner (needs --song)",
+    )
     pl.add_argument("--song", help="MIDI file or builtin:NAME")
     pl.add_argument("--mapping", metavar="F")
     pl.add_argument("--merge-articulations", action="store_true")

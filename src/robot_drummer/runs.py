@@ -22,9 +22,10 @@ import dataclasses
 import io
 import json
 import re
+from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterator, Literal, get_args
+from typing import Any, Literal, get_args
 
 from robot_drummer import __version__
 from robot_drummer.music.chain import ContactChain
@@ -75,7 +76,9 @@ def upgrade_run_json(d: dict) -> dict:
     d = dict(d)
     version = int(d.get("format_version", 1))
     if version > FORMAT_VERSION:
-        raise ValueError(f"run.json has format_version {version}; this robot-drummer ({__version__}) reads up to {FORMAT_VERSION}")
+        raise ValueError(
+            f"run.json has format_version {version}; this robot-drummer ({__version__}) reads up to {FORMAT_VERSION}"
+        )
     if version == 1:  # identical fields, the version was implicit
         d["format_version"] = version = 2
     return d
@@ -137,7 +140,9 @@ def make_runner(env, cfg: RunConfig, run_dir: str | Path, iterations: int):
         return DrummerRunner(env, agent, str(run_dir), cfg.device)
 
 
-def load_policy(run_dir: str | Path, env, device: str = "cpu", checkpoint: str | Path | None = None) -> tuple[Callable, Path]:
+def load_policy(
+    run_dir: str | Path, env, device: str = "cpu", checkpoint: str | Path | None = None
+) -> tuple[Callable, Path]:
     """(inference policy ``obs TensorDict → actions``, checkpoint path) of a run, for ``env``."""
     run_dir = Path(run_dir)
     cfg, _ = load_run(run_dir)

@@ -54,7 +54,10 @@ def train(
         plan = Planner(chain, cfg.task.planner_cfg())
         with quiet():
             bc = behaviour_clone(runner, env, plan.action_at, cfg.seed, cfg.bc_steps, cfg.bc_epochs, cfg.device)
-        print(f"warm start: behaviour-cloned the planner on {bc['samples']} samples, action MSE {bc['mse_before']:.3f} → {bc['mse_after']:.3f}")
+        print(
+            f"warm start: behaviour-cloned the planner on {bc['samples']} samples,"
+            f" action MSE {bc['mse_before']:.3f} → {bc['mse_after']:.3f}"
+        )
     runner.logger.song.pop_counts()  # training F1 counts start with PPO
     steps_per_it = cfg.ppo.num_steps_per_env * cfg.task.num_envs
     stats: dict = {}
@@ -82,7 +85,10 @@ def train(
             if fh.tell() == 0:
                 w.writeheader()
             w.writerow(stats)
-        bar.set_postfix({"steps/s": f"{stats['env_steps_per_s']:.0f}", "reward": f"{mean_reward:.2f}", "F1": f"{score.f1:.3f}"}, refresh=False)
+        bar.set_postfix(
+            {"steps/s": f"{stats['env_steps_per_s']:.0f}", "reward": f"{mean_reward:.2f}", "F1": f"{score.f1:.3f}"},
+            refresh=False,
+        )
         bar.update(1)
 
     runner.logger.callbacks.append(on_iteration)

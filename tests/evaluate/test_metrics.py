@@ -95,7 +95,7 @@ def _brute_force_max_matching(t, e, w):
     for k in range(min(len(t), len(e)), 0, -1):
         for ts in itertools.combinations(range(len(t)), k):
             for es in itertools.permutations(range(len(e)), k):
-                if all(abs(t[i] - e[j]) <= w for i, j in zip(ts, es)):
+                if all(abs(t[i] - e[j]) <= w for i, j in zip(ts, es, strict=False)):
                     return k
     return best
 

@@ -54,7 +54,13 @@ def test_user_mapping_file_overrides(tmp_path):
 
 @pytest.mark.parametrize(
     "text, fragment",
-    [("38 = 'cowbell'", "unknown drum"), ("x = 'snare'", "not a MIDI note"), ("300 = 'snare'", "outside"), ("38 = ", "not a valid TOML"), ("", "no 'note")],
+    [
+        ("38 = 'cowbell'", "unknown drum"),
+        ("x = 'snare'", "not a MIDI note"),
+        ("300 = 'snare'", "outside"),
+        ("38 = ", "not a valid TOML"),
+        ("", "no 'note"),
+    ],
 )
 def test_bad_mapping_files(tmp_path, text, fragment):
     f = tmp_path / "map.toml"

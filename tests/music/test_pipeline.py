@@ -1,7 +1,6 @@
 """MIDI → DrumTrack → ContactChain round trip on files built in the test."""
 
 import mido
-import numpy as np
 import pytest
 
 from robot_drummer.music.kit import DRUM_INDEX
@@ -56,7 +55,10 @@ def test_round_trip_tempo_and_metre_changes(tmp_path):
     assert track.tempo_changes == 1 and track.time_signature_changes == 1
     assert track.bpm == pytest.approx(120)
     song = load_song(path)
-    beat_time = lambda b: 0.5 * b if b <= 4 else 2.0 + (b - 4)
+
+    def beat_time(b):
+        return 0.5 * b if b <= 4 else 2.0 + (b - 4)
+
     expected = {}
     for b in range(7):
         expected.setdefault(round(beat_time(b) * 50), set()).add("hihat")

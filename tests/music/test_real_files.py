@@ -1,7 +1,5 @@
 """The real MIDI files in ../shared/midi parse, map and give plausible features."""
 
-import pytest
-
 from robot_drummer.music.song import load_song
 
 

@@ -19,7 +19,7 @@ def test_segments_cover_chain_with_balanced_sizes(n, m):
     sizes = [s.num_contacts for s in segs]
     assert sum(sizes) == n and max(sizes) - min(sizes) <= 1
     assert segs[0].first_contact == 0 and segs[-1].last_contact == n - 1
-    for a, b in zip(segs, segs[1:]):
+    for a, b in zip(segs, segs[1:], strict=False):
         assert b.first_contact == a.last_contact + 1
         assert b.start_step == a.end_step == chain.steps[a.last_contact] + 1
     assert segs[0].start_step == 0 and segs[-1].end_step == chain.num_steps

@@ -18,7 +18,22 @@ def song(tmp_path_factory):
 @pytest.mark.parametrize("guidance", ["residual", "warm-start"])
 def test_guided_training_runs_and_is_playable(guidance, song, tmp_path, capsys):
     run = tmp_path / guidance
-    rc = main(["train", "--song", str(song), "--num-envs", "4", "--iterations", "1", "--guidance", guidance, "--run-dir", str(run), "--no-progress"])
+    rc = main(
+        [
+            "train",
+            "--song",
+            str(song),
+            "--num-envs",
+            "4",
+            "--iterations",
+            "1",
+            "--guidance",
+            guidance,
+            "--run-dir",
+            str(run),
+            "--no-progress",
+        ]
+    )
     out = capsys.readouterr().out
     assert rc == 0, out
     meta = json.loads((run / "run.json").read_text())
@@ -36,6 +51,11 @@ def test_guided_training_runs_and_is_playable(guidance, song, tmp_path, capsys):
 
 def test_play_planner_policy(song, tmp_path, capsys):
     out = tmp_path / "planner"
-    assert main(["play", "--policy", "planner", "--song", str(song), "--midi", "--plot", "--out", str(out), "--no-progress"]) == 0
+    assert (
+        main(
+            ["play", "--policy", "planner", "--song", str(song), "--midi", "--plot", "--out", str(out), "--no-progress"]
+        )
+        == 0
+    )
     assert "F1" in capsys.readouterr().out
     assert sorted(p.name for p in out.iterdir()) == ["drumroll.png", "hits.json", "performance.mid"]

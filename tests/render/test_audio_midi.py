@@ -2,7 +2,6 @@
 
 import numpy as np
 import pretty_midi
-import pytest
 from scipy.io import wavfile
 
 from robot_drummer.music.kit import DRUM_TO_GM_NOTE

@@ -3,12 +3,12 @@
 import mujoco
 import numpy as np
 import pytest
-
 from mjlab.entity import Entity
+
 from robot_drummer.music.kit import DRUMS
 from robot_drummer.sim.ik import solve_tip_ik
 from robot_drummer.sim.kit import HEAD_THICKNESS, KitCfg, kit_spec
-from robot_drummer.sim.robot import ACTUATED_JOINTS, DEFAULT_POSE, PDGains, drummer_entity_cfg, drummer_spec, rest_pose
+from robot_drummer.sim.robot import ACTUATED_JOINTS, DEFAULT_POSE, drummer_entity_cfg, drummer_spec, rest_pose
 
 PAPER_GAINS = {
     "waist_yaw_joint": (100, 2),
@@ -76,7 +76,7 @@ def test_every_drum_reachable_by_ik(model):
     """Every head is reachable by at least one tip; snare and hi-hat by both."""
     q0 = np.array([DEFAULT_POSE[j] for j in ACTUATED_JOINTS])
     reach = {}
-    for drum, (centre, radius, _) in KitCfg().heads().items():
+    for drum, (centre, _, _) in KitCfg().heads().items():
         target = centre + np.array([0, 0, 0.012])
         reach[drum] = []
         for site in ("left_stick_tip_site", "right_stick_tip_site"):
@@ -100,7 +100,7 @@ def test_kit_keeps_barsky_arrangement():
 
 def test_8_m_per_s_tip_cannot_tunnel_through_a_head():
     """A tip-sized sphere shot at 8 m/s onto every head, at the env's 5 ms physics step, makes contact."""
-    for drum, (centre, radius, tilt) in KitCfg().heads().items():
+    for drum, (centre, _, _) in KitCfg().heads().items():
         spec = kit_spec()
         ball = spec.worldbody.add_body(name="ball", pos=centre + np.array([0, 0, 0.05]))
         ball.add_freejoint()

@@ -4,14 +4,14 @@ import numpy as np
 import pytest
 import torch
 
+from robot_drummer.functional.hits import advance_hits
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUM_INDEX
-from robot_drummer.functional.hits import advance_hits
+from robot_drummer.runs import make_env
 from robot_drummer.sim.ik import solve_tip_ik
 from robot_drummer.sim.kit import KitCfg
 from robot_drummer.sim.robot import ACTUATED_JOINTS, DEFAULT_POSE, drummer_spec
 from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
-from robot_drummer.runs import make_env
 
 SN = DRUM_INDEX["snare"]
 
@@ -61,9 +61,16 @@ def test_one_swing_into_the_snare_is_one_hit_and_resting_adds_none(env):
 def test_hit_state_machine_sees_one_substep_tap_and_ignores_wobble():
     engaged = torch.zeros(1, dtype=torch.bool)
     seq = [  # (touching, force) per substep
-        (False, 0.0), (True, 20.0), (False, 0.0),  # one-substep tap → 1 hit
-        (True, 2.0), (True, 8.0), (True, 3.0), (True, 9.0), (False, 0.0),  # wobble around 5 N → 1 hit
-        (True, 1.0), (True, 1.0),  # light rest → no hit
+        (False, 0.0),
+        (True, 20.0),
+        (False, 0.0),  # one-substep tap → 1 hit
+        (True, 2.0),
+        (True, 8.0),
+        (True, 3.0),
+        (True, 9.0),
+        (False, 0.0),  # wobble around 5 N → 1 hit
+        (True, 1.0),
+        (True, 1.0),  # light rest → no hit
     ]
     onsets = []
     for touching, force in seq:
@@ -84,7 +91,7 @@ def test_song_command_segments_and_lookahead(env):
     goals = song.goals(song.lookahead)  # [B, L+1, 6]
     assert goals.shape == (2, 26, 6)
     s0 = int(song.step[0])
-    expected = chain.targets[max(s0, 0): s0 + 26]
+    expected = chain.targets[max(s0, 0) : s0 + 26]
     expected = np.pad(expected, ((max(0, -s0), 0), (0, 0)))[:26]
     end = int(song.seg_end_step[song.segment[0]])
     expected[np.arange(s0, s0 + 26) > end] = 0  # zero-padded past the segment end

@@ -74,7 +74,12 @@ def per_drum_timestep_prf(targets, hits) -> dict[str, PRF]:
     t, h = _binary("targets", targets), _binary("hits", hits)
     if t.shape != h.shape:
         raise ValueError("targets and hits differ in shape")
-    return {d: prf_from_counts(int((t[:, i] & h[:, i]).sum()), int((~t[:, i] & h[:, i]).sum()), int((t[:, i] & ~h[:, i]).sum())) for i, d in enumerate(DRUMS)}
+    return {
+        d: prf_from_counts(
+            int((t[:, i] & h[:, i]).sum()), int((~t[:, i] & h[:, i]).sum()), int((t[:, i] & ~h[:, i]).sum())
+        )
+        for i, d in enumerate(DRUMS)
+    }
 
 
 def _sorted_times(name: str, x) -> np.ndarray:

@@ -5,7 +5,14 @@ from __future__ import annotations
 import numpy as np
 
 from robot_drummer import __version__
-from robot_drummer.evaluate.metrics import mean_std, onset_prf, onsets_from_matrix, per_drum_timestep_prf, timestep_prf, timing_stats
+from robot_drummer.evaluate.metrics import (
+    mean_std,
+    onset_prf,
+    onsets_from_matrix,
+    per_drum_timestep_prf,
+    timestep_prf,
+    timing_stats,
+)
 from robot_drummer.evaluate.rollout import Rollouts
 from robot_drummer.music.kit import DRUMS
 
@@ -51,7 +58,13 @@ def score_rollouts(ro: Rollouts, window_s: float = 0.05) -> dict:
                 "fp": step.fp,
                 "fn": step.fn,
                 "per_drum": {
-                    d: {"precision": p.precision, "recall": p.recall, "f1": p.f1, "onset_f1": onset_per[d].f1, "targets": int(targets[:, i].sum())}
+                    d: {
+                        "precision": p.precision,
+                        "recall": p.recall,
+                        "f1": p.f1,
+                        "onset_f1": onset_per[d].f1,
+                        "targets": int(targets[:, i].sum()),
+                    }
                     for i, (d, p) in enumerate(per_drum_timestep_prf(targets, ex).items())
                 },
                 "timing": timing_stats(target_onsets, ex_on, window_s),
@@ -59,7 +72,8 @@ def score_rollouts(ro: Rollouts, window_s: float = 0.05) -> dict:
         )
     summary = {k: mean_std(x[k] for x in per_rollout) for k in KEYS}
     per_drum = {
-        d: {k: mean_std(x["per_drum"][d][k] for x in per_rollout) for k in ("precision", "recall", "f1", "onset_f1")} | {"targets": per_rollout[0]["per_drum"][d]["targets"]}
+        d: {k: mean_std(x["per_drum"][d][k] for x in per_rollout) for k in ("precision", "recall", "f1", "onset_f1")}
+        | {"targets": per_rollout[0]["per_drum"][d]["targets"]}
         for d in DRUMS
     }
     timing = [x["timing"] for x in per_rollout if x["timing"]["matched"]]

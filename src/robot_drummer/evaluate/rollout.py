@@ -14,9 +14,9 @@ actions in [-1, 1]).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 import torch
@@ -91,9 +91,18 @@ class Rollouts:
                             "result": "correct" if correct else "wrong",
                         }
                     )
-        for s, d in zip(*np.nonzero(targets)):
+        for s, d in zip(*np.nonzero(targets), strict=False):
             if (int(s), int(d)) not in hit_cells:
-                log.append({"time_s": round(float(s / fps), 4), "step": int(s), "drum": DRUMS[d], "stick": None, "force_n": 0.0, "result": "missed"})
+                log.append(
+                    {
+                        "time_s": round(float(s / fps), 4),
+                        "step": int(s),
+                        "drum": DRUMS[d],
+                        "stick": None,
+                        "force_n": 0.0,
+                        "result": "missed",
+                    }
+                )
         log.sort(key=lambda e: (e["time_s"], e["drum"]))
         return log
 
@@ -131,7 +140,9 @@ def rollout(
                 if policy == "random":
                     return (torch.rand(num_rollouts, act_dim, generator=gen) * 2 - 1).to(base.device)
                 if policy == "planner":
-                    return torch.tensor(plan.action_at(song.step.cpu().numpy()), dtype=torch.float32, device=base.device)
+                    return torch.tensor(
+                        plan.action_at(song.step.cpu().numpy()), dtype=torch.float32, device=base.device
+                    )
                 return policy(obs)
 
             plan = None
@@ -173,7 +184,9 @@ def _play(env, base, act, chain: ContactChain, opts: TaskOptions, name: str) -> 
     )
 
 
-def load_run_policy(run_dir: str | Path, num_rollouts: int, device: str = "cpu", stochastic: bool = False, checkpoint: str | None = None):
+def load_run_policy(
+    run_dir: str | Path, num_rollouts: int, device: str = "cpu", stochastic: bool = False, checkpoint: str | None = None
+):
     """(run config, chain, task options, play env, policy callable) of a trained run directory."""
     run_dir = Path(run_dir)
     cfg, chain = load_run(run_dir)

@@ -60,7 +60,9 @@ def advance_hits(
     return onset, (engaged | onset) & touching
 
 
-def hit_substep(state: HitState, touching: torch.Tensor, force: torch.Tensor, threshold: float, decimation: int) -> HitState:
+def hit_substep(
+    state: HitState, touching: torch.Tensor, force: torch.Tensor, threshold: float, decimation: int
+) -> HitState:
     """Advance the detector by one physics substep.
 
     Args:

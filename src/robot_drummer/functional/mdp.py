@@ -62,7 +62,9 @@ def goal_window(
     return rows * inside[..., None]
 
 
-def past_targets(targets_padded: torch.Tensor, pad: int, step: torch.Tensor, start_step: torch.Tensor, window: int) -> torch.Tensor:
+def past_targets(
+    targets_padded: torch.Tensor, pad: int, step: torch.Tensor, start_step: torch.Tensor, window: int
+) -> torch.Tensor:
     """``[B, 6]`` bool: a drum is a target in one of the steps [t−window, t) of the episode."""
     idx = step[:, None] - torch.arange(1, window + 1, device=step.device)[None, :]
     rows = targets_padded[(idx + pad).clamp(0, targets_padded.shape[0] - 1)]
@@ -71,7 +73,12 @@ def past_targets(targets_padded: torch.Tensor, pad: int, step: torch.Tensor, sta
 
 
 def targets_within(
-    targets_padded: torch.Tensor, pad: int, step: torch.Tensor, start_step: torch.Tensor, last_step: torch.Tensor, tolerance: int
+    targets_padded: torch.Tensor,
+    pad: int,
+    step: torch.Tensor,
+    start_step: torch.Tensor,
+    last_step: torch.Tensor,
+    tolerance: int,
 ) -> torch.Tensor:
     """``[B, 6]`` bool: targets of the steps [t−τ, t+τ] (inside the episode's segment)."""
     ahead = goal_window(targets_padded, pad, step, tolerance, last_step).any(dim=1)

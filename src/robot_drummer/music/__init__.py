@@ -6,4 +6,15 @@ from robot_drummer.music.midi import DrumTrack, MidiError
 from robot_drummer.music.segments import Segment, segment_chain
 from robot_drummer.music.song import Song, load_song
 
-__all__ = ["ContactChain", "ContactStep", "DRUMS", "NUM_DRUMS", "DrumTrack", "MidiError", "Segment", "segment_chain", "Song", "load_song"]
+__all__ = [
+    "ContactChain",
+    "ContactStep",
+    "DRUMS",
+    "NUM_DRUMS",
+    "DrumTrack",
+    "MidiError",
+    "Segment",
+    "segment_chain",
+    "Song",
+    "load_song",
+]

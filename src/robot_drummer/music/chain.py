@@ -105,7 +105,7 @@ class ContactChain:
         fps: float = 50.0,
         duration_s: float | None = None,
         name: str = "",
-    ) -> "ContactChain":
+    ) -> ContactChain:
         """Build a chain from individual drum onsets (times in s, kit drum indices)."""
         times_s = np.asarray(times_s, dtype=np.float64).reshape(-1)
         drum_ids = np.asarray(drum_ids, dtype=np.int64).reshape(-1)
@@ -137,7 +137,7 @@ class ContactChain:
         if not 0 <= i < len(self):
             raise IndexError(i)
         names = tuple(DRUMS[d] for d in np.flatnonzero(self.drums[i]))
-        sticks = tuple(s for s, ok in zip(("left", "right"), self.sticks[i]) if ok)
+        sticks = tuple(s for s, ok in zip(("left", "right"), self.sticks[i], strict=False) if ok)
         return ContactStep(
             index=i,
             step=int(self.steps[i]),
@@ -176,7 +176,7 @@ class ContactChain:
     @property
     def hits_per_drum(self) -> dict[str, int]:
         counts = self.drums.sum(axis=0)
-        return {d: int(c) for d, c in zip(DRUMS, counts)}
+        return {d: int(c) for d, c in zip(DRUMS, counts, strict=False)}
 
     @property
     def num_hits(self) -> int:
@@ -195,7 +195,10 @@ class ContactChain:
         )
 
     def __repr__(self) -> str:
-        return f"ContactChain({self.name!r}, {len(self)} contact steps, {self.num_hits} hits, {self.num_steps} steps @ {self.fps:g} Hz)"
+        return (
+            f"ContactChain({self.name!r}, {len(self)} contact steps, {self.num_hits} hits,"
+            f" {self.num_steps} steps @ {self.fps:g} Hz)"
+        )
 
     # ------------------------------------------------------------- save/load
     def save(self, path: str | Path) -> Path:
@@ -235,7 +238,7 @@ class ContactChain:
         }
 
     @classmethod
-    def from_dict(cls, d: dict) -> "ContactChain":
+    def from_dict(cls, d: dict) -> ContactChain:
         if tuple(d.get("drum_names", DRUMS)) != DRUMS:
             raise ValueError("chain was saved with a different kit")
         n = len(d["steps"])
@@ -250,7 +253,7 @@ class ContactChain:
         )
 
     @classmethod
-    def load(cls, path: str | Path) -> "ContactChain":
+    def load(cls, path: str | Path) -> ContactChain:
         path = Path(path)
         if path.suffix == ".json":
             return cls.from_dict(json.loads(path.read_text()))

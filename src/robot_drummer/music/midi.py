@@ -72,7 +72,7 @@ class DrumTrack:
 
 
 def _count_changes(values: list) -> int:
-    return sum(1 for a, b in zip(values, values[1:]) if a != b)
+    return sum(1 for a, b in zip(values, values[1:], strict=False) if a != b)
 
 
 def read_midi(path: str | Path) -> pretty_midi.PrettyMIDI:
@@ -105,7 +105,7 @@ def read_midi(path: str | Path) -> pretty_midi.PrettyMIDI:
         raise MidiError(f"{path}: corrupt or truncated MIDI file ({reason})") from None
 
 
-def _lengthen_zero_length_notes(mid: "mido.MidiFile") -> int:
+def _lengthen_zero_length_notes(mid: mido.MidiFile) -> int:
     """Move note-offs that share the tick of their note-on one tick later, in place.
 
     Drum files often close a hit in the same tick it starts; pretty_midi
@@ -130,7 +130,10 @@ def _lengthen_zero_length_notes(mid: "mido.MidiFile") -> int:
                     fixed += 1
                 open_at.pop(key, None)
         if any(shift):
-            events = sorted(((t + sh, i, m) for i, (t, sh, m) in enumerate(zip(abs_t, shift, track))), key=lambda e: (e[0], e[1]))
+            events = sorted(
+                ((t + sh, i, m) for i, (t, sh, m) in enumerate(zip(abs_t, shift, track, strict=False))),
+                key=lambda e: (e[0], e[1]),
+            )
             prev = 0
             for k, (t, _, m) in enumerate(events):
                 track[k] = m.copy(time=t - prev)
@@ -162,7 +165,7 @@ def drum_track_from_midi(pm: pretty_midi.PrettyMIDI, name: str, source: str | No
     offset = np.array([n.end for n in notes], dtype=np.float64)
     velocity = np.array([n.velocity for n in notes], dtype=np.int64)
     times, bpms = pm.get_tempo_changes()
-    tempi = [(float(t), float(b)) for t, b in zip(times, bpms)] or [(0.0, 120.0)]
+    tempi = [(float(t), float(b)) for t, b in zip(times, bpms, strict=False)] or [(0.0, 120.0)]
     sigs = [(float(ts.time), int(ts.numerator), int(ts.denominator)) for ts in pm.time_signature_changes]
     end_time = max(float(pm.get_end_time()), float(offset.max()))
     return DrumTrack(

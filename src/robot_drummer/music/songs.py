@@ -8,9 +8,9 @@ rendered to a ``pretty_midi.PrettyMIDI`` with GM percussion notes on channel 10
 from __future__ import annotations
 
 import io
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 import pretty_midi
 
@@ -108,7 +108,9 @@ def _five_four() -> list[Hit]:
 BUILTIN_SONGS: dict[str, BuiltinSong] = {
     s.name: s
     for s in (
-        BuiltinSong("rock-beat", 100.0, 4, 4, "straight rock beat: hi-hat 8ths, snare on 2 and 4", lambda: _rock_beat(4)),
+        BuiltinSong(
+            "rock-beat", 100.0, 4, 4, "straight rock beat: hi-hat 8ths, snare on 2 and 4", lambda: _rock_beat(4)
+        ),
         BuiltinSong("fill-groove", 110.0, 4, 4, "rock groove with ride bar, tom fill and crash accents", _fill_groove),
         BuiltinSong("funk-16ths", 96.0, 4, 2, "16th-note funk hi-hat with ghost snares", _funk_16ths),
         BuiltinSong("five-four", 160.0, 5, 4, "5/4 jazz pattern on the ride with hi-hat foot", _five_four),

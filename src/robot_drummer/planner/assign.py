@@ -66,7 +66,10 @@ def _keep_two(drums: np.ndarray, velocities: np.ndarray) -> tuple[list[int], lis
 def _options(drums: list[int], allowed: np.ndarray) -> list[tuple[int, int]]:
     """(left drum, right drum) pairs, -1 = that stick does not strike."""
     any_stick = not allowed.any()
-    ok = lambda stick: any_stick or bool(allowed[stick])
+
+    def ok(stick: int) -> bool:
+        return any_stick or bool(allowed[stick])
+
     opts = []
     if len(drums) == 1:
         d = drums[0]
@@ -121,9 +124,9 @@ def assign_sticks(
         new: dict[tuple, tuple[float, tuple, tuple[int, int]]] = {}
         for key, (c0, _, _) in states.items():
             pl, pr, ul, ur = key
-            for l, r in opts:
+            for dl, dr in opts:
                 c = c0
-                for stick, d, cur, used in ((LEFT, l, pl, ul), (RIGHT, r, pr, ur)):
+                for stick, d, cur, used in ((LEFT, dl, pl, ul), (RIGHT, dr, pr, ur)):
                     if d < 0:
                         continue
                     dt = max(gap, 1) / chain.fps
@@ -131,11 +134,11 @@ def assign_sticks(
                     if used and gap < costs.min_restrike_steps:
                         c += costs.restrike
                     c += side_cost(stick, d)
-                if l >= 0 and r >= 0 and drum_pos[l, 1] < drum_pos[r, 1] - 0.05:
+                if dl >= 0 and dr >= 0 and drum_pos[dl, 1] < drum_pos[dr, 1] - 0.05:
                     c += costs.crossed
-                nk = (l if l >= 0 else pl, r if r >= 0 else pr, int(l >= 0), int(r >= 0))
+                nk = (dl if dl >= 0 else pl, dr if dr >= 0 else pr, int(dl >= 0), int(dr >= 0))
                 if nk not in new or c < new[nk][0]:
-                    new[nk] = (c, key, (l, r))
+                    new[nk] = (c, key, (dl, dr))
         history.append(new)
         states = new
         prev_step = int(chain.steps[i])
@@ -143,8 +146,8 @@ def assign_sticks(
     key = min(states, key=lambda k: states[k][0])
     strikes: list[Strike] = []
     for i in range(len(steps_opts) - 1, -1, -1):
-        _, prev, (l, r) = history[i][key]
-        for stick, d in ((LEFT, l), (RIGHT, r)):
+        _, prev, (dl, dr) = history[i][key]
+        for stick, d in ((LEFT, dl), (RIGHT, dr)):
             if d >= 0:
                 strikes.append(Strike(i, int(chain.steps[i]), int(d), stick))
         key = prev

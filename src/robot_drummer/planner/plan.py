@@ -22,7 +22,9 @@ from robot_drummer.sim.robot import ACTUATED_JOINTS
 class Planner:
     """Joint-target table of a song for the rollout window ``[start_step, end_step]``."""
 
-    def __init__(self, chain: ContactChain, cfg: PlannerCfg, start_step: int | None = None, end_step: int | None = None):
+    def __init__(
+        self, chain: ContactChain, cfg: PlannerCfg, start_step: int | None = None, end_step: int | None = None
+    ):
         self.task = cfg
         self.chain = chain
         self.poses = build_poses(cfg)
@@ -59,7 +61,7 @@ class Planner:
                 continue
             prev_step = self.start_step - 100
             cursor = self.start_step
-            for k, st in enumerate(strikes):
+            for st in strikes:
                 gap = st.step - prev_step
                 h = lift_for_gap(gap)
                 lead = int(p.lead[s, st.drum, h])

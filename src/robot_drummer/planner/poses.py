@@ -106,16 +106,17 @@ def _build_poses(task: PlannerCfg) -> Poses:
             centre, _, tilt = heads[name]
             normal = head_normal(tilt)
 
-            def solve(offset: float, q_init: np.ndarray) -> tuple[np.ndarray, float]:
-                res = _ik_in_scene(model, site[s], centre + normal * offset, q_init, joints)
+            def solve(
+                target: np.ndarray, site_name: str, joints: tuple[str, ...], idx: list[int]
+            ) -> tuple[np.ndarray, float]:
+                res = _ik_in_scene(model, site_name, target, q_rest[idx], joints)
                 q = q_rest.copy()
                 q[idx] = res.qpos
                 return _gravity_feedforward(model, data, qadr, dadr, act, q), res.error
 
-            q_strike, e = solve(-PRESS, q_rest[idx])
-            strike[s, d], err[s, d] = q_strike, e
+            strike[s, d], err[s, d] = solve(centre - normal * PRESS, site[s], joints, idx)
             for h, height in enumerate(LIFTS):
-                lift[s, d, h], _ = solve(height, q_rest[idx])
+                lift[s, d, h], _ = solve(centre + normal * height, site[s], joints, idx)
     lead = _calibrate_leads(model, task, qadr, act, q_rest, strike, lift, drums)
     return Poses(strike, lift, lead, err, q0)
 
@@ -155,10 +156,11 @@ def _calibrate_leads(model, task: PlannerCfg, qadr, act, q_rest, strike, lift, d
                 n = None
                 for k in range(1, 60):
                     mujoco.mj_step(model, data)
-                    if any({data.contact[c].geom[0], data.contact[c].geom[1]} == {tips[s], heads[d]} for c in range(data.ncon)):
+                    if any(
+                        {data.contact[c].geom[0], data.contact[c].geom[1]} == {tips[s], heads[d]}
+                        for c in range(data.ncon)
+                    ):
                         n = k
                         break
                 lead[s, d, h] = (n - 1) // task.decimation if n else 3
     return lead
-
-

@@ -33,7 +33,9 @@ def band_of(pm: pretty_midi.PrettyMIDI) -> pretty_midi.PrettyMIDI:
     return out
 
 
-def performance_audio(drums: pretty_midi.PrettyMIDI, band: pretty_midi.PrettyMIDI | None = None, fs: int = SAMPLE_RATE) -> np.ndarray:
+def performance_audio(
+    drums: pretty_midi.PrettyMIDI, band: pretty_midi.PrettyMIDI | None = None, fs: int = SAMPLE_RATE
+) -> np.ndarray:
     """Robot drums (plus the band, quieter) mixed to a peak-normalized mono waveform."""
     wave = synthesize(drums, fs)
     if band is not None and any(i.notes for i in band.instruments):

@@ -37,7 +37,12 @@ def hits_to_midi(hits: list[dict], tempo_bpm: float = 120.0, name: str = "Robot 
             continue
         t = max(0.0, float(h["time_s"]))
         drums.notes.append(
-            pretty_midi.Note(velocity=force_to_velocity(h["force_n"]), pitch=DRUM_TO_GM_NOTE[h["drum"]], start=t, end=t + NOTE_LENGTH_S)
+            pretty_midi.Note(
+                velocity=force_to_velocity(h["force_n"]),
+                pitch=DRUM_TO_GM_NOTE[h["drum"]],
+                start=t,
+                end=t + NOTE_LENGTH_S,
+            )
         )
     drums.notes.sort(key=lambda n: (n.start, n.pitch))
     pm.instruments.append(drums)

@@ -27,7 +27,15 @@ def _band(song_spec: str):
     return band if band.instruments else None
 
 
-def write_outputs(ro: Rollouts, log: list[dict], song_spec: str, out: Path, want: set[str], with_band: bool = False, progress: bool = True) -> list[Path]:
+def write_outputs(
+    ro: Rollouts,
+    log: list[dict],
+    song_spec: str,
+    out: Path,
+    want: set[str],
+    with_band: bool = False,
+    progress: bool = True,
+) -> list[Path]:
     from robot_drummer.render.audio import performance_audio, shift, write_wav
     from robot_drummer.render.midi_out import hits_to_midi, write_performance_midi
     from robot_drummer.render.plots import plot_drumroll
@@ -37,7 +45,15 @@ def write_outputs(ro: Rollouts, log: list[dict], song_spec: str, out: Path, want
     if "midi" in want:
         written.append(write_performance_midi(log, out / "performance.mid"))
     if "plot" in want:
-        written.append(plot_drumroll(ro.chain.targets, fps, out / "drumroll.png", executed=ro.executed(0), title=f"{Path(song_spec).name} — {ro.policy}"))
+        written.append(
+            plot_drumroll(
+                ro.chain.targets,
+                fps,
+                out / "drumroll.png",
+                executed=ro.executed(0),
+                title=f"{Path(song_spec).name} — {ro.policy}",
+            )
+        )
     if "audio" in want or "video" in want:
         band = None
         if with_band:

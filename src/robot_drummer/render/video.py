@@ -79,7 +79,9 @@ def render_frames(
             mujoco.mj_forward(model, data)
             for d, g in heads.items():
                 lit = any(0 <= t - h < FLASH_S for h in hit_times.get(d, ()))
-                model.geom_rgba[g] = 0.35 * base_rgba[d] + 0.65 * np.array([1.0, 1.0, 0.85, 1.0]) if lit else base_rgba[d]
+                model.geom_rgba[g] = (
+                    0.35 * base_rgba[d] + 0.65 * np.array([1.0, 1.0, 0.85, 1.0]) if lit else base_rgba[d]
+                )
             renderer.update_scene(data, camera=cam)
             # Shadows cost 4x per frame in software GL (llvmpipe); the scene reads fine without.
             renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
@@ -97,7 +99,9 @@ def write_video(frames, path: str | Path, wav: str | Path | None = None, width: 
 
     path = Path(path)
     silent = path.with_name(f".{path.stem}.video.mp4")
-    writer = imageio_ffmpeg.write_frames(str(silent), (width, height), fps=FPS, codec="libx264", pix_fmt_out="yuv420p", macro_block_size=8, quality=7)
+    writer = imageio_ffmpeg.write_frames(
+        str(silent), (width, height), fps=FPS, codec="libx264", pix_fmt_out="yuv420p", macro_block_size=8, quality=7
+    )
     writer.send(None)
     try:
         for frame in frames:
@@ -107,7 +111,27 @@ def write_video(frames, path: str | Path, wav: str | Path | None = None, width: 
     tmp = path.with_name(f".{path.stem}.tmp.mp4")
     try:
         if wav is not None:
-            cmd = [ffmpeg_exe(), "-y", "-loglevel", "error", "-i", str(silent), "-i", str(wav), "-c:v", "copy", "-c:a", "aac", "-b:a", "160k", "-map", "0:v:0", "-map", "1:a:0", str(tmp)]
+            cmd = [
+                ffmpeg_exe(),
+                "-y",
+                "-loglevel",
+                "error",
+                "-i",
+                str(silent),
+                "-i",
+                str(wav),
+                "-c:v",
+                "copy",
+                "-c:a",
+                "aac",
+                "-b:a",
+                "160k",
+                "-map",
+                "0:v:0",
+                "-map",
+                "1:a:0",
+                str(tmp),
+            ]
             subprocess.run(cmd, check=True, capture_output=True)
             tmp.replace(path)
         else:
@@ -127,4 +151,9 @@ def probe(path: str | Path) -> dict:
     dur = re.search(r"Duration: (\d+):(\d+):([\d.]+)", text)
     seconds = int(dur.group(1)) * 3600 + int(dur.group(2)) * 60 + float(dur.group(3)) if dur else float("nan")
     fps = re.search(r"(\d+(?:\.\d+)?) fps", text)
-    return {"duration_s": seconds, "fps": float(fps.group(1)) if fps else float("nan"), "has_audio": "Audio:" in text, "has_video": "Video:" in text}
+    return {
+        "duration_s": seconds,
+        "fps": float(fps.group(1)) if fps else float("nan"),
+        "has_audio": "Audio:" in text,
+        "has_video": "Video:" in text,
+    }

@@ -15,11 +15,11 @@ from dataclasses import dataclass
 
 import mujoco
 import torch
-
 from mjlab.sensor import ContactMatch, ContactSensorCfg
 from mjlab.sensor.sensor import Sensor, SensorCfg
-from robot_drummer.music.kit import DRUMS, NUM_DRUMS
+
 from robot_drummer.functional.hits import HitState, hit_substep, new_hit_state, reset_hit_state
+from robot_drummer.music.kit import DRUMS, NUM_DRUMS
 from robot_drummer.sim.names import HIT_SENSOR, KIT, ROBOT, TIP_GEOMS, head_geom_name
 
 
@@ -53,7 +53,7 @@ class DrumHitSensorCfg(SensorCfg):
     force_threshold: float = 5.0  # N
     decimation: int = 4  # physics substeps per control step (set by the env config)
 
-    def build(self) -> "DrumHitSensor":
+    def build(self) -> DrumHitSensor:
         return DrumHitSensor(self)
 
 

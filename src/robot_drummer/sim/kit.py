@@ -19,8 +19,8 @@ from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
-
 from mjlab.entity import EntityCfg
+
 from robot_drummer.music.kit import DRUMS
 from robot_drummer.sim.names import head_geom_name, skin_geom_name
 from robot_drummer.sim.robot import DRUM_CONAFFINITY
@@ -71,17 +71,24 @@ class KitCfg:
         return np.stack([h[0] for h in self.heads().values()])
 
 
-
 def head_normal(tilt: float) -> np.ndarray:
     """Upward unit normal of a head tilted by ``tilt`` towards the player (-x)."""
     return np.array([-np.sin(tilt), 0.0, np.cos(tilt)])
 
 
-def kit_spec(cfg: KitCfg = KitCfg()) -> mujoco.MjSpec:
+def kit_spec(cfg: KitCfg | None = None) -> mujoco.MjSpec:
+    cfg = cfg or KitCfg()
     spec = mujoco.MjSpec()
     root = spec.worldbody.add_body(name="kit")
     # A visual floor and a light for rendering (no collisions).
-    root.add_geom(type=mujoco.mjtGeom.mjGEOM_PLANE, size=[3, 3, 0.1], rgba=[0.32, 0.34, 0.38, 1], contype=0, conaffinity=0, group=2)
+    root.add_geom(
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        size=[3, 3, 0.1],
+        rgba=[0.32, 0.34, 0.38, 1],
+        contype=0,
+        conaffinity=0,
+        group=2,
+    )
     root.add_light(pos=[1.5, 0.0, 3.0], dir=[-0.4, 0.0, -1.0], diffuse=[0.8, 0.8, 0.8])
     for drum, (centre, radius, tilt) in cfg.heads().items():
         quat = np.array([np.cos(-tilt / 2), 0.0, np.sin(-tilt / 2), 0.0])

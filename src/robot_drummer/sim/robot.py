@@ -18,16 +18,15 @@ arms (the paper's remedy for sagging arms).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import re
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
-
 from mjlab.actuator import BuiltinPositionActuatorCfg
 from mjlab.asset_zoo.robots.unitree_g1 import g1_constants as g1
 from mjlab.entity import EntityArticulationInfoCfg, EntityCfg
+
 from robot_drummer.sim.names import STICKS, TIP_GEOMS, TIP_SITES
 
 # Bits: stick tips collide only with drum heads (contype 2 vs conaffinity 2).
@@ -61,7 +60,15 @@ class PDGains:
     wrist_yaw: tuple[float, float] = (4.0, 0.2)
 
     def for_joint(self, name: str) -> tuple[float, float]:
-        for key in ("shoulder_pitch", "shoulder_roll", "shoulder_yaw", "elbow", "wrist_roll", "wrist_pitch", "wrist_yaw"):
+        for key in (
+            "shoulder_pitch",
+            "shoulder_roll",
+            "shoulder_yaw",
+            "elbow",
+            "wrist_roll",
+            "wrist_pitch",
+            "wrist_yaw",
+        ):
             if key in name:
                 return getattr(self, key)
         if name.startswith("waist"):
@@ -232,4 +239,4 @@ def rest_pose(cfg: DrummerCfg | None = None, iterations: int = 100) -> dict[str,
         data.qpos[adr] = q
         mujoco.mj_forward(model, data)
         q = 0.5 * q + 0.5 * (q0 - data.qfrc_bias[dof] / kp)
-    return {j: float(v) for j, v in zip(ACTUATED_JOINTS, q)}
+    return {j: float(v) for j, v in zip(ACTUATED_JOINTS, q, strict=False)}

@@ -8,9 +8,9 @@ simulate the same compiled model.
 from __future__ import annotations
 
 import mujoco
-
 from mjlab.scene import Scene, SceneCfg
 from mjlab.sim import MujocoCfg
+
 from robot_drummer.sim.hits import DrumHitSensorCfg
 from robot_drummer.sim.kit import KitCfg, kit_entity_cfg
 from robot_drummer.sim.names import KIT, ROBOT

@@ -23,6 +23,7 @@ from mjlab.managers.scene_entity_config import SceneEntityCfg
 from mjlab.managers.termination_manager import TerminationTermCfg
 from mjlab.sim import SimulationCfg
 from mjlab.viewer import ViewerConfig
+
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUMS
 from robot_drummer.music.segments import segment_chain
@@ -142,11 +143,17 @@ class TaskOptions:
         dr = dict(d.get("drummer", {}))
         stick = {k: tuple(v) if isinstance(v, list) else v for k, v in dr.get("stick", {}).items()}
         gains = {k: tuple(v) for k, v in dr.get("gains", {}).items()}
-        d["drummer"] = DrummerCfg(stick=StickCfg(**stick), gains=PDGains(**gains), default_pose=dr.get("default_pose") or DrummerCfg().default_pose)
+        d["drummer"] = DrummerCfg(
+            stick=StickCfg(**stick),
+            gains=PDGains(**gains),
+            default_pose=dr.get("default_pose") or DrummerCfg().default_pose,
+        )
         return cls(**d)
 
 
-def make_drumming_env_cfg(chain: ContactChain, opts: TaskOptions | None = None, play: bool = False) -> ManagerBasedRlEnvCfg:
+def make_drumming_env_cfg(
+    chain: ContactChain, opts: TaskOptions | None = None, play: bool = False
+) -> ManagerBasedRlEnvCfg:
     """Env config for playing ``chain``. ``play=True``: whole song, no music state init."""
     opts = opts or TaskOptions()
     opts.validate()
@@ -186,7 +193,9 @@ def make_drumming_env_cfg(chain: ContactChain, opts: TaskOptions | None = None, 
         "joint_pos": ObservationTermCfg(func=mdp.joint_pos_rel, params={"asset_cfg": joints()}),
         "joint_vel": ObservationTermCfg(func=mdp.joint_vel_rel, params={"asset_cfg": joints()}),
         "last_action": ObservationTermCfg(func=last_action),
-        "drum_positions": ObservationTermCfg(func=mdp.drum_positions, params={"kit_cfg": drums(), "robot_cfg": SceneEntityCfg(ROBOT)}),
+        "drum_positions": ObservationTermCfg(
+            func=mdp.drum_positions, params={"kit_cfg": drums(), "robot_cfg": SceneEntityCfg(ROBOT)}
+        ),
         "stick_tips": ObservationTermCfg(func=mdp.stick_tip_positions, params={"tips_cfg": tips()}),
     }
     if opts.observation == "goals":
@@ -212,7 +221,9 @@ def make_drumming_env_cfg(chain: ContactChain, opts: TaskOptions | None = None, 
     }
     # Every term stays in the config (weight 0 = off, and mjlab skips computing it),
     # so a variant can switch any term back on by name.
-    rewards = {name: RewardTermCfg(func=f, weight=getattr(w, REWARD_TERMS[name]), params=p) for name, (f, p) in terms.items()}
+    rewards = {
+        name: RewardTermCfg(func=f, weight=getattr(w, REWARD_TERMS[name]), params=p) for name, (f, p) in terms.items()
+    }
 
     events = {
         "reset_robot": EventTermCfg(
@@ -248,7 +259,13 @@ def make_drumming_env_cfg(chain: ContactChain, opts: TaskOptions | None = None, 
         rewards=rewards,
         terminations={"segment_done": TerminationTermCfg(func=mdp.segment_done, time_out=False)},
         sim=SimulationCfg(nconmax=16, njmax=64, mujoco=mujoco_cfg(opts.physics_dt)),
-        viewer=ViewerConfig(origin_type=ViewerConfig.OriginType.WORLD, distance=2.2, elevation=-25.0, azimuth=200.0, lookat=(0.5, 0.0, 0.8)),
+        viewer=ViewerConfig(
+            origin_type=ViewerConfig.OriginType.WORLD,
+            distance=2.2,
+            elevation=-25.0,
+            azimuth=200.0,
+            lookat=(0.5, 0.0, 0.8),
+        ),
         episode_length_s=longest / hz,
         scale_rewards_by_dt=False,
         is_finite_horizon=True,

@@ -17,9 +17,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
-
 from mjlab.envs.mdp.actions import JointPositionActionCfg
 from mjlab.envs.mdp.actions.actions import JointPositionAction
+
 from robot_drummer.functional import mdp as F
 from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND
 from robot_drummer.tasks.drumming.mdp.observations import song_command
@@ -52,7 +52,9 @@ class ResidualJointPositionAction(JointPositionAction):
 @dataclass(kw_only=True)
 class ResidualJointPositionActionCfg(JointPositionActionCfg):
     residual_scale: float = 0.25
-    plan: np.ndarray = field(default_factory=lambda: np.zeros((1, 15)))  # [S, 15] planner actions of steps plan_start_step…
+    plan: np.ndarray = field(
+        default_factory=lambda: np.zeros((1, 15))
+    )  # [S, 15] planner actions of steps plan_start_step…
     plan_start_step: int = 0
     command_name: str = SONG_COMMAND
 

@@ -17,20 +17,20 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import torch
-
 from mjlab.managers.command_manager import CommandTerm, CommandTermCfg
+
+from robot_drummer.functional import mdp as F
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import NUM_DRUMS
 from robot_drummer.music.segments import Segment
-from robot_drummer.functional import mdp as F
 
 SONG_COMMAND = "song"  # the command's name in the env config
 
 
 class SongCommand(CommandTerm):
-    cfg: "SongCommandCfg"
+    cfg: SongCommandCfg
 
-    def __init__(self, cfg: "SongCommandCfg", env):
+    def __init__(self, cfg: SongCommandCfg, env):
         super().__init__(cfg, env)
         chain = ContactChain.from_dict(cfg.chain)
         segs = [Segment(**s) for s in cfg.segments]
@@ -92,7 +92,9 @@ class SongCommand(CommandTerm):
         seg = self.segment[env_ids]
         first, last = self.seg_first[seg], self.seg_last[seg]
         if self.cfg.music_state_init:
-            k = first + (torch.rand(len(env_ids), device=self.device) * (last - first + 1).float()).long().clamp(max=last - first)
+            k = first + (torch.rand(len(env_ids), device=self.device) * (last - first + 1).float()).long().clamp(
+                max=last - first
+            )
         else:
             k = first
         start = self.contact_steps[k] - self.cfg.lead_in_steps

@@ -8,11 +8,11 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import torch
-
 from mjlab.managers.scene_entity_config import SceneEntityCfg
+
+from robot_drummer.functional import mdp as F
 from robot_drummer.music.kit import DRUMS
 from robot_drummer.sim.names import KIT, ROBOT, TIP_SITES
-from robot_drummer.functional import mdp as F
 from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND, SongCommand
 
 if TYPE_CHECKING:
@@ -43,7 +43,9 @@ def joint_vel_rel(env: ManagerBasedRlEnv, asset_cfg: SceneEntityCfg = ROBOT_CFG)
     return F.joint_pos_rel(data.joint_vel[:, ids], data.default_joint_vel[:, ids])
 
 
-def drum_positions(env: ManagerBasedRlEnv, kit_cfg: SceneEntityCfg = DRUM_BODIES_CFG, robot_cfg: SceneEntityCfg = ROBOT_CFG) -> torch.Tensor:
+def drum_positions(
+    env: ManagerBasedRlEnv, kit_cfg: SceneEntityCfg = DRUM_BODIES_CFG, robot_cfg: SceneEntityCfg = ROBOT_CFG
+) -> torch.Tensor:
     """Drum head centres in the robot frame, kit order. Shape: [B, 18]."""
     drums = env.scene[kit_cfg.name].data.body_link_pos_w[:, kit_cfg.body_ids]
     return F.points_in_robot_frame(drums, env.scene[robot_cfg.name].data.root_link_pos_w)

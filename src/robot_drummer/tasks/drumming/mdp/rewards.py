@@ -12,11 +12,11 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import torch
-
 from mjlab.managers.scene_entity_config import SceneEntityCfg
+
+from robot_drummer.functional import mdp as F
 from robot_drummer.sim.hits import DrumHitSensor
 from robot_drummer.sim.names import HIT_SENSOR
-from robot_drummer.functional import mdp as F
 from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND
 from robot_drummer.tasks.drumming.mdp.observations import DRUM_BODIES_CFG, TIP_SITES_CFG, song_command
 
@@ -34,20 +34,28 @@ def drum_hits(env: ManagerBasedRlEnv, sensor_name: str = HIT_SENSOR) -> torch.Te
 def _target_window(env: ManagerBasedRlEnv, command_name: str, tolerance: int) -> torch.Tensor:
     """``[B, 6]`` bool: targets of the steps [t−τ, t+τ]."""
     song = song_command(env, command_name)
-    return F.targets_within(song.targets_padded, song.pad, song.step, song.start_step, song.segment_last_step, tolerance)
+    return F.targets_within(
+        song.targets_padded, song.pad, song.step, song.start_step, song.segment_last_step, tolerance
+    )
 
 
-def correct_strikes(env: ManagerBasedRlEnv, tolerance: int = 0, command_name: str = SONG_COMMAND, sensor_name: str = HIT_SENSOR) -> torch.Tensor:
+def correct_strikes(
+    env: ManagerBasedRlEnv, tolerance: int = 0, command_name: str = SONG_COMMAND, sensor_name: str = HIT_SENSOR
+) -> torch.Tensor:
     """Hit drums that are targets (within ±tolerance steps). Shape: [B]."""
     return F.correct_strikes(drum_hits(env, sensor_name), _target_window(env, command_name, tolerance))
 
 
-def wrong_strikes(env: ManagerBasedRlEnv, tolerance: int = 0, command_name: str = SONG_COMMAND, sensor_name: str = HIT_SENSOR) -> torch.Tensor:
+def wrong_strikes(
+    env: ManagerBasedRlEnv, tolerance: int = 0, command_name: str = SONG_COMMAND, sensor_name: str = HIT_SENSOR
+) -> torch.Tensor:
     """Hit drums that are not targets (within ±tolerance steps). Shape: [B]."""
     return F.wrong_strikes(drum_hits(env, sensor_name), _target_window(env, command_name, tolerance))
 
 
-def missed_strikes(env: ManagerBasedRlEnv, tolerance: int = 0, command_name: str = SONG_COMMAND, sensor_name: str = HIT_SENSOR) -> torch.Tensor:
+def missed_strikes(
+    env: ManagerBasedRlEnv, tolerance: int = 0, command_name: str = SONG_COMMAND, sensor_name: str = HIT_SENSOR
+) -> torch.Tensor:
     """Targets not hit (for τ > 0: targets of step t−τ with no hit in [t−2τ, t]). Shape: [B]."""
     hits = drum_hits(env, sensor_name)
     song = song_command(env, command_name)
@@ -57,7 +65,10 @@ def missed_strikes(env: ManagerBasedRlEnv, tolerance: int = 0, command_name: str
 
 
 def proximity(
-    env: ManagerBasedRlEnv, command_name: str = SONG_COMMAND, kit_cfg: SceneEntityCfg = DRUM_BODIES_CFG, tips_cfg: SceneEntityCfg = TIP_SITES_CFG
+    env: ManagerBasedRlEnv,
+    command_name: str = SONG_COMMAND,
+    kit_cfg: SceneEntityCfg = DRUM_BODIES_CFG,
+    tips_cfg: SceneEntityCfg = TIP_SITES_CFG,
 ) -> torch.Tensor:
     """Σ over sticks of the distance to the nearest target drum (0 if none). Shape: [B]."""
     drums = env.scene[kit_cfg.name].data.body_link_pos_w[:, kit_cfg.body_ids]
@@ -65,6 +76,8 @@ def proximity(
     return F.proximity(tips, drums, song_command(env, command_name).current_targets() > 0)
 
 
-def restrikes(env: ManagerBasedRlEnv, window: int = 3, command_name: str = SONG_COMMAND, sensor_name: str = HIT_SENSOR) -> torch.Tensor:
+def restrikes(
+    env: ManagerBasedRlEnv, window: int = 3, command_name: str = SONG_COMMAND, sensor_name: str = HIT_SENSOR
+) -> torch.Tensor:
     """Drums hit again within ``window`` steps of their previous hit. Shape: [B]."""
     return F.restrikes(drum_hits(env, sensor_name), song_command(env, command_name).hit_history, window)

@@ -21,7 +21,12 @@ def segment_done(env: ManagerBasedRlEnv, command_name: str = SONG_COMMAND) -> to
     return song.step >= song.end_step
 
 
-def record_hits(env: ManagerBasedRlEnv, env_ids: torch.Tensor | None = None, command_name: str = SONG_COMMAND, sensor_name: str = HIT_SENSOR) -> None:
+def record_hits(
+    env: ManagerBasedRlEnv,
+    env_ids: torch.Tensor | None = None,
+    command_name: str = SONG_COMMAND,
+    sensor_name: str = HIT_SENSOR,
+) -> None:
     """Step event: push this step's hits into the song's history and score counts."""
     del env_ids
     song_command(env, command_name).record_hits(drum_hits(env, sensor_name))

@@ -9,7 +9,9 @@ from tensordict import TensorDict
 from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND
 
 
-def behaviour_clone(runner, env, plan_action_at, seed: int, steps: int = 48, epochs: int = 40, device: str = "cpu") -> dict:
+def behaviour_clone(
+    runner, env, plan_action_at, seed: int, steps: int = 48, epochs: int = 40, device: str = "cpu"
+) -> dict:
     """Fit the actor's mean action to the planner's actions.
 
     Demonstrations come from the training env itself (segments, music state
@@ -29,7 +31,9 @@ def behaviour_clone(runner, env, plan_action_at, seed: int, steps: int = 48, epo
     with torch.inference_mode():
         obs = env.get_observations()
         for _ in range(steps):
-            target = torch.tensor(np.asarray(plan_action_at(song.step.cpu().numpy())), dtype=torch.float32, device=base.device)
+            target = torch.tensor(
+                np.asarray(plan_action_at(song.step.cpu().numpy())), dtype=torch.float32, device=base.device
+            )
             xs.append(obs["actor"].clone())
             ys.append(target.clone())
             actor.update_normalization(obs)

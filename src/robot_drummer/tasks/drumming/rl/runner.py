@@ -13,12 +13,14 @@ from __future__ import annotations
 import contextlib
 import io
 import os
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 from mjlab.rl import MjlabOnPolicyRunner
+from rsl_rl.utils.logger import Logger
+
 from robot_drummer.evaluate.metrics import PRF, prf_from_counts
 from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND, SongCommand
-from rsl_rl.utils.logger import Logger
 
 IterationCallback = Callable[[int, PRF, Logger], None]
 

@@ -7,6 +7,7 @@ trains on the built-in default song with mjlab's launcher (multi-GPU
 """
 
 from mjlab.tasks.registry import list_tasks, register_mjlab_task
+
 from robot_drummer.tasks.drumming.config.g1.env_cfgs import unitree_g1_drumming_env_cfg
 from robot_drummer.tasks.drumming.config.g1.rl_cfg import unitree_g1_drumming_ppo_runner_cfg
 from robot_drummer.tasks.drumming.rl.runner import DrummerRunner

@@ -12,9 +12,10 @@ A preset is a function ``TaskOptions -> TaskOptions``; the CLI
 from __future__ import annotations
 
 import dataclasses
-from typing import Callable
+from collections.abc import Callable
 
 from mjlab.envs import ManagerBasedRlEnvCfg
+
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.song import load_song
 from robot_drummer.music.songs import DEFAULT_SONG

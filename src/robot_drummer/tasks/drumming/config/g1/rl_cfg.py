@@ -37,7 +37,9 @@ class PPOOptions:
     save_interval: int = 25
 
 
-def unitree_g1_drumming_ppo_runner_cfg(ppo: PPOOptions | None = None, seed: int = 1, iterations: int = 1500) -> RslRlOnPolicyRunnerCfg:
+def unitree_g1_drumming_ppo_runner_cfg(
+    ppo: PPOOptions | None = None, seed: int = 1, iterations: int = 1500
+) -> RslRlOnPolicyRunnerCfg:
     """mjlab's RslRlOnPolicyRunnerCfg for the drumming task (the paper: 1500 iterations)."""
     ppo = ppo or PPOOptions()
     return RslRlOnPolicyRunnerCfg(
