@@ -1,12 +1,13 @@
 # Fresh-machine set-up and the two user commands (see README).
 #   make demo   run the main job on a built-in song
 #   make test   run the whole test suite
+#   make check  lint + format check (ruff), type check (ty), import contracts (import-linter)
 PYTHON ?= python3.11
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-$(shell cat requirements.lock pyproject.toml | cksum | cut -d' ' -f1)
 
-.PHONY: demo test bench system-deps venv clean
+.PHONY: demo test check bench system-deps venv clean
 
 venv: $(STAMP)
 
@@ -28,6 +29,15 @@ demo: $(STAMP)
 test: $(STAMP)
 	@# pytest exits 5 when it collected nothing: treat that as a failure.
 	$(BIN)/python -m pytest -q; rc=$$?; [ $$rc -ne 5 ] || echo "error: no tests were collected" >&2; exit $$rc
+
+# Every step runs even when an earlier one fails; the target fails if any did.
+check: $(STAMP)
+	@rc=0; \
+	$(BIN)/ruff check src tests bench || rc=1; \
+	$(BIN)/ruff format --check src tests bench || rc=1; \
+	$(BIN)/ty check src || rc=1; \
+	$(BIN)/lint-imports --no-cache --no-logo || rc=1; \
+	exit $$rc
 
 bench: $(STAMP)
 	$(BIN)/robot-drummer bench --device cpu
