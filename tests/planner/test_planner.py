@@ -9,7 +9,7 @@ from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUM_INDEX
 from robot_drummer.music.song import load_song
 from robot_drummer.planner.assign import LEFT, RIGHT, assign_sticks
-from robot_drummer.planner.poses import LIFTS, PRESS, build_poses, ik_joints, joint_index
+from robot_drummer.planner.poses import LIFTS, PRESS, build_poses, ik_joints
 from robot_drummer.sim.kit import KitCfg
 from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
 
@@ -59,7 +59,7 @@ def test_strike_poses_reach_every_head_and_lifts_hold_under_gravity():
     import mujoco
 
     from robot_drummer.sim.names import ROBOT, TIP_SITES, scoped
-    from robot_drummer.sim.scene import compile_scene
+    from robot_drummer.sim.scene import actuated_joint_indices, compile_scene
 
     task = TaskOptions()
     poses = build_poses(task.planner_cfg())
@@ -67,7 +67,7 @@ def test_strike_poses_reach_every_head_and_lifts_hold_under_gravity():
     assert len(ik_joints(LEFT)) == 8 and PRESS > 0
     m = compile_scene(task.drummer, task.kit, task.physics_dt)
     d = mujoco.MjData(m)
-    qadr, dadr, act = joint_index(m)
+    qadr, dadr, act = actuated_joint_indices(m)
     kp = m.actuator_gainprm[act, 0]
     tips = {s: scoped(ROBOT, TIP_SITES[s]) for s in (LEFT, RIGHT)}
     for s, drum in ((LEFT, "hihat"), (RIGHT, "snare"), (RIGHT, "tom2"), (LEFT, "cymbal1")):

@@ -1,4 +1,4 @@
-"""Hit detection as pure functions of arrays (torch), shared by every simulation backend.
+"""Hit detection as pure functions of arrays, shared by every simulation backend.
 
 A *hit* of drum d by stick s in control step t is the onset, during one of
 the physics substeps of t, of a stick-tip/drum-head contact whose normal force
@@ -6,22 +6,34 @@ exceeds the threshold. The contact then stays *engaged* until the tip leaves
 the head, so a stick resting on a drum — or a force wobbling around the
 threshold — is one hit, not one per step.
 
-The mjlab sensor (:mod:`robot_drummer.sim.hits`) and the native MuJoCo
-rollouts both call :func:`hit_substep` once per physics substep with the
-contact data of that substep; this module imports neither mjlab nor warp.
-All state tensors are ``[B, 2, 6]`` (env × stick (left, right) × drum).
+The mjlab sensor (:mod:`robot_drummer.sim.hits`, torch tensors) and the
+native MuJoCo rollouts (:mod:`robot_drummer.native`, NumPy arrays) both call
+:func:`hit_substep` once per physics substep with the contact data of that
+substep. The functions take torch tensors or NumPy arrays alike (only
+operators and functions the two share are used); this module imports
+neither mjlab nor warp. All state arrays are ``[B, 2, 6]`` (env × stick
+(left, right) × drum).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, TypeVar
 
+import numpy as np
 import torch
+
+Array = TypeVar("Array", torch.Tensor, np.ndarray)
+
+
+def _xp(a: Any) -> Any:
+    """The array namespace of ``a`` (torch or numpy): both have zeros_like, full_like, where, maximum."""
+    return torch if isinstance(a, torch.Tensor) else np
 
 
 @dataclass
 class HitState:
-    """Hit-detector state of a batch of envs (all ``[B, 2, 6]``).
+    """Hit-detector state of a batch of envs (all ``[B, 2, 6]``, torch or NumPy).
 
     Attributes:
         engaged: bool, the tip is on the head since an onset (no new hit until it leaves).
@@ -31,15 +43,18 @@ class HitState:
         substep: substeps already seen of the current control step.
     """
 
-    engaged: torch.Tensor
-    hits: torch.Tensor
-    peak: torch.Tensor
-    onset: torch.Tensor
+    engaged: Any
+    hits: Any
+    peak: Any
+    onset: Any
     substep: int = 0
 
 
-def new_hit_state(num_envs: int, device: str | torch.device = "cpu", num_drums: int = 6) -> HitState:
+def new_hit_state(num_envs: int, device: str | torch.device | None = "cpu", num_drums: int = 6) -> HitState:
+    """A detector with nothing engaged: torch tensors on ``device``, or NumPy arrays if ``device`` is None."""
     shape = (num_envs, 2, num_drums)
+    if device is None:
+        return HitState(np.zeros(shape, bool), np.zeros(shape, bool), np.zeros(shape), np.full(shape, -1, np.int64))
     return HitState(
         engaged=torch.zeros(shape, dtype=torch.bool, device=device),
         hits=torch.zeros(shape, dtype=torch.bool, device=device),
@@ -48,10 +63,8 @@ def new_hit_state(num_envs: int, device: str | torch.device = "cpu", num_drums: 
     )
 
 
-def advance_hits(
-    engaged: torch.Tensor, touching: torch.Tensor, force: torch.Tensor, threshold: float
-) -> tuple[torch.Tensor, torch.Tensor]:
-    """One substep of the onset state machine (all tensors the same shape).
+def advance_hits(engaged: Array, touching: Array, force: Array, threshold: float) -> tuple[Array, Array]:
+    """One substep of the onset state machine (all arrays the same shape).
 
     Returns (onset, engaged'): onset where a contact starts pushing harder than
     ``threshold`` while not already engaged; engaged stays set while touching.
@@ -60,9 +73,7 @@ def advance_hits(
     return onset, (engaged | onset) & touching
 
 
-def hit_substep(
-    state: HitState, touching: torch.Tensor, force: torch.Tensor, threshold: float, decimation: int
-) -> HitState:
+def hit_substep(state: HitState, touching: Any, force: Any, threshold: float, decimation: int) -> HitState:
     """Advance the detector by one physics substep.
 
     Args:
@@ -72,21 +83,22 @@ def hit_substep(
     The first substep of every control step (``decimation`` substeps each)
     clears the step's hits, peaks and onset substeps.
     """
+    xp = _xp(force)
     hits, peak, onset_sub, sub = state.hits, state.peak, state.onset, state.substep
     if sub >= decimation:  # a new control step begins
-        hits = torch.zeros_like(hits)
-        peak = torch.zeros_like(peak)
-        onset_sub = torch.full_like(onset_sub, -1)
+        hits = xp.zeros_like(hits)
+        peak = xp.zeros_like(peak)
+        onset_sub = xp.full_like(onset_sub, -1)
         sub = 0
-    force = torch.where(touching, force, torch.zeros_like(force))
+    force = xp.where(touching, force, xp.zeros_like(force))
     onset, engaged = advance_hits(state.engaged, touching, force, threshold)
-    onset_sub = torch.where(onset & ~hits, torch.full_like(onset_sub, sub), onset_sub)
+    onset_sub = xp.where(onset & ~hits, xp.full_like(onset_sub, sub), onset_sub)
     hits = hits | onset
-    peak = torch.maximum(peak, torch.where(engaged, force, torch.zeros_like(force)))
+    peak = xp.maximum(peak, xp.where(engaged, force, xp.zeros_like(force)))
     return HitState(engaged, hits, peak, onset_sub, sub + 1)
 
 
-def reset_hit_state(state: HitState, env_ids: torch.Tensor | slice) -> None:
+def reset_hit_state(state: HitState, env_ids: Any) -> None:
     """Forget everything of the envs ``env_ids`` (in place: an episode reset)."""
     state.engaged[env_ids] = False
     state.hits[env_ids] = False

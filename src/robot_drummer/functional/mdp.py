@@ -23,6 +23,13 @@ from __future__ import annotations
 import torch
 
 
+# ------------------------------------------------------------------ score
+def pad_targets(targets: torch.Tensor, pad_before: int, pad_after: int) -> torch.Tensor:
+    """``[T, 6]`` target matrix with zero rows before and after, so any window lookup is in range."""
+    z = targets.new_zeros
+    return torch.cat([z((pad_before, targets.shape[1])), targets, z((pad_after, targets.shape[1]))])
+
+
 # ---------------------------------------------------------------- actions
 def joint_targets(action: torch.Tensor, scale: float, offset: torch.Tensor) -> torch.Tensor:
     """PD targets q_d = β·a + q0. ``action [B, J]``, ``offset [J]`` → ``[B, J]``."""

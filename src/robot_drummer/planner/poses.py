@@ -24,7 +24,7 @@ from robot_drummer.sim.ik import solve_tip_ik
 from robot_drummer.sim.kit import head_normal
 from robot_drummer.sim.names import KIT, ROBOT, STICKS, TIP_GEOMS, TIP_SITES, head_geom_name, scoped
 from robot_drummer.sim.robot import ACTUATED_JOINTS, ARM_JOINTS, rest_pose
-from robot_drummer.sim.scene import compile_scene
+from robot_drummer.sim.scene import actuated_joint_indices, compile_scene
 
 LIFTS = (0.02, 0.04, 0.07)  # metres above the head
 PRESS = 0.02  # strike target below the head surface
@@ -58,15 +58,6 @@ class Poses:
     rest: np.ndarray  # [15] commanded rest (= default pose q0)
 
 
-def joint_index(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """qpos adr, dof adr and actuator id of each ACTUATED_JOINT in the scene model."""
-    jid = [model.joint(scoped(ROBOT, j)).id for j in ACTUATED_JOINTS]
-    qadr = np.array([model.jnt_qposadr[j] for j in jid])
-    dadr = np.array([model.jnt_dofadr[j] for j in jid])
-    act = np.array([next(a for a in range(model.nu) if model.actuator_trnid[a, 0] == j) for j in jid])
-    return qadr, dadr, act
-
-
 def _gravity_feedforward(model, data, qadr, dadr, act, q: np.ndarray) -> np.ndarray:
     data.qpos[qadr] = q
     data.qvel[:] = 0
@@ -89,7 +80,7 @@ def build_poses(cfg: PlannerCfg) -> Poses:
 def _build_poses(task: PlannerCfg) -> Poses:
     model = compile_scene(task.drummer, task.kit, task.physics_dt, task.force_threshold, task.decimation)
     data = mujoco.MjData(model)
-    qadr, dadr, act = joint_index(model)
+    qadr, dadr, act = actuated_joint_indices(model)
     rest = rest_pose(task.drummer)
     q_rest = np.array([rest[j] for j in ACTUATED_JOINTS])
     q0 = np.array([task.drummer.default_pose[j] for j in ACTUATED_JOINTS])

@@ -10,6 +10,9 @@ from __future__ import annotations
 ROBOT = "robot"  # the drummer entity
 KIT = "kit"  # the drum-kit entity
 HIT_SENSOR = "drum_hits"  # the per-substep hit sensor
+# mjlab wraps a fixed-base entity in a mocap body of this name: the entity's root link,
+# the origin of the robot-frame observations.
+ROOT_BODY = "mocap_base"
 
 STICKS = ("left", "right")
 TIP_GEOMS = ("left_stick_tip", "right_stick_tip")

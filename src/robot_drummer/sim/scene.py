@@ -8,13 +8,14 @@ simulate the same compiled model.
 from __future__ import annotations
 
 import mujoco
+import numpy as np
 from mjlab.scene import Scene, SceneCfg
 from mjlab.sim import MujocoCfg
 
 from robot_drummer.sim.hits import DrumHitSensorCfg
 from robot_drummer.sim.kit import KitCfg, kit_entity_cfg
-from robot_drummer.sim.names import KIT, ROBOT
-from robot_drummer.sim.robot import DrummerCfg, drummer_entity_cfg
+from robot_drummer.sim.names import KIT, ROBOT, scoped
+from robot_drummer.sim.robot import ACTUATED_JOINTS, DrummerCfg, drummer_entity_cfg
 
 # Solver effort per physics step: contacts here are point-on-plane presses
 # with condim 1, which converge in a handful of iterations.
@@ -48,3 +49,12 @@ def compile_scene(
     model = Scene(cfg, "cpu").compile()
     mujoco_cfg(physics_dt).apply(model)
     return model
+
+
+def actuated_joint_indices(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(qpos address, dof address, actuator id) of each of ACTUATED_JOINTS, in that order."""
+    jid = [model.joint(scoped(ROBOT, j)).id for j in ACTUATED_JOINTS]
+    qadr = np.array([model.jnt_qposadr[j] for j in jid])
+    dadr = np.array([model.jnt_dofadr[j] for j in jid])
+    act = np.array([next(a for a in range(model.nu) if model.actuator_trnid[a, 0] == j) for j in jid])
+    return qadr, dadr, act

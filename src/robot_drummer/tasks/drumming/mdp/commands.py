@@ -15,7 +15,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import numpy as np
 import torch
 from mjlab.managers.command_manager import CommandTerm, CommandTermCfg
 
@@ -38,10 +37,9 @@ class SongCommand(CommandTerm):
         self.lookahead = cfg.lookahead_steps
         # Targets padded on both sides so any window lookup is in range.
         self.pad = cfg.lead_in_steps + 1
-        t = chain.targets
+        targets = torch.tensor(chain.targets, dtype=torch.float32, device=self.device)
         pad_after = cfg.lookahead_steps + cfg.tail_steps + cfg.tolerance_steps + 2
-        padded = np.concatenate([np.zeros((self.pad, NUM_DRUMS)), t, np.zeros((pad_after, NUM_DRUMS))])
-        self.targets_padded = torch.tensor(padded, dtype=torch.float32, device=self.device)
+        self.targets_padded = F.pad_targets(targets, self.pad, pad_after)
         self.song_steps = chain.num_steps
         self.contact_steps = torch.tensor(chain.steps, dtype=torch.long, device=self.device)
         self.seg_first = torch.tensor([s.first_contact for s in segs], dtype=torch.long, device=self.device)

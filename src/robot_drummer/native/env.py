@@ -1,0 +1,253 @@
+"""The play env of a song in plain MuJoCo: full-song rollouts at C speed on a CPU.
+
+:class:`NativePlayEnv` steps R rollouts of the *same* env config that
+``make_drumming_env_cfg(chain, task, play=True)`` gives mjlab — the scene is
+compiled from the same MjSpec (drummer + kit + hit sensors, same actuators,
+physics options and decimation), the observation terms are taken from the
+config in its order, and every number is computed by the pure functions of
+:mod:`robot_drummer.functional` that the mjlab terms call. What differs is
+only the engine: MuJoCo C (float64) stepped by ``mujoco.rollout`` on a
+persistent thread pool (MuJoCo releases the GIL, so both cores work), instead
+of MuJoCo Warp (float32) with ~700 kernel launches per env step.
+
+Per env step: the action becomes PD targets (q_d = β·a + q0, or the residual
+on the planner's action), ``decimation`` physics steps run with the contact
+sensors read after each one (hit onsets per substep, as the mjlab sensor),
+the song step advances, and the observation is computed from the state after
+the step (site positions by ``mj_kinematics``, as mjlab's ``forward()``).
+
+Known difference: MuJoCo's solver warm start is carried across the substeps
+of one env step but restarts from zero at each env step (``mujoco.rollout``
+does not return it); with 10 Newton iterations on these small contact
+problems this changes contact forces by far less than the 5 N hit threshold
+(measured in ``tests/native/test_equivalence.py``).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+import torch
+from mujoco import rollout as mj_rollout
+from tensordict import TensorDict
+
+from robot_drummer.functional import mdp as F
+from robot_drummer.functional.hits import HitState, hit_substep, new_hit_state
+from robot_drummer.music.chain import ContactChain
+from robot_drummer.music.kit import DRUMS, NUM_DRUMS
+from robot_drummer.music.segments import segment_chain
+from robot_drummer.sim.hits import contact_sensor_name
+from robot_drummer.sim.names import HIT_SENSOR, KIT, ROBOT, ROOT_BODY, TIP_GEOMS, TIP_SITES, scoped
+from robot_drummer.sim.robot import ACTUATED_JOINTS, rest_pose
+from robot_drummer.sim.scene import actuated_joint_indices, compile_scene
+from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions, make_drumming_env_cfg
+from robot_drummer.tasks.drumming.mdp import ACTION_NAME, ResidualJointPositionActionCfg
+
+# Observation terms the native env computes (the names the env config gives them).
+KNOWN_TERMS = (
+    "joint_pos",
+    "joint_vel",
+    "last_action",
+    "drum_positions",
+    "stick_tips",
+    "contact_goals",
+    "phase",
+    "planner_targets",
+)
+
+
+@dataclass
+class StepHits:
+    """Hits of one env step of every rollout (NumPy, ``[R, 2, 6]``): as ``DrumHitData``."""
+
+    hits: np.ndarray
+    peak_force: np.ndarray
+    onset_substep: np.ndarray
+
+
+class NativePlayEnv:
+    """R rollouts of a whole song in plain MuJoCo (see module docstring).
+
+    Args:
+        chain: the song.
+        task: the run's task options (observation variant, guidance, robot, kit, …).
+        num_rollouts: R, stepped in parallel.
+        nthread: threads of the MuJoCo rollout pool (default: all cores, at most R).
+    """
+
+    def __init__(self, chain: ContactChain, task: TaskOptions, num_rollouts: int, nthread: int | None = None):
+        if num_rollouts < 1:
+            raise ValueError("num_rollouts must be >= 1")
+        self.chain, self.task, self.num_envs = chain, task, num_rollouts
+        cfg = make_drumming_env_cfg(chain, task.replace(num_envs=num_rollouts), play=True)
+        self.decimation = cfg.decimation
+        self.terms = list(cfg.observations["actor"].terms)
+        unknown = set(self.terms) - set(KNOWN_TERMS)
+        if unknown:
+            raise ValueError(f"the native backend cannot compute observation terms {sorted(unknown)}")
+
+        m = self.model = compile_scene(task.drummer, task.kit, task.physics_dt, task.force_threshold, task.decimation)
+        self.qadr, self.dadr, self.act = actuated_joint_indices(m)
+        self.tip_sites = np.array([m.site(scoped(ROBOT, s)).id for s in TIP_SITES])
+        self.drum_bodies = np.array([m.body(scoped(KIT, d)).id for d in DRUMS])
+        self.root_body = m.body(scoped(ROBOT, ROOT_BODY)).id
+        # Contact sensors of the hit sensor: [2 sticks, 6 drums] sensordata addresses.
+        found = np.zeros((2, NUM_DRUMS), int)
+        force = np.zeros((2, NUM_DRUMS), int)
+        for d, drum in enumerate(DRUMS):
+            for s, tip in enumerate(TIP_GEOMS):
+                base = f"{contact_sensor_name(HIT_SENSOR, drum)}_{tip}"
+                found[s, d] = m.sensor_adr[m.sensor(f"{base}_found").id]
+                force[s, d] = m.sensor_adr[m.sensor(f"{base}_force").id]  # normal component first
+        self.found_adr, self.force_adr = found, force
+
+        # Actions: q_d = β·a + q0 (ACTUATED_JOINTS order), optionally a residual on the planner.
+        action = cfg.actions[ACTION_NAME]
+        self.scale = float(action.scale)  # type: ignore[arg-type]
+        offset = action.offset
+        assert isinstance(offset, dict)
+        self.offset = torch.tensor([offset[j] for j in ACTUATED_JOINTS], dtype=torch.float64)
+        self.residual = isinstance(action, ResidualJointPositionActionCfg)
+        if isinstance(action, ResidualJointPositionActionCfg):
+            self.plan = torch.tensor(np.asarray(action.plan), dtype=torch.float32)
+            self.plan_start = action.plan_start_step
+            self.residual_scale = action.residual_scale
+
+        # The play episode: one segment = the whole song, from lead-in to tail.
+        song = cfg.commands["song"]
+        seg = segment_chain(chain, num_segments=1)[0]
+        self.start_step = int(chain.steps[seg.first_contact]) - song.lead_in_steps
+        self.end_step = seg.last_step + song.tail_steps
+        self.last_song_step = seg.last_step
+        self.lookahead = song.lookahead_steps
+        self.pad = song.lead_in_steps + 1
+        pad_after = song.lookahead_steps + song.tail_steps + song.tolerance_steps + 2
+        self.targets_padded = F.pad_targets(torch.tensor(chain.targets, dtype=torch.float32), self.pad, pad_after)
+        rest = rest_pose(task.drummer)
+        self.q_rest = np.array([rest[j] for j in ACTUATED_JOINTS])
+
+        self.nstate = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        self.nthread = max(1, min(nthread or os.cpu_count() or 1, num_rollouts))
+        self._pool = mj_rollout.Rollout(nthread=self.nthread)
+        self._datas = [mujoco.MjData(m) for _ in range(self.nthread)]
+        self._kin = mujoco.MjData(m)  # scratch data for kinematics of the observation
+        self._ctrl = np.zeros((num_rollouts, 1, m.nu))
+        self.state = np.zeros((num_rollouts, self.nstate))
+        self.song_step = np.zeros(num_rollouts, dtype=np.int64)
+        self.last_action = torch.zeros(num_rollouts, len(ACTUATED_JOINTS))
+        self.hit_state: HitState = new_hit_state(num_rollouts, None, NUM_DRUMS)
+        self.hits = StepHits(self.hit_state.hits, self.hit_state.peak, self.hit_state.onset)
+
+    # ---------------------------------------------------------------- state
+    @property
+    def qpos(self) -> np.ndarray:
+        """``[R, nq]`` joint positions (the model's qpos order)."""
+        return self.state[:, 1 : 1 + self.model.nq]
+
+    @property
+    def qvel(self) -> np.ndarray:
+        nq, nv = self.model.nq, self.model.nv
+        return self.state[:, 1 + nq : 1 + nq + nv]
+
+    def set_state(self, qpos: np.ndarray, qvel: np.ndarray, engaged: np.ndarray | None = None) -> None:
+        """Put every rollout in the given ``[R, nq]``/``[R, nv]`` state (and hit engagement ``[R, 2, 6]``)."""
+        d = self._kin
+        for r in range(self.num_envs):
+            mujoco.mj_resetData(self.model, d)
+            d.qpos[:] = qpos[r]
+            d.qvel[:] = qvel[r]
+            mujoco.mj_getState(self.model, d, self.state[r], mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        if engaged is not None:
+            self.hit_state.engaged = np.asarray(engaged, dtype=bool).copy()
+
+    def reset(self) -> TensorDict:
+        """All rollouts at the start of the song, in the rest pose; returns the first observation."""
+        qpos = np.zeros((self.num_envs, self.model.nq))
+        qpos[:, self.qadr] = self.q_rest
+        self.set_state(qpos, np.zeros((self.num_envs, self.model.nv)))
+        self.song_step[:] = self.start_step
+        self.last_action.zero_()
+        self.hit_state = new_hit_state(self.num_envs, None, NUM_DRUMS)
+        return self.observe()
+
+    # ----------------------------------------------------------------- step
+    def planner_action(self, offset: int = 0) -> torch.Tensor:
+        """The planner's action for song step t + offset (residual guidance). Shape: [R, 15]."""
+        i = torch.from_numpy(self.song_step + offset - self.plan_start).clamp(0, self.plan.shape[0] - 1)
+        return self.plan[i]
+
+    def step(self, action: torch.Tensor) -> TensorDict:
+        """Step every rollout by one env step with ``action [R, 15]``; returns the next observation.
+
+        The step's hits are in :attr:`hits`.
+        """
+        self.apply(action)
+        return self.observe()
+
+    def apply(self, action: torch.Tensor) -> StepHits:
+        """Simulate one env step with ``action [R, 15]`` (no observation); returns its hits."""
+        a = action.detach().to("cpu", torch.float32)
+        self.last_action = a.clone()
+        if self.residual:
+            a = F.residual_action(self.planner_action(), a, self.residual_scale)
+        q_d = F.joint_targets(a.double(), self.scale, self.offset)
+        self._ctrl[:, 0, self.act] = q_d.numpy()
+        state, sensordata = self._pool.rollout(
+            self.model, self._datas, self.state, self._ctrl, nstep=self.decimation, skip_checks=False
+        )
+        self.state = state[:, -1]
+        h = self.hit_state
+        for k in range(self.decimation):
+            sd = sensordata[:, k]
+            touching = sd[:, self.found_adr] > 0
+            force = np.abs(sd[:, self.force_adr])
+            h = hit_substep(h, touching, force, self.task.force_threshold, self.decimation)
+        self.hit_state = h
+        self.hits = StepHits(h.hits, h.peak, h.onset)
+        self.song_step += 1
+        return self.hits
+
+    def observe(self) -> TensorDict:
+        """The actor observation ``[R, D]`` of the current state, as the env config orders its terms."""
+        m, d = self.model, self._kin
+        tips = np.empty((self.num_envs, 2, 3))
+        drums = np.empty((self.num_envs, NUM_DRUMS, 3))
+        root = np.empty((self.num_envs, 3))
+        for r in range(self.num_envs):
+            d.qpos[:] = self.qpos[r]
+            mujoco.mj_kinematics(m, d)
+            tips[r] = d.site_xpos[self.tip_sites]
+            drums[r] = d.xpos[self.drum_bodies]
+            root[r] = d.xpos[self.root_body]
+        root_t = torch.from_numpy(root)
+        step = torch.from_numpy(self.song_step)
+        parts = []
+        for term in self.terms:
+            if term == "joint_pos":
+                x = F.joint_pos_rel(torch.from_numpy(self.qpos[:, self.qadr]), torch.from_numpy(self.q_rest))
+            elif term == "joint_vel":
+                x = torch.from_numpy(self.qvel[:, self.dadr])
+            elif term == "last_action":
+                x = self.last_action
+            elif term == "drum_positions":
+                x = F.points_in_robot_frame(torch.from_numpy(drums), root_t)
+            elif term == "stick_tips":
+                x = F.points_in_robot_frame(torch.from_numpy(tips), root_t)
+            elif term == "contact_goals":
+                last = torch.full_like(step, self.last_song_step)
+                x = F.goal_window(self.targets_padded, self.pad, step, self.lookahead, last).flatten(1)
+            elif term == "phase":
+                x = F.segment_phase(step, torch.full_like(step, self.start_step), torch.full_like(step, self.end_step))[
+                    :, None
+                ]
+            else:  # planner_targets
+                x = torch.cat([self.planner_action(0), self.planner_action(1)], dim=-1)
+            parts.append(x.float())
+        obs = torch.cat(parts, dim=-1)
+        return TensorDict({"actor": obs, "critic": obs}, batch_size=[self.num_envs])
+
+    def close(self) -> None:
+        self._pool.close()
