@@ -22,7 +22,7 @@ import dataclasses
 import io
 import json
 import re
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Generator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Literal, get_args
@@ -103,7 +103,7 @@ def load_run(run_dir: str | Path) -> tuple[RunConfig, ContactChain]:
 
 
 @contextlib.contextmanager
-def quiet(enabled: bool = True) -> Iterator[None]:
+def quiet(enabled: bool = True) -> Generator[None, None, None]:
     """Silence mjlab/warp start-up chatter (manager tables, kernel compile lines) on stdout."""
     if not enabled:
         yield

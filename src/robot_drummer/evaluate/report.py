@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from robot_drummer import __version__
@@ -40,7 +42,7 @@ def score_rollouts(ro: Rollouts, window_s: float = 0.05) -> dict:
     """Per-rollout scores and their mean ± std."""
     targets = ro.chain.targets
     target_onsets = onsets_from_matrix(targets, ro.chain.fps)
-    per_rollout = []
+    per_rollout: list[dict[str, Any]] = []  # JSON-like: numbers and nested dicts
     for r in range(ro.num_rollouts):
         ex = ro.executed(r)
         step = timestep_prf(targets, ex)

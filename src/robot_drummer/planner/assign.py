@@ -18,6 +18,7 @@ explicit S_i in the chain restricts the options.
 from __future__ import annotations
 
 import itertools
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -116,8 +117,9 @@ def assign_sticks(
         return costs.side * max(0.0, -y if stick == LEFT else y)
 
     # State: (posL, posR, usedL, usedR) -> (cost, backpointer)
-    states: dict[tuple, tuple[float, tuple | None, tuple[int, int] | None]] = {(REST, REST, 0, 0): (0.0, None, None)}
-    history = []
+    # A read-only Mapping, so that each step's `new` table (backpointers never None) can be assigned to it.
+    states: Mapping[tuple, tuple[float, tuple | None, tuple[int, int] | None]] = {(REST, REST, 0, 0): (0.0, None, None)}
+    history: list[dict[tuple, tuple[float, tuple, tuple[int, int]]]] = []
     prev_step = None
     for i, opts in enumerate(steps_opts):
         gap = 1e9 if prev_step is None else int(chain.steps[i]) - prev_step

@@ -60,11 +60,11 @@ def plot_drumroll(
             (wrong, "x", "#555555", "wrong", None),
         ):
             s, d = np.nonzero(mask)
-            kw = dict(marker=marker, s=30, label=f"{label} ({mask.sum()})", zorder=3)
+            text = f"{label} ({mask.sum()})"
             if face == "none":
-                ax.scatter(s / fps, d, facecolors="none", edgecolors=color, **kw)
+                ax.scatter(s / fps, d, facecolors="none", edgecolors=color, marker=marker, s=30, label=text, zorder=3)
             else:
-                ax.scatter(s / fps, d, c=color, **kw)
+                ax.scatter(s / fps, d, c=color, marker=marker, s=30, label=text, zorder=3)
         ax.legend(loc="upper right", fontsize=8, ncol=3, framealpha=0.9)
     ax.set_yticks(range(NUM_DRUMS), DRUMS)
     ax.set_ylim(-0.7, NUM_DRUMS - 0.3)

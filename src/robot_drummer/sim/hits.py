@@ -99,6 +99,8 @@ class DrumHitSensor(Sensor[DrumHitData]):
         found, force = [], []
         for c in self._contacts:
             d = c.data
+            if d.found is None or d.force is None:  # both are in the sensor's `fields`
+                raise RuntimeError(f"contact sensor {c.cfg.name} reports no found/force")
             found.append(d.found > 0)  # [B, 2]
             force.append(d.force[..., 0].abs())  # normal component, contact frame
         return torch.stack(found, dim=-1), torch.stack(force, dim=-1)

@@ -170,8 +170,10 @@ def drummer_spec(stick: StickCfg = StickCfg()) -> mujoco.MjSpec:
 
 def actuator_cfgs(gains: PDGains = PDGains()) -> tuple[BuiltinPositionActuatorCfg, ...]:
     """One PD actuator config per joint, with the G1 motor's effort limit and armature."""
-    motor_of = {}
+    motor_of: dict[str, BuiltinPositionActuatorCfg] = {}
     for act in g1.G1_ARTICULATION.actuators:
+        if not isinstance(act, BuiltinPositionActuatorCfg):  # mjlab types the tuple as the base ActuatorCfg
+            raise TypeError(f"G1 actuator {act.target_names_expr} is a {type(act).__name__}, not a position actuator")
         for expr in act.target_names_expr:
             motor_of[expr] = act
     cfgs = []

@@ -10,8 +10,9 @@ variants (``config/g1/env_cfgs.py``) edit options or terms by name.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
-from typing import Literal, get_args
+from typing import Any, Literal, TypedDict, TypeVar, get_args
 
 from mjlab.envs import ManagerBasedRlEnvCfg
 from mjlab.envs.mdp import action_rate_l2, joint_acc_l2, last_action, reset_joints_by_offset
@@ -133,22 +134,37 @@ class TaskOptions:
         return asdict(self)
 
     @classmethod
-    def from_dict(cls, d: dict) -> TaskOptions:
+    def from_dict(cls, d: Mapping[str, Any]) -> TaskOptions:
+        """The inverse of :meth:`to_dict` (JSON lists become the tuples they were)."""
         d = dict(d)
-        d["rewards"] = RewardWeights(**d.get("rewards", {}))
-        kit = dict(d.get("kit", {}))
-        if "offset" in kit:
-            kit["offset"] = tuple(kit["offset"])
-        d["kit"] = KitCfg(**kit)
-        dr = dict(d.get("drummer", {}))
-        stick = {k: tuple(v) if isinstance(v, list) else v for k, v in dr.get("stick", {}).items()}
-        gains = {k: tuple(v) for k, v in dr.get("gains", {}).items()}
+        d["rewards"] = _from_json(RewardWeights, d.get("rewards", {}))
+        d["kit"] = _from_json(KitCfg, d.get("kit", {}))
+        dr = d.get("drummer", {})
         d["drummer"] = DrummerCfg(
-            stick=StickCfg(**stick),
-            gains=PDGains(**gains),
+            stick=_from_json(StickCfg, dr.get("stick", {})),
+            gains=_from_json(PDGains, dr.get("gains", {})),
             default_pose=dr.get("default_pose") or DrummerCfg().default_pose,
         )
         return cls(**d)
+
+
+_Cfg = TypeVar("_Cfg")
+
+
+def _from_json(cls: type[_Cfg], fields: Mapping[str, Any]) -> _Cfg:
+    """A dataclass from its :func:`asdict` JSON form: lists back to tuples (dicts stay dicts)."""
+    return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in fields.items()})
+
+
+class _JointActionKw(TypedDict):
+    """The fields the plain and the residual joint-position action configs share."""
+
+    entity_name: str
+    actuator_names: tuple[str, ...]
+    scale: float
+    use_default_offset: bool
+    offset: dict[str, float]
+    preserve_order: bool
 
 
 def make_drumming_env_cfg(
@@ -233,7 +249,7 @@ def make_drumming_env_cfg(
         ),
         "record_hits": EventTermCfg(func=mdp.record_hits, mode="step"),
     }
-    action_kw = dict(
+    action_kw = _JointActionKw(
         entity_name=ROBOT,
         actuator_names=ACTUATED_JOINTS,
         scale=opts.action_scale,

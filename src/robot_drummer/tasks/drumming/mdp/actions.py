@@ -31,13 +31,12 @@ ACTION_NAME = "joint_pos"  # the action term's name in the env config
 
 
 class ResidualJointPositionAction(JointPositionAction):
-    cfg: ResidualJointPositionActionCfg
-
     def __init__(self, cfg: ResidualJointPositionActionCfg, env: ManagerBasedRlEnv):
         super().__init__(cfg, env)
         self._song = song_command(env, cfg.command_name)
         self._plan = torch.tensor(np.asarray(cfg.plan), dtype=torch.float32, device=self.device)
         self._plan_start = cfg.plan_start_step
+        self._residual_scale = cfg.residual_scale
 
     def planner_action(self, offset: int = 0) -> torch.Tensor:
         """The planner's action for song step t + offset. Shape: [B, 15]."""
@@ -45,7 +44,7 @@ class ResidualJointPositionAction(JointPositionAction):
         return self._plan[i]
 
     def process_actions(self, actions: torch.Tensor):
-        super().process_actions(F.residual_action(self.planner_action(), actions, self.cfg.residual_scale))
+        super().process_actions(F.residual_action(self.planner_action(), actions, self._residual_scale))
         self._raw_actions[:] = actions  # regularizers and observations see the residual itself
 
 

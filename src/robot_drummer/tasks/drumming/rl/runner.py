@@ -16,6 +16,7 @@ import os
 from collections.abc import Callable
 from typing import Any
 
+import torch
 from mjlab.rl import MjlabOnPolicyRunner
 from rsl_rl.utils.logger import Logger
 
@@ -33,10 +34,36 @@ class DrummingLogger(Logger):
         self.song = song
         self.callbacks: list[IterationCallback] = []
 
-    def log(self, **kwargs: Any) -> None:  # type: ignore[override]
+    def log(
+        self,
+        it: int,
+        start_it: int,
+        total_it: int,
+        collect_time: float,
+        learn_time: float,
+        loss_dict: dict,
+        learning_rate: float,
+        action_std: torch.Tensor,
+        rnd_weight: float | None,
+        print_minimal: bool = False,
+        width: int = 80,
+        pad: int = 40,
+    ) -> None:
         with contextlib.redirect_stdout(io.StringIO()):  # rsl_rl's per-iteration wall of text
-            super().log(**kwargs)
-        it = int(kwargs["it"])
+            super().log(
+                it,
+                start_it,
+                total_it,
+                collect_time,
+                learn_time,
+                loss_dict,
+                learning_rate,
+                action_std,
+                rnd_weight,
+                print_minimal=print_minimal,
+                width=width,
+                pad=pad,
+            )
         score = prf_from_counts(*self.song.pop_counts())
         if self.writer is not None:
             self.writer.add_scalar("Drumming/train_f1", score.f1, it)
