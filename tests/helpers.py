@@ -1,10 +1,12 @@
-"""Test helpers: MIDI files built in code, the ../shared data folder."""
+"""Test helpers: MIDI files built in code, the ../shared data folder, checks of evaluate/play outputs."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pretty_midi
+import pytest
 
 SHARED = Path(__file__).resolve().parents[2] / "shared"
 SHARED_MIDI = SHARED / "midi"
@@ -20,3 +22,71 @@ def make_midi(path: Path, tracks: list[list[tuple[int, float, int]]], tempo: flo
         pm.instruments.append(inst)
     pm.write(str(path))
     return path
+
+
+def check_eval_report(rep: dict, run_key: str, num_targets: int) -> dict:
+    """Assert an ``evaluate --json`` report is consistent with its own counts; returns the run's scores.
+
+    Every rollout's P/R/F1 are what :func:`prf_from_counts` gives for its tp/fp/fn,
+    tp + fn is the number of target (step, drum) pairs, the run's means are the
+    means over rollouts, and with one run the report's top level is that run.
+    """
+    from robot_drummer.evaluate.metrics import prf_from_counts
+
+    run = rep["runs"][run_key]
+    per = run["per_rollout"]
+    assert len(per) == run["rollouts"] >= 1
+    for r in per:
+        assert r["tp"] + r["fn"] == num_targets, r
+        prf = prf_from_counts(r["tp"], r["fp"], r["fn"])
+        assert (r["precision"], r["recall"], r["f1"]) == _approx((prf.precision, prf.recall, prf.f1)), r
+    for k in ("precision", "recall", "f1", "onset_f1"):
+        assert run[k]["mean"] == _approx(np.mean([r[k] for r in per])), k
+        assert run[k]["std"] == _approx(np.std([r[k] for r in per])), k
+        if rep["num_runs"] == 1:
+            assert rep[k] == run[k], k
+    assert sum(d["targets"] for d in run["per_drum"].values()) == num_targets
+    return run
+
+
+def _approx(x):
+    return pytest.approx(x, abs=1e-9)
+
+
+def hit_counts(hits: list[dict], num_steps: int) -> tuple[int, int, int]:
+    """The paper metric's (tp, fp, fn) of a ``hits.json`` log: distinct (step, drum) cells inside the song."""
+    inside = [h for h in hits if 0 <= h["step"] < num_steps]
+    tp = len({(h["step"], h["drum"]) for h in inside if h["result"] == "correct"})
+    fp = len({(h["step"], h["drum"]) for h in inside if h["result"] == "wrong"})
+    fn = sum(h["result"] == "missed" for h in hits)
+    return tp, fp, fn
+
+
+def zero_policy_output(run_dir: Path) -> None:
+    """Zero the last layer of every checkpoint's actor: its mean action becomes exactly 0."""
+    import torch
+
+    for ckpt in Path(run_dir).glob("model_*.pt"):
+        state = torch.load(ckpt, map_location="cpu", weights_only=False)
+        actor = state["actor_state_dict"]
+        last = max(
+            (k for k in actor if k.startswith("mlp.") and k.endswith(".weight")), key=lambda k: int(k.split(".")[1])
+        )
+        actor[last].zero_()
+        actor[last.removesuffix("weight") + "bias"].zero_()
+        torch.save(state, ckpt)
+
+
+def check_play_summary(printed: str, hits: list[dict], num_steps: int) -> tuple[int, int, int]:
+    """Assert ``play``'s summary line agrees with its ``hits.json`` log; returns the log's (tp, fp, fn)."""
+    import re
+
+    from robot_drummer.evaluate.metrics import prf_from_counts
+
+    m = re.search(r": F1 (\d\.\d{3}), onset F1 (\d\.\d{3}), (\d+) correct, (\d+) wrong, (\d+) missed", printed)
+    assert m, printed
+    results = [h["result"] for h in hits]
+    assert [int(x) for x in m.group(3, 4, 5)] == [results.count(r) for r in ("correct", "wrong", "missed")]
+    counts = hit_counts(hits, num_steps)
+    assert float(m.group(1)) == round(prf_from_counts(*counts).f1, 3), (printed, counts)
+    return counts

@@ -6,11 +6,13 @@ import pretty_midi
 import pytest
 
 from robot_drummer.cli import main
+from robot_drummer.music import ContactChain
 from robot_drummer.render.video import probe
-from tests.helpers import make_midi
+from tests.helpers import check_eval_report, check_play_summary, make_midi
 
 # A 1.6 s song: snare/hi-hat alternating every 0.2 s.
 NOTES = [(38 if i % 2 else 42, 0.2 + 0.2 * i, 100) for i in range(7)]
+NUM_TARGETS = 7
 
 
 @pytest.fixture(scope="module")
@@ -36,10 +38,12 @@ def test_evaluate_run_prints_table_and_writes_report(run_dir, tmp_path, capsys):
     assert "F1" in text and "Onset F1" in text and "short" in text
     rep = json.loads(out.read_text())
     for k in ("precision", "recall", "f1", "onset_f1"):
-        assert set(rep[k]) == {"mean", "std"} and 0 <= rep[k]["mean"] <= 1
+        assert set(rep[k]) == {"mean", "std"}
     assert rep["version"] and rep["num_runs"] == 1
-    run = rep["runs"][str(run_dir)]
-    assert run["rollouts"] == 2 and len(run["per_rollout"]) == 2 and set(run["per_drum"]) >= {"snare", "hihat"}
+    run = check_eval_report(rep, str(run_dir), NUM_TARGETS)
+    assert run["rollouts"] == 2 and len(run["per_rollout"]) == 2
+    assert {d: run["per_drum"][d]["targets"] for d in ("snare", "hihat")} == {"snare": 3, "hihat": 4}
+    assert f"{rep['f1']['mean']:.3f} ± {rep['f1']['std']:.3f}" in text  # the table prints the JSON's numbers
 
 
 def test_evaluate_two_runs_gives_std_over_runs(run_dir, capsys):
@@ -54,6 +58,7 @@ def test_evaluate_zero_policy(song, tmp_path, capsys):
     rep = json.loads(out.read_text())
     assert rep["recall"]["mean"] == 0.0  # holding still plays nothing
     assert rep["runs"]["policy:zero"]["per_rollout"][0]["fn"] == 7
+    check_eval_report(rep, "policy:zero", NUM_TARGETS)
 
 
 def test_play_run_writes_everything(run_dir, song, tmp_path, capsys):
@@ -65,6 +70,8 @@ def test_play_run_writes_everything(run_dir, song, tmp_path, capsys):
         assert (out / name).is_file(), name
     assert not list(out.glob(".*"))  # no temporary files left
     log = json.loads((out / "hits.json").read_text())["hits"]
+    tp, _, fn = check_play_summary(text, log, ContactChain.load(run_dir / "chain.npz").num_steps)
+    assert tp + fn == NUM_TARGETS
     played = sorted((round(h["time_s"], 3), h["drum"]) for h in log if h["result"] != "missed")
     pm = pretty_midi.PrettyMIDI(str(out / "performance.mid"))
     notes = sorted(pm.instruments[0].notes, key=lambda n: (n.start, n.pitch)) if pm.instruments else []

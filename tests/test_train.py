@@ -3,6 +3,8 @@
 import csv
 import json
 
+import torch
+
 from robot_drummer.cli import main
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.runs import latest_checkpoint
@@ -45,15 +47,18 @@ def test_train_then_resume(tmp_path, capsys):
 
 
 def test_train_usage_errors(tmp_path, capsys):
-    for argv, fragment in [
+    cases = [
         (["train"], "--song"),
         (["train", "--song", "builtin:nope"], "unknown built-in song"),
         (["train", "--song", str(tmp_path / "x.mid")], "no such file"),
         (["train", "--resume", str(tmp_path)], "not a Robot Drummer run directory"),
         (["train", "--song", "builtin:rock-beat", "--num-envs", "0"], "--num-envs"),
-        (["train", "--song", "builtin:rock-beat", "--device", "cuda"], "CUDA"),
         (["train", "--song", "builtin:rock-beat", "--disable-reward", "bogus"], "unknown term"),
-    ]:
+    ]
+    if not torch.cuda.is_available():  # on a GPU machine `--device cuda` is no error but a training run
+        cuda = ["--device", "cuda", "--iterations", "1", "--run-dir", str(tmp_path / "cuda")]
+        cases.append((["train", "--song", "builtin:rock-beat", *cuda], "CUDA"))
+    for argv, fragment in cases:
         rc = main(argv)
         err = capsys.readouterr().err
         assert rc == 2, argv

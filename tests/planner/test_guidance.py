@@ -5,9 +5,11 @@ import json
 import pytest
 
 from robot_drummer.cli import main
-from tests.helpers import make_midi
+from robot_drummer.music import ContactChain, load_song
+from tests.helpers import check_eval_report, check_play_summary, make_midi, zero_policy_output
 
 NOTES = [(38 if i % 2 else 42, 0.2 + 0.2 * i, 100) for i in range(7)]
+NUM_TARGETS = 7  # one drum per note, no two at once
 
 
 @pytest.fixture(scope="module")
@@ -44,9 +46,23 @@ def test_guided_training_runs_and_is_playable(guidance, song, tmp_path, capsys):
     assert (run / "model_0.pt").is_file()
     rep = tmp_path / "eval.json"
     assert main(["evaluate", str(run), "--rollouts", "1", "--json", str(rep)]) == 0
-    assert 0 <= json.loads(rep.read_text())["f1"]["mean"] <= 1
+    scores = check_eval_report(json.loads(rep.read_text()), str(run), NUM_TARGETS)
+    capsys.readouterr()
     assert main(["play", str(run), "--midi", "--out", str(tmp_path / "play"), "--no-progress"]) == 0
     assert (tmp_path / "play" / "performance.mid").is_file()
+    hits = json.loads((tmp_path / "play" / "hits.json").read_text())["hits"]
+    counts = check_play_summary(capsys.readouterr().out, hits, ContactChain.load(run / "chain.npz").num_steps)
+    # play and a one-rollout evaluate run the same deterministic rollout.
+    assert counts == tuple(scores["per_rollout"][0][k] for k in ("tp", "fp", "fn"))
+
+    if guidance == "residual":
+        # With its correction zeroed the residual policy is the planner: the very same strikes.
+        zero_policy_output(run)
+        assert main(["play", str(run), "--midi", "--out", str(tmp_path / "zeroed"), "--no-progress"]) == 0
+        argv = ["play", "--policy", "planner", "--song", str(song), "--midi", "--out", str(tmp_path / "planner")]
+        assert main([*argv, "--no-progress"]) == 0
+        zeroed, planned = (json.loads((tmp_path / d / "hits.json").read_text())["hits"] for d in ("zeroed", "planner"))
+        assert zeroed == planned and planned
 
 
 def test_play_planner_policy(song, tmp_path, capsys):
@@ -57,5 +73,8 @@ def test_play_planner_policy(song, tmp_path, capsys):
         )
         == 0
     )
-    assert "F1" in capsys.readouterr().out
     assert sorted(p.name for p in out.iterdir()) == ["drumroll.png", "hits.json", "performance.mid"]
+    hits = json.loads((out / "hits.json").read_text())["hits"]
+    num_steps = load_song(str(song)).chain.num_steps
+    tp, fp, fn = check_play_summary(capsys.readouterr().out, hits, num_steps)
+    assert tp + fn == NUM_TARGETS
