@@ -76,11 +76,8 @@ def main() -> None:
             ckpt = run / f"model_{it}.pt"
             if not ckpt.exists():
                 continue
-            _, chain, t, env, policy = load_run_policy(run, 1, device=args.device, checkpoint=str(ckpt))
-            try:
-                s = score_rollouts(rollout(chain, t, policy, num_rollouts=1, device=args.device, env=env))
-            finally:
-                env.close()
+            run_cfg, chain, policy = load_run_policy(run, device=args.device, checkpoint=str(ckpt))
+            s = score_rollouts(rollout(chain, run_cfg.task, policy, num_rollouts=1, device=args.device))
             row = {
                 "mode": mode,
                 "iteration": it,

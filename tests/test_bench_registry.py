@@ -24,3 +24,23 @@ def test_mjlab_list_envs_shows_the_task():
     # (mjlab's list-envs exits with the number of tasks it listed, not 0.)
     assert "RobotDrummer-G1-v0" in p.stdout
     assert "Failed to load task package" not in p.stderr
+
+
+def test_bench_rollout_json_reports_native_rate_and_raw_rate(capsys):
+    rc = main(["bench", "--rollout", "--num-rollouts", "1", "3", "--json"])
+    out = capsys.readouterr().out
+    assert rc == 0
+    rows = json.loads(out)
+    assert [r["num_rollouts"] for r in rows] == [1, 3]
+    for r in rows:
+        assert set(r) == {"num_rollouts", "threads", "rollout_env_steps_per_s", "raw_mj_env_steps_per_s", "ratio"}
+        assert r["rollout_env_steps_per_s"] > 0 and r["raw_mj_env_steps_per_s"] > 0
+        assert abs(r["ratio"] - r["rollout_env_steps_per_s"] / r["raw_mj_env_steps_per_s"]) < 0.01
+    assert rows[0]["threads"] == 1
+
+
+def test_cli_backend_names_match_the_rollout_module():
+    from robot_drummer import cli
+    from robot_drummer.evaluate import rollout
+
+    assert cli.BACKENDS == rollout.BACKENDS

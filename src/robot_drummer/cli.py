@@ -18,6 +18,10 @@ from robot_drummer import __version__
 from robot_drummer.atomic import write_json
 
 EXIT_USAGE = 2
+BACKENDS = ("native", "mjlab")  # evaluate.rollout.BACKENDS (kept here so --help does not import the simulator)
+BACKEND_HELP = (
+    "simulator of the rollouts: native (plain MuJoCo, default on --device cpu) or mjlab (MuJoCo Warp, default on cuda)"
+)
 
 
 class UsageError(Exception):
@@ -284,13 +288,21 @@ def _print_train_summary(run_dir: Path, stats: dict) -> None:
 
 
 # ------------------------------------------------------------ evaluate / play
-def _load_run(run_dir: str, rollouts: int, device: str, stochastic: bool):
+def _load_run(run_dir: str, device: str, stochastic: bool):
     from robot_drummer.evaluate.rollout import load_run_policy
 
     try:
-        return load_run_policy(run_dir, rollouts, device=device, stochastic=stochastic)
-    except FileNotFoundError as exc:
+        return load_run_policy(run_dir, device=device, stochastic=stochastic)
+    except (FileNotFoundError, ValueError) as exc:
         raise UsageError(str(exc)) from None
+
+
+def _backend(args, device: str) -> str:
+    from robot_drummer.evaluate.rollout import default_backend
+
+    if args.backend == "native" and device != "cpu":
+        raise UsageError("--backend native runs on the CPU; use --backend mjlab with --device cuda")
+    return args.backend or default_backend(device)
 
 
 def _check_song_matches(args, chain) -> None:
@@ -316,27 +328,29 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if args.json and Path(args.json).parent and not Path(args.json).parent.is_dir():
         raise UsageError(f"--json {args.json}: folder {Path(args.json).parent} does not exist")
     device = "cpu" if args.device == "cpu" else _device(args)
+    backend = _backend(args, device)
+    progress = not args.no_progress
     scores, song_name = {}, None
     if args.policy:
         if not args.song:
             raise UsageError(f"--policy {args.policy} needs --song SONG")
         song = _song_for_training(args)
         song_name = args.song
-        ro = rollout(song.chain, TaskOptions(), args.policy, num_rollouts=args.rollouts, device=device, seed=args.seed)
-        scores[f"policy:{args.policy}"] = score_rollouts(ro, args.window)
+        ro = rollout(
+            song.chain, TaskOptions(), args.policy, args.rollouts, device, args.seed, backend, progress=progress
+        )
+        scores[f"policy:{args.policy}"] = score_rollouts(ro, args.window) | {"backend": ro.backend}
     else:
         for run_dir in args.runs:
-            cfg, chain, task, env, policy = _load_run(run_dir, args.rollouts, device, args.stochastic)
-            try:
-                _check_song_matches(args, chain)
-                ro = rollout(chain, task, policy, num_rollouts=args.rollouts, device=device, seed=args.seed, env=env)
-            finally:
-                env.close()
+            cfg, chain, policy = _load_run(run_dir, device, args.stochastic)
+            _check_song_matches(args, chain)
+            ro = rollout(chain, cfg.task, policy, args.rollouts, device, args.seed, backend, progress=progress)
             song_name = song_name or cfg.song
             key = str(run_dir) if str(run_dir) not in scores else f"{run_dir}#{len(scores) + 1}"
-            scores[key] = score_rollouts(ro, args.window)
+            scores[key] = score_rollouts(ro, args.window) | {"backend": ro.backend}
     rep = report(song_name, scores)
     _print_eval_table(rep)
+    print(f"({args.rollouts} rollout(s) per run, simulated on the {backend} backend)")
     if args.json:
         write_json(Path(args.json), rep)
         print(f"report: {args.json}")
@@ -388,20 +402,19 @@ def cmd_play(args: argparse.Namespace) -> int:
     if args.with_band and "audio" not in want and "video" not in want:
         raise UsageError("--with-band needs --audio or --video")
     device = "cpu" if args.device == "cpu" else _device(args)
+    backend = _backend(args, device)
+    progress = not args.no_progress
     if args.policy:
         if not args.song:
             raise UsageError(f"--policy {args.policy} needs --song SONG")
         song = _song_for_training(args)
         chain, task, song_spec = song.chain, TaskOptions(), args.song
-        ro = rollout(chain, task, args.policy, num_rollouts=1, device=device, seed=args.seed)
+        ro = rollout(chain, task, args.policy, 1, device, args.seed, backend, progress=progress)
         out = Path(args.out) if args.out else Path("outputs") / f"{song.name}-{args.policy}"
     else:
-        cfg, chain, task, env, policy = _load_run(args.run, 1, device, args.stochastic)
-        try:
-            _check_song_matches(args, chain)
-            ro = rollout(chain, task, policy, num_rollouts=1, device=device, seed=args.seed, env=env)
-        finally:
-            env.close()
+        cfg, chain, policy = _load_run(args.run, device, args.stochastic)
+        _check_song_matches(args, chain)
+        ro = rollout(chain, cfg.task, policy, 1, device, args.seed, backend, progress=progress)
         song_spec = cfg.song
         out = Path(args.out) if args.out else Path(args.run) / "play"
     if out.exists() and not out.is_dir():
@@ -414,7 +427,7 @@ def cmd_play(args: argparse.Namespace) -> int:
     written = performance.write_outputs(
         ro, log, song_spec, out, want, with_band=args.with_band, progress=not args.no_progress
     )
-    write_json(out / "hits.json", {"song": song_spec, "policy": ro.policy, "hits": log})
+    write_json(out / "hits.json", {"song": song_spec, "policy": ro.policy, "backend": ro.backend, "hits": log})
     print(
         f"{song_spec}: F1 {score['f1']['mean']:.3f}, onset F1 {score['onset_f1']['mean']:.3f}, "
         f"{sum(h['result'] == 'correct' for h in log)} correct, {sum(h['result'] == 'wrong' for h in log)} wrong, "
@@ -427,10 +440,30 @@ def cmd_play(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------- bench
 def cmd_bench(args: argparse.Namespace) -> int:
-    from robot_drummer.bench import bench_env
+    from robot_drummer.bench import bench_env, bench_rollout
 
-    if any(n < 1 for n in args.num_envs) or args.steps < 1:
-        raise UsageError("--num-envs and --steps must be >= 1")
+    if any(n < 1 for n in args.num_envs + args.num_rollouts) or args.steps < 1:
+        raise UsageError("--num-envs, --num-rollouts and --steps must be >= 1")
+    if args.rollout:
+        if args.device != "cpu":
+            raise UsageError("--rollout benchmarks the native CPU backend (use --device cpu)")
+        rows = []
+        for n in args.num_rollouts:
+            rows.append(bench_rollout(n, steps=max(args.steps, 100)))
+            r = rows[-1]
+            if not args.json:
+                if len(rows) == 1:
+                    print(
+                        f"{'rollouts':>8} | {'threads':>7} | {'rollout env-steps/s':>19}"
+                        f" | {'raw mj_step env-steps/s':>24} | {'ratio':>6}"
+                    )
+                print(
+                    f"{r['num_rollouts']:>8} | {r['threads']:>7} | {r['rollout_env_steps_per_s']:>19.0f}"
+                    f" | {r['raw_mj_env_steps_per_s']:>24.0f} | {r['ratio']:>6.2f}"
+                )
+        if args.json:
+            print(json.dumps(rows, indent=2))
+        return 0
     if args.device == "cuda":
         import torch
 
@@ -608,6 +641,8 @@ def build_parser(selected: str | None = None) -> argparse.ArgumentParser:
     e.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
     e.add_argument("--gpu-ids", type=int, nargs="+")
     e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--backend", choices=BACKENDS, help=BACKEND_HELP)
+    e.add_argument("--no-progress", action="store_true", help="no progress bar")
     e.set_defaults(func=cmd_evaluate)
 
     pl = sub.add_parser("play", help="one rollout → performance.mid, drumroll.png, performance.wav, performance.mp4")
@@ -631,12 +666,19 @@ def build_parser(selected: str | None = None) -> argparse.ArgumentParser:
     pl.add_argument("--gpu-ids", type=int, nargs="+")
     pl.add_argument("--seed", type=int, default=0)
     pl.add_argument("--no-progress", action="store_true")
+    pl.add_argument("--backend", choices=BACKENDS, help=BACKEND_HELP)
     pl.set_defaults(func=cmd_play)
 
-    b = sub.add_parser("bench", help="env-steps/s of the training environment vs raw mj_step")
+    b = sub.add_parser(
+        "bench", help="env-steps/s of the training env (or --rollout: of evaluation rollouts) vs raw mj_step"
+    )
     b.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
     b.add_argument("--num-envs", type=int, nargs="+", default=[64, 256, 1024])
     b.add_argument("--steps", type=int, default=50, help="timed env steps per size (default 50)")
+    b.add_argument(
+        "--rollout", action="store_true", help="benchmark native full-song rollouts (policy included) instead"
+    )
+    b.add_argument("--num-rollouts", type=int, nargs="+", default=[1, 20], help="rollout batch sizes (default 1 20)")
     b.add_argument("--json", action="store_true")
     b.set_defaults(func=cmd_bench)
     return p

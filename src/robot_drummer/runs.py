@@ -10,7 +10,7 @@ A run directory holds everything needed to rebuild the exact environment:
 
 :func:`load_run` reads run.json of any earlier format and upgrades it
 (:data:`FORMAT_VERSION` is bumped here whenever the layout changes).
-:func:`make_env` builds the mjlab env of a chain, :func:`load_policy` the
+:func:`make_env` builds the mjlab env of a chain, :func:`load_actor` the
 inference policy of a checkpoint, :func:`quiet` silences mjlab/warp start-up
 chatter.
 """
@@ -22,7 +22,7 @@ import dataclasses
 import io
 import json
 import re
-from collections.abc import Callable, Generator
+from collections.abc import Generator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Literal, get_args
@@ -140,20 +140,41 @@ def make_runner(env, cfg: RunConfig, run_dir: str | Path, iterations: int):
         return DrummerRunner(env, agent, str(run_dir), cfg.device)
 
 
-def load_policy(
-    run_dir: str | Path, env, device: str = "cpu", checkpoint: str | Path | None = None
-) -> tuple[Callable, Path]:
-    """(inference policy ``obs TensorDict → actions``, checkpoint path) of a run, for ``env``."""
+def make_actor(ppo: PPOOptions, obs_dim: int, num_actions: int):
+    """The rsl_rl actor (MLP + observation normalizer + Gaussian head) as the runner builds it."""
+    import torch
+    from rsl_rl.utils import resolve_callable
+    from tensordict import TensorDict
+
+    actor_cfg = asdict(unitree_g1_drumming_ppo_runner_cfg(ppo))["actor"]
+    actor_cls = resolve_callable(actor_cfg.pop("class_name"))
+    for opt in ("cnn_cfg", "distribution_cfg"):  # as MjlabOnPolicyRunner: None-valued options are absent
+        if actor_cfg.get(opt) is None:
+            actor_cfg.pop(opt, None)
+    if actor_cfg.get("rnn_type") is None:
+        for opt in ("rnn_type", "rnn_hidden_dim", "rnn_num_layers"):
+            actor_cfg.pop(opt, None)
+    example = TensorDict({"actor": torch.zeros(1, obs_dim)}, batch_size=[1])
+    return actor_cls(example, {"actor": ["actor"]}, "actor", num_actions, **actor_cfg)
+
+
+def load_actor(
+    run_dir: str | Path, obs_dim: int, num_actions: int, device: str = "cpu", checkpoint: str | Path | None = None
+):
+    """(trained actor with its observation normalizer, checkpoint path) of a run — no env needed.
+
+    Call it as ``actor(TensorDict({"actor": obs}), stochastic_output=...)``; default checkpoint: the latest.
+    """
+    import torch
+
     run_dir = Path(run_dir)
     cfg, _ = load_run(run_dir)
     ckpt = Path(checkpoint) if checkpoint else latest_checkpoint(run_dir)
     if ckpt is None or not ckpt.is_file():
         raise FileNotFoundError(f"{run_dir}: no checkpoint (model_*.pt) to evaluate")
-    cfg.device = device
-    runner = make_runner(env, cfg, run_dir, iterations=1)
-    with quiet():
-        runner.load(str(ckpt), map_location=device)
-    return runner.get_inference_policy(device), ckpt
+    actor = make_actor(cfg.ppo, obs_dim, num_actions)
+    actor.load_state_dict(torch.load(ckpt, map_location=device, weights_only=False)["actor_state_dict"])
+    return actor.to(device).eval(), ckpt
 
 
 GuidanceMode = Literal["none", "residual", "warm-start"]

@@ -7,9 +7,13 @@ boundary to the last contact step plus the tail. Policies see only
 proprioception, positions and the lookahead window, so a policy trained on
 segments can play the song end to end.
 
+Two backends step the same env config: ``native`` (plain MuJoCo C on a thread
+pool, :mod:`robot_drummer.native`; the default on a CPU) and ``mjlab``
+(MuJoCo Warp, the training engine and the reference; the default on CUDA).
+
 Policies: a trained run (mean action by default, ``stochastic=True`` samples),
-or the baselines ``zero`` (hold the default pose) and ``random`` (uniform
-actions in [-1, 1]).
+the planner drummer, or the baselines ``zero`` (hold the default pose) and
+``random`` (uniform actions in [-1, 1]).
 """
 
 from __future__ import annotations
@@ -17,19 +21,31 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal, Protocol, get_args
 
 import numpy as np
 import torch
+from tensordict import TensorDict
 
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUMS
 from robot_drummer.planner.plan import Planner
-from robot_drummer.runs import load_policy, load_run, make_env, quiet
+from robot_drummer.runs import latest_checkpoint, load_actor, load_run, make_env, quiet
 from robot_drummer.sim.names import HIT_SENSOR, ROBOT
+from robot_drummer.sim.robot import ACTUATED_JOINTS
 from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
 from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND
 
 STICK_NAMES = ("left", "right")
+Backend = Literal["native", "mjlab"]
+BACKENDS: tuple[str, ...] = get_args(Backend)
+BASELINES = ("zero", "random", "planner")
+ACTION_DIM = len(ACTUATED_JOINTS)
+
+
+def default_backend(device: str) -> Backend:
+    """native on a CPU (C-speed rollouts), mjlab on a GPU (thousands of worlds in Warp)."""
+    return "native" if device == "cpu" else "mjlab"
 
 
 @dataclass
@@ -45,6 +61,7 @@ class Rollouts:
         qpos: ``[S, nq]`` joint positions of rollout 0 after each step (for video).
         decimation: physics substeps per control step.
         policy: a description of the policy.
+        backend: the simulator that played (native or mjlab).
     """
 
     chain: ContactChain
@@ -56,6 +73,7 @@ class Rollouts:
     decimation: int
     policy: str
     mj_model: object = None  # the compiled scene, for rendering
+    backend: str = "mjlab"
 
     @property
     def num_rollouts(self) -> int:
@@ -107,6 +125,74 @@ class Rollouts:
         return log
 
 
+class PlayEnv(Protocol):
+    """What a rollout needs of a backend (both backends implement it)."""
+
+    num_envs: int
+    song_step: np.ndarray  # [R] song step about to be played
+    start_step: int
+    end_step: int
+    mj_model: object
+
+    def reset(self) -> TensorDict: ...
+    def step(self, action: torch.Tensor) -> TensorDict: ...
+    def step_hits(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+    def joint_pos(self, r: int) -> np.ndarray: ...
+    def close(self) -> None: ...
+
+
+class MjlabPlayEnv:
+    """The mjlab play env (MuJoCo Warp) behind the :class:`PlayEnv` interface."""
+
+    def __init__(self, chain: ContactChain, task: TaskOptions, num_rollouts: int, device: str = "cpu", seed: int = 0):
+        self.wrapped = make_env(chain, task.replace(num_envs=num_rollouts), device, play=True, seed=seed)
+        self.env = self.wrapped.unwrapped
+        self.num_envs = num_rollouts
+        self.mj_model = self.env.sim.mj_model
+        self.song = self.env.command_manager.get_term(SONG_COMMAND)
+        self.start_step = self.end_step = 0
+
+    @property
+    def song_step(self) -> np.ndarray:
+        return self.song.step.cpu().numpy()
+
+    def reset(self) -> TensorDict:
+        with quiet():
+            obs, _ = self.wrapped.reset()
+        self.start_step, self.end_step = int(self.song.step[0]), int(self.song.end_step[0])
+        return obs
+
+    def step(self, action: torch.Tensor) -> TensorDict:
+        with quiet():
+            obs, _, _, _ = self.wrapped.step(action.to(self.env.device))
+        return obs
+
+    def step_hits(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        d = self.env.scene[HIT_SENSOR].data
+        return d.hits.cpu().numpy(), d.peak_force.cpu().numpy(), d.onset_substep.cpu().numpy()
+
+    def joint_pos(self, r: int) -> np.ndarray:
+        return self.env.scene[ROBOT].data.joint_pos[r].cpu().numpy().copy()
+
+    def close(self) -> None:
+        self.wrapped.close()
+
+
+def make_play_env(
+    chain: ContactChain, task: TaskOptions, num_rollouts: int, backend: Backend, device: str = "cpu", seed: int = 0
+) -> PlayEnv:
+    """The play env of a song on a backend."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    if backend == "native":
+        if device != "cpu":
+            raise ValueError("the native backend runs on the CPU (use --backend mjlab on a GPU)")
+        from robot_drummer.native.env import NativePlayEnv
+
+        return NativePlayEnv(chain, task, num_rollouts)
+    return MjlabPlayEnv(chain, task, num_rollouts, device, seed)
+
+
 def rollout(
     chain: ContactChain,
     task: TaskOptions,
@@ -114,63 +200,68 @@ def rollout(
     num_rollouts: int = 20,
     device: str = "cpu",
     seed: int = 0,
-    env=None,
+    backend: Backend | None = None,
+    env: PlayEnv | None = None,
+    progress: bool = False,
 ) -> Rollouts:
     """Play the whole song ``num_rollouts`` times in parallel.
 
     ``policy`` is "zero", "random", "planner" or a callable ``obs TensorDict -> actions [N, 15]``.
+    ``backend`` defaults to :func:`default_backend` of the device; an ``env`` given is used as is.
     """
     if num_rollouts < 1:
         raise ValueError("num_rollouts must be >= 1")
-    opts = task.replace(num_envs=num_rollouts)
+    if isinstance(policy, str) and policy not in BASELINES:
+        raise ValueError(f"policy must be a callable or one of {BASELINES}, got {policy!r}")
+    backend = backend or default_backend(device)
     own_env = env is None
-    if own_env:
-        env = make_env(chain, opts, device, play=True, seed=seed)
-    base = env.unwrapped
+    if env is None:
+        env = make_play_env(chain, task, num_rollouts, backend, device, seed)
     gen = torch.Generator(device="cpu").manual_seed(seed)
     name = policy if isinstance(policy, str) else getattr(policy, "description", "policy")
+    threads = torch.get_num_threads()
+    if backend == "native":
+        # Tiny batches: torch's intra-op threads only contend with MuJoCo's rollout pool.
+        torch.set_num_threads(1)
     try:
-        with quiet(), torch.inference_mode():
-            act_dim = base.action_manager.total_action_dim
-            song = base.command_manager.get_term(SONG_COMMAND)
-
-            def act(obs):
-                if policy == "zero":
-                    return torch.zeros(num_rollouts, act_dim, device=base.device)
-                if policy == "random":
-                    return (torch.rand(num_rollouts, act_dim, generator=gen) * 2 - 1).to(base.device)
-                if policy == "planner":
-                    return torch.tensor(
-                        plan.action_at(song.step.cpu().numpy()), dtype=torch.float32, device=base.device
-                    )
-                return policy(obs)
-
-            plan = None
-            if policy == "planner":
-                env.reset()
-                plan = Planner(chain, opts.planner_cfg(), start_step=int(song.step[0]), end_step=int(song.end_step[0]))
-            ro = _play(env, base, act, chain, opts, name)
+        with torch.inference_mode():
+            obs = env.reset()
+            act = _baseline(policy, chain, task, env, gen) if isinstance(policy, str) else policy
+            ro = _play(env, obs, act, chain, task, name, progress)
     finally:
+        torch.set_num_threads(threads)
         if own_env:
             env.close()
+    ro.backend = "native" if type(env).__name__ == "NativePlayEnv" else "mjlab"
     return ro
 
 
-def _play(env, base, act, chain: ContactChain, opts: TaskOptions, name: str) -> Rollouts:
+def _baseline(policy: str, chain: ContactChain, task: TaskOptions, env: PlayEnv, gen: torch.Generator) -> Callable:
+    n, dim = env.num_envs, ACTION_DIM
+    if policy == "zero":
+        return lambda obs: torch.zeros(n, dim)
+    if policy == "random":
+        return lambda obs: torch.rand(n, dim, generator=gen) * 2 - 1
+    plan = Planner(chain, task.planner_cfg(), start_step=env.start_step, end_step=env.end_step)
+    return lambda obs: torch.tensor(plan.action_at(env.song_step), dtype=torch.float32)
+
+
+def _play(
+    env: PlayEnv, obs: TensorDict, act: Callable, chain: ContactChain, opts: TaskOptions, name: str, progress: bool
+) -> Rollouts:
     """One batch of rollouts from a fresh reset to the end of the song."""
-    obs, _ = env.reset()
-    song = base.command_manager.get_term(SONG_COMMAND)
-    start, end = int(song.step[0]), int(song.end_step[0])
-    robot = base.scene[ROBOT]
+    from tqdm import tqdm
+
+    start, end = env.start_step, env.end_step
     rec_steps, hits, force, sub, qpos = [], [], [], [], []
-    for _ in range(end - start + 1):
-        rec_steps.append(int(song.step[0]))
-        obs, _, _, _ = env.step(act(obs))
-        d = base.scene[HIT_SENSOR].data
-        hits.append(d.hits.cpu().numpy())
-        force.append(d.peak_force.cpu().numpy())
-        sub.append(d.onset_substep.cpu().numpy())
-        qpos.append(robot.data.joint_pos[0].cpu().numpy().copy())
+    for _ in tqdm(range(end - start + 1), desc="rollout", unit="step", disable=not progress, leave=False):
+        rec_steps.append(int(env.song_step[0]))
+        obs = env.step(act(obs))
+        h, f, o = env.step_hits()
+        hits.append(h.copy())
+        force.append(f.copy())
+        sub.append(o.copy())
+        qpos.append(env.joint_pos(0))
     return Rollouts(
         chain=chain,
         steps=np.array(rec_steps),
@@ -180,26 +271,27 @@ def _play(env, base, act, chain: ContactChain, opts: TaskOptions, name: str) -> 
         qpos=np.stack(qpos),
         decimation=opts.decimation,
         policy=name,
-        mj_model=base.sim.mj_model,
+        mj_model=env.mj_model,
     )
 
 
-def load_run_policy(
-    run_dir: str | Path, num_rollouts: int, device: str = "cpu", stochastic: bool = False, checkpoint: str | None = None
-):
-    """(run config, chain, task options, play env, policy callable) of a trained run directory."""
+def load_run_policy(run_dir: str | Path, device: str = "cpu", stochastic: bool = False, checkpoint: str | None = None):
+    """(run config, chain, policy callable) of a trained run directory; the policy fits either backend.
+
+    The actor is built at the first observation it sees (its size comes from the env).
+    """
     run_dir = Path(run_dir)
     cfg, chain = load_run(run_dir)
-    task = cfg.task.replace(num_envs=num_rollouts)
-    env = make_env(chain, task, device, play=True, seed=cfg.seed)
-    try:
-        model, ckpt = load_policy(run_dir, env, device, checkpoint)
-    except BaseException:
-        env.close()
-        raise
+    ckpt = Path(checkpoint) if checkpoint else latest_checkpoint(run_dir)
+    if ckpt is None or not ckpt.is_file():
+        raise FileNotFoundError(f"{run_dir}: no checkpoint (model_*.pt) to evaluate")
+    model = None
 
-    def policy(obs):
+    def policy(obs: TensorDict) -> torch.Tensor:
+        nonlocal model
+        if model is None:
+            model, _ = load_actor(run_dir, obs["actor"].shape[-1], ACTION_DIM, device, ckpt)
         return model(obs.to(device), stochastic_output=stochastic)
 
     policy.description = f"{run_dir.name}/{ckpt.name}" + (" (stochastic)" if stochastic else "")  # type: ignore[attr-defined]
-    return cfg, chain, task, env, policy
+    return cfg, chain, policy

@@ -104,3 +104,22 @@ def reset_hit_state(state: HitState, env_ids: Any) -> None:
     state.hits[env_ids] = False
     state.peak[env_ids] = 0.0
     state.onset[env_ids] = -1
+
+
+def hit_control_step(state: HitState, touching: Any, force: Any, threshold: float, decimation: int) -> HitState:
+    """All ``decimation`` substeps of one control step at once: ``touching``/``force`` are ``[K, B, 2, 6]``.
+
+    The same as calling :func:`hit_substep` for k = 0 … K−1 (it does, unless no
+    tip touched any head in the whole step: then the result is the cleared
+    state, computed without the loop — the common case between strikes).
+    """
+    if not bool(touching.any()):
+        xp = _xp(force)
+        cleared = new_hit_state(
+            state.engaged.shape[0], None if xp is np else state.engaged.device, state.engaged.shape[-1]
+        )
+        cleared.substep = decimation
+        return cleared
+    for k in range(touching.shape[0]):
+        state = hit_substep(state, touching[k], force[k], threshold, decimation)
+    return state

@@ -35,7 +35,7 @@ from mujoco import rollout as mj_rollout
 from tensordict import TensorDict
 
 from robot_drummer.functional import mdp as F
-from robot_drummer.functional.hits import HitState, hit_substep, new_hit_state
+from robot_drummer.functional.hits import HitState, hit_control_step, new_hit_state
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUMS, NUM_DRUMS
 from robot_drummer.music.segments import segment_chain
@@ -128,13 +128,24 @@ class NativePlayEnv:
         self.targets_padded = F.pad_targets(torch.tensor(chain.targets, dtype=torch.float32), self.pad, pad_after)
         rest = rest_pose(task.drummer)
         self.q_rest = np.array([rest[j] for j in ACTUATED_JOINTS])
+        # Contact goals of every step of the episode, by the same pure function the
+        # mjlab command calls per step: a row lookup per env step instead.
+        steps = torch.arange(self.start_step, self.end_step + 2)
+        self.goal_table = F.goal_window(
+            self.targets_padded, self.pad, steps, self.lookahead, torch.full_like(steps, self.last_song_step)
+        ).flatten(1)
 
         self.nstate = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS)
         self.nthread = max(1, min(nthread or os.cpu_count() or 1, num_rollouts))
         self._pool = mj_rollout.Rollout(nthread=self.nthread)
         self._datas = [mujoco.MjData(m) for _ in range(self.nthread)]
         self._kin = mujoco.MjData(m)  # scratch data for kinematics of the observation
-        self._ctrl = np.zeros((num_rollouts, 1, m.nu))
+        # Preallocated rollout buffers (skip_checks: the wrapper's shape checks cost more than 1 rollout).
+        self._ctrl = np.zeros((num_rollouts, self.decimation, m.nu))
+        self._state_out = np.zeros(
+            (num_rollouts, self.decimation, mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS))
+        )
+        self._sensor_out = np.zeros((num_rollouts, self.decimation, m.nsensordata))
         self.state = np.zeros((num_rollouts, self.nstate))
         self.song_step = np.zeros(num_rollouts, dtype=np.int64)
         self.last_action = torch.zeros(num_rollouts, len(ACTUATED_JOINTS))
@@ -142,6 +153,18 @@ class NativePlayEnv:
         self.hits = StepHits(self.hit_state.hits, self.hit_state.peak, self.hit_state.onset)
 
     # ---------------------------------------------------------------- state
+    @property
+    def mj_model(self) -> mujoco.MjModel:
+        return self.model
+
+    def step_hits(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(hits bool, peak force, onset substep) of the last env step, each ``[R, 2, 6]``."""
+        return self.hits.hits, self.hits.peak_force, self.hits.onset_substep
+
+    def joint_pos(self, r: int) -> np.ndarray:
+        """``[nq]`` joint positions of rollout r (for the video)."""
+        return self.qpos[r].copy()
+
     @property
     def qpos(self) -> np.ndarray:
         """``[R, nq]`` joint positions (the model's qpos order)."""
@@ -168,6 +191,12 @@ class NativePlayEnv:
         qpos = np.zeros((self.num_envs, self.model.nq))
         qpos[:, self.qadr] = self.q_rest
         self.set_state(qpos, np.zeros((self.num_envs, self.model.nv)))
+        # Fixed base and fixed kit: the root and the drums are where they are in every state.
+        d = self._kin
+        mujoco.mj_kinematics(self.model, d)
+        self._root = torch.from_numpy(np.tile(d.xpos[self.root_body], (self.num_envs, 1)))
+        drums = torch.from_numpy(np.tile(d.xpos[self.drum_bodies], (self.num_envs, 1, 1)))
+        self._drum_obs = F.points_in_robot_frame(drums, self._root)
         self.song_step[:] = self.start_step
         self.last_action.zero_()
         self.hit_state = new_hit_state(self.num_envs, None, NUM_DRUMS)
@@ -194,17 +223,23 @@ class NativePlayEnv:
         if self.residual:
             a = F.residual_action(self.planner_action(), a, self.residual_scale)
         q_d = F.joint_targets(a.double(), self.scale, self.offset)
-        self._ctrl[:, 0, self.act] = q_d.numpy()
-        state, sensordata = self._pool.rollout(
-            self.model, self._datas, self.state, self._ctrl, nstep=self.decimation, skip_checks=False
+        self._ctrl[:, :, self.act] = q_d.numpy()[:, None, :]  # held over the substeps (zero-order hold)
+        self._pool.rollout(
+            [self.model] * self.num_envs,
+            self._datas,
+            self.state,
+            self._ctrl,
+            control_spec=mujoco.mjtState.mjSTATE_CTRL.value,
+            skip_checks=True,
+            nstep=self.decimation,
+            state=self._state_out,
+            sensordata=self._sensor_out,
         )
-        self.state = state[:, -1]
-        h = self.hit_state
-        for k in range(self.decimation):
-            sd = sensordata[:, k]
-            touching = sd[:, self.found_adr] > 0
-            force = np.abs(sd[:, self.force_adr])
-            h = hit_substep(h, touching, force, self.task.force_threshold, self.decimation)
+        self.state = self._state_out[:, -1].copy()
+        sd = self._sensor_out.transpose(1, 0, 2)  # [substep, R, sensordata]
+        touching = sd[:, :, self.found_adr] > 0  # [K, R, 2, 6]
+        force = np.abs(sd[:, :, self.force_adr])
+        h = hit_control_step(self.hit_state, touching, force, self.task.force_threshold, self.decimation)
         self.hit_state = h
         self.hits = StepHits(h.hits, h.peak, h.onset)
         self.song_step += 1
@@ -214,15 +249,11 @@ class NativePlayEnv:
         """The actor observation ``[R, D]`` of the current state, as the env config orders its terms."""
         m, d = self.model, self._kin
         tips = np.empty((self.num_envs, 2, 3))
-        drums = np.empty((self.num_envs, NUM_DRUMS, 3))
-        root = np.empty((self.num_envs, 3))
         for r in range(self.num_envs):
             d.qpos[:] = self.qpos[r]
             mujoco.mj_kinematics(m, d)
             tips[r] = d.site_xpos[self.tip_sites]
-            drums[r] = d.xpos[self.drum_bodies]
-            root[r] = d.xpos[self.root_body]
-        root_t = torch.from_numpy(root)
+        root_t = self._root
         step = torch.from_numpy(self.song_step)
         parts = []
         for term in self.terms:
@@ -233,12 +264,11 @@ class NativePlayEnv:
             elif term == "last_action":
                 x = self.last_action
             elif term == "drum_positions":
-                x = F.points_in_robot_frame(torch.from_numpy(drums), root_t)
+                x = self._drum_obs
             elif term == "stick_tips":
                 x = F.points_in_robot_frame(torch.from_numpy(tips), root_t)
             elif term == "contact_goals":
-                last = torch.full_like(step, self.last_song_step)
-                x = F.goal_window(self.targets_padded, self.pad, step, self.lookahead, last).flatten(1)
+                x = self.goal_table[(step - self.start_step).clamp(0, len(self.goal_table) - 1)]
             elif term == "phase":
                 x = F.segment_phase(step, torch.full_like(step, self.start_step), torch.full_like(step, self.end_step))[
                     :, None

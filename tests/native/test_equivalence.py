@@ -1,0 +1,92 @@
+"""The native MuJoCo backend plays the mjlab env: step-wise in lockstep, and over whole songs.
+
+Warp (float32) and MuJoCo C (float64) drift apart through contacts over long
+horizons, so the step-wise test copies the mjlab state (joint positions,
+velocities, hit engagement, song step, last action) into the native env
+before every step, applies the same action to both and compares what comes
+out: the next observation and the step's hits.
+
+Documented tolerances (docs/evaluation.md): observations within 1e-4 in steps
+without any tip/head contact, within 1e-3 through contacts; hits identical.
+"""
+
+import numpy as np
+import pytest
+import torch
+
+from robot_drummer.evaluate.report import score_rollouts
+from robot_drummer.evaluate.rollout import MjlabPlayEnv, rollout
+from robot_drummer.music.song import load_song
+from robot_drummer.native.env import NativePlayEnv
+from robot_drummer.planner.plan import Planner
+from robot_drummer.sim.names import HIT_SENSOR
+from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
+
+FREE_TOL = 1e-4  # no contact in the step
+CONTACT_TOL = 1e-3  # through contacts
+
+
+def lockstep(chain, task, steps, planner_every=2, seed=0):
+    """Per step: (max |obs diff|, contact in the step, hits equal) of mjlab vs native from the same state."""
+    ref = MjlabPlayEnv(chain, task, 1)
+    nat = NativePlayEnv(chain, task, 1)
+    try:
+        obs_ref = ref.reset()["actor"]
+        obs_nat = nat.reset()["actor"]
+        assert obs_ref.shape == obs_nat.shape
+        reset_diff = float((obs_ref - obs_nat).abs().max())
+        plan = Planner(chain, task.planner_cfg(), start_step=ref.start_step, end_step=ref.end_step)
+        gen = torch.Generator().manual_seed(seed)
+        sim, sensor = ref.env.sim, ref.env.scene[HIT_SENSOR]
+        out = []
+        for k in range(steps):
+            nat.set_state(sim.data.qpos.cpu().numpy(), sim.data.qvel.cpu().numpy(), sensor.state.engaged.cpu().numpy())
+            nat.song_step[:] = ref.song_step
+            nat.last_action = ref.env.action_manager.action.clone()
+            if k % planner_every == 0:
+                a = torch.tensor(plan.action_at(ref.song_step), dtype=torch.float32)
+            else:
+                a = torch.rand(1, 15, generator=gen) * 2 - 1
+            with torch.inference_mode():
+                o_ref = ref.step(a)["actor"]
+                o_nat = nat.step(a)["actor"]
+            hits_ref, force_ref, _ = ref.step_hits()
+            hits_nat, force_nat, _ = nat.step_hits()
+            contact = bool(force_ref.any() or force_nat.any() or sensor.state.engaged.any())
+            out.append((float((o_ref - o_nat).abs().max()), contact, bool((hits_ref == hits_nat).all())))
+        return reset_diff, out
+    finally:
+        ref.close()
+        nat.close()
+
+
+def test_lockstep_random_and_planner_actions_on_rock_beat():
+    chain = load_song("builtin:rock-beat").chain
+    reset_diff, out = lockstep(chain, TaskOptions(num_envs=1), steps=300)
+    assert reset_diff < 1e-5
+    diffs = np.array([d for d, _, _ in out])
+    contact = np.array([c for _, c, _ in out])
+    assert contact.sum() >= 10 and (~contact).sum() >= 100  # both regimes were exercised
+    assert diffs[~contact].max() <= FREE_TOL, diffs[~contact].max()
+    assert diffs.max() <= CONTACT_TOL, diffs.max()
+    assert all(same for _, _, same in out), [k for k, (_, _, same) in enumerate(out) if not same]
+
+
+@pytest.mark.parametrize("variant", [{"observation": "phase"}, {"guidance": "residual"}])
+def test_lockstep_observation_and_action_variants(variant):
+    chain = load_song("builtin:fill-groove").chain
+    reset_diff, out = lockstep(chain, TaskOptions(num_envs=1, **variant), steps=60)
+    assert reset_diff < 1e-5
+    assert max(d for d, _, _ in out) <= CONTACT_TOL
+    assert all(same for _, _, same in out)
+
+
+def test_whole_song_planner_f1_agrees_across_backends():
+    chain = load_song("builtin:fill-groove").chain
+    f1 = {}
+    for backend in ("native", "mjlab"):
+        ro = rollout(chain, TaskOptions(), "planner", num_rollouts=1, backend=backend)
+        assert ro.backend == backend
+        f1[backend] = score_rollouts(ro)["f1"]["mean"]
+    assert f1["native"] > 0.2  # the planner really plays (not two empty performances)
+    assert abs(f1["native"] - f1["mjlab"]) <= 0.02, f1
