@@ -4,7 +4,7 @@ One MuJoCo contact sensor per drum (primary: both stick-tip geoms;
 secondary: that drum's head geom; ``maxforce`` reduction), wrapped in mjlab
 ``ContactSensor`` instances. Every physics substep (mjlab calls
 ``Sensor.update`` inside the decimation loop) their data go through the
-onset state machine of :mod:`robot_drummer.sim.hit_detection`, so a tap that
+onset state machine of :mod:`robot_drummer.functional.hits`, so a tap that
 touches and leaves within one substep is seen; ``ContactSensor.compute_first_contact``
 would only see contacts still present at the end of the env step.
 """

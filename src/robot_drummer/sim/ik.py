@@ -1,7 +1,8 @@
 """Damped least-squares inverse kinematics for the stick tips (MuJoCo Jacobians).
 
-Used to prove kit reachability in tests and, later, by the planner. Works on a
-plain ``mujoco.MjModel`` of the drummer (+ kit), not on the batched env.
+The planner's strike poses are solved with it (``planner/poses.py``), and the tests
+prove kit reachability with it. Works on a plain ``mujoco.MjModel`` of the drummer
+(+ kit), not on the batched env.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Observation terms: thin mjlab adapters around :mod:`robot_drummer.tasks.drumming.functional`.
+"""Observation terms: thin mjlab adapters around :mod:`robot_drummer.functional.mdp`.
 
 Shapes: B = number of envs; J = 15 actuated joints; L = lookahead steps.
 """

@@ -1,4 +1,4 @@
-"""Reward terms of the paper's table (see :mod:`robot_drummer.tasks.drumming.functional`).
+"""Reward terms of the paper's table (see :mod:`robot_drummer.functional.mdp`).
 
 Each term reads this step's hits from the hit sensor and the targets from
 the song command, then calls the pure function. Shapes: B = number of envs.
