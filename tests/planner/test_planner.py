@@ -97,3 +97,22 @@ def scores():
 def test_planner_beats_the_baselines_by_a_margin(scores):
     assert scores["zero"] == 0.0
     assert scores["planner"] > scores["random"] + 0.4, scores
+
+
+def test_planner_setup_is_cached_on_disk(tmp_path, monkeypatch):
+    from robot_drummer.planner import poses as P
+
+    monkeypatch.setenv("ROBOT_DRUMMER_CACHE", str(tmp_path))
+    monkeypatch.setattr(P, "_POSE_CACHE", {})
+    cfg = TaskOptions().planner_cfg()
+    first = P.build_poses(cfg)
+    assert P.cache_path(cfg).is_file() and P.cache_path(cfg).parent.parent == tmp_path
+    # A second process (empty memory cache) loads it instead of solving again.
+    monkeypatch.setattr(P, "_POSE_CACHE", {})
+    monkeypatch.setattr(P, "_build_poses", lambda cfg: pytest.fail("solved again despite the disk cache"))
+    again = P.build_poses(cfg)
+    np.testing.assert_array_equal(again.strike, first.strike)
+    np.testing.assert_array_equal(again.lead, first.lead)
+    # Another robot/kit configuration has another key.
+    other = TaskOptions(kit=KitCfg(scale=0.5)).planner_cfg()
+    assert P.cache_path(other) != P.cache_path(cfg)

@@ -13,7 +13,11 @@ in plain MuJoCo on the scene the env compiles (same actuators, same 5 ms step).
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
+import os
 from dataclasses import dataclass
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -58,6 +62,9 @@ class Poses:
     rest: np.ndarray  # [15] commanded rest (= default pose q0)
 
 
+POSE_FIELDS = tuple(f.name for f in dataclasses.fields(Poses))
+
+
 def _gravity_feedforward(model, data, qadr, dadr, act, q: np.ndarray) -> np.ndarray:
     data.qpos[qadr] = q
     data.qvel[:] = 0
@@ -66,15 +73,55 @@ def _gravity_feedforward(model, data, qadr, dadr, act, q: np.ndarray) -> np.ndar
     return q + data.qfrc_bias[dadr] / kp
 
 
+# Bump when the poses or leads of a configuration would come out differently
+# (IK targets, lift heights, calibration): cached set-ups of older versions are ignored.
+PLANNER_VERSION = 1
 _POSE_CACHE: dict[str, Poses] = {}
 
 
+def cache_dir() -> Path:
+    """Where planner set-ups are cached: ``$ROBOT_DRUMMER_CACHE`` or ``~/.cache/robot_drummer``."""
+    env = os.environ.get("ROBOT_DRUMMER_CACHE")
+    base = Path(env) if env else Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "robot_drummer"
+    return base / "planner"
+
+
+def cache_path(cfg: PlannerCfg) -> Path:
+    """The cache file of a configuration: keyed by robot, kit, physics, planner and MuJoCo version."""
+    key = f"{cfg.model_key()}|planner {PLANNER_VERSION}|mujoco {mujoco.__version__}"
+    return cache_dir() / f"poses-{hashlib.sha256(key.encode()).hexdigest()[:20]}.npz"
+
+
 def build_poses(cfg: PlannerCfg) -> Poses:
-    """Poses and leads for a robot and kit (cached per configuration)."""
+    """Poses and leads for a robot and kit: from memory, from the disk cache, or solved (then cached)."""
     key = cfg.model_key()
-    if key not in _POSE_CACHE:
-        _POSE_CACHE[key] = _build_poses(cfg)
-    return _POSE_CACHE[key]
+    if key in _POSE_CACHE:
+        return _POSE_CACHE[key]
+    path = cache_path(cfg)
+    poses = None
+    if path.is_file():
+        try:
+            with np.load(path) as f:
+                poses = Poses(**{k: f[k] for k in POSE_FIELDS})
+        except (OSError, KeyError, ValueError):  # a damaged cache file is rebuilt
+            poses = None
+    if poses is None:
+        poses = _build_poses(cfg)
+        _save_poses(poses, path)
+    _POSE_CACHE[key] = poses
+    return poses
+
+
+def _save_poses(poses: Poses, path: Path) -> None:
+    """Atomic write (temp file + rename); a read-only cache only costs the next start-up time."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        with open(tmp, "wb") as fh:
+            np.savez(fh, **{k: getattr(poses, k) for k in POSE_FIELDS})
+        os.replace(tmp, path)
+    except OSError:
+        pass
 
 
 def _build_poses(task: PlannerCfg) -> Poses:
