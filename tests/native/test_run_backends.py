@@ -78,3 +78,21 @@ def test_hit_control_step_equals_the_substep_loop():
         new_hit_state(1, "cpu"), torch.ones(4, 1, 2, 6, dtype=torch.bool), torch.full((4, 1, 2, 6), 9.0), 5.0, 4
     )
     assert t.hits.all() and (t.onset == 0).all()
+
+
+def test_run_directory_of_the_first_format_still_evaluates(residual_run, tmp_path, capsys):
+    """Session-1 run.json files had no format_version: the loader upgrades them."""
+    import shutil
+
+    old = tmp_path / "old"
+    shutil.copytree(residual_run, old)
+    meta = json.loads((old / "run.json").read_text())
+    del meta["format_version"]
+    (old / "run.json").write_text(json.dumps(meta))
+    assert main(["evaluate", str(old), "--rollouts", "1", "--no-progress"]) == 0
+    assert "F1" in capsys.readouterr().out
+    meta["format_version"] = 99
+    (old / "run.json").write_text(json.dumps(meta))
+    assert main(["evaluate", str(old), "--rollouts", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "format_version 99" in err[0]
