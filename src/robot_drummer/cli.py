@@ -18,7 +18,10 @@ from robot_drummer import __version__
 from robot_drummer.atomic import write_json
 
 EXIT_USAGE = 2
-BACKENDS = ("native", "mjlab")  # evaluate.rollout.BACKENDS (kept here so --help does not import the simulator)
+# Commands that load warp (initialised once in main(), with its CUDA-driver warning filtered).
+SIMULATOR_COMMANDS = ("train", "bench", "evaluate", "play", "export", "view")
+Backend = typing.Literal["native", "mjlab"]  # = evaluate.rollout.Backend (here so --help imports no simulator)
+BACKENDS: tuple[str, ...] = typing.get_args(Backend)
 BACKEND_HELP = (
     "simulator of the rollouts: native (plain MuJoCo, default on --device cpu) or mjlab (MuJoCo Warp, default on cuda)"
 )
@@ -297,7 +300,7 @@ def _load_run(run_dir: str, device: str, stochastic: bool):
         raise UsageError(str(exc)) from None
 
 
-def _backend(args, device: str) -> str:
+def _backend(args, device: str) -> Backend:
     from robot_drummer.evaluate.rollout import default_backend
 
     if args.backend == "native" and device != "cpu":
@@ -348,6 +351,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             song_name = song_name or cfg.song
             key = str(run_dir) if str(run_dir) not in scores else f"{run_dir}#{len(scores) + 1}"
             scores[key] = score_rollouts(ro, args.window) | {"backend": ro.backend}
+    assert song_name is not None  # one policy or at least one run was scored
     rep = report(song_name, scores)
     _print_eval_table(rep)
     print(f"({args.rollouts} rollout(s) per run, simulated on the {backend} backend)")
@@ -694,17 +698,23 @@ def main(argv: list[str] | None = None) -> int:
 
     # torch.jit deprecation notices from rsl_rl's import are not the user's concern.
     warnings.filterwarnings("ignore", category=FutureWarning, module=r"torch\.jit.*")
-    if "warp" in sys.modules or any(a in (argv or sys.argv) for a in ("train", "bench", "evaluate", "play")):
-        import warp as wp
+    from robot_drummer.console import EXIT_BROKEN_PIPE, init_warp, stdout_to_devnull
 
-        wp.config.log_level = wp.LOG_WARNING
-    parser = build_parser(_selected_command(argv))
     try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:  # usage errors, --help, --version
-        return int(exc.code or 0)
-    try:
-        return int(args.func(args) or 0)
+        if "warp" in sys.modules or any(a in (argv or sys.argv) for a in SIMULATOR_COMMANDS):
+            init_warp()  # log level WARNING, and without the CUDA-driver warning on a CPU machine
+        parser = build_parser(_selected_command(argv))
+        try:
+            args = parser.parse_args(argv)
+        except SystemExit as exc:  # usage errors, --help, --version
+            sys.stdout.flush()
+            return int(exc.code or 0)
+        rc = int(args.func(args) or 0)
+        sys.stdout.flush()  # a reader that went away fails here, inside the handler, not at exit
+        return rc
+    except BrokenPipeError:  # `robot-drummer … | head`: stop quietly, as command-line tools do
+        stdout_to_devnull()
+        return EXIT_BROKEN_PIPE
     except UsageError as exc:
         _fail(str(exc))
         return EXIT_USAGE

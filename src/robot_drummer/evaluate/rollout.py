@@ -21,7 +21,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal, Protocol, get_args
+from typing import Any, Literal, Protocol, get_args
 
 import numpy as np
 import torch
@@ -129,10 +129,16 @@ class PlayEnv(Protocol):
     """What a rollout needs of a backend (both backends implement it)."""
 
     num_envs: int
-    song_step: np.ndarray  # [R] song step about to be played
-    start_step: int
-    end_step: int
-    mj_model: object
+    start_step: int  # first song step of the episode (lead-in included)
+    end_step: int  # last song step (tail included)
+
+    @property
+    def song_step(self) -> np.ndarray:
+        """``[R]`` song step about to be played."""
+        ...
+
+    @property
+    def mj_model(self) -> Any: ...
 
     def reset(self) -> TensorDict: ...
     def step(self, action: torch.Tensor) -> TensorDict: ...
@@ -285,13 +291,18 @@ def load_run_policy(run_dir: str | Path, device: str = "cpu", stochastic: bool =
     ckpt = Path(checkpoint) if checkpoint else latest_checkpoint(run_dir)
     if ckpt is None or not ckpt.is_file():
         raise FileNotFoundError(f"{run_dir}: no checkpoint (model_*.pt) to evaluate")
-    model = None
+    return cfg, chain, RunPolicy(run_dir, ckpt, device, stochastic)
 
-    def policy(obs: TensorDict) -> torch.Tensor:
-        nonlocal model
-        if model is None:
-            model, _ = load_actor(run_dir, obs["actor"].shape[-1], ACTION_DIM, device, ckpt)
-        return model(obs.to(device), stochastic_output=stochastic)
 
-    policy.description = f"{run_dir.name}/{ckpt.name}" + (" (stochastic)" if stochastic else "")  # type: ignore[attr-defined]
-    return cfg, chain, policy
+class RunPolicy:
+    """A trained run's actor as a rollout policy; built at the first observation (its size comes from the env)."""
+
+    def __init__(self, run_dir: Path, checkpoint: Path, device: str = "cpu", stochastic: bool = False):
+        self.run_dir, self.checkpoint, self.device, self.stochastic = run_dir, checkpoint, device, stochastic
+        self.description = f"{run_dir.name}/{checkpoint.name}" + (" (stochastic)" if stochastic else "")
+        self.model: Any = None
+
+    def __call__(self, obs: TensorDict) -> torch.Tensor:
+        if self.model is None:
+            self.model, _ = load_actor(self.run_dir, obs["actor"].shape[-1], ACTION_DIM, self.device, self.checkpoint)
+        return self.model(obs.to(self.device), stochastic_output=self.stochastic)

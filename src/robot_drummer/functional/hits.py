@@ -18,7 +18,7 @@ neither mjlab nor warp. All state arrays are ``[B, 2, 6]`` (env × stick
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast
 
 import numpy as np
 import torch
@@ -70,7 +70,7 @@ def advance_hits(engaged: Array, touching: Array, force: Array, threshold: float
     ``threshold`` while not already engaged; engaged stays set while touching.
     """
     onset = ~engaged & touching & (force > threshold)
-    return onset, (engaged | onset) & touching
+    return cast(Array, onset), cast(Array, (engaged | onset) & touching)
 
 
 def hit_substep(state: HitState, touching: Any, force: Any, threshold: float, decimation: int) -> HitState:

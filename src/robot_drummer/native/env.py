@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 import torch
+from mjlab.envs.mdp.actions import JointPositionActionCfg
 from mujoco import rollout as mj_rollout
 from tensordict import TensorDict
 
@@ -44,7 +45,7 @@ from robot_drummer.sim.names import HIT_SENSOR, KIT, ROBOT, ROOT_BODY, TIP_GEOMS
 from robot_drummer.sim.robot import ACTUATED_JOINTS, rest_pose
 from robot_drummer.sim.scene import actuated_joint_indices, compile_scene
 from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions, make_drumming_env_cfg
-from robot_drummer.tasks.drumming.mdp import ACTION_NAME, ResidualJointPositionActionCfg
+from robot_drummer.tasks.drumming.mdp import ACTION_NAME, SONG_COMMAND, ResidualJointPositionActionCfg, SongCommandCfg
 
 # Observation terms the native env computes (the names the env config gives them).
 KNOWN_TERMS = (
@@ -106,9 +107,10 @@ class NativePlayEnv:
 
         # Actions: q_d = β·a + q0 (ACTUATED_JOINTS order), optionally a residual on the planner.
         action = cfg.actions[ACTION_NAME]
-        self.scale = float(action.scale)  # type: ignore[arg-type]
+        assert isinstance(action, JointPositionActionCfg)
         offset = action.offset
-        assert isinstance(offset, dict)
+        assert isinstance(action.scale, float) and isinstance(offset, dict)  # one scale, per-joint offsets
+        self.scale = action.scale
         self.offset = torch.tensor([offset[j] for j in ACTUATED_JOINTS], dtype=torch.float64)
         self.residual = isinstance(action, ResidualJointPositionActionCfg)
         if isinstance(action, ResidualJointPositionActionCfg):
@@ -117,7 +119,8 @@ class NativePlayEnv:
             self.residual_scale = action.residual_scale
 
         # The play episode: one segment = the whole song, from lead-in to tail.
-        song = cfg.commands["song"]
+        song = cfg.commands[SONG_COMMAND]
+        assert isinstance(song, SongCommandCfg)
         seg = segment_chain(chain, num_segments=1)[0]
         self.start_step = int(chain.steps[seg.first_contact]) - song.lead_in_steps
         self.end_step = seg.last_step + song.tail_steps

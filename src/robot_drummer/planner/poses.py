@@ -173,6 +173,7 @@ def _ik_in_scene(model, site, target, q_init_arm, joints, restarts: int = 8):
         score = res.error + (0.002 * float(np.linalg.norm(res.qpos - q_init_arm)) if res.converged else 1.0)
         if best is None or score < best[0]:
             best = (score, res)
+    assert best is not None, "restarts must be >= 1"
     return best[1]
 
 
