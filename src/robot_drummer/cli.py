@@ -20,6 +20,8 @@ from robot_drummer.atomic import write_json
 EXIT_USAGE = 2
 # Commands that load warp (initialised once in main(), with its CUDA-driver warning filtered).
 SIMULATOR_COMMANDS = ("train", "bench", "evaluate", "play", "export", "view")
+# Commands that load warp (initialised once in main(), with its CUDA-driver warning filtered).
+SIMULATOR_COMMANDS = ("train", "bench", "evaluate", "play", "export", "view")
 Backend = typing.Literal["native", "mjlab"]  # = evaluate.rollout.Backend (here so --help imports no simulator)
 BACKENDS: tuple[str, ...] = typing.get_args(Backend)
 BACKEND_HELP = (
@@ -442,6 +444,20 @@ def cmd_play(args: argparse.Namespace) -> int:
     return 0
 
 
+# --------------------------------------------------------------------- export
+def cmd_export(args: argparse.Namespace) -> int:
+    from robot_drummer.export import ExportError, export_policy
+
+    try:
+        res = export_policy(args.run, args.onnx, args.checkpoint)
+    except ExportError as exc:
+        raise UsageError(str(exc)) from None
+    print(f"exported {res.checkpoint} (observation size {res.obs_dim}, 15 actions)")
+    print(f"  {res.onnx}")
+    print(f"  {res.metadata}")
+    return 0
+
+
 # ---------------------------------------------------------------------- bench
 def cmd_bench(args: argparse.Namespace) -> int:
     from robot_drummer.bench import bench_env, bench_rollout
@@ -672,6 +688,12 @@ def build_parser(selected: str | None = None) -> argparse.ArgumentParser:
     pl.add_argument("--no-progress", action="store_true")
     pl.add_argument("--backend", choices=BACKENDS, help=BACKEND_HELP)
     pl.set_defaults(func=cmd_play)
+
+    x = sub.add_parser("export", help="a trained policy as ONNX + metadata JSON, for use outside this package")
+    x.add_argument("run", metavar="RUN_DIR")
+    x.add_argument("--onnx", metavar="OUT", help="ONNX file to write (default RUN_DIR/policy.onnx; metadata OUT.json)")
+    x.add_argument("--checkpoint", metavar="CKPT", help="iteration N, model_N.pt or a path (default: the latest)")
+    x.set_defaults(func=cmd_export)
 
     b = sub.add_parser(
         "bench", help="env-steps/s of the training env (or --rollout: of evaluation rollouts) vs raw mj_step"

@@ -1,0 +1,309 @@
+"""Export a trained run's policy as ONNX, with a metadata JSON a controller outside Python can use.
+
+``robot-drummer export RUN_DIR`` writes ``RUN_DIR/policy.onnx`` and
+``RUN_DIR/policy.json`` (``--onnx OUT`` → ``OUT`` and ``OUT`` with ``.json``):
+
+* the ONNX graph is rsl_rl's exportable actor (``MLPModel.as_onnx()``, what
+  mjlab's runner exports): the empirical observation normalizer, the MLP and
+  the Gaussian head's mean — the deterministic action. Opset
+  :data:`ONNX_OPSET`, one input ``obs`` ``float32 [batch, D]`` (raw, not
+  normalized), one output ``actions`` ``float32 [batch, 15]``; the batch axis
+  is dynamic. The legacy TorchScript exporter (``dynamo=False``) is used, as
+  mjlab's ``export_policy_to_onnx`` does.
+* the metadata (also attached to the ONNX file's ``metadata_props`` with
+  mjlab's ``attach_metadata_to_onnx``, under mjlab's key names) says how to
+  build the observation, term by term, and what to do with the action:
+  joint order, default pose q0, rest pose, action scale β, control rate, PD
+  gains, effort limits; for ``--guidance residual`` runs the output is a
+  correction, a = a_planner + s·clip(a_policy, −1, 1), and the observation
+  needs the planner's actions (the run's planner table is included).
+
+Writes are atomic: both files are written under temporary names and renamed
+at the end, so a failed export leaves no partial file. See docs/deployment.md.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from robot_drummer import __version__
+from robot_drummer.atomic import write_json
+
+ONNX_OPSET = 18
+INPUT_NAME = "obs"
+OUTPUT_NAME = "actions"
+METADATA_FORMAT = 1
+DEFAULT_NAME = "policy.onnx"
+
+
+class ExportError(ValueError):
+    """A run, checkpoint or output path that cannot be exported (one line, for the CLI)."""
+
+
+@dataclass
+class ExportResult:
+    onnx: Path
+    metadata: Path
+    checkpoint: Path
+    obs_dim: int
+
+
+# What each observation term of the env config is, in the robot frame (pelvis origin, world axes).
+TERM_DOCS = {
+    "joint_pos": "q − q_rest of the 15 joints (rad), joint order; q_rest = rest_pose (the episode's initial state)",
+    "joint_vel": "q̇ of the 15 joints (rad/s), joint order",
+    "last_action": "the policy's previous output a_{t−1} (0 at the start), before clipping",
+    "drum_positions": "drum centres relative to the pelvis origin (m), x y z per drum in drum order; constant",
+    "stick_tips": "left then right stick tip relative to the pelvis origin (m), x y z each",
+    "contact_goals": "target rows of song steps t … t+L (1 = strike that drum in that step), row-major "
+    "[L+1, 6] in drum order; 0 before the song, after its last step and outside the song",
+    "phase": "progress through the episode in [0, 1]: (t − start_step) / (end_step − start_step)",
+    "planner_targets": "the planner's actions for steps t and t+1 (15 + 15, joint order), from the planner table",
+}
+
+
+def term_sizes(task, num_joints: int, num_drums: int) -> dict[str, int]:
+    """Width of every observation term the drumming env config can contain."""
+    lookahead = int(round(task.lookahead_s * task.fps))
+    return {
+        "joint_pos": num_joints,
+        "joint_vel": num_joints,
+        "last_action": num_joints,
+        "drum_positions": 3 * num_drums,
+        "stick_tips": 6,
+        "contact_goals": (lookahead + 1) * num_drums,
+        "phase": 1,
+        "planner_targets": 2 * num_joints,
+    }
+
+
+def observation_layout(chain, task) -> list[dict]:
+    """The actor observation term by term: name, start, size, meaning (the env config's order)."""
+    from robot_drummer.music.kit import DRUMS
+    from robot_drummer.sim.robot import ACTUATED_JOINTS
+    from robot_drummer.tasks.drumming.drumming_env_cfg import make_drumming_env_cfg
+
+    cfg = make_drumming_env_cfg(chain, task, play=True)
+    sizes = term_sizes(task, len(ACTUATED_JOINTS), len(DRUMS))
+    layout, start = [], 0
+    for name in cfg.observations["actor"].terms:
+        if name not in sizes:
+            raise ExportError(f"observation term {name!r} has no documented layout (export cannot describe it)")
+        layout.append({"name": name, "start": start, "size": sizes[name], "meaning": TERM_DOCS[name]})
+        start += sizes[name]
+    return layout
+
+
+def resolve_checkpoint(run_dir: Path, checkpoint: str | None) -> Path:
+    """``None`` → the latest; ``N`` → model_N.pt; a file name in the run directory or a path."""
+    from robot_drummer.runs import latest_checkpoint
+
+    if checkpoint is None:
+        ckpt = latest_checkpoint(run_dir)
+        if ckpt is None:
+            raise ExportError(f"{run_dir}: has no checkpoint (model_*.pt) to export")
+        return ckpt
+    if re.fullmatch(r"\d+", checkpoint):
+        ckpt = run_dir / f"model_{checkpoint}.pt"
+    elif (run_dir / checkpoint).is_file():
+        ckpt = run_dir / checkpoint
+    else:
+        ckpt = Path(checkpoint)
+    if not ckpt.is_file():
+        raise ExportError(f"--checkpoint {checkpoint}: no such checkpoint ({ckpt})")
+    return ckpt
+
+
+def _check_output(out: Path) -> None:
+    if out.is_dir():
+        raise ExportError(f"--onnx {out}: is a directory")
+    parent = out.parent
+    if not parent.is_dir():
+        raise ExportError(f"--onnx {out}: folder {parent} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise ExportError(f"--onnx {out}: folder {parent} is not writable")
+    if out.with_suffix(".json") == out:
+        raise ExportError(f"--onnx {out}: the metadata would overwrite the model (use a .onnx name)")
+
+
+def export_policy(run_dir: str | Path, onnx_path: str | Path | None = None, checkpoint: str | None = None):
+    """Export a run's actor (with its normalizer) as ONNX plus ``<name>.json`` metadata; returns ExportResult.
+
+    Raises ExportError (one line) for a path that is not a run, no/unknown checkpoint, an unwritable output.
+    """
+    import torch
+
+    from robot_drummer.runs import load_actor, load_run
+
+    run_dir = Path(run_dir)
+    out = Path(onnx_path) if onnx_path else run_dir / DEFAULT_NAME
+    try:
+        cfg, chain = load_run(run_dir)
+    except (FileNotFoundError, ValueError) as exc:
+        raise ExportError(str(exc)) from None
+    ckpt = resolve_checkpoint(run_dir, checkpoint)
+    _check_output(out)
+    meta_path = out.with_suffix(".json")
+
+    from robot_drummer.native.env import NativePlayEnv
+    from robot_drummer.sim.robot import ACTUATED_JOINTS
+
+    env = NativePlayEnv(chain, cfg.task, 1, nthread=1)
+    try:
+        obs0 = env.reset()["actor"][0]
+        model = env.model
+        forcerange = model.actuator_forcerange[env.act].tolist()
+        q_rest = env.q_rest.tolist()
+    finally:
+        env.close()
+    obs_dim = int(obs0.shape[-1])
+    layout = observation_layout(chain, cfg.task)
+    if sum(t["size"] for t in layout) != obs_dim:
+        raise ExportError(f"observation layout ({sum(t['size'] for t in layout)}) ≠ observation size {obs_dim}")
+    try:
+        actor, _ = load_actor(run_dir, obs_dim, len(ACTUATED_JOINTS), "cpu", ckpt)
+        state = torch.load(ckpt, map_location="cpu", weights_only=False)
+    except (RuntimeError, KeyError, EOFError, OSError) as exc:  # wrong shapes, truncated or foreign file
+        raise ExportError(f"{ckpt}: not a checkpoint of this run ({str(exc).splitlines()[0]})") from None
+    bad = [n for n, p in actor.state_dict().items() if p.is_floating_point() and not torch.isfinite(p).all()]
+    if bad:
+        raise ExportError(f"{ckpt}: non-finite parameters ({', '.join(bad[:3])}); export an earlier checkpoint")
+    meta = metadata(cfg, chain, layout, obs0.numpy(), q_rest, forcerange, ckpt, int(state.get("iter", -1)), out)
+
+    tmp_onnx = out.with_name(f".{out.name}.tmp")
+    tmp_meta = meta_path.with_name(f".{meta_path.name}.tmp")
+    try:
+        _write_onnx(actor, tmp_onnx, meta)
+        write_json(tmp_meta, meta)
+        os.replace(tmp_meta, meta_path)
+        os.replace(tmp_onnx, out)
+    except OSError as exc:
+        raise ExportError(f"--onnx {out}: cannot write ({exc.strerror or exc})") from None
+    finally:
+        tmp_onnx.unlink(missing_ok=True)
+        tmp_meta.unlink(missing_ok=True)
+    return ExportResult(out, meta_path, ckpt, obs_dim)
+
+
+def _write_onnx(actor, path: Path, meta: dict) -> None:
+    import torch
+    from mjlab.rl.exporter_utils import attach_metadata_to_onnx
+
+    model = actor.as_onnx(verbose=False).to("cpu").eval()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the legacy exporter's deprecation notice (mjlab uses it on purpose)
+        torch.onnx.export(
+            model,
+            model.get_dummy_inputs(),
+            str(path),
+            export_params=True,
+            opset_version=ONNX_OPSET,
+            input_names=[INPUT_NAME],
+            output_names=[OUTPUT_NAME],
+            dynamic_axes={INPUT_NAME: {0: "batch"}, OUTPUT_NAME: {0: "batch"}},
+            dynamo=False,
+        )
+    # mjlab's key names (as its velocity/tracking exports), plus the whole metadata as JSON.
+    act = meta["action"]
+    attach_metadata_to_onnx(
+        str(path),
+        {
+            "run_path": meta["run"]["run_dir"],
+            "joint_names": list(meta["joints"]["names"]),
+            "joint_stiffness": list(meta["joints"]["kp"]),
+            "joint_damping": list(meta["joints"]["kd"]),
+            "default_joint_pos": list(meta["joints"]["default_pose"]),
+            "observation_names": [t["name"] for t in meta["observation"]["terms"]],
+            "action_scale": act["scale"],
+            "robot_drummer_metadata": _json(meta),
+        },
+    )
+
+
+def _json(d: dict) -> str:
+    import json
+
+    return json.dumps(d, separators=(",", ":"), default=float)
+
+
+def metadata(cfg, chain, layout, obs0: np.ndarray, q_rest, forcerange, ckpt: Path, iteration: int, out: Path) -> dict:
+    """The metadata JSON of an export (see docs/deployment.md for every field)."""
+    from robot_drummer.music.kit import DRUMS
+    from robot_drummer.sim.robot import ACTUATED_JOINTS
+
+    task = cfg.task
+    joints = list(ACTUATED_JOINTS)
+    gains = [task.drummer.gains.for_joint(j) for j in joints]
+    drums = next(t for t in layout if t["name"] == "drum_positions")
+    residual = task.guidance == "residual"
+    meta: dict = {
+        "format": "robot-drummer-onnx-policy",
+        "format_version": METADATA_FORMAT,
+        "package_version": __version__,
+        "onnx": {
+            "file": out.name,
+            "opset": ONNX_OPSET,
+            "input": {"name": INPUT_NAME, "dtype": "float32", "shape": ["batch", int(obs0.shape[-1])]},
+            "output": {"name": OUTPUT_NAME, "dtype": "float32", "shape": ["batch", len(joints)]},
+            "contains": "observation normalizer (running mean/std of training) → MLP → mean action (deterministic)",
+        },
+        "run": {
+            "run_dir": str(ckpt.parent),
+            "checkpoint": ckpt.name,
+            "iteration": iteration,
+            "song": cfg.song,
+            "guidance": task.guidance,
+            "observation_variant": task.observation,
+        },
+        "control": {
+            "rate_hz": task.fps,
+            "physics_dt_s": task.physics_dt,
+            "decimation": task.decimation,
+            "hold": "the PD targets of one action are held for the whole control step (zero-order hold)",
+        },
+        "joints": {
+            "names": joints,
+            "default_pose": [task.drummer.default_pose[j] for j in joints],
+            "rest_pose": list(q_rest),
+            "kp": [g[0] for g in gains],
+            "kd": [g[1] for g in gains],
+            "effort_limit": [abs(hi) for _, hi in forcerange],
+            "units": "rad, N·m/rad, N·m·s/rad, N·m",
+        },
+        "action": {
+            "scale": task.action_scale,
+            "pd_target": "q_d = default_pose + scale · a  (per joint, joint order)",
+            "torque": "τ = kp·(q_d − q) − kd·q̇, clipped to ±effort_limit",
+            "output_is": "a correction of the planner's action" if residual else "the action a itself",
+        },
+        "observation": {
+            "size": int(obs0.shape[-1]),
+            "terms": layout,
+            "drums": list(DRUMS),
+            "sticks": ["left", "right"],
+            "lookahead_steps": int(round(task.lookahead_s * task.fps)),
+            "drum_positions_value": obs0[drums["start"] : drums["start"] + drums["size"]].tolist(),
+            "initial_observation": obs0.tolist(),
+        },
+    }
+    if residual:
+        from robot_drummer.planner.plan import Planner
+
+        plan = Planner(chain, task.planner_cfg())
+        meta["residual"] = {
+            "formula": "a = a_planner(t) + residual_scale · clip(a_policy, −1, 1); then q_d = default_pose + scale · a",
+            "residual_scale": task.residual_scale,
+            "planner_inputs": "observation term planner_targets = [a_planner(t), a_planner(t+1)]; the last_action "
+            "term is the policy's own output a_policy",
+            "planner_actions_start_step": int(plan.start_step),
+            "planner_actions": np.asarray(plan.actions()).round(6).tolist(),
+            "planner_actions_note": "row k is a_planner at song step start_step + k; steps outside use the first "
+            "or last row",
+        }
+    return meta
