@@ -695,6 +695,12 @@ def build_parser(selected: str | None = None) -> argparse.ArgumentParser:
     x.add_argument("--checkpoint", metavar="CKPT", help="iteration N, model_N.pt or a path (default: the latest)")
     x.set_defaults(func=cmd_export)
 
+    x = sub.add_parser("export", help="a trained policy as ONNX + metadata JSON, for use outside this package")
+    x.add_argument("run", metavar="RUN_DIR")
+    x.add_argument("--onnx", metavar="OUT", help="ONNX file to write (default RUN_DIR/policy.onnx; metadata: OUT.json)")
+    x.add_argument("--checkpoint", metavar="CKPT", help="iteration N, a model_N.pt of the run, or a path (default: latest)")
+    x.set_defaults(func=cmd_export)
+
     b = sub.add_parser(
         "bench", help="env-steps/s of the training env (or --rollout: of evaluation rollouts) vs raw mj_step"
     )
