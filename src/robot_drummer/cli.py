@@ -20,8 +20,6 @@ from robot_drummer.atomic import write_json
 EXIT_USAGE = 2
 # Commands that load warp (initialised once in main(), with its CUDA-driver warning filtered).
 SIMULATOR_COMMANDS = ("train", "bench", "evaluate", "play", "export", "view")
-# Commands that load warp (initialised once in main(), with its CUDA-driver warning filtered).
-SIMULATOR_COMMANDS = ("train", "bench", "evaluate", "play", "export", "view")
 Backend = typing.Literal["native", "mjlab"]  # = evaluate.rollout.Backend (here so --help imports no simulator)
 BACKENDS: tuple[str, ...] = typing.get_args(Backend)
 BACKEND_HELP = (
@@ -693,12 +691,6 @@ def build_parser(selected: str | None = None) -> argparse.ArgumentParser:
     x.add_argument("run", metavar="RUN_DIR")
     x.add_argument("--onnx", metavar="OUT", help="ONNX file to write (default RUN_DIR/policy.onnx; metadata OUT.json)")
     x.add_argument("--checkpoint", metavar="CKPT", help="iteration N, model_N.pt or a path (default: the latest)")
-    x.set_defaults(func=cmd_export)
-
-    x = sub.add_parser("export", help="a trained policy as ONNX + metadata JSON, for use outside this package")
-    x.add_argument("run", metavar="RUN_DIR")
-    x.add_argument("--onnx", metavar="OUT", help="ONNX file to write (default RUN_DIR/policy.onnx; metadata: OUT.json)")
-    x.add_argument("--checkpoint", metavar="CKPT", help="iteration N, a model_N.pt of the run, or a path (default: latest)")
     x.set_defaults(func=cmd_export)
 
     b = sub.add_parser(
