@@ -738,6 +738,12 @@ def main(argv: list[str] | None = None) -> int:
     except UsageError as exc:
         _fail(str(exc))
         return EXIT_USAGE
+    except Exception as exc:  # failures that carry an exit status (e.g. training's NaN/Inf guard): one line
+        status = getattr(exc, "exit_status", None)
+        if not isinstance(status, int):
+            raise
+        _fail(str(exc))
+        return status
     except KeyboardInterrupt:
         _fail("interrupted")
         return 130

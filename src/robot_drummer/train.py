@@ -2,12 +2,24 @@
 
 The run directory layout is described in :mod:`robot_drummer.runs`.
 ``--resume RUN_DIR`` rebuilds the env from run.json/chain.npz, loads the last
-checkpoint and continues for K more iterations, appending to the logs.
+checkpoint and continues for K more iterations. The logs continue from the
+checkpoint's iteration: progress.csv keeps its rows up to the checkpoint's
+(the rows an interrupted run wrote after it are dropped; the file is rewritten
+atomically), ``wall_s`` goes on from the checkpoint row's value, TensorBoard
+purges the later steps (see :class:`~robot_drummer.tasks.drumming.rl.runner.DrummingLogger`),
+and ``mean_reward`` is written empty until rsl_rl's episode buffer (100
+episodes) has refilled, rather than as the mean of the first few episodes.
+
+A non-finite value anywhere in training stops it with
+:class:`~robot_drummer.tasks.drumming.rl.runner.NonFiniteError` (one line:
+the iteration, what went non-finite, the last good checkpoint).
 """
 
 from __future__ import annotations
 
 import csv
+import math
+import os
 import time
 from pathlib import Path
 
@@ -17,6 +29,27 @@ from robot_drummer.music.chain import ContactChain
 from robot_drummer.runs import CHAIN_FILE, RUN_FILE, RunConfig, latest_checkpoint, make_env, make_runner, quiet
 
 PROGRESS_FILE = "progress.csv"
+
+
+def truncate_progress(csv_path: Path, last_iteration: int) -> float:
+    """Keep the rows of iterations <= ``last_iteration`` (atomically); returns that row's ``wall_s`` (0 if none)."""
+    if not csv_path.is_file():
+        return 0.0
+    with open(csv_path, newline="") as fh:
+        reader = csv.DictReader(fh)
+        fields = reader.fieldnames or []
+        rows = [r for r in reader if r.get("iteration", "").isdigit() and int(r["iteration"]) <= last_iteration]
+    tmp = csv_path.with_name(f".{csv_path.name}.tmp")
+    with open(tmp, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=fields)
+        w.writeheader()
+        w.writerows(rows)
+    os.replace(tmp, csv_path)
+    last = next((r for r in reversed(rows) if int(r["iteration"]) == last_iteration), None)
+    try:
+        return float(last["wall_s"]) if last else 0.0
+    except (KeyError, TypeError, ValueError):
+        return 0.0
 
 
 def train(
@@ -33,6 +66,7 @@ def train(
 
     from robot_drummer.planner.plan import Planner
     from robot_drummer.tasks.drumming.rl.behaviour_clone import behaviour_clone
+    from robot_drummer.tasks.drumming.rl.runner import NonFiniteError
 
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -43,13 +77,17 @@ def train(
     t_start = time.time()
     env = make_env(chain, cfg.task, cfg.device, seed=cfg.seed)
     runner = make_runner(env, cfg, run_dir, iterations)
+    csv_path = run_dir / PROGRESS_FILE
+    wall_before = 0.0  # wall_s of the checkpoint's row: a resumed run's clock goes on from there
     if resume:
         ckpt = latest_checkpoint(run_dir)
         if ckpt is None:
             raise FileNotFoundError(f"{run_dir}: no checkpoint to resume from")
         with quiet():
             runner.load(str(ckpt), map_location=cfg.device)
+        wall_before = truncate_progress(csv_path, runner.current_learning_iteration)
         runner.current_learning_iteration += 1
+        runner.logger.resume_at(runner.current_learning_iteration)
     if cfg.warm_start and not resume:
         plan = Planner(chain, cfg.task.planner_cfg())
         with quiet():
@@ -62,16 +100,17 @@ def train(
     steps_per_it = cfg.ppo.num_steps_per_env * cfg.task.num_envs
     stats: dict = {}
     bar = tqdm(total=iterations, desc="train", unit="it", disable=not progress, dynamic_ncols=True)
-    csv_path = run_dir / PROGRESS_FILE
     t_last = time.time()
 
     def on_iteration(it: int, score: PRF, logger) -> None:
         nonlocal t_last
         now = time.time()
-        mean_reward = float(sum(logger.rewbuffer) / len(logger.rewbuffer)) if len(logger.rewbuffer) else float("nan")
+        ready = logger.episode_stats_ready  # False while the episode buffer refills after a resume
+        mean_reward = float(sum(logger.rewbuffer) / len(logger.rewbuffer)) if ready else float("nan")
         stats.update(
             iteration=it,
-            wall_s=round(now - t_start, 2),  # since this train() call began (env build and warm start included)
+            # since the run began: this train() call (env build and warm start included) + the checkpoint's row
+            wall_s=round(wall_before + now - t_start, 2),
             env_steps=(it + 1) * steps_per_it,
             env_steps_per_s=steps_per_it / max(now - t_last, 1e-9),
             mean_reward=mean_reward,
@@ -84,7 +123,7 @@ def train(
             w = csv.DictWriter(fh, fieldnames=list(stats))
             if fh.tell() == 0:
                 w.writeheader()
-            w.writerow(stats)
+            w.writerow({**stats, "mean_reward": "" if math.isnan(mean_reward) else mean_reward})  # empty: no statistic
         bar.set_postfix(
             {"steps/s": f"{stats['env_steps_per_s']:.0f}", "reward": f"{mean_reward:.2f}", "F1": f"{score.f1:.3f}"},
             refresh=False,
@@ -95,6 +134,9 @@ def train(
     try:
         with quiet():
             runner.learn(num_learning_iterations=iterations, init_at_random_ep_len=False)
+    except NonFiniteError as exc:
+        good = latest_checkpoint(run_dir)
+        raise NonFiniteError(f"{exc}; last good checkpoint: {good if good else 'none'}") from None
     finally:
         bar.close()
         env.close()

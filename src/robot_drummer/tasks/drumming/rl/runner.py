@@ -1,4 +1,4 @@
-"""The drumming runner: mjlab's on-policy runner with atomic checkpoints and training F1.
+"""The drumming runner: mjlab's on-policy runner with atomic checkpoints, training F1 and a NaN/Inf guard.
 
 :class:`DrummerRunner` is what ``robot-drummer train`` and mjlab's own
 ``train RobotDrummer-G1-v0`` use. Its logger writes, after rsl_rl's
@@ -6,13 +6,33 @@ statistics, the paper's P/R/F1 of the song steps played during the
 iteration (``Drumming/train_f1`` …) — pooled TP/FP/FN from the song command,
 turned into scores by the same :func:`~robot_drummer.evaluate.metrics.prf_from_counts`
 that ``evaluate`` uses — and then calls the registered iteration callbacks.
+
+Resume (:meth:`DrummingLogger.resume_at`): TensorBoard's writer is opened with
+``purge_step`` = the first iteration after the checkpoint, so TensorBoard drops
+what an interrupted run logged after its checkpoint; until rsl_rl's episode
+buffer (the last 100 episodes) has refilled, ``Train/mean_reward`` and
+``Train/mean_episode_length`` are not logged (a mean of the first few short
+episodes after a restart would mislead).
+
+NaN/Inf guard: every env step's actions, observations (per group; the term
+is named), rewards and joint state (the physics state: the drummer's joint
+positions and velocities), every update's losses and the policy's parameters
+after it are checked; the first non-finite value stops training with
+:class:`NonFiniteError` naming the iteration and what went non-finite, before
+the iteration is logged or saved. :meth:`DrummerRunner.save` refuses
+non-finite parameters too, so no non-finite checkpoint is ever written.
+rsl_rl's own ``check_for_nan`` looks at NaN only (not Inf) and names no
+iteration; mjlab's ``NanGuardCfg`` dumps simulation states for debugging and
+stays off.
 """
 
 from __future__ import annotations
 
 import contextlib
 import io
+import math
 import os
+from collections import deque
 from collections.abc import Callable
 from typing import Any
 
@@ -33,6 +53,35 @@ class DrummingLogger(Logger):
         super().__init__(**kwargs)
         self.song = song
         self.callbacks: list[IterationCallback] = []
+        self.last_logged: int | None = None  # the last iteration logged
+        self.purge_step: int | None = None  # resume: TensorBoard forgets steps >= this of earlier writers
+        self.refilling = False  # resume: episode statistics withheld until the buffer is full again
+
+    def resume_at(self, iteration: int) -> None:
+        """The run continues at ``iteration`` (the checkpoint's + 1): purge later steps, withhold episode stats."""
+        self.purge_step = iteration
+        self.refilling = True
+
+    @property
+    def episode_stats_ready(self) -> bool:
+        """False while the episode buffer refills after a resume (then mean reward is reported empty)."""
+        if self.refilling and len(self.rewbuffer) >= (self.rewbuffer.maxlen or 0):
+            self.refilling = False
+        return not self.refilling and len(self.rewbuffer) > 0
+
+    def init_logging_writer(self) -> None:
+        if (
+            self.purge_step is None
+            or self.log_dir is None
+            or self.disable_logs
+            or self.cfg.get("logger", "tensorboard") != "tensorboard"
+        ):
+            super().init_logging_writer()
+            return
+        from torch.utils.tensorboard import SummaryWriter
+
+        self.logger_type = "tensorboard"
+        self.writer = SummaryWriter(log_dir=self.log_dir, flush_secs=10, purge_step=self.purge_step)  # type: ignore[assignment]
 
     def log(
         self,
@@ -49,21 +98,30 @@ class DrummingLogger(Logger):
         width: int = 80,
         pad: int = 40,
     ) -> None:
-        with contextlib.redirect_stdout(io.StringIO()):  # rsl_rl's per-iteration wall of text
-            super().log(
-                it,
-                start_it,
-                total_it,
-                collect_time,
-                learn_time,
-                loss_dict,
-                learning_rate,
-                action_std,
-                rnd_weight,
-                print_minimal=print_minimal,
-                width=width,
-                pad=pad,
-            )
+        hidden = None
+        if not self.episode_stats_ready and len(self.rewbuffer):  # rsl_rl logs any non-empty buffer
+            hidden = self.rewbuffer, self.lenbuffer
+            self.rewbuffer, self.lenbuffer = deque(maxlen=hidden[0].maxlen), deque(maxlen=hidden[1].maxlen)
+        try:
+            with contextlib.redirect_stdout(io.StringIO()):  # rsl_rl's per-iteration wall of text
+                super().log(
+                    it,
+                    start_it,
+                    total_it,
+                    collect_time,
+                    learn_time,
+                    loss_dict,
+                    learning_rate,
+                    action_std,
+                    rnd_weight,
+                    print_minimal=print_minimal,
+                    width=width,
+                    pad=pad,
+                )
+        finally:
+            if hidden is not None:
+                self.rewbuffer, self.lenbuffer = hidden
+        self.last_logged = it
         score = prf_from_counts(*self.song.pop_counts())
         if self.writer is not None:
             self.writer.add_scalar("Drumming/train_f1", score.f1, it)
@@ -73,8 +131,24 @@ class DrummingLogger(Logger):
             callback(it, score, self)
 
 
+class NonFiniteError(RuntimeError):
+    """Training produced a NaN/Inf; the message names the iteration and what went non-finite (one line)."""
+
+    exit_status = 1  # the CLI reports it in one line (not a usage error)
+
+
+def non_finite(x: torch.Tensor) -> str | None:
+    """None if every value is finite, else a short description ("NaN in 3 of 120 values")."""
+    bad = ~torch.isfinite(x)
+    n = int(bad.sum())
+    if not n:
+        return None
+    kinds = [k for k, m in (("NaN", torch.isnan(x)), ("Inf", torch.isinf(x))) if bool(m.any())]
+    return f"{'/'.join(kinds)} in {n} of {x.numel()} values"
+
+
 class DrummerRunner(MjlabOnPolicyRunner):
-    """mjlab's runner with atomic checkpoint writes and :class:`DrummingLogger`."""
+    """mjlab's runner with atomic checkpoint writes, :class:`DrummingLogger` and the NaN/Inf guard."""
 
     logger: DrummingLogger
 
@@ -92,8 +166,73 @@ class DrummerRunner(MjlabOnPolicyRunner):
             gpu_global_rank=self.gpu_global_rank,
             device=self.device,
         )
+        self._guard()
+
+    # ------------------------------------------------------------- NaN/Inf guard
+    @property
+    def iteration(self) -> int:
+        """The iteration being collected or updated (for the guard's message)."""
+        last = self.logger.last_logged
+        return self.current_learning_iteration if last is None else last + 1
+
+    def _fail(self, what: str) -> None:
+        raise NonFiniteError(f"training stopped at iteration {self.iteration}: {what}")
+
+    def _guard(self) -> None:
+        """Wrap env.step and alg.update (instance attributes) with finiteness checks."""
+        env_step, alg_update = self.env.step, self.alg.update
+        robot = self.env.unwrapped.scene["robot"]
+
+        def step(actions: torch.Tensor):
+            if bad := non_finite(actions):
+                self._fail(f"non-finite actions from the policy ({bad})")
+            obs, rewards, dones, extras = env_step(actions)
+            for group in obs.keys():
+                if bad := non_finite(obs[group]):
+                    self._fail(f"non-finite observation {self._obs_terms(group)} ({bad})")
+            if bad := non_finite(rewards):
+                self._fail(f"non-finite rewards ({bad})")
+            for name, x in (("joint positions", robot.data.joint_pos), ("joint velocities", robot.data.joint_vel)):
+                if bad := non_finite(x):
+                    self._fail(f"non-finite physics state: {name} ({bad})")
+            return obs, rewards, dones, extras
+
+        def update():
+            losses = alg_update()
+            bad = [k for k, v in losses.items() if not math.isfinite(float(v))]
+            if bad:
+                self._fail(f"non-finite losses {', '.join(bad)}")
+            if bad := self._non_finite_parameters():
+                self._fail(f"non-finite parameters after the update ({bad})")
+            return losses
+
+        self.env.step = step  # type: ignore[method-assign]
+        self.alg.update = update  # type: ignore[method-assign]
+
+    def _obs_terms(self, group: str) -> str:
+        """The group and its non-finite terms (recomputed from the env's observation terms), e.g. actor/stick_tips."""
+        env = self.env.unwrapped
+        manager = env.observation_manager
+        names = []
+        for name in manager.active_terms.get(group, []):
+            cfg = manager.get_term_cfg(group, name)
+            with contextlib.suppress(Exception):
+                if non_finite(torch.as_tensor(cfg.func(env, **cfg.params))):
+                    names.append(name)
+        return f"{group}/{','.join(names)}" if names else f"group {group}"
+
+    def _non_finite_parameters(self) -> str | None:
+        models = {"actor": self.alg.actor, "critic": self.alg.critic}
+        for model_name, model in models.items():
+            for name, p in model.state_dict().items():
+                if p.is_floating_point() and (bad := non_finite(p)):
+                    return f"{model_name}.{name}: {bad}"
+        return None
 
     def save(self, path: str, infos=None) -> None:
+        # Never a non-finite checkpoint: the last good one stays the latest.
+        if bad := self._non_finite_parameters():
+            self._fail(f"non-finite parameters ({bad}); {os.path.basename(path)} not written")
         # A run killed mid-save keeps its previous checkpoint, never half a file.
         tmp = path + ".tmp"
         super().save(tmp, infos)

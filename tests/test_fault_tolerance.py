@@ -1,0 +1,133 @@
+"""Training survives faults: SIGKILL then --resume gives consistent logs; a NaN/Inf stops it cleanly."""
+
+from __future__ import annotations
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+
+from robot_drummer.cli import main
+from robot_drummer.runs import latest_checkpoint
+
+CLI = str(Path(sys.executable).with_name("robot-drummer"))
+TINY = ["--song", "builtin:rock-beat", "--num-envs", "4", "--save-interval", "1", "--no-progress"]
+
+
+def _rows(run: Path) -> list[dict]:
+    with open(run / "progress.csv", newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def _tensorboard_steps(run: Path, tag: str) -> list[int]:
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    acc = EventAccumulator(str(run))
+    acc.Reload()  # applies the purge a resumed writer asks for
+    return [e.step for e in acc.Scalars(tag)]
+
+
+def test_sigkill_mid_run_then_resume_gives_one_row_per_iteration(tmp_path):
+    run = tmp_path / "run"
+    log = open(tmp_path / "train.log", "w")
+    proc = subprocess.Popen([CLI, "train", *TINY, "--iterations", "200", "--run-dir", str(run)], stdout=log, stderr=log)
+    try:
+        deadline = time.monotonic() + 240
+        while not (run / "model_3.pt").exists():
+            assert proc.poll() is None, (tmp_path / "train.log").read_text()
+            assert time.monotonic() < deadline, "training did not reach iteration 3"
+            time.sleep(0.2)
+        os.kill(proc.pid, signal.SIGKILL)
+    finally:
+        proc.kill()
+        proc.wait(timeout=30)
+        log.close()
+    assert proc.returncode == -signal.SIGKILL
+    # Make the checkpoint older than the log (as when a run dies between two saves): rows after it must go.
+    newest = latest_checkpoint(run)
+    newest.unlink()
+    ckpt = latest_checkpoint(run)
+    k = int(ckpt.stem.split("_")[1])
+    before = _rows(run)
+    assert int(before[-1]["iteration"]) > k, before
+
+    assert main(["train", "--resume", str(run), "--iterations", "2", "--no-progress"]) == 0
+    rows = _rows(run)
+    assert [int(r["iteration"]) for r in rows] == list(range(k + 3))  # one row per iteration, no gap, no duplicate
+    assert rows[: k + 1] == before[: k + 1]  # the checkpoint's row and those before it are kept as they were
+    wall = [float(r["wall_s"]) for r in rows]
+    assert wall == sorted(wall) and wall[k + 1] > wall[k]  # the clock goes on from the checkpoint's row
+    assert [int(r["env_steps"]) for r in rows] == [(i + 1) * 24 * 4 for i in range(k + 3)]
+    assert [r["mean_reward"] for r in rows[k + 1 :]] == ["", ""]  # the episode buffer has not refilled yet
+    assert latest_checkpoint(run).name == f"model_{k + 2}.pt"
+    assert not list(run.glob(".*.tmp"))
+    assert _tensorboard_steps(run, "Drumming/train_f1") == list(range(k + 3))
+    assert all(s <= k for s in _tensorboard_steps(run, "Train/mean_reward") or [0])
+
+
+def _nan_after(func, steps: int):
+    """``func`` as an observation term that turns NaN once the env has taken ``steps`` steps."""
+
+    def term(env, **params):
+        x = func(env, **params)
+        return x * float("nan") if env.common_step_counter > steps else x  # counted before observing
+
+    return term
+
+
+def _check_stopped(run: Path, capsys, rc: int, fragments: list[str], good: str) -> None:
+    err = capsys.readouterr().err.strip()
+    assert rc == 1, err
+    assert len(err.splitlines()) == 1, err
+    for f in fragments + [f"last good checkpoint: {run / good}"]:
+        assert f in err, (f, err)
+    assert latest_checkpoint(run).name == good  # the last good checkpoint is kept, nothing saved after it
+    state = torch.load(run / good, map_location="cpu", weights_only=False)
+    assert all(torch.isfinite(v).all() for v in state["actor_state_dict"].values() if v.is_floating_point())
+    assert not list(run.glob("*.tmp"))
+
+
+def test_non_finite_observation_stops_training_naming_iteration_and_term(tmp_path, capsys, monkeypatch):
+    from robot_drummer.tasks.drumming import mdp
+
+    # The env takes 24 steps per iteration: NaN tip positions from the first step of iteration 2 on.
+    monkeypatch.setattr(mdp, "stick_tip_positions", _nan_after(mdp.stick_tip_positions, 2 * 24))
+    run = tmp_path / "nan-obs"
+    rc = main(["train", *TINY, "--iterations", "4", "--run-dir", str(run)])
+    _check_stopped(run, capsys, rc, ["iteration 2", "non-finite observation actor/stick_tips", "NaN"], "model_1.pt")
+    assert [int(r["iteration"]) for r in _rows(run)] == [0, 1]
+
+
+def test_non_finite_parameters_are_never_saved(tmp_path, capsys, monkeypatch):
+    from rsl_rl.algorithms import PPO
+
+    update, calls = PPO.update, []
+
+    def poisoned_update(self):
+        losses = update(self)
+        calls.append(1)
+        if len(calls) == 2:  # the update of iteration 1 leaves an Inf weight
+            with torch.no_grad():
+                next(self.actor.parameters()).view(-1)[0] = float("inf")
+        return losses
+
+    monkeypatch.setattr(PPO, "update", poisoned_update)
+    run = tmp_path / "inf-params"
+    rc = main(["train", *TINY, "--iterations", "4", "--run-dir", str(run)])
+    _check_stopped(run, capsys, rc, ["iteration 1", "non-finite parameters", "Inf"], "model_0.pt")
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf")])
+def test_the_guard_sees_nan_and_inf(bad):
+    from robot_drummer.tasks.drumming.rl.runner import non_finite
+
+    x = torch.zeros(3, 4)
+    assert non_finite(x) is None
+    x[1, 2] = bad
+    assert non_finite(x) == f"{'NaN' if bad != bad else 'Inf'} in 1 of 12 values"
