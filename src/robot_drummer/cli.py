@@ -456,6 +456,62 @@ def cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
+# ----------------------------------------------------------------------- view
+VIEW_SPEEDS = {
+    "1/32": 1 / 32,
+    "1/16": 1 / 16,
+    "1/8": 1 / 8,
+    "1/4": 1 / 4,
+    "1/2": 0.5,
+    "1": 1.0,
+    "2": 2.0,
+    "4": 4.0,
+    "8": 8.0,
+}
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
+    from robot_drummer.viewer import Playback, load_playback, make_viewer, run_viewer
+
+    if bool(args.run) == bool(args.policy):
+        raise UsageError("give RUN_DIR or --policy planner|zero|random (with --song)")
+    if args.max_steps is not None and args.max_steps < 1:
+        raise UsageError("--max-steps must be >= 1")
+    if not 0 <= args.port <= 65535:
+        raise UsageError(f"--port {args.port}: not a TCP port (0 = any free port)")
+    if args.policy:
+        if not args.song:
+            raise UsageError(f"--policy {args.policy} needs --song SONG")
+        song = _song_for_training(args)
+        playback = Playback(song.chain, TaskOptions(), args.policy, seed=args.seed)
+    else:
+        try:
+            playback = load_playback(args.run, args.checkpoint, seed=args.seed)
+        except (FileNotFoundError, ValueError) as exc:
+            raise UsageError(str(exc)) from None
+        try:
+            _check_song_matches(args, playback.chain)
+        except UsageError:
+            playback.close()
+            raise
+
+    def ready(url: str) -> None:
+        note = f" (port {args.port} was taken)" if args.port and not url.endswith(f":{args.port}") else ""
+        print(f"viewer: {url}{note} — open it in a browser; Ctrl+C stops", flush=True)
+
+    try:
+        viewer = make_viewer(playback, args.viewer, args.host, args.port, VIEW_SPEEDS[args.speed], on_ready=ready)
+    except ValueError as exc:
+        playback.close()
+        raise UsageError(str(exc)) from None
+    if args.viewer == "native" or type(viewer).__name__ == "NativeViewer":
+        print("viewer: MuJoCo window — Space pause/play, → step, Backspace/R restart, +/− speed, 0 = 1x", flush=True)
+    run_viewer(viewer, args.max_steps)
+    print(viewer.summary())
+    return 0
+
+
 # ---------------------------------------------------------------------- bench
 def cmd_bench(args: argparse.Namespace) -> int:
     from robot_drummer.bench import bench_env, bench_rollout
@@ -692,6 +748,26 @@ def build_parser(selected: str | None = None) -> argparse.ArgumentParser:
     x.add_argument("--onnx", metavar="OUT", help="ONNX file to write (default RUN_DIR/policy.onnx; metadata OUT.json)")
     x.add_argument("--checkpoint", metavar="CKPT", help="iteration N, model_N.pt or a path (default: the latest)")
     x.set_defaults(func=cmd_export)
+
+    v = sub.add_parser("view", help="watch a policy play a song live: web viewer (viser) or a MuJoCo window")
+    v.add_argument("run", nargs="?", metavar="RUN_DIR")
+    v.add_argument("--policy", choices=("planner", "zero", "random"), help="policy without a run (needs --song)")
+    v.add_argument("--song", help="MIDI file or builtin:NAME")
+    v.add_argument("--mapping", metavar="F")
+    v.add_argument("--merge-articulations", action="store_true")
+    v.add_argument("--checkpoint", metavar="CKPT", help="model_N.pt of the run (default: the latest)")
+    v.add_argument(
+        "--viewer",
+        choices=("auto", "native", "web"),
+        default="auto",
+        help="web (viser, in a browser; works headless), native (MuJoCo window) or auto (native with a display)",
+    )
+    v.add_argument("--host", default="127.0.0.1", help="web: address to serve on (default 127.0.0.1; 0.0.0.0: all)")
+    v.add_argument("--port", type=int, default=8080, help="web: port (default 8080; 0 = any free port)")
+    v.add_argument("--speed", choices=tuple(VIEW_SPEEDS), default="1", help="initial playback speed (default 1)")
+    v.add_argument("--max-steps", type=int, metavar="N", help="stop after N env steps (50 per second of song)")
+    v.add_argument("--seed", type=int, default=0)
+    v.set_defaults(func=cmd_view)
 
     b = sub.add_parser(
         "bench", help="env-steps/s of the training env (or --rollout: of evaluation rollouts) vs raw mj_step"

@@ -1,0 +1,106 @@
+"""`robot-drummer view`: the web viewer runs headless, steps the rollout live and flashes heads on hits."""
+
+from __future__ import annotations
+
+import re
+import threading
+import time
+import urllib.request
+
+import pytest
+
+from robot_drummer.cli import main
+from robot_drummer.music.song import load_song
+from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
+from robot_drummer.viewer import Playback, WebViewer, make_viewer, run_viewer
+from tests.trained_run import tiny_run
+
+
+@pytest.fixture(scope="module")
+def chain():
+    return load_song("builtin:rock-beat").chain
+
+
+def test_web_viewer_headless_steps_live_and_flashes_heads(chain):
+    playback = Playback(chain, TaskOptions(), "planner")
+    urls: list[str] = []
+    viewer = make_viewer(playback, "web", port=0, speed=4.0, on_ready=urls.append)
+    assert isinstance(viewer, WebViewer)
+    thread = threading.Thread(target=run_viewer, args=(viewer, 100), daemon=True)
+    thread.start()
+    try:
+        deadline = time.monotonic() + 60
+        while not urls and thread.is_alive() and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert urls, "the web viewer never served"
+        with urllib.request.urlopen(urls[0], timeout=10) as page:  # the viser client is served headless
+            assert page.status == 200 and b"<html" in page.read(2000).lower()
+        thread.join(timeout=60)
+    finally:
+        viewer.stop()
+        thread.join(timeout=10)
+    assert not thread.is_alive()
+    assert playback.total_steps >= 50
+    assert viewer.flashed, "no head flashed"
+    hit_drums = {h.drum for h in playback.hits}
+    assert {d for _, d in viewer.flashed} <= hit_drums  # a head flashes only when it was hit
+    assert viewer.server is None  # stopped
+
+
+def test_viewer_controls_pause_step_restart_speed(chain):
+    playback = Playback(chain, TaskOptions(), "zero")
+    viewer = make_viewer(playback, "web", port=0)
+    viewer.setup()
+    try:
+        start = playback.song_step
+        viewer.request_toggle_pause()
+        viewer.tick()
+        assert viewer.get_status().paused
+        for _ in range(3):
+            viewer.request_single_step()
+            viewer.tick()
+        assert playback.total_steps == 3 and playback.song_step == start + 3
+        time.sleep(0.05)
+        viewer.tick()  # paused: no step however long it waited
+        assert playback.total_steps == 3
+        viewer.request_reset()
+        viewer.tick()
+        assert playback.song_step == start
+        viewer.request_speed_up()
+        viewer.tick()
+        assert viewer.get_status().speed_multiplier == 2.0
+        goals = playback.goals(0.5)  # the first contact step is within 0.5 s of the start (10-step lead-in)
+        assert goals and max(goals.values()) < 1.0
+    finally:
+        viewer.close()
+        playback.close()
+
+
+def test_view_command_web_headless(tmp_path_factory, capsys):
+    argv = ["--viewer", "web", "--port", "0", "--speed", "8", "--max-steps", "50"]
+    assert main(["view", "--policy", "planner", "--song", "builtin:rock-beat", *argv]) == 0
+    out = capsys.readouterr().out
+    assert re.search(r"viewer: http://localhost:\d+", out), out
+    assert "after 50 env steps" in out
+    run = tiny_run(tmp_path_factory)
+    assert main(["view", str(run), "--song", "builtin:rock-beat", *argv[:-1], "20"]) == 0
+    assert "after 20 env steps" in capsys.readouterr().out
+
+
+def test_view_bad_input_one_line_exit_2(tmp_path, capsys, monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    cases = [
+        ([], "give RUN_DIR or --policy"),
+        (["--policy", "planner"], "needs --song"),
+        (["--policy", "planner", "--song", "builtin:nope"], "unknown built-in song"),
+        ([str(tmp_path)], "not a Robot Drummer run directory"),
+        (["--policy", "zero", "--song", "builtin:rock-beat", "--viewer", "native"], "needs a display"),
+        (["--policy", "zero", "--song", "builtin:rock-beat", "--max-steps", "0"], "--max-steps"),
+        (["--policy", "zero", "--song", "builtin:rock-beat", "--port", "70000"], "--port"),
+    ]
+    for argv, fragment in cases:
+        rc = main(["view", *argv])
+        err = capsys.readouterr().err
+        assert rc == 2, argv
+        assert len(err.strip().splitlines()) == 1 and fragment in err, (argv, err)
