@@ -40,8 +40,8 @@ from robot_drummer.functional.hits import HitState, hit_control_step, new_hit_st
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUMS, NUM_DRUMS
 from robot_drummer.music.segments import segment_chain
-from robot_drummer.sim.hits import contact_sensor_name
-from robot_drummer.sim.names import HIT_SENSOR, KIT, ROBOT, ROOT_BODY, TIP_GEOMS, TIP_SITES, scoped
+from robot_drummer.sim.hits import hit_sensor_addresses, read_contacts
+from robot_drummer.sim.names import KIT, ROBOT, ROOT_BODY, TIP_SITES, scoped
 from robot_drummer.sim.robot import ACTUATED_JOINTS, rest_pose
 from robot_drummer.sim.scene import actuated_joint_indices, compile_scene
 from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions, make_drumming_env_cfg
@@ -95,15 +95,7 @@ class NativePlayEnv:
         self.tip_sites = np.array([m.site(scoped(ROBOT, s)).id for s in TIP_SITES])
         self.drum_bodies = np.array([m.body(scoped(KIT, d)).id for d in DRUMS])
         self.root_body = m.body(scoped(ROBOT, ROOT_BODY)).id
-        # Contact sensors of the hit sensor: [2 sticks, 6 drums] sensordata addresses.
-        found = np.zeros((2, NUM_DRUMS), int)
-        force = np.zeros((2, NUM_DRUMS), int)
-        for d, drum in enumerate(DRUMS):
-            for s, tip in enumerate(TIP_GEOMS):
-                base = f"{contact_sensor_name(HIT_SENSOR, drum)}_{tip}"
-                found[s, d] = m.sensor_adr[m.sensor(f"{base}_found").id]
-                force[s, d] = m.sensor_adr[m.sensor(f"{base}_force").id]  # normal component first
-        self.found_adr, self.force_adr = found, force
+        self.found_adr, self.force_adr = hit_sensor_addresses(m)  # [2 sticks, 6 drums]
 
         # Actions: q_d = β·a + q0 (ACTUATED_JOINTS order), optionally a residual on the planner.
         action = cfg.actions[ACTION_NAME]
@@ -240,8 +232,7 @@ class NativePlayEnv:
         )
         self.state = self._state_out[:, -1].copy()
         sd = self._sensor_out.transpose(1, 0, 2)  # [substep, R, sensordata]
-        touching = sd[:, :, self.found_adr] > 0  # [K, R, 2, 6]
-        force = np.abs(sd[:, :, self.force_adr])
+        touching, force = read_contacts(sd, self.found_adr, self.force_adr)  # [K, R, 2, 6]
         h = hit_control_step(self.hit_state, touching, force, self.task.force_threshold, self.decimation)
         self.hit_state = h
         self.hits = StepHits(h.hits, h.peak, h.onset)

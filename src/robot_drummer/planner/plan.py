@@ -16,6 +16,7 @@ from robot_drummer.music.chain import ContactChain
 from robot_drummer.planner.assign import LEFT, RIGHT, Assignment, assign_sticks
 from robot_drummer.planner.cfg import PlannerCfg
 from robot_drummer.planner.poses import WAIST, arm_joints, build_poses, lift_for_gap
+from robot_drummer.planner.timing import TimingReport, replay_f1, timed_commands
 from robot_drummer.sim.robot import ACTUATED_JOINTS
 
 
@@ -23,7 +24,12 @@ class Planner:
     """Joint-target table of a song for the rollout window ``[start_step, end_step]``."""
 
     def __init__(
-        self, chain: ContactChain, cfg: PlannerCfg, start_step: int | None = None, end_step: int | None = None
+        self,
+        chain: ContactChain,
+        cfg: PlannerCfg,
+        start_step: int | None = None,
+        end_step: int | None = None,
+        closed_loop: bool = True,
     ):
         self.task = cfg
         self.chain = chain
@@ -36,14 +42,27 @@ class Planner:
         last = int(chain.steps[-1]) if len(chain) else 0
         self.start_step = first - self.task.lead_in_steps if start_step is None else start_step
         self.end_step = max(chain.num_steps, last + self.task.tail_steps + 1) if end_step is None else end_step
+        self.timing: TimingReport | None = None
         self.commands = self._commands()
+        self.mode = "open-loop"
+        if closed_loop and len(chain):
+            # The planner owns a model of the robot: it plays both the open-loop table and the
+            # closed-loop (predictive) one in plain MuJoCo and keeps the one that scores higher.
+            sticks = (self.assignment.for_stick(LEFT), self.assignment.for_stick(RIGHT))
+            timed, self.timing = timed_commands(cfg, self.poses, sticks, self.start_step, self.end_step)
+            self.simulated_f1 = {
+                "open-loop": replay_f1(cfg, self.commands, chain.targets, self.start_step),
+                "closed-loop": replay_f1(cfg, timed, chain.targets, self.start_step),
+            }
+            if self.simulated_f1["closed-loop"] > self.simulated_f1["open-loop"]:
+                self.commands, self.mode = timed, "closed-loop"
 
     def _rest_tips(self) -> np.ndarray:
         heads = self.task.kit.heads()
         return np.stack([heads["hihat"][0], heads["snare"][0]]) + np.array([0, 0, 0.05])
 
     def _commands(self) -> np.ndarray:
-        """Per-step commands; each stick plans its arm and a wanted waist angle.
+        """Open-loop commands (calibrated leads); each stick plans its arm and a wanted waist angle.
 
         The shared waist follows the stick whose next strike comes first (on a
         tie, the one striking the drum that needs more waist rotation).

@@ -14,11 +14,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import mujoco
+import numpy as np
 import torch
 from mjlab.sensor import ContactMatch, ContactSensorCfg
 from mjlab.sensor.sensor import Sensor, SensorCfg
 
-from robot_drummer.functional.hits import HitState, hit_substep, new_hit_state, reset_hit_state
+from robot_drummer.functional.hits import HitState, hit_control_step, hit_substep, new_hit_state, reset_hit_state
 from robot_drummer.music.kit import DRUMS, NUM_DRUMS
 from robot_drummer.sim.names import HIT_SENSOR, KIT, ROBOT, TIP_GEOMS, head_geom_name
 
@@ -60,6 +61,34 @@ class DrumHitSensorCfg(SensorCfg):
 def contact_sensor_name(sensor: str, drum: str) -> str:
     """Name of the MuJoCo contact sensor of one drum."""
     return f"{sensor}_{drum}"
+
+
+def hit_sensor_addresses(model: mujoco.MjModel, sensor: str = HIT_SENSOR) -> tuple[np.ndarray, np.ndarray]:
+    """``sensordata`` addresses of the hit sensor's contact data in a compiled scene, each ``[2, 6]`` (stick × drum).
+
+    (found, force): the number of tip/head contacts, and the first (normal) force
+    component in the contact frame — the two fields :class:`DrumHitSensor` reads.
+    mjlab names its MuJoCo sensors ``<sensor>_<primary>_<field>``.
+    """
+    found = np.zeros((2, NUM_DRUMS), int)
+    force = np.zeros((2, NUM_DRUMS), int)
+    for d, drum in enumerate(DRUMS):
+        for s, tip in enumerate(TIP_GEOMS):
+            base = f"{contact_sensor_name(sensor, drum)}_{tip}"
+            found[s, d] = model.sensor_adr[model.sensor(f"{base}_found").id]
+            force[s, d] = model.sensor_adr[model.sensor(f"{base}_force").id]
+    return found, force
+
+
+def read_contacts(
+    sensordata: np.ndarray, found_adr: np.ndarray, force_adr: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(touching bool, normal force magnitude) ``[..., 2, 6]`` from plain-MuJoCo ``sensordata [..., nsensordata]``."""
+    return sensordata[..., found_adr] > 0, np.abs(sensordata[..., force_adr])
+
+
+# Re-exported for the plain-MuJoCo users of the scene (planner, native rollouts).
+__all__ = ["hit_control_step", "hit_substep", "new_hit_state"]
 
 
 class DrumHitSensor(Sensor[DrumHitData]):

@@ -1,0 +1,168 @@
+"""Closed-loop strike timing: the planner predicts its own strikes with the simulator.
+
+The open-loop plan commands each downstroke a calibrated number of steps (the
+*lead*) before its target step. On real songs that breaks down — strikes
+follow one another before the stick settles, the shared waist moves under
+the other arm, timing is humanized — so here the planner plays the song in
+plain MuJoCo (the scene the env compiles, same actuators and substeps) and,
+at every control step, for each stick whose next strike is near, predicts on
+a copy of the current state in which step the tip would strike if the
+downstroke were commanded *now*. The downstroke starts at the first step at
+which that prediction is not early (model-predictive: re-planned every step
+from the simulated state). The commands of this closed-loop performance are
+the planner's joint-target table, replayed by either backend.
+
+A strike is a hit onset as the env's hit sensor sees it (same contact
+sensors, same onset state machine, so a stick still resting on a head must
+leave it before it can strike again).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from robot_drummer.planner.assign import LEFT, RIGHT, Strike
+from robot_drummer.planner.cfg import PlannerCfg
+from robot_drummer.planner.poses import WAIST, Poses, arm_joints, lift_for_gap
+from robot_drummer.sim.hits import HitState, hit_control_step, hit_sensor_addresses, new_hit_state, read_contacts
+from robot_drummer.sim.robot import ACTUATED_JOINTS, rest_pose
+from robot_drummer.sim.scene import actuated_joint_indices, compile_scene
+
+HORIZON = 12  # control steps ahead of a strike at which predictions start
+LATE_MARGIN = 3  # steps past the target a prediction keeps looking for the strike
+
+
+@dataclass
+class TimingReport:
+    """What the closed-loop pass did: predictions run, and where its own strikes landed."""
+
+    predictions: int
+    landed: dict[tuple[int, int], int]  # (stick, strike index) → control step of the onset (absent: no onset)
+
+
+class _Sim:
+    """One plain-MuJoCo drummer scene with the env's actuators and the hit sensor's contact data."""
+
+    def __init__(self, cfg: PlannerCfg):
+        self.cfg = cfg
+        self.model = compile_scene(cfg.drummer, cfg.kit, cfg.physics_dt, cfg.force_threshold, cfg.decimation)
+        self.qadr, self.dadr, self.act = actuated_joint_indices(self.model)
+        self.found, self.force = hit_sensor_addresses(self.model)
+        self.data = mujoco.MjData(self.model)
+        self.scratch = mujoco.MjData(self.model)
+        rest = rest_pose(cfg.drummer)
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[self.qadr] = [rest[j] for j in ACTUATED_JOINTS]
+        mujoco.mj_forward(self.model, self.data)
+        self._sd = np.zeros((cfg.decimation, self.model.nsensordata))
+
+    def step(self, data: mujoco.MjData, cmd: np.ndarray, hits: HitState) -> HitState:
+        """One control step (``decimation`` physics steps) holding ``cmd``; returns the hit state after it."""
+        data.ctrl[self.act] = cmd
+        for k in range(self.cfg.decimation):
+            mujoco.mj_step(self.model, data)
+            self._sd[k] = data.sensordata
+        touching, force = read_contacts(self._sd[:, None], self.found, self.force)  # [K, 1, 2, 6]
+        return hit_control_step(hits, touching, force, self.cfg.force_threshold, self.cfg.decimation)
+
+
+def _copy(h: HitState) -> HitState:
+    return HitState(h.engaged.copy(), h.hits.copy(), h.peak.copy(), h.onset.copy(), h.substep)
+
+
+def timed_commands(
+    cfg: PlannerCfg, poses: Poses, strikes: tuple[list[Strike], list[Strike]], start_step: int, end_step: int
+) -> tuple[np.ndarray, TimingReport]:
+    """``[S, 15]`` commanded joint targets for song steps ``start_step … end_step`` by closed-loop timing."""
+    sim = _Sim(cfg)
+    n = end_step - start_step + 1
+    table = np.tile(poses.rest, (n, 1))
+    w = ACTUATED_JOINTS.index(WAIST)
+    arm = [np.array([ACTUATED_JOINTS.index(j) for j in arm_joints(s)]) for s in (LEFT, RIGHT)]
+    nxt = [0, 0]  # index of each stick's next strike
+    prev = [start_step - 100, start_step - 100]  # step of each stick's previous strike
+    down = [False, False]  # downstroke commanded for the next strike
+    hits = new_hit_state(1, None)
+    report = TimingReport(0, {})
+
+    def pose(s: int, is_down: bool) -> np.ndarray:
+        if nxt[s] >= len(strikes[s]):
+            last = strikes[s][-1].drum if strikes[s] else None
+            return poses.lift[s, last, 2] if last is not None else poses.rest
+        st = strikes[s][nxt[s]]
+        return poses.strike[s, st.drum] if is_down else poses.lift[s, st.drum, lift_for_gap(st.step - prev[s])]
+
+    def compose(is_down: list[bool]) -> np.ndarray:
+        cmd = poses.rest.copy()
+        want = []
+        for s in (LEFT, RIGHT):
+            p = pose(s, is_down[s])
+            cmd[arm[s]] = p[arm[s]]
+            want.append(p[w])
+        # The shared waist follows the stick whose next strike comes first (tie: the larger turn).
+        soon = [strikes[s][nxt[s]].step if nxt[s] < len(strikes[s]) else 10**9 for s in (LEFT, RIGHT)]
+        lead = int(np.argmax(np.abs(want))) if soon[LEFT] == soon[RIGHT] else int(np.argmin(soon))
+        cmd[w] = want[lead]
+        return cmd
+
+    def predict(t: int, s: int) -> int | None:
+        """Control step of stick s's strike on its next drum if its downstroke starts at step t."""
+        st = strikes[s][nxt[s]]
+        report.predictions += 1
+        mujoco.mj_copyData(sim.scratch, sim.model, sim.data)
+        h = _copy(hits)
+        trial = list(down)
+        trial[s] = True
+        cmd = compose(trial)
+        for k in range(st.step - t + LATE_MARGIN + 1):
+            h = sim.step(sim.scratch, cmd, h)
+            if h.hits[0, s, st.drum]:
+                return t + k
+        return None
+
+    for i, t in enumerate(range(start_step, end_step + 1)):
+        for s in (LEFT, RIGHT):  # strikes whose step has passed: lift towards the next one
+            while nxt[s] < len(strikes[s]) and strikes[s][nxt[s]].step < t:
+                prev[s] = strikes[s][nxt[s]].step
+                nxt[s] += 1
+                down[s] = False
+        for s in (LEFT, RIGHT):
+            if down[s] or nxt[s] >= len(strikes[s]):
+                continue
+            st = strikes[s][nxt[s]]
+            if st.step - t <= HORIZON:
+                landed = predict(t, s)
+                # Strike now once the predicted strike is not early. Without a predicted strike on
+                # the target (from here the stroke would miss it or meet another drum first), fall
+                # back on the calibrated open-loop lead.
+                lead = int(poses.lead[s, st.drum, lift_for_gap(st.step - prev[s])])
+                if (landed is not None and landed >= st.step) or (landed is None and st.step - t <= lead):
+                    down[s] = True
+        cmd = compose(down)
+        table[i] = cmd
+        hits = sim.step(sim.data, cmd, hits)
+        for s in (LEFT, RIGHT):
+            if nxt[s] < len(strikes[s]) and hits.hits[0, s, strikes[s][nxt[s]].drum]:
+                report.landed.setdefault((s, nxt[s]), t)
+    return table, report
+
+
+def replay_f1(cfg: PlannerCfg, commands: np.ndarray, targets: np.ndarray, start_step: int) -> float:
+    """The paper-metric F1 of playing a command table (song steps ``start_step …``) in plain MuJoCo.
+
+    ``targets [T, 6]``: the chain's target matrix; hits outside the song's steps are not scored.
+    """
+    sim = _Sim(cfg)
+    hits = new_hit_state(1, None)
+    played = np.zeros(targets.shape, dtype=bool)
+    for i, cmd in enumerate(commands):
+        hits = sim.step(sim.data, cmd, hits)
+        t = start_step + i
+        if 0 <= t < len(targets):
+            played[t] = hits.hits[0].any(axis=0)
+    want = targets > 0
+    tp, fp, fn = int((played & want).sum()), int((played & ~want).sum()), int((~played & want).sum())
+    return 2 * tp / (2 * tp + fp + fn) if tp + fp + fn else 1.0
