@@ -355,6 +355,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     rep = report(song_name, scores)
     _print_eval_table(rep)
     print(f"({args.rollouts} rollout(s) per run, simulated on the {backend} backend)")
+    ceiling = next(iter(rep["runs"].values()))["two_stick_ceiling_f1"]
+    if ceiling < 1.0:
+        print(f"two-stick ceiling: F1 {ceiling:.3f} (steps asking for more than two drums cannot be played in full)")
     if args.json:
         write_json(Path(args.json), rep)
         print(f"report: {args.json}")
@@ -471,18 +474,18 @@ VIEW_SPEEDS = {
 
 
 def cmd_view(args: argparse.Namespace) -> int:
-    from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
-    from robot_drummer.viewer import Playback, load_playback, make_viewer, run_viewer
-
     if bool(args.run) == bool(args.policy):
         raise UsageError("give RUN_DIR or --policy planner|zero|random (with --song)")
     if args.max_steps is not None and args.max_steps < 1:
         raise UsageError("--max-steps must be >= 1")
     if not 0 <= args.port <= 65535:
         raise UsageError(f"--port {args.port}: not a TCP port (0 = any free port)")
+    if args.policy and not args.song:
+        raise UsageError(f"--policy {args.policy} needs --song SONG")
+    from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
+    from robot_drummer.viewer import Playback, load_playback, make_viewer, run_viewer
+
     if args.policy:
-        if not args.song:
-            raise UsageError(f"--policy {args.policy} needs --song SONG")
         song = _song_for_training(args)
         playback = Playback(song.chain, TaskOptions(), args.policy, seed=args.seed)
     else:

@@ -114,3 +114,21 @@ def test_onset_matching_known_values():
     assert len(pairs) == 2
     onset, _ = onset_prf({"snare": [0.0, 0.1, 0.2]}, {"snare": [0.04, 0.16, 0.5]})
     assert onset.precision == pytest.approx(2 / 3) and onset.recall == pytest.approx(2 / 3)
+
+
+def test_two_stick_ceiling_counts_only_drums_beyond_two_per_step():
+    from robot_drummer.evaluate.metrics import two_stick_ceiling
+
+    t = np.zeros((5, 6), dtype=bool)
+    t[0, [0, 3]] = True  # two drums: playable
+    t[1, [0, 3, 4]] = True  # three: one must be missed
+    t[2, :] = True  # six: four must be missed
+    t[3, 0] = True  # a 20-ms double on one drum is not counted (two sticks can alternate)
+    t[4, 0] = True
+    c = two_stick_ceiling(t)
+    assert (c.tp, c.fp, c.fn) == (2 + 2 + 2 + 1 + 1, 0, 1 + 4)
+    assert c.precision == 1.0 and c.recall == pytest.approx(8 / 13) and c.f1 == pytest.approx(16 / 21)
+    assert two_stick_ceiling(np.zeros((3, 6), bool)).f1 == 1.0  # nothing asked: nothing to miss
+    assert two_stick_ceiling(t, sticks=6).f1 == 1.0
+    with pytest.raises(ValueError):
+        two_stick_ceiling(np.zeros((3, 5), bool))

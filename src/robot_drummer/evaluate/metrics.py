@@ -14,6 +14,9 @@
   metric but right here.
 * :func:`timing_stats` — mean and spread of executed − target onset time of
   matched strikes.
+* :func:`two_stick_ceiling` — the best paper-metric score any performance with
+  two sticks could get: a control step asking for more than two drums can
+  have at most two of them hit.
 
 Conventions for empty inputs: precision is 1 when nothing was played (no
 false strike was made), recall is 1 when nothing was asked, and F1 is 1 when
@@ -162,3 +165,17 @@ def mean_std(values) -> dict[str, float]:
     if v.size == 0:
         return {"mean": float("nan"), "std": float("nan")}
     return {"mean": float(v.mean()), "std": float(v.std())}
+
+
+def two_stick_ceiling(targets, sticks: int = 2) -> PRF:
+    """Best P/R/F1 (paper metric) of any performance with ``sticks`` sticks against ``targets [T, 6]``.
+
+    Each control step can be hit on at most ``sticks`` drums: the targets beyond that
+    are misses whatever is played, nothing else need be (TP = Σ min(|D_t|, k), FP = 0,
+    FN = Σ max(|D_t| − k, 0)).
+    """
+    if sticks < 1:
+        raise ValueError("sticks must be >= 1")
+    per_step = _binary("targets", targets).sum(axis=1)
+    tp = int(np.minimum(per_step, sticks).sum())
+    return prf_from_counts(tp, 0, int(per_step.sum()) - tp)

@@ -14,6 +14,7 @@ from robot_drummer.evaluate.metrics import (
     per_drum_timestep_prf,
     timestep_prf,
     timing_stats,
+    two_stick_ceiling,
 )
 from robot_drummer.evaluate.rollout import Rollouts
 from robot_drummer.music.kit import DRUMS
@@ -90,6 +91,8 @@ def score_rollouts(ro: Rollouts, window_s: float = 0.05) -> dict:
         "onset_window_s": window_s,
         "per_rollout": per_rollout,
         "policy": ro.policy,
+        # What no two sticks can do (drums beyond two in one step): read the F1 against it.
+        "two_stick_ceiling_f1": two_stick_ceiling(targets).f1,
     }
 
 

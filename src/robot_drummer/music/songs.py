@@ -105,6 +105,103 @@ def _five_four() -> list[Hit]:
     return hits
 
 
+def _hihat_16ths(bars: int = 4, offset_bars: int = 0) -> list[Hit]:
+    """Fast rock: 16th-note hi-hat with the snare on 2 and 4 (the hi-hat keeps going under it)."""
+    hits: list[Hit] = []
+    for bar in range(offset_bars, offset_bars + bars):
+        b0 = 4 * bar
+        for k in range(16):
+            hits.append((b0 + 0.25 * k, CLOSED_HH, 100 if k % 4 == 0 else 75 if k % 2 == 0 else 55))
+        hits += [(b0 + 1, SNARE, 110), (b0 + 3, SNARE, 110)]
+        hits += [(b0 + 0, KICK, 110), (b0 + 1.5, KICK, 90), (b0 + 2, KICK, 100)]
+    return hits
+
+
+def _tom_fill(b0: float, long: bool = False) -> list[Hit]:
+    """One bar ending in a 16th-note fill down the toms (snare → tom1 → tom2), two bars' worth if long."""
+    hits: list[Hit] = []
+    if long:
+        for k in range(8):
+            hits.append((b0 + 0.5 * k, SNARE if k % 2 else HIGH_TOM, 100))
+        b0 += 4
+    hits += [(b0 + 0.5 * k, CLOSED_HH, 85) for k in range(4)] + [(b0 + 1, SNARE, 105)]
+    for k, note in enumerate([SNARE, SNARE, HIGH_TOM, HIGH_TOM, HIGH_TOM, LOW_TOM, LOW_TOM, LOW_TOM]):
+        hits.append((b0 + 2 + 0.25 * k, note, 95 + 2 * k))
+    return hits
+
+
+def _tom_fills() -> list[Hit]:
+    hits: list[Hit] = []
+    for phrase in range(2):
+        b0 = 8 * phrase
+        hits += _rock_beat(bars=1, offset_bars=2 * phrase) + _tom_fill(b0 + 4)
+    hits.append((16.0, CRASH, 120))
+    return hits
+
+
+def _crash_accents() -> list[Hit]:
+    """Accents: crash + snare on downbeats (with the hi-hat: three drums at once), 8th hi-hat between."""
+    hits: list[Hit] = []
+    for bar in range(4):
+        b0 = 4 * bar
+        hits += [(b0, CRASH, 120), (b0, SNARE, 115), (b0, CLOSED_HH, 90), (b0, KICK, 120)]
+        for k in range(1, 8):
+            hits.append((b0 + 0.5 * k, CLOSED_HH, 85))
+        hits += [(b0 + 1, SNARE, 100), (b0 + 3, SNARE, 100), (b0 + 2.5, CRASH, 110), (b0 + 2.5, SNARE, 105)]
+    return hits
+
+
+def _humanize(hits: list[Hit], bpm: float, seed: int, jitter_ms: float = 8.0, velocity: int = 12) -> list[Hit]:
+    """Timing jitter (uniform ± jitter_ms) and velocity variation, as played by a person (seeded)."""
+    import random
+
+    rng = random.Random(seed)
+    beat_per_ms = bpm / 60_000.0
+    out = []
+    for beat, note, vel in hits:
+        b = max(0.0, beat + rng.uniform(-jitter_ms, jitter_ms) * beat_per_ms)
+        out.append((b, note, max(1, min(127, vel + rng.randint(-velocity, velocity)))))
+    return out
+
+
+def _full_song() -> list[Hit]:
+    """A 3½-minute rock song at 124 BPM: intro, verses, choruses on the ride with crashes, fills, bridge, outro."""
+    hits: list[Hit] = []
+    bar = 0
+
+    def groove(n: int, ride: bool = False, sixteenths: bool = False) -> None:
+        nonlocal bar
+        for _ in range(n):
+            b0 = 4 * bar
+            if sixteenths:
+                hits.extend(h for h in _hihat_16ths(1, bar))
+            else:
+                cymbal = RIDE if ride else CLOSED_HH
+                hits.extend((b0 + 0.5 * k, cymbal, 95 if k % 2 == 0 else 75) for k in range(8))
+                hits.extend([(b0 + 1, SNARE, 105), (b0 + 3, SNARE, 105), (b0, KICK, 110), (b0 + 2, KICK, 105)])
+            bar += 1
+
+    def fill(long: bool = False) -> None:
+        nonlocal bar
+        hits.extend(_tom_fill(4 * bar, long))
+        bar += 2 if long else 1
+        hits.append((4 * bar, CRASH, 120))  # the next section starts on a crash
+
+    hits.append((0.0, CRASH, 115))
+    groove(3)
+    fill()  # intro: 4 bars
+    for verse in range(3):
+        groove(15, sixteenths=verse == 2)
+        fill()
+        groove(15, ride=True)  # chorus
+        for k in range(0, 15, 4):
+            hits.append((4 * (bar - 15 + k), CRASH, 118))
+        fill(long=verse == 1)
+    groove(7, ride=True)  # outro
+    hits += [(4 * bar, CRASH, 125), (4 * bar, SNARE, 120), (4 * bar, LOW_TOM, 120)]
+    return hits
+
+
 BUILTIN_SONGS: dict[str, BuiltinSong] = {
     s.name: s
     for s in (
@@ -114,6 +211,21 @@ BUILTIN_SONGS: dict[str, BuiltinSong] = {
         BuiltinSong("fill-groove", 110.0, 4, 4, "rock groove with ride bar, tom fill and crash accents", _fill_groove),
         BuiltinSong("funk-16ths", 96.0, 4, 2, "16th-note funk hi-hat with ghost snares", _funk_16ths),
         BuiltinSong("five-four", 160.0, 5, 4, "5/4 jazz pattern on the ride with hi-hat foot", _five_four),
+        # Harder songs that look like real music (planner and guided-RL benchmarks).
+        BuiltinSong("hihat-140", 144.0, 4, 4, "fast rock: 16th-note hi-hat at 144 BPM, snare backbeats", _hihat_16ths),
+        BuiltinSong("tom-fills", 120.0, 4, 4, "rock groove with 16th-note fills across snare, tom1, tom2", _tom_fills),
+        BuiltinSong("crash-accents", 112.0, 4, 4, "crash + snare + hi-hat accents (3-drum chords)", _crash_accents),
+        BuiltinSong(
+            "humanized",
+            100.0,
+            4,
+            4,
+            "the rock beat with a drummer's ±8 ms timing and velocity variation",
+            lambda: _humanize(_rock_beat(4), 100.0, seed=7),
+        ),
+        BuiltinSong(
+            "full-song", 124.0, 4, 109, "3½ min: intro, verses, ride choruses with crashes, fills, outro", _full_song
+        ),
     )
 }
 DEFAULT_SONG = "rock-beat"
