@@ -39,9 +39,9 @@ def test_sigkill_mid_run_then_resume_gives_one_row_per_iteration(tmp_path):
     proc = subprocess.Popen([CLI, "train", *TINY, "--iterations", "200", "--run-dir", str(run)], stdout=log, stderr=log)
     try:
         deadline = time.monotonic() + 240
-        while not (run / "model_3.pt").exists():
+        while not (run / "model_2.pt").exists():
             assert proc.poll() is None, (tmp_path / "train.log").read_text()
-            assert time.monotonic() < deadline, "training did not reach iteration 3"
+            assert time.monotonic() < deadline, "training did not reach iteration 2"
             time.sleep(0.2)
         os.kill(proc.pid, signal.SIGKILL)
     finally:

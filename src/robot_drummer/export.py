@@ -137,12 +137,14 @@ def export_policy(run_dir: str | Path, onnx_path: str | Path | None = None, chec
 
     Raises ExportError (one line) for a path that is not a run, no/unknown checkpoint, an unwritable output.
     """
+    run_dir = Path(run_dir)
+    out = Path(onnx_path) if onnx_path else run_dir / DEFAULT_NAME
+    if not (run_dir / "run.json").is_file() or not (run_dir / "chain.npz").is_file():  # before the simulator loads
+        raise ExportError(f"{run_dir}: not a Robot Drummer run directory (no run.json/chain.npz)")
     import torch
 
     from robot_drummer.runs import load_actor, load_run
 
-    run_dir = Path(run_dir)
-    out = Path(onnx_path) if onnx_path else run_dir / DEFAULT_NAME
     try:
         cfg, chain = load_run(run_dir)
     except (FileNotFoundError, ValueError) as exc:
