@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import shutil
+from pathlib import Path
 
 import numpy as np
 import onnx
@@ -156,3 +157,13 @@ def test_export_bad_input_one_line_exit_2_no_files(run, tmp_path, capsys):
     assert {p.name for p in run.iterdir()} == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["afile", "no-ckpt"]
     assert sorted(p.name for p in empty_run.iterdir()) == ["chain.npz", "run.json"]
+
+
+def test_the_deployment_doc_example_runs(run, tmp_path, capsys):
+    """docs/deployment.md's stand-alone snippet (numpy + onnxruntime only) runs on a fresh export."""
+    assert main(["export", str(run), "--onnx", str(tmp_path / "policy.onnx")]) == 0
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "deployment.md").read_text()
+    code = doc.split("<!-- example: onnx")[1].split("```python\n")[1].split("```")[0]
+    exec(compile(code.replace("runs/rock/", f"{tmp_path}/"), "deployment.md", "exec"), {})
+    out = capsys.readouterr().out
+    assert "action [" in out and "torque [" in out
