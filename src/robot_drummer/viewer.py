@@ -33,7 +33,6 @@ import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from types import SimpleNamespace
 
 import mujoco
 import numpy as np
@@ -47,7 +46,7 @@ from robot_drummer.planner.plan import Planner
 from robot_drummer.render.video import FLASH_S
 from robot_drummer.sim.names import KIT, scoped, skin_geom_name
 from robot_drummer.sim.robot import ACTUATED_JOINTS
-from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
+from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions, make_drumming_env_cfg
 
 VIEWERS = ("auto", "native", "web")
 BASELINES = ("planner", "zero", "random")
@@ -86,7 +85,7 @@ class Playback:
         self.num_envs = 1
         self.device = "cpu"
         self.step_dt = 1.0 / self.task.fps
-        self.cfg = SimpleNamespace(viewer=SimpleNamespace(env_idx=0))  # what BaseViewer reads of the env config
+        self.cfg = make_drumming_env_cfg(self.chain, self.task, play=True)  # BaseViewer reads its viewer config
         self.targets = self.chain.targets > 0
         self._gen = torch.Generator().manual_seed(self.seed)
         self.policy = self._make_policy(self.policy_spec)
@@ -214,7 +213,7 @@ class DrumViewer(BaseViewer):
     """mjlab's viewer loop over a :class:`Playback`; subclasses draw it."""
 
     def __init__(self, playback: Playback, speed: float = 1.0, frame_rate: float = 30.0) -> None:
-        super().__init__(playback, playback.policy, frame_rate=frame_rate)  # type: ignore[arg-type]
+        super().__init__(playback, playback.policy, frame_rate=frame_rate)
         self.playback = playback
         self.flashed: list[tuple[int, str]] = []  # (env step, drum) each time a head lit up on screen
         self._lit: dict[str, bool] = {}

@@ -34,7 +34,7 @@ import math
 import os
 from collections import deque
 from collections.abc import Callable
-from typing import Any
+from typing import Any, cast
 
 import torch
 from mjlab.rl import MjlabOnPolicyRunner
@@ -81,7 +81,8 @@ class DrummingLogger(Logger):
         from torch.utils.tensorboard import SummaryWriter
 
         self.logger_type = "tensorboard"
-        self.writer = SummaryWriter(log_dir=self.log_dir, flush_secs=10, purge_step=self.purge_step)  # type: ignore[assignment]
+        # rsl_rl types the writer as its LogWriter; its own tensorboard branch assigns a SummaryWriter as well.
+        self.writer = cast(Any, SummaryWriter(log_dir=self.log_dir, flush_secs=10, purge_step=self.purge_step))
 
     def log(
         self,
@@ -187,8 +188,9 @@ class DrummerRunner(MjlabOnPolicyRunner):
             if bad := non_finite(actions):
                 self._fail(f"non-finite actions from the policy ({bad})")
             obs, rewards, dones, extras = env_step(actions)
-            for group in obs.keys():
-                if bad := non_finite(obs[group]):
+            for key in obs.keys():
+                if bad := non_finite(obs[key]):
+                    group = key if isinstance(key, str) else "/".join(key)
                     self._fail(f"non-finite observation {self._obs_terms(group)} ({bad})")
             if bad := non_finite(rewards):
                 self._fail(f"non-finite rewards ({bad})")
@@ -206,8 +208,8 @@ class DrummerRunner(MjlabOnPolicyRunner):
                 self._fail(f"non-finite parameters after the update ({bad})")
             return losses
 
-        self.env.step = step  # type: ignore[method-assign]
-        self.alg.update = update  # type: ignore[method-assign]
+        self.env.step = step
+        self.alg.update = update
 
     def _obs_terms(self, group: str) -> str:
         """The group and its non-finite terms (recomputed from the env's observation terms), e.g. actor/stick_tips."""
