@@ -54,6 +54,15 @@ GOAL_WINDOW_S = 0.2  # heads targeted within this time are ringed
 HIT_RGB = (255, 250, 215)  # the video's flash (0.35·head + 0.65·warm white), as RGB
 WRONG_RGB = (255, 80, 60)
 GOAL_RGB = (60, 140, 255)
+# The web viewer's first camera: the one play --video renders with (MuJoCo's azimuth/elevation convention).
+CAMERA_LOOKAT = np.array([0.45, 0.0, 0.75])
+CAMERA_DISTANCE, CAMERA_AZIMUTH, CAMERA_ELEVATION = 1.9, 150.0, -28.0
+
+
+def _direction(azimuth_deg: float, elevation_deg: float) -> np.ndarray:
+    """MuJoCo's free-camera viewing direction for an azimuth and elevation."""
+    az, el = np.deg2rad(azimuth_deg), np.deg2rad(elevation_deg)
+    return np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
 
 
 @dataclass
@@ -328,8 +337,16 @@ class WebViewer(DrumViewer):
             speed = gui.add_button_group("Speed", options=["Slower", "1x", "Faster"])
         with gui.add_folder("Score"):
             self._score = gui.add_html("")
-        with gui.add_folder("Scene", expand_by_default=False):
-            self.scene.create_scene_gui()
+        # The base is fixed: world coordinates (no tracking offset), and the video's camera (render/video.py).
+        self.scene.camera_tracking_enabled = False
+        position = CAMERA_LOOKAT - CAMERA_DISTANCE * _direction(CAMERA_AZIMUTH, CAMERA_ELEVATION)
+        server.initial_camera.position = position
+        server.initial_camera.look_at = CAMERA_LOOKAT
+
+        @server.on_client_connect
+        def _(client) -> None:
+            client.camera.position = position
+            client.camera.look_at = CAMERA_LOOKAT
 
         @self._pause.on_click
         def _(_) -> None:
