@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 import re
+import shutil
+import subprocess
+import sys
 import threading
 import time
 import urllib.request
+from pathlib import Path
 
 import pytest
 
@@ -104,3 +108,19 @@ def test_view_bad_input_one_line_exit_2(tmp_path, capsys, monkeypatch):
         err = capsys.readouterr().err
         assert rc == 2, argv
         assert len(err.strip().splitlines()) == 1 and fragment in err, (argv, err)
+
+
+@pytest.mark.skipif(shutil.which("xvfb-run") is None, reason="needs xvfb-run (Debian package xvfb) for a display")
+def test_native_viewer_in_a_virtual_display():
+    """The MuJoCo window front end under Xvfb: steps, draws, stops and exits cleanly (no deadlock, no crash)."""
+    cli = str(Path(sys.executable).with_name("robot-drummer"))
+    argv = ["view", "--policy", "planner", "--song", "builtin:rock-beat", "--max-steps", "60", "--speed", "2"]
+    p = subprocess.run(
+        ["xvfb-run", "-a", "-s", "-screen 0 1024x768x24", cli, *argv],
+        capture_output=True,
+        text=True,
+        timeout=180,
+        stdin=subprocess.DEVNULL,
+    )
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert "MuJoCo window" in p.stdout and re.search(r"after \d+ env steps", p.stdout), p.stdout

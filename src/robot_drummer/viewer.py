@@ -30,6 +30,7 @@ from __future__ import annotations
 import contextlib
 import io
 import os
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -430,7 +431,11 @@ class NativeViewer(DrumViewer):
         self._model, self._data = model, mujoco.MjData(model)
         self._heads = _HeadGeometry(model)
         self._rgba = {d: model.geom_rgba[g].copy() for d, g in self._heads.ids.items()}
+        before = set(threading.enumerate())
         self._handle = mujoco.viewer.launch_passive(model, self._data, key_callback=self._key)
+        # Its window thread (a daemon) must finish tearing down before the interpreter exits, or glfw's
+        # exit handler crashes it: close() joins it.
+        self._threads = [t for t in threading.enumerate() if t not in before]
 
     def _key(self, key: int) -> None:
         action = self.KEYS.get(key) or ("1x" if key == 48 else None)
@@ -476,21 +481,23 @@ class NativeViewer(DrumViewer):
                     np.array([*(np.array(GOAL_RGB) / 255), 0.25 + 0.65 * level], dtype=np.float32),
                 )
                 scn.ngeom += 1
-            st, sc = self.get_status(), pb.score()
-            h.set_texts(
-                (
-                    None,
-                    None,
-                    f"{'Paused' if st.paused else 'Playing'} {st.speed_label}\nsong {pb.time_s:.2f} s",
-                    f"correct {sc['correct']}  wrong {sc['wrong']}  missed {sc['missed']}",
-                )
+        st, sc = self.get_status(), pb.score()
+        h.set_texts(  # takes the viewer's lock itself (not re-entrant): outside the block above
+            (
+                None,
+                None,
+                f"{'Paused' if st.paused else 'Playing'} {st.speed_label}\nsong {pb.time_s:.2f} s",
+                f"correct {sc['correct']}  wrong {sc['wrong']}  missed {sc['missed']}",
             )
+        )
         h.sync()
 
     def close(self) -> None:
+        self._handle.close()
+        for t in self._threads:
+            t.join(timeout=10)
         for d, g in self._heads.ids.items():
             self._model.geom_rgba[g] = self._rgba[d]
-        self._handle.close()
 
 
 def has_display() -> bool:
