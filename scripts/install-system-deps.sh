@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Debian packages Robot Drummer needs: FluidSynth (audio), EGL/Mesa (MuJoCo
-# offscreen rendering), OSMesa as a fallback renderer. Installs only what is
+# offscreen rendering), OSMesa as a fallback renderer, Xvfb (the native viewer's
+# window in headless tests). Installs only what is
 # missing, so repeated `make` runs do not touch apt.
 set -euo pipefail
-pkgs=(libfluidsynth3 libegl1 libegl-mesa0 libgl1-mesa-dri libosmesa6)
+pkgs=(libfluidsynth3 libegl1 libegl-mesa0 libgl1-mesa-dri libosmesa6 xvfb)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
