@@ -317,11 +317,14 @@ def _check_song_matches(args, chain) -> None:
             )
 
 
-def cmd_evaluate(args: argparse.Namespace) -> int:
-    from robot_drummer.evaluate.report import report, score_rollouts
-    from robot_drummer.evaluate.rollout import rollout
-    from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
+def _check_run_dirs(paths: list[str]) -> None:
+    """Refuse what is not a run directory before the simulator is imported (seconds of start-up)."""
+    for p in paths:
+        if not (Path(p) / "run.json").is_file() or not (Path(p) / "chain.npz").is_file():
+            raise UsageError(f"{p}: not a Robot Drummer run directory (no run.json/chain.npz)")
 
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
     if args.rollouts < 1:
         raise UsageError("--rollouts must be >= 1")
     if args.window <= 0:
@@ -330,6 +333,13 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         raise UsageError("give RUN_DIR... or --policy zero|random|planner (with --song)")
     if args.json and Path(args.json).parent and not Path(args.json).parent.is_dir():
         raise UsageError(f"--json {args.json}: folder {Path(args.json).parent} does not exist")
+    if args.policy and not args.song:
+        raise UsageError(f"--policy {args.policy} needs --song SONG")
+    _check_run_dirs(args.runs)
+    from robot_drummer.evaluate.report import report, score_rollouts
+    from robot_drummer.evaluate.rollout import rollout
+    from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
+
     device = "cpu" if args.device == "cpu" else _device(args)
     backend = _backend(args, device)
     progress = not args.no_progress
@@ -395,12 +405,17 @@ def _song_label(spec: str) -> str:
 
 
 def cmd_play(args: argparse.Namespace) -> int:
+    if bool(args.run) == bool(args.policy):
+        raise UsageError("give RUN_DIR or --policy zero|random|planner (with --song)")
+    if args.policy and not args.song:
+        raise UsageError(f"--policy {args.policy} needs --song SONG")
+    if args.out and Path(args.out).exists() and not Path(args.out).is_dir():
+        raise UsageError(f"--out {args.out}: exists and is not a directory")
+    _check_run_dirs([args.run] if args.run else [])
     from robot_drummer.evaluate.report import score_rollouts
     from robot_drummer.evaluate.rollout import rollout
     from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
 
-    if bool(args.run) == bool(args.policy):
-        raise UsageError("give RUN_DIR or --policy zero|random|planner (with --song)")
     want = {k for k in ("video", "audio", "midi", "plot") if getattr(args, k)} or {
         "midi",
         "plot",
