@@ -15,13 +15,12 @@ real_songs.png into --out. Scores are against the unmodified contact chain of
 from __future__ import annotations
 
 import argparse
-import csv
-import json
 import os
-import platform
 import sys
 import time
 from pathlib import Path
+
+from common import machine_meta, write_results
 
 os.environ.setdefault("MJLAB_WARP_QUIET", "1")
 
@@ -102,18 +101,8 @@ def main() -> int:
         print("error: no song could be read", file=sys.stderr)
         return 2
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    meta = {
-        "command": "python bench/real_songs.py " + " ".join(sys.argv[1:]),
-        "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
-        "date": time.strftime("%Y-%m-%d"),
-        "backend": args.backend,
-    }
-    (out / "real_songs.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=2))
-    with open(out / "real_songs.csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+    meta = machine_meta("python bench/real_songs.py " + " ".join(sys.argv[1:]), backend=args.backend)
+    write_results(out, "real_songs", meta, rows)
     _plot(rows, meta, out / "real_songs.png")
     cols = ("song", "drums", "bpm", "polyphony", "ceiling_f1", "precision", "recall", "f1", "onset_f1")
     cols += ("timing_mean_ms", "timing_std_ms", "timing", "wall_s")

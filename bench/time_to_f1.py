@@ -14,11 +14,11 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import os
-import platform
 import time
 from pathlib import Path
+
+from common import machine_meta, write_results
 
 os.environ.setdefault("MJLAB_WARP_QUIET", "1")
 
@@ -89,21 +89,15 @@ def main() -> None:
             rows.append(row)
             print(row, flush=True)
     planner = score_rollouts(rollout(song.chain, TaskOptions(), "planner", num_rollouts=1))
-    meta = {
-        "command": "python bench/time_to_f1.py "
+    meta = machine_meta(
+        "python bench/time_to_f1.py "
         + " ".join(
             f"--{k.replace('_', '-')} {' '.join(map(str, v)) if isinstance(v, list) else v}"
             for k, v in vars(args).items()
         ),
-        "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
-        "date": time.strftime("%Y-%m-%d"),
-        "planner_alone": {"f1": planner["f1"]["mean"], "onset_f1": planner["onset_f1"]["mean"]},
-    }
-    (out / "time_to_f1.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=2))
-    with open(out / "time_to_f1.csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+        planner_alone={"f1": planner["f1"]["mean"], "onset_f1": planner["onset_f1"]["mean"]},
+    )
+    write_results(out, "time_to_f1", meta, rows)
     _plot(rows, meta, out / "time_to_f1.png")
     print(f"\n{'mode':<11} {'it':>4} {'env-steps':>10} {'wall s':>7} {'F1':>6} {'onset F1':>9}")
     for r in rows:

@@ -1,0 +1,30 @@
+"""Helpers shared by the benchmark scripts (run as ``python bench/NAME.py``, so this imports as ``common``)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import platform
+import time
+from pathlib import Path
+
+
+def machine_meta(command: str, **extra) -> dict:
+    """What every results file records: the command, the machine, the date."""
+    return {
+        "command": command,
+        "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
+        "date": time.strftime("%Y-%m-%d"),
+        **extra,
+    }
+
+
+def write_results(out: Path, name: str, meta: dict, rows: list[dict]) -> None:
+    """``out/name.json`` ({meta, rows}) and ``out/name.csv`` (the rows)."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / f"{name}.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=2))
+    with open(out / f"{name}.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)

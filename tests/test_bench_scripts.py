@@ -1,0 +1,28 @@
+"""bench/real_songs.py runs end to end and its table is the evaluator's score."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_real_songs_benchmark_writes_json_csv_and_plot(tmp_path):
+    out = tmp_path / "rs"
+    p = subprocess.run(
+        [sys.executable, str(ROOT / "bench" / "real_songs.py"), "builtin:crash-accents", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert p.returncode == 0, p.stderr[-2000:]
+    data = json.loads((out / "real_songs.json").read_text())
+    (row,) = data["rows"]
+    assert row["song"] == "crash-accents" and row["timing"] in ("open-loop", "closed-loop")
+    # Eight steps ask for crash + snare + hi-hat at once: 8 of 56 targets are beyond two sticks (F1 96/104).
+    assert row["ceiling_f1"] == 0.923
+    assert 0 <= row["f1"] <= row["ceiling_f1"]
+    assert data["meta"]["command"].startswith("python bench/real_songs.py")
+    assert (out / "real_songs.csv").read_text().startswith("song,drums,bpm")
+    assert (out / "real_songs.png").stat().st_size > 1000
