@@ -242,6 +242,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         observation=args.observation,
         action_scale=args.action_scale,
         force_threshold=args.force_threshold,
+        planner_timing=args.planner_timing,
     )
     ppo = PPOOptions(
         learning_rate=args.lr, schedule=args.schedule, entropy_coef=args.entropy_coef, save_interval=args.save_interval
@@ -583,7 +584,7 @@ def _train_arguments(t: argparse.ArgumentParser) -> None:
     from robot_drummer.runs import GUIDANCE_MODES, RunConfig
     from robot_drummer.tasks.drumming.config.g1.env_cfgs import PAPER_NUM_ENVS, PRESETS
     from robot_drummer.tasks.drumming.config.g1.rl_cfg import WARM_START_STD, PPOOptions, Schedule
-    from robot_drummer.tasks.drumming.drumming_env_cfg import OBSERVATIONS, REWARD_TERMS, TaskOptions
+    from robot_drummer.tasks.drumming.drumming_env_cfg import OBSERVATIONS, REWARD_TERMS, PlannerTiming, TaskOptions
 
     task, ppo, run = TaskOptions(), PPOOptions(), RunConfig(song="")
     t.add_argument("--song", help="MIDI file or builtin:NAME")
@@ -627,6 +628,13 @@ def _train_arguments(t: argparse.ArgumentParser) -> None:
         default="none",
         help="planner guidance: none (pure PPO, the paper), residual (learn a correction to the planner),"
         " warm-start (behaviour-clone the planner first)",
+    )
+    t.add_argument(
+        "--planner-timing",
+        choices=typing.get_args(PlannerTiming),
+        default=task.planner_timing,
+        help="downstroke timing of the planner that guides RL: best (of the two, in simulation; default),"
+        " open-loop (calibrated leads) or closed-loop (predicted)",
     )
     t.add_argument(
         "--preset",

@@ -36,8 +36,9 @@ from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions, make_drum
 RUN_FILE = "run.json"
 CHAIN_FILE = "chain.npz"
 CKPT_RE = re.compile(r"model_(\d+)\.pt$")
-# 1: session-1 run directories (no format_version field); 2: format_version added.
-FORMAT_VERSION = 2
+# 1: session-1 run directories (no format_version field); 2: format_version added;
+# 3: task.planner_timing (runs before it were guided by the open-loop planner).
+FORMAT_VERSION = 3
 
 
 @dataclass
@@ -80,7 +81,11 @@ def upgrade_run_json(d: dict) -> dict:
             f"run.json has format_version {version}; this robot-drummer ({__version__}) reads up to {FORMAT_VERSION}"
         )
     if version == 1:  # identical fields, the version was implicit
-        d["format_version"] = version = 2
+        version = 2
+    if version == 2:  # the planner that guided (and that replays) these runs timed its strokes open-loop
+        d["task"] = {**d["task"], "planner_timing": d["task"].get("planner_timing", "open-loop")}
+        version = 3
+    d["format_version"] = version
     return d
 
 

@@ -96,3 +96,14 @@ def test_run_directory_of_the_first_format_still_evaluates(residual_run, tmp_pat
     assert main(["evaluate", str(old), "--rollouts", "1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "format_version 99" in err[0]
+
+
+def test_upgrade_run_json_keeps_old_runs_on_the_planner_they_were_trained_with():
+    from robot_drummer.runs import FORMAT_VERSION, upgrade_run_json
+
+    old = {"song": "builtin:rock-beat", "task": {"guidance": "residual"}, "ppo": {}}
+    new = upgrade_run_json(old)
+    assert new["format_version"] == FORMAT_VERSION == 3
+    assert new["task"]["planner_timing"] == "open-loop" and "planner_timing" not in old["task"]
+    current = {"format_version": 3, "task": {"planner_timing": "best"}}
+    assert upgrade_run_json(current)["task"]["planner_timing"] == "best"

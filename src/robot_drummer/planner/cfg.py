@@ -20,6 +20,8 @@ class PlannerCfg:
     action_scale: float  # β in q_d = β·a + q0
     lead_in_steps: int  # control steps before the first contact
     tail_steps: int  # control steps after the last contact
+    # Downstroke timing: "best" (replay both and keep the better), "open-loop" or "closed-loop".
+    timing: str = "best"
 
     @property
     def fps(self) -> float:
@@ -28,6 +30,6 @@ class PlannerCfg:
     def model_key(self) -> str:
         """What the poses and leads depend on (robot, kit, physics), as a stable string."""
         d = asdict(self)
-        for k in ("action_scale", "lead_in_steps", "tail_steps"):
+        for k in ("action_scale", "lead_in_steps", "tail_steps", "timing"):
             d.pop(k)
         return repr(sorted(d.items()))

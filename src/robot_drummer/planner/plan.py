@@ -19,6 +19,8 @@ from robot_drummer.planner.poses import WAIST, arm_joints, build_poses, lift_for
 from robot_drummer.planner.timing import TimingReport, replay_f1, timed_commands
 from robot_drummer.sim.robot import ACTUATED_JOINTS
 
+TIMINGS = ("best", "open-loop", "closed-loop")
+
 
 class Planner:
     """Joint-target table of a song for the rollout window ``[start_step, end_step]``."""
@@ -29,7 +31,6 @@ class Planner:
         cfg: PlannerCfg,
         start_step: int | None = None,
         end_step: int | None = None,
-        closed_loop: bool = True,
     ):
         self.task = cfg
         self.chain = chain
@@ -45,7 +46,9 @@ class Planner:
         self.timing: TimingReport | None = None
         self.commands = self._commands()
         self.mode = "open-loop"
-        if closed_loop and len(chain):
+        if cfg.timing not in TIMINGS:
+            raise ValueError(f"planner timing must be one of {TIMINGS}, got {cfg.timing!r}")
+        if cfg.timing != "open-loop" and len(chain):
             # The planner owns a model of the robot: it plays both the open-loop table and the
             # closed-loop (predictive) one in plain MuJoCo and keeps the one that scores higher.
             sticks = (self.assignment.for_stick(LEFT), self.assignment.for_stick(RIGHT))
@@ -54,7 +57,8 @@ class Planner:
                 "open-loop": replay_f1(cfg, self.commands, chain.targets, self.start_step),
                 "closed-loop": replay_f1(cfg, timed, chain.targets, self.start_step),
             }
-            if self.simulated_f1["closed-loop"] > self.simulated_f1["open-loop"]:
+            better = self.simulated_f1["closed-loop"] > self.simulated_f1["open-loop"]
+            if cfg.timing == "closed-loop" or better:
                 self.commands, self.mode = timed, "closed-loop"
 
     def _rest_tips(self) -> np.ndarray:

@@ -38,6 +38,7 @@ from robot_drummer.tasks.drumming import mdp
 
 Observation = Literal["goals", "phase", "none"]
 Guidance = Literal["none", "residual"]
+PlannerTiming = Literal["best", "open-loop", "closed-loop"]
 OBSERVATIONS: tuple[str, ...] = get_args(Observation)
 GUIDANCES: tuple[str, ...] = get_args(Guidance)
 
@@ -93,6 +94,8 @@ class TaskOptions:
     # corrects the planner drummer's actions by at most residual_scale).
     guidance: Guidance = "none"
     residual_scale: float = 0.25
+    # Planner downstroke timing (planner.plan.TIMINGS): best of open-/closed-loop, or one of them.
+    planner_timing: PlannerTiming = "best"
     kit: KitCfg = field(default_factory=KitCfg)
     drummer: DrummerCfg = field(default_factory=DrummerCfg)
 
@@ -124,6 +127,7 @@ class TaskOptions:
             action_scale=self.action_scale,
             lead_in_steps=self.lead_in_steps,
             tail_steps=self.tail_steps,
+            timing=self.planner_timing,
         )
 
     def replace(self, **changes) -> TaskOptions:
