@@ -57,7 +57,7 @@ def main() -> int:
     specs: list[str] = []
     for s in args.songs or default_songs():
         specs += [str(f) for f in find_midi_files(s)] if not is_builtin(s) and Path(s).is_dir() else [s]
-    task = TaskOptions()
+    task = TaskOptions(planner_timing="best")
     rows = []
     for spec in specs:
         try:

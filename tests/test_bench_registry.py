@@ -44,3 +44,10 @@ def test_cli_backend_names_match_the_rollout_module():
     from robot_drummer.evaluate import rollout
 
     assert cli.BACKENDS == rollout.BACKENDS
+
+
+def test_cli_planner_timings_match_the_planner():
+    from robot_drummer import cli
+    from robot_drummer.planner.plan import TIMINGS
+
+    assert cli.PLANNER_TIMINGS == TIMINGS

@@ -22,6 +22,11 @@ EXIT_USAGE = 2
 SIMULATOR_COMMANDS = ("train", "bench", "evaluate", "play", "export", "view")
 Backend = typing.Literal["native", "mjlab"]  # = evaluate.rollout.Backend (here so --help imports no simulator)
 BACKENDS: tuple[str, ...] = typing.get_args(Backend)
+PLANNER_TIMINGS = ("best", "open-loop", "closed-loop")  # = planner.plan.TIMINGS
+PLANNER_TIMING_HELP = (
+    "with --policy planner: its downstroke timing — best (replay both in simulation, keep the better;"
+    " default), open-loop (calibrated leads) or closed-loop (predicted)"
+)
 BACKEND_HELP = (
     "simulator of the rollouts: native (plain MuJoCo, default on --device cpu) or mjlab (MuJoCo Warp, default on cuda)"
 )
@@ -351,7 +356,14 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         song = _song_for_training(args)
         song_name = args.song
         ro = rollout(
-            song.chain, TaskOptions(), args.policy, args.rollouts, device, args.seed, backend, progress=progress
+            song.chain,
+            TaskOptions(planner_timing=args.planner_timing),
+            args.policy,
+            args.rollouts,
+            device,
+            args.seed,
+            backend,
+            progress=progress,
         )
         scores[f"policy:{args.policy}"] = score_rollouts(ro, args.window) | {"backend": ro.backend}
     else:
@@ -431,7 +443,7 @@ def cmd_play(args: argparse.Namespace) -> int:
         if not args.song:
             raise UsageError(f"--policy {args.policy} needs --song SONG")
         song = _song_for_training(args)
-        chain, task, song_spec = song.chain, TaskOptions(), args.song
+        chain, task, song_spec = song.chain, TaskOptions(planner_timing=args.planner_timing), args.song
         ro = rollout(chain, task, args.policy, 1, device, args.seed, backend, progress=progress)
         out = Path(args.out) if args.out else Path("outputs") / f"{song.name}-{args.policy}"
     else:
@@ -503,7 +515,7 @@ def cmd_view(args: argparse.Namespace) -> int:
 
     if args.policy:
         song = _song_for_training(args)
-        playback = Playback(song.chain, TaskOptions(), args.policy, seed=args.seed)
+        playback = Playback(song.chain, TaskOptions(planner_timing="best"), args.policy, seed=args.seed)
     else:
         try:
             playback = load_playback(args.run, args.checkpoint, seed=args.seed)
@@ -742,6 +754,7 @@ def build_parser(selected: str | None = None) -> argparse.ArgumentParser:
     e.add_argument("--gpu-ids", type=int, nargs="+")
     e.add_argument("--seed", type=int, default=0)
     e.add_argument("--backend", choices=BACKENDS, help=BACKEND_HELP)
+    e.add_argument("--planner-timing", choices=PLANNER_TIMINGS, default="best", help=PLANNER_TIMING_HELP)
     e.add_argument("--no-progress", action="store_true", help="no progress bar")
     e.set_defaults(func=cmd_evaluate)
 
@@ -767,6 +780,7 @@ def build_parser(selected: str | None = None) -> argparse.ArgumentParser:
     pl.add_argument("--seed", type=int, default=0)
     pl.add_argument("--no-progress", action="store_true")
     pl.add_argument("--backend", choices=BACKENDS, help=BACKEND_HELP)
+    pl.add_argument("--planner-timing", choices=PLANNER_TIMINGS, default="best", help=PLANNER_TIMING_HELP)
     pl.set_defaults(func=cmd_play)
 
     x = sub.add_parser("export", help="a trained policy as ONNX + metadata JSON, for use outside this package")

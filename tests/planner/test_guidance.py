@@ -60,6 +60,7 @@ def test_guided_training_runs_and_is_playable(guidance, song, tmp_path, capsys):
         zero_policy_output(run)
         assert main(["play", str(run), "--midi", "--out", str(tmp_path / "zeroed"), "--no-progress"]) == 0
         argv = ["play", "--policy", "planner", "--song", str(song), "--midi", "--out", str(tmp_path / "planner")]
+        argv += ["--planner-timing", "open-loop"]  # the planner that guided the run
         assert main([*argv, "--no-progress"]) == 0
         zeroed, planned = (json.loads((tmp_path / d / "hits.json").read_text())["hits"] for d in ("zeroed", "planner"))
         assert zeroed == planned and planned

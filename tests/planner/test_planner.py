@@ -121,7 +121,8 @@ def test_planner_setup_is_cached_on_disk(tmp_path, monkeypatch):
 def test_closed_loop_prediction_is_what_the_env_plays():
     """The planner's own plain-MuJoCo performance is the env's: the F1 it predicts is the F1 evaluate measures."""
     chain = load_song("builtin:fill-groove").chain
-    cfg = TaskOptions().planner_cfg()
+    task = TaskOptions(planner_timing="best")
+    cfg = task.planner_cfg()
     from robot_drummer.planner.plan import Planner
 
     plan = Planner(chain, cfg)
@@ -129,7 +130,7 @@ def test_closed_loop_prediction_is_what_the_env_plays():
     assert plan.mode == "closed-loop"  # on this fill the predictive timing beats the calibrated leads
     predicted = plan.simulated_f1[plan.mode]
     assert predicted >= plan.simulated_f1["open-loop"]
-    native = score_rollouts(rollout(chain, TaskOptions(), "planner", num_rollouts=1, backend="native"))["f1"]["mean"]
-    mjlab = score_rollouts(rollout(chain, TaskOptions(), "planner", num_rollouts=1, backend="mjlab"))["f1"]["mean"]
+    native = score_rollouts(rollout(chain, task, "planner", num_rollouts=1, backend="native"))["f1"]["mean"]
+    mjlab = score_rollouts(rollout(chain, task, "planner", num_rollouts=1, backend="mjlab"))["f1"]["mean"]
     assert native == pytest.approx(predicted, abs=1e-9)
     assert abs(mjlab - predicted) <= 0.02, (mjlab, predicted)

@@ -94,8 +94,10 @@ class TaskOptions:
     # corrects the planner drummer's actions by at most residual_scale).
     guidance: Guidance = "none"
     residual_scale: float = 0.25
-    # Planner downstroke timing (planner.plan.TIMINGS): best of open-/closed-loop, or one of them.
-    planner_timing: PlannerTiming = "best"
+    # Downstroke timing of the planner that guides RL (planner.plan.TIMINGS). Open-loop by
+    # default: measured on the GMD soul groove (BENCHMARKS.md), residual RL on the open-loop
+    # table reached F1 0.846 in 150 iterations, on the closed-loop one 0.378.
+    planner_timing: PlannerTiming = "open-loop"
     kit: KitCfg = field(default_factory=KitCfg)
     drummer: DrummerCfg = field(default_factory=DrummerCfg)
 
