@@ -129,6 +129,7 @@ class PlayEnv(Protocol):
     """What a rollout needs of a backend (both backends implement it)."""
 
     num_envs: int
+    backend: str  # "native" or "mjlab"
     start_step: int  # first song step of the episode (lead-in included)
     end_step: int  # last song step (tail included)
 
@@ -149,6 +150,8 @@ class PlayEnv(Protocol):
 
 class MjlabPlayEnv:
     """The mjlab play env (MuJoCo Warp) behind the :class:`PlayEnv` interface."""
+
+    backend = "mjlab"
 
     def __init__(self, chain: ContactChain, task: TaskOptions, num_rollouts: int, device: str = "cpu", seed: int = 0):
         self.wrapped = make_env(chain, task.replace(num_envs=num_rollouts), device, play=True, seed=seed)
@@ -238,7 +241,7 @@ def rollout(
         torch.set_num_threads(threads)
         if own_env:
             env.close()
-    ro.backend = "native" if type(env).__name__ == "NativePlayEnv" else "mjlab"
+    ro.backend = env.backend
     return ro
 
 

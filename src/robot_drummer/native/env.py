@@ -26,7 +26,6 @@ problems this changes contact forces by far less than the 5 N hit threshold
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -60,17 +59,10 @@ KNOWN_TERMS = (
 )
 
 
-@dataclass
-class StepHits:
-    """Hits of one env step of every rollout (NumPy, ``[R, 2, 6]``): as ``DrumHitData``."""
-
-    hits: np.ndarray
-    peak_force: np.ndarray
-    onset_substep: np.ndarray
-
-
 class NativePlayEnv:
     """R rollouts of a whole song in plain MuJoCo (see module docstring).
+
+    ``backend`` = "native" (the :class:`~robot_drummer.evaluate.rollout.PlayEnv` interface).
 
     Args:
         chain: the song.
@@ -78,6 +70,8 @@ class NativePlayEnv:
         num_rollouts: R, stepped in parallel.
         nthread: threads of the MuJoCo rollout pool (default: all cores, at most R).
     """
+
+    backend = "native"
 
     def __init__(self, chain: ContactChain, task: TaskOptions, num_rollouts: int, nthread: int | None = None):
         if num_rollouts < 1:
@@ -145,7 +139,6 @@ class NativePlayEnv:
         self.song_step = np.zeros(num_rollouts, dtype=np.int64)
         self.last_action = torch.zeros(num_rollouts, len(ACTUATED_JOINTS))
         self.hit_state: HitState = new_hit_state(num_rollouts, None, NUM_DRUMS)
-        self.hits = StepHits(self.hit_state.hits, self.hit_state.peak, self.hit_state.onset)
 
     # ---------------------------------------------------------------- state
     @property
@@ -154,7 +147,8 @@ class NativePlayEnv:
 
     def step_hits(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(hits bool, peak force, onset substep) of the last env step, each ``[R, 2, 6]``."""
-        return self.hits.hits, self.hits.peak_force, self.hits.onset_substep
+        h = self.hit_state
+        return h.hits, h.peak, h.onset
 
     def joint_pos(self, r: int) -> np.ndarray:
         """``[nq]`` joint positions of rollout r (for the video)."""
@@ -206,13 +200,13 @@ class NativePlayEnv:
     def step(self, action: torch.Tensor) -> TensorDict:
         """Step every rollout by one env step with ``action [R, 15]``; returns the next observation.
 
-        The step's hits are in :attr:`hits`.
+        The step's hits: :meth:`step_hits`.
         """
         self.apply(action)
         return self.observe()
 
-    def apply(self, action: torch.Tensor) -> StepHits:
-        """Simulate one env step with ``action [R, 15]`` (no observation); returns its hits."""
+    def apply(self, action: torch.Tensor) -> None:
+        """Simulate one env step with ``action [R, 15]`` (no observation); its hits: :meth:`step_hits`."""
         a = action.detach().to("cpu", torch.float32)
         self.last_action = a.clone()
         if self.residual:
@@ -235,9 +229,7 @@ class NativePlayEnv:
         touching, force = read_contacts(sd, self.found_adr, self.force_adr)  # [K, R, 2, 6]
         h = hit_control_step(self.hit_state, touching, force, self.task.force_threshold, self.decimation)
         self.hit_state = h
-        self.hits = StepHits(h.hits, h.peak, h.onset)
         self.song_step += 1
-        return self.hits
 
     def observe(self) -> TensorDict:
         """The actor observation ``[R, D]`` of the current state, as the env config orders its terms."""

@@ -43,23 +43,26 @@ class Planner:
         last = int(chain.steps[-1]) if len(chain) else 0
         self.start_step = first - self.task.lead_in_steps if start_step is None else start_step
         self.end_step = max(chain.num_steps, last + self.task.tail_steps + 1) if end_step is None else end_step
-        self.timing: TimingReport | None = None
-        self.commands = self._commands()
-        self.mode = "open-loop"
         if cfg.timing not in TIMINGS:
             raise ValueError(f"planner timing must be one of {TIMINGS}, got {cfg.timing!r}")
+        self.timing: TimingReport | None = None
+        self.simulated_f1: dict[str, float] = {}  # with timing "best": the F1 of each table's replay
+        self.commands = self._commands()
+        self.mode = "open-loop"
         if cfg.timing != "open-loop" and len(chain):
-            # The planner owns a model of the robot: it plays both the open-loop table and the
-            # closed-loop (predictive) one in plain MuJoCo and keeps the one that scores higher.
             sticks = (self.assignment.for_stick(LEFT), self.assignment.for_stick(RIGHT))
             timed, self.timing = timed_commands(cfg, self.poses, sticks, self.start_step, self.end_step)
-            self.simulated_f1 = {
-                "open-loop": replay_f1(cfg, self.commands, chain.targets, self.start_step),
-                "closed-loop": replay_f1(cfg, timed, chain.targets, self.start_step),
-            }
-            better = self.simulated_f1["closed-loop"] > self.simulated_f1["open-loop"]
-            if cfg.timing == "closed-loop" or better:
+            if cfg.timing == "best":
+                # The planner owns a model of the robot: it plays both tables in plain MuJoCo
+                # and keeps the one that scores higher.
+                self.simulated_f1 = {
+                    "open-loop": replay_f1(cfg, self.commands, chain.targets, self.start_step),
+                    "closed-loop": replay_f1(cfg, timed, chain.targets, self.start_step),
+                }
+            if cfg.timing == "closed-loop" or self.simulated_f1["closed-loop"] > self.simulated_f1["open-loop"]:
                 self.commands, self.mode = timed, "closed-loop"
+        # Policy actions a = (q_cmd − q0)/β, once: rollouts look them up every step.
+        self._actions = (self.commands - self.poses.rest) / self.task.action_scale
 
     def _rest_tips(self) -> np.ndarray:
         heads = self.task.kit.heads()
@@ -116,10 +119,10 @@ class Planner:
 
     def actions(self) -> np.ndarray:
         """``[S, 15]`` policy actions a = (q_cmd − q0)/β over the window."""
-        return (self.commands - self.poses.rest) / self.task.action_scale
+        return self._actions
 
     def action_at(self, steps: np.ndarray) -> np.ndarray:
         """Actions for song steps (clamped to the window), ``[B, 15]``."""
-        a = self.actions()
+        a = self._actions
         i = np.clip(np.asarray(steps) - self.start_step, 0, len(a) - 1)
         return a[i]
