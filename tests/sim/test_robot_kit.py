@@ -72,21 +72,29 @@ def test_rest_pose_tips_hover_above_snare_and_hihat(model):
         assert np.linalg.norm(tip[:2] - centre[:2]) < 0.7 * radius, drum
 
 
-def test_every_drum_reachable_by_ik(model):
-    """Every head is reachable by at least one tip; snare and hi-hat by both."""
-    q0 = np.array([DEFAULT_POSE[j] for j in ACTUATED_JOINTS])
-    reach = {}
-    for drum, (centre, _, _) in KitCfg().heads().items():
-        target = centre + np.array([0, 0, 0.012])
-        reach[drum] = []
-        for site in ("left_stick_tip_site", "right_stick_tip_site"):
-            res = solve_tip_ik(model, site, target, q0)
-            reach[drum].append(res.converged)
-            if res.converged:
-                lo, hi = model.jnt_range[[model.joint(j).id for j in ACTUATED_JOINTS]].T
+def test_every_drum_reachable_by_either_arm_with_the_waist_straight(model):
+    """Each arm alone (waist at 0) reaches every head from 2 cm into it to 7 cm above it, within limits.
+
+    The waist is shared by both sticks: a kit that needs it turned makes one stick pull the other off.
+    """
+    from robot_drummer.sim.kit import head_normal
+
+    rest = rest_pose()
+    rng = np.random.default_rng(0)
+    for side in ("left", "right"):
+        joints = tuple(j for j in ACTUATED_JOINTS if j.startswith(side))
+        lo, hi = model.jnt_range[[model.joint(j).id for j in joints]].T
+        q_rest = np.array([rest[j] for j in joints])
+        for drum, (centre, _, tilt) in KitCfg().heads().items():
+            for height in (-0.02, 0.07):
+                target = centre + head_normal(tilt) * height
+                for k in range(8):  # a few starts: DLS IK can stall in a local minimum
+                    q_init = q_rest if k == 0 else np.clip(q_rest + rng.normal(0, 0.4, len(q_rest)), lo, hi)
+                    res = solve_tip_ik(model, f"{side}_stick_tip_site", target, q_init, joints=joints, max_iters=400)
+                    if res.converged:
+                        break
+                assert res.converged, (side, drum, height, res.error)
                 assert np.all(res.qpos >= lo) and np.all(res.qpos <= hi)
-    assert all(any(v) for v in reach.values()), reach
-    assert all(reach["snare"]) and all(reach["hihat"]), reach
 
 
 def test_kit_keeps_barsky_arrangement():

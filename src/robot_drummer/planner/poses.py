@@ -1,9 +1,11 @@
 """Strike and lift poses of the planner drummer, and the downstroke leads.
 
 For each (stick, drum) the planner solves inverse kinematics (damped least
-squares on MuJoCo Jacobians, the waist and that arm's 7 joints, within joint
-limits) for a *strike pose* (tip 2 cm below the head surface, so the stick
-presses in) and *lift poses* (tip 2, 4 or 7 cm above the head). Poses are
+squares on MuJoCo Jacobians, that arm's 7 joints within their limits) for a
+*strike pose* (tip 2 cm below the head surface, so the stick presses in) at
+the smallest waist turn that reaches it — the waist is shared by both sticks,
+so it stays straight wherever the arm alone reaches — and *lift poses* (tip
+2, 4 or 7 cm above the head) at the same waist, nearest the strike posture. Poses are
 commanded with a gravity feed-forward (q_cmd = q + τ_gravity(q)/Kp) so the
 PD-held arm really reaches them. The *lead* — how many control steps before
 the target step the downstroke must be commanded so the tip lands in that
@@ -41,11 +43,6 @@ def arm_joints(stick: int) -> tuple[str, ...]:
     return tuple(f"{STICKS[stick]}_{j}" for j in ARM_JOINTS)
 
 
-def ik_joints(stick: int) -> tuple[str, ...]:
-    """Joints the planner moves for one stick: the waist (toms need the torso turned) and that arm."""
-    return (WAIST,) + arm_joints(stick)
-
-
 def lift_for_gap(gap_steps: int) -> int:
     """Index into LIFTS for the time (control steps) a stick has between strikes."""
     return 2 if gap_steps >= 14 else 1 if gap_steps >= 8 else 0
@@ -75,7 +72,7 @@ def _gravity_feedforward(model, data, qadr, dadr, act, q: np.ndarray) -> np.ndar
 
 # Bump when the poses or leads of a configuration would come out differently
 # (IK targets, lift heights, calibration): cached set-ups of older versions are ignored.
-PLANNER_VERSION = 1
+PLANNER_VERSION = 2
 _POSE_CACHE: dict[str, Poses] = {}
 
 
@@ -124,6 +121,11 @@ def _save_poses(poses: Poses, path: Path) -> None:
         pass
 
 
+# Waist angles tried for a stick that cannot reach a head with the waist straight,
+# smallest turn first: the waist is shared, so every turn pulls the other stick.
+WAIST_STEPS = tuple(sorted(np.round(np.arange(-1.2, 1.21, 0.1), 2), key=abs))
+
+
 def _build_poses(task: PlannerCfg) -> Poses:
     model = compile_scene(task.drummer, task.kit, task.physics_dt, task.force_threshold, task.decimation)
     data = mujoco.MjData(model)
@@ -134,43 +136,53 @@ def _build_poses(task: PlannerCfg) -> Poses:
     heads = task.kit.heads()
     drums = list(heads)
     site = {s: scoped(ROBOT, TIP_SITES[s]) for s in (LEFT, RIGHT)}
+    w = ACTUATED_JOINTS.index(WAIST)
     strike = np.tile(q0, (2, 6, 1))
     lift = np.tile(q0, (2, 6, len(LIFTS), 1))
     err = np.zeros((2, 6))
     for s in (LEFT, RIGHT):
-        joints = ik_joints(s)
+        joints = arm_joints(s)
         idx = [ACTUATED_JOINTS.index(j) for j in joints]
         for d, name in enumerate(drums):
             centre, _, tilt = heads[name]
             normal = head_normal(tilt)
-
-            def solve(
-                target: np.ndarray, site_name: str, joints: tuple[str, ...], idx: list[int]
-            ) -> tuple[np.ndarray, float]:
-                res = _ik_in_scene(model, site_name, target, q_rest[idx], joints)
-                q = q_rest.copy()
-                q[idx] = res.qpos
-                return _gravity_feedforward(model, data, qadr, dadr, act, q), res.error
-
-            strike[s, d], err[s, d] = solve(centre - normal * PRESS, site[s], joints, idx)
+            # Strike pose: the arm alone at the smallest waist turn that reaches 2 cm into the head.
+            best = None
+            for waist in WAIST_STEPS:
+                res = _ik_in_scene(model, site[s], centre - normal * PRESS, q_rest[idx], joints, waist)
+                if best is None or res.error < best[1].error:
+                    best = (waist, res)
+                if res.converged:
+                    break
+            assert best is not None
+            waist, res = best
+            q = q_rest.copy()
+            q[w], q[idx] = waist, res.qpos
+            strike[s, d] = _gravity_feedforward(model, data, qadr, dadr, act, q)
+            err[s, d] = res.error
+            # Lift poses: same waist, the arm posture nearest the strike's (a stroke moves little but the tip).
             for h, height in enumerate(LIFTS):
-                lift[s, d, h], _ = solve(centre + normal * height, site[s], joints, idx)
+                lres = _ik_in_scene(model, site[s], centre + normal * height, res.qpos, joints, waist)
+                ql = q.copy()
+                ql[idx] = lres.qpos
+                lift[s, d, h] = _gravity_feedforward(model, data, qadr, dadr, act, ql)
     lead = _calibrate_leads(model, task, qadr, act, q_rest, strike, lift, drums)
     return Poses(strike, lift, lead, err, q0)
 
 
-def _ik_in_scene(model, site, target, q_init_arm, joints, restarts: int = 8):
-    """Best of several IK solves (rest-pose start plus seeded random starts within limits)."""
+def _ik_in_scene(model, site, target, q_init_arm, joints, waist: float, restarts: int = 8):
+    """IK of one arm with the waist held at ``waist``: of several starts, the converged one nearest ``q_init_arm``."""
     # solve_tip_ik looks joints up by name; scene joints carry an entity prefix.
     names = tuple(scoped(ROBOT, j) for j in joints)
     lo, hi = model.jnt_range[[model.joint(n).id for n in names]].T
     rng = np.random.default_rng(0)
+    fixed = {scoped(ROBOT, WAIST): waist}
     best = None
     for k in range(restarts):
         q_init = q_init_arm if k == 0 else np.clip(q_init_arm + rng.normal(0, 0.4, len(q_init_arm)), lo, hi)
-        res = solve_tip_ik(model, site, target, q_init, joints=names, max_iters=400)
-        # Prefer solutions close to the rest posture among converged ones (smooth, natural arms).
-        score = res.error + (0.002 * float(np.linalg.norm(res.qpos - q_init_arm)) if res.converged else 1.0)
+        res = solve_tip_ik(model, site, target, q_init, joints=names, max_iters=400, fixed=fixed)
+        # Converged solutions first, then the one closest to the seed posture (smooth, natural arms).
+        score = (not res.converged, float(np.linalg.norm(res.qpos - q_init_arm)) if res.converged else res.error)
         if best is None or score < best[0]:
             best = (score, res)
     assert best is not None, "restarts must be >= 1"

@@ -17,7 +17,7 @@ from robot_drummer.sim.robot import ACTUATED_JOINTS
 
 @dataclass
 class IKResult:
-    qpos: np.ndarray  # [15] joint angles in ACTUATED_JOINTS order
+    qpos: np.ndarray  # [len(joints)] angles of the solved joints, in their order
     error: float  # final tip position error, metres
     converged: bool
 
@@ -32,9 +32,15 @@ def solve_tip_ik(
     max_iters: int = 300,
     damping: float = 1e-2,
     limit_margin: float = 0.02,
+    fixed: dict[str, float] | None = None,
 ) -> IKResult:
-    """Move ``site`` to ``target`` (world xyz) with the given joints, within their limits."""
+    """Move ``site`` to ``target`` (world xyz) with the given joints, within their limits.
+
+    ``fixed``: angles of other joints (by name) held during the solve; the rest stay at ``qpos0``.
+    """
     data = mujoco.MjData(model)
+    for name, value in (fixed or {}).items():
+        data.qpos[model.joint(name).qposadr[0]] = value
     jids = [model.joint(j).id for j in joints]
     qadr = np.array([model.jnt_qposadr[j] for j in jids])
     dadr = np.array([model.jnt_dofadr[j] for j in jids])

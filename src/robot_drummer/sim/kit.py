@@ -5,7 +5,8 @@ before a Baxter robot, +y to the robot's left). It is scaled uniformly
 (positions and radii, so the figure stays similar) and translated so it
 stands around the G1: with the default pose both stick tips hover a few
 centimetres above snare (right stick) and hi-hat (left stick), and every head
-is reachable by at least one tip (``tests/sim/test_robot_kit.py`` proves it by IK).
+is reachable by either tip with the waist straight, from 2 cm into the head
+to 7 cm above it (``tests/sim/test_robot_kit.py`` proves it by IK).
 
 Each head is a collision cylinder whose *top face* is the drum head. It is
 ``HEAD_THICKNESS`` thick so that a tip moving at 8 m/s (4 cm per 5 ms physics
@@ -52,10 +53,12 @@ class KitCfg:
     """Scale and placement of the Barsky kit around the G1 (world frame, metres)."""
 
     scale: float = 0.45
-    # Translation applied after scaling. Chosen so the default-pose stick tips
-    # at rest (gravity equilibrium of the default pose) are 4-6 cm above the
-    # snare and hi-hat heads (see module docstring).
-    offset: tuple[float, float, float] = (0.185, 0.0115, 0.187)
+    # Translation applied after scaling: 10 cm higher and 10 cm closer than the
+    # first placement (0.185, 0.0115, 0.187), where the heads lay at the edge of
+    # the G1's reach — strokes needed the shared waist turned up to 1.3 rad and
+    # the two sticks pulled it apart. Here every head is reachable by either
+    # arm with the waist straight (tests/sim/test_robot_kit.py).
+    offset: tuple[float, float, float] = (0.085, 0.0115, 0.287)
     tilt: dict[str, float] = field(default_factory=lambda: dict(TILT))
 
     def heads(self) -> dict[str, tuple[np.ndarray, float, float]]:

@@ -90,23 +90,26 @@ class StickCfg:
     tip_radius: float = 0.012  # collision sphere at the tip
 
 
-# Default pose q0 (rad): elbows bent, sticks forward and down over snare/hi-hat.
+# Default pose q0 (rad): upper arms back, forearms and sticks forward and down,
+# so that at rest (the gravity equilibrium of q0, see rest_pose) both tips hover
+# 5 cm above hi-hat (left) and snare (right) of the default kit. Solved once by
+# IK from the first hand-set pose; tests/sim/test_robot_kit.py checks the hover.
 DEFAULT_POSE: dict[str, float] = {
     "waist_yaw_joint": 0.0,
-    "left_shoulder_pitch_joint": -0.35,
-    "left_shoulder_roll_joint": 0.25,
-    "left_shoulder_yaw_joint": 0.0,
-    "left_elbow_joint": 0.55,
-    "left_wrist_roll_joint": 0.0,
-    "left_wrist_pitch_joint": 0.0,
-    "left_wrist_yaw_joint": 0.0,
-    "right_shoulder_pitch_joint": -0.35,
-    "right_shoulder_roll_joint": -0.25,
-    "right_shoulder_yaw_joint": 0.0,
-    "right_elbow_joint": 0.55,
-    "right_wrist_roll_joint": 0.0,
-    "right_wrist_pitch_joint": 0.0,
-    "right_wrist_yaw_joint": 0.0,
+    "left_shoulder_pitch_joint": 0.291,
+    "left_shoulder_roll_joint": 0.355,
+    "left_shoulder_yaw_joint": 0.05,
+    "left_elbow_joint": 0.053,
+    "left_wrist_roll_joint": -0.014,
+    "left_wrist_pitch_joint": -0.387,
+    "left_wrist_yaw_joint": -0.017,
+    "right_shoulder_pitch_joint": 0.496,
+    "right_shoulder_roll_joint": -0.398,
+    "right_shoulder_yaw_joint": -0.078,
+    "right_elbow_joint": 0.012,
+    "right_wrist_roll_joint": 0.03,
+    "right_wrist_pitch_joint": -0.578,
+    "right_wrist_yaw_joint": 0.045,
 }
 
 PELVIS_HEIGHT = 0.793
