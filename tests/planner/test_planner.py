@@ -9,7 +9,7 @@ from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUM_INDEX
 from robot_drummer.music.song import load_song
 from robot_drummer.planner.assign import LEFT, RIGHT, assign_sticks
-from robot_drummer.planner.poses import LIFTS, PRESS, WAIST, build_poses
+from robot_drummer.planner.poses import HOME, LIFTS, PRESS, WAIST, build_poses, strike_point, via_points
 from robot_drummer.sim.kit import KitCfg
 from robot_drummer.sim.robot import ACTUATED_JOINTS
 from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
@@ -84,9 +84,29 @@ def test_strike_poses_reach_every_head_and_lifts_hold_under_gravity():
             q = 0.5 * q + 0.5 * (q_cmd - d.qfrc_bias[dadr] / kp)
         d.qpos[qadr] = q
         mujoco.mj_kinematics(m, d)
-        centre, _, tilt = HEADS[drum]
-        want = centre + np.array([-math.sin(tilt), 0, math.cos(tilt)]) * LIFTS[2]
+        _, _, tilt = HEADS[drum]
+        # Over the head's strike point: its centre, or a cymbal's edge towards the stick's home drum.
+        point = strike_point(list(HEADS.values()), k, HOME[s])
+        want = point + np.array([-math.sin(tilt), 0, math.cos(tilt)]) * LIFTS[2]
         assert np.linalg.norm(d.site(tips[s]).xpos - want) < 0.01, (drum, d.site(tips[s]).xpos, want)
+
+
+def test_cymbals_over_hihat_and_snare_are_reached_round_their_rims():
+    """Hi-hat → crash goes out past the crash's rim, then up; a drum beside another at its height goes straight."""
+    heads = list(HEADS.values())
+    hh, c1, sn, t2 = (DRUM_INDEX[d] for d in ("hihat", "cymbal1", "snare", "tom2"))
+    up = via_points(heads, hh, c1, 0.012)
+    centre, radius, _ = HEADS["cymbal1"]
+    assert len(up) == 2
+    assert all(np.linalg.norm(p[:2] - centre[:2]) > radius + 0.012 for p in up)  # outside the rim
+    assert up[0][2] < centre[2] < up[1][2]  # rise there from below the crash to above it
+    down = via_points(heads, c1, hh, 0.012)
+    assert len(down) == 2 and down[0][2] > centre[2] > down[1][2]
+    assert via_points(heads, sn, hh, 0.012) == []
+    # The crash is struck inside its rim, not over the hi-hat's centre.
+    p = strike_point(heads, c1, HOME[LEFT])
+    assert np.linalg.norm(p[:2] - centre[:2]) < radius and not np.allclose(p, centre)
+    assert np.allclose(strike_point(heads, t2, HOME[RIGHT]), HEADS["tom2"][0])
 
 
 @pytest.fixture(scope="module")

@@ -24,6 +24,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from robot_drummer.music.kit import DRUM_INDEX
 from robot_drummer.planner.assign import LEFT, RIGHT
 from robot_drummer.planner.cfg import PlannerCfg
 from robot_drummer.sim.ik import solve_tip_ik
@@ -57,6 +58,10 @@ class Poses:
     lead: np.ndarray  # [2, 6, len(LIFTS)] int
     reach_error: np.ndarray  # [2, 6] IK error of the strike pose (m)
     rest: np.ndarray  # [15] commanded rest (= default pose q0)
+    # Travel from drum a to drum b passes via_count[s, a, b] via poses first (see via_points).
+    via: np.ndarray  # [2, 6, 6, MAX_VIAS, 15] commanded via poses per (stick, from a, to b)
+    via_tip: np.ndarray  # [2, 6, 6, MAX_VIAS, 3] their tip positions
+    via_count: np.ndarray  # [2, 6, 6] int
 
 
 POSE_FIELDS = tuple(f.name for f in dataclasses.fields(Poses))
@@ -72,7 +77,7 @@ def _gravity_feedforward(model, data, qadr, dadr, act, q: np.ndarray) -> np.ndar
 
 # Bump when the poses or leads of a configuration would come out differently
 # (IK targets, lift heights, calibration): cached set-ups of older versions are ignored.
-PLANNER_VERSION = 2
+PLANNER_VERSION = 3
 _POSE_CACHE: dict[str, Poses] = {}
 
 
@@ -121,6 +126,59 @@ def _save_poses(poses: Poses, path: Path) -> None:
         pass
 
 
+# Travel between heads whose heights differ by more than VIA_DZ goes round the
+# higher one. The cymbals hang over hi-hat and snare (the kit's arrangement): a
+# tip moving straight up from the hi-hat meets the crash's underside and stays
+# pressed there. So a stick leaving a head under a cymbal moves out past the
+# cymbal's rim, rises, then goes over it (and the reverse on the way down).
+VIA_DZ = 0.05
+HOME = (DRUM_INDEX["hihat"], DRUM_INDEX["snare"])  # where each stick rests (left, right)
+RIM_CLEARANCE = 0.03  # m beyond the rim (plus the tip radius) where the tip rises
+EDGE = 0.035  # m inside the rim: where a cymbal over another head is struck (nearest the way round)
+MAX_VIAS = 2
+
+
+def _xy_unit(v: np.ndarray) -> np.ndarray:
+    n = float(np.linalg.norm(v[:2]))
+    return np.array([v[0] / n, v[1] / n, 0.0]) if n > 1e-6 else np.array([-1.0, 0.0, 0.0])
+
+
+def overhangs(upper: tuple, lower: tuple, tip_radius: float) -> bool:
+    """Whether head ``upper`` (centre, radius, tilt) hangs over head ``lower``'s centre."""
+    return (
+        upper[0][2] > lower[0][2] + VIA_DZ
+        and float(np.linalg.norm(upper[0][:2] - lower[0][:2])) < upper[1] + tip_radius + RIM_CLEARANCE
+    )
+
+
+def via_points(heads: list[tuple], a: int, b: int, tip_radius: float) -> list[np.ndarray]:
+    """Tip positions a stick passes from head ``a`` to head ``b`` (before b's lift), ``[]`` if it goes straight."""
+    top = LIFTS[-1]
+    ca, cb = heads[a][0], heads[b][0]
+    if cb[2] > ca[2] + VIA_DZ:  # up
+        if overhangs(heads[b], heads[a], tip_radius):
+            out = cb + _xy_unit(ca - cb) * (heads[b][1] + tip_radius + RIM_CLEARANCE)
+            return [np.array([out[0], out[1], ca[2] + top]), np.array([out[0], out[1], cb[2] + top])]
+        return [np.array([ca[0], ca[1], cb[2] + top])]
+    if cb[2] < ca[2] - VIA_DZ:  # down
+        if overhangs(heads[a], heads[b], tip_radius):
+            out = ca + _xy_unit(cb - ca) * (heads[a][1] + tip_radius + RIM_CLEARANCE)
+            return [np.array([out[0], out[1], ca[2] + top]), np.array([out[0], out[1], cb[2] + top])]
+        return [np.array([cb[0], cb[1], ca[2] + top])]
+    return []
+
+
+def strike_point(heads: list[tuple], d: int, home: int) -> np.ndarray:
+    """Where on head d a stick strikes: the centre, or for a head over others its edge towards ``home``."""
+    centre, radius, tilt = heads[d]
+    if not any(overhangs(heads[d], heads[k], 0.0) for k in range(len(heads)) if k != d):
+        return centre
+    n = head_normal(tilt)
+    v = _xy_unit(heads[home][0] - centre)
+    v = v - (v @ n) * n  # in the head's plane
+    return centre + v / np.linalg.norm(v) * (radius - EDGE)
+
+
 # Waist angles tried for a stick that cannot reach a head with the waist straight,
 # smallest turn first: the waist is shared, so every turn pulls the other stick.
 WAIST_STEPS = tuple(sorted(np.round(np.arange(-1.2, 1.21, 0.1), 2), key=abs))
@@ -140,11 +198,14 @@ def _build_poses(task: PlannerCfg) -> Poses:
     strike = np.tile(q0, (2, 6, 1))
     lift = np.tile(q0, (2, 6, len(LIFTS), 1))
     err = np.zeros((2, 6))
+    head_list = [heads[n] for n in drums]
+    arm: list[list[np.ndarray]] = [[], []]  # strike posture of each arm per drum
     for s in (LEFT, RIGHT):
         joints = arm_joints(s)
         idx = [ACTUATED_JOINTS.index(j) for j in joints]
         for d, name in enumerate(drums):
-            centre, _, tilt = heads[name]
+            _, _, tilt = heads[name]
+            centre = strike_point(head_list, d, HOME[s])
             normal = head_normal(tilt)
             # Strike pose: the arm alone at the smallest waist turn that reaches 2 cm into the head.
             best = None
@@ -160,14 +221,32 @@ def _build_poses(task: PlannerCfg) -> Poses:
             q[w], q[idx] = waist, res.qpos
             strike[s, d] = _gravity_feedforward(model, data, qadr, dadr, act, q)
             err[s, d] = res.error
+            arm[s].append(res.qpos)
             # Lift poses: same waist, the arm posture nearest the strike's (a stroke moves little but the tip).
             for h, height in enumerate(LIFTS):
                 lres = _ik_in_scene(model, site[s], centre + normal * height, res.qpos, joints, waist)
                 ql = q.copy()
                 ql[idx] = lres.qpos
                 lift[s, d, h] = _gravity_feedforward(model, data, qadr, dadr, act, ql)
+    via = np.tile(q0, (2, 6, 6, MAX_VIAS, 1))
+    via_tip = np.zeros((2, 6, 6, MAX_VIAS, 3))
+    via_count = np.zeros((2, 6, 6), dtype=int)
+    tip_radius = task.drummer.stick.tip_radius
+    for s in (LEFT, RIGHT):
+        joints = arm_joints(s)
+        idx = [ACTUATED_JOINTS.index(j) for j in joints]
+        for a in range(6):
+            for b in range(6):
+                points = via_points(head_list, a, b, tip_radius)
+                via_count[s, a, b] = len(points)
+                seed = arm[s][a]  # the arm posture over the drum it leaves
+                for k, tip in enumerate(points):
+                    res = _ik_in_scene(model, site[s], tip, seed, joints, 0.0)
+                    q = q_rest.copy()
+                    q[idx] = seed = res.qpos
+                    via[s, a, b, k], via_tip[s, a, b, k] = _gravity_feedforward(model, data, qadr, dadr, act, q), tip
     lead = _calibrate_leads(model, task, qadr, act, q_rest, strike, lift, drums)
-    return Poses(strike, lift, lead, err, q0)
+    return Poses(strike, lift, lead, err, q0, via, via_tip, via_count)
 
 
 def _ik_in_scene(model, site, target, q_init_arm, joints, waist: float, restarts: int = 8):

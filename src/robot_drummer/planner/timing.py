@@ -26,13 +26,17 @@ import numpy as np
 
 from robot_drummer.planner.assign import LEFT, RIGHT, Strike
 from robot_drummer.planner.cfg import PlannerCfg
-from robot_drummer.planner.poses import WAIST, Poses, arm_joints, lift_for_gap
+from robot_drummer.planner.poses import HOME, WAIST, Poses, arm_joints, lift_for_gap
 from robot_drummer.sim.hits import HitState, hit_control_step, hit_sensor_addresses, new_hit_state, read_contacts
+from robot_drummer.sim.names import ROBOT, TIP_SITES, scoped
 from robot_drummer.sim.robot import ACTUATED_JOINTS, rest_pose
 from robot_drummer.sim.scene import actuated_joint_indices, compile_scene
 
 HORIZON = 12  # control steps ahead of a strike at which predictions start
 LATE_MARGIN = 3  # steps past the target a prediction keeps looking for the strike
+VIA_TOLERANCE = 0.02  # m: a via point is passed once the tip is this close
+TRAVEL_RATE = 0.2  # rad per control step (measured best of 0.1, 0.2, 0.35 on the real files)
+VIA_STEPS = 8  # control steps after which a via point not reached is given up (the next pose takes over)
 
 
 @dataclass
@@ -51,6 +55,7 @@ class _Sim:
         self.model = compile_scene(cfg.drummer, cfg.kit, cfg.physics_dt, cfg.force_threshold, cfg.decimation)
         self.qadr, self.dadr, self.act = actuated_joint_indices(self.model)
         self.found, self.force = hit_sensor_addresses(self.model)
+        self.tips = [self.model.site(scoped(ROBOT, TIP_SITES[s])).id for s in (LEFT, RIGHT)]
         self.data = mujoco.MjData(self.model)
         self.scratch = mujoco.MjData(self.model)
         rest = rest_pose(cfg.drummer)
@@ -85,6 +90,14 @@ def timed_commands(
     nxt = [0, 0]  # index of each stick's next strike
     prev = [start_step - 100, start_step - 100]  # step of each stick's previous strike
     down = [False, False]  # downstroke commanded for the next strike
+    at = list(HOME)  # drum each stick last struck (or rests over)
+    via = [0, 0]  # via points towards the next drum passed so far
+    via_since = [start_step, start_step]  # step the current via point was first commanded
+
+    def vias_left(s: int) -> int:
+        if nxt[s] >= len(strikes[s]):
+            return 0
+        return int(poses.via_count[s, at[s], strikes[s][nxt[s]].drum]) - via[s]
     hits = new_hit_state(1, None)
     report = TimingReport(0, {})
 
@@ -93,7 +106,21 @@ def timed_commands(
             last = strikes[s][-1].drum if strikes[s] else None
             return poses.lift[s, last, 2] if last is not None else poses.rest
         st = strikes[s][nxt[s]]
-        return poses.strike[s, st.drum] if is_down else poses.lift[s, st.drum, lift_for_gap(st.step - prev[s])]
+        if is_down:
+            return poses.strike[s, st.drum]
+        if vias_left(s) > 0:
+            return poses.via[s, at[s], st.drum, via[s]]
+        return poses.lift[s, st.drum, lift_for_gap(st.step - prev[s])]
+
+    def update_via(s: int, t: int) -> None:
+        """Pass stick s's current via point once its simulated tip gets there (or it took too long)."""
+        if vias_left(s) <= 0:
+            return
+        want = poses.via_tip[s, at[s], strikes[s][nxt[s]].drum, via[s]]
+        tip = sim.data.site_xpos[sim.tips[s]]
+        if np.linalg.norm(tip - want) <= VIA_TOLERANCE or t - via_since[s] >= VIA_STEPS:
+            via[s] += 1
+            via_since[s] = t
 
     def compose(is_down: list[bool]) -> np.ndarray:
         cmd = poses.rest.copy()
@@ -127,13 +154,17 @@ def timed_commands(
         for s in (LEFT, RIGHT):  # strikes whose step has passed: lift towards the next one
             while nxt[s] < len(strikes[s]) and strikes[s][nxt[s]].step < t:
                 prev[s] = strikes[s][nxt[s]].step
+                at[s] = strikes[s][nxt[s]].drum
                 nxt[s] += 1
                 down[s] = False
+                via[s], via_since[s] = 0, t
         for s in (LEFT, RIGHT):
             if down[s] or nxt[s] >= len(strikes[s]):
                 continue
+            update_via(s, t)
             st = strikes[s][nxt[s]]
-            if st.step - t <= HORIZON:
+            # Until the via points are passed a downstroke would meet another head on its way.
+            if st.step - t <= HORIZON and (vias_left(s) <= 0 or st.step <= t):
                 landed = predict(t, s)
                 # Strike now once the predicted strike is not early. Without a predicted strike on
                 # the target (from here the stroke would miss it or meet another drum first), fall
@@ -142,6 +173,13 @@ def timed_commands(
                 if (landed is not None and landed >= st.step) or (landed is None and st.step - t <= lead):
                     down[s] = True
         cmd = compose(down)
+        if i > 0 and TRAVEL_RATE > 0:
+            # Travel (lifts, via points) moves at a bounded joint speed: a step change of the PD
+            # target swings the lightly damped arms past the pose, through other heads.
+            for s in (LEFT, RIGHT):
+                if not down[s]:
+                    last = table[i - 1, arm[s]]
+                    cmd[arm[s]] = last + np.clip(cmd[arm[s]] - last, -TRAVEL_RATE, TRAVEL_RATE)
         table[i] = cmd
         hits = sim.step(sim.data, cmd, hits)
         for s in (LEFT, RIGHT):
