@@ -5,8 +5,8 @@
 
 For each MIDI file (or builtin:NAME, or every *.mid below a folder) it prints
 #drums, BPM, polyphony, the two-stick ceiling F1, P/R/F1 (paper metric),
-onset F1 (±50 ms), mean/std timing error of matched hits (ms, against the
-quantized contact steps), which timing the planner chose, and the wall time
+onset F1 (±50 ms), mean/std timing error of matched hits (ms, against the MIDI
+onsets, not the quantized contact steps), which timing the planner chose, and the wall time
 (planner set-up and rollout), and writes real_songs.json, .csv and a bar plot
 real_songs.png into --out. Scores are against the unmodified contact chain of
 `robot-drummer analyze`.

@@ -132,3 +132,21 @@ def test_two_stick_ceiling_counts_only_drums_beyond_two_per_step():
     assert two_stick_ceiling(t, sticks=6).f1 == 1.0
     with pytest.raises(ValueError):
         two_stick_ceiling(np.zeros((3, 5), bool))
+
+
+def test_timing_error_is_measured_against_the_midi_onsets():
+    """A hit exactly at the start of its step is 8 ms late against a MIDI onset 8 ms before the step."""
+    from robot_drummer.evaluate.report import score_rollouts
+    from robot_drummer.evaluate.rollout import Rollouts
+    from robot_drummer.music.chain import ContactChain
+
+    chain = ContactChain.from_hits(np.array([0.492]), np.array([0]), fps=50.0, duration_s=1.0)  # → step 25
+    s = chain.num_steps
+    hits = np.zeros((1, s, 2, 6), bool)
+    hits[0, 25, 1, 0] = True
+    sub = np.full((1, s, 2, 6), -1)
+    sub[0, 25, 1, 0] = 0
+    ro = Rollouts(chain, np.arange(s), hits, np.where(hits, 20.0, 0.0), sub, np.zeros((s, 1)), 4, "test")
+    score = score_rollouts(ro)
+    assert score["f1"]["mean"] == 1.0
+    assert score["timing"]["mean_s"] == pytest.approx(0.008)

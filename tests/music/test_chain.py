@@ -51,3 +51,21 @@ def test_save_load_round_trip(tmp_path, suffix):
     back = ContactChain.load(path)
     assert back == chain and back.name == "x"
     assert not list(tmp_path.glob("*.tmp"))
+
+
+def test_chain_keeps_the_midi_onsets_behind_its_targets(tmp_path):
+    """Two snare notes 6 ms apart merge into one step; the earlier onset is kept, and survives save/load."""
+    chain = ContactChain.from_hits(np.array([0.508, 0.502, 1.0]), np.array([0, 0, 3]), fps=50.0)
+    assert chain.steps.tolist() == [25, 50]
+    assert chain.onset_times[0, 0] == pytest.approx(0.502)
+    assert np.isnan(chain.onset_times[0, 3])  # no target there
+    dense = chain.dense_onset_times
+    assert dense.shape == (chain.num_steps, 6) and np.isnan(dense).sum() == dense.size - chain.num_hits
+    for name in ("c.npz", "c.json"):
+        back = ContactChain.load(chain.save(tmp_path / name))
+        np.testing.assert_array_equal(np.isnan(back.onset_times), np.isnan(chain.onset_times))
+        np.testing.assert_allclose(back.onset_times[chain.drums], chain.onset_times[chain.drums])
+    # A chain made from steps alone (or saved before onsets were kept) times its targets at the steps.
+    plain = ContactChain(np.array([5]), np.eye(6, dtype=bool)[[2]])
+    assert plain.onset_times[0, 2] == pytest.approx(0.1)
+

@@ -42,7 +42,8 @@ def executed_onsets(ro: Rollouts, r: int) -> dict[str, np.ndarray]:
 def score_rollouts(ro: Rollouts, window_s: float = 0.05) -> dict:
     """Per-rollout scores and their mean ± std."""
     targets = ro.chain.targets
-    target_onsets = onsets_from_matrix(targets, ro.chain.fps)
+    # Timing is measured against the MIDI onsets behind the targets, not the quantized steps.
+    target_onsets = onsets_from_matrix(targets, ro.chain.fps, times=ro.chain.dense_onset_times)
     per_rollout: list[dict[str, Any]] = []  # JSON-like: numbers and nested dicts
     for r in range(ro.num_rollouts):
         ex = ro.executed(r)

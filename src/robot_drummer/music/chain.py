@@ -66,6 +66,7 @@ class ContactChain:
         fps: float = 50.0,
         num_steps: int | None = None,
         name: str = "",
+        onset_times: np.ndarray | None = None,
     ):
         steps = np.asarray(steps, dtype=np.int64).reshape(-1)
         drums = np.asarray(drums, dtype=bool).reshape(-1, NUM_DRUMS)
@@ -94,6 +95,15 @@ class ContactChain:
         self.fps = float(fps)
         self.num_steps = max(int(num_steps or 0), last)
         self.name = name
+        # The MIDI onset (s) behind each target (earliest of the notes merged into it): timing
+        # errors are measured against these, not the quantized steps. Unknown: the step's time.
+        quantized = np.where(drums, (steps / self.fps)[:, None], np.nan)
+        if onset_times is None:
+            onset_times = quantized
+        onset_times = np.asarray(onset_times, dtype=np.float64).reshape(-1, NUM_DRUMS)
+        if onset_times.shape[0] != n:
+            raise ValueError("onset_times must have one row per contact step")
+        self.onset_times = np.where(drums, np.where(np.isnan(onset_times), quantized, onset_times), np.nan)
 
     # ------------------------------------------------------------------ build
     @classmethod
@@ -122,9 +132,13 @@ class ContactChain:
         vel = np.zeros((uniq.shape[0], NUM_DRUMS), dtype=np.int64)
         drums[inverse, drum_ids] = True
         np.maximum.at(vel, (inverse, drum_ids), velocities)
+        onsets = np.full((uniq.shape[0], NUM_DRUMS), np.inf)
+        np.minimum.at(onsets, (inverse, drum_ids), times_s)
         # The tolerance keeps tick rounding in MIDI files from adding a step.
         num_steps = int(np.ceil(duration_s * fps - 1e-6)) if duration_s is not None else None
-        return cls(uniq, drums, vel, fps=fps, num_steps=num_steps, name=name)
+        return cls(
+            uniq, drums, vel, fps=fps, num_steps=num_steps, name=name, onset_times=np.where(drums, onsets, np.nan)
+        )
 
     # ------------------------------------------------------------------ views
     def __len__(self) -> int:
@@ -164,6 +178,13 @@ class ContactChain:
         """Dense ``[T, 6]`` float32 0/1 target matrix over all control steps."""
         out = np.zeros((self.num_steps, NUM_DRUMS), dtype=np.float32)
         out[self.steps] = self.drums
+        return out
+
+    @property
+    def dense_onset_times(self) -> np.ndarray:
+        """Dense ``[T, 6]`` MIDI onset times (s) of the targets (NaN where nothing is struck)."""
+        out = np.full((self.num_steps, NUM_DRUMS), np.nan)
+        out[self.steps] = self.onset_times
         return out
 
     @property
@@ -216,6 +237,7 @@ class ContactChain:
                     drums=self.drums,
                     velocities=self.velocities,
                     sticks=self.sticks,
+                    onset_times=self.onset_times,
                     fps=self.fps,
                     num_steps=self.num_steps,
                     name=np.array(self.name),
@@ -235,6 +257,8 @@ class ContactChain:
             "drums": self.drums.astype(int).tolist(),
             "velocities": self.velocities.tolist(),
             "sticks": self.sticks.astype(int).tolist(),
+            # JSON has no NaN: cells without a target are null
+            "onset_times": [[None if np.isnan(v) else float(v) for v in row] for row in self.onset_times],
         }
 
     @classmethod
@@ -250,6 +274,10 @@ class ContactChain:
             fps=float(d["fps"]),
             num_steps=int(d["num_steps"]),
             name=str(d.get("name", "")),
+            # absent in chains saved before onset times were kept: the steps' times stand in
+            onset_times=(
+                np.array(d["onset_times"], dtype=np.float64).reshape(n, NUM_DRUMS) if "onset_times" in d else None
+            ),
         )
 
     @classmethod
@@ -269,5 +297,6 @@ class ContactChain:
                 "drums": d["drums"],
                 "velocities": d["velocities"],
                 "sticks": d["sticks"],
+                **({"onset_times": d["onset_times"]} if "onset_times" in d else {}),
             }
         )
