@@ -2,6 +2,7 @@
 
     python bench/real_songs.py                        # the harder built-ins + ../shared/midi/*.mid when present
     python bench/real_songs.py song1.mid songs/ --backend mjlab --out bench/results/real_songs
+    python bench/real_songs.py SONG.mid --train 10     # + planner-guided RL, 10 wall-clock minutes per mode
 
 For each MIDI file (or builtin:NAME, or every *.mid below a folder) it prints
 #drums, BPM, polyphony, the two-stick ceiling F1, P/R/F1 (paper metric),
@@ -10,12 +11,21 @@ onsets, not the quantized contact steps), which timing the planner chose, and th
 (planner set-up and rollout), and writes real_songs.json, .csv and a bar plot
 real_songs.png into --out. Scores are against the unmodified contact chain of
 `robot-drummer analyze`.
+
+With ``--train MIN`` each song is then trained with each ``--guidance`` mode
+(default residual and warm-start) by ``robot-drummer train --max-minutes MIN``
+(the budget counts train's own wall clock: env build, planner set-up and
+behaviour cloning included, not evaluation) and the trained policy is scored
+the same way; those rows say which mode and how long training ran. Training
+timings mean something only on an otherwise idle machine.
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import os
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -45,7 +55,15 @@ def main() -> int:
     )
     ap.add_argument("--backend", choices=("native", "mjlab"), default="native")
     ap.add_argument("--out", default="bench/results/real_songs")
+    ap.add_argument("--train", type=float, metavar="MIN", help="also train each guided mode for MIN wall-clock minutes")
+    ap.add_argument(
+        "--guidance", nargs="+", choices=("residual", "warm-start", "none"), default=["residual", "warm-start"]
+    )
+    ap.add_argument("--num-envs", type=int, default=128, help="training envs (with --train)")
     args = ap.parse_args()
+    if args.train is not None and not args.train > 0:
+        print("error: --train MIN must be > 0", file=sys.stderr)
+        return 2
 
     from robot_drummer.evaluate.report import score_rollouts
     from robot_drummer.evaluate.rollout import make_play_env, rollout
@@ -78,25 +96,19 @@ def main() -> int:
         env.close()
         s = score_rollouts(ro)
         f = song.features
-        rows.append(
-            {
-                "song": song.name,
-                "drums": f.drums,
-                "bpm": round(song.track.bpm, 1),
-                "polyphony": round(f.polyphony, 2),
-                "duration_s": round(song.chain.num_steps / song.chain.fps, 1),
-                "ceiling_f1": round(s["two_stick_ceiling_f1"], 3),
-                "precision": round(s["precision"]["mean"], 3),
-                "recall": round(s["recall"]["mean"], 3),
-                "f1": round(s["f1"]["mean"], 3),
-                "onset_f1": round(s["onset_f1"]["mean"], 3),
-                "timing_mean_ms": round(1000 * s["timing"]["mean_s"], 1),
-                "timing_std_ms": round(1000 * s["timing"]["std_s"], 1),
-                "timing": plan.mode,
-                "wall_s": round(time.time() - t0, 1),
-            }
-        )
+        base = {
+            "song": song.name,
+            "drums": f.drums,
+            "bpm": round(song.track.bpm, 1),
+            "polyphony": round(f.polyphony, 2),
+            "duration_s": round(song.chain.num_steps / song.chain.fps, 1),
+        }
+        wall = round(time.time() - t0, 1)
+        rows.append({**base, "policy": "planner", **_scores(s), "iterations": 0, "timing": plan.mode, "wall_s": wall})
         print(rows[-1], flush=True)
+        for mode in args.guidance if args.train else ():
+            rows.append({**base, "policy": mode, **_train_and_score(spec, song.name, mode, args, task), "timing": ""})
+            print(rows[-1], flush=True)
     if not rows:
         print("error: no song could be read", file=sys.stderr)
         return 2
@@ -104,13 +116,51 @@ def main() -> int:
     meta = machine_meta("python bench/real_songs.py " + " ".join(sys.argv[1:]), backend=args.backend)
     write_results(out, "real_songs", meta, rows)
     _plot(rows, meta, out / "real_songs.png")
-    cols = ("song", "drums", "bpm", "polyphony", "ceiling_f1", "precision", "recall", "f1", "onset_f1")
-    cols += ("timing_mean_ms", "timing_std_ms", "timing", "wall_s")
+    cols = ("song", "policy", "drums", "bpm", "polyphony", "ceiling_f1", "precision", "recall", "f1", "onset_f1")
+    cols += ("timing_mean_ms", "timing_std_ms", "timing", "iterations", "wall_s")
     print("\n| " + " | ".join(cols) + " |")
     print("|" + "---|" * len(cols))
     for r in rows:
         print("| " + " | ".join(str(r[c]) for c in cols) + " |")
     return 0
+
+
+SCORE_KEYS = ("ceiling_f1", "precision", "recall", "f1", "onset_f1", "timing_mean_ms", "timing_std_ms")
+
+
+def _scores(s: dict) -> dict:
+    return {
+        "ceiling_f1": round(s["two_stick_ceiling_f1"], 3),
+        "precision": round(s["precision"]["mean"], 3),
+        "recall": round(s["recall"]["mean"], 3),
+        "f1": round(s["f1"]["mean"], 3),
+        "onset_f1": round(s["onset_f1"]["mean"], 3),
+        "timing_mean_ms": round(1000 * s["timing"]["mean_s"], 1),
+        "timing_std_ms": round(1000 * s["timing"]["std_s"], 1),
+    }
+
+
+def _train_and_score(spec: str, name: str, mode: str, args, task) -> dict:
+    """Train one guided mode for the budget (a `robot-drummer train` process), then score its policy."""
+    from robot_drummer.evaluate.report import score_rollouts
+    from robot_drummer.evaluate.rollout import load_run_policy, rollout
+
+    run_dir = Path(args.out) / "runs" / f"{name}-{mode}"
+    cmd = [sys.executable, "-m", "robot_drummer.cli", "train", "--song", spec, "--guidance", mode]
+    cmd += ["--num-envs", str(args.num_envs), "--iterations", "1000000", "--max-minutes", str(args.train)]
+    cmd += ["--run-dir", str(run_dir), "--no-progress"]
+    if run_dir.exists():  # a re-run continues where the last one stopped, within a new budget
+        cmd = [sys.executable, "-m", "robot_drummer.cli", "train", "--resume", str(run_dir)]
+        cmd += ["--iterations", "1000000", "--max-minutes", str(args.train), "--no-progress"]
+    done = subprocess.run(cmd, capture_output=True, text=True)
+    if done.returncode != 0:
+        print(f"{name} {mode}: training failed: {done.stderr.strip().splitlines()[-1:]}", file=sys.stderr)
+        return {k: float("nan") for k in SCORE_KEYS} | {"iterations": 0, "wall_s": float("nan")}
+    with open(run_dir / "progress.csv") as fh:
+        last = list(csv.DictReader(fh))[-1]
+    cfg, chain, policy = load_run_policy(run_dir)
+    s = score_rollouts(rollout(chain, cfg.task, policy, num_rollouts=1, backend=args.backend))
+    return {**_scores(s), "iterations": int(last["iteration"]) + 1, "wall_s": float(last["wall_s"])}
 
 
 def _plot(rows: list[dict], meta: dict, path: Path) -> None:
@@ -125,10 +175,13 @@ def _plot(rows: list[dict], meta: dict, path: Path) -> None:
     ax.bar(x - 0.2, [r["f1"] for r in rows], 0.4, label="F1 (paper metric)")
     ax.bar(x + 0.2, [r["onset_f1"] for r in rows], 0.4, label="onset F1 (±50 ms)")
     ax.scatter(x, [r["ceiling_f1"] for r in rows], marker="_", s=400, color="k", label="two-stick ceiling", zorder=3)
-    ax.set_xticks(x, [r["song"][:18] for r in rows], rotation=30, ha="right", fontsize=8)
+    labels = [r["song"][:18] + ("" if r["policy"] == "planner" else f" +{r['policy']}") for r in rows]
+    ax.set_xticks(x, labels, rotation=30, ha="right", fontsize=8)
     ax.set_ylim(0, 1.05)
     ax.legend(fontsize=8)
-    ax.set_title(f"planner drummer, no training — {meta['machine']}, {meta['date']}", fontsize=9)
+    trained = any(r["policy"] != "planner" for r in rows)
+    what = "planner drummer and guided RL" if trained else "planner drummer, no training"
+    ax.set_title(f"{what} — {meta['machine']}, {meta['date']}", fontsize=9)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)

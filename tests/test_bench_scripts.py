@@ -26,3 +26,17 @@ def test_real_songs_benchmark_writes_json_csv_and_plot(tmp_path):
     assert data["meta"]["command"].startswith("python bench/real_songs.py")
     assert (out / "real_songs.csv").read_text().startswith("song,drums,bpm")
     assert (out / "real_songs.png").stat().st_size > 1000
+
+
+def test_real_songs_benchmark_trains_guided_modes_within_a_budget(tmp_path):
+    """--train MIN adds a row per guided mode, trained for that wall-clock budget and scored like the planner."""
+    out = tmp_path / "rs"
+    cmd = [sys.executable, str(ROOT / "bench" / "real_songs.py"), "builtin:rock-beat", "--out", str(out)]
+    cmd += ["--train", "0.01", "--guidance", "residual", "--num-envs", "8"]
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
+    planner, residual = json.loads((out / "real_songs.json").read_text())["rows"]
+    assert planner["policy"] == "planner" and residual["policy"] == "residual"
+    assert residual["iterations"] == 1  # the budget ran out in the first iteration
+    assert 0 <= residual["f1"] <= 1 and residual["wall_s"] > 0
+    assert (out / "runs" / "rock-beat-residual" / "model_0.pt").is_file()

@@ -46,6 +46,19 @@ def test_train_then_resume(tmp_path, capsys):
     assert [int(r["iteration"]) for r in rows] == [0, 1, 2, 3]
 
 
+def test_wall_clock_budget_stops_training_with_a_checkpoint(tmp_path, capsys):
+    """--max-minutes ends the run after the iteration in which the budget ran out, saved and resumable."""
+    run = tmp_path / "run"
+    args = ["train", "--song", "builtin:rock-beat", "--num-envs", "8", "--iterations", "50", "--run-dir", str(run)]
+    rc = main([*args, "--max-minutes", "0.0001", "--save-interval", "100", "--no-progress"])
+    out = capsys.readouterr().out
+    assert rc == 0 and "budget of 0.0001 min reached: stopped after iteration 0" in out
+    assert latest_checkpoint(run).name == "model_0.pt"  # saved although the save interval is 100
+    assert [int(r["iteration"]) for r in csv.DictReader(open(run / "progress.csv"))] == [0]
+    assert main(["train", "--resume", str(run), "--iterations", "1", "--no-progress"]) == 0
+    assert latest_checkpoint(run).name == "model_1.pt"
+
+
 def test_train_usage_errors(tmp_path, capsys):
     cases = [
         (["train"], "--song"),
@@ -53,6 +66,7 @@ def test_train_usage_errors(tmp_path, capsys):
         (["train", "--song", str(tmp_path / "x.mid")], "no such file"),
         (["train", "--resume", str(tmp_path)], "not a Robot Drummer run directory"),
         (["train", "--song", "builtin:rock-beat", "--num-envs", "0"], "--num-envs"),
+        (["train", "--song", "builtin:rock-beat", "--max-minutes", "0"], "--max-minutes"),
         (["train", "--song", "builtin:rock-beat", "--disable-reward", "bogus"], "unknown term"),
     ]
     if not torch.cuda.is_available():  # on a GPU machine `--device cuda` is no error but a training run

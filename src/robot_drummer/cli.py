@@ -213,6 +213,8 @@ def cmd_train(args: argparse.Namespace) -> int:
         raise UsageError("--iterations must be >= 1")
     if args.tolerance is not None and args.tolerance < 0:
         raise UsageError("--tolerance must be >= 0")
+    if args.max_minutes is not None and not args.max_minutes > 0:
+        raise UsageError("--max-minutes must be > 0")
     if args.resume:
         run_dir = Path(args.resume)
         try:
@@ -223,7 +225,15 @@ def cmd_train(args: argparse.Namespace) -> int:
         if ckpt is None:
             raise UsageError(f"{run_dir}: has no checkpoint to resume from")
         print(f"resuming {run_dir} from {ckpt.name} for {args.iterations} more iterations")
-        stats = train(cfg, chain, run_dir, args.iterations, resume=True, progress=not args.no_progress)
+        stats = train(
+            cfg,
+            chain,
+            run_dir,
+            args.iterations,
+            resume=True,
+            progress=not args.no_progress,
+            max_minutes=args.max_minutes,
+        )
         _print_train_summary(run_dir, stats)
         return 0
     if not args.song:
@@ -280,7 +290,9 @@ def cmd_train(args: argparse.Namespace) -> int:
         f" {args.iterations} iterations, device {device}"
     )
     print(f"run directory: {run_dir}  (TensorBoard: tensorboard --logdir {run_dir})")
-    stats = train(cfg, song.chain, run_dir, args.iterations, progress=not args.no_progress)
+    stats = train(
+        cfg, song.chain, run_dir, args.iterations, progress=not args.no_progress, max_minutes=args.max_minutes
+    )
     _print_train_summary(run_dir, stats)
     return 0
 
@@ -609,6 +621,12 @@ def _train_arguments(t: argparse.ArgumentParser) -> None:
         help=f"parallel environments (default {task.num_envs}; the paper: {PAPER_NUM_ENVS} on a GPU)",
     )
     t.add_argument("--iterations", type=int, default=100, help="PPO iterations (default 100; the paper: 1500)")
+    t.add_argument(
+        "--max-minutes",
+        type=float,
+        help="wall-clock budget: stop (with a checkpoint) after the iteration in which it runs out,"
+        " counted from the start of training (env build, planner set-up and warm start included)",
+    )
     t.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
     t.add_argument("--gpu-ids", type=int, nargs="+", help="GPU index (one; several → use mjlab's launcher)")
     t.add_argument("--seed", type=int, default=run.seed)
@@ -645,8 +663,8 @@ def _train_arguments(t: argparse.ArgumentParser) -> None:
         "--planner-timing",
         choices=typing.get_args(PlannerTiming),
         default=task.planner_timing,
-        help="downstroke timing of the planner that guides RL: best (of the two, in simulation; default),"
-        " open-loop (calibrated leads) or closed-loop (predicted)",
+        help="downstroke timing of the planner that guides RL: open-loop (calibrated leads; default),"
+        " closed-loop (predicted) or best (of the two, in simulation)",
     )
     t.add_argument(
         "--preset",

@@ -31,6 +31,10 @@ from robot_drummer.runs import CHAIN_FILE, RUN_FILE, RunConfig, latest_checkpoin
 PROGRESS_FILE = "progress.csv"
 
 
+class BudgetExhaustedError(Exception):
+    """Raised after the iteration in which a wall-clock budget ran out (training stops there, saved)."""
+
+
 def truncate_progress(csv_path: Path, last_iteration: int) -> float:
     """Keep the rows of iterations <= ``last_iteration`` (atomically); returns that row's ``wall_s`` (0 if none)."""
     if not csv_path.is_file():
@@ -59,8 +63,13 @@ def train(
     iterations: int,
     resume: bool = False,
     progress: bool = True,
+    max_minutes: float | None = None,
 ) -> dict:
-    """Train (or resume) a run; returns the last iteration's stats."""
+    """Train (or resume) a run; returns the last iteration's stats.
+
+    ``max_minutes``: stop after the iteration in which this much wall-clock time (from the start
+    of this call: env build and warm start included) has passed, with a checkpoint of it.
+    """
     import torch
     from tqdm import tqdm
 
@@ -129,11 +138,23 @@ def train(
             refresh=False,
         )
         bar.update(1)
+        if max_minutes is not None and now - t_start >= 60 * max_minutes and it + 1 < start_it + iterations:
+            raise BudgetExhaustedError(it)
 
+    start_it = runner.current_learning_iteration
     runner.logger.callbacks.append(on_iteration)
     try:
         with quiet():
             runner.learn(num_learning_iterations=iterations, init_at_random_ep_len=False)
+    except BudgetExhaustedError as stop:
+        it = stop.args[0]
+        runner.current_learning_iteration = it
+        with quiet():
+            runner.save(str(run_dir / f"model_{it}.pt"))
+            if runner.logger.writer is not None:
+                runner.logger.stop_logging_writer()
+        stats["stopped_by_budget"] = True
+        print(f"budget of {max_minutes:g} min reached: stopped after iteration {it}")
     except NonFiniteError as exc:
         good = latest_checkpoint(run_dir)
         raise NonFiniteError(f"{exc}; last good checkpoint: {good if good else 'none'}") from None

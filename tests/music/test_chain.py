@@ -68,4 +68,3 @@ def test_chain_keeps_the_midi_onsets_behind_its_targets(tmp_path):
     # A chain made from steps alone (or saved before onsets were kept) times its targets at the steps.
     plain = ContactChain(np.array([5]), np.eye(6, dtype=bool)[[2]])
     assert plain.onset_times[0, 2] == pytest.approx(0.1)
-

@@ -98,6 +98,7 @@ def timed_commands(
         if nxt[s] >= len(strikes[s]):
             return 0
         return int(poses.via_count[s, at[s], strikes[s][nxt[s]].drum]) - via[s]
+
     hits = new_hit_state(1, None)
     report = TimingReport(0, {})
 
