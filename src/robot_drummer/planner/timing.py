@@ -34,9 +34,12 @@ from robot_drummer.sim.scene import actuated_joint_indices, compile_scene
 
 HORIZON = 12  # control steps ahead of a strike at which predictions start
 LATE_MARGIN = 3  # steps past the target a prediction keeps looking for the strike
-VIA_TOLERANCE = 0.02  # m: a via point is passed once the tip is this close
+# Via points are passed once the tip is VIA_TOLERANCE close, or given up after VIA_STEPS. Measured
+# (mean planner F1 over the 9 built-ins and the 4 files in ../shared/midi): 0.02 m / 8 steps 0.653,
+# 0.04 / 4 0.668, 0.04 / 6 0.646.
+VIA_TOLERANCE = 0.04  # m
 TRAVEL_RATE = 0.2  # rad per control step (measured best of 0.1, 0.2, 0.35 on the real files)
-VIA_STEPS = 8  # control steps after which a via point not reached is given up (the next pose takes over)
+VIA_STEPS = 4  # control steps; then the next pose takes over
 
 
 @dataclass
