@@ -40,3 +40,15 @@ def test_real_songs_benchmark_trains_guided_modes_within_a_budget(tmp_path):
     assert residual["iterations"] == 1  # the budget ran out in the first iteration
     assert 0 <= residual["f1"] <= 1 and residual["wall_s"] > 0
     assert (out / "runs" / "rock-beat-residual" / "model_0.pt").is_file()
+
+
+def test_restrike_benchmark_counts_strikes_landed_in_their_step(tmp_path):
+    """The right stick re-strikes the snare every 10 steps: every strike lands in its step, nothing else is hit."""
+    out = tmp_path / "rr"
+    cmd = [sys.executable, str(ROOT / "bench" / "restrike.py"), "--drums", "snare", "--gaps", "10", "--strikes", "5"]
+    p = subprocess.run([*cmd, "--out", str(out)], capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
+    left, right = json.loads((out / "restrike.json").read_text())["rows"]
+    assert (left["stick"], right["stick"]) == ("left", "right") and right["drum"] == "snare"
+    assert right["gap10"] == 5 and right["other10"] == 0
+    assert 0 <= left["gap10"] <= 5
