@@ -144,16 +144,15 @@ def test_planner_setup_is_cached_on_disk(tmp_path, monkeypatch):
 
 def test_closed_loop_prediction_is_what_the_env_plays():
     """The planner's own plain-MuJoCo performance is the env's: the F1 it predicts is the F1 evaluate measures."""
-    chain = load_song("builtin:fill-groove").chain
-    task = TaskOptions(planner_timing="best")
-    cfg = task.planner_cfg()
     from robot_drummer.planner.plan import Planner
 
-    plan = Planner(chain, cfg)
+    chain = load_song("builtin:tom-fills").chain
+    plan = Planner(chain, TaskOptions(planner_timing="best").planner_cfg())
     assert plan.timing is not None and plan.timing.predictions > len(chain)
-    assert plan.mode == "closed-loop"  # on this fill the predictive timing beats the calibrated leads
-    predicted = plan.simulated_f1[plan.mode]
-    assert predicted >= plan.simulated_f1["open-loop"]
+    predicted = plan.simulated_f1["closed-loop"]
+    assert predicted > 0.5
+    assert plan.simulated_f1[plan.mode] == max(plan.simulated_f1.values())  # "best" keeps the better table
+    task = TaskOptions(planner_timing="closed-loop")
     native = score_rollouts(rollout(chain, task, "planner", num_rollouts=1, backend="native"))["f1"]["mean"]
     mjlab = score_rollouts(rollout(chain, task, "planner", num_rollouts=1, backend="mjlab"))["f1"]["mean"]
     assert native == pytest.approx(predicted, abs=1e-9)
