@@ -170,19 +170,50 @@ def _print_table(songs, reports) -> None:
 
 
 # ---------------------------------------------------------------------- train
-def _song_for_training(args):
+def _song_for_training(args, spec: str | None = None):
     from robot_drummer.music.midi import MidiError
     from robot_drummer.music.song import load_song
 
     try:
         return load_song(
-            args.song,
+            spec or args.song,
             fps=50.0,
             user_mapping=_load_user_mapping(args.mapping),
             merge_articulations=args.merge_articulations,
         )
     except MidiError as exc:
         raise UsageError(str(exc)) from None
+
+
+def _training_songs(args) -> list[str]:
+    """The song arguments of ``train --song …``: each a MIDI file, builtin:NAME, a folder or a .txt list file."""
+    from robot_drummer.music.song import find_midi_files, is_builtin
+
+    songs: list[str] = []
+    for spec in args.song:
+        path = Path(spec)
+        if is_builtin(spec):
+            songs.append(spec)
+        elif path.is_dir():
+            found = find_midi_files(path)
+            if not found:
+                raise UsageError(f"--song {spec}: folder contains no .mid/.midi files")
+            songs.extend(str(f) for f in found)
+        elif path.suffix.lower() == ".txt":
+            if not path.is_file():
+                raise UsageError(f"--song {spec}: no such file")
+            # One song argument a line; relative paths are relative to the list file.
+            for line in path.read_text().splitlines():
+                line = line.split("#", 1)[0].strip()
+                if line:
+                    songs.append(line if is_builtin(line) or Path(line).is_absolute() else str(path.parent / line))
+            if not songs:
+                raise UsageError(f"--song {spec}: the list names no song")
+        else:
+            songs.append(spec)
+    if len(set(songs)) != len(songs):
+        raise UsageError("--song: a song is given twice")
+    return songs
 
 
 def _device(args) -> str:
@@ -218,7 +249,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     if args.resume:
         run_dir = Path(args.resume)
         try:
-            cfg, chain = runs.load_run(run_dir)
+            cfg, chains = runs.load_run_chains(run_dir)
         except (FileNotFoundError, ValueError) as exc:
             raise UsageError(str(exc)) from None
         ckpt = runs.latest_checkpoint(run_dir)
@@ -227,7 +258,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         print(f"resuming {run_dir} from {ckpt.name} for {args.iterations} more iterations")
         stats = train(
             cfg,
-            chain,
+            chains,
             run_dir,
             args.iterations,
             resume=True,
@@ -247,7 +278,9 @@ def cmd_train(args: argparse.Namespace) -> int:
         if val is not None and val <= 0:
             raise UsageError(f"{name} must be positive")
     device = _device(args)
-    song = _song_for_training(args)
+    specs = _training_songs(args)
+    loaded = [_song_for_training(args, spec) for spec in specs]
+    song = loaded[0]
     task = TaskOptions(
         num_envs=args.num_envs,
         decomposition=not args.no_decomposition,
@@ -263,7 +296,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         learning_rate=args.lr, schedule=args.schedule, entropy_coef=args.entropy_coef, save_interval=args.save_interval
     )
     cfg = runs.new_run_config(
-        args.song,
+        specs[0],
         task,
         ppo,
         preset=args.preset,
@@ -275,6 +308,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         merge_articulations=args.merge_articulations,
         seed=args.seed,
         device=device,
+        songs=specs,
     )
     weights = set(REWARD_TERMS.values())  # RewardWeights fields: correct, wrong, …
     for term in args.disable_reward or []:
@@ -282,17 +316,17 @@ def cmd_train(args: argparse.Namespace) -> int:
         if name is None:
             raise UsageError(f"--disable-reward {term}: unknown term (one of {', '.join(REWARD_TERMS.values())})")
         cfg.task = cfg.task.replace(rewards=dataclasses.replace(cfg.task.rewards, **{name: 0.0}))
-    run_dir = Path(args.run_dir) if args.run_dir else Path("runs") / f"{song.name}-{time.strftime('%Y%m%d-%H%M%S')}"
+    name = song.name if len(loaded) == 1 else f"{song.name}+{len(loaded) - 1}"
+    run_dir = Path(args.run_dir) if args.run_dir else Path("runs") / f"{name}-{time.strftime('%Y%m%d-%H%M%S')}"
     if run_dir.exists() and any(run_dir.iterdir()):
         raise UsageError(f"{run_dir}: run directory exists and is not empty (use --resume {run_dir} to continue it)")
-    print(
-        f"training on {song.name}: {len(song.chain)} contact steps, {task.num_envs} envs,"
-        f" {args.iterations} iterations, device {device}"
-    )
+    contacts = sum(len(s.chain) for s in loaded)
+    what = song.name if len(loaded) == 1 else f"{len(loaded)} songs ({', '.join(s.name for s in loaded)})"
+    what += f": {contacts} contact steps"
+    print(f"training on {what}, {task.num_envs} envs, {args.iterations} iterations, device {device}")
     print(f"run directory: {run_dir}  (TensorBoard: tensorboard --logdir {run_dir})")
-    stats = train(
-        cfg, song.chain, run_dir, args.iterations, progress=not args.no_progress, max_minutes=args.max_minutes
-    )
+    chains = [s.chain for s in loaded]
+    stats = train(cfg, chains, run_dir, args.iterations, progress=not args.no_progress, max_minutes=args.max_minutes)
     _print_train_summary(run_dir, stats)
     return 0
 
@@ -361,12 +395,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     device = "cpu" if args.device == "cpu" else _device(args)
     backend = _backend(args, device)
     progress = not args.no_progress
-    scores, song_name = {}, None
+    by_song: dict[str, dict[str, dict]] = {}  # song → {run or policy: scores}
     if args.policy:
-        if not args.song:
-            raise UsageError(f"--policy {args.policy} needs --song SONG")
         song = _song_for_training(args)
-        song_name = args.song
         ro = rollout(
             song.chain,
             TaskOptions(planner_timing=args.planner_timing),
@@ -377,26 +408,61 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             backend,
             progress=progress,
         )
-        scores[f"policy:{args.policy}"] = score_rollouts(ro, args.window) | {"backend": ro.backend}
+        by_song[args.song] = {f"policy:{args.policy}": score_rollouts(ro, args.window) | {"backend": ro.backend}}
     else:
+        from robot_drummer.evaluate.report import score_run
+
+        other = _song_for_training(args) if args.song else None
         for run_dir in args.runs:
-            cfg, chain, policy = _load_run(run_dir, device, args.stochastic)
-            _check_song_matches(args, chain)
-            ro = rollout(chain, cfg.task, policy, args.rollouts, device, args.seed, backend, progress=progress)
-            song_name = song_name or cfg.song
-            key = str(run_dir) if str(run_dir) not in scores else f"{run_dir}#{len(scores) + 1}"
-            scores[key] = score_rollouts(ro, args.window) | {"backend": ro.backend}
-    assert song_name is not None  # one policy or at least one run was scored
-    rep = report(song_name, scores)
-    _print_eval_table(rep)
-    print(f"({args.rollouts} rollout(s) per run, simulated on the {backend} backend)")
-    ceiling = next(iter(rep["runs"].values()))["two_stick_ceiling_f1"]
-    if ceiling < 1.0:
-        print(f"two-stick ceiling: F1 {ceiling:.3f} (steps asking for more than two drums cannot be played in full)")
+            cfg, chains = _load_run_chains(run_dir)
+            songs = dict(zip(cfg.songs, chains, strict=True))
+            if other is not None:
+                same = [spec for spec, c in songs.items() if c == other.chain]
+                if not same:
+                    print(
+                        f"robot-drummer: warning: {args.song} is not a song {run_dir} was trained on"
+                        f" ({', '.join(cfg.songs)}); scoring it anyway",
+                        file=sys.stderr,
+                    )
+                songs = {same[0] if same else args.song: other.chain}
+            try:
+                scores = score_run(
+                    run_dir, songs, args.rollouts, device, args.seed, backend, args.window, args.stochastic, progress
+                )
+            except (FileNotFoundError, ValueError) as exc:
+                raise UsageError(str(exc)) from None
+            for spec, score in scores.items():
+                runs = by_song.setdefault(spec, {})
+                runs[str(run_dir) if str(run_dir) not in runs else f"{run_dir}#{len(runs) + 1}"] = score
+    reports = {spec: report(spec, scores) for spec, scores in by_song.items()}
+    for i, rep in enumerate(reports.values()):
+        if i:
+            print()
+        _print_eval_table(rep)
+    print(f"({args.rollouts} rollout(s) per run and song, simulated on the {backend} backend)")
+    for spec, rep in reports.items():
+        ceiling = next(iter(rep["runs"].values()))["two_stick_ceiling_f1"]
+        if ceiling < 1.0:
+            label = f" of {_song_label(spec)}" if len(reports) > 1 else ""
+            print(
+                f"two-stick ceiling{label}: F1 {ceiling:.3f}"
+                " (steps asking for more than two drums cannot be played in full)"
+            )
     if args.json:
-        write_json(Path(args.json), rep)
+        # One song: its report; several (a multi-song run): one report per song.
+        out = next(iter(reports.values())) if len(reports) == 1 else {"version": __version__, "songs": reports}
+        write_json(Path(args.json), out)
         print(f"report: {args.json}")
     return 0
+
+
+def _load_run_chains(run_dir: str):
+    from robot_drummer.runs import load_run_chains
+
+    try:
+        return load_run_chains(run_dir)
+    except (FileNotFoundError, ValueError) as exc:
+        raise UsageError(str(exc)) from None
 
 
 def _print_eval_table(rep: dict) -> None:
@@ -611,7 +677,12 @@ def _train_arguments(t: argparse.ArgumentParser) -> None:
     from robot_drummer.tasks.drumming.drumming_env_cfg import OBSERVATIONS, REWARD_TERMS, PlannerTiming, TaskOptions
 
     task, ppo, run = TaskOptions(), PPOOptions(), RunConfig(song="")
-    t.add_argument("--song", help="MIDI file or builtin:NAME")
+    t.add_argument(
+        "--song",
+        action="append",
+        help="MIDI file, builtin:NAME, a folder of MIDI files or a .txt list (one song a line);"
+        " several --song: one policy learns them all",
+    )
     t.add_argument("--mapping", metavar="F", help="TOML note → drum mapping override")
     t.add_argument("--merge-articulations", action="store_true")
     t.add_argument(
@@ -761,7 +832,10 @@ def build_parser(selected: str | None = None) -> argparse.ArgumentParser:
         choices=("zero", "random", "planner"),
         help="policy without a run: zero, random or the planner (needs --song)",
     )
-    e.add_argument("--song", help="MIDI file or builtin:NAME (baselines; checked against the run's song)")
+    e.add_argument(
+        "--song",
+        help="MIDI file or builtin:NAME: the song of a baseline, or of a run (a song it was not trained on: a warning)",
+    )
     e.add_argument("--mapping", metavar="F")
     e.add_argument("--merge-articulations", action="store_true")
     e.add_argument("--rollouts", type=int, default=20, help="parallel rollouts per run (default 20)")

@@ -2,8 +2,9 @@
 
 A run directory holds everything needed to rebuild the exact environment:
 
-    run.json          format_version, song source, task options, PPO config, seed, device, package version
-    chain.npz         the ContactChain that was learned (exact score)
+    run.json          format_version, song source(s), task options, PPO config, seed, device, package version
+    chain.npz         the ContactChain that was learned (exact score); a multi-song run: its first song's
+    chain_<i>.npz     a multi-song run: the chain of song i (i = 1, 2, …; ``songs`` in run.json lists them)
     model_<it>.pt     checkpoints (written atomically: temp file, then rename)
     events.out.*      TensorBoard logs (rsl_rl's writer)
     progress.csv      one row per iteration: env-steps/s, mean reward, training F1
@@ -22,7 +23,7 @@ import dataclasses
 import io
 import json
 import re
-from collections.abc import Generator
+from collections.abc import Generator, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Literal, get_args
@@ -37,13 +38,14 @@ RUN_FILE = "run.json"
 CHAIN_FILE = "chain.npz"
 CKPT_RE = re.compile(r"model_(\d+)\.pt$")
 # 1: session-1 run directories (no format_version field); 2: format_version added;
-# 3: task.planner_timing (runs before it were guided by the open-loop planner).
-FORMAT_VERSION = 3
+# 3: task.planner_timing (runs before it were guided by the open-loop planner);
+# 4: songs (every song of the run; multi-song runs store chain_<i>.npz for song i >= 1).
+FORMAT_VERSION = 4
 
 
 @dataclass
 class RunConfig:
-    song: str
+    song: str  # the first (for a one-song run: the) song
     mapping: dict[str, str] | None = None
     merge_articulations: bool = False
     task: TaskOptions = field(default_factory=TaskOptions)
@@ -54,8 +56,15 @@ class RunConfig:
     warm_start: bool = False
     bc_steps: int = 48  # env steps of planner demonstrations per env
     bc_epochs: int = 40
+    songs: list[str] = field(default_factory=list)  # every song the policy trains on (default: [song])
     version: str = __version__
     format_version: int = FORMAT_VERSION
+
+    def __post_init__(self) -> None:
+        if not self.songs:
+            self.songs = [self.song]
+        if self.songs[0] != self.song:
+            raise ValueError(f"songs[0] ({self.songs[0]}) must be the run's song ({self.song})")
 
     def to_json(self) -> dict:
         d = asdict(self)
@@ -85,6 +94,9 @@ def upgrade_run_json(d: dict) -> dict:
     if version == 2:  # the planner that guided (and that replays) these runs timed its strokes open-loop
         d["task"] = {**d["task"], "planner_timing": d["task"].get("planner_timing", "open-loop")}
         version = 3
+    if version == 3:  # one song per run
+        d["songs"] = [d["song"]]
+        version = 4
     d["format_version"] = version
     return d
 
@@ -95,16 +107,42 @@ def latest_checkpoint(run_dir: str | Path) -> Path | None:
     return max(ckpts)[1] if ckpts else None
 
 
+def chain_file(i: int) -> str:
+    """File name of song i's chain in a run directory (song 0: chain.npz, as in one-song runs)."""
+    return CHAIN_FILE if i == 0 else f"chain_{i}.npz"
+
+
+def save_chains(run_dir: Path, chains: list[ContactChain]) -> None:
+    for i, c in enumerate(chains):
+        c.save(run_dir / chain_file(i))
+
+
 def load_run(run_dir: str | Path) -> tuple[RunConfig, ContactChain]:
-    """(config, chain) of a run directory; FileNotFoundError/ValueError name what is wrong."""
+    """(config, chain) of a run directory — of a multi-song run, its first song's (see :func:`load_run_chains`).
+
+    FileNotFoundError/ValueError name what is wrong.
+    """
     run_dir = Path(run_dir)
     if not (run_dir / RUN_FILE).is_file() or not (run_dir / CHAIN_FILE).is_file():
         raise FileNotFoundError(f"{run_dir}: not a Robot Drummer run directory (no {RUN_FILE}/{CHAIN_FILE})")
     try:
         cfg = RunConfig.from_json(json.loads((run_dir / RUN_FILE).read_text()))
-    except (json.JSONDecodeError, KeyError, TypeError) as exc:
+    except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
         raise ValueError(f"{run_dir / RUN_FILE}: unreadable run configuration ({exc})") from None
     return cfg, ContactChain.load(run_dir / CHAIN_FILE)
+
+
+def load_run_chains(run_dir: str | Path) -> tuple[RunConfig, list[ContactChain]]:
+    """(config, the chain of every song in ``cfg.songs`` order) of a run directory."""
+    run_dir = Path(run_dir)
+    cfg, first = load_run(run_dir)
+    chains = [first]
+    for i in range(1, len(cfg.songs)):
+        path = run_dir / chain_file(i)
+        if not path.is_file():
+            raise FileNotFoundError(f"{run_dir}: {path.name} (the chain of {cfg.songs[i]}) is missing")
+        chains.append(ContactChain.load(path))
+    return cfg, chains
 
 
 @contextlib.contextmanager
@@ -124,8 +162,14 @@ def quiet(enabled: bool = True) -> Generator[None, None, None]:
         wp.config.log_level = old
 
 
-def make_env(chain: ContactChain, task: TaskOptions, device: str, play: bool = False, seed: int | None = None):
-    """The mjlab env (wrapped for rsl_rl) of a chain."""
+def make_env(
+    chain: ContactChain | Sequence[ContactChain],
+    task: TaskOptions,
+    device: str,
+    play: bool = False,
+    seed: int | None = None,
+):
+    """The mjlab env (wrapped for rsl_rl) of a chain (several: a multi-song training env)."""
     from mjlab.envs import ManagerBasedRlEnv
     from mjlab.rl import RslRlVecEnvWrapper
 
@@ -203,7 +247,7 @@ def new_run_config(
     ``restrike_weight`` override it. ``guidance``: none (pure PPO), residual (the
     policy corrects the planner) or warm-start (behaviour-clone the planner, then
     PPO with initial std :data:`WARM_START_STD` unless ``init_std`` is given).
-    ``run``: the other RunConfig fields (seed, device, mapping, …).
+    ``run``: the other RunConfig fields (seed, device, mapping, songs, …).
     """
     if preset not in PRESETS:
         raise ValueError(f"unknown preset {preset!r} (one of {', '.join(PRESETS)})")

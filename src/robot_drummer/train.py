@@ -21,12 +21,13 @@ import csv
 import math
 import os
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 from robot_drummer.atomic import write_json
 from robot_drummer.evaluate.metrics import PRF
 from robot_drummer.music.chain import ContactChain
-from robot_drummer.runs import CHAIN_FILE, RUN_FILE, RunConfig, latest_checkpoint, make_env, make_runner, quiet
+from robot_drummer.runs import RUN_FILE, RunConfig, latest_checkpoint, make_env, make_runner, quiet, save_chains
 
 PROGRESS_FILE = "progress.csv"
 
@@ -58,7 +59,7 @@ def truncate_progress(csv_path: Path, last_iteration: int) -> float:
 
 def train(
     cfg: RunConfig,
-    chain: ContactChain,
+    chain: ContactChain | Sequence[ContactChain],
     run_dir: str | Path,
     iterations: int,
     resume: bool = False,
@@ -69,22 +70,29 @@ def train(
 
     ``max_minutes``: stop after the iteration in which this much wall-clock time (from the start
     of this call: env build and warm start included) has passed, with a checkpoint of it.
+
+    Several chains (one per entry of ``cfg.songs``): one policy learns all the songs
+    (envs spread over every song's segments); progress.csv then has a
+    ``train_f1[<song>]`` column per song.
     """
     import torch
     from tqdm import tqdm
 
-    from robot_drummer.planner.plan import Planner
+    from robot_drummer.tasks.drumming.drumming_env_cfg import song_layout
     from robot_drummer.tasks.drumming.rl.behaviour_clone import behaviour_clone
     from robot_drummer.tasks.drumming.rl.runner import NonFiniteError
 
+    chains = [chain] if isinstance(chain, ContactChain) else list(chain)
+    if len(chains) != len(cfg.songs):
+        raise ValueError(f"{len(chains)} chain(s) for the {len(cfg.songs)} song(s) of the run")
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     if not resume:
-        chain.save(run_dir / CHAIN_FILE)
+        save_chains(run_dir, chains)
         write_json(run_dir / RUN_FILE, cfg.to_json())
     torch.manual_seed(cfg.seed)
     t_start = time.time()
-    env = make_env(chain, cfg.task, cfg.device, seed=cfg.seed)
+    env = make_env(chains, cfg.task, cfg.device, seed=cfg.seed)
     runner = make_runner(env, cfg, run_dir, iterations)
     csv_path = run_dir / PROGRESS_FILE
     wall_before = 0.0  # wall_s of the checkpoint's row: a resumed run's clock goes on from there
@@ -98,7 +106,8 @@ def train(
         runner.current_learning_iteration += 1
         runner.logger.resume_at(runner.current_learning_iteration)
     if cfg.warm_start and not resume:
-        plan = Planner(chain, cfg.task.planner_cfg())
+        # One planner per song, on the env's song timeline (the song command's steps).
+        plan = song_layout(chains, cfg.task).plan(cfg.task.planner_cfg())
         with quiet():
             bc = behaviour_clone(runner, env, plan.action_at, cfg.seed, cfg.bc_steps, cfg.bc_epochs, cfg.device)
         print(
@@ -127,6 +136,8 @@ def train(
             train_precision=score.precision,
             train_recall=score.recall,
         )
+        if len(logger.song_scores) > 1:
+            stats.update({f"train_f1[{name}]": s.f1 for name, s in logger.song_scores.items()})
         t_last = now
         with open(csv_path, "a", newline="") as fh:
             w = csv.DictWriter(fh, fieldnames=list(stats))

@@ -1,4 +1,8 @@
-"""Scores of rollouts: the paper's metric, onset F1, per-drum numbers, timing, mean ± std."""
+"""Scores of rollouts: the paper's metric, onset F1, per-drum numbers, timing, mean ± std.
+
+:func:`score_run` scores a trained run on each of its songs (a multi-song run:
+every song on its own, one batch of full-song rollouts per song) or on songs given.
+"""
 
 from __future__ import annotations
 
@@ -16,8 +20,10 @@ from robot_drummer.evaluate.metrics import (
     timing_stats,
     two_stick_ceiling,
 )
-from robot_drummer.evaluate.rollout import Rollouts
+from robot_drummer.evaluate.rollout import Backend, Rollouts, load_run_policy, rollout
+from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUMS
+from robot_drummer.runs import load_run_chains
 
 KEYS = ("precision", "recall", "f1", "onset_f1")
 
@@ -113,3 +119,26 @@ def report(song: str, run_scores: dict[str, dict]) -> dict:
         "runs": run_scores,
         "num_runs": len(scores),
     }
+
+
+def score_run(
+    run_dir,
+    songs: dict[str, ContactChain] | None = None,
+    num_rollouts: int = 20,
+    device: str = "cpu",
+    seed: int = 0,
+    backend: Backend | None = None,
+    window_s: float = 0.05,
+    stochastic: bool = False,
+    progress: bool = False,
+) -> dict[str, dict]:
+    """``{song: scores}`` of a run's policy on each of its songs, or on ``songs`` ({song argument: chain})."""
+    cfg, _, policy = load_run_policy(run_dir, device=device, stochastic=stochastic)
+    if songs is None:
+        _, chains = load_run_chains(run_dir)
+        songs = dict(zip(cfg.songs, chains, strict=True))
+    out = {}
+    for spec, chain in songs.items():
+        ro = rollout(chain, cfg.task, policy, num_rollouts, device, seed, backend, progress=progress)
+        out[spec] = score_rollouts(ro, window_s) | {"backend": ro.backend}
+    return out

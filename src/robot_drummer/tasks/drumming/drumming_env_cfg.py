@@ -10,7 +10,7 @@ variants (``config/g1/env_cfgs.py``) edit options or terms by name.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any, Literal, TypedDict, TypeVar, get_args
 
@@ -29,12 +29,12 @@ from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUMS
 from robot_drummer.music.segments import segment_chain
 from robot_drummer.planner.cfg import PlannerCfg
-from robot_drummer.planner.plan import Planner
 from robot_drummer.sim.kit import KitCfg
 from robot_drummer.sim.names import KIT, ROBOT, TIP_SITES
 from robot_drummer.sim.robot import ACTUATED_JOINTS, DrummerCfg, PDGains, StickCfg
 from robot_drummer.sim.scene import drumming_scene_cfg, mujoco_cfg
 from robot_drummer.tasks.drumming import mdp
+from robot_drummer.tasks.drumming.song_layout import SongLayout, song_gap_steps
 
 Observation = Literal["goals", "phase", "none"]
 Guidance = Literal["none", "residual"]
@@ -162,6 +162,30 @@ def _from_json(cls: type[_Cfg], fields: Mapping[str, Any]) -> _Cfg:
     return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in fields.items()})
 
 
+def _history_steps(opts: TaskOptions) -> int:
+    return max(8, 2 * opts.tolerance_steps + 1, opts.restrike_window)
+
+
+def song_layout(chains: ContactChain | Sequence[ContactChain], opts: TaskOptions) -> SongLayout:
+    """The songs of a training env on its timeline (what the song command and the residual plan use)."""
+    lookahead = int(round(opts.lookahead_s * opts.fps))
+    gap = song_gap_steps(opts.lead_in_steps, opts.tail_steps, lookahead, opts.tolerance_steps, _history_steps(opts))
+    return SongLayout.of(chains, gap)
+
+
+def unique_song_names(chains: Sequence[ContactChain]) -> list[str]:
+    """One name per song (its chain's name; "#2", "#3" … appended to repeats) for logs and tables."""
+    names: list[str] = []
+    for i, c in enumerate(chains):
+        base = c.name or f"song{i + 1}"
+        name, k = base, 1
+        while name in names:
+            k += 1
+            name = f"{base}#{k}"
+        names.append(name)
+    return names
+
+
 class _JointActionKw(TypedDict):
     """The fields the plain and the residual joint-position action configs share."""
 
@@ -174,32 +198,49 @@ class _JointActionKw(TypedDict):
 
 
 def make_drumming_env_cfg(
-    chain: ContactChain, opts: TaskOptions | None = None, play: bool = False
+    chain: ContactChain | Sequence[ContactChain], opts: TaskOptions | None = None, play: bool = False
 ) -> ManagerBasedRlEnvCfg:
-    """Env config for playing ``chain``. ``play=True``: whole song, no music state init."""
+    """Env config for playing ``chain``. ``play=True``: whole song, no music state init.
+
+    Several chains: one env over all the songs' segments (multi-song training, see
+    :mod:`~robot_drummer.tasks.drumming.song_layout`); ``play`` takes one song.
+    """
     opts = opts or TaskOptions()
     opts.validate()
     hz = opts.fps
-    if abs(hz - chain.fps) > 1e-6:
-        raise ValueError(f"chain is at {chain.fps:g} Hz but the policy runs at {hz:g} Hz")
-    if play or not opts.decomposition:
-        segments = segment_chain(chain, num_segments=1)
-    elif opts.num_segments is not None:
-        segments = segment_chain(chain, num_segments=opts.num_segments)
-    else:
-        segments = segment_chain(chain, segment_seconds=opts.segment_seconds)
+    chains = [chain] if isinstance(chain, ContactChain) else list(chain)
+    if play and len(chains) != 1:
+        raise ValueError("a play env plays one song (roll out each song of a multi-song run on its own)")
+    for c in chains:
+        if abs(hz - c.fps) > 1e-6:
+            raise ValueError(f"chain is at {c.fps:g} Hz but the policy runs at {hz:g} Hz")
     lookahead = int(round(opts.lookahead_s * hz))
+    history = _history_steps(opts)
+    layout = song_layout(chains, opts)
+
+    def split(c: ContactChain):
+        if play or not opts.decomposition:
+            return segment_chain(c, num_segments=1)
+        if opts.num_segments is not None:
+            return segment_chain(c, num_segments=opts.num_segments)
+        return segment_chain(c, segment_seconds=opts.segment_seconds)
+
+    segments, segment_song = layout.segments(split)
     w = opts.rewards
 
     song_cmd = mdp.SongCommandCfg(
-        chain=chain.to_dict(),
+        chain=layout.chain.to_dict(),
         segments=[asdict(s) for s in segments],
         lookahead_steps=lookahead,
         lead_in_steps=opts.lead_in_steps,
         tail_steps=opts.tail_steps,
         music_state_init=opts.music_state_init and not play,
         tolerance_steps=opts.tolerance_steps,
-        history_steps=max(8, 2 * opts.tolerance_steps + 1, opts.restrike_window),
+        history_steps=history,
+        segment_song=segment_song,
+        song_names=unique_song_names(chains),
+        song_first_step=list(layout.offsets),
+        song_num_steps=[c.num_steps for c in chains],
     )
 
     def joints() -> SceneEntityCfg:
@@ -264,7 +305,7 @@ def make_drumming_env_cfg(
         preserve_order=True,
     )
     if opts.guidance == "residual":
-        plan = Planner(chain, opts.planner_cfg())
+        plan = layout.plan(opts.planner_cfg())  # one planner per song, on the env's timeline
         action: JointPositionActionCfg = mdp.ResidualJointPositionActionCfg(
             residual_scale=opts.residual_scale, plan=plan.actions(), plan_start_step=plan.start_step, **action_kw
         )

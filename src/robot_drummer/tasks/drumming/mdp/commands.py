@@ -9,6 +9,10 @@ default pose, and ends ``tail_steps`` after the segment's last contact step.
 ``step`` is the song control step the env is about to play. Rewards and
 observations read the targets of that step; the command advances it by one
 after every env step (mjlab computes commands after rewards).
+
+A multi-song env plays the songs laid end to end on one timeline
+(:mod:`~robot_drummer.tasks.drumming.song_layout`); ``segment_song`` says which
+song each segment belongs to, and the training score is counted per song.
 """
 
 from __future__ import annotations
@@ -46,6 +50,14 @@ class SongCommand(CommandTerm):
         self.seg_last = torch.tensor([s.last_contact for s in segs], dtype=torch.long, device=self.device)
         self.seg_start_step = torch.tensor([s.first_step for s in segs], dtype=torch.long, device=self.device)
         self.seg_end_step = torch.tensor([s.last_step for s in segs], dtype=torch.long, device=self.device)
+        # Songs on the timeline (one song: the whole chain, from step 0).
+        self.song_names = list(cfg.song_names) or [chain.name or "song"]
+        self.num_songs = len(self.song_names)
+        self.seg_song = torch.tensor(cfg.segment_song or [0] * len(segs), dtype=torch.long, device=self.device)
+        self.song_first = torch.tensor(cfg.song_first_step or [0], dtype=torch.long, device=self.device)
+        self.song_end = self.song_first + torch.tensor(
+            cfg.song_num_steps or [chain.num_steps], dtype=torch.long, device=self.device
+        )
         n = self.num_envs
         self.segment = torch.arange(n, device=self.device) % self.num_segments
         self.step = torch.zeros(n, dtype=torch.long, device=self.device)
@@ -53,9 +65,9 @@ class SongCommand(CommandTerm):
         self.end_step = torch.zeros(n, dtype=torch.long, device=self.device)
         # Recent hits [B, H, 6] (index 0 = previous step) for tolerance/re-strike terms.
         self.hit_history = torch.zeros(n, max(1, cfg.history_steps), NUM_DRUMS, dtype=torch.bool, device=self.device)
-        # (TP, FP, FN) of the paper's metric over the song steps played since the
-        # last pop_counts(): the training F1, computed as evaluate computes it.
-        self.counts = torch.zeros(3, device=self.device)
+        # Per song, (TP, FP, FN) of the paper's metric over the song steps played since
+        # the last pop_counts(): the training F1, computed as evaluate computes it.
+        self.counts = torch.zeros(self.num_songs, 3, device=self.device)
 
     # ---------------------------------------------------------------- views
     @property
@@ -104,8 +116,10 @@ class SongCommand(CommandTerm):
     def record_hits(self, drum_hits: torch.Tensor) -> None:
         """Push this step's ``[B, 6]`` hits into the history and the score counts."""
         targets = self.current_targets() > 0
-        inside = (self.step >= 0) & (self.step < self.song_steps)
-        self.counts += F.strike_counts(drum_hits, targets, inside).sum(0)
+        song = self.seg_song[self.segment]
+        # Inside the env's own song (evaluate scores the steps of the song only).
+        inside = (self.step >= self.song_first[song]) & (self.step < self.song_end[song])
+        self.counts.index_add_(0, song, F.strike_counts(drum_hits, targets, inside).float())
         self.hit_history = torch.roll(self.hit_history, 1, dims=1)
         self.hit_history[:, 0] = drum_hits
 
@@ -118,10 +132,15 @@ class SongCommand(CommandTerm):
         pass
 
     def pop_counts(self) -> tuple[int, int, int]:
-        """(TP, FP, FN) of the paper's metric since the last call, then reset."""
-        tp, fp, fn = (int(x) for x in self.counts.tolist())
-        self.counts.zero_()
+        """(TP, FP, FN) of the paper's metric over all songs since the last call, then reset."""
+        tp, fp, fn = (sum(c) for c in zip(*self.pop_song_counts(), strict=True))
         return tp, fp, fn
+
+    def pop_song_counts(self) -> list[tuple[int, int, int]]:
+        """Per song, (TP, FP, FN) since the last call, then reset."""
+        out = [(int(tp), int(fp), int(fn)) for tp, fp, fn in self.counts.tolist()]
+        self.counts.zero_()
+        return out
 
 
 @dataclass(kw_only=True)
@@ -136,6 +155,12 @@ class SongCommandCfg(CommandTermCfg):
     music_state_init: bool = True
     tolerance_steps: int = 0
     history_steps: int = 8
+    # Multi-song envs (empty: one song, the whole chain): song of each segment, and each
+    # song's name, first timeline step and length in steps.
+    segment_song: list[int] = field(default_factory=list)
+    song_names: list[str] = field(default_factory=list)
+    song_first_step: list[int] = field(default_factory=list)
+    song_num_steps: list[int] = field(default_factory=list)
     resampling_time_range: tuple[float, float] = (1.0e9, 1.0e9)  # never: episodes end by termination
 
     def build(self, env) -> SongCommand:

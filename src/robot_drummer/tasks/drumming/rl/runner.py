@@ -6,6 +6,8 @@ statistics, the paper's P/R/F1 of the song steps played during the
 iteration (``Drumming/train_f1`` …) — pooled TP/FP/FN from the song command,
 turned into scores by the same :func:`~robot_drummer.evaluate.metrics.prf_from_counts`
 that ``evaluate`` uses — and then calls the registered iteration callbacks.
+A multi-song run also logs each song's score (``Drumming/train_f1/<song>`` …;
+the callbacks find them in :attr:`DrummingLogger.song_scores`).
 
 Resume (:meth:`DrummingLogger.resume_at`): TensorBoard's writer is opened with
 ``purge_step`` = the first iteration after the checkpoint, so TensorBoard drops
@@ -56,6 +58,7 @@ class DrummingLogger(Logger):
         self.last_logged: int | None = None  # the last iteration logged
         self.purge_step: int | None = None  # resume: TensorBoard forgets steps >= this of earlier writers
         self.refilling = False  # resume: episode statistics withheld until the buffer is full again
+        self.song_scores: dict[str, PRF] = {}  # the last iteration's score per song (name → P/R/F1)
 
     def resume_at(self, iteration: int) -> None:
         """The run continues at ``iteration`` (the checkpoint's + 1): purge later steps, withhold episode stats."""
@@ -123,11 +126,20 @@ class DrummingLogger(Logger):
             if hidden is not None:
                 self.rewbuffer, self.lenbuffer = hidden
         self.last_logged = it
-        score = prf_from_counts(*self.song.pop_counts())
+        per_song = self.song.pop_song_counts()
+        score = prf_from_counts(*(sum(c) for c in zip(*per_song, strict=True)))
+        self.song_scores = {
+            name: prf_from_counts(*counts) for name, counts in zip(self.song.song_names, per_song, strict=True)
+        }
         if self.writer is not None:
             self.writer.add_scalar("Drumming/train_f1", score.f1, it)
             self.writer.add_scalar("Drumming/train_precision", score.precision, it)
             self.writer.add_scalar("Drumming/train_recall", score.recall, it)
+            if len(self.song_scores) > 1:
+                for name, s in self.song_scores.items():
+                    self.writer.add_scalar(f"Drumming/train_f1/{name}", s.f1, it)
+                    self.writer.add_scalar(f"Drumming/train_precision/{name}", s.precision, it)
+                    self.writer.add_scalar(f"Drumming/train_recall/{name}", s.recall, it)
         for callback in self.callbacks:
             callback(it, score, self)
 

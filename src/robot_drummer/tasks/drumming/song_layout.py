@@ -1,0 +1,132 @@
+"""Several songs in one training env: the songs laid end to end on one timeline.
+
+A multi-song policy trains on the segments of every song at once. The song
+command plays a single chain, so :class:`SongLayout` concatenates the songs'
+chains into one, each song after a silent gap long enough that no episode of
+one song can see a target of another: an episode starts ``lead_in_steps``
+before a contact step of its own song, its contact goals stop at its segment's
+end, and its past-target window starts at its own start step. The segments
+are cut per song (as for a single song) and shifted onto the timeline, so
+music state initialization picks contact steps within the env's own song.
+
+With one song the layout is that song itself (offset 0, no gap): a one-song
+env config is exactly what it was before multi-song training existed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from robot_drummer.music.chain import ContactChain
+from robot_drummer.music.segments import Segment
+from robot_drummer.planner.cfg import PlannerCfg
+from robot_drummer.planner.plan import Planner
+
+
+@dataclass(frozen=True)
+class SongLayout:
+    """The songs of one env on one timeline.
+
+    Attributes:
+        chains: the songs' own chains.
+        offsets: song step 0 of song i is timeline step ``offsets[i]``.
+        chain: the concatenated chain the song command plays.
+    """
+
+    chains: tuple[ContactChain, ...]
+    offsets: tuple[int, ...]
+    chain: ContactChain
+
+    @classmethod
+    def of(cls, chains: ContactChain | Sequence[ContactChain], gap_steps: int) -> SongLayout:
+        chains = (chains,) if isinstance(chains, ContactChain) else tuple(chains)
+        if not chains:
+            raise ValueError("a song layout needs at least one song")
+        if len(chains) == 1:
+            return cls(chains, (0,), chains[0])
+        fps = chains[0].fps
+        if any(c.fps != fps for c in chains):
+            raise ValueError("all songs of a multi-song run must have the same control rate")
+        offsets, t = [], 0
+        for c in chains:
+            offsets.append(t)
+            t += c.num_steps + gap_steps
+        combined = ContactChain(
+            np.concatenate([c.steps + o for c, o in zip(chains, offsets, strict=True)]),
+            np.concatenate([c.drums for c in chains]),
+            np.concatenate([c.velocities for c in chains]),
+            np.concatenate([c.sticks for c in chains]),
+            fps=fps,
+            num_steps=t - gap_steps,
+            name="+".join(c.name for c in chains),
+        )
+        return cls(chains, tuple(offsets), combined)
+
+    @property
+    def num_songs(self) -> int:
+        return len(self.chains)
+
+    def contact_offsets(self) -> list[int]:
+        """Index of each song's first contact step in the concatenated chain."""
+        return [int(x) for x in np.cumsum([0] + [len(c) for c in self.chains[:-1]])]
+
+    def segments(self, split) -> tuple[list[Segment], list[int]]:
+        """(segments on the timeline, song index of each); ``split(chain)`` cuts one song into segments."""
+        out, song_of = [], []
+        for i, (c, step0, contact0) in enumerate(zip(self.chains, self.offsets, self.contact_offsets(), strict=True)):
+            for s in split(c):
+                out.append(
+                    dataclasses.replace(
+                        s,
+                        index=len(out),
+                        first_contact=s.first_contact + contact0,
+                        last_contact=s.last_contact + contact0,
+                        start_step=s.start_step + step0,
+                        end_step=s.end_step + step0,
+                        first_step=s.first_step + step0,
+                        last_step=s.last_step + step0,
+                    )
+                )
+                song_of.append(i)
+        return out, song_of
+
+    def plan(self, cfg: PlannerCfg) -> LayoutPlan:
+        """The planner drummer of every song (one plan per song), as one action table on the timeline."""
+        return LayoutPlan(self, [Planner(c, cfg) for c in self.chains])
+
+
+class LayoutPlan:
+    """Per-song planner action tables placed on the layout's timeline (the gaps: a = 0, the default pose)."""
+
+    def __init__(self, layout: SongLayout, plans: list[Planner]):
+        self.plans = plans
+        if len(plans) == 1:
+            self.start_step = plans[0].start_step
+            self._actions = plans[0].actions()
+            return
+        starts = [p.start_step + o for p, o in zip(plans, layout.offsets, strict=True)]
+        ends = [s + len(p.actions()) for s, p in zip(starts, plans, strict=True)]
+        self.start_step = min(starts)
+        table = np.zeros((max(ends) - self.start_step, plans[0].actions().shape[1]), dtype=np.float64)
+        for s, p in zip(starts, plans, strict=True):
+            a = p.actions()
+            table[s - self.start_step : s - self.start_step + len(a)] = a
+        self._actions = table
+
+    def actions(self) -> np.ndarray:
+        """``[S, 15]`` actions of timeline steps ``start_step …``."""
+        return self._actions
+
+    def action_at(self, steps: np.ndarray) -> np.ndarray:
+        """Actions for timeline steps (clamped to the table), ``[B, 15]``."""
+        i = np.clip(np.asarray(steps) - self.start_step, 0, len(self._actions) - 1)
+        return self._actions[i]
+
+
+def song_gap_steps(lead_in: int, tail: int, lookahead: int, tolerance: int, history: int) -> int:
+    """Silent steps between two songs: more than any window an episode looks back or ahead through."""
+    return lead_in + tail + lookahead + tolerance + history + 1
