@@ -16,3 +16,11 @@ def write_json(path: str | Path, data) -> Path:
     tmp.write_text(json.dumps(data, indent=2, default=float))
     os.replace(tmp, path)
     return path
+
+
+def write_text(path: str | Path, text: str) -> Path:
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+    return path

@@ -19,7 +19,7 @@ from robot_drummer.atomic import write_json
 
 EXIT_USAGE = 2
 # Commands that load warp (initialised once in main(), with its CUDA-driver warning filtered).
-SIMULATOR_COMMANDS = ("train", "bench", "evaluate", "play", "export", "view")
+SIMULATOR_COMMANDS = ("train", "bench", "evaluate", "play", "export", "view", "experiment")
 Backend = typing.Literal["native", "mjlab"]  # = evaluate.rollout.Backend (here so --help imports no simulator)
 BACKENDS: tuple[str, ...] = typing.get_args(Backend)
 PLANNER_TIMINGS = ("best", "open-loop", "closed-loop")  # = planner.plan.TIMINGS
@@ -668,6 +668,88 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+# ----------------------------------------------------------------- experiment
+def cmd_experiment(args: argparse.Namespace) -> int:
+    from robot_drummer.experiments.grid import ExperimentError, check_experiment_dir, default_out, start_experiment
+    from robot_drummer.experiments.jobs import job_status
+    from robot_drummer.experiments.spec import SpecError, load_spec
+
+    if args.launcher == "ray" and not args.address:
+        raise UsageError("--launcher ray needs --address ADDR (the cluster's head, e.g. 10.0.0.1:6379, or auto)")
+    if args.address and args.launcher != "ray":
+        raise UsageError("--address is for --launcher ray")
+    if args.jobs is not None and (args.jobs < 1 or args.launcher != "local"):
+        raise UsageError("--jobs N (>= 1) sizes the local pool")
+    try:
+        spec = load_spec(args.spec)
+    except SpecError as exc:
+        raise UsageError(str(exc)) from None
+    out = Path(args.out) if args.out else default_out(spec, args.budget)
+    try:
+        check_experiment_dir(out, spec, args.budget)
+    except ExperimentError as exc:
+        raise UsageError(str(exc)) from None
+    jobs = spec.jobs(args.budget)
+    b = spec.budgets[args.budget]
+    if args.dry_run:
+        print(
+            f"{spec.path}: {spec.title} — {len(jobs)} jobs at budget {args.budget}"
+            f" ({b.num_envs} envs × {b.iterations} iterations, seeds {list(b.seeds)}, {b.rollouts} rollouts)"
+        )
+        for j in jobs:
+            steps = b.iterations * b.num_envs * spec.run_config(j, args.budget).ppo.num_steps_per_env
+            print(f"  {j.id:<48} {job_status(out, j):<8} {steps:>14,} env-steps  {', '.join(j.songs)}")
+        print(f"experiment directory: {out} (dry run: nothing written)")
+        return 0
+    if args.device == "cuda":
+        import torch
+
+        if not torch.cuda.is_available() and args.launcher == "local":
+            raise UsageError("--device cuda: no CUDA GPU is available on this machine (use --device cpu)")
+    if args.launcher == "ray":
+        try:
+            import ray  # noqa: F401
+        except ImportError:
+            raise UsageError("--launcher ray needs Ray: pip install 'robot-drummer[ray]'") from None
+    todo = start_experiment(out, spec, args.budget, args.device)
+    print(f"{spec.title}: {len(jobs)} jobs, {len(jobs) - len(todo)} done already, running {len(todo)} → {out}")
+    failed: list[str] = []
+
+    def on_result(job, rec) -> None:
+        if rec.get("status") == "done":
+            f1 = ", ".join(f"{k} {v:.3f}" for k, v in rec.get("f1", {}).items())
+            print(f"  done   {job.id}  F1 {f1}  (train {rec.get('train_wall_s')} s)", flush=True)
+        else:
+            failed.append(job.id)
+            print(f"  FAILED {job.id}: {rec.get('error')}", flush=True)
+
+    from robot_drummer.experiments import launch
+
+    if args.launcher == "ray":
+        launch.run_ray(spec, args.budget, todo, out, args.device, args.address, on_result)
+    else:
+        workers = args.jobs or launch.default_workers(args.device)
+        launch.run_local(spec, args.budget, todo, out, args.device, workers, on_result, progress=not args.no_progress)
+    if failed:
+        _fail(f"{len(failed)} of {len(jobs)} jobs failed ({', '.join(failed)}); re-run the command to retry them")
+        return 1
+    print(f"all {len(jobs)} jobs done; tables: robot-drummer report {out}")
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from robot_drummer.experiments.grid import ExperimentError
+    from robot_drummer.experiments.report import write_report
+
+    try:
+        written = write_report(Path(args.experiment))
+    except ExperimentError as exc:
+        raise UsageError(str(exc)) from None
+    for p in written:
+        print(p)
+    return 0
+
+
 # ---------------------------------------------------------------------- main
 def _train_arguments(t: argparse.ArgumentParser) -> None:
     """The train flags; every default is read from its dataclass (one home per default)."""
@@ -900,6 +982,24 @@ def build_parser(selected: str | None = None) -> argparse.ArgumentParser:
     v.add_argument("--max-steps", type=int, metavar="N", help="stop after N env steps (50 per second of song)")
     v.add_argument("--seed", type=int, default=0)
     v.set_defaults(func=cmd_view)
+
+    ex = sub.add_parser("experiment", help="run a grid of train → evaluate jobs from a spec (experiments/*.toml)")
+    ex.add_argument("spec", metavar="SPEC.toml")
+    ex.add_argument(
+        "--budget", choices=("smoke", "cpu", "paper"), default="cpu", help="scale of every job (the spec's numbers)"
+    )
+    ex.add_argument("--out", metavar="DIR", help="experiment directory (default runs/experiments/<name>-<budget>)")
+    ex.add_argument("--dry-run", action="store_true", help="validate the spec and list the jobs; write nothing")
+    ex.add_argument("--launcher", choices=("local", "ray"), default="local", help="where jobs run (default local)")
+    ex.add_argument("--address", help="with --launcher ray: the Ray cluster's address (host:port, or auto)")
+    ex.add_argument("--jobs", type=int, help="local: jobs at a time (default: one per 2 cores; 1 on a GPU)")
+    ex.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
+    ex.add_argument("--no-progress", action="store_true")
+    ex.set_defaults(func=cmd_experiment)
+
+    rp = sub.add_parser("report", help="tables (Markdown, CSV) and plots (PNG) of an experiment directory")
+    rp.add_argument("experiment", metavar="EXPERIMENT_DIR")
+    rp.set_defaults(func=cmd_report)
 
     b = sub.add_parser(
         "bench", help="env-steps/s of the training env (or --rollout: of evaluation rollouts) vs raw mj_step"

@@ -1,0 +1,152 @@
+"""One job of a grid: train (or resume) its run, evaluate it on each of its songs, record what happened.
+
+An experiment directory::
+
+    experiment.json           the spec (as parsed), its budget and device, and the job list
+    jobs/<job id>/            the job's run directory (run.json, chain*.npz, model_*.pt, progress.csv, …)
+    jobs/<job id>/job.json    status (running, done, failed), attempts with their machine share, error
+    jobs/<job id>/eval.json   the evaluation: {"songs": {song: scores}} (what ``evaluate --json`` reports)
+    report/                   written by ``robot-drummer report``
+
+:func:`run_job` is idempotent: a finished job (eval.json and status done) is
+skipped, an interrupted one resumes from its latest checkpoint for the
+iterations it still lacks (or, killed before its first checkpoint, starts
+again), and a job that trained but was not evaluated is only evaluated. Every
+file is written atomically. :func:`run_job_safely` turns any failure into a
+``failed`` record, so one bad job never stops a grid.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import time
+import traceback
+from pathlib import Path
+
+from robot_drummer.atomic import write_json
+from robot_drummer.experiments.machine import MachineShare
+from robot_drummer.experiments.spec import Job, Spec
+
+EXPERIMENT_FILE = "experiment.json"
+JOBS_DIR = "jobs"
+JOB_FILE = "job.json"
+EVAL_FILE = "eval.json"
+
+
+def job_dir(exp_dir: Path, job: Job) -> Path:
+    return Path(exp_dir) / JOBS_DIR / job.id
+
+
+def read_json(path: Path) -> dict | None:
+    try:
+        return json.loads(Path(path).read_text())
+    except (FileNotFoundError, json.JSONDecodeError):
+        return None
+
+
+def job_status(exp_dir: Path, job: Job) -> str:
+    """done, failed, partial (has a run directory) or new."""
+    d = job_dir(exp_dir, job)
+    rec = read_json(d / JOB_FILE) or {}
+    if rec.get("status") == "done" and (d / EVAL_FILE).is_file():
+        return "done"
+    if rec.get("status") == "failed":
+        return "failed"
+    return "partial" if d.exists() else "new"
+
+
+def completed_iterations(run_dir: Path) -> int:
+    """Iterations a run has finished and checkpointed (0 without a checkpoint)."""
+    from robot_drummer.runs import CKPT_RE, latest_checkpoint
+
+    ckpt = latest_checkpoint(run_dir)
+    m = CKPT_RE.search(ckpt.name) if ckpt else None
+    return int(m.group(1)) + 1 if m else 0
+
+
+def run_job(spec: Spec, budget: str, job: Job, exp_dir: Path, device: str = "cpu", progress: bool = False) -> dict:
+    """Bring one job to ``done`` (see the module docstring); returns its job.json record."""
+    from robot_drummer.evaluate.report import score_run
+    from robot_drummer.music.song import load_song
+    from robot_drummer.runs import RUN_FILE, load_run_chains
+    from robot_drummer.train import PROGRESS_FILE, train
+
+    d = job_dir(exp_dir, job)
+    rec_path = d / JOB_FILE
+    rec = read_json(rec_path) or {}
+    if rec.get("status") == "done" and (d / EVAL_FILE).is_file():
+        return rec
+    b = spec.budgets[budget]
+    attempts = rec.get("attempts", [])
+    for a in attempts:  # an attempt without an end was killed: its machine share is unknown
+        a.setdefault("interrupted", True)
+    done_its = completed_iterations(d) if (d / RUN_FILE).is_file() else 0
+    resume = done_its > 0
+    if not resume and d.exists():  # killed before its first checkpoint: nothing worth keeping
+        shutil.rmtree(d)
+    d.mkdir(parents=True, exist_ok=True)
+    attempt = {
+        "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "resumed_from_iteration": done_its if resume else None,
+    }
+    rec = {**job.to_json(), "budget": budget, "device": device, "status": "running", "attempts": [*attempts, attempt]}
+    write_json(rec_path, rec)
+    share = MachineShare()
+    todo = b.iterations - done_its
+    if todo > 0:
+        if resume:
+            cfg, chains = load_run_chains(d)
+        else:
+            cfg = spec.run_config(job, budget, device)
+            songs = [load_song(s) for s in job.songs]
+            cfg.mapping = songs[0].mapping.as_json()
+            chains = [s.chain for s in songs]
+        t0 = time.monotonic()
+        train(cfg, chains, d, todo, resume=resume, progress=progress)
+        attempt["train_s"] = round(time.monotonic() - t0, 2)
+    attempt["iterations"] = max(todo, 0)
+    t0 = time.monotonic()
+    scores = score_run(d, None, b.rollouts, device, seed=0, progress=progress)
+    attempt["eval_s"] = round(time.monotonic() - t0, 2)
+    write_json(d / EVAL_FILE, {"job": job.id, "variant": job.variant, "seed": job.seed, "songs": scores})
+    attempt.update(share.stop(), ended=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), interrupted=False)
+    rows = _progress_rows(d / PROGRESS_FILE)
+    rec.update(
+        status="done",
+        iterations=int(rows[-1]["iteration"]) + 1 if rows else 0,
+        env_steps=int(rows[-1]["env_steps"]) if rows else 0,
+        # Training wall clock since the run began (resumed runs go on from their checkpoint's row).
+        train_wall_s=float(rows[-1]["wall_s"]) if rows else None,
+        # Alone only if every attempt was measured and none shared the machine.
+        alone=all(a.get("interrupted") is False and not a.get("shared", True) for a in rec["attempts"]),
+        f1={s: v["f1"]["mean"] for s, v in scores.items()},
+    )
+    write_json(rec_path, rec)
+    return rec
+
+
+def run_job_safely(
+    spec: Spec, budget: str, job: Job, exp_dir: Path, device: str = "cpu", progress: bool = False
+) -> dict:
+    """:func:`run_job`, with a failure recorded as a ``failed`` job (one-line error + traceback file)."""
+    try:
+        return run_job(spec, budget, job, exp_dir, device, progress)
+    except Exception as exc:  # one job's failure must not stop the grid; it is recorded and reported
+        d = job_dir(exp_dir, job)
+        d.mkdir(parents=True, exist_ok=True)
+        (d / "error.txt").write_text(traceback.format_exc())
+        rec = read_json(d / JOB_FILE) or job.to_json()
+        message = f"{type(exc).__name__}: {exc}".splitlines()[0]
+        rec.update(status="failed", error=message)
+        write_json(d / JOB_FILE, rec)
+        return rec
+
+
+def _progress_rows(path: Path) -> list[dict]:
+    import csv
+
+    if not path.is_file():
+        return []
+    with open(path, newline="") as fh:
+        return [r for r in csv.DictReader(fh) if r.get("iteration", "").isdigit()]
