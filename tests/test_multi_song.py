@@ -142,3 +142,21 @@ def test_train_song_list_file_and_errors(tmp_path, capsys):
     err = capsys.readouterr().err
     assert rc == 2 and "twice" in err
     assert not (tmp_path / "r").exists()
+
+
+def test_residual_guidance_has_one_plan_per_song():
+    from robot_drummer.planner.plan import Planner
+    from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions, make_drumming_env_cfg, song_layout
+    from robot_drummer.tasks.drumming.mdp import ACTION_NAME
+
+    chains = [load_song(s).chain for s in SONGS]
+    opts = TaskOptions(num_envs=4, guidance="residual")
+    action = make_drumming_env_cfg(chains, opts).actions[ACTION_NAME]
+    table, start = np.asarray(action.plan), action.plan_start_step
+    layout = song_layout(chains, opts)
+    for c, o in zip(chains, layout.offsets, strict=True):
+        plan = Planner(c, opts.planner_cfg())
+        a = plan.actions()
+        first = plan.start_step + o - start
+        # Each song's own planner table, at the song's place on the timeline.
+        assert np.array_equal(table[first : first + len(a)], a)

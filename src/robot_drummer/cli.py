@@ -696,10 +696,12 @@ def cmd_experiment(args: argparse.Namespace) -> int:
             f"{spec.path}: {spec.title} — {len(jobs)} jobs at budget {args.budget}"
             f" ({b.num_envs} envs × {b.iterations} iterations, seeds {list(b.seeds)}, {b.rollouts} rollouts)"
         )
+        total = 0
         for j in jobs:
             steps = b.iterations * b.num_envs * spec.run_config(j, args.budget).ppo.num_steps_per_env
+            total += steps
             print(f"  {j.id:<48} {job_status(out, j):<8} {steps:>14,} env-steps  {', '.join(j.songs)}")
-        print(f"experiment directory: {out} (dry run: nothing written)")
+        print(f"{total:,} env-steps in all; experiment directory: {out} (dry run: nothing written)")
         return 0
     if args.device == "cuda":
         import torch

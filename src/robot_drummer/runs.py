@@ -95,7 +95,7 @@ def upgrade_run_json(d: dict) -> dict:
         d["task"] = {**d["task"], "planner_timing": d["task"].get("planner_timing", "open-loop")}
         version = 3
     if version == 3:  # one song per run
-        d["songs"] = [d["song"]]
+        d["songs"] = [d["song"]] if "song" in d else []
         version = 4
     d["format_version"] = version
     return d

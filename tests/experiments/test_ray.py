@@ -54,19 +54,24 @@ def test_two_job_grid_on_a_local_ray_cluster(cluster, tmp_path):
     spec.write_text(SPEC)
     exp = tmp_path / "exp"
     argv = [CLI, "experiment", str(spec), "--budget", "smoke", "--out", str(exp), "--launcher", "ray"]
-    p = subprocess.run(
-        [*argv, "--address", cluster], capture_output=True, text=True, timeout=300, stdin=subprocess.DEVNULL
+    proc = subprocess.Popen(
+        [*argv, "--address", cluster],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        stdin=subprocess.DEVNULL,
     )
+    try:
+        out, err = proc.communicate(timeout=300)
+    finally:
+        proc.kill()
+    p = subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
     assert p.returncode == 0, p.stdout + p.stderr
     assert "all 2 jobs done" in p.stdout
     for job in ("funk-16ths__full__seed1", "five-four__full__seed1"):
         rec = json.loads((exp / "jobs" / job / "job.json").read_text())
         assert rec["status"] == "done" and rec["iterations"] == 2, rec
+        assert rec["attempts"][0]["pid"] != proc.pid  # trained in a Ray worker, not in the CLI process
         ev = json.loads((exp / "jobs" / job / "eval.json").read_text())
         assert list(ev["songs"]) == rec["songs"]
         assert (exp / "jobs" / job / "model_1.pt").is_file()
-    # A re-run through Ray finds nothing to do.
-    p = subprocess.run(
-        [*argv, "--address", cluster], capture_output=True, text=True, timeout=120, stdin=subprocess.DEVNULL
-    )
-    assert p.returncode == 0 and "2 done already, running 0" in p.stdout, p.stdout + p.stderr

@@ -19,6 +19,7 @@ file is written atomically. :func:`run_job_safely` turns any failure into a
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import time
 import traceback
@@ -89,6 +90,7 @@ def run_job(spec: Spec, budget: str, job: Job, exp_dir: Path, device: str = "cpu
     attempt = {
         "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "resumed_from_iteration": done_its if resume else None,
+        "pid": os.getpid(),  # the process that ran it (a Ray worker's, with --launcher ray)
     }
     rec = {**job.to_json(), "budget": budget, "device": device, "status": "running", "attempts": [*attempts, attempt]}
     write_json(rec_path, rec)
