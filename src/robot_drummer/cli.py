@@ -708,11 +708,17 @@ def cmd_experiment(args: argparse.Namespace) -> int:
 
         if not torch.cuda.is_available() and args.launcher == "local":
             raise UsageError("--device cuda: no CUDA GPU is available on this machine (use --device cpu)")
+    from robot_drummer.experiments import launch
+
     if args.launcher == "ray":
         try:
             import ray  # noqa: F401
         except ImportError:
             raise UsageError("--launcher ray needs Ray: pip install 'robot-drummer[ray]'") from None
+        try:
+            launch.connect_ray(args.address, args.device)  # before anything is written
+        except launch.LaunchError as exc:
+            raise UsageError(str(exc)) from None
     todo = start_experiment(out, spec, args.budget, args.device)
     print(f"{spec.title}: {len(jobs)} jobs, {len(jobs) - len(todo)} done already, running {len(todo)} → {out}")
     failed: list[str] = []
@@ -725,10 +731,8 @@ def cmd_experiment(args: argparse.Namespace) -> int:
             failed.append(job.id)
             print(f"  FAILED {job.id}: {rec.get('error')}", flush=True)
 
-    from robot_drummer.experiments import launch
-
     if args.launcher == "ray":
-        launch.run_ray(spec, args.budget, todo, out, args.device, args.address, on_result)
+        launch.run_ray(spec, args.budget, todo, out, args.device, on_result)
     else:
         workers = args.jobs or launch.default_workers(args.device)
         launch.run_local(spec, args.budget, todo, out, args.device, workers, on_result, progress=not args.no_progress)
@@ -742,10 +746,11 @@ def cmd_experiment(args: argparse.Namespace) -> int:
 def cmd_report(args: argparse.Namespace) -> int:
     from robot_drummer.experiments.grid import ExperimentError
     from robot_drummer.experiments.report import write_report
+    from robot_drummer.music.midi import MidiError
 
     try:
         written = write_report(Path(args.experiment))
-    except ExperimentError as exc:
+    except (ExperimentError, MidiError) as exc:  # MidiError: a song of the spec has gone (features need it)
         raise UsageError(str(exc)) from None
     for p in written:
         print(p)

@@ -77,13 +77,15 @@ def test_bad_spec_is_one_line_exit_2_nothing_written(edit, fragment, tmp_path, c
     assert not out.exists()
 
 
-def test_usage_errors_of_experiment_and_report(tmp_path, capsys):
+def test_usage_errors_of_experiment_and_report(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # the default --out (runs/experiments/…) would land here
     spec = ROOT / "experiments" / "reward-ablation.toml"
     (tmp_path / "full").mkdir()
     (tmp_path / "full" / "something").write_text("x")
     cases = [
         (["experiment", str(tmp_path / "nope.toml")], "no such spec file"),
         (["experiment", str(spec), "--launcher", "ray"], "--address"),
+        (["experiment", str(spec), "--launcher", "ray", "--address", "127.0.0.1:1"], "no Ray cluster answers"),
         (["experiment", str(spec), "--out", str(tmp_path / "full")], "not an experiment directory"),
         (["report", str(tmp_path / "missing")], "not an experiment directory"),
         (["experiment", str(spec), "--budget", "huge"], "invalid choice"),
@@ -93,7 +95,7 @@ def test_usage_errors_of_experiment_and_report(tmp_path, capsys):
         err = capsys.readouterr().err
         assert rc == 2, (argv, err)
         assert len(err.strip().splitlines()) == 1 and fragment in err, (argv, err)
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["full"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["full"]  # nothing written, not even the default --out
 
 
 def test_another_grid_in_the_same_directory_is_refused(tmp_path, capsys):

@@ -73,21 +73,46 @@ def ray_job(args: tuple[Spec, str, Job, Path, str]) -> dict:
     return run_job_safely(spec, budget, job, exp_dir, device, progress=False)
 
 
+class LaunchError(RuntimeError):
+    """The cluster cannot run the grid (unreachable, or no GPU for --device cuda); one line."""
+
+
+def connect_ray(address: str, device: str) -> None:
+    """Join the Ray cluster at ``address`` (before anything is written); LaunchError if it cannot run the jobs."""
+    import logging
+    import socket
+
+    import ray
+
+    host, _, port = address.rpartition("/")[2].rpartition(":")
+    if host and port.isdigit():
+        # Ray retries an unreachable head for minutes, printing a warning every few seconds: ask once first.
+        try:
+            socket.create_connection((host, int(port)), timeout=5).close()
+        except OSError as exc:
+            raise LaunchError(f"--address {address}: no Ray cluster answers there ({exc})") from None
+    try:
+        ray.init(address=address, log_to_driver=False, logging_level=logging.ERROR)
+    except (ConnectionError, RuntimeError, ValueError) as exc:
+        raise LaunchError(f"--address {address}: cannot join the Ray cluster ({str(exc).splitlines()[0]})") from None
+    if device != "cpu" and ray.cluster_resources().get("GPU", 0) < 1:
+        ray.shutdown()
+        # Tasks asking for a GPU would wait forever on a cluster without one.
+        raise LaunchError(f"--device cuda: the Ray cluster at {address} has no GPU")
+
+
 def run_ray(
     spec: Spec,
     budget: str,
     jobs: list[Job],
     exp_dir: Path,
     device: str,
-    address: str,
     on_result: Callback,
     cpus_per_job: int = CPUS_PER_JOB,
 ) -> list[dict]:
-    import logging
-
+    """Run the jobs as Ray tasks on the cluster :func:`connect_ray` joined; disconnects at the end."""
     import ray
 
-    ray.init(address=address, log_to_driver=False, logging_level=logging.ERROR)
     try:
         cpus = min(cpus_per_job, max(1, int(ray.cluster_resources().get("CPU", 1))))
         task = ray.remote(num_cpus=cpus, num_gpus=1 if device != "cpu" else 0, max_retries=0)(ray_job)
