@@ -34,6 +34,17 @@ def default_workers(device: str) -> int:
     return max(1, (os.cpu_count() or 1) // CPUS_PER_JOB)
 
 
+def init_worker() -> None:
+    """A pool or Ray worker starts warp as the CLI does: log level WARNING, no CUDA-driver warning, no load lines."""
+    import warnings
+
+    from robot_drummer.console import init_warp
+
+    os.environ.setdefault("MJLAB_WARP_QUIET", "1")
+    warnings.filterwarnings("ignore", category=FutureWarning, module=r"torch\.jit.*")  # rsl_rl's import, as the CLI
+    init_warp()
+
+
 def run_local(
     spec: Spec,
     budget: str,
@@ -54,7 +65,8 @@ def run_local(
     import multiprocessing
 
     # spawn: a fresh interpreter per worker (forking a process that has warp/torch state is unsafe).
-    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=init_worker) as pool:
         futures = {pool.submit(run_job_safely, spec, budget, job, exp_dir, device, False): job for job in jobs}
         for fut in as_completed(futures):
             job = futures[fut]
@@ -70,6 +82,7 @@ def run_local(
 def ray_job(args: tuple[Spec, str, Job, Path, str]) -> dict:
     """One Ray task: a job on whichever node Ray chose (no progress bar there)."""
     spec, budget, job, exp_dir, device = args
+    init_worker()
     return run_job_safely(spec, budget, job, exp_dir, device, progress=False)
 
 
