@@ -161,3 +161,16 @@ def test_smoke_grid_killed_resumed_failed_retried_and_reported(tmp_path, monkeyp
         want = spearmanr([f[key] for f in feats], f1).statistic
         got = rho["full", title]
         assert (got == "nan") if want != want else float(got) == pytest.approx(want, abs=1e-12), (key, got, want)
+
+
+def test_local_pool_runs_jobs_in_worker_processes(tmp_path, capsys):
+    songs = SONGS[:2]
+    spec = tmp_path / "pool.toml"
+    text = SPEC.replace(json.dumps(SONGS), json.dumps(songs)).replace("iterations = 4", "iterations = 1")
+    spec.write_text(text.split("[variants.correct-only]")[0])
+    exp = tmp_path / "exp"
+    assert main(["experiment", str(spec), "--budget", "smoke", "--out", str(exp), "--jobs", "2", "--no-progress"]) == 0
+    assert "all 2 jobs done" in capsys.readouterr().out
+    for song in songs:
+        rec = _job(exp, f"{song.split(':')[1]}__full__seed1")
+        assert rec["status"] == "done" and rec["attempts"][0]["pid"] != os.getpid()  # in a pool worker
