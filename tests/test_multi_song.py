@@ -49,6 +49,8 @@ def test_layout_keeps_songs_apart():
     t = layout.chain.targets
     for c, o in zip(chains, layout.offsets, strict=True):
         assert np.array_equal(t[o : o + c.num_steps], c.targets)
+        onsets = layout.chain.dense_onset_times[o : o + c.num_steps]
+        assert np.allclose(onsets, c.dense_onset_times + o / c.fps, equal_nan=True)
     assert SongLayout.of(chains[0], 99).chain is chains[0]  # one song: the song itself
 
 

@@ -63,6 +63,7 @@ class SongLayout:
             fps=fps,
             num_steps=t - gap_steps,
             name="+".join(c.name for c in chains),
+            onset_times=np.concatenate([c.onset_times + o / fps for c, o in zip(chains, offsets, strict=True)]),
         )
         return cls(chains, tuple(offsets), combined)
 
