@@ -26,13 +26,12 @@ from __future__ import annotations
 import csv
 import io
 import math
-import os
 import warnings
 from pathlib import Path
 
 import numpy as np
 
-from robot_drummer.atomic import write_text
+from robot_drummer.atomic import save_figure, write_text
 from robot_drummer.evaluate.metrics import mean_std
 from robot_drummer.experiments.grid import load_experiment
 from robot_drummer.experiments.jobs import EVAL_FILE, JOB_FILE, JOBS_DIR, read_json
@@ -317,7 +316,7 @@ def _plots(out, songs, labels, feats, rows, names, variants, ref, rho_ref) -> li
         ax.set_ylabel("|Spearman ρ| with F1")
         ax.set_ylim(0, 1)
         ax.set_title(f"Song features vs F1 ({ref}, {len(f1)} songs)")
-        written.append(_save(fig, out / "spearman.png", plt))
+        written.append(save_figure(fig, out / "spearman.png"))
     for key, title in SCATTER:
         fig, ax = plt.subplots(figsize=(4, 3.2), dpi=100)
         x = np.array([float(feats[s][key]) for s in f1])
@@ -332,7 +331,7 @@ def _plots(out, songs, labels, feats, rows, names, variants, ref, rho_ref) -> li
         ax.set_xlabel(title)
         ax.set_ylabel(f"F1 ({ref})")
         ax.set_ylim(-0.05, 1.05)
-        written.append(_save(fig, out / f"f1_vs_{key}.png", plt))
+        written.append(save_figure(fig, out / f"f1_vs_{key}.png"))
     fig, ax = plt.subplots(figsize=(max(5, 1.2 * len(songs)), 3.4), dpi=100)
     width = 0.8 / max(1, len(names))
     for i, v in enumerate(names):
@@ -348,17 +347,5 @@ def _plots(out, songs, labels, feats, rows, names, variants, ref, rho_ref) -> li
     ax.set_ylabel("F1")
     ax.set_ylim(0, 1.05)
     ax.legend(fontsize=7)
-    written.append(_save(fig, out / "f1_by_variant.png", plt))
+    written.append(save_figure(fig, out / "f1_by_variant.png"))
     return written
-
-
-def _save(fig, path: Path, plt) -> Path:
-    fig.tight_layout()
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.png")
-    try:
-        fig.savefig(tmp)
-        tmp.replace(path)
-    finally:
-        plt.close(fig)
-        tmp.unlink(missing_ok=True)
-    return path

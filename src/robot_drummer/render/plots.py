@@ -7,11 +7,11 @@ Files are written atomically (temporary file, then rename).
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 
+from robot_drummer.atomic import save_figure
 from robot_drummer.music.kit import DRUMS, NUM_DRUMS
 
 DRUM_COLORS = ("#2e8b57", "#a0522d", "#8b0000", "#ff8c00", "#6b4226", "#b22222")
@@ -72,13 +72,4 @@ def plot_drumroll(
     ax.set_xlabel("time (s)")
     if title:
         ax.set_title(title)
-    fig.tight_layout()
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.png")
-    try:
-        fig.savefig(tmp)
-        tmp.replace(path)
-    finally:
-        plt.close(fig)
-        tmp.unlink(missing_ok=True)
-    return path
+    return save_figure(fig, path)
