@@ -784,7 +784,7 @@ def _train_arguments(t: argparse.ArgumentParser) -> None:
     t.add_argument(
         "--max-minutes",
         type=float,
-        help="wall-clock budget: stop (with a checkpoint) after the iteration in which it runs out,"
+        help="wall-clock budget: stop (with a checkpoint) before an iteration that would end past it,"
         " counted from the start of training (env build, planner set-up and warm start included)",
     )
     t.add_argument("--device", choices=("cpu", "cuda"), default="cpu")

@@ -33,7 +33,7 @@ PROGRESS_FILE = "progress.csv"
 
 
 class BudgetExhaustedError(Exception):
-    """Raised after the iteration in which a wall-clock budget ran out (training stops there, saved)."""
+    """Raised when the next iteration would end past a wall-clock budget (training stops there, saved)."""
 
 
 def truncate_progress(csv_path: Path, last_iteration: int) -> float:
@@ -68,8 +68,9 @@ def train(
 ) -> dict:
     """Train (or resume) a run; returns the last iteration's stats.
 
-    ``max_minutes``: stop after the iteration in which this much wall-clock time (from the start
-    of this call: env build and warm start included) has passed, with a checkpoint of it.
+    ``max_minutes``: a wall-clock budget from the start of this call (env build and warm start
+    included): training stops, with a checkpoint, after the last iteration that the budget
+    holds (the next would end past it, if it took as long as the last).
 
     Several chains (one per entry of ``cfg.songs``): one policy learns all the songs
     (envs spread over every song's segments); progress.csv then has a
@@ -149,7 +150,9 @@ def train(
             refresh=False,
         )
         bar.update(1)
-        if max_minutes is not None and now - t_start >= 60 * max_minutes and it + 1 < start_it + iterations:
+        # Stop before an iteration that would end past the budget (it takes about as long as this one).
+        it_s = steps_per_it / stats["env_steps_per_s"]
+        if max_minutes is not None and now - t_start + it_s > 60 * max_minutes and it + 1 < start_it + iterations:
             raise BudgetExhaustedError(it)
 
     start_it = runner.current_learning_iteration

@@ -89,6 +89,9 @@ class Playback:
     hits: list[Hit] = field(default_factory=list)
     total_steps: int = 0
     restarts: int = 0
+    # Steps beyond this are not taken: the viewer loop checks for its end once per frame, after
+    # several env steps at high speed, so the limit is enforced here.
+    max_steps: int | None = None
 
     def __post_init__(self) -> None:
         self.play = NativePlayEnv(self.chain, self.task, 1, nthread=1)
@@ -115,6 +118,8 @@ class Playback:
         return self.obs
 
     def step(self, actions: torch.Tensor):
+        if self.max_steps is not None and self.total_steps >= self.max_steps:
+            return self.obs, None, None, None
         step = int(self.play.song_step[0])
         self.obs = self.play.step(actions)
         hits, _, onset = self.play.step_hits()
@@ -526,7 +531,7 @@ def make_viewer(
 
 def run_viewer(viewer: DrumViewer, max_steps: int | None = None) -> None:
     """Run until Ctrl+C, the window closing, or ``max_steps`` env steps (restarts included); then clean up."""
-    viewer.max_steps = max_steps
+    viewer.max_steps = viewer.playback.max_steps = max_steps
     try:
         viewer.run()
     finally:
