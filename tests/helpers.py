@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import signal
+import time
 from pathlib import Path
 
 import numpy as np
@@ -90,3 +93,18 @@ def check_play_summary(printed: str, hits: list[dict], num_steps: int) -> tuple[
     counts = hit_counts(hits, num_steps)
     assert float(m.group(1)) == round(prf_from_counts(*counts).f1, 3), (printed, counts)
     return counts
+
+
+def sigkill_when(proc, path: Path, log, log_path: Path, timeout: float, what: str, poll: float = 0.1) -> None:
+    """SIGKILL ``proc`` as soon as ``path`` exists (it must get there alive, within ``timeout`` s); close ``log``."""
+    try:
+        deadline = time.monotonic() + timeout
+        while not path.exists():
+            assert proc.poll() is None, log_path.read_text()
+            assert time.monotonic() < deadline, what
+            time.sleep(poll)
+        os.kill(proc.pid, signal.SIGKILL)
+    finally:
+        proc.kill()
+        proc.wait(timeout=30)
+        log.close()

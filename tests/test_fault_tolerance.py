@@ -3,11 +3,9 @@
 from __future__ import annotations
 
 import csv
-import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -15,6 +13,7 @@ import torch
 
 from robot_drummer.cli import main
 from robot_drummer.runs import latest_checkpoint
+from tests.helpers import sigkill_when
 
 CLI = str(Path(sys.executable).with_name("robot-drummer"))
 TINY = ["--song", "builtin:rock-beat", "--num-envs", "4", "--save-interval", "1", "--no-progress"]
@@ -37,17 +36,7 @@ def test_sigkill_mid_run_then_resume_gives_one_row_per_iteration(tmp_path):
     run = tmp_path / "run"
     log = open(tmp_path / "train.log", "w")
     proc = subprocess.Popen([CLI, "train", *TINY, "--iterations", "200", "--run-dir", str(run)], stdout=log, stderr=log)
-    try:
-        deadline = time.monotonic() + 240
-        while not (run / "model_2.pt").exists():
-            assert proc.poll() is None, (tmp_path / "train.log").read_text()
-            assert time.monotonic() < deadline, "training did not reach iteration 2"
-            time.sleep(0.2)
-        os.kill(proc.pid, signal.SIGKILL)
-    finally:
-        proc.kill()
-        proc.wait(timeout=30)
-        log.close()
+    sigkill_when(proc, run / "model_2.pt", log, tmp_path / "train.log", 240, "training did not reach iteration 2", 0.2)
     assert proc.returncode == -signal.SIGKILL
     # Make the checkpoint older than the log (as when a run dies between two saves): rows after it must go.
     newest = latest_checkpoint(run)

@@ -10,15 +10,14 @@ from __future__ import annotations
 import csv
 import json
 import os
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 
 from robot_drummer.cli import main
+from tests.helpers import sigkill_when
 
 CLI = str(Path(sys.executable).with_name("robot-drummer"))
 SONGS = ["builtin:funk-16ths", "builtin:five-four", "builtin:rock-beat"]
@@ -75,17 +74,15 @@ def test_smoke_grid_killed_resumed_failed_retried_and_reported(tmp_path, monkeyp
     # 1. Killed (SIGKILL) while its first job trains, after that job's second checkpoint.
     log = open(tmp_path / "grid.log", "w")
     proc = subprocess.Popen([CLI, *args], stdout=log, stderr=log, stdin=subprocess.DEVNULL)
-    try:
-        deadline = time.monotonic() + 180
-        while not (exp / "jobs" / FIRST / "model_1.pt").exists():
-            assert proc.poll() is None, (tmp_path / "grid.log").read_text()
-            assert time.monotonic() < deadline, "the first job did not reach its second checkpoint"
-            time.sleep(0.05)
-        os.kill(proc.pid, signal.SIGKILL)
-    finally:
-        proc.kill()
-        proc.wait(timeout=30)
-        log.close()
+    sigkill_when(
+        proc,
+        exp / "jobs" / FIRST / "model_1.pt",
+        log,
+        tmp_path / "grid.log",
+        180,
+        "the first job did not reach its second checkpoint",
+        poll=0.05,
+    )
     assert _job(exp, FIRST)["status"] == "running"
     assert not (exp / "jobs" / FIRST / "eval.json").exists()
 
