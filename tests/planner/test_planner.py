@@ -9,7 +9,7 @@ from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUM_INDEX
 from robot_drummer.music.song import load_song
 from robot_drummer.planner.assign import LEFT, RIGHT, assign_sticks
-from robot_drummer.planner.poses import HOME, LIFTS, PRESS, WAIST, build_poses, strike_point, via_points
+from robot_drummer.planner.poses import HOME, LIFTS, PRESS, PRESSES, WAIST, build_poses, strike_point, via_points
 from robot_drummer.sim.kit import KitCfg
 from robot_drummer.sim.robot import ACTUATED_JOINTS
 from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
@@ -65,10 +65,10 @@ def test_strike_poses_reach_every_head_and_lifts_hold_under_gravity():
     task = TaskOptions()
     poses = build_poses(task.planner_cfg())
     assert np.all(poses.reach_error < 3e-3), poses.reach_error
-    assert PRESS > 0
+    assert all(0 < a < b for a, b in zip(PRESSES, PRESSES[1:], strict=False)) and 0 <= PRESS < len(PRESSES)
     # The shared waist stays straight wherever the arm alone reaches: here, for every head.
     w = ACTUATED_JOINTS.index(WAIST)
-    assert np.all(poses.strike[:, :, w] == 0) and np.all(poses.lift[:, :, :, w] == 0)
+    assert np.all(poses.strike[:, :, :, w] == 0) and np.all(poses.lift[:, :, :, w] == 0)
     m = compile_scene(task.drummer, task.kit, task.physics_dt)
     d = mujoco.MjData(m)
     qadr, dadr, act = actuated_joint_indices(m)

@@ -37,6 +37,7 @@ class Strike:
     step: int
     drum: int
     stick: int  # LEFT / RIGHT
+    onset: float = float("nan")  # MIDI onset time (s) of this drum in this contact step
 
 
 @dataclass
@@ -151,7 +152,7 @@ def assign_sticks(
         _, prev, (dl, dr) = history[i][key]
         for stick, d in ((LEFT, dl), (RIGHT, dr)):
             if d >= 0:
-                strikes.append(Strike(i, int(chain.steps[i]), int(d), stick))
+                strikes.append(Strike(i, int(chain.steps[i]), int(d), stick, float(chain.onset_times[i, d])))
         key = prev
     strikes.sort(key=lambda s: (s.step, s.stick))
     return Assignment(strikes, sorted(dropped))

@@ -15,7 +15,7 @@ import numpy as np
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.planner.assign import LEFT, RIGHT, Assignment, assign_sticks
 from robot_drummer.planner.cfg import PlannerCfg
-from robot_drummer.planner.poses import WAIST, arm_joints, build_poses, lift_for_gap
+from robot_drummer.planner.poses import PRESS, WAIST, arm_joints, build_poses, lift_for_gap
 from robot_drummer.planner.timing import TimingReport, replay_f1, timed_commands
 from robot_drummer.sim.robot import ACTUATED_JOINTS
 
@@ -98,8 +98,8 @@ class Planner:
                     waist_want[s, t - self.start_step] = p.lift[s, st.drum, h, w]
                 for t in range(down_from, st.step + 1):
                     if 0 <= t - self.start_step < n:
-                        cmd[t - self.start_step, idx] = p.strike[s, st.drum, idx]
-                        waist_want[s, t - self.start_step] = p.strike[s, st.drum, w]
+                        cmd[t - self.start_step, idx] = p.strike[s, st.drum, PRESS, idx]
+                        waist_want[s, t - self.start_step] = p.strike[s, st.drum, PRESS, w]
                 for t in range(cursor, st.step + 1):
                     if 0 <= t - self.start_step < n:
                         next_strike[s, t - self.start_step] = st.step

@@ -34,7 +34,13 @@ from robot_drummer.sim.robot import ACTUATED_JOINTS, ARM_JOINTS, rest_pose
 from robot_drummer.sim.scene import actuated_joint_indices, compile_scene
 
 LIFTS = (0.02, 0.04, 0.07)  # metres above the head
-PRESS = 0.02  # strike target below the head surface
+# Strike targets below the head surface: a deeper target drives the stick down faster and
+# lands sooner. The closed-loop timing picks the depth per strike (the one predicted to land
+# in the target step nearest the MIDI onset); the open-loop table uses PRESSES[PRESS].
+# Measured (mean planner F1 over the 9 built-ins and the 4 files in ../shared/midi, one depth
+# for every strike): 0.02 m 0.668, 0.04 m 0.711, 0.06 m 0.739.
+PRESSES = (0.02, 0.04, 0.06, 0.08, 0.10)
+PRESS = 2  # index of the open-loop depth
 
 
 WAIST = "waist_yaw_joint"
@@ -53,7 +59,7 @@ def lift_for_gap(gap_steps: int) -> int:
 class Poses:
     """Commanded 15-joint poses per (stick, drum): strike and lifts; leads in control steps."""
 
-    strike: np.ndarray  # [2, 6, 15]
+    strike: np.ndarray  # [2, 6, len(PRESSES), 15] per press depth
     lift: np.ndarray  # [2, 6, len(LIFTS), 15]
     lead: np.ndarray  # [2, 6, len(LIFTS)] int
     reach_error: np.ndarray  # [2, 6] IK error of the strike pose (m)
@@ -77,7 +83,7 @@ def _gravity_feedforward(model, data, qadr, dadr, act, q: np.ndarray) -> np.ndar
 
 # Bump when the poses or leads of a configuration would come out differently
 # (IK targets, lift heights, calibration): cached set-ups of older versions are ignored.
-PLANNER_VERSION = 3
+PLANNER_VERSION = 4
 _POSE_CACHE: dict[str, Poses] = {}
 
 
@@ -195,7 +201,7 @@ def _build_poses(task: PlannerCfg) -> Poses:
     drums = list(heads)
     site = {s: scoped(ROBOT, TIP_SITES[s]) for s in (LEFT, RIGHT)}
     w = ACTUATED_JOINTS.index(WAIST)
-    strike = np.tile(q0, (2, 6, 1))
+    strike = np.tile(q0, (2, 6, len(PRESSES), 1))
     lift = np.tile(q0, (2, 6, len(LIFTS), 1))
     err = np.zeros((2, 6))
     head_list = [heads[n] for n in drums]
@@ -210,7 +216,7 @@ def _build_poses(task: PlannerCfg) -> Poses:
             # Strike pose: the arm alone at the smallest waist turn that reaches 2 cm into the head.
             best = None
             for waist in WAIST_STEPS:
-                res = _ik_in_scene(model, site[s], centre - normal * PRESS, q_rest[idx], joints, waist)
+                res = _ik_in_scene(model, site[s], centre - normal * PRESSES[0], q_rest[idx], joints, waist)
                 if best is None or res.error < best[1].error:
                     best = (waist, res)
                 if res.converged:
@@ -219,9 +225,15 @@ def _build_poses(task: PlannerCfg) -> Poses:
             waist, res = best
             q = q_rest.copy()
             q[w], q[idx] = waist, res.qpos
-            strike[s, d] = _gravity_feedforward(model, data, qadr, dadr, act, q)
+            strike[s, d, 0] = _gravity_feedforward(model, data, qadr, dadr, act, q)
             err[s, d] = res.error
             arm[s].append(res.qpos)
+            # Deeper strike targets: same waist, nearest the shallow strike posture.
+            for k, depth in enumerate(PRESSES[1:], start=1):
+                dres = _ik_in_scene(model, site[s], centre - normal * depth, res.qpos, joints, waist)
+                qd = q.copy()
+                qd[idx] = dres.qpos
+                strike[s, d, k] = _gravity_feedforward(model, data, qadr, dadr, act, qd)
             # Lift poses: same waist, the arm posture nearest the strike's (a stroke moves little but the tip).
             for h, height in enumerate(LIFTS):
                 lres = _ik_in_scene(model, site[s], centre + normal * height, res.qpos, joints, waist)
@@ -282,7 +294,7 @@ def _calibrate_leads(model, task: PlannerCfg, qadr, act, q_rest, strike, lift, d
                 data.ctrl[act] = lift[s, d, h]
                 for _ in range(80):  # settle 0.4 s in the lift
                     mujoco.mj_step(model, data)
-                data.ctrl[act] = strike[s, d]
+                data.ctrl[act] = strike[s, d, PRESS]
                 n = None
                 for k in range(1, 60):
                     mujoco.mj_step(model, data)

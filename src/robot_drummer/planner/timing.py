@@ -26,7 +26,7 @@ import numpy as np
 
 from robot_drummer.planner.assign import LEFT, RIGHT, Strike
 from robot_drummer.planner.cfg import PlannerCfg
-from robot_drummer.planner.poses import HOME, WAIST, Poses, arm_joints, lift_for_gap
+from robot_drummer.planner.poses import HOME, PRESS, PRESSES, WAIST, Poses, arm_joints, lift_for_gap
 from robot_drummer.sim.hits import HitState, hit_control_step, hit_sensor_addresses, new_hit_state, read_contacts
 from robot_drummer.sim.names import ROBOT, TIP_SITES, scoped
 from robot_drummer.sim.robot import ACTUATED_JOINTS, rest_pose
@@ -93,6 +93,7 @@ def timed_commands(
     nxt = [0, 0]  # index of each stick's next strike
     prev = [start_step - 100, start_step - 100]  # step of each stick's previous strike
     down = [False, False]  # downstroke commanded for the next strike
+    depth = [PRESS, PRESS]  # index into PRESSES of each stick's downstroke
     at = list(HOME)  # drum each stick last struck (or rests over)
     via = [0, 0]  # via points towards the next drum passed so far
     via_since = [start_step, start_step]  # step the current via point was first commanded
@@ -105,13 +106,13 @@ def timed_commands(
     hits = new_hit_state(1, None)
     report = TimingReport(0, {})
 
-    def pose(s: int, is_down: bool) -> np.ndarray:
+    def pose(s: int, is_down: bool, p: int) -> np.ndarray:
         if nxt[s] >= len(strikes[s]):
             last = strikes[s][-1].drum if strikes[s] else None
             return poses.lift[s, last, 2] if last is not None else poses.rest
         st = strikes[s][nxt[s]]
         if is_down:
-            return poses.strike[s, st.drum]
+            return poses.strike[s, st.drum, p]
         if vias_left(s) > 0:
             return poses.via[s, at[s], st.drum, via[s]]
         return poses.lift[s, st.drum, lift_for_gap(st.step - prev[s])]
@@ -126,11 +127,11 @@ def timed_commands(
             via[s] += 1
             via_since[s] = t
 
-    def compose(is_down: list[bool]) -> np.ndarray:
+    def compose(is_down: list[bool], depths: list[int]) -> np.ndarray:
         cmd = poses.rest.copy()
         want = []
         for s in (LEFT, RIGHT):
-            p = pose(s, is_down[s])
+            p = pose(s, is_down[s], depths[s])
             cmd[arm[s]] = p[arm[s]]
             want.append(p[w])
         # The shared waist follows the stick whose next strike comes first (tie: the larger turn).
@@ -139,20 +140,42 @@ def timed_commands(
         cmd[w] = want[lead]
         return cmd
 
-    def predict(t: int, s: int) -> int | None:
-        """Control step of stick s's strike on its next drum if its downstroke starts at step t."""
+    def predict(t: int, s: int, p: int) -> float | None:
+        """When (control steps, substep resolution) stick s strikes its next drum if its downstroke
+        to depth PRESSES[p] starts at step t; None if it does not strike it within the margin."""
         st = strikes[s][nxt[s]]
         report.predictions += 1
         mujoco.mj_copyData(sim.scratch, sim.model, sim.data)
         h = _copy(hits)
-        trial = list(down)
-        trial[s] = True
-        cmd = compose(trial)
+        trial, depths = list(down), list(depth)
+        trial[s], depths[s] = True, p
+        cmd = compose(trial, depths)
         for k in range(st.step - t + LATE_MARGIN + 1):
             h = sim.step(sim.scratch, cmd, h)
             if h.hits[0, s, st.drum]:
-                return t + k
+                return t + k + float(h.onset[0, s, st.drum]) / cfg.decimation
         return None
+
+    def choose(t: int, s: int) -> int | None:
+        """The depth to start stick s's downstroke with now, or None to wait a step.
+
+        Of the depths predicted to strike in the target step, the one nearest the MIDI onset.
+        If every predicted strike is late, the earliest; if all are early, wait. Without any
+        predicted strike on the target (from here the stroke would miss it or meet another drum
+        first), fall back on the calibrated open-loop lead.
+        """
+        st = strikes[s][nxt[s]]
+        landed = {p: predict(t, s, p) for p in range(len(PRESSES))}
+        hit = {p: v for p, v in landed.items() if v is not None}
+        onset = st.onset * cfg.fps if np.isfinite(st.onset) else float(st.step)
+        exact = {p: v for p, v in hit.items() if int(v) == st.step}
+        if exact:
+            return min(exact, key=lambda p: (abs(exact[p] - onset), abs(p - PRESS)))
+        if hit and all(int(v) > st.step for v in hit.values()):
+            return min(hit, key=lambda p: hit[p])
+        if hit:
+            return None
+        return PRESS if st.step - t <= int(poses.lead[s, st.drum, lift_for_gap(st.step - prev[s])]) else None
 
     for i, t in enumerate(range(start_step, end_step + 1)):
         for s in (LEFT, RIGHT):  # strikes whose step has passed: lift towards the next one
@@ -169,14 +192,10 @@ def timed_commands(
             st = strikes[s][nxt[s]]
             # Until the via points are passed a downstroke would meet another head on its way.
             if st.step - t <= HORIZON and (vias_left(s) <= 0 or st.step <= t):
-                landed = predict(t, s)
-                # Strike now once the predicted strike is not early. Without a predicted strike on
-                # the target (from here the stroke would miss it or meet another drum first), fall
-                # back on the calibrated open-loop lead.
-                lead = int(poses.lead[s, st.drum, lift_for_gap(st.step - prev[s])])
-                if (landed is not None and landed >= st.step) or (landed is None and st.step - t <= lead):
-                    down[s] = True
-        cmd = compose(down)
+                p = choose(t, s)
+                if p is not None:
+                    down[s], depth[s] = True, p
+        cmd = compose(down, depth)
         if i > 0 and TRAVEL_RATE > 0:
             # Travel (lifts, via points) moves at a bounded joint speed: a step change of the PD
             # target swings the lightly damped arms past the pose, through other heads.
