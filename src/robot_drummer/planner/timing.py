@@ -40,6 +40,7 @@ LATE_MARGIN = 3  # steps past the target a prediction keeps looking for the stri
 VIA_TOLERANCE = 0.04  # m
 TRAVEL_RATE = 0.2  # rad per control step (measured best of 0.1, 0.2, 0.35 on the real files)
 VIA_STEPS = 4  # control steps; then the next pose takes over
+AFTER = 2  # control steps after a predicted strike watched for bounces
 
 
 @dataclass
@@ -140,39 +141,73 @@ def timed_commands(
         cmd[w] = want[lead]
         return cmd
 
-    def predict(t: int, s: int, p: int) -> float | None:
-        """When (control steps, substep resolution) stick s strikes its next drum if its downstroke
-        to depth PRESSES[p] starts at step t; None if it does not strike it within the margin."""
+    def limit(last: np.ndarray, cmd: np.ndarray, is_down: list[bool]) -> np.ndarray:
+        """Travel (lifts, via points) moves at a bounded joint speed: a step change of the PD
+        target swings the lightly damped arms past the pose, through other heads."""
+        out = cmd.copy()
+        for s in (LEFT, RIGHT):
+            if not is_down[s]:
+                out[arm[s]] = last[arm[s]] + np.clip(cmd[arm[s]] - last[arm[s]], -TRAVEL_RATE, TRAVEL_RATE)
+        return out
+
+    def release(s: int) -> np.ndarray:
+        """Stick s's arm target after its next strike: towards the strike after it."""
+        st = strikes[s][nxt[s]]
+        if nxt[s] + 1 >= len(strikes[s]):
+            return poses.lift[s, st.drum, 2]
+        after = strikes[s][nxt[s] + 1]
+        if poses.via_count[s, st.drum, after.drum] > 0:
+            return poses.via[s, st.drum, after.drum, 0]
+        return poses.lift[s, after.drum, lift_for_gap(after.step - st.step)]
+
+    def predict(t: int, s: int, p: int, last: np.ndarray | None) -> tuple[float, int] | None:
+        """Stick s's downstroke to depth PRESSES[p] started at step t: when it strikes its next
+        drum (control steps, substep resolution) and how many other onsets of that stick come with
+        it (other heads on the way, bounces in the AFTER steps that follow); None if it does not
+        strike the drum within the margin."""
         st = strikes[s][nxt[s]]
         report.predictions += 1
         mujoco.mj_copyData(sim.scratch, sim.model, sim.data)
         h = _copy(hits)
         trial, depths = list(down), list(depth)
         trial[s], depths[s] = True, p
-        cmd = compose(trial, depths)
-        for k in range(st.step - t + LATE_MARGIN + 1):
+        raw = compose(trial, depths)
+        cmd = raw if last is None else limit(last, raw, trial)
+        landed, extra, end = None, 0, 0
+        for k in range(st.step - t + LATE_MARGIN + 1 + AFTER):
             h = sim.step(sim.scratch, cmd, h)
-            if h.hits[0, s, st.drum]:
-                return t + k + float(h.onset[0, s, st.drum]) / cfg.decimation
-        return None
+            onsets = h.hits[0, s]
+            if landed is None and onsets[st.drum]:
+                landed = t + k + float(h.onset[0, s, st.drum]) / cfg.decimation
+                extra += int(onsets.sum()) - 1
+                end = t + k + AFTER
+                raw = raw.copy()
+                raw[arm[s]] = release(s)[arm[s]]
+                trial[s] = False
+            else:
+                extra += int(onsets.sum())
+            if landed is not None and t + k >= end:
+                break
+            cmd = limit(cmd, raw, trial)
+        return None if landed is None else (landed, extra)
 
-    def choose(t: int, s: int) -> int | None:
+    def choose(t: int, s: int, last: np.ndarray | None) -> int | None:
         """The depth to start stick s's downstroke with now, or None to wait a step.
 
-        Of the depths predicted to strike in the target step, the one nearest the MIDI onset.
-        If every predicted strike is late, the earliest; if all are early, wait. Without any
-        predicted strike on the target (from here the stroke would miss it or meet another drum
-        first), fall back on the calibrated open-loop lead.
+        Of the depths predicted to strike in the target step, the one with the fewest other
+        onsets, then nearest the MIDI onset. If every predicted strike is late, the earliest; if
+        all are early, wait. Without any predicted strike on the target (from here the stroke
+        would miss it or meet another drum first), fall back on the calibrated open-loop lead.
         """
         st = strikes[s][nxt[s]]
-        landed = {p: predict(t, s, p) for p in range(len(PRESSES))}
+        landed = {p: predict(t, s, p, last) for p in range(len(PRESSES))}
         hit = {p: v for p, v in landed.items() if v is not None}
         onset = st.onset * cfg.fps if np.isfinite(st.onset) else float(st.step)
-        exact = {p: v for p, v in hit.items() if int(v) == st.step}
+        exact = {p: v for p, v in hit.items() if int(v[0]) == st.step}
         if exact:
-            return min(exact, key=lambda p: (abs(exact[p] - onset), abs(p - PRESS)))
-        if hit and all(int(v) > st.step for v in hit.values()):
-            return min(hit, key=lambda p: hit[p])
+            return min(exact, key=lambda p: (exact[p][1], abs(exact[p][0] - onset), abs(p - PRESS)))
+        if hit and all(int(v[0]) > st.step for v in hit.values()):
+            return min(hit, key=lambda p: (hit[p][0], hit[p][1]))
         if hit:
             return None
         return PRESS if st.step - t <= int(poses.lead[s, st.drum, lift_for_gap(st.step - prev[s])]) else None
@@ -192,18 +227,12 @@ def timed_commands(
             st = strikes[s][nxt[s]]
             # Until the via points are passed a downstroke would meet another head on its way.
             if st.step - t <= HORIZON and (vias_left(s) <= 0 or st.step <= t):
-                p = choose(t, s)
+                p = choose(t, s, table[i - 1] if i > 0 else None)
                 if p is not None:
                     down[s], depth[s] = True, p
         cmd = compose(down, depth)
-        if i > 0 and TRAVEL_RATE > 0:
-            # Travel (lifts, via points) moves at a bounded joint speed: a step change of the PD
-            # target swings the lightly damped arms past the pose, through other heads.
-            for s in (LEFT, RIGHT):
-                if not down[s]:
-                    last = table[i - 1, arm[s]]
-                    cmd[arm[s]] = last + np.clip(cmd[arm[s]] - last, -TRAVEL_RATE, TRAVEL_RATE)
-        table[i] = cmd
+        table[i] = cmd if i == 0 else limit(table[i - 1], cmd, down)
+        cmd = table[i]
         hits = sim.step(sim.data, cmd, hits)
         for s in (LEFT, RIGHT):
             if nxt[s] < len(strikes[s]) and hits.hits[0, s, strikes[s][nxt[s]].drum]:
