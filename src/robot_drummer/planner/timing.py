@@ -191,7 +191,7 @@ def timed_commands(
             cmd = limit(cmd, raw, trial)
         return None if landed is None else (landed, extra)
 
-    def choose(t: int, s: int, last: np.ndarray | None) -> int | None:
+    def choose(t: int, s: int, last: np.ndarray | None, exact_only: bool = False) -> int | None:
         """The depth to start stick s's downstroke with now, or None to wait a step.
 
         Of the depths predicted to strike in the target step, the one with the fewest other
@@ -206,6 +206,8 @@ def timed_commands(
         exact = {p: v for p, v in hit.items() if int(v[0]) == st.step}
         if exact:
             return min(exact, key=lambda p: (exact[p][1], abs(exact[p][0] - onset), abs(p - PRESS)))
+        if exact_only:
+            return None
         if hit and all(int(v[0]) > st.step for v in hit.values()):
             return min(hit, key=lambda p: (hit[p][0], hit[p][1]))
         if hit:
@@ -221,7 +223,18 @@ def timed_commands(
                 down[s] = False
                 via[s], via_since[s] = 0, t
         for s in (LEFT, RIGHT):
-            if down[s] or nxt[s] >= len(strikes[s]):
+            if nxt[s] >= len(strikes[s]):
+                continue
+            if down[s]:
+                # Re-plan a stroke under way from the simulated state (the other arm moved since it
+                # started): keep its depth while it is still predicted to land in the target step.
+                st = strikes[s][nxt[s]]
+                if t < st.step and i > 0:
+                    now = predict(t, s, depth[s], table[i - 1])
+                    if now is None or int(now[0]) != st.step:
+                        alt = choose(t, s, table[i - 1], exact_only=True)
+                        if alt is not None:
+                            depth[s] = alt
                 continue
             update_via(s, t)
             st = strikes[s][nxt[s]]
