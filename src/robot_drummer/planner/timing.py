@@ -26,7 +26,7 @@ import numpy as np
 
 from robot_drummer.planner.assign import LEFT, RIGHT, Strike
 from robot_drummer.planner.cfg import PlannerCfg
-from robot_drummer.planner.poses import HOME, PRESS, PRESSES, WAIST, Poses, arm_joints, lift_for_gap
+from robot_drummer.planner.poses import HOME, LIFTS, PRESS, PRESSES, WAIST, Poses, arm_joints, lift_for_gap
 from robot_drummer.sim.hits import HitState, hit_control_step, hit_sensor_addresses, new_hit_state, read_contacts
 from robot_drummer.sim.names import ROBOT, TIP_SITES, scoped
 from robot_drummer.sim.robot import ACTUATED_JOINTS, rest_pose
@@ -41,6 +41,8 @@ VIA_TOLERANCE = 0.04  # m
 TRAVEL_RATE = 0.2  # rad per control step (measured best of 0.1, 0.2, 0.35 on the real files)
 VIA_STEPS = 4  # control steps; then the next pose takes over
 AFTER = 2  # control steps after a predicted strike watched for bounces
+GUARD_DIST = 0.10  # m from a head within which travel is checked for early strikes
+GUARD_STEPS = 4  # control steps that check looks ahead
 
 
 @dataclass
@@ -191,6 +193,42 @@ def timed_commands(
             cmd = limit(cmd, raw, trial)
         return None if landed is None else (landed, extra)
 
+    centres = np.stack([c for c, _, _ in cfg.kit.heads().values()])
+    radii = np.array([r for _, r, _ in cfg.kit.heads().values()])
+
+    def near_head(s: int) -> bool:
+        """Whether stick s's tip is within GUARD_DIST of a head (only then can travel strike one)."""
+        v = sim.data.site_xpos[sim.tips[s]] - centres
+        lateral = np.maximum(np.linalg.norm(v[:, :2], axis=1) - radii, 0.0)
+        return bool((np.hypot(lateral, v[:, 2]) < GUARD_DIST).any())
+
+    def strikes_early(t: int, s: int, last: np.ndarray, raw: np.ndarray) -> bool:
+        """Whether travelling towards ``raw`` makes stick s strike anything before its next strike step."""
+        st = strikes[s][nxt[s]]
+        report.predictions += 1
+        mujoco.mj_copyData(sim.scratch, sim.model, sim.data)
+        h = _copy(hits)
+        cmd = limit(last, raw, down)
+        for _ in range(min(st.step - t, GUARD_STEPS)):
+            h = sim.step(sim.scratch, cmd, h)
+            if h.hits[0, s].any():
+                return True
+            cmd = limit(cmd, raw, down)
+        return False
+
+    def guard_travel(t: int, s: int, last: np.ndarray, cmd: np.ndarray) -> np.ndarray:
+        """Travel that would strike a head early (a lightly damped arm overshooting its lift or
+        coming down from a cymbal) aims at the highest lift over the next drum instead, or holds."""
+        if not strikes_early(t, s, last, cmd):
+            return cmd
+        st = strikes[s][nxt[s]]
+        for alt in (poses.lift[s, st.drum, len(LIFTS) - 1], last):
+            trial = cmd.copy()
+            trial[arm[s]] = alt[arm[s]]
+            if not strikes_early(t, s, last, trial):
+                return trial
+        return cmd
+
     def choose(t: int, s: int, last: np.ndarray | None, exact_only: bool = False) -> int | None:
         """The depth to start stick s's downstroke with now, or None to wait a step.
 
@@ -244,6 +282,10 @@ def timed_commands(
                 if p is not None:
                     down[s], depth[s] = True, p
         cmd = compose(down, depth)
+        if i > 0:
+            for s in (LEFT, RIGHT):
+                if not down[s] and nxt[s] < len(strikes[s]) and near_head(s):
+                    cmd = guard_travel(t, s, table[i - 1], cmd)
         table[i] = cmd if i == 0 else limit(table[i - 1], cmd, down)
         cmd = table[i]
         hits = sim.step(sim.data, cmd, hits)
