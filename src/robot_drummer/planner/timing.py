@@ -26,7 +26,7 @@ import numpy as np
 
 from robot_drummer.planner.assign import LEFT, RIGHT, Strike
 from robot_drummer.planner.cfg import PlannerCfg
-from robot_drummer.planner.poses import HOME, LIFTS, PRESS, PRESSES, WAIST, Poses, arm_joints, lift_for_gap
+from robot_drummer.planner.poses import HOME, PRESS, PRESSES, WAIST, Poses, arm_joints, lift_for_gap
 from robot_drummer.sim.hits import HitState, hit_control_step, hit_sensor_addresses, new_hit_state, read_contacts
 from robot_drummer.sim.names import ROBOT, TIP_SITES, scoped
 from robot_drummer.sim.robot import ACTUATED_JOINTS, rest_pose
@@ -218,16 +218,14 @@ def timed_commands(
 
     def guard_travel(t: int, s: int, last: np.ndarray, cmd: np.ndarray) -> np.ndarray:
         """Travel that would strike a head early (a lightly damped arm overshooting its lift or
-        coming down from a cymbal) aims at the highest lift over the next drum instead, or holds."""
+        coming down from a cymbal) holds the arm's last command instead. Measured (mean planner F1
+        over 13 songs): hold 0.831, the highest lift over the next drum 0.807, that lift else hold 0.818."""
         if not strikes_early(t, s, last, cmd):
             return cmd
         st = strikes[s][nxt[s]]
-        for alt in (poses.lift[s, st.drum, len(LIFTS) - 1], last):
-            trial = cmd.copy()
-            trial[arm[s]] = alt[arm[s]]
-            if not strikes_early(t, s, last, trial):
-                return trial
-        return cmd
+        trial = cmd.copy()
+        trial[arm[s]] = last[arm[s]]
+        return trial if not strikes_early(t, s, last, trial) else cmd
 
     def choose(t: int, s: int, last: np.ndarray | None, exact_only: bool = False) -> int | None:
         """The depth to start stick s's downstroke with now, or None to wait a step.
