@@ -6,13 +6,17 @@ that step; the options of a step are the ways to give its drums to the two
 sticks (one drum per stick). Costs:
 
 * travel — distance a stick's tip must move, divided by the time available;
-* re-strike — a stick striking again within ``min_restrike_steps`` steps;
+* hurry — per control step a stick has less than it needs from its last drum
+  to this one (``min_gap``: the planner's stroke and travel times; without it,
+  a re-strike within ``min_restrike_steps`` steps);
 * side — a stick playing a drum on the other side of the body (crossing);
 * crossed arms — left stick to the right of the right stick in one step.
 
 Steps asking for more than two drums keep the two that matter most (highest
 MIDI velocity, ties in ``PRIORITY`` order) and report the rest as dropped. An
-explicit S_i in the chain restricts the options.
+explicit S_i in the chain restricts the options. The Viterbi state also keeps
+the step of each stick's last strike (forgotten after ``MEMORY`` steps), so
+each stick's own time between strikes is known.
 """
 
 from __future__ import annotations
@@ -28,6 +32,7 @@ from robot_drummer.music.kit import DRUM_INDEX, NUM_DRUMS
 
 REST = NUM_DRUMS  # "no drum yet": the stick is at its rest position
 PRIORITY = ("snare", "cymbal1", "tom1", "tom2", "cymbal2", "hihat")
+MEMORY = 24  # control steps after which a stick's last strike no longer constrains the next
 LEFT, RIGHT = 0, 1
 
 
@@ -52,8 +57,8 @@ class Assignment:
 @dataclass(frozen=True)
 class AssignCosts:
     travel: float = 1.0
-    restrike: float = 5.0
-    min_restrike_steps: int = 5
+    hurry: float = 2.0  # per control step short of the stick's min_gap
+    min_restrike_steps: int = 5  # the min_gap of a re-strike when none is given
     side: float = 2.0
     crossed: float = 3.0
 
@@ -90,14 +95,21 @@ def assign_sticks(
     drum_pos: np.ndarray,
     rest_pos: np.ndarray,
     costs: AssignCosts = AssignCosts(),
+    min_gap: np.ndarray | None = None,
 ) -> Assignment:
     """Minimum-cost stick assignment for a chain.
 
     Args:
         drum_pos: ``[6, 3]`` head centres; rest_pos: ``[2, 3]`` tip positions at rest.
+        min_gap: ``[2, 7, 6]`` control steps stick s needs from a strike on drum a (index 6:
+            rest) to a strike on drum b; default: ``min_restrike_steps`` for a re-strike, else 1.
     """
     if len(chain) == 0:
         return Assignment([], [])
+    if min_gap is None:
+        min_gap = np.ones((2, NUM_DRUMS + 1, NUM_DRUMS), dtype=int)
+        for d in range(NUM_DRUMS):
+            min_gap[:, d, d] = costs.min_restrike_steps
     pos = np.concatenate([drum_pos, np.zeros((1, 3))])  # REST filled per stick below
     dropped: list[tuple[int, int]] = []
     steps_opts = []
@@ -117,34 +129,38 @@ def assign_sticks(
         y = drum_pos[d, 1]
         return costs.side * max(0.0, -y if stick == LEFT else y)
 
-    # State: (posL, posR, usedL, usedR) -> (cost, backpointer)
+    # State: (posL, posR, lastL, lastR) -> (cost, backpointer, option); last = step of that stick's
+    # last strike, or NEVER once MEMORY steps have passed (states that differ only there merge).
+    never = -(10**9)
     # A read-only Mapping, so that each step's `new` table (backpointers never None) can be assigned to it.
-    states: Mapping[tuple, tuple[float, tuple | None, tuple[int, int] | None]] = {(REST, REST, 0, 0): (0.0, None, None)}
+    states: Mapping[tuple, tuple[float, tuple | None, tuple[int, int] | None]] = {
+        (REST, REST, never, never): (0.0, None, None)
+    }
     history: list[dict[tuple, tuple[float, tuple, tuple[int, int]]]] = []
-    prev_step = None
     for i, opts in enumerate(steps_opts):
-        gap = 1e9 if prev_step is None else int(chain.steps[i]) - prev_step
+        t = int(chain.steps[i])
         new: dict[tuple, tuple[float, tuple, tuple[int, int]]] = {}
         for key, (c0, _, _) in states.items():
-            pl, pr, ul, ur = key
+            pl, pr, tl, tr = key
             for dl, dr in opts:
                 c = c0
-                for stick, d, cur, used in ((LEFT, dl, pl, ul), (RIGHT, dr, pr, ur)):
+                for stick, d, cur, last in ((LEFT, dl, pl, tl), (RIGHT, dr, pr, tr)):
                     if d < 0:
                         continue
-                    dt = max(gap, 1) / chain.fps
-                    c += costs.travel * float(np.linalg.norm(where(stick, cur) - pos[d])) / max(dt, 0.02) * 0.02
-                    if used and gap < costs.min_restrike_steps:
-                        c += costs.restrike
+                    age = t - last
+                    dt = min(age, MEMORY) / chain.fps
+                    c += costs.travel * float(np.linalg.norm(where(stick, cur) - pos[d])) / dt * 0.02
+                    c += costs.hurry * max(0, int(min_gap[stick, cur, d]) - age)
                     c += side_cost(stick, d)
                 if dl >= 0 and dr >= 0 and drum_pos[dl, 1] < drum_pos[dr, 1] - 0.05:
                     c += costs.crossed
-                nk = (dl if dl >= 0 else pl, dr if dr >= 0 else pr, int(dl >= 0), int(dr >= 0))
+                nl = t if dl >= 0 else (tl if t - tl < MEMORY else never)
+                nr = t if dr >= 0 else (tr if t - tr < MEMORY else never)
+                nk = (dl if dl >= 0 else pl, dr if dr >= 0 else pr, nl, nr)
                 if nk not in new or c < new[nk][0]:
                     new[nk] = (c, key, (dl, dr))
         history.append(new)
         states = new
-        prev_step = int(chain.steps[i])
     # Backtrack.
     key = min(states, key=lambda k: states[k][0])
     strikes: list[Strike] = []

@@ -16,7 +16,7 @@ from robot_drummer.music.chain import ContactChain
 from robot_drummer.planner.assign import LEFT, RIGHT, Assignment, assign_sticks
 from robot_drummer.planner.cfg import PlannerCfg
 from robot_drummer.planner.poses import PRESS, WAIST, arm_joints, build_poses, lift_for_gap
-from robot_drummer.planner.timing import TimingReport, replay_f1, timed_commands
+from robot_drummer.planner.timing import TimingReport, min_gaps, replay_f1, timed_commands
 from robot_drummer.sim.robot import ACTUATED_JOINTS
 
 TIMINGS = ("best", "open-loop", "closed-loop")
@@ -38,7 +38,7 @@ class Planner:
         heads = self.task.kit.heads()
         drum_pos = np.stack([heads[d][0] for d in heads])
         rest_tips = self._rest_tips()
-        self.assignment: Assignment = assign_sticks(chain, drum_pos, rest_tips)
+        self.assignment: Assignment = assign_sticks(chain, drum_pos, rest_tips, min_gap=min_gaps(self.poses))
         first = int(chain.steps[0]) if len(chain) else 0
         last = int(chain.steps[-1]) if len(chain) else 0
         self.start_step = first - self.task.lead_in_steps if start_step is None else start_step

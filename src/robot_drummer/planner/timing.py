@@ -80,6 +80,32 @@ class _Sim:
         return hit_control_step(hits, touching, force, self.cfg.force_threshold, self.cfg.decimation)
 
 
+STROKE_STEPS = 3  # control steps of a downstroke and its release, on top of the travel
+
+
+def min_gaps(poses: Poses) -> np.ndarray:
+    """``[2, 7, 6]`` control steps stick s needs between a strike on drum a (6: rest) and one on b.
+
+    The closed loop's own travel: from a's strike pose through the via points to b's lowest
+    lift at TRAVEL_RATE per step (each via point at least one step), then the stroke.
+    """
+    out = np.zeros((2, 7, 6), dtype=int)
+    for s in (LEFT, RIGHT):
+        idx = np.array([ACTUATED_JOINTS.index(j) for j in arm_joints(s)])
+        for a in range(7):
+            for b in range(6):
+                path = [poses.rest if a == 6 else poses.strike[s, a, PRESS]]
+                if a < 6:
+                    path += list(poses.via[s, a, b, : poses.via_count[s, a, b]])
+                path.append(poses.lift[s, b, 0])
+                travel = sum(
+                    max(1, int(np.ceil(np.abs(q1[idx] - q0[idx]).max() / TRAVEL_RATE)))
+                    for q0, q1 in zip(path, path[1:], strict=False)
+                )
+                out[s, a, b] = travel + STROKE_STEPS
+    return out
+
+
 def _copy(h: HitState) -> HitState:
     return HitState(h.engaged.copy(), h.hits.copy(), h.peak.copy(), h.onset.copy(), h.substep)
 
