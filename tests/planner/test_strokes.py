@@ -1,0 +1,83 @@
+"""Stroke speed, stroke-time-aware stick assignment and planner floors on hard songs.
+
+The floors sit below the measured scores (``python bench/real_songs.py``, BENCHMARKS.md) so
+that they catch a planner that plays clearly worse, not noise of a few strikes.
+"""
+
+import numpy as np
+import pytest
+
+from robot_drummer.evaluate.report import score_rollouts
+from robot_drummer.evaluate.rollout import rollout
+from robot_drummer.music.chain import ContactChain
+from robot_drummer.music.kit import DRUM_INDEX, NUM_DRUMS
+from robot_drummer.music.song import load_song
+from robot_drummer.planner.assign import LEFT, RIGHT, REST, assign_sticks
+from robot_drummer.planner.poses import PRESSES, build_poses
+from robot_drummer.planner.timing import STROKE_STEPS, min_gaps
+from robot_drummer.sim.kit import KitCfg
+from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
+
+HEADS = KitCfg().heads()
+DRUM_POS = np.stack([HEADS[d][0] for d in HEADS])
+REST_TIPS = np.stack([HEADS["hihat"][0], HEADS["snare"][0]]) + [0, 0, 0.05]
+HH, SN, C1, RIDE = (DRUM_INDEX[d] for d in ("hihat", "snare", "cymbal1", "cymbal2"))
+
+
+def test_one_stick_restrikes_the_hihat_every_four_control_steps():
+    """80 ms between strokes of one stick (the first planner needed ≥ 7 steps: 16ths at 140 BPM are 5.4)."""
+    n, gap = 12, 4
+    steps = 40 + gap * np.arange(n)
+    drums = np.zeros((n, NUM_DRUMS), bool)
+    drums[:, HH] = True
+    sticks = np.zeros((n, 2), bool)
+    sticks[:, LEFT] = True
+    chain = ContactChain(steps, drums, sticks=sticks)
+    ro = rollout(chain, TaskOptions(planner_timing="closed-loop"), "planner", num_rollouts=1, backend="native")
+    landed = ro.hits[0][np.searchsorted(ro.steps, steps), LEFT, HH]
+    assert landed.sum() >= n - 1, landed
+    assert ro.hits[0].sum() - landed.sum() <= 1  # no bounces or other heads on the way
+
+
+def test_min_gaps_follow_the_travel():
+    gaps = min_gaps(build_poses(TaskOptions().planner_cfg()))
+    assert gaps.shape == (2, NUM_DRUMS + 1, NUM_DRUMS) and np.all(gaps > STROKE_STEPS)
+    # Round the crash's rim takes longer than striking the hi-hat again, for either stick.
+    for s in (LEFT, RIGHT):
+        assert gaps[s, HH, HH] < gaps[s, HH, C1]
+    assert gaps[RIGHT, SN, RIDE] > gaps[RIGHT, SN, SN]
+    assert len(PRESSES) > 1
+
+
+def test_assignment_gives_a_stick_only_what_it_has_time_for():
+    """Ride eighths with snare backbeats between them: the ride stick has no time to go round the ride's
+    rim to the snare and back, so the snare goes to the other stick."""
+    all_steps = np.arange(0, 96, 3)  # ride on 0, 6, 12, …; snare on 3, 15, 27, …
+    drums = np.zeros((len(all_steps), NUM_DRUMS), bool)
+    drums[all_steps % 6 == 0, RIDE] = True
+    drums[all_steps % 12 == 3, SN] = True
+    keep = drums.any(axis=1)
+    chain = ContactChain(all_steps[keep], drums[keep])
+    gaps = np.full((2, NUM_DRUMS + 1, NUM_DRUMS), 4)
+    gaps[:, RIDE, SN] = gaps[:, SN, RIDE] = 10  # hand-made: the way round the ride's rim
+    a = assign_sticks(chain, DRUM_POS, REST_TIPS, min_gap=gaps)
+    ride = {s.stick for s in a.strikes if s.drum == RIDE}
+    snare = {s.stick for s in a.strikes if s.drum == SN}
+    assert len(ride) == 1 and len(snare) == 1 and ride != snare
+    # A stick's time is its own: with the ride on the right it is 6 steps between ride strikes.
+    right = [s.step for s in a.for_stick(RIGHT)]
+    assert np.diff(right).min() >= 4
+    assert REST == NUM_DRUMS
+
+
+@pytest.mark.parametrize("song,floor,timing_ms", [("builtin:hihat-140", 0.95, 5.0), ("builtin:tom-fills", 0.80, 10.0)])
+def test_planner_floor_on_hard_builtins(song, floor, timing_ms):
+    s = score_rollouts(rollout(load_song(song).chain, TaskOptions(planner_timing="best"), "planner", 1, backend="native"))
+    assert s["f1"]["mean"] >= floor, s["f1"]
+    assert abs(s["timing"]["mean_s"]) * 1000 <= timing_ms, s["timing"]  # against the MIDI onsets
+
+
+def test_planner_floor_on_a_real_file(shared_midi):
+    chain = load_song(shared_midi / "gmd_soul-groove10_102_beat_4-4.mid").chain
+    s = score_rollouts(rollout(chain, TaskOptions(planner_timing="best"), "planner", 1, backend="native"))
+    assert s["f1"]["mean"] >= 0.80 and s["onset_f1"]["mean"] >= 0.88, s
