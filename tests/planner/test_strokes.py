@@ -12,7 +12,7 @@ from robot_drummer.evaluate.rollout import rollout
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUM_INDEX, NUM_DRUMS
 from robot_drummer.music.song import load_song
-from robot_drummer.planner.assign import LEFT, RIGHT, REST, assign_sticks
+from robot_drummer.planner.assign import LEFT, REST, RIGHT, assign_sticks
 from robot_drummer.planner.poses import PRESSES, build_poses
 from robot_drummer.planner.timing import STROKE_STEPS, min_gaps
 from robot_drummer.sim.kit import KitCfg
@@ -72,7 +72,9 @@ def test_assignment_gives_a_stick_only_what_it_has_time_for():
 
 @pytest.mark.parametrize("song,floor,timing_ms", [("builtin:hihat-140", 0.95, 5.0), ("builtin:tom-fills", 0.80, 10.0)])
 def test_planner_floor_on_hard_builtins(song, floor, timing_ms):
-    s = score_rollouts(rollout(load_song(song).chain, TaskOptions(planner_timing="best"), "planner", 1, backend="native"))
+    s = score_rollouts(
+        rollout(load_song(song).chain, TaskOptions(planner_timing="best"), "planner", 1, backend="native")
+    )
     assert s["f1"]["mean"] >= floor, s["f1"]
     assert abs(s["timing"]["mean_s"]) * 1000 <= timing_ms, s["timing"]  # against the MIDI onsets
 

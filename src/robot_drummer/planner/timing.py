@@ -248,7 +248,6 @@ def timed_commands(
         over 13 songs): hold 0.831, the highest lift over the next drum 0.807, that lift else hold 0.818."""
         if not strikes_early(t, s, last, cmd):
             return cmd
-        st = strikes[s][nxt[s]]
         trial = cmd.copy()
         trial[arm[s]] = last[arm[s]]
         return trial if not strikes_early(t, s, last, trial) else cmd
