@@ -137,6 +137,12 @@ def test_planner_setup_is_cached_on_disk(tmp_path, monkeypatch):
     again = P.build_poses(cfg)
     np.testing.assert_array_equal(again.strike, first.strike)
     np.testing.assert_array_equal(again.lead, first.lead)
+    # A file of another planner version (here: one strike depth) is solved again, not trusted.
+    stale = {k: getattr(first, k) for k in P.POSE_FIELDS} | {"strike": first.strike[:, :, 0]}
+    np.savez(P.cache_path(cfg), **stale)
+    monkeypatch.setattr(P, "_POSE_CACHE", {})
+    monkeypatch.setattr(P, "_build_poses", lambda cfg: first)
+    assert P.build_poses(cfg) is first
     # Another robot/kit configuration has another key.
     other = TaskOptions(kit=KitCfg(scale=0.5)).planner_cfg()
     assert P.cache_path(other) != P.cache_path(cfg)

@@ -83,7 +83,7 @@ def _gravity_feedforward(model, data, qadr, dadr, act, q: np.ndarray) -> np.ndar
 
 # Bump when the poses or leads of a configuration would come out differently
 # (IK targets, lift heights, calibration): cached set-ups of older versions are ignored.
-PLANNER_VERSION = 4
+PLANNER_VERSION = 5
 _POSE_CACHE: dict[str, Poses] = {}
 
 
@@ -113,11 +113,24 @@ def build_poses(cfg: PlannerCfg) -> Poses:
                 poses = Poses(**{k: f[k] for k in POSE_FIELDS})
         except (OSError, KeyError, ValueError):  # a damaged cache file is rebuilt
             poses = None
+        if poses is not None and not _shapes_match(poses):  # written by another planner version
+            poses = None
     if poses is None:
         poses = _build_poses(cfg)
         _save_poses(poses, path)
     _POSE_CACHE[key] = poses
     return poses
+
+
+def _shapes_match(p: Poses) -> bool:
+    n = len(ACTUATED_JOINTS)
+    return (
+        p.strike.shape == (2, 6, len(PRESSES), n)
+        and p.lift.shape == (2, 6, len(LIFTS), n)
+        and p.lead.shape == (2, 6, len(LIFTS))
+        and p.via.shape == (2, 6, 6, MAX_VIAS, n)
+        and p.rest.shape == (n,)
+    )
 
 
 def _save_poses(poses: Poses, path: Path) -> None:
