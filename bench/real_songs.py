@@ -3,6 +3,7 @@
     python bench/real_songs.py                        # the harder built-ins + ../shared/midi/*.mid when present
     python bench/real_songs.py song1.mid songs/ --backend mjlab --out bench/results/real_songs
     python bench/real_songs.py SONG.mid --train 10     # + planner-guided RL, 10 wall-clock minutes per mode
+    python bench/real_songs.py SONG.mid --train 10 --guidance warm-start --planner-timing best
 
 For each MIDI file (or builtin:NAME, or every *.mid below a folder) it prints
 #drums, BPM, polyphony, the two-stick ceiling F1, P/R/F1 (paper metric),
@@ -60,6 +61,12 @@ def main() -> int:
         "--guidance", nargs="+", choices=("residual", "warm-start", "none"), default=["residual", "warm-start"]
     )
     ap.add_argument("--num-envs", type=int, default=128, help="training envs (with --train)")
+    ap.add_argument(
+        "--planner-timing",
+        choices=("open-loop", "closed-loop", "best"),
+        default="open-loop",
+        help="the planner table that guides training (train --planner-timing; default open-loop)",
+    )
     args = ap.parse_args()
     if args.train is not None and not args.train > 0:
         print("error: --train MIN must be > 0", file=sys.stderr)
@@ -107,7 +114,8 @@ def main() -> int:
         rows.append({**base, "policy": "planner", **_scores(s), "iterations": 0, "timing": plan.mode, "wall_s": wall})
         print(rows[-1], flush=True)
         for mode in args.guidance if args.train else ():
-            rows.append({**base, "policy": mode, **_train_and_score(spec, song.name, mode, args, task), "timing": ""})
+            trained = _train_and_score(spec, song.name, mode, args)
+            rows.append({**base, "policy": mode, **trained, "timing": args.planner_timing})
             print(rows[-1], flush=True)
     if not rows:
         print("error: no song could be read", file=sys.stderr)
@@ -140,13 +148,15 @@ def _scores(s: dict) -> dict:
     }
 
 
-def _train_and_score(spec: str, name: str, mode: str, args, task) -> dict:
+def _train_and_score(spec: str, name: str, mode: str, args) -> dict:
     """Train one guided mode for the budget (a `robot-drummer train` process), then score its policy."""
     from robot_drummer.evaluate.report import score_rollouts
     from robot_drummer.evaluate.rollout import load_run_policy, rollout
 
-    run_dir = Path(args.out) / "runs" / f"{name}-{mode}"
+    table = "" if args.planner_timing == "open-loop" else f"-{args.planner_timing}"
+    run_dir = Path(args.out) / "runs" / f"{name}-{mode}{table}"
     cmd = [sys.executable, "-m", "robot_drummer.cli", "train", "--song", spec, "--guidance", mode]
+    cmd += ["--planner-timing", args.planner_timing]
     cmd += ["--num-envs", str(args.num_envs), "--iterations", "1000000", "--max-minutes", str(args.train)]
     cmd += ["--run-dir", str(run_dir), "--no-progress"]
     if run_dir.exists():  # a re-run continues where the last one stopped, within a new budget
