@@ -363,7 +363,7 @@ def _backend(args, device: str) -> Backend:
 def _check_song_matches(args, chain) -> None:
     if args.song:
         song = _song_for_training(args)
-        if song.chain != chain:
+        if not song.chain.same_targets(chain):
             raise UsageError(
                 f"--song {args.song} is not the song this run was trained on; evaluate it with --policy or train on it"
             )

@@ -46,10 +46,15 @@ def test_save_load_round_trip(tmp_path, suffix):
     drums[:, 0] |= ~drums.any(axis=1)
     vel = rng.integers(1, 128, size=(20, 6))
     sticks = rng.random((20, 2)) < 0.2
-    chain = ContactChain(np.arange(20) * 7 + 3, drums, vel, sticks, fps=60, num_steps=200, name="x")
+    steps = np.arange(20) * 7 + 3
+    onsets = steps[:, None] / 60 + rng.uniform(-0.008, 0.008, (20, 6))  # humanized: off the grid
+    chain = ContactChain(steps, drums, vel, sticks, fps=60, num_steps=200, name="x", onset_times=onsets)
     path = chain.save(tmp_path / f"chain{suffix}")
     back = ContactChain.load(path)
     assert back == chain and back.name == "x"
+    # The MIDI onsets are part of a chain: the same grid with on-grid onsets is another chain.
+    on_grid = ContactChain(steps, drums, vel, sticks, fps=60, num_steps=200)
+    assert on_grid != chain and on_grid.same_targets(chain)
     assert not list(tmp_path.glob("*.tmp"))
 
 

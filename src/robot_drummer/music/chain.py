@@ -206,6 +206,11 @@ class ContactChain:
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, ContactChain):
             return NotImplemented
+        return self.same_targets(other) and np.array_equal(self.onset_times, other.onset_times, equal_nan=True)
+
+    def same_targets(self, other: ContactChain) -> bool:
+        """The same contact targets (steps, drums, velocities, sticks, rate), whatever the MIDI onsets
+        behind them (chains saved before onset times were kept have on-grid ones)."""
         return (
             self.fps == other.fps
             and self.num_steps == other.num_steps

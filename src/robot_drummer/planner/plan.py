@@ -15,7 +15,7 @@ import numpy as np
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.planner.assign import LEFT, RIGHT, Assignment, assign_sticks
 from robot_drummer.planner.cfg import PlannerCfg
-from robot_drummer.planner.poses import PRESS, WAIST, arm_joints, build_poses, lift_for_gap
+from robot_drummer.planner.poses import HOME, PRESS, WAIST, arm_joints, build_poses, lift_for_gap
 from robot_drummer.planner.timing import TimingReport, min_gaps, replay_f1, timed_commands
 from robot_drummer.sim.robot import ACTUATED_JOINTS
 
@@ -65,8 +65,9 @@ class Planner:
         self._actions = (self.commands - self.poses.rest) / self.task.action_scale
 
     def _rest_tips(self) -> np.ndarray:
-        heads = self.task.kit.heads()
-        return np.stack([heads["hihat"][0], heads["snare"][0]]) + np.array([0, 0, 0.05])
+        """Where the tips rest: 5 cm over each stick's home drum."""
+        centres = self.task.kit.centres()
+        return centres[list(HOME)] + np.array([0, 0, 0.05])
 
     def _commands(self) -> np.ndarray:
         """Open-loop commands (calibrated leads); each stick plans its arm and a wanted waist angle.
