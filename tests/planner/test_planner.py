@@ -163,3 +163,32 @@ def test_closed_loop_prediction_is_what_the_env_plays():
     mjlab = score_rollouts(rollout(chain, task, "planner", num_rollouts=1, backend="mjlab"))["f1"]["mean"]
     assert native == pytest.approx(predicted, abs=1e-9)
     assert abs(mjlab - predicted) <= 0.02, (mjlab, predicted)
+
+
+def test_planner_table_is_cached_by_chain_config_and_code(tmp_path, monkeypatch):
+    from robot_drummer.planner import plan as PL
+    from robot_drummer.planner import poses as P
+
+    monkeypatch.setenv("ROBOT_DRUMMER_CACHE", str(tmp_path))
+    chain = load_song("builtin:rock-beat").chain
+    cfg = TaskOptions(planner_timing="best").planner_cfg()
+    first = PL.Planner(chain, cfg)
+    assert len(list(tmp_path.glob("planner/table-*.npz"))) == 1
+    # Another window or timing: another table.
+    other_window = PL.Planner(chain, cfg, start_step=first.start_step - 1)
+    other_timing = PL.Planner(chain, TaskOptions(planner_timing="closed-loop").planner_cfg())
+    paths = {p._table_cache_path() for p in (first, other_window, other_timing)}
+    assert len(paths) == 3 and len(list(tmp_path.glob("planner/table-*.npz"))) == 3
+    monkeypatch.setattr(PL, "timed_commands", lambda *a, **k: pytest.fail("closed loop run again despite the cache"))
+    again = PL.Planner(chain, cfg)
+    np.testing.assert_array_equal(again.commands, first.commands)
+    assert again.mode == first.mode and again.simulated_f1 == first.simulated_f1
+    assert again.timing is not None and first.timing is not None
+    assert again.timing.predictions == first.timing.predictions and again.timing.landed == first.timing.landed
+    # Another chain (the same grid, other MIDI onsets) or other code: computed again.
+    moved = ContactChain(chain.steps, chain.drums, chain.velocities, onset_times=chain.onset_times + 0.004)
+    with pytest.raises(BaseException, match="closed loop run again"):
+        PL.Planner(moved, cfg)
+    monkeypatch.setattr(P, "_SOURCE_DIGEST", "other code")
+    with pytest.raises(BaseException, match="closed loop run again"):
+        PL.Planner(chain, cfg)

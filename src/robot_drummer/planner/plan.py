@@ -10,12 +10,25 @@ the rollout window, fed to the same PD controller as the learned policy
 
 from __future__ import annotations
 
+import hashlib
+from pathlib import Path
+
 import numpy as np
 
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.planner.assign import LEFT, RIGHT, Assignment, assign_sticks
 from robot_drummer.planner.cfg import PlannerCfg
-from robot_drummer.planner.poses import HOME, PRESS, WAIST, arm_joints, build_poses, lift_for_gap
+from robot_drummer.planner.poses import (
+    HOME,
+    PRESS,
+    WAIST,
+    arm_joints,
+    build_poses,
+    cache_path,
+    lift_for_gap,
+    save_cache_npz,
+    source_digest,
+)
 from robot_drummer.planner.timing import TimingReport, min_gaps, replay_f1, timed_commands
 from robot_drummer.sim.robot import ACTUATED_JOINTS
 
@@ -50,19 +63,65 @@ class Planner:
         self.commands = self._commands()
         self.mode = "open-loop"
         if cfg.timing != "open-loop" and len(chain):
-            sticks = (self.assignment.for_stick(LEFT), self.assignment.for_stick(RIGHT))
-            timed, self.timing = timed_commands(cfg, self.poses, sticks, self.start_step, self.end_step)
-            if cfg.timing == "best":
-                # The planner owns a model of the robot: it plays both tables in plain MuJoCo
-                # and keeps the one that scores higher.
-                self.simulated_f1 = {
-                    "open-loop": replay_f1(cfg, self.commands, chain.targets, self.start_step),
-                    "closed-loop": replay_f1(cfg, timed, chain.targets, self.start_step),
-                }
+            timed = self._closed_loop()
             if cfg.timing == "closed-loop" or self.simulated_f1["closed-loop"] > self.simulated_f1["open-loop"]:
                 self.commands, self.mode = timed, "closed-loop"
         # Policy actions a = (q_cmd − q0)/β, once: rollouts look them up every step.
         self._actions = (self.commands - self.poses.rest) / self.task.action_scale
+
+    def _closed_loop(self) -> np.ndarray:
+        """The closed-loop table (and with timing "best" both tables' simulated F1), cached on disk.
+
+        The pass costs about a fifth of the song's duration; its result depends only on the
+        chain, the planner configuration and the code, all in the cache key.
+        """
+        cfg, chain = self.task, self.chain
+        path = self._table_cache_path()
+        if path.is_file():
+            try:
+                with np.load(path) as f:
+                    timed, f1 = f["commands"], f["simulated_f1"]
+                    self.timing = TimingReport(
+                        int(f["predictions"]),
+                        dict(zip(map(tuple, f["landed_at"].tolist()), f["landed"].tolist(), strict=True)),
+                    )
+                if timed.shape == self.commands.shape:
+                    if cfg.timing == "best":
+                        self.simulated_f1 = {"open-loop": float(f1[0]), "closed-loop": float(f1[1])}
+                    return timed
+            except (OSError, KeyError, ValueError):  # a damaged cache file is computed again
+                pass
+        sticks = (self.assignment.for_stick(LEFT), self.assignment.for_stick(RIGHT))
+        timed, self.timing = timed_commands(cfg, self.poses, sticks, self.start_step, self.end_step)
+        if cfg.timing == "best":
+            # The planner owns a model of the robot: it plays both tables in plain MuJoCo
+            # and keeps the one that scores higher.
+            self.simulated_f1 = {
+                "open-loop": replay_f1(cfg, self.commands, chain.targets, self.start_step),
+                "closed-loop": replay_f1(cfg, timed, chain.targets, self.start_step),
+            }
+        landed = self.timing.landed
+        save_cache_npz(
+            path,
+            {
+                "commands": timed,
+                "simulated_f1": np.array([self.simulated_f1.get(k, np.nan) for k in ("open-loop", "closed-loop")]),
+                "predictions": np.array(self.timing.predictions),
+                "landed_at": np.array(list(landed), dtype=np.int64).reshape(-1, 2),
+                "landed": np.array(list(landed.values()), dtype=np.int64),
+            },
+        )
+        return timed
+
+    def _table_cache_path(self) -> Path:
+        c = self.chain
+        h = hashlib.sha256()
+        for a in (c.steps, c.drums, c.velocities, c.sticks, c.onset_times):
+            h.update(np.ascontiguousarray(a).tobytes())
+        h.update(repr((c.fps, c.num_steps, self.start_step, self.end_step, self.task.timing)).encode())
+        h.update(cache_path(self.task).name.encode())  # robot, kit, physics, planner and MuJoCo versions
+        h.update(source_digest().encode())
+        return cache_path(self.task).parent / f"table-{h.hexdigest()[:24]}.npz"
 
     def _rest_tips(self) -> np.ndarray:
         """Where the tips rest: 5 cm over each stick's home drum."""

@@ -20,6 +20,7 @@ import hashlib
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -94,6 +95,24 @@ def cache_dir() -> Path:
     return base / "planner"
 
 
+def source_digest() -> str:
+    """Digest of the code a planner table depends on (planner, sim, hit detection): a table cached
+    by other code is never reused, without anyone having to remember to bump a version."""
+    global _SOURCE_DIGEST
+    if _SOURCE_DIGEST is None:
+        root = Path(__file__).resolve().parents[1]
+        h = hashlib.sha256()
+        for f in sorted(
+            [*(root / "planner").glob("*.py"), *(root / "sim").glob("*.py"), root / "functional" / "hits.py"]
+        ):
+            h.update(f.name.encode() + f.read_bytes())
+        _SOURCE_DIGEST = h.hexdigest()
+    return _SOURCE_DIGEST
+
+
+_SOURCE_DIGEST: str | None = None
+
+
 def cache_path(cfg: PlannerCfg) -> Path:
     """The cache file of a configuration: keyed by robot, kit, physics, planner and MuJoCo version."""
     key = f"{cfg.model_key()}|planner {PLANNER_VERSION}|mujoco {mujoco.__version__}"
@@ -117,7 +136,7 @@ def build_poses(cfg: PlannerCfg) -> Poses:
             poses = None
     if poses is None:
         poses = _build_poses(cfg)
-        _save_poses(poses, path)
+        save_cache_npz(path, {k: getattr(poses, k) for k in POSE_FIELDS})
     _POSE_CACHE[key] = poses
     return poses
 
@@ -133,13 +152,13 @@ def _shapes_match(p: Poses) -> bool:
     )
 
 
-def _save_poses(poses: Poses, path: Path) -> None:
-    """Atomic write (temp file + rename); a read-only cache only costs the next start-up time."""
+def save_cache_npz(path: Path, arrays: dict[str, Any]) -> None:
+    """Atomic write of a cache file (temp file + rename); a read-only cache only costs time later."""
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
         with open(tmp, "wb") as fh:
-            np.savez(fh, **{k: getattr(poses, k) for k in POSE_FIELDS})
+            np.savez(fh, **arrays)
         os.replace(tmp, path)
     except OSError:
         pass
