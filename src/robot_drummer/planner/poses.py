@@ -1,10 +1,11 @@
 """Strike and lift poses of the planner drummer, and the downstroke leads.
 
 For each (stick, drum) the planner solves inverse kinematics (damped least
-squares on MuJoCo Jacobians, that arm's 7 joints within their limits) for a
-*strike pose* (tip 2 cm below the head surface, so the stick presses in) at
-the smallest waist turn that reaches it — the waist is shared by both sticks,
-so it stays straight wherever the arm alone reaches — and *lift poses* (tip
+squares on MuJoCo Jacobians, that arm's 7 joints within their limits) for
+*strike poses* (tip 2–10 cm below the head surface, one per ``PRESSES``
+depth: deeper drives the stick down faster) at the smallest waist turn that
+reaches it — the waist is shared by both sticks, so it stays straight
+wherever the arm alone reaches — and *lift poses* (tip
 2, 4 or 7 cm above the head) at the same waist, nearest the strike posture. Poses are
 commanded with a gravity feed-forward (q_cmd = q + τ_gravity(q)/Kp) so the
 PD-held arm really reaches them. The *lead* — how many control steps before

@@ -6,11 +6,14 @@ follow one another before the stick settles, the shared waist moves under
 the other arm, timing is humanized — so here the planner plays the song in
 plain MuJoCo (the scene the env compiles, same actuators and substeps) and,
 at every control step, for each stick whose next strike is near, predicts on
-a copy of the current state in which step the tip would strike if the
-downstroke were commanded *now*. The downstroke starts at the first step at
-which that prediction is not early (model-predictive: re-planned every step
-from the simulated state). The commands of this closed-loop performance are
-the planner's joint-target table, replayed by either backend.
+a copy of the current state when (to the physics substep) the tip would
+strike if a downstroke to each of the strike depths were commanded *now*.
+The downstroke starts as soon as a depth lands in the target step (the one
+with the fewest other onsets, then nearest the MIDI onset); a stroke under
+way is re-predicted every step and may change depth; travel near a head is
+checked for early strikes (model-predictive: re-planned every step from the
+simulated state). The commands of this closed-loop performance are the
+planner's joint-target table, replayed by either backend.
 
 A strike is a hit onset as the env's hit sensor sees it (same contact
 sensors, same onset state machine, so a stick still resting on a head must
