@@ -67,6 +67,8 @@ def main() -> int:
         default="open-loop",
         help="the planner table that guides training (train --planner-timing; default open-loop)",
     )
+    ap.add_argument("--planner-state-init", action="store_true", help="train --planner-state-init (with --train)")
+    ap.add_argument("--init-std", type=float, help="train --init-std (with --train)")
     args = ap.parse_args()
     if args.train is not None and not args.train > 0:
         print("error: --train MIN must be > 0", file=sys.stderr)
@@ -111,11 +113,29 @@ def main() -> int:
             "duration_s": round(song.chain.num_steps / song.chain.fps, 1),
         }
         wall = round(time.time() - t0, 1)
-        rows.append({**base, "policy": "planner", **_scores(s), "iterations": 0, "timing": plan.mode, "wall_s": wall})
+        rows.append(
+            {
+                **base,
+                "policy": "planner",
+                **_scores(s),
+                "iterations": 0,
+                "timing": plan.mode,
+                "state_init": False,
+                "wall_s": wall,
+            }
+        )
         print(rows[-1], flush=True)
         for mode in args.guidance if args.train else ():
             trained = _train_and_score(spec, song.name, mode, args)
-            rows.append({**base, "policy": mode, **trained, "timing": args.planner_timing})
+            rows.append(
+                {
+                    **base,
+                    "policy": mode,
+                    **trained,
+                    "timing": args.planner_timing,
+                    "state_init": args.planner_state_init,
+                }
+            )
             print(rows[-1], flush=True)
     if not rows:
         print("error: no song could be read", file=sys.stderr)
@@ -154,9 +174,12 @@ def _train_and_score(spec: str, name: str, mode: str, args) -> dict:
     from robot_drummer.evaluate.rollout import load_run_policy, rollout
 
     table = "" if args.planner_timing == "open-loop" else f"-{args.planner_timing}"
+    table += "-psi" if args.planner_state_init else ""
+    table += f"-std{args.init_std:g}" if args.init_std is not None else ""
     run_dir = Path(args.out) / "runs" / f"{name}-{mode}{table}"
     cmd = [sys.executable, "-m", "robot_drummer.cli", "train", "--song", spec, "--guidance", mode]
-    cmd += ["--planner-timing", args.planner_timing]
+    cmd += ["--planner-timing", args.planner_timing] + (["--planner-state-init"] if args.planner_state_init else [])
+    cmd += ["--init-std", str(args.init_std)] if args.init_std is not None else []
     cmd += ["--num-envs", str(args.num_envs), "--iterations", "1000000", "--max-minutes", str(args.train)]
     cmd += ["--run-dir", str(run_dir), "--no-progress"]
     if run_dir.exists():  # a re-run continues where the last one stopped, within a new budget

@@ -291,6 +291,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         action_scale=args.action_scale,
         force_threshold=args.force_threshold,
         planner_timing=args.planner_timing,
+        planner_state_init=args.planner_state_init,
     )
     ppo = PPOOptions(
         learning_rate=args.lr, schedule=args.schedule, entropy_coef=args.entropy_coef, save_interval=args.save_interval
@@ -825,6 +826,12 @@ def _train_arguments(t: argparse.ArgumentParser) -> None:
         default=task.planner_timing,
         help="downstroke timing of the planner that guides RL: open-loop (calibrated leads; default),"
         " closed-loop (predicted) or best (of the two, in simulation)",
+    )
+    t.add_argument(
+        "--planner-state-init",
+        action="store_true",
+        help="start each training episode in the state the planner drummer's performance has at that"
+        " song step instead of the default pose (reference state initialization; with --guidance)",
     )
     t.add_argument(
         "--preset",

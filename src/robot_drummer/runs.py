@@ -186,7 +186,20 @@ def make_runner(env, cfg: RunConfig, run_dir: str | Path, iterations: int):
 
     agent = asdict(unitree_g1_drumming_ppo_runner_cfg(cfg.ppo, cfg.seed, iterations))
     with quiet():
-        return DrummerRunner(env, agent, str(run_dir), cfg.device)
+        runner = DrummerRunner(env, agent, str(run_dir), cfg.device)
+    if cfg.ppo.zero_init_mean:
+        zero_output_layer(runner.alg.get_policy())
+    return runner
+
+
+def zero_output_layer(actor) -> None:
+    """Zero the weights and bias of the actor MLP's last linear layer: its mean action is 0."""
+    import torch
+
+    last = [m for m in actor.mlp.modules() if isinstance(m, torch.nn.Linear)][-1]
+    with torch.no_grad():
+        last.weight.zero_()
+        last.bias.zero_()
 
 
 def make_actor(ppo: PPOOptions, obs_dim: int, num_actions: int):
@@ -246,7 +259,8 @@ def new_run_config(
     ``preset`` names a variant of ``config/g1/env_cfgs.PRESETS``; ``tolerance`` and
     ``restrike_weight`` override it. ``guidance``: none (pure PPO), residual (the
     policy corrects the planner) or warm-start (behaviour-clone the planner, then
-    PPO with initial std :data:`WARM_START_STD` unless ``init_std`` is given).
+    PPO with initial std :data:`WARM_START_STD` unless ``init_std`` is given); the
+    residual's actor starts with a zero output layer (``PPOOptions.zero_init_mean``).
     ``run``: the other RunConfig fields (seed, device, mapping, songs, …).
     """
     if preset not in PRESETS:
@@ -264,4 +278,6 @@ def new_run_config(
         init_std = WARM_START_STD
     if init_std is not None:
         ppo = dataclasses.replace(ppo, init_std=init_std)
+    if guidance == "residual":  # start from the planner itself: a zero correction
+        ppo = dataclasses.replace(ppo, zero_init_mean=True)
     return RunConfig(song=song, task=task, ppo=ppo, warm_start=guidance == "warm-start", **run)

@@ -29,7 +29,7 @@ from robot_drummer.planner.poses import (
     save_cache_npz,
     source_digest,
 )
-from robot_drummer.planner.timing import TimingReport, min_gaps, replay_f1, timed_commands
+from robot_drummer.planner.timing import TimingReport, min_gaps, replay, replay_f1, timed_commands
 from robot_drummer.sim.robot import ACTUATED_JOINTS
 
 TIMINGS = ("best", "open-loop", "closed-loop")
@@ -68,6 +68,7 @@ class Planner:
                 self.commands, self.mode = timed, "closed-loop"
         # Policy actions a = (q_cmd − q0)/β, once: rollouts look them up every step.
         self._actions = (self.commands - self.poses.rest) / self.task.action_scale
+        self._states: tuple[np.ndarray, np.ndarray] | None = None
 
     def _closed_loop(self) -> np.ndarray:
         """The closed-loop table (and with timing "best" both tables' simulated F1), cached on disk.
@@ -186,3 +187,15 @@ class Planner:
         a = self._actions
         i = np.clip(np.asarray(steps) - self.start_step, 0, len(a) - 1)
         return a[i]
+
+    def states(self) -> tuple[np.ndarray, np.ndarray]:
+        """``[S, 15]`` joint positions and velocities of the planner's performance over the window.
+
+        Row i is the robot's state at the start of song step ``start_step + i`` when the
+        table is played from the rest pose in plain MuJoCo (computed once, on first use):
+        where planner state initialization starts an episode.
+        """
+        if self._states is None:
+            _, qpos, qvel = replay(self.task, self.commands, self.chain.num_steps, self.start_step)
+            self._states = (qpos, qvel)
+        return self._states

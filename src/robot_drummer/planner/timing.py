@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from robot_drummer.music.kit import NUM_DRUMS
 from robot_drummer.planner.assign import LEFT, RIGHT, Strike
 from robot_drummer.planner.cfg import PlannerCfg
 from robot_drummer.planner.poses import HOME, PRESS, PRESSES, WAIST, Poses, arm_joints, lift_for_gap
@@ -321,19 +322,35 @@ def timed_commands(
     return table, report
 
 
+def replay(
+    cfg: PlannerCfg, commands: np.ndarray, num_steps: int, start_step: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Play a command table (song steps ``start_step …``) in plain MuJoCo from the rest pose.
+
+    Returns ``played [num_steps, 6]`` (hits on the song's steps; hits outside them are not
+    scored) and the robot's actuated joint positions and velocities ``[S, 15]`` at the start
+    of each table step — where the planner drummer is at that song step.
+    """
+    sim = _Sim(cfg)
+    hits = new_hit_state(1, None)
+    played = np.zeros((num_steps, NUM_DRUMS), dtype=bool)
+    qpos = np.zeros((len(commands), len(sim.qadr)))
+    qvel = np.zeros_like(qpos)
+    for i, cmd in enumerate(commands):
+        qpos[i], qvel[i] = sim.data.qpos[sim.qadr], sim.data.qvel[sim.dadr]
+        hits = sim.step(sim.data, cmd, hits)
+        t = start_step + i
+        if 0 <= t < num_steps:
+            played[t] = hits.hits[0].any(axis=0)
+    return played, qpos, qvel
+
+
 def replay_f1(cfg: PlannerCfg, commands: np.ndarray, targets: np.ndarray, start_step: int) -> float:
     """The paper-metric F1 of playing a command table (song steps ``start_step …``) in plain MuJoCo.
 
     ``targets [T, 6]``: the chain's target matrix; hits outside the song's steps are not scored.
     """
-    sim = _Sim(cfg)
-    hits = new_hit_state(1, None)
-    played = np.zeros(targets.shape, dtype=bool)
-    for i, cmd in enumerate(commands):
-        hits = sim.step(sim.data, cmd, hits)
-        t = start_step + i
-        if 0 <= t < len(targets):
-            played[t] = hits.hits[0].any(axis=0)
+    played = replay(cfg, commands, len(targets), start_step)[0]
     want = targets > 0
     tp, fp, fn = int((played & want).sum()), int((played & ~want).sum()), int((~played & want).sum())
     return 2 * tp / (2 * tp + fp + fn) if tp + fp + fn else 1.0

@@ -79,6 +79,10 @@ class TaskOptions:
     segment_seconds: float = 4.0
     num_segments: int | None = None
     music_state_init: bool = True
+    # Planner state initialization: episodes start in the state the planner drummer's
+    # performance has at their start step (reference state initialization) instead of
+    # the default pose. Only for training: evaluation always starts the song from rest.
+    planner_state_init: bool = False
     lookahead_s: float = 0.5
     observation: Observation = "goals"
     rewards: RewardWeights = field(default_factory=RewardWeights)
@@ -242,6 +246,11 @@ def make_drumming_env_cfg(
         song_first_step=list(layout.offsets),
         song_num_steps=[c.num_steps for c in chains],
     )
+    plan = layout.plan(opts.planner_cfg()) if opts.guidance == "residual" or opts.planner_state_init else None
+    if plan is not None and opts.planner_state_init and not play:
+        song_cmd.start_qpos, song_cmd.start_qvel = plan.states()
+        song_cmd.start_states_step = plan.start_step
+        song_cmd.joint_names = tuple(ACTUATED_JOINTS)
 
     def joints() -> SceneEntityCfg:
         return SceneEntityCfg(ROBOT, joint_names=ACTUATED_JOINTS, preserve_order=True)
@@ -304,8 +313,7 @@ def make_drumming_env_cfg(
         offset=dict(opts.drummer.default_pose),
         preserve_order=True,
     )
-    if opts.guidance == "residual":
-        plan = layout.plan(opts.planner_cfg())  # one planner per song, on the env's timeline
+    if plan is not None and opts.guidance == "residual":  # one planner per song, on the env's timeline
         action: JointPositionActionCfg = mdp.ResidualJointPositionActionCfg(
             residual_scale=opts.residual_scale, plan=plan.actions(), plan_start_step=plan.start_step, **action_kw
         )

@@ -101,22 +101,24 @@ class SongLayout:
 
 
 class LayoutPlan:
-    """Per-song planner action tables placed on the layout's timeline (the gaps: a = 0, the default pose)."""
+    """Per-song planner tables placed on the layout's timeline (the gaps: a = 0, the default pose at rest)."""
 
     def __init__(self, layout: SongLayout, plans: list[Planner]):
         self.plans = plans
-        if len(plans) == 1:
-            self.start_step = plans[0].start_step
-            self._actions = plans[0].actions()
-            return
-        starts = [p.start_step + o for p, o in zip(plans, layout.offsets, strict=True)]
-        ends = [s + len(p.actions()) for s, p in zip(starts, plans, strict=True)]
-        self.start_step = min(starts)
-        table = np.zeros((max(ends) - self.start_step, plans[0].actions().shape[1]), dtype=np.float64)
-        for s, p in zip(starts, plans, strict=True):
-            a = p.actions()
-            table[s - self.start_step : s - self.start_step + len(a)] = a
-        self._actions = table
+        self._starts = [p.start_step + o for p, o in zip(plans, layout.offsets, strict=True)]
+        self.start_step = min(self._starts)
+        self._actions = self._place([p.actions() for p in plans], np.zeros(plans[0].actions().shape[1]))
+        self._states: tuple[np.ndarray, np.ndarray] | None = None
+
+    def _place(self, tables: list[np.ndarray], fill: np.ndarray) -> np.ndarray:
+        """One ``[S, …]`` table of timeline steps ``start_step …`` from the songs' own tables."""
+        if len(tables) == 1:
+            return tables[0]
+        ends = [s + len(t) for s, t in zip(self._starts, tables, strict=True)]
+        out = np.tile(fill, (max(ends) - self.start_step, 1)).astype(np.float64)
+        for s, t in zip(self._starts, tables, strict=True):
+            out[s - self.start_step : s - self.start_step + len(t)] = t
+        return out
 
     def actions(self) -> np.ndarray:
         """``[S, 15]`` actions of timeline steps ``start_step …``."""
@@ -126,6 +128,15 @@ class LayoutPlan:
         """Actions for timeline steps (clamped to the table), ``[B, 15]``."""
         i = np.clip(np.asarray(steps) - self.start_step, 0, len(self._actions) - 1)
         return self._actions[i]
+
+    def states(self) -> tuple[np.ndarray, np.ndarray]:
+        """``[S, 15]`` joint positions and velocities of the planners' performances on the timeline."""
+        if self._states is None:
+            rest = self.plans[0].poses.rest
+            qpos = self._place([p.states()[0] for p in self.plans], rest)
+            qvel = self._place([p.states()[1] for p in self.plans], np.zeros_like(rest))
+            self._states = (qpos, qvel)
+        return self._states
 
 
 def song_gap_steps(lead_in: int, tail: int, lookahead: int, tolerance: int, history: int) -> int:

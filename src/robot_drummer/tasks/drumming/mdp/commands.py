@@ -5,6 +5,11 @@ are spread evenly over the M segments). An episode starts ``lead_in_steps``
 before a contact step of its segment — a random one with *music state
 initialization*, the segment's first one without — with the robot in its
 default pose, and ends ``tail_steps`` after the segment's last contact step.
+With *planner state initialization* (``start_qpos``/``start_qvel`` given) the
+robot starts instead in the state the planner drummer's performance has at
+that song step (reference state initialization): an episode starting in the
+middle of the song then starts where a good performance would be, and the
+planner's own actions, which are timed along that performance, fit it.
 
 ``step`` is the song control step the env is about to play. Rewards and
 observations read the targets of that step; the command advances it by one
@@ -19,6 +24,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
 import torch
 from mjlab.managers.command_manager import CommandTerm, CommandTermCfg
 
@@ -26,6 +32,7 @@ from robot_drummer.functional import mdp as F
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import NUM_DRUMS
 from robot_drummer.music.segments import Segment
+from robot_drummer.sim.names import ROBOT
 
 SONG_COMMAND = "song"  # the command's name in the env config
 
@@ -65,6 +72,13 @@ class SongCommand(CommandTerm):
         self.end_step = torch.zeros(n, dtype=torch.long, device=self.device)
         # Recent hits [B, H, 6] (index 0 = previous step) for tolerance/re-strike terms.
         self.hit_history = torch.zeros(n, max(1, cfg.history_steps), NUM_DRUMS, dtype=torch.bool, device=self.device)
+        self.start_qpos = self.start_qvel = None
+        if cfg.start_qpos is not None and cfg.start_qvel is not None:
+            self.robot = env.scene[cfg.entity_name]
+            ids, _ = self.robot.find_joints(list(cfg.joint_names), preserve_order=True)
+            self.joint_ids = torch.tensor(ids, dtype=torch.long, device=self.device)
+            self.start_qpos = torch.tensor(np.asarray(cfg.start_qpos), dtype=torch.float32, device=self.device)
+            self.start_qvel = torch.tensor(np.asarray(cfg.start_qvel), dtype=torch.float32, device=self.device)
         # Per song, (TP, FP, FN) of the paper's metric over the song steps played since
         # the last pop_counts(): the training F1, computed as evaluate computes it.
         self.counts = torch.zeros(self.num_songs, 3, device=self.device)
@@ -112,6 +126,12 @@ class SongCommand(CommandTerm):
         self.start_step[env_ids] = start
         self.end_step[env_ids] = self.seg_end_step[seg] + self.cfg.tail_steps
         self.hit_history[env_ids] = False
+        if self.start_qpos is not None and self.start_qvel is not None:
+            # Runs on the reset path after the reset events, before mjlab's forward().
+            i = (start - self.cfg.start_states_step).clamp(0, len(self.start_qpos) - 1)
+            self.robot.write_joint_state_to_sim(
+                self.start_qpos[i], self.start_qvel[i], joint_ids=self.joint_ids, env_ids=env_ids
+            )
 
     def record_hits(self, drum_hits: torch.Tensor) -> None:
         """Push this step's ``[B, 6]`` hits into the history and the score counts."""
@@ -162,6 +182,13 @@ class SongCommandCfg(CommandTermCfg):
     song_first_step: list[int] = field(default_factory=list)
     song_num_steps: list[int] = field(default_factory=list)
     resampling_time_range: tuple[float, float] = (1.0e9, 1.0e9)  # never: episodes end by termination
+    # Planner state initialization (None: the default pose): joint positions and velocities
+    # [S, J] of timeline steps start_states_step … for the joints joint_names of entity_name.
+    start_qpos: np.ndarray | None = None
+    start_qvel: np.ndarray | None = None
+    start_states_step: int = 0
+    entity_name: str = ROBOT
+    joint_names: tuple[str, ...] = ()
 
     def build(self, env) -> SongCommand:
         return SongCommand(self, env)

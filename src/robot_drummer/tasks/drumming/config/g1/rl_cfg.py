@@ -23,6 +23,9 @@ class PPOOptions:
     # penalty dwarfs the musical terms, and the adaptive schedule pins the
     # learning rate at 1e-5..4e-5; std 0.3 with a fixed 3e-4 learns.
     init_std: float = 0.3
+    # The actor's output layer starts at zero, so its mean action is exactly 0 (with the
+    # residual: the planner itself) and PPO starts from the guide's performance.
+    zero_init_mean: bool = False
     learning_rate: float = 3.0e-4
     schedule: Schedule = "fixed"
     desired_kl: float = 0.01
