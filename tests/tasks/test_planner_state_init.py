@@ -8,7 +8,7 @@ from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUM_INDEX
 from robot_drummer.planner.timing import replay
 from robot_drummer.runs import make_env
-from robot_drummer.sim.robot import ACTUATED_JOINTS
+from robot_drummer.sim.robot import ACTUATED_JOINTS, rest_pose
 from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions, song_layout
 from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND
 
@@ -70,7 +70,8 @@ def test_states_are_the_planners_own_replay():
     p = song_layout(chain, task).plan(task.planner_cfg()).plans[0]
     qpos, qvel = p.states()
     assert qpos.shape == qvel.shape == p.commands.shape
-    np.testing.assert_allclose(qpos[0], p.poses.rest)  # the performance starts from rest
+    rest = rest_pose(task.drummer)
+    np.testing.assert_allclose(qpos[0], [rest[j] for j in ACTUATED_JOINTS])  # the performance starts at rest
     np.testing.assert_allclose(qvel[0], 0.0)
     _, q2, _ = replay(task.planner_cfg(), p.commands, chain.num_steps, p.start_step)
     np.testing.assert_array_equal(q2, qpos)  # plain MuJoCo is deterministic
@@ -92,5 +93,5 @@ def test_from_the_planners_state_the_table_strikes_as_the_planner_does(played):
 
     with_psi = agreement(start, hits)
     without = agreement(*(played[False][i] for i in (1, 4)))
-    assert with_psi >= 0.8, (with_psi, without)
+    assert with_psi >= 0.9, (with_psi, without)
     assert with_psi > without + 0.1, (with_psi, without)

@@ -132,7 +132,7 @@ class LayoutPlan:
     def states(self) -> tuple[np.ndarray, np.ndarray]:
         """``[S, 15]`` joint positions and velocities of the planners' performances on the timeline."""
         if self._states is None:
-            rest = self.plans[0].poses.rest
+            rest = self.plans[0].states()[0][0]  # every performance starts at rest
             qpos = self._place([p.states()[0] for p in self.plans], rest)
             qvel = self._place([p.states()[1] for p in self.plans], np.zeros_like(rest))
             self._states = (qpos, qvel)
