@@ -79,3 +79,28 @@ def test_play_planner_policy(song, tmp_path, capsys):
     num_steps = load_song(str(song)).chain.num_steps
     tp, fp, fn = check_play_summary(capsys.readouterr().out, hits, num_steps)
     assert tp + fn == NUM_TARGETS
+
+
+def test_planner_state_init_run_and_zero_initial_residual(song, tmp_path, capsys):
+    """train --planner-state-init is recorded in run.json; the residual actor's first actions are 0."""
+    import torch
+    from tensordict import TensorDict
+
+    from robot_drummer import runs
+
+    run = tmp_path / "psi"
+    argv = ["train", "--song", str(song), "--num-envs", "4", "--iterations", "1", "--guidance", "residual"]
+    argv += ["--planner-timing", "best", "--planner-state-init", "--run-dir", str(run), "--no-progress"]
+    assert main(argv) == 0, capsys.readouterr().out
+    cfg, chain = runs.load_run(run)
+    assert cfg.task.planner_state_init and cfg.task.planner_timing == "best" and cfg.ppo.zero_init_mean
+    assert main(["evaluate", str(run), "--rollouts", "1", "--json", str(tmp_path / "e.json")]) == 0
+
+    env = runs.make_env(chain, cfg.task, "cpu")
+    try:
+        actor = runs.make_runner(env, cfg, tmp_path / "fresh", 1).alg.get_policy()
+        obs = env.get_observations()
+        mean = actor(TensorDict({"actor": obs["actor"]}, batch_size=[obs.batch_size[0]]))
+        assert torch.count_nonzero(mean) == 0
+    finally:
+        env.close()

@@ -246,8 +246,9 @@ def make_drumming_env_cfg(
         song_first_step=list(layout.offsets),
         song_num_steps=[c.num_steps for c in chains],
     )
-    plan = layout.plan(opts.planner_cfg()) if opts.guidance == "residual" or opts.planner_state_init else None
-    if plan is not None and opts.planner_state_init and not play:
+    start_states = opts.planner_state_init and not play
+    plan = layout.plan(opts.planner_cfg()) if opts.guidance == "residual" or start_states else None
+    if plan is not None and start_states:
         song_cmd.start_qpos, song_cmd.start_qvel = plan.states()
         song_cmd.start_states_step = plan.start_step
         song_cmd.joint_names = tuple(ACTUATED_JOINTS)
