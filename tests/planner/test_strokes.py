@@ -58,7 +58,7 @@ def test_assignment_gives_a_stick_only_what_it_has_time_for():
     drums[all_steps % 12 == 3, SN] = True
     keep = drums.any(axis=1)
     chain = ContactChain(all_steps[keep], drums[keep])
-    gaps = np.full((2, NUM_DRUMS + 1, NUM_DRUMS), 4)
+    gaps = np.full((2, REST + 1, NUM_DRUMS), 4)  # row REST: from the rest pose
     gaps[:, RIDE, SN] = gaps[:, SN, RIDE] = 10  # hand-made: the way round the ride's rim
     a = assign_sticks(chain, DRUM_POS, REST_TIPS, min_gap=gaps)
     ride = {s.stick for s in a.strikes if s.drum == RIDE}
@@ -67,7 +67,6 @@ def test_assignment_gives_a_stick_only_what_it_has_time_for():
     # A stick's time is its own: with the ride on the right it is 6 steps between ride strikes.
     right = [s.step for s in a.for_stick(RIGHT)]
     assert np.diff(right).min() >= 4
-    assert REST == NUM_DRUMS
 
 
 @pytest.mark.parametrize("song,floor,timing_ms", [("builtin:hihat-140", 0.95, 5.0), ("builtin:tom-fills", 0.80, 10.0)])
