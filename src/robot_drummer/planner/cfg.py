@@ -22,6 +22,9 @@ class PlannerCfg:
     tail_steps: int  # control steps after the last contact
     # Downstroke timing: "best" (replay both and keep the better), "open-loop" or "closed-loop".
     timing: str = "best"
+    # The closed-loop table then goes through the repair pass (planner.repair): replayed, and its
+    # wrong strikes re-timed where a local edit plays them better. False: the closed loop as is.
+    repair: bool = True
 
     @property
     def fps(self) -> float:
@@ -30,6 +33,6 @@ class PlannerCfg:
     def model_key(self) -> str:
         """What the poses and leads depend on (robot, kit, physics), as a stable string."""
         d = asdict(self)
-        for k in ("action_scale", "lead_in_steps", "tail_steps", "timing"):
+        for k in ("action_scale", "lead_in_steps", "tail_steps", "timing", "repair"):
             d.pop(k)
         return repr(sorted(d.items()))

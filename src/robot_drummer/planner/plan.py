@@ -29,6 +29,7 @@ from robot_drummer.planner.poses import (
     save_cache_npz,
     source_digest,
 )
+from robot_drummer.planner.repair import RepairReport, repair_commands
 from robot_drummer.planner.timing import TimingReport, min_gaps, replay, replay_f1, timed_commands
 from robot_drummer.sim.robot import ACTUATED_JOINTS
 
@@ -59,6 +60,7 @@ class Planner:
         if cfg.timing not in TIMINGS:
             raise ValueError(f"planner timing must be one of {TIMINGS}, got {cfg.timing!r}")
         self.timing: TimingReport | None = None
+        self.repair: RepairReport | None = None  # the repair pass of the closed-loop table
         self.simulated_f1: dict[str, float] = {}  # with timing "best": the F1 of each table's replay
         self.commands = self._commands()
         self.mode = "open-loop"
@@ -86,6 +88,9 @@ class Planner:
                         int(f["predictions"]),
                         dict(zip(map(tuple, f["landed_at"].tolist()), f["landed"].tolist(), strict=True)),
                     )
+                    if "repair" in f:
+                        ex, tried, kept, before, after = f["repair"].tolist()
+                        self.repair = RepairReport(int(ex), int(tried), int(kept), before, after)
                 if timed.shape == self.commands.shape:
                     if cfg.timing == "best":
                         self.simulated_f1 = {"open-loop": float(f1[0]), "closed-loop": float(f1[1])}
@@ -94,12 +99,16 @@ class Planner:
                 pass
         sticks = (self.assignment.for_stick(LEFT), self.assignment.for_stick(RIGHT))
         timed, self.timing = timed_commands(cfg, self.poses, sticks, self.start_step, self.end_step)
+        if cfg.repair:
+            timed, self.repair = repair_commands(cfg, timed, chain.targets, self.start_step)
         if cfg.timing == "best":
             # The planner owns a model of the robot: it plays both tables in plain MuJoCo
             # and keeps the one that scores higher.
             self.simulated_f1 = {
                 "open-loop": replay_f1(cfg, self.commands, chain.targets, self.start_step),
-                "closed-loop": replay_f1(cfg, timed, chain.targets, self.start_step),
+                "closed-loop": self.repair.f1_after
+                if self.repair is not None
+                else replay_f1(cfg, timed, chain.targets, self.start_step),
             }
         landed = self.timing.landed
         save_cache_npz(
@@ -110,16 +119,24 @@ class Planner:
                 "predictions": np.array(self.timing.predictions),
                 "landed_at": np.array(list(landed), dtype=np.int64).reshape(-1, 2),
                 "landed": np.array(list(landed.values()), dtype=np.int64),
+                **({} if self.repair is None else {"repair": np.array(self._repair_row())}),
             },
         )
         return timed
+
+    def _repair_row(self) -> list[float]:
+        r = self.repair
+        assert r is not None
+        return [r.examined, r.tried, r.kept, r.f1_before, r.f1_after]
 
     def _table_cache_path(self) -> Path:
         c = self.chain
         h = hashlib.sha256()
         for a in (c.steps, c.drums, c.velocities, c.sticks, c.onset_times):
             h.update(np.ascontiguousarray(a).tobytes())
-        h.update(repr((c.fps, c.num_steps, self.start_step, self.end_step, self.task.timing)).encode())
+        h.update(
+            repr((c.fps, c.num_steps, self.start_step, self.end_step, self.task.timing, self.task.repair)).encode()
+        )
         h.update(cache_path(self.task).name.encode())  # robot, kit, physics, planner and MuJoCo versions
         h.update(source_digest().encode())
         return cache_path(self.task).parent / f"table-{h.hexdigest()[:24]}.npz"

@@ -12,7 +12,9 @@ The downstroke starts as soon as a depth lands in the target step (the one
 with the fewest other onsets, then nearest the MIDI onset); a stroke under
 way is re-predicted every step and may change depth; travel near a head is
 checked for early strikes (model-predictive: re-planned every step from the
-simulated state). The commands of this closed-loop performance are the
+simulated state). Travelling arms get extra velocity damping (``TRAVEL_DAMPING``)
+so they stop over the next drum instead of swinging past it. The commands of this
+closed-loop performance (repaired by :mod:`robot_drummer.planner.repair`) are the
 planner's joint-target table, replayed by either backend.
 
 A strike is a hit onset as the env's hit sensor sees it (same contact
@@ -47,6 +49,12 @@ VIA_STEPS = 4  # control steps; then the next pose takes over
 AFTER = 2  # control steps after a predicted strike watched for bounces
 GUARD_DIST = 0.10  # m from a head within which travel is checked for early strikes
 GUARD_STEPS = 4  # control steps that check looks ahead
+# Travel commands subtract TRAVEL_DAMPING × the arm's joint velocity (measured at the start of
+# the control step): damping on top of the PD's, so an arm arriving over a cymbal stops there
+# instead of swinging past its rim. Measured (mean closed-loop F1 over 7 built-ins and the 4
+# files in ../shared/midi, before the repair pass): 0 s 0.795, 0.005 s 0.802, 0.01 s 0.810,
+# 0.015 s 0.798, 0.03 s 0.699 (the 20-ms hold of the command delays the feedback).
+TRAVEL_DAMPING = 0.01  # s
 
 
 @dataclass
@@ -57,7 +65,7 @@ class TimingReport:
     landed: dict[tuple[int, int], int]  # (stick, strike index) → control step of the onset (absent: no onset)
 
 
-class _Sim:
+class PlannerSim:
     """One plain-MuJoCo drummer scene with the env's actuators and the hit sensor's contact data."""
 
     def __init__(self, cfg: PlannerCfg):
@@ -110,7 +118,8 @@ def min_gaps(poses: Poses) -> np.ndarray:
     return out
 
 
-def _copy(h: HitState) -> HitState:
+def copy_hits(h: HitState) -> HitState:
+    """An independent copy of a hit state (predictions run on copies)."""
     return HitState(h.engaged.copy(), h.hits.copy(), h.peak.copy(), h.onset.copy(), h.substep)
 
 
@@ -118,11 +127,23 @@ def timed_commands(
     cfg: PlannerCfg, poses: Poses, strikes: tuple[list[Strike], list[Strike]], start_step: int, end_step: int
 ) -> tuple[np.ndarray, TimingReport]:
     """``[S, 15]`` commanded joint targets for song steps ``start_step … end_step`` by closed-loop timing."""
-    sim = _Sim(cfg)
+    sim = PlannerSim(cfg)
     n = end_step - start_step + 1
     table = np.tile(poses.rest, (n, 1))
+    nominal = table.copy()
     w = ACTUATED_JOINTS.index(WAIST)
     arm = [np.array([ACTUATED_JOINTS.index(j) for j in arm_joints(s)]) for s in (LEFT, RIGHT)]
+    dadr = sim.dadr
+
+    def damped(data: mujoco.MjData, cmd: np.ndarray, is_down: list[bool]) -> np.ndarray:
+        """``cmd`` with the travelling arms' velocity feedback (TRAVEL_DAMPING) in the state ``data``."""
+        out = cmd.copy()
+        v = data.qvel[dadr]
+        for s in (LEFT, RIGHT):
+            if not is_down[s]:
+                out[arm[s]] -= TRAVEL_DAMPING * v[arm[s]]
+        return out
+
     nxt = [0, 0]  # index of each stick's next strike
     prev = [start_step - 100, start_step - 100]  # step of each stick's previous strike
     down = [False, False]  # downstroke commanded for the next strike
@@ -200,14 +221,14 @@ def timed_commands(
         st = strikes[s][nxt[s]]
         report.predictions += 1
         mujoco.mj_copyData(sim.scratch, sim.model, sim.data)
-        h = _copy(hits)
+        h = copy_hits(hits)
         trial, depths = list(down), list(depth)
         trial[s], depths[s] = True, p
         raw = compose(trial, depths)
         cmd = raw if last is None else limit(last, raw, trial)
         landed, extra, end = None, 0, 0
         for k in range(st.step - t + LATE_MARGIN + 1 + AFTER):
-            h = sim.step(sim.scratch, cmd, h)
+            h = sim.step(sim.scratch, damped(sim.scratch, cmd, trial), h)
             onsets = h.hits[0, s]
             if landed is None and onsets[st.drum]:
                 landed = t + k + float(h.onset[0, s, st.drum]) / cfg.decimation
@@ -237,10 +258,10 @@ def timed_commands(
         st = strikes[s][nxt[s]]
         report.predictions += 1
         mujoco.mj_copyData(sim.scratch, sim.model, sim.data)
-        h = _copy(hits)
+        h = copy_hits(hits)
         cmd = limit(last, raw, down)
         for _ in range(min(st.step - t, GUARD_STEPS)):
-            h = sim.step(sim.scratch, cmd, h)
+            h = sim.step(sim.scratch, damped(sim.scratch, cmd, down), h)
             if h.hits[0, s].any():
                 return True
             cmd = limit(cmd, raw, down)
@@ -295,9 +316,9 @@ def timed_commands(
                 # started): keep its depth while it is still predicted to land in the target step.
                 st = strikes[s][nxt[s]]
                 if t < st.step and i > 0:
-                    now = predict(t, s, depth[s], table[i - 1])
+                    now = predict(t, s, depth[s], nominal[i - 1])
                     if now is None or int(now[0]) != st.step:
-                        alt = choose(t, s, table[i - 1], exact_only=True)
+                        alt = choose(t, s, nominal[i - 1], exact_only=True)
                         if alt is not None:
                             depth[s] = alt
                 continue
@@ -305,17 +326,17 @@ def timed_commands(
             st = strikes[s][nxt[s]]
             # Until the via points are passed a downstroke would meet another head on its way.
             if st.step - t <= HORIZON and (vias_left(s) <= 0 or st.step <= t):
-                p = choose(t, s, table[i - 1] if i > 0 else None)
+                p = choose(t, s, nominal[i - 1] if i > 0 else None)
                 if p is not None:
                     down[s], depth[s] = True, p
         cmd = compose(down, depth)
         if i > 0:
             for s in (LEFT, RIGHT):
                 if not down[s] and nxt[s] < len(strikes[s]) and near_head(s):
-                    cmd = guard_travel(t, s, table[i - 1], cmd)
-        table[i] = cmd if i == 0 else limit(table[i - 1], cmd, down)
-        cmd = table[i]
-        hits = sim.step(sim.data, cmd, hits)
+                    cmd = guard_travel(t, s, nominal[i - 1], cmd)
+        nominal[i] = cmd if i == 0 else limit(nominal[i - 1], cmd, down)
+        table[i] = damped(sim.data, nominal[i], down)
+        hits = sim.step(sim.data, table[i], hits)
         for s in (LEFT, RIGHT):
             if nxt[s] < len(strikes[s]) and hits.hits[0, s, strikes[s][nxt[s]].drum]:
                 report.landed.setdefault((s, nxt[s]), t)
@@ -331,7 +352,7 @@ def replay(
     scored) and the robot's actuated joint positions and velocities ``[S, 15]`` at the start
     of each table step — where the planner drummer is at that song step.
     """
-    sim = _Sim(cfg)
+    sim = PlannerSim(cfg)
     hits = new_hit_state(1, None)
     played = np.zeros((num_steps, NUM_DRUMS), dtype=bool)
     qpos = np.zeros((len(commands), len(sim.qadr)))
