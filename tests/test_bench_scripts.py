@@ -52,3 +52,24 @@ def test_restrike_benchmark_counts_strikes_landed_in_their_step(tmp_path):
     assert (left["stick"], right["stick"]) == ("left", "right") and right["drum"] == "snare"
     assert right["gap10"] == 5 and right["other10"] == 0
     assert 0 <= left["gap10"] <= 5
+
+
+def test_guide_in_env_benchmark_scores_both_tables_with_and_without_state_init(tmp_path):
+    """Four rows per song (open-/closed-loop table × planner state init), each an F1 of the table in the training env."""
+    out = tmp_path / "g"
+    cmd = [sys.executable, str(ROOT / "bench" / "guide_in_env.py"), "builtin:rock-beat", "--num-envs", "4"]
+    p = subprocess.run([*cmd, "--steps", "40", "--out", str(out)], capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
+    rows = json.loads((out / "guide_in_env.json").read_text())["rows"]
+    assert [(r["table"], r["state_init"]) for r in rows] == [
+        ("open-loop", False),
+        ("open-loop", True),
+        ("closed-loop", False),
+        ("closed-loop", True),
+    ]
+    assert all(r["song"] == "rock-beat" and 0 <= r["f1"] <= 1 for r in rows)
+    # The rock beat's open-loop table plays every strike in the planner's own replay; from its own
+    # states in the training env it still hits most of them (0 would mean the table is not played).
+    assert rows[1]["f1"] > 0.5
+    bad = subprocess.run([*cmd, "--steps", "0"], capture_output=True, text=True, timeout=600)
+    assert bad.returncode == 2 and bad.stderr.strip().startswith("error:")
