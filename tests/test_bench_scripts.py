@@ -55,7 +55,7 @@ def test_restrike_benchmark_counts_strikes_landed_in_their_step(tmp_path):
 
 
 def test_guide_in_env_benchmark_scores_both_tables_with_and_without_state_init(tmp_path):
-    """Four rows per song (open-/closed-loop table × planner state init), each an F1 of the table in the training env."""
+    """Four rows per song (open-/closed-loop table × planner state init): the table's F1 in the training env."""
     out = tmp_path / "g"
     cmd = [sys.executable, str(ROOT / "bench" / "guide_in_env.py"), "builtin:rock-beat", "--num-envs", "4"]
     p = subprocess.run([*cmd, "--steps", "40", "--out", str(out)], capture_output=True, text=True, timeout=600)
