@@ -31,9 +31,9 @@ from robot_drummer.sim.robot import ACTUATED_JOINTS
 
 BEFORE = 12  # control steps before a wrong step that an edit may re-time (about one stroke and its travel)
 # Control steps after it that score an edit: at least the next strike of each stick, or an edit
-# that fixes this strike can spoil the next. Measured (mean F1 over 7 built-ins and the 4 files in
-# ../shared/midi, closed-loop table 0.795 before repair): 12 steps 0.744 on 3 of them (worse than
-# no repair: 0.744 before), 30 steps 0.842, 50 steps 0.838.
+# that fixes this strike can spoil the next. Measured on the undamped closed-loop table (mean F1
+# over 7 built-ins and the 4 files in ../shared/midi, 0.795 unrepaired): 12 steps took the GMD
+# soul groove from 0.859 to 0.731; 30 steps 0.842; 50 steps 0.838.
 AFTER = 30
 AFTER_STRIKE = 2  # rows past the wrong step the re-timed stretch extends (the release)
 SHIFTS = (-3, -2, -1, 1, 2, 3)  # control steps an edit moves a stretch by (negative: earlier)
