@@ -40,6 +40,7 @@ def guide_f1(chain, task, steps: int, seed: int) -> float:
     import numpy as np
     import torch
 
+    from robot_drummer.evaluate.metrics import prf_from_counts
     from robot_drummer.runs import make_env
     from robot_drummer.tasks.drumming.drumming_env_cfg import song_layout
     from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND
@@ -64,7 +65,7 @@ def guide_f1(chain, task, steps: int, seed: int) -> float:
                 fn += int((~h & w).sum())
     finally:
         env.close()
-    return 2 * tp / (2 * tp + fp + fn) if tp + fp + fn else 1.0
+    return prf_from_counts(tp, fp, fn).f1
 
 
 def main() -> int:

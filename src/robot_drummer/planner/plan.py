@@ -10,6 +10,7 @@ the rollout window, fed to the same PD controller as the learned policy
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 from pathlib import Path
 
@@ -119,15 +120,10 @@ class Planner:
                 "predictions": np.array(self.timing.predictions),
                 "landed_at": np.array(list(landed), dtype=np.int64).reshape(-1, 2),
                 "landed": np.array(list(landed.values()), dtype=np.int64),
-                **({} if self.repair is None else {"repair": np.array(self._repair_row())}),
+                **({} if self.repair is None else {"repair": np.array(dataclasses.astuple(self.repair))}),
             },
         )
         return timed
-
-    def _repair_row(self) -> list[float]:
-        r = self.repair
-        assert r is not None
-        return [r.examined, r.tried, r.kept, r.f1_before, r.f1_after]
 
     def _table_cache_path(self) -> Path:
         c = self.chain

@@ -25,7 +25,7 @@ import numpy as np
 from robot_drummer.planner.assign import LEFT, RIGHT
 from robot_drummer.planner.cfg import PlannerCfg
 from robot_drummer.planner.poses import arm_joints
-from robot_drummer.planner.timing import PlannerSim, copy_hits, replay_f1
+from robot_drummer.planner.timing import PlannerSim, copy_hits, played_f1, replay_f1
 from robot_drummer.sim.hits import HitState, new_hit_state
 from robot_drummer.sim.robot import ACTUATED_JOINTS
 
@@ -114,11 +114,6 @@ def repair_commands(
             got[r] = h.hits[0].any(axis=0)
         return got
 
-    def f1(got: np.ndarray) -> float:
-        tp = int((got & want & scored[:, None]).sum())
-        wrong = errors(got, 0)
-        return 2 * tp / (2 * tp + wrong) if tp + wrong else 1.0
-
     hits = new_hit_state(1, None)
     handled = -1  # wrong steps up to here were looked at already (an edit replays from before them)
     i = 0
@@ -145,7 +140,8 @@ def repair_commands(
                 i = lo
                 continue
         i += 1
-    report.f1_before, report.f1_after = replay_f1(cfg, commands, targets, start_step), f1(played)
+    report.f1_before = replay_f1(cfg, commands, targets, start_step)
+    report.f1_after = played_f1(played[inside], targets[rows[inside]])
     if report.f1_after < report.f1_before:  # edits that won their windows but lost the song: drop them
         return commands.copy(), dataclasses.replace(report, kept=0, f1_after=report.f1_before)
     return table, report

@@ -371,7 +371,11 @@ def replay_f1(cfg: PlannerCfg, commands: np.ndarray, targets: np.ndarray, start_
 
     ``targets [T, 6]``: the chain's target matrix; hits outside the song's steps are not scored.
     """
-    played = replay(cfg, commands, len(targets), start_step)[0]
+    return played_f1(replay(cfg, commands, len(targets), start_step)[0], targets)
+
+
+def played_f1(played: np.ndarray, targets: np.ndarray) -> float:
+    """Paper-metric F1 of hits ``played [T, 6]`` (bool) against a target matrix ``targets [T, 6]``."""
     want = targets > 0
     tp, fp, fn = int((played & want).sum()), int((played & ~want).sum()), int((~played & want).sum())
     return 2 * tp / (2 * tp + fp + fn) if tp + fp + fn else 1.0
