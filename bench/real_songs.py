@@ -8,7 +8,8 @@
 For each MIDI file (or builtin:NAME, or every *.mid below a folder) it prints
 #drums, BPM, polyphony, the two-stick ceiling F1, P/R/F1 (paper metric),
 onset F1 (±50 ms), mean/std timing error of matched hits (ms, against the MIDI
-onsets, not the quantized contact steps), which timing the planner chose, and the wall time
+onsets, not the quantized contact steps), which timing the planner chose, how many strikes
+its stick assignment skipped (no stick in time for them), and the wall time
 (planner set-up and rollout), and writes real_songs.json, .csv and a bar plot
 real_songs.png into --out. Scores are against the unmodified contact chain of
 `robot-drummer analyze`.
@@ -120,6 +121,7 @@ def main() -> int:
                 **_scores(s),
                 "iterations": 0,
                 "timing": plan.mode,
+                "skipped": len(plan.assignment.skipped),
                 "state_init": False,
                 "wall_s": wall,
             }
@@ -145,11 +147,11 @@ def main() -> int:
     write_results(out, "real_songs", meta, rows)
     _plot(rows, meta, out / "real_songs.png")
     cols = ("song", "policy", "drums", "bpm", "polyphony", "ceiling_f1", "precision", "recall", "f1", "onset_f1")
-    cols += ("timing_mean_ms", "timing_std_ms", "timing", "iterations", "wall_s")
+    cols += ("timing_mean_ms", "timing_std_ms", "timing", "skipped", "iterations", "wall_s")
     print("\n| " + " | ".join(cols) + " |")
     print("|" + "---|" * len(cols))
     for r in rows:
-        print("| " + " | ".join(str(r[c]) for c in cols) + " |")
+        print("| " + " | ".join(str(r.get(c, "")) for c in cols) + " |")
     return 0
 
 

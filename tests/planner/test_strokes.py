@@ -12,7 +12,7 @@ from robot_drummer.evaluate.rollout import rollout
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUM_INDEX, NUM_DRUMS
 from robot_drummer.music.song import load_song
-from robot_drummer.planner.assign import LEFT, REST, RIGHT, assign_sticks
+from robot_drummer.planner.assign import LEFT, REST, RIGHT, AssignCosts, assign_sticks
 from robot_drummer.planner.poses import PRESSES, build_poses
 from robot_drummer.planner.timing import STROKE_STEPS, min_gaps
 from robot_drummer.sim.kit import KitCfg
@@ -69,7 +69,36 @@ def test_assignment_gives_a_stick_only_what_it_has_time_for():
     assert np.diff(right).min() >= 4
 
 
-@pytest.mark.parametrize("song,floor,timing_ms", [("builtin:hihat-140", 0.95, 5.0), ("builtin:tom-fills", 0.80, 10.0)])
+def test_strikes_no_stick_has_time_for_are_skipped_and_reported():
+    """Left-stick hi-hat every 2 steps where a re-strike needs 4: every other one is left out (and
+    reported), the rest get the stick's full time; with an infinite skip cost all are attempted."""
+    n = 16
+    steps = 30 + 2 * np.arange(n)
+    drums = np.zeros((n, NUM_DRUMS), bool)
+    drums[:, HH] = True
+    sticks = np.zeros((n, 2), bool)
+    sticks[:, LEFT] = True
+    chain = ContactChain(steps, drums, sticks=sticks)
+    gaps = np.full((2, REST + 1, NUM_DRUMS), 4)
+    a = assign_sticks(chain, DRUM_POS, REST_TIPS, min_gap=gaps)
+    played = [s.step for s in a.strikes]
+    assert len(played) + len(a.skipped) == n and not a.dropped
+    assert n // 2 - 1 <= len(a.skipped) <= n // 2 + 1, a.skipped
+    assert np.diff(played).min() >= 4 and {s.stick for s in a.strikes} == {LEFT}
+    assert set(played).isdisjoint(t for t, _ in a.skipped)
+    every = assign_sticks(chain, DRUM_POS, REST_TIPS, min_gap=gaps, costs=AssignCosts(skip=float("inf")))
+    assert len(every.strikes) == n and not every.skipped
+
+
+def test_strikes_with_time_are_never_skipped():
+    a = assign_sticks(load_song("builtin:rock-beat").chain, DRUM_POS, REST_TIPS)
+    assert not a.skipped
+
+
+@pytest.mark.parametrize(
+    "song,floor,timing_ms",
+    [("builtin:hihat-140", 0.95, 5.0), ("builtin:tom-fills", 0.80, 10.0), ("builtin:five-four", 0.75, 10.0)],
+)
 def test_planner_floor_on_hard_builtins(song, floor, timing_ms):
     s = score_rollouts(
         rollout(load_song(song).chain, TaskOptions(planner_timing="best"), "planner", 1, backend="native")
@@ -82,3 +111,10 @@ def test_planner_floor_on_a_real_file(shared_midi):
     chain = load_song(shared_midi / "gmd_soul-groove10_102_beat_4-4.mid").chain
     s = score_rollouts(rollout(chain, TaskOptions(planner_timing="best"), "planner", 1, backend="native"))
     assert s["f1"]["mean"] >= 0.80 and s["onset_f1"]["mean"] >= 0.88, s
+
+
+def test_planner_skips_what_it_has_no_time_for_on_a_dense_real_groove(shared_midi):
+    """GMD funk: hi-hat, ride and snare one or two steps apart (measured 0.784 with skipping, 0.493 without)."""
+    chain = load_song(shared_midi / "gmd_drummer1_funk-groove1_138_beat_4-4.mid").chain
+    s = score_rollouts(rollout(chain, TaskOptions(planner_timing="best"), "planner", 1, backend="native"))
+    assert s["f1"]["mean"] >= 0.70 and s["precision"]["mean"] >= 0.9, s

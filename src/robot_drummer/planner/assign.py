@@ -10,7 +10,10 @@ sticks (one drum per stick). Costs:
   to this one (``min_gap``: the planner's stroke and travel times; without it,
   a re-strike within ``min_restrike_steps`` steps);
 * side — a stick playing a drum on the other side of the body (crossing);
-* crossed arms — left stick to the right of the right stick in one step.
+* crossed arms — left stick to the right of the right stick in one step;
+* skip — per drum left unplayed: a step's drums may go unstruck where the sticks have no time
+  for them (a hurried stroke mostly misses and throws the arm off the strikes after it); these
+  are reported as skipped.
 
 Steps asking for more than two drums keep the two that matter most (highest
 MIDI velocity, ties in ``PRIORITY`` order) and report the rest as dropped. An
@@ -23,7 +26,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -49,6 +52,7 @@ class Strike:
 class Assignment:
     strikes: list[Strike]
     dropped: list[tuple[int, int]]  # (step, drum) not played (polyphony > 2 or no option)
+    skipped: list[tuple[int, int]] = field(default_factory=list)  # (step, drum) left out: no stick in time
 
     def for_stick(self, stick: int) -> list[Strike]:
         return [s for s in self.strikes if s.stick == stick]
@@ -61,6 +65,11 @@ class AssignCosts:
     min_restrike_steps: int = 5  # the min_gap of a re-strike when none is given
     side: float = 2.0
     crossed: float = 3.0
+    # Per drum of a step left unplayed (inf: every kept drum is struck). A strike a stick has no time
+    # for mostly misses and throws the arm off the next ones. Measured (closed-loop F1 before the
+    # repair pass, mean over 7 built-ins and the 4 files in ../shared/midi): inf 0.810, 4 0.870,
+    # 2.5 0.877, 1.5 0.876 (GMD funk 0.361 → 0.769, five-four 0.459 → 0.776 at 2.5).
+    skip: float = 2.5
 
 
 def _keep_two(drums: np.ndarray, velocities: np.ndarray) -> tuple[list[int], list[int]]:
@@ -70,8 +79,9 @@ def _keep_two(drums: np.ndarray, velocities: np.ndarray) -> tuple[list[int], lis
     return ids[:2], ids[2:]
 
 
-def _options(drums: list[int], allowed: np.ndarray) -> list[tuple[int, int]]:
-    """(left drum, right drum) pairs, -1 = that stick does not strike."""
+def _options(drums: list[int], allowed: np.ndarray, skip: bool = False) -> list[tuple[int, int]]:
+    """(left drum, right drum) pairs, -1 = that stick does not strike; with ``skip`` also the
+    options that leave drums unplayed."""
     any_stick = not allowed.any()
 
     def ok(stick: int) -> bool:
@@ -87,6 +97,10 @@ def _options(drums: list[int], allowed: np.ndarray) -> list[tuple[int, int]]:
     else:
         for a, b in itertools.permutations(drums, 2):
             opts.append((a, b))
+        if skip:
+            opts += [o for d in drums for o in _options([d], allowed)]
+    if skip:
+        opts.append((-1, -1))
     return opts
 
 
@@ -105,7 +119,7 @@ def assign_sticks(
             rest) to a strike on drum b; default: ``min_restrike_steps`` for a re-strike, else 1.
     """
     if len(chain) == 0:
-        return Assignment([], [])
+        return Assignment([], [], [])
     if min_gap is None:
         min_gap = np.ones((2, NUM_DRUMS + 1, NUM_DRUMS), dtype=int)
         for d in range(NUM_DRUMS):
@@ -113,14 +127,16 @@ def assign_sticks(
     pos = np.concatenate([drum_pos, np.zeros((1, 3))])  # REST filled per stick below
     dropped: list[tuple[int, int]] = []
     steps_opts = []
+    steps_keep: list[list[int]] = []
     for i in range(len(chain)):
         keep, drop = _keep_two(chain.drums[i], chain.velocities[i])
         dropped += [(int(chain.steps[i]), d) for d in drop]
-        opts = _options(keep, chain.sticks[i])
+        opts = _options(keep, chain.sticks[i], skip=np.isfinite(costs.skip))
         if not opts:  # S_i allows one stick but two drums remain: play the first only
             opts = _options(keep[:1], chain.sticks[i])
             dropped += [(int(chain.steps[i]), d) for d in keep[1:]]
         steps_opts.append(opts)
+        steps_keep.append(keep)
 
     def where(stick: int, d: int) -> np.ndarray:
         return rest_pos[stick] if d == REST else pos[d]
@@ -143,7 +159,7 @@ def assign_sticks(
         for key, (c0, _, _) in states.items():
             pl, pr, tl, tr = key
             for dl, dr in opts:
-                c = c0
+                c = c0 + costs.skip * (len(steps_keep[i]) - (dl >= 0) - (dr >= 0)) if np.isfinite(costs.skip) else c0
                 for stick, d, cur, last in ((LEFT, dl, pl, tl), (RIGHT, dr, pr, tr)):
                     if d < 0:
                         continue
@@ -164,11 +180,13 @@ def assign_sticks(
     # Backtrack.
     key = min(states, key=lambda k: states[k][0])
     strikes: list[Strike] = []
+    skipped: list[tuple[int, int]] = []
     for i in range(len(steps_opts) - 1, -1, -1):
         _, prev, (dl, dr) = history[i][key]
         for stick, d in ((LEFT, dl), (RIGHT, dr)):
             if d >= 0:
                 strikes.append(Strike(i, int(chain.steps[i]), int(d), stick, float(chain.onset_times[i, d])))
+        skipped += [(int(chain.steps[i]), d) for d in steps_keep[i] if d not in (dl, dr)]
         key = prev
     strikes.sort(key=lambda s: (s.step, s.stick))
-    return Assignment(strikes, sorted(dropped))
+    return Assignment(strikes, sorted(dropped), sorted(skipped))
