@@ -76,10 +76,9 @@ def main() -> int:
         return 2
 
     from robot_drummer.evaluate.report import score_rollouts
-    from robot_drummer.evaluate.rollout import make_play_env, rollout
+    from robot_drummer.evaluate.rollout import rollout
     from robot_drummer.music.midi import MidiError
     from robot_drummer.music.song import find_midi_files, is_builtin, load_song
-    from robot_drummer.planner.plan import Planner
     from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
 
     specs: list[str] = []
@@ -94,16 +93,9 @@ def main() -> int:
             print(f"skipped: {exc}", file=sys.stderr)
             continue
         t0 = time.time()
-        env = make_play_env(song.chain, task, 1, args.backend)
-        plan = Planner(song.chain, task.planner_cfg(), start_step=env.start_step, end_step=env.end_step)
-
-        def policy(obs, plan=plan, env=env):
-            import torch
-
-            return torch.tensor(plan.action_at(env.song_step), dtype=torch.float32)
-
-        ro = rollout(song.chain, task, policy, num_rollouts=1, backend=args.backend, env=env)
-        env.close()
+        ro = rollout(song.chain, task, "planner", num_rollouts=1, backend=args.backend)
+        plan = ro.planner
+        assert plan is not None  # the planner baseline always says what it chose
         s = score_rollouts(ro)
         f = song.features
         base = {
@@ -120,8 +112,8 @@ def main() -> int:
                 "policy": "planner",
                 **_scores(s),
                 "iterations": 0,
-                "timing": plan.mode,
-                "skipped": len(plan.assignment.skipped),
+                "timing": plan["timing"],
+                "skipped": plan["skipped"],
                 "state_init": False,
                 "wall_s": wall,
             }

@@ -28,6 +28,18 @@ def test_real_songs_benchmark_writes_json_csv_and_plot(tmp_path):
     assert (out / "real_songs.png").stat().st_size > 1000
 
 
+def test_real_songs_benchmark_scores_the_planner_in_the_mjlab_reference(tmp_path):
+    """--backend mjlab: the planner (which predicts with plain MuJoCo) scored in the reference env."""
+    out = tmp_path / "rs"
+    cmd = [sys.executable, str(ROOT / "bench" / "real_songs.py"), "builtin:rock-beat", "--backend", "mjlab"]
+    p = subprocess.run([*cmd, "--out", str(out)], capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
+    data = json.loads((out / "real_songs.json").read_text())
+    (row,) = data["rows"]
+    assert data["meta"]["backend"] == "mjlab" and row["skipped"] == 0
+    assert row["f1"] >= 0.9, row  # rock-beat: 1.000 on the native backend
+
+
 def test_real_songs_benchmark_trains_guided_modes_within_a_budget(tmp_path):
     """--train MIN adds a row per guided mode, trained for that wall-clock budget and scored like the planner."""
     out = tmp_path / "rs"

@@ -61,6 +61,18 @@ def test_evaluate_zero_policy(song, tmp_path, capsys):
     check_eval_report(rep, "policy:zero", NUM_TARGETS)
 
 
+def test_evaluate_planner_reports_what_it_left_out(tmp_path, capsys):
+    """A hi-hat every 40 ms for one stick's reach: the planner says how many strikes it left out."""
+    roll = make_midi(tmp_path / "roll.mid", [[(42, 0.5 + 0.04 * i, 90) for i in range(20)]])
+    out = tmp_path / "planner.json"
+    argv = ["evaluate", "--policy", "planner", "--song", str(roll), "--rollouts", "1", "--json", str(out)]
+    assert main([*argv, "--planner-timing", "closed-loop", "--no-progress"]) == 0
+    text = capsys.readouterr().out
+    info = json.loads(out.read_text())["runs"]["policy:planner"]["planner"]
+    assert info["skipped"] > 0 and info["strikes"] + info["skipped"] + info["dropped"] == 20, info
+    assert f"{info['skipped']} left out (no stick has time for them)" in text and "closed-loop timing" in text
+
+
 def test_play_run_writes_everything(run_dir, song, tmp_path, capsys):
     out = tmp_path / "play"
     rc = main(["play", str(run_dir), "--out", str(out), "--video", "--audio", "--midi", "--plot", "--no-progress"])

@@ -397,6 +397,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     backend = _backend(args, device)
     progress = not args.no_progress
     by_song: dict[str, dict[str, dict]] = {}  # song → {run or policy: scores}
+    planner = None  # with --policy planner: what it chose (Rollouts.planner)
     if args.policy:
         song = _song_for_training(args)
         ro = rollout(
@@ -409,7 +410,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             backend,
             progress=progress,
         )
-        by_song[args.song] = {f"policy:{args.policy}": score_rollouts(ro, args.window) | {"backend": ro.backend}}
+        planner = ro.planner
+        scores = score_rollouts(ro, args.window) | {"backend": ro.backend}
+        by_song[args.song] = {f"policy:{args.policy}": scores | ({"planner": planner} if planner else {})}
     else:
         from robot_drummer.evaluate.report import score_run
 
@@ -441,6 +444,11 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             print()
         _print_eval_table(rep)
     print(f"({args.rollouts} rollout(s) per run and song, simulated on the {backend} backend)")
+    if planner:
+        print(
+            f"planner: {planner['timing']} timing, {planner['strikes']} strikes played; {planner['skipped']}"
+            f" left out (no stick has time for them), {planner['dropped']} dropped (more than two drums in one step)"
+        )
     for spec, rep in reports.items():
         ceiling = next(iter(rep["runs"].values()))["two_stick_ceiling_f1"]
         if ceiling < 1.0:

@@ -62,6 +62,9 @@ class Rollouts:
         decimation: physics substeps per control step.
         policy: a description of the policy.
         backend: the simulator that played (native or mjlab).
+        planner: with the planner policy, what it chose: ``{"timing", "strikes", "skipped",
+            "dropped"}`` (strikes it plays; strikes its stick assignment left out because no
+            stick has time for them; drums dropped from steps asking for more than two).
     """
 
     chain: ContactChain
@@ -74,6 +77,7 @@ class Rollouts:
     policy: str
     mj_model: object = None  # the compiled scene, for rendering
     backend: str = "mjlab"
+    planner: dict | None = None
 
     @property
     def num_rollouts(self) -> int:
@@ -235,24 +239,30 @@ def rollout(
     try:
         with torch.inference_mode():
             obs = env.reset()
-            act = _baseline(policy, chain, task, env, gen) if isinstance(policy, str) else policy
+            act, planner = _baseline(policy, chain, task, env, gen) if isinstance(policy, str) else (policy, None)
             ro = _play(env, obs, act, chain, task, name, progress)
     finally:
         torch.set_num_threads(threads)
         if own_env:
             env.close()
     ro.backend = env.backend
+    ro.planner = planner
     return ro
 
 
-def _baseline(policy: str, chain: ContactChain, task: TaskOptions, env: PlayEnv, gen: torch.Generator) -> Callable:
+def _baseline(
+    policy: str, chain: ContactChain, task: TaskOptions, env: PlayEnv, gen: torch.Generator
+) -> tuple[Callable, dict | None]:
+    """The baseline's policy callable, and with the planner its :attr:`Rollouts.planner` summary."""
     n, dim = env.num_envs, ACTION_DIM
     if policy == "zero":
-        return lambda obs: torch.zeros(n, dim)
+        return (lambda obs: torch.zeros(n, dim)), None
     if policy == "random":
-        return lambda obs: torch.rand(n, dim, generator=gen) * 2 - 1
+        return (lambda obs: torch.rand(n, dim, generator=gen) * 2 - 1), None
     plan = Planner(chain, task.planner_cfg(), start_step=env.start_step, end_step=env.end_step)
-    return lambda obs: torch.tensor(plan.action_at(env.song_step), dtype=torch.float32)
+    a = plan.assignment
+    info = {"timing": plan.mode, "strikes": len(a.strikes), "skipped": len(a.skipped), "dropped": len(a.dropped)}
+    return (lambda obs: torch.tensor(plan.action_at(env.song_step), dtype=torch.float32)), info
 
 
 def _play(
