@@ -18,7 +18,7 @@ from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
 
 def _unrepaired(song: str, timing: str = "closed-loop"):
     chain = load_song(song).chain
-    cfg = dataclasses.replace(TaskOptions(planner_timing=timing).planner_cfg(), repair=False)
+    cfg = dataclasses.replace(TaskOptions(planner_timing=timing).planner_cfg(), repair=False, waist_damping=(0.0,))
     plan = Planner(chain, cfg)
     assert plan.repair is None
     return chain, cfg, plan
@@ -77,3 +77,21 @@ def test_planner_repairs_its_closed_loop_table(five_four):
     assert replay_f1(cfg, plan.commands, chain.targets, plan.start_step) > replay_f1(
         cfg, unrepaired.commands, chain.targets, unrepaired.start_step
     )
+
+
+def test_planner_keeps_the_waist_feedback_that_plays_best(tmp_path, monkeypatch):
+    """tom-fills: the arms' tom strikes swing the shared waist; with the feedback variant tried too the
+    planner keeps it (measured 0.917 vs 0.817 without), and the cached table says which it kept."""
+    monkeypatch.setenv("ROBOT_DRUMMER_CACHE", str(tmp_path))
+    chain = load_song("builtin:tom-fills").chain
+    cfg = TaskOptions(planner_timing="closed-loop").planner_cfg()
+    assert cfg.waist_damping == (0.0, 0.05)
+    only = Planner(chain, dataclasses.replace(cfg, waist_damping=(0.0,)))
+    both = Planner(chain, cfg)
+    f_only, f_both = (replay_f1(cfg, p.commands, chain.targets, p.start_step) for p in (only, both))
+    assert only.waist_damping == 0.0 and both.waist_damping == 0.05
+    assert f_both > f_only + 0.05, (f_only, f_both)
+    assert both.repair is not None and both.repair.f1_after == pytest.approx(f_both)
+    again = Planner(chain, cfg)  # from the cache
+    assert again.waist_damping == 0.05
+    np.testing.assert_array_equal(again.commands, both.commands)

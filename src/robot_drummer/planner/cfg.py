@@ -25,6 +25,10 @@ class PlannerCfg:
     # The closed-loop table then goes through the repair pass (planner.repair): replayed, and its
     # wrong strikes re-timed where a local edit plays them better. False: the closed loop as is.
     repair: bool = True
+    # The closed-loop pass is run once per waist velocity feedback here (s; timing.timed_commands),
+    # each table repaired, and the one whose replay scores highest is kept: the feedback calms the
+    # waist the arms' strikes swing, but helps some songs and hurts others (BENCHMARKS.md).
+    waist_damping: tuple[float, ...] = (0.0, 0.05)
 
     @property
     def fps(self) -> float:
@@ -33,6 +37,6 @@ class PlannerCfg:
     def model_key(self) -> str:
         """What the poses and leads depend on (robot, kit, physics), as a stable string."""
         d = asdict(self)
-        for k in ("action_scale", "lead_in_steps", "tail_steps", "timing", "repair"):
+        for k in ("action_scale", "lead_in_steps", "tail_steps", "timing", "repair", "waist_damping"):
             d.pop(k)
         return repr(sorted(d.items()))

@@ -62,6 +62,7 @@ class Planner:
             raise ValueError(f"planner timing must be one of {TIMINGS}, got {cfg.timing!r}")
         self.timing: TimingReport | None = None
         self.repair: RepairReport | None = None  # the repair pass of the closed-loop table
+        self.waist_damping: float | None = None  # the closed-loop table's waist feedback (PlannerCfg.waist_damping)
         self.simulated_f1: dict[str, float] = {}  # with timing "best": the F1 of each table's replay
         self.commands = self._commands()
         self.mode = "open-loop"
@@ -89,6 +90,7 @@ class Planner:
                         int(f["predictions"]),
                         dict(zip(map(tuple, f["landed_at"].tolist()), f["landed"].tolist(), strict=True)),
                     )
+                    self.waist_damping = float(f["waist_damping"])
                     if "repair" in f:
                         ex, tried, kept, before, after = f["repair"].tolist()
                         self.repair = RepairReport(int(ex), int(tried), int(kept), before, after)
@@ -99,18 +101,28 @@ class Planner:
             except (OSError, KeyError, ValueError):  # a damaged cache file is computed again
                 pass
         sticks = (self.assignment.for_stick(LEFT), self.assignment.for_stick(RIGHT))
-        timed, self.timing = timed_commands(cfg, self.poses, sticks, self.start_step, self.end_step)
-        if cfg.repair:
-            timed, self.repair = repair_commands(cfg, timed, chain.targets, self.start_step)
+        best = None
+        variants = cfg.waist_damping or (0.0,)
+        for damping in variants:
+            table, timing = timed_commands(cfg, self.poses, sticks, self.start_step, self.end_step, damping)
+            repair = None
+            if cfg.repair:
+                table, repair = repair_commands(cfg, table, chain.targets, self.start_step)
+            if repair is not None:
+                f1 = repair.f1_after
+            elif len(variants) > 1 or cfg.timing == "best":
+                f1 = replay_f1(cfg, table, chain.targets, self.start_step)
+            else:
+                f1 = float("nan")  # not needed: the one table is the closed-loop table
+            if best is None or f1 > best[0]:  # ties: the first (no feedback)
+                best = (f1, damping, table, timing, repair)
+        assert best is not None
+        f1, self.waist_damping, timed, self.timing, self.repair = best
         if cfg.timing == "best":
             # The planner owns a model of the robot: it plays both tables in plain MuJoCo
             # and keeps the one that scores higher.
-            self.simulated_f1 = {
-                "open-loop": replay_f1(cfg, self.commands, chain.targets, self.start_step),
-                "closed-loop": self.repair.f1_after
-                if self.repair is not None
-                else replay_f1(cfg, timed, chain.targets, self.start_step),
-            }
+            self.simulated_f1 = {"open-loop": replay_f1(cfg, self.commands, chain.targets, self.start_step)}
+            self.simulated_f1["closed-loop"] = f1
         landed = self.timing.landed
         save_cache_npz(
             path,
@@ -121,6 +133,7 @@ class Planner:
                 "landed_at": np.array(list(landed), dtype=np.int64).reshape(-1, 2),
                 "landed": np.array(list(landed.values()), dtype=np.int64),
                 **({} if self.repair is None else {"repair": np.array(dataclasses.astuple(self.repair))}),
+                "waist_damping": np.array(self.waist_damping),
             },
         )
         return timed
@@ -131,7 +144,10 @@ class Planner:
         for a in (c.steps, c.drums, c.velocities, c.sticks, c.onset_times):
             h.update(np.ascontiguousarray(a).tobytes())
         h.update(
-            repr((c.fps, c.num_steps, self.start_step, self.end_step, self.task.timing, self.task.repair)).encode()
+            repr(
+                (c.fps, c.num_steps, self.start_step, self.end_step)
+                + (self.task.timing, self.task.repair, self.task.waist_damping)
+            ).encode()
         )
         h.update(cache_path(self.task).name.encode())  # robot, kit, physics, planner and MuJoCo versions
         h.update(source_digest().encode())

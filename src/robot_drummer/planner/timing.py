@@ -124,9 +124,18 @@ def copy_hits(h: HitState) -> HitState:
 
 
 def timed_commands(
-    cfg: PlannerCfg, poses: Poses, strikes: tuple[list[Strike], list[Strike]], start_step: int, end_step: int
+    cfg: PlannerCfg,
+    poses: Poses,
+    strikes: tuple[list[Strike], list[Strike]],
+    start_step: int,
+    end_step: int,
+    waist_damping: float = 0.0,
 ) -> tuple[np.ndarray, TimingReport]:
-    """``[S, 15]`` commanded joint targets for song steps ``start_step … end_step`` by closed-loop timing."""
+    """``[S, 15]`` commanded joint targets for song steps ``start_step … end_step`` by closed-loop timing.
+
+    ``waist_damping`` (s): the waist command subtracts that × the waist's velocity at every step
+    (velocity feedback against the arms' strikes swinging the shared waist).
+    """
     sim = PlannerSim(cfg)
     n = end_step - start_step + 1
     table = np.tile(poses.rest, (n, 1))
@@ -142,6 +151,7 @@ def timed_commands(
         for s in (LEFT, RIGHT):
             if not is_down[s]:
                 out[arm[s]] -= TRAVEL_DAMPING * v[arm[s]]
+        out[w] -= waist_damping * v[w]
         return out
 
     nxt = [0, 0]  # index of each stick's next strike
