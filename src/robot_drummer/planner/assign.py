@@ -127,14 +127,16 @@ def assign_sticks(
     pos = np.concatenate([drum_pos, np.zeros((1, 3))])  # REST filled per stick below
     dropped: list[tuple[int, int]] = []
     steps_opts = []
-    steps_keep: list[list[int]] = []
+    steps_keep: list[list[int]] = []  # the drums of each step the assignment plays or skips
+    skip = bool(np.isfinite(costs.skip))
     for i in range(len(chain)):
         keep, drop = _keep_two(chain.drums[i], chain.velocities[i])
         dropped += [(int(chain.steps[i]), d) for d in drop]
-        opts = _options(keep, chain.sticks[i], skip=np.isfinite(costs.skip))
+        opts = _options(keep, chain.sticks[i], skip=skip)
         if not opts:  # S_i allows one stick but two drums remain: play the first only
-            opts = _options(keep[:1], chain.sticks[i])
             dropped += [(int(chain.steps[i]), d) for d in keep[1:]]
+            keep = keep[:1]
+            opts = _options(keep, chain.sticks[i])
         steps_opts.append(opts)
         steps_keep.append(keep)
 
@@ -159,7 +161,7 @@ def assign_sticks(
         for key, (c0, _, _) in states.items():
             pl, pr, tl, tr = key
             for dl, dr in opts:
-                c = c0 + costs.skip * (len(steps_keep[i]) - (dl >= 0) - (dr >= 0)) if np.isfinite(costs.skip) else c0
+                c = c0 + costs.skip * (len(steps_keep[i]) - (dl >= 0) - (dr >= 0)) if skip else c0
                 for stick, d, cur, last in ((LEFT, dl, pl, tl), (RIGHT, dr, pr, tr)):
                     if d < 0:
                         continue
