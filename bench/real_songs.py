@@ -18,8 +18,10 @@ With ``--train MIN`` each song is then trained with each ``--guidance`` mode
 (default residual and warm-start) by ``robot-drummer train --max-minutes MIN``
 (the budget counts train's own wall clock: env build, planner set-up and
 behaviour cloning included, not evaluation) and the trained policy is scored
-the same way; those rows say which mode and how long training ran. Training
-timings mean something only on an otherwise idle machine.
+the same way — the run's best full-song actor (``train --eval-every``, counted in
+the budget; ``best_after``: how many iterations behind it) and, as
+``f1_latest``, its last iteration's; those rows say which mode and how long
+training ran. Training timings mean something only on an otherwise idle machine.
 """
 
 from __future__ import annotations
@@ -70,6 +72,13 @@ def main() -> int:
     )
     ap.add_argument("--planner-state-init", action="store_true", help="train --planner-state-init (with --train)")
     ap.add_argument("--init-std", type=float, help="train --init-std (with --train)")
+    ap.add_argument(
+        "--eval-every",
+        type=int,
+        default=25,
+        help="train --eval-every (with --train; default 25): the run keeps its best full-song actor,"
+        " which is scored; f1_latest is its last iteration's",
+    )
     args = ap.parse_args()
     if args.train is not None and not args.train > 0:
         print("error: --train MIN must be > 0", file=sys.stderr)
@@ -139,7 +148,7 @@ def main() -> int:
     write_results(out, "real_songs", meta, rows)
     _plot(rows, meta, out / "real_songs.png")
     cols = ("song", "policy", "drums", "bpm", "polyphony", "ceiling_f1", "precision", "recall", "f1", "onset_f1")
-    cols += ("timing_mean_ms", "timing_std_ms", "timing", "skipped", "iterations", "wall_s")
+    cols += ("timing_mean_ms", "timing_std_ms", "timing", "skipped", "iterations", "best_after", "f1_latest", "wall_s")
     print("\n| " + " | ".join(cols) + " |")
     print("|" + "---|" * len(cols))
     for r in rows:
@@ -166,6 +175,7 @@ def _train_and_score(spec: str, name: str, mode: str, args) -> dict:
     """Train one guided mode for the budget (a `robot-drummer train` process), then score its policy."""
     from robot_drummer.evaluate.report import score_rollouts
     from robot_drummer.evaluate.rollout import load_run_policy, rollout
+    from robot_drummer.runs import read_best
 
     table = "" if args.planner_timing == "open-loop" else f"-{args.planner_timing}"
     table += "-psi" if args.planner_state_init else ""
@@ -175,7 +185,7 @@ def _train_and_score(spec: str, name: str, mode: str, args) -> dict:
     cmd += ["--planner-timing", args.planner_timing] + (["--planner-state-init"] if args.planner_state_init else [])
     cmd += ["--init-std", str(args.init_std)] if args.init_std is not None else []
     cmd += ["--num-envs", str(args.num_envs), "--iterations", "1000000", "--max-minutes", str(args.train)]
-    cmd += ["--run-dir", str(run_dir), "--no-progress"]
+    cmd += ["--eval-every", str(args.eval_every), "--run-dir", str(run_dir), "--no-progress"]
     if run_dir.exists():  # a re-run continues where the last one stopped, within a new budget
         cmd = [sys.executable, "-m", "robot_drummer.cli", "train", "--resume", str(run_dir)]
         cmd += ["--iterations", "1000000", "--max-minutes", str(args.train), "--no-progress"]
@@ -185,9 +195,18 @@ def _train_and_score(spec: str, name: str, mode: str, args) -> dict:
         return {k: float("nan") for k in SCORE_KEYS} | {"iterations": 0, "wall_s": float("nan")}
     with open(run_dir / "progress.csv") as fh:
         last = list(csv.DictReader(fh))[-1]
-    cfg, chain, policy = load_run_policy(run_dir)
+    cfg, chain, policy = load_run_policy(run_dir)  # model_best.pt when the run kept one
     s = score_rollouts(rollout(chain, cfg.task, policy, num_rollouts=1, backend=args.backend))
-    return {**_scores(s), "iterations": int(last["iteration"]) + 1, "wall_s": float(last["wall_s"])}
+    _, _, latest = load_run_policy(run_dir, checkpoint="latest")
+    s_latest = score_rollouts(rollout(chain, cfg.task, latest, num_rollouts=1, backend=args.backend))
+    best = read_best(run_dir)
+    return {
+        **_scores(s),
+        "iterations": int(last["iteration"]) + 1,
+        "best_after": best["iterations_trained"] if best else None,
+        "f1_latest": round(s_latest["f1"]["mean"], 3),
+        "wall_s": float(last["wall_s"]),
+    }
 
 
 def _plot(rows: list[dict], meta: dict, path: Path) -> None:

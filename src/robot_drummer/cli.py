@@ -22,6 +22,11 @@ EXIT_USAGE = 2
 SIMULATOR_COMMANDS = ("train", "bench", "evaluate", "play", "export", "view", "experiment")
 Backend = typing.Literal["native", "mjlab"]  # = evaluate.rollout.Backend (here so --help imports no simulator)
 BACKENDS: tuple[str, ...] = typing.get_args(Backend)
+EVAL_EVERY = 25  # train --eval-every default: full-song validation every 25 iterations
+CHECKPOINT_HELP = (
+    "best, latest, iteration N, model_N.pt or a path (default: model_best.pt if training kept one"
+    " (train --eval-every), else the latest)"
+)
 PLANNER_TIMINGS = ("best", "open-loop", "closed-loop")  # = planner.plan.TIMINGS
 PLANNER_TIMING_HELP = (
     "with --policy planner: its downstroke timing — best (replay both in simulation, keep the better;"
@@ -246,6 +251,8 @@ def cmd_train(args: argparse.Namespace) -> int:
         raise UsageError("--tolerance must be >= 0")
     if args.max_minutes is not None and not args.max_minutes > 0:
         raise UsageError("--max-minutes must be > 0")
+    if args.eval_every < 0:
+        raise UsageError("--eval-every must be >= 0")
     if args.resume:
         run_dir = Path(args.resume)
         try:
@@ -310,6 +317,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         seed=args.seed,
         device=device,
         songs=specs,
+        eval_every=args.eval_every,
     )
     weights = set(REWARD_TERMS.values())  # RewardWeights fields: correct, wrong, …
     for term in args.disable_reward or []:
@@ -333,7 +341,7 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 
 def _print_train_summary(run_dir: Path, stats: dict) -> None:
-    from robot_drummer.runs import latest_checkpoint
+    from robot_drummer.runs import BEST_CHECKPOINT, latest_checkpoint, read_best
 
     if stats:
         print(
@@ -341,14 +349,19 @@ def _print_train_summary(run_dir: Path, stats: dict) -> None:
             f"mean reward {stats['mean_reward']:.2f}, training F1 {stats['train_f1']:.3f}"
         )
     print(f"checkpoint: {latest_checkpoint(run_dir)}")
+    if best := read_best(run_dir):
+        print(
+            f"best: {run_dir / BEST_CHECKPOINT} (after {best['iterations_trained']} iterations, full-song F1"
+            f" {best['f1']:.3f}, onset F1 {best['onset_f1']:.3f}; what evaluate --run plays by default)"
+        )
 
 
 # ------------------------------------------------------------ evaluate / play
-def _load_run(run_dir: str, device: str, stochastic: bool):
+def _load_run(run_dir: str, device: str, stochastic: bool, checkpoint: str | None = None):
     from robot_drummer.evaluate.rollout import load_run_policy
 
     try:
-        return load_run_policy(run_dir, device=device, stochastic=stochastic)
+        return load_run_policy(run_dir, device=device, stochastic=stochastic, checkpoint=checkpoint)
     except (FileNotFoundError, ValueError) as exc:
         raise UsageError(str(exc)) from None
 
@@ -388,6 +401,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         raise UsageError(f"--json {args.json}: folder {Path(args.json).parent} does not exist")
     if args.policy and not args.song:
         raise UsageError(f"--policy {args.policy} needs --song SONG")
+    if args.policy and args.checkpoint:
+        raise UsageError("--checkpoint picks a checkpoint of RUN_DIR; --policy has none")
     _check_run_dirs(args.runs)
     from robot_drummer.evaluate.report import report, score_rollouts
     from robot_drummer.evaluate.rollout import rollout
@@ -397,6 +412,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     backend = _backend(args, device)
     progress = not args.no_progress
     by_song: dict[str, dict[str, dict]] = {}  # song → {run or policy: scores}
+    checkpoints: list[str] = []  # per run: the checkpoint it played
     planner = None  # with --policy planner: what it chose (Rollouts.planner)
     if args.policy:
         song = _song_for_training(args)
@@ -431,19 +447,31 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
                 songs = {same[0] if same else args.song: other.chain}
             try:
                 scores = score_run(
-                    run_dir, songs, args.rollouts, device, args.seed, backend, args.window, args.stochastic, progress
+                    run_dir,
+                    songs,
+                    args.rollouts,
+                    device,
+                    args.seed,
+                    backend,
+                    args.window,
+                    args.stochastic,
+                    progress,
+                    args.checkpoint,
                 )
             except (FileNotFoundError, ValueError) as exc:
                 raise UsageError(str(exc)) from None
             for spec, score in scores.items():
                 runs = by_song.setdefault(spec, {})
                 runs[str(run_dir) if str(run_dir) not in runs else f"{run_dir}#{len(runs) + 1}"] = score
+            checkpoints.append(f"{run_dir}: {next(iter(scores.values()))['checkpoint']}")
     reports = {spec: report(spec, scores) for spec, scores in by_song.items()}
     for i, rep in enumerate(reports.values()):
         if i:
             print()
         _print_eval_table(rep)
     print(f"({args.rollouts} rollout(s) per run and song, simulated on the {backend} backend)")
+    if checkpoints:
+        print("checkpoint played: " + "; ".join(checkpoints))
     if planner:
         print(
             f"planner: {planner['timing']} timing, {planner['strikes']} strikes played; {planner['skipped']}"
@@ -523,6 +551,8 @@ def cmd_play(args: argparse.Namespace) -> int:
     }  # default: all but video
     if args.with_band and "audio" not in want and "video" not in want:
         raise UsageError("--with-band needs --audio or --video")
+    if args.policy and args.checkpoint:
+        raise UsageError("--checkpoint picks a checkpoint of RUN_DIR; --policy has none")
     device = "cpu" if args.device == "cpu" else _device(args)
     backend = _backend(args, device)
     progress = not args.no_progress
@@ -534,7 +564,7 @@ def cmd_play(args: argparse.Namespace) -> int:
         ro = rollout(chain, task, args.policy, 1, device, args.seed, backend, progress=progress)
         out = Path(args.out) if args.out else Path("outputs") / f"{song.name}-{args.policy}"
     else:
-        cfg, chain, policy = _load_run(args.run, device, args.stochastic)
+        cfg, chain, policy = _load_run(args.run, device, args.stochastic, args.checkpoint)
         _check_song_matches(args, chain)
         ro = rollout(chain, cfg.task, policy, 1, device, args.seed, backend, progress=progress)
         song_spec = cfg.song
@@ -891,6 +921,14 @@ def _train_arguments(t: argparse.ArgumentParser) -> None:
         default=ppo.save_interval,
         help=f"checkpoint every N iterations (default {ppo.save_interval})",
     )
+    t.add_argument(
+        "--eval-every",
+        type=int,
+        default=EVAL_EVERY,
+        metavar="N",
+        help="play the whole song with the deterministic actor before PPO and every N iterations (native"
+        f" backend; counts in --max-minutes), keep the best as model_best.pt (default {EVAL_EVERY}; 0: off)",
+    )
     t.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -944,6 +982,7 @@ def build_parser(selected: str | None = None) -> argparse.ArgumentParser:
     e.add_argument("--merge-articulations", action="store_true")
     e.add_argument("--rollouts", type=int, default=20, help="parallel rollouts per run (default 20)")
     e.add_argument("--stochastic", action="store_true", help="sample actions instead of the mean action")
+    e.add_argument("--checkpoint", metavar="CKPT", help="of each run: " + CHECKPOINT_HELP)
     e.add_argument("--window", type=float, default=0.05, help="onset-F1 tolerance in seconds (default 0.05)")
     e.add_argument("--json", metavar="OUT", help="write the JSON report here")
     e.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
@@ -962,6 +1001,7 @@ def build_parser(selected: str | None = None) -> argparse.ArgumentParser:
         help="policy without a run: zero, random or the planner (needs --song)",
     )
     pl.add_argument("--song", help="MIDI file or builtin:NAME")
+    pl.add_argument("--checkpoint", metavar="CKPT", help="with RUN_DIR: " + CHECKPOINT_HELP)
     pl.add_argument("--mapping", metavar="F")
     pl.add_argument("--merge-articulations", action="store_true")
     pl.add_argument("--out", metavar="DIR", help="output folder (default RUN_DIR/play, or outputs/<song>-<policy>)")
@@ -982,7 +1022,7 @@ def build_parser(selected: str | None = None) -> argparse.ArgumentParser:
     x = sub.add_parser("export", help="a trained policy as ONNX + metadata JSON, for use outside this package")
     x.add_argument("run", metavar="RUN_DIR")
     x.add_argument("--onnx", metavar="OUT", help="ONNX file to write (default RUN_DIR/policy.onnx; metadata OUT.json)")
-    x.add_argument("--checkpoint", metavar="CKPT", help="iteration N, model_N.pt or a path (default: the latest)")
+    x.add_argument("--checkpoint", metavar="CKPT", help=CHECKPOINT_HELP)
     x.set_defaults(func=cmd_export)
 
     v = sub.add_parser("view", help="watch a policy play a song live: web viewer (viser) or a MuJoCo window")
@@ -991,7 +1031,7 @@ def build_parser(selected: str | None = None) -> argparse.ArgumentParser:
     v.add_argument("--song", help="MIDI file or builtin:NAME")
     v.add_argument("--mapping", metavar="F")
     v.add_argument("--merge-articulations", action="store_true")
-    v.add_argument("--checkpoint", metavar="CKPT", help="model_N.pt of the run (default: the latest)")
+    v.add_argument("--checkpoint", metavar="CKPT", help=CHECKPOINT_HELP)
     v.add_argument(
         "--viewer",
         choices=("auto", "native", "web"),

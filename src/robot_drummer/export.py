@@ -25,7 +25,6 @@ at the end, so a failed export leaves no partial file. See docs/deployment.md.
 from __future__ import annotations
 
 import os
-import re
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -101,23 +100,13 @@ def observation_layout(chain, task) -> list[dict]:
 
 
 def resolve_checkpoint(run_dir: Path, checkpoint: str | None) -> Path:
-    """``None`` → the latest; ``N`` → model_N.pt; a file name in the run directory or a path."""
-    from robot_drummer.runs import latest_checkpoint
+    """:func:`robot_drummer.runs.resolve_checkpoint`, failing with an ExportError."""
+    from robot_drummer.runs import resolve_checkpoint as resolve
 
-    if checkpoint is None:
-        ckpt = latest_checkpoint(run_dir)
-        if ckpt is None:
-            raise ExportError(f"{run_dir}: has no checkpoint (model_*.pt) to export")
-        return ckpt
-    if re.fullmatch(r"\d+", checkpoint):
-        ckpt = run_dir / f"model_{checkpoint}.pt"
-    elif (run_dir / checkpoint).is_file():
-        ckpt = run_dir / checkpoint
-    else:
-        ckpt = Path(checkpoint)
-    if not ckpt.is_file():
-        raise ExportError(f"--checkpoint {checkpoint}: no such checkpoint ({ckpt})")
-    return ckpt
+    try:
+        return resolve(run_dir, checkpoint)
+    except FileNotFoundError as exc:
+        raise ExportError(str(exc)) from None
 
 
 def _check_output(out: Path) -> None:

@@ -6,6 +6,7 @@ A run directory holds everything needed to rebuild the exact environment:
     chain.npz         the ContactChain that was learned (exact score); a multi-song run: its first song's
     chain_<i>.npz     a multi-song run: the chain of song i (i = 1, 2, …; ``songs`` in run.json lists them)
     model_<it>.pt     checkpoints (written atomically: temp file, then rename)
+    model_best.pt     with eval_every > 0: the actor of the best full-song validation, best.json its scores
     events.out.*      TensorBoard logs (rsl_rl's writer)
     progress.csv      one row per iteration: env-steps/s, mean reward, training F1
 
@@ -56,6 +57,8 @@ class RunConfig:
     warm_start: bool = False
     bc_steps: int = 48  # env steps of planner demonstrations per env
     bc_epochs: int = 40
+    # Full-song validation every N iterations, the best actor kept as model_best.pt (0: off).
+    eval_every: int = 0
     songs: list[str] = field(default_factory=list)  # every song the policy trains on (default: [song])
     version: str = __version__
     format_version: int = FORMAT_VERSION
@@ -99,6 +102,43 @@ def upgrade_run_json(d: dict) -> dict:
         version = 4
     d["format_version"] = version
     return d
+
+
+BEST_CHECKPOINT = "model_best.pt"
+BEST_FILE = "best.json"
+
+
+def read_best(run_dir: str | Path) -> dict[str, Any] | None:
+    """best.json of a run: the scores behind model_best.pt (None when the run kept no best checkpoint)."""
+    run_dir = Path(run_dir)
+    if not (run_dir / BEST_FILE).is_file() or not (run_dir / BEST_CHECKPOINT).is_file():
+        return None
+    return json.loads((run_dir / BEST_FILE).read_text())
+
+
+def resolve_checkpoint(run_dir: str | Path, checkpoint: str | None = None) -> Path:
+    """The checkpoint a command plays: ``None`` → model_best.pt if the run kept one, else the latest;
+    ``best``, ``latest``; ``N`` → model_N.pt; a file name in the run directory, or a path.
+
+    Raises FileNotFoundError (one line) when there is no such checkpoint.
+    """
+    run_dir = Path(run_dir)
+    if checkpoint is None or checkpoint == "latest":
+        ckpt = (run_dir / BEST_CHECKPOINT) if checkpoint is None and read_best(run_dir) else latest_checkpoint(run_dir)
+        if ckpt is None:
+            raise FileNotFoundError(f"{run_dir}: has no checkpoint (model_*.pt)")
+        return ckpt
+    if checkpoint == "best":
+        ckpt = run_dir / BEST_CHECKPOINT
+    elif re.fullmatch(r"\d+", checkpoint):
+        ckpt = run_dir / f"model_{checkpoint}.pt"
+    elif (run_dir / checkpoint).is_file():
+        ckpt = run_dir / checkpoint
+    else:
+        ckpt = Path(checkpoint)
+    if not ckpt.is_file():
+        raise FileNotFoundError(f"--checkpoint {checkpoint}: no such checkpoint ({ckpt})")
+    return ckpt
 
 
 def latest_checkpoint(run_dir: str | Path) -> Path | None:
@@ -225,15 +265,14 @@ def load_actor(
 ):
     """(trained actor with its observation normalizer, checkpoint path) of a run — no env needed.
 
-    Call it as ``actor(TensorDict({"actor": obs}), stochastic_output=...)``; default checkpoint: the latest.
+    Call it as ``actor(TensorDict({"actor": obs}), stochastic_output=...)``; ``checkpoint`` as
+    :func:`resolve_checkpoint` reads it (default: the best, else the latest).
     """
     import torch
 
     run_dir = Path(run_dir)
     cfg, _ = load_run(run_dir)
-    ckpt = Path(checkpoint) if checkpoint else latest_checkpoint(run_dir)
-    if ckpt is None or not ckpt.is_file():
-        raise FileNotFoundError(f"{run_dir}: no checkpoint (model_*.pt) to evaluate")
+    ckpt = resolve_checkpoint(run_dir, None if checkpoint is None else str(checkpoint))
     actor = make_actor(cfg.ppo, obs_dim, num_actions)
     actor.load_state_dict(torch.load(ckpt, map_location=device, weights_only=False)["actor_state_dict"])
     return actor.to(device).eval(), ckpt

@@ -10,6 +10,12 @@ purges the later steps (see :class:`~robot_drummer.tasks.drumming.rl.runner.Drum
 and ``mean_reward`` is written empty until rsl_rl's episode buffer (100
 episodes) has refilled, rather than as the mean of the first few episodes.
 
+With ``RunConfig.eval_every`` > 0 (``train --eval-every N``) the actor is also
+played on the whole song before the first update and after every N-th
+iteration (:mod:`robot_drummer.evaluate.validation`): the score goes into
+progress.csv (``eval_f1``), the best actor into ``model_best.pt``, and the
+validation's wall clock counts in ``max_minutes``.
+
 A non-finite value anywhere in training stops it with
 :class:`~robot_drummer.tasks.drumming.rl.runner.NonFiniteError` (one line:
 the iteration, what went non-finite, the last good checkpoint).
@@ -115,6 +121,14 @@ def train(
             f"warm start: behaviour-cloned the planner on {bc['samples']} samples,"
             f" action MSE {bc['mse_before']:.3f} → {bc['mse_after']:.3f}"
         )
+    validation = None
+    if cfg.eval_every > 0:
+        from robot_drummer.evaluate.validation import FullSongValidation
+
+        validation = FullSongValidation(chains, cfg.task, run_dir, cfg.device)
+        if not resume:  # the actor PPO starts from (for a residual run: the planner itself)
+            f1 = validation(runner, 0, time.time() - t_start)
+            print(f"validation before PPO: full-song F1 {f1:.3f}")
     runner.logger.song.pop_counts()  # training F1 counts start with PPO
     steps_per_it = cfg.ppo.num_steps_per_env * cfg.task.num_envs
     stats: dict = {}
@@ -124,6 +138,16 @@ def train(
     def on_iteration(it: int, score: PRF, logger) -> None:
         nonlocal t_last
         now = time.time()
+        it_s = now - t_last  # this iteration's wall clock: the next one takes about as long
+        last = it + 1 >= start_it + iterations
+        eval_f1 = None
+        if validation is not None and (it + 1) % cfg.eval_every == 0:
+            eval_f1 = validation(runner, it + 1, wall_before + time.time() - t_start)
+        # Stop before an iteration that would end past the budget, keeping time for a last validation.
+        reserve = validation.last_seconds if validation is not None else 0.0
+        stop = max_minutes is not None and not last and time.time() - t_start + it_s + reserve > 60 * max_minutes
+        if validation is not None and eval_f1 is None and (stop or last):
+            eval_f1 = validation(runner, it + 1, wall_before + time.time() - t_start)
         ready = logger.episode_stats_ready  # False while the episode buffer refills after a resume
         mean_reward = float(sum(logger.rewbuffer) / len(logger.rewbuffer)) if ready else float("nan")
         stats.update(
@@ -136,23 +160,27 @@ def train(
             train_f1=score.f1,
             train_precision=score.precision,
             train_recall=score.recall,
+            eval_f1=eval_f1,
         )
         if len(logger.song_scores) > 1:
             stats.update({f"train_f1[{name}]": s.f1 for name, s in logger.song_scores.items()})
-        t_last = now
-        with open(csv_path, "a", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=list(stats))
-            if fh.tell() == 0:
+        t_last = time.time()  # validation time is not the next iteration's
+        with open(csv_path, "a+", newline="") as fh:
+            fh.seek(0)
+            header = next(csv.reader(fh), None)  # a resumed run keeps its columns
+            w = csv.DictWriter(fh, fieldnames=header or list(stats), extrasaction="ignore")
+            if header is None:
                 w.writeheader()
-            w.writerow({**stats, "mean_reward": "" if math.isnan(mean_reward) else mean_reward})  # empty: no statistic
+            # Empty cells: no statistic (reward buffer refilling) or no validation this iteration.
+            w.writerow(
+                {**stats, "mean_reward": "" if math.isnan(mean_reward) else mean_reward, "eval_f1": _cell(eval_f1)}
+            )
         bar.set_postfix(
             {"steps/s": f"{stats['env_steps_per_s']:.0f}", "reward": f"{mean_reward:.2f}", "F1": f"{score.f1:.3f}"},
             refresh=False,
         )
         bar.update(1)
-        # Stop before an iteration that would end past the budget (it takes about as long as this one).
-        it_s = steps_per_it / stats["env_steps_per_s"]
-        if max_minutes is not None and now - t_start + it_s > 60 * max_minutes and it + 1 < start_it + iterations:
+        if stop:
             raise BudgetExhaustedError(it)
 
     start_it = runner.current_learning_iteration
@@ -175,4 +203,10 @@ def train(
     finally:
         bar.close()
         env.close()
+        if validation is not None:
+            validation.close()
     return stats
+
+
+def _cell(x: float | None) -> float | str:
+    return "" if x is None else round(x, 4)

@@ -539,7 +539,7 @@ def run_viewer(viewer: DrumViewer, max_steps: int | None = None) -> None:
 
 
 def load_playback(run_dir: str | Path, checkpoint: str | None = None, seed: int = 0) -> Playback:
-    """The Playback of a trained run (its env config and latest or given checkpoint)."""
+    """The Playback of a trained run (its env config; checkpoint as runs.resolve_checkpoint reads it)."""
     from robot_drummer.evaluate.rollout import load_run_policy
 
     cfg, chain, policy = load_run_policy(run_dir, checkpoint=checkpoint)

@@ -131,14 +131,18 @@ def score_run(
     window_s: float = 0.05,
     stochastic: bool = False,
     progress: bool = False,
+    checkpoint: str | None = None,
 ) -> dict[str, dict]:
-    """``{song: scores}`` of a run's policy on each of its songs, or on ``songs`` ({song argument: chain})."""
-    cfg, _, policy = load_run_policy(run_dir, device=device, stochastic=stochastic)
+    """``{song: scores}`` of a run's policy on each of its songs, or on ``songs`` ({song argument: chain}).
+
+    ``checkpoint``: as :func:`robot_drummer.runs.resolve_checkpoint` (default: model_best.pt, else the latest).
+    """
+    cfg, _, policy = load_run_policy(run_dir, device=device, stochastic=stochastic, checkpoint=checkpoint)
     if songs is None:
         _, chains = load_run_chains(run_dir)
         songs = dict(zip(cfg.songs, chains, strict=True))
     out = {}
     for spec, chain in songs.items():
         ro = rollout(chain, cfg.task, policy, num_rollouts, device, seed, backend, progress=progress)
-        out[spec] = score_rollouts(ro, window_s) | {"backend": ro.backend}
+        out[spec] = score_rollouts(ro, window_s) | {"backend": ro.backend, "checkpoint": policy.checkpoint.name}
     return out

@@ -30,7 +30,7 @@ from tensordict import TensorDict
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUMS
 from robot_drummer.planner.plan import Planner
-from robot_drummer.runs import latest_checkpoint, load_actor, load_run, make_env, quiet
+from robot_drummer.runs import load_actor, load_run, make_env, quiet, resolve_checkpoint
 from robot_drummer.sim.names import HIT_SENSOR, ROBOT
 from robot_drummer.sim.robot import ACTUATED_JOINTS
 from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
@@ -301,9 +301,7 @@ def load_run_policy(run_dir: str | Path, device: str = "cpu", stochastic: bool =
     """
     run_dir = Path(run_dir)
     cfg, chain = load_run(run_dir)
-    ckpt = Path(checkpoint) if checkpoint else latest_checkpoint(run_dir)
-    if ckpt is None or not ckpt.is_file():
-        raise FileNotFoundError(f"{run_dir}: no checkpoint (model_*.pt) to evaluate")
+    ckpt = resolve_checkpoint(run_dir, checkpoint)
     return cfg, chain, RunPolicy(run_dir, ckpt, device, stochastic)
 
 
