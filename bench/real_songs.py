@@ -72,6 +72,7 @@ def main() -> int:
     )
     ap.add_argument("--planner-state-init", action="store_true", help="train --planner-state-init (with --train)")
     ap.add_argument("--init-std", type=float, help="train --init-std (with --train)")
+    ap.add_argument("--critic-warmup", type=int, help="train --critic-warmup (with --train)")
     ap.add_argument(
         "--eval-every",
         type=int,
@@ -180,10 +181,12 @@ def _train_and_score(spec: str, name: str, mode: str, args) -> dict:
     table = "" if args.planner_timing == "open-loop" else f"-{args.planner_timing}"
     table += "-psi" if args.planner_state_init else ""
     table += f"-std{args.init_std:g}" if args.init_std is not None else ""
+    table += f"-cw{args.critic_warmup}" if args.critic_warmup else ""
     run_dir = Path(args.out) / "runs" / f"{name}-{mode}{table}"
     cmd = [sys.executable, "-m", "robot_drummer.cli", "train", "--song", spec, "--guidance", mode]
     cmd += ["--planner-timing", args.planner_timing] + (["--planner-state-init"] if args.planner_state_init else [])
     cmd += ["--init-std", str(args.init_std)] if args.init_std is not None else []
+    cmd += ["--critic-warmup", str(args.critic_warmup)] if args.critic_warmup else []
     cmd += ["--num-envs", str(args.num_envs), "--iterations", "1000000", "--max-minutes", str(args.train)]
     cmd += ["--eval-every", str(args.eval_every), "--run-dir", str(run_dir), "--no-progress"]
     if run_dir.exists():  # a re-run continues where the last one stopped, within a new budget

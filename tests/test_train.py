@@ -3,6 +3,7 @@
 import csv
 import json
 
+import pytest
 import torch
 
 from robot_drummer.cli import main
@@ -78,3 +79,90 @@ def test_train_usage_errors(tmp_path, capsys):
         assert rc == 2, argv
         assert len(err.strip().splitlines()) == 1 and fragment in err, (argv, err)
     assert not list(tmp_path.iterdir())
+
+
+def test_resolve_checkpoint_prefers_the_best_then_the_latest(tmp_path):
+    from robot_drummer.runs import BEST_CHECKPOINT, BEST_FILE, resolve_checkpoint
+
+    for name in ("model_0.pt", "model_3.pt"):
+        (tmp_path / name).write_bytes(b"")
+    assert resolve_checkpoint(tmp_path).name == "model_3.pt"  # no best kept: the latest
+    assert resolve_checkpoint(tmp_path, "0").name == "model_0.pt"
+    assert resolve_checkpoint(tmp_path, "model_0.pt").name == "model_0.pt"
+    with pytest.raises(FileNotFoundError, match="--checkpoint best"):
+        resolve_checkpoint(tmp_path, "best")
+    (tmp_path / BEST_CHECKPOINT).write_bytes(b"")
+    assert resolve_checkpoint(tmp_path).name == "model_3.pt"  # a model_best.pt without its best.json is not a best
+    (tmp_path / BEST_FILE).write_text(json.dumps({"iterations_trained": 2, "f1": 0.5}))
+    assert resolve_checkpoint(tmp_path).name == BEST_CHECKPOINT
+    assert resolve_checkpoint(tmp_path, "latest").name == "model_3.pt"
+    with pytest.raises(FileNotFoundError, match="has no checkpoint"):
+        resolve_checkpoint(tmp_path / "empty")
+
+
+def test_validation_keeps_the_best_full_song_actor(tmp_path, capsys):
+    """--eval-every: the residual's actor before PPO plays exactly the planner; model_best.pt is what evaluate plays."""
+    from robot_drummer.evaluate.report import score_rollouts
+    from robot_drummer.evaluate.rollout import rollout
+    from robot_drummer.music.song import load_song
+    from robot_drummer.runs import read_best
+    from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
+
+    run = tmp_path / "run"
+    argv = ["train", "--song", "builtin:funk-16ths", "--guidance", "residual", "--num-envs", "8", "--iterations", "2"]
+    rc = main([*argv, "--eval-every", "1", "--run-dir", str(run), "--no-progress"])
+    out = capsys.readouterr().out
+    assert rc == 0
+    planner = score_rollouts(rollout(load_song("builtin:funk-16ths").chain, TaskOptions(), "planner", 1))
+    assert f"validation before PPO: full-song F1 {planner['f1']['mean']:.3f}" in out  # zero output = the planner
+    rows = list(csv.DictReader(open(run / "progress.csv")))
+    evals = [float(r["eval_f1"]) for r in rows]
+    assert len(evals) == 2
+    best = read_best(run)
+    scores = [planner["f1"]["mean"], *evals]
+    assert best["f1"] == pytest.approx(max(scores), abs=1e-4)
+    assert best["iterations_trained"] == scores.index(max(scores))
+    assert "best: " in out and "model_best.pt" in out
+
+    rc = main(["evaluate", str(run), "--rollouts", "1", "--no-progress", "--json", str(tmp_path / "best.json")])
+    out = capsys.readouterr().out
+    assert rc == 0 and f"checkpoint played: {run}: model_best.pt" in out
+    played = json.loads((tmp_path / "best.json").read_text())["runs"][str(run)]
+    assert played["checkpoint"] == "model_best.pt" and played["f1"]["mean"] == pytest.approx(best["f1"], abs=1e-9)
+    rc = main(["evaluate", str(run), "--rollouts", "1", "--no-progress", "--checkpoint", "latest"])
+    assert rc == 0 and f"checkpoint played: {run}: model_1.pt" in capsys.readouterr().out
+
+
+def test_checkpoint_usage_errors(tmp_path_factory, capsys):
+    from tests.trained_run import tiny_run  # trained by train() directly: eval_every 0, no best kept
+
+    run = tiny_run(tmp_path_factory)
+    for argv, fragment in [
+        (["evaluate", str(run), "--checkpoint", "best"], "--checkpoint best: no such checkpoint"),
+        (["evaluate", str(run), "--checkpoint", "9"], "--checkpoint 9: no such checkpoint"),
+        (["evaluate", "--policy", "planner", "--song", "builtin:rock-beat", "--checkpoint", "1"], "--policy has none"),
+        (["train", "--song", "builtin:rock-beat", "--eval-every", "-1"], "--eval-every"),
+    ]:
+        rc = main(argv)
+        err = capsys.readouterr().err
+        assert rc == 2 and len(err.strip().splitlines()) == 1 and fragment in err, (argv, err)
+
+
+def test_critic_warmup_freezes_the_actor_for_its_iterations(tmp_path):
+    """PPOOptions.critic_warmup = 2: iterations 0 and 1 change only the critic, iteration 2 the actor too."""
+    from robot_drummer.music.song import load_song
+    from robot_drummer.runs import new_run_config
+    from robot_drummer.tasks.drumming.config.g1.rl_cfg import PPOOptions
+    from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
+    from robot_drummer.train import train
+
+    cfg = new_run_config("builtin:rock-beat", TaskOptions(num_envs=4), PPOOptions(save_interval=1, critic_warmup=2))
+    train(cfg, load_song("builtin:rock-beat").chain, tmp_path, 3, progress=False)
+    ckpt = [torch.load(tmp_path / f"model_{i}.pt", map_location="cpu", weights_only=False) for i in range(3)]
+
+    def changed(model: str, i: int) -> bool:  # learned parameters (not the observation normalizer's statistics)
+        a, b = ckpt[i][f"{model}_state_dict"], ckpt[i + 1][f"{model}_state_dict"]
+        return any(not torch.equal(a[k], b[k]) for k in a if "normalizer" not in k)
+
+    assert not changed("actor", 0) and changed("critic", 0)
+    assert changed("actor", 1)

@@ -253,6 +253,8 @@ def cmd_train(args: argparse.Namespace) -> int:
         raise UsageError("--max-minutes must be > 0")
     if args.eval_every < 0:
         raise UsageError("--eval-every must be >= 0")
+    if args.critic_warmup < 0:
+        raise UsageError("--critic-warmup must be >= 0")
     if args.resume:
         run_dir = Path(args.resume)
         try:
@@ -301,7 +303,11 @@ def cmd_train(args: argparse.Namespace) -> int:
         planner_state_init=args.planner_state_init,
     )
     ppo = PPOOptions(
-        learning_rate=args.lr, schedule=args.schedule, entropy_coef=args.entropy_coef, save_interval=args.save_interval
+        learning_rate=args.lr,
+        schedule=args.schedule,
+        entropy_coef=args.entropy_coef,
+        save_interval=args.save_interval,
+        critic_warmup=args.critic_warmup,
     )
     cfg = runs.new_run_config(
         specs[0],
@@ -913,6 +919,14 @@ def _train_arguments(t: argparse.ArgumentParser) -> None:
         type=float,
         help=f"initial action std (default {ppo.init_std:g}; {WARM_START_STD:g} with --guidance warm-start,"
         " so exploration does not wash out the clone)",
+    )
+    t.add_argument(
+        "--critic-warmup",
+        type=int,
+        default=ppo.critic_warmup,
+        metavar="N",
+        help="update only the value function for the first N iterations, the actor as it starts"
+        f" (residual RL's burn-in; default {ppo.critic_warmup})",
     )
     t.add_argument("--entropy-coef", type=float, default=ppo.entropy_coef, help=f"default {ppo.entropy_coef:g}")
     t.add_argument(

@@ -229,6 +229,7 @@ def make_runner(env, cfg: RunConfig, run_dir: str | Path, iterations: int):
         runner = DrummerRunner(env, agent, str(run_dir), cfg.device)
     if cfg.ppo.zero_init_mean:
         zero_output_layer(runner.alg.get_policy())
+    runner.critic_warmup = cfg.ppo.critic_warmup
     return runner
 
 

@@ -164,6 +164,7 @@ class DrummerRunner(MjlabOnPolicyRunner):
     """mjlab's runner with atomic checkpoint writes, :class:`DrummingLogger` and the NaN/Inf guard."""
 
     logger: DrummingLogger
+    critic_warmup: int = 0  # iterations < this update only the critic (PPOOptions.critic_warmup)
 
     def __init__(self, env, train_cfg: dict, log_dir: str | None = None, device: str = "cpu") -> None:
         super().__init__(env, train_cfg, log_dir, device)
@@ -212,7 +213,16 @@ class DrummerRunner(MjlabOnPolicyRunner):
             return obs, rewards, dones, extras
 
         def update():
-            losses = alg_update()
+            frozen = self.iteration < self.critic_warmup
+            actor = list(self.alg.actor.parameters())
+            if frozen:  # no gradient reaches the actor: Adam skips it, its KL stays 0
+                for p in actor:
+                    p.requires_grad_(False)
+            try:
+                losses = alg_update()
+            finally:
+                for p in actor:
+                    p.requires_grad_(True)
             bad = [k for k, v in losses.items() if not math.isfinite(float(v))]
             if bad:
                 self._fail(f"non-finite losses {', '.join(bad)}")

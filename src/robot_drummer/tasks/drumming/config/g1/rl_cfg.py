@@ -26,6 +26,10 @@ class PPOOptions:
     # The actor's output layer starts at zero, so its mean action is exactly 0 (with the
     # residual: the planner itself) and PPO starts from the guide's performance.
     zero_init_mean: bool = False
+    # Critic warm-up: for the first N iterations PPO updates only the value function and
+    # the actor stays as it starts (residual RL's burn-in: an untrained critic's
+    # advantages would move a good guided actor at random).
+    critic_warmup: int = 0
     learning_rate: float = 3.0e-4
     schedule: Schedule = "fixed"
     desired_kl: float = 0.01
