@@ -85,3 +85,18 @@ def test_guide_in_env_benchmark_scores_both_tables_with_and_without_state_init(t
     assert rows[1]["f1"] > 0.5
     bad = subprocess.run([*cmd, "--steps", "0"], capture_output=True, text=True, timeout=600)
     assert bad.returncode == 2 and bad.stderr.strip().startswith("error:")
+
+
+def test_results_csv_has_every_rows_columns(tmp_path):
+    """A trained row's extra columns (best_after, f1_latest) are not lost behind the planner row's header."""
+    import csv
+
+    sys.path.insert(0, str(ROOT / "bench"))
+    try:
+        from common import write_results
+    finally:
+        sys.path.remove(str(ROOT / "bench"))
+    rows = [{"song": "a", "f1": 0.9}, {"song": "a", "f1": 0.95, "best_after": 0, "f1_latest": 0.93}]
+    write_results(tmp_path, "r", {"command": "x"}, rows)
+    read = list(csv.DictReader(open(tmp_path / "r.csv")))
+    assert read[0]["best_after"] == "" and read[1]["best_after"] == "0" and read[1]["f1_latest"] == "0.93"

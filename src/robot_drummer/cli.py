@@ -273,6 +273,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             resume=True,
             progress=not args.no_progress,
             max_minutes=args.max_minutes,
+            validation=_validation(cfg, chains, run_dir),
         )
         _print_train_summary(run_dir, stats)
         return 0
@@ -341,9 +342,26 @@ def cmd_train(args: argparse.Namespace) -> int:
     print(f"training on {what}, {task.num_envs} envs, {args.iterations} iterations, device {device}")
     print(f"run directory: {run_dir}  (TensorBoard: tensorboard --logdir {run_dir})")
     chains = [s.chain for s in loaded]
-    stats = train(cfg, chains, run_dir, args.iterations, progress=not args.no_progress, max_minutes=args.max_minutes)
+    stats = train(
+        cfg,
+        chains,
+        run_dir,
+        args.iterations,
+        progress=not args.no_progress,
+        max_minutes=args.max_minutes,
+        validation=_validation(cfg, chains, run_dir),
+    )
     _print_train_summary(run_dir, stats)
     return 0
+
+
+def _validation(cfg, chains: list, run_dir: Path):
+    """The full-song validation of a run with ``eval_every`` > 0 (train closes it)."""
+    if cfg.eval_every < 1:
+        return None
+    from robot_drummer.evaluate.validation import FullSongValidation
+
+    return FullSongValidation(chains, cfg.task, run_dir, cfg.device)
 
 
 def _print_train_summary(run_dir: Path, stats: dict) -> None:

@@ -10,9 +10,10 @@ purges the later steps (see :class:`~robot_drummer.tasks.drumming.rl.runner.Drum
 and ``mean_reward`` is written empty until rsl_rl's episode buffer (100
 episodes) has refilled, rather than as the mean of the first few episodes.
 
-With ``RunConfig.eval_every`` > 0 (``train --eval-every N``) the actor is also
-played on the whole song before the first update and after every N-th
-iteration (:mod:`robot_drummer.evaluate.validation`): the score goes into
+Given a ``validation`` (``train --eval-every N`` passes
+:class:`robot_drummer.evaluate.validation.FullSongValidation`), the actor is
+also played on the whole song before the first update and after every
+``RunConfig.eval_every``-th iteration and the last: the score goes into
 progress.csv (``eval_f1``), the best actor into ``model_best.pt``, and the
 validation's wall clock counts in ``max_minutes``.
 
@@ -29,6 +30,7 @@ import os
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Protocol
 
 from robot_drummer.atomic import write_json
 from robot_drummer.evaluate.metrics import PRF
@@ -36,6 +38,16 @@ from robot_drummer.music.chain import ContactChain
 from robot_drummer.runs import RUN_FILE, RunConfig, latest_checkpoint, make_env, make_runner, quiet, save_chains
 
 PROGRESS_FILE = "progress.csv"
+
+
+class Validation(Protocol):
+    """Scores the runner's actor after ``iterations_trained`` PPO updates (and keeps the best)."""
+
+    last_seconds: float  # wall clock of the last call
+
+    def __call__(self, runner, iterations_trained: int, wall_s: float) -> float: ...
+
+    def close(self) -> None: ...
 
 
 class BudgetExhaustedError(Exception):
@@ -71,12 +83,16 @@ def train(
     resume: bool = False,
     progress: bool = True,
     max_minutes: float | None = None,
+    validation: Validation | None = None,
 ) -> dict:
     """Train (or resume) a run; returns the last iteration's stats.
 
     ``max_minutes``: a wall-clock budget from the start of this call (env build and warm start
     included): training stops, with a checkpoint, after the last iteration that the budget
     holds (the next would end past it, if it took as long as the last).
+
+    ``validation``: called before PPO and every ``cfg.eval_every`` iterations (see the module doc);
+    train closes it at the end.
 
     Several chains (one per entry of ``cfg.songs``): one policy learns all the songs
     (envs spread over every song's segments); progress.csv then has a
@@ -121,11 +137,9 @@ def train(
             f"warm start: behaviour-cloned the planner on {bc['samples']} samples,"
             f" action MSE {bc['mse_before']:.3f} → {bc['mse_after']:.3f}"
         )
-    validation = None
-    if cfg.eval_every > 0:
-        from robot_drummer.evaluate.validation import FullSongValidation
-
-        validation = FullSongValidation(chains, cfg.task, run_dir, cfg.device)
+    if validation is not None and cfg.eval_every < 1:
+        raise ValueError("a validation needs RunConfig.eval_every >= 1")
+    if validation is not None:
         if not resume:  # the actor PPO starts from (for a residual run: the planner itself)
             f1 = validation(runner, 0, time.time() - t_start)
             print(f"validation before PPO: full-song F1 {f1:.3f}")

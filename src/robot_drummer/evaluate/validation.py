@@ -35,14 +35,14 @@ class FullSongValidation:
     """Deterministic full-song rollouts of a runner's actor; keeps the best as ``model_best.pt``.
 
     ``chains``: the run's songs; ``task``: its TaskOptions (the play env is built
-    from it as ``evaluate`` builds it). One native play env per song, built once.
+    from it as ``evaluate`` builds it). One native play env per song, built at
+    the first validation (inside ``train``'s clock: a residual play env sets up
+    its planner). Passed to :func:`robot_drummer.train.train` as ``validation``.
     """
 
     def __init__(self, chains: Sequence[ContactChain], task, run_dir: str | Path, device: str = "cpu") -> None:
-        from robot_drummer.evaluate.rollout import make_play_env
-
         self.chains, self.task, self.run_dir, self.device = list(chains), task, Path(run_dir), device
-        self.envs = [make_play_env(c, task, 1, "native") for c in self.chains]
+        self.envs: list = []
         best = read_best(run_dir)  # a resumed run goes on from the best it kept
         self.best_f1 = float(best["f1"]) if best else -math.inf
         self.seconds = 0.0  # wall clock spent validating
@@ -51,7 +51,10 @@ class FullSongValidation:
     def score(self, actor) -> list[dict]:
         """Per song: the paper-metric and onset scores of one deterministic full-song rollout."""
         from robot_drummer.evaluate.report import score_rollouts
-        from robot_drummer.evaluate.rollout import rollout
+        from robot_drummer.evaluate.rollout import make_play_env, rollout
+
+        if not self.envs:
+            self.envs = [make_play_env(c, self.task, 1, "native") for c in self.chains]
 
         def act(obs):
             return actor(obs.to(self.device), stochastic_output=False).to("cpu")
@@ -88,3 +91,4 @@ class FullSongValidation:
     def close(self) -> None:
         for env in self.envs:
             env.close()
+        self.envs = []
