@@ -100,3 +100,25 @@ def test_results_csv_has_every_rows_columns(tmp_path):
     write_results(tmp_path, "r", {"command": "x"}, rows)
     read = list(csv.DictReader(open(tmp_path / "r.csv")))
     assert read[0]["best_after"] == "" and read[1]["best_after"] == "0" and read[1]["f1_latest"] == "0.93"
+
+
+def test_planner_errors_classifies_misses_and_wrong_hits():
+    import numpy as np
+
+    sys.path.insert(0, str(ROOT / "bench"))
+    try:
+        from planner_errors import classify
+    finally:
+        sys.path.remove(str(ROOT / "bench"))
+    from robot_drummer.music.kit import DRUM_INDEX
+
+    sn, hh, c1, c2 = (DRUM_INDEX[d] for d in ("snare", "hihat", "cymbal1", "cymbal2"))
+    targets, executed = np.zeros((60, 6), bool), np.zeros((60, 6), bool)
+    for s, d in ((10, sn), (20, sn), (30, hh), (40, c2)):
+        targets[s, d] = True
+    for s, d in ((10, sn), (21, sn), (50, c1)):  # one correct, one late, one stray cymbal contact
+        executed[s, d] = True
+    c = classify(targets, executed, left_out={(40, c2)})
+    assert c["missed"] == {"left_out": 1, "early_late": 1, "not_struck": 1}
+    assert c["wrong"] == {"timing": 1, "extra": 1}
+    assert c["per_drum"]["snare"] == {"missed": 1, "wrong": 1} and "tom1" not in c["per_drum"]

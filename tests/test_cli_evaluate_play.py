@@ -70,6 +70,7 @@ def test_evaluate_planner_reports_what_it_left_out(tmp_path, capsys):
     text = capsys.readouterr().out
     info = json.loads(out.read_text())["runs"]["policy:planner"]["planner"]
     assert info["skipped"] > 0 and info["strikes"] + info["skipped"] + info["dropped"] == 20, info
+    assert len(info["left_out"]) == info["skipped"] and {c["drum"] for c in info["left_out"]} == {"hihat"}
     assert f"{info['skipped']} left out (no stick has time for them)" in text and "closed-loop timing" in text
 
 

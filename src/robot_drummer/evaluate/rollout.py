@@ -261,7 +261,18 @@ def _baseline(
         return (lambda obs: torch.rand(n, dim, generator=gen) * 2 - 1), None
     plan = Planner(chain, task.planner_cfg(), start_step=env.start_step, end_step=env.end_step)
     a = plan.assignment
-    info = {"timing": plan.mode, "strikes": len(a.strikes), "skipped": len(a.skipped), "dropped": len(a.dropped)}
+    info = {
+        "timing": plan.mode,
+        "strikes": len(a.strikes),
+        "skipped": len(a.skipped),
+        "dropped": len(a.dropped),
+        # Which (step, drum) cells, so that reports can tell these misses from the others.
+        "left_out": [
+            {"step": t, "drum": DRUMS[d], "why": why}
+            for why, cells in (("skipped", a.skipped), ("dropped", a.dropped))
+            for t, d in cells
+        ],
+    }
     return (lambda obs: torch.tensor(plan.action_at(env.song_step), dtype=torch.float32)), info
 
 
