@@ -6,6 +6,7 @@ import csv
 import json
 import os
 import platform
+import sys
 import time
 from pathlib import Path
 
@@ -29,3 +30,14 @@ def write_results(out: Path, name: str, meta: dict, rows: list[dict]) -> None:
         w = csv.DictWriter(fh, fieldnames=list(dict.fromkeys(k for r in rows for k in r)))
         w.writeheader()
         w.writerows(rows)
+
+
+def save_song_rows(out: str | Path, name: str, rows: list[dict], **extra) -> dict | None:
+    """Write the rows of ``bench/<name>.py`` with the command line's meta (returned); with no rows
+    (no song could be read) print one error line and return None."""
+    if not rows:
+        print("error: no song could be read", file=sys.stderr)
+        return None
+    meta = machine_meta(f"python bench/{name}.py " + " ".join(sys.argv[1:]), **extra)
+    write_results(Path(out), name, meta, rows)
+    return meta

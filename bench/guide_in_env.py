@@ -22,7 +22,7 @@ import sys
 import time
 from pathlib import Path
 
-from common import machine_meta, write_results
+from common import save_song_rows
 
 os.environ.setdefault("MJLAB_WARP_QUIET", "1")
 
@@ -108,11 +108,8 @@ def main() -> int:
                     }
                 )
                 print(rows[-1], flush=True)
-    if not rows:
-        print("error: no song could be read", file=sys.stderr)
+    if save_song_rows(args.out, "guide_in_env", rows) is None:
         return 2
-    meta = machine_meta("python bench/guide_in_env.py " + " ".join(sys.argv[1:]))
-    write_results(Path(args.out), "guide_in_env", meta, rows)
     print("\n| song | table | state init | F1 |\n|---|---|---|---:|")
     for r in rows:
         print(f"| {r['song']} | {r['table']} | {r['state_init']} | {r['f1']:.3f} |")

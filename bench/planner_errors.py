@@ -25,11 +25,10 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 import numpy as np
 
-from common import machine_meta, write_results
+from common import save_song_rows
 from real_songs import SHARED_MIDI
 
 BUILTINS = [
@@ -109,11 +108,8 @@ def main() -> int:
             }
         )
         print(rows[-1], flush=True)
-    if not rows:
-        print("error: no song could be read", file=sys.stderr)
+    if save_song_rows(args.out, "planner_errors", rows) is None:
         return 2
-    meta = machine_meta("python bench/planner_errors.py " + " ".join(sys.argv[1:]))
-    write_results(Path(args.out), "planner_errors", meta, rows)
     cols = [k for k in rows[0] if k != "per_drum"]
     print("\n| " + " | ".join(cols) + " | most missed / wrong |")
     print("|" + "---|" * (len(cols) + 1))

@@ -34,7 +34,7 @@ import sys
 import time
 from pathlib import Path
 
-from common import machine_meta, write_results
+from common import save_song_rows
 
 os.environ.setdefault("MJLAB_WARP_QUIET", "1")
 
@@ -141,12 +141,10 @@ def main() -> int:
                 }
             )
             print(rows[-1], flush=True)
-    if not rows:
-        print("error: no song could be read", file=sys.stderr)
+    meta = save_song_rows(args.out, "real_songs", rows, backend=args.backend)
+    if meta is None:
         return 2
     out = Path(args.out)
-    meta = machine_meta("python bench/real_songs.py " + " ".join(sys.argv[1:]), backend=args.backend)
-    write_results(out, "real_songs", meta, rows)
     _plot(rows, meta, out / "real_songs.png")
     cols = ("song", "policy", "drums", "bpm", "polyphony", "ceiling_f1", "precision", "recall", "f1", "onset_f1")
     cols += ("timing_mean_ms", "timing_std_ms", "timing", "skipped", "iterations", "best_after", "f1_latest", "wall_s")
