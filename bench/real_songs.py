@@ -198,9 +198,11 @@ def _train_and_score(spec: str, name: str, mode: str, args) -> dict:
         last = list(csv.DictReader(fh))[-1]
     cfg, chain, policy = load_run_policy(run_dir)  # model_best.pt when the run kept one
     s = score_rollouts(rollout(chain, cfg.task, policy, num_rollouts=1, backend=args.backend))
-    _, _, latest = load_run_policy(run_dir, checkpoint="latest")
-    s_latest = score_rollouts(rollout(chain, cfg.task, latest, num_rollouts=1, backend=args.backend))
     best = read_best(run_dir)
+    s_latest = s  # without a best checkpoint the default one is the latest
+    if best:
+        _, _, latest = load_run_policy(run_dir, checkpoint="latest")
+        s_latest = score_rollouts(rollout(chain, cfg.task, latest, num_rollouts=1, backend=args.backend))
     return {
         **_scores(s),
         "iterations": int(last["iteration"]) + 1,

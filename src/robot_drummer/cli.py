@@ -376,7 +376,7 @@ def _print_train_summary(run_dir: Path, stats: dict) -> None:
     if best := read_best(run_dir):
         print(
             f"best: {run_dir / BEST_CHECKPOINT} (after {best['iterations_trained']} iterations, full-song F1"
-            f" {best['f1']:.3f}, onset F1 {best['onset_f1']:.3f}; what evaluate --run plays by default)"
+            f" {best['f1']:.3f}, onset F1 {best['onset_f1']:.3f}; what evaluate, play, export and view use by default)"
         )
 
 

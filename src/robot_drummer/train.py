@@ -139,18 +139,21 @@ def train(
         )
     if validation is not None and cfg.eval_every < 1:
         raise ValueError("a validation needs RunConfig.eval_every >= 1")
-    if validation is not None:
-        if not resume:  # the actor PPO starts from (for a residual run: the planner itself)
-            f1 = validation(runner, 0, time.time() - t_start)
-            print(f"validation before PPO: full-song F1 {f1:.3f}")
+    if validation is not None and not resume:  # the actor PPO starts from (residual: the planner itself)
+        f1 = validation(runner, 0, time.time() - t_start)
+        print(f"validation before PPO: full-song F1 {f1:.3f}")
     runner.logger.song.pop_counts()  # training F1 counts start with PPO
     steps_per_it = cfg.ppo.num_steps_per_env * cfg.task.num_envs
     stats: dict = {}
     bar = tqdm(total=iterations, desc="train", unit="it", disable=not progress, dynamic_ncols=True)
     t_last = time.time()
+    header: list[str] | None = None  # progress.csv's columns (a resumed run keeps its own)
+    if csv_path.is_file():
+        with open(csv_path, newline="") as fh:
+            header = next(csv.reader(fh), None)
 
     def on_iteration(it: int, score: PRF, logger) -> None:
-        nonlocal t_last
+        nonlocal t_last, header
         now = time.time()
         it_s = now - t_last  # this iteration's wall clock: the next one takes about as long
         last = it + 1 >= start_it + iterations
@@ -179,12 +182,11 @@ def train(
         if len(logger.song_scores) > 1:
             stats.update({f"train_f1[{name}]": s.f1 for name, s in logger.song_scores.items()})
         t_last = time.time()  # validation time is not the next iteration's
-        with open(csv_path, "a+", newline="") as fh:
-            fh.seek(0)
-            header = next(csv.reader(fh), None)  # a resumed run keeps its columns
+        with open(csv_path, "a", newline="") as fh:
             w = csv.DictWriter(fh, fieldnames=header or list(stats), extrasaction="ignore")
             if header is None:
                 w.writeheader()
+                header = list(stats)
             # Empty cells: no statistic (reward buffer refilling) or no validation this iteration.
             w.writerow(
                 {**stats, "mean_reward": "" if math.isnan(mean_reward) else mean_reward, "eval_f1": _cell(eval_f1)}

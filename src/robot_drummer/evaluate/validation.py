@@ -45,7 +45,6 @@ class FullSongValidation:
         self.envs: list = []
         best = read_best(run_dir)  # a resumed run goes on from the best it kept
         self.best_f1 = float(best["f1"]) if best else -math.inf
-        self.seconds = 0.0  # wall clock spent validating
         self.last_seconds = 0.0  # of the last validation (train keeps that much of its budget for a final one)
 
     def score(self, actor) -> list[dict]:
@@ -85,7 +84,6 @@ class FullSongValidation:
                 | ({"per_song": per_song} if len(per_song) > 1 else {}),
             )
         self.last_seconds = time.time() - t0
-        self.seconds += self.last_seconds
         return f1
 
     def close(self) -> None:

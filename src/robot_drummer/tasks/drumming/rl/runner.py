@@ -213,15 +213,14 @@ class DrummerRunner(MjlabOnPolicyRunner):
             return obs, rewards, dones, extras
 
         def update():
-            frozen = self.iteration < self.critic_warmup
-            actor = list(self.alg.actor.parameters())
-            if frozen:  # no gradient reaches the actor: Adam skips it, its KL stays 0
-                for p in actor:
-                    p.requires_grad_(False)
+            # Critic warm-up: no gradient reaches the actor, so Adam skips it and its KL stays 0.
+            frozen = list(self.alg.actor.parameters()) if self.iteration < self.critic_warmup else []
+            for p in frozen:
+                p.requires_grad_(False)
             try:
                 losses = alg_update()
             finally:
-                for p in actor:
+                for p in frozen:
                     p.requires_grad_(True)
             bad = [k for k, v in losses.items() if not math.isfinite(float(v))]
             if bad:
