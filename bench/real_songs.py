@@ -123,7 +123,10 @@ def main() -> int:
                 **_scores(s),
                 "iterations": 0,
                 "timing": plan["timing"],
+                "assignment": plan["assignment"],
+                "waist_damping": plan["waist_damping"],
                 "skipped": plan["skipped"],
+                "reach_f1": round(plan["reach_f1"], 3),
                 "state_init": False,
                 "wall_s": wall,
             }

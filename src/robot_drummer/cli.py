@@ -498,8 +498,13 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         print("checkpoint played: " + "; ".join(checkpoints))
     if planner:
         print(
-            f"planner: {planner['timing']} timing, {planner['strikes']} strikes played; {planner['skipped']}"
+            f"planner: {planner['timing']} timing (assignment {planner['assignment']}), {planner['strikes']}"
+            f" strikes played; {planner['skipped']}"
             f" left out (no stick has time for them), {planner['dropped']} dropped (more than two drums in one step)"
+        )
+        print(
+            f"reach bound: F1 {planner['reach_f1']:.3f} (the most two sticks can play with the planner's stroke"
+            " times; no assignment beats it)"
         )
     for spec, rep in reports.items():
         ceiling = next(iter(rep["runs"].values()))["two_stick_ceiling_f1"]

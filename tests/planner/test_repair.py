@@ -5,9 +5,11 @@ import dataclasses
 import numpy as np
 import pytest
 
+from robot_drummer.music.chain import ContactChain
+from robot_drummer.music.kit import DRUM_INDEX
 from robot_drummer.music.song import load_song
 from robot_drummer.planner import repair
-from robot_drummer.planner.assign import LEFT, RIGHT
+from robot_drummer.planner.assign import LEFT, RIGHT, AssignCosts
 from robot_drummer.planner.plan import Planner
 from robot_drummer.planner.poses import arm_joints
 from robot_drummer.planner.repair import repair_commands
@@ -18,7 +20,9 @@ from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
 
 def _unrepaired(song: str, timing: str = "closed-loop"):
     chain = load_song(song).chain
-    cfg = dataclasses.replace(TaskOptions(planner_timing=timing).planner_cfg(), repair=False, waist_damping=(0.0,))
+    cfg = dataclasses.replace(
+        TaskOptions(planner_timing=timing).planner_cfg(), repair=False, waist_damping=(0.0,), assignments=(AssignCosts(),)
+    )
     plan = Planner(chain, cfg)
     assert plan.repair is None
     return chain, cfg, plan
@@ -94,4 +98,38 @@ def test_planner_keeps_the_waist_feedback_that_plays_best(tmp_path, monkeypatch)
     assert both.repair is not None and both.repair.f1_after == pytest.approx(f_both)
     again = Planner(chain, cfg)  # from the cache
     assert again.waist_damping == 0.05
+    np.testing.assert_array_equal(again.commands, both.commands)
+
+
+def _ride_groove(bars: int = 4, bpm: float = 124.0) -> ContactChain:
+    """The full-song's chorus: ride eighths, snare on 2 and 4 (with the ride on the same step)."""
+    beat = 60.0 / bpm
+    times, drums = [], []
+    for bar in range(bars):
+        times += [0.5 + (4 * bar + 0.5 * k) * beat for k in range(8)] + [0.5 + (4 * bar + b) * beat for b in (1, 3)]
+        drums += [DRUM_INDEX["cymbal2"]] * 8 + [DRUM_INDEX["snare"]] * 2
+    return ContactChain.from_hits(np.array(times), np.array(drums), fps=50.0, duration_s=times[-1] + 1.0)
+
+
+def test_planner_keeps_the_stick_assignment_that_plays_best(tmp_path, monkeypatch):
+    """Ride eighths with snare backbeats: the body-side costs give the backbeat's ride to the left stick
+    and the snare to the right, which then has no time back round the ride's rim (measured 0.861); the
+    assignment that lets the sticks cross keeps the right stick on the ride (0.975), and the planner,
+    trying both, keeps it — and says so from the cache too."""
+    monkeypatch.setenv("ROBOT_DRUMMER_CACHE", str(tmp_path))
+    chain = _ride_groove()
+    cfg = dataclasses.replace(TaskOptions(planner_timing="closed-loop").planner_cfg(), waist_damping=(0.0,))
+    assert len(cfg.assignments) == 2 and cfg.assignments[0] == AssignCosts()
+    only = Planner(chain, dataclasses.replace(cfg, assignments=cfg.assignments[:1]))
+    both = Planner(chain, cfg)
+    f_only, f_both = (replay_f1(cfg, p.commands, chain.targets, p.start_step) for p in (only, both))
+    assert only.assignment_variant == 0 and both.assignment_variant == 1
+    assert f_both > f_only + 0.05, (f_only, f_both)
+    assert both.repair is not None and both.repair.f1_after == pytest.approx(f_both)
+    ride, snare = DRUM_INDEX["cymbal2"], DRUM_INDEX["snare"]
+    assert {s.stick for s in both.assignment.strikes if s.drum == snare} == {LEFT}
+    assert {s.stick for s in both.assignment.strikes if s.drum == ride} == {RIGHT}
+    assert {s.stick for s in only.assignment.strikes if s.drum == ride} == {LEFT, RIGHT}
+    again = Planner(chain, cfg)  # from the cache
+    assert again.assignment_variant == 1 and again.assignment.strikes == both.assignment.strikes
     np.testing.assert_array_equal(again.commands, both.commands)

@@ -12,7 +12,7 @@ from robot_drummer.evaluate.rollout import rollout
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUM_INDEX, NUM_DRUMS
 from robot_drummer.music.song import load_song
-from robot_drummer.planner.assign import LEFT, REST, RIGHT, AssignCosts, assign_sticks
+from robot_drummer.planner.assign import LEFT, REST, RIGHT, AssignCosts, assign_sticks, reach_f1
 from robot_drummer.planner.poses import PRESSES, build_poses
 from robot_drummer.planner.timing import STROKE_STEPS, min_gaps
 from robot_drummer.sim.kit import KitCfg
@@ -88,6 +88,28 @@ def test_strikes_no_stick_has_time_for_are_skipped_and_reported():
     assert set(played).isdisjoint(t for t, _ in a.skipped)
     every = assign_sticks(chain, DRUM_POS, REST_TIPS, min_gap=gaps, costs=AssignCosts(skip=float("inf")))
     assert len(every.strikes) == n and not every.skipped
+
+
+def test_reach_bound_counts_what_two_sticks_can_play():
+    """A snare hit in each of 10 steps: with 2 steps a stick between strikes the two sticks alternate and
+    play all; with 4, stick L plays 0, 4, 8 and R 1, 5, 9 — 6 of 10, F1 2·6/16; one stick allowed: 3."""
+    n = 10
+    drums = np.zeros((n, NUM_DRUMS), bool)
+    drums[:, SN] = True
+    chain = ContactChain(40 + np.arange(n), drums)
+    gaps = np.full((2, REST + 1, NUM_DRUMS), 2)
+    assert reach_f1(chain, DRUM_POS, REST_TIPS, gaps) == 1.0
+    gaps[:] = 4
+    assert reach_f1(chain, DRUM_POS, REST_TIPS, gaps) == pytest.approx(12 / 16)
+    sticks = np.zeros((n, 2), bool)
+    sticks[:, LEFT] = True
+    left_only = ContactChain(chain.steps, drums, sticks=sticks)
+    assert reach_f1(left_only, DRUM_POS, REST_TIPS, gaps) == pytest.approx(6 / 13)
+    # Three drums in one step: the third is beyond two sticks whatever their speed.
+    chord = np.zeros((1, NUM_DRUMS), bool)
+    chord[0, [SN, HH, RIDE]] = True
+    assert reach_f1(ContactChain(np.array([40]), chord), DRUM_POS, REST_TIPS, gaps) == pytest.approx(4 / 5)
+    assert reach_f1(ContactChain(np.zeros(0, int), np.zeros((0, NUM_DRUMS), bool)), DRUM_POS, REST_TIPS, gaps) == 1.0
 
 
 def test_strikes_with_time_are_never_skipped():

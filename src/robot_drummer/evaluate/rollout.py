@@ -62,9 +62,11 @@ class Rollouts:
         decimation: physics substeps per control step.
         policy: a description of the policy.
         backend: the simulator that played (native or mjlab).
-        planner: with the planner policy, what it chose: ``{"timing", "strikes", "skipped",
-            "dropped"}`` (strikes it plays; strikes its stick assignment left out because no
-            stick has time for them; drums dropped from steps asking for more than two).
+        planner: with the planner policy, what it chose: ``{"timing", "assignment", "waist_damping",
+            "strikes", "skipped", "dropped", "reach_f1", "left_out"}`` (its table; the index into
+            ``PlannerCfg.assignments`` and the waist feedback it kept; strikes it plays; strikes its
+            stick assignment left out because no stick has time for them; drums dropped from steps
+            asking for more than two; the best F1 its stroke times allow two sticks; the left-out cells).
     """
 
     chain: ContactChain
@@ -263,9 +265,12 @@ def _baseline(
     a = plan.assignment
     info = {
         "timing": plan.mode,
+        "assignment": plan.assignment_variant,  # index into PlannerCfg.assignments
+        "waist_damping": plan.waist_damping if plan.mode == "closed-loop" else None,
         "strikes": len(a.strikes),
         "skipped": len(a.skipped),
         "dropped": len(a.dropped),
+        "reach_f1": plan.reach_f1(),  # the best F1 its stroke times allow two sticks
         # Which (step, drum) cells, so that reports can tell these misses from the others.
         "left_out": [
             {"step": t, "drum": DRUMS[d], "why": why}

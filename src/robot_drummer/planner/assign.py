@@ -192,3 +192,23 @@ def assign_sticks(
         key = prev
     strikes.sort(key=lambda s: (s.step, s.stick))
     return Assignment(strikes, sorted(dropped), sorted(skipped))
+
+
+# Costs under which the assignment plays as many strikes as the strokes allow: a stroke shorter than
+# the stick's min_gap is never tried (it costs more than any number of skips), all else is free.
+REACH_COSTS = AssignCosts(travel=0.0, hurry=1e6, side=0.0, crossed=0.0, skip=1.0)
+
+
+def reach_f1(chain: ContactChain, drum_pos: np.ndarray, rest_pos: np.ndarray, min_gap: np.ndarray) -> float:
+    """The best paper-metric F1 two sticks can get on a chain when stick s needs ``min_gap[s, a, b]``
+    control steps from a strike on drum a to one on drum b (arguments as :func:`assign_sticks`).
+
+    Every strike played lands in its step and nothing else is struck, so F1 = 2·played / (played +
+    targets). Below the two-stick ceiling where a song's strikes follow one another faster than the
+    sticks can move between them; as good as ``min_gap`` (the planner's stroke model) is.
+    """
+    targets = chain.num_hits
+    if targets == 0:
+        return 1.0
+    played = len(assign_sticks(chain, drum_pos, rest_pos, REACH_COSTS, min_gap).strikes)
+    return 2 * played / (played + targets)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
+from robot_drummer.planner.assign import AssignCosts
 from robot_drummer.sim.kit import KitCfg
 from robot_drummer.sim.robot import DrummerCfg
 
@@ -29,6 +30,13 @@ class PlannerCfg:
     # each table repaired, and the one whose replay scores highest is kept: the feedback calms the
     # waist the arms' strikes swing, but helps some songs and hurts others (BENCHMARKS.md).
     waist_damping: tuple[float, ...] = (0.0, 0.05)
+    # Stick assignments tried by the closed-loop pass (each distinct one with each waist variant;
+    # the replay that scores highest is kept, ties to the first). The second lets the sticks cross:
+    # on this kit the ride sits left of and above the snare, and with the body-side costs the left
+    # stick takes the backbeat's ride while the right one has no time from the snare back to it.
+    # Measured (BENCHMARKS.md, "Assignment variants"): the full-song 0.926 → 0.975 with it alone,
+    # the GMD funk groove 0.801 → 0.761, so neither assignment is kept for every song.
+    assignments: tuple[AssignCosts, ...] = (AssignCosts(), AssignCosts(side=0.2, crossed=0.0))
 
     @property
     def fps(self) -> float:
@@ -37,6 +45,6 @@ class PlannerCfg:
     def model_key(self) -> str:
         """What the poses and leads depend on (robot, kit, physics), as a stable string."""
         d = asdict(self)
-        for k in ("action_scale", "lead_in_steps", "tail_steps", "timing", "repair", "waist_damping"):
+        for k in ("action_scale", "lead_in_steps", "tail_steps", "timing", "repair", "waist_damping", "assignments"):
             d.pop(k)
         return repr(sorted(d.items()))

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from robot_drummer.music.chain import ContactChain
-from robot_drummer.planner.assign import LEFT, RIGHT, Assignment, assign_sticks
+from robot_drummer.planner.assign import LEFT, RIGHT, AssignCosts, Assignment, assign_sticks, reach_f1
 from robot_drummer.planner.cfg import PlannerCfg
 from robot_drummer.planner.poses import (
     HOME,
@@ -51,9 +51,12 @@ class Planner:
         self.chain = chain
         self.poses = build_poses(cfg)
         heads = self.task.kit.heads()
-        drum_pos = np.stack([heads[d][0] for d in heads])
-        rest_tips = self._rest_tips()
-        self.assignment: Assignment = assign_sticks(chain, drum_pos, rest_tips, min_gap=min_gaps(self.poses))
+        self._drum_pos = np.stack([heads[d][0] for d in heads])
+        self._min_gap = min_gaps(self.poses)
+        # The table's stick assignment: the first of cfg.assignments (the open-loop table's), or the
+        # one whose closed-loop table the planner kept (assignment_variant indexes cfg.assignments).
+        self.assignment_variant = 0
+        self.assignment: Assignment = self._assign(0)
         first = int(chain.steps[0]) if len(chain) else 0
         last = int(chain.steps[-1]) if len(chain) else 0
         self.start_step = first - self.task.lead_in_steps if start_step is None else start_step
@@ -67,18 +70,31 @@ class Planner:
         self.commands = self._commands()
         self.mode = "open-loop"
         if cfg.timing != "open-loop" and len(chain):
-            timed = self._closed_loop()
+            timed, variant = self._closed_loop()
             if cfg.timing == "closed-loop" or self.simulated_f1["closed-loop"] > self.simulated_f1["open-loop"]:
                 self.commands, self.mode = timed, "closed-loop"
+                if variant != self.assignment_variant:
+                    self.assignment_variant, self.assignment = variant, self._assign(variant)
         # Policy actions a = (q_cmd − q0)/β, once: rollouts look them up every step.
         self._actions = (self.commands - self.poses.rest) / self.task.action_scale
         self._states: tuple[np.ndarray, np.ndarray] | None = None
 
-    def _closed_loop(self) -> np.ndarray:
-        """The closed-loop table (and with timing "best" both tables' simulated F1), cached on disk.
+    def _assign(self, variant: int) -> Assignment:
+        costs = self.task.assignments[variant] if self.task.assignments else AssignCosts()
+        return assign_sticks(self.chain, self._drum_pos, self._rest_tips(), costs, min_gap=self._min_gap)
 
-        The pass costs about a fifth of the song's duration; its result depends only on the
-        chain, the planner configuration and the code, all in the cache key.
+    def reach_f1(self) -> float:
+        """The best F1 two sticks can get on the chain with this planner's stroke times (``min_gaps``):
+        what no stick assignment can beat (:func:`robot_drummer.planner.assign.reach_f1`)."""
+        return reach_f1(self.chain, self._drum_pos, self._rest_tips(), self._min_gap)
+
+    def _closed_loop(self) -> tuple[np.ndarray, int]:
+        """The closed-loop table and the index of its assignment variant (and with timing "best"
+        both tables' simulated F1), cached on disk.
+
+        The pass costs about a fifth of the song's duration per variant (each distinct stick
+        assignment × each waist feedback); its result depends only on the chain, the planner
+        configuration and the code, all in the cache key.
         """
         cfg, chain = self.task, self.chain
         path = self._table_cache_path()
@@ -91,33 +107,44 @@ class Planner:
                         dict(zip(map(tuple, f["landed_at"].tolist()), f["landed"].tolist(), strict=True)),
                     )
                     self.waist_damping = float(f["waist_damping"])
+                    variant = int(f["assignment_variant"])
                     if "repair" in f:
                         ex, tried, kept, before, after = f["repair"].tolist()
                         self.repair = RepairReport(int(ex), int(tried), int(kept), before, after)
                 if timed.shape == self.commands.shape:
                     if cfg.timing == "best":
                         self.simulated_f1 = {"open-loop": float(f1[0]), "closed-loop": float(f1[1])}
-                    return timed
+                    return timed, variant
             except (OSError, KeyError, ValueError):  # a damaged cache file is computed again
                 pass
-        sticks = (self.assignment.for_stick(LEFT), self.assignment.for_stick(RIGHT))
+        assignments = [(0, self.assignment)]
+        for k in range(1, len(cfg.assignments)):
+            a = self._assign(k)
+            if all(a.strikes != b.strikes for _, b in assignments):  # the same strikes play the same
+                assignments.append((k, a))
+        dampings = cfg.waist_damping or (0.0,)
+        tables = len(assignments) * len(dampings)
         best = None
-        variants = cfg.waist_damping or (0.0,)
-        for damping in variants:
-            table, timing = timed_commands(cfg, self.poses, sticks, self.start_step, self.end_step, damping)
-            repair = None
-            if cfg.repair:
-                table, repair = repair_commands(cfg, table, chain.targets, self.start_step)
-            if repair is not None:
-                f1 = repair.f1_after
-            elif len(variants) > 1 or cfg.timing == "best":
-                f1 = replay_f1(cfg, table, chain.targets, self.start_step)
-            else:
-                f1 = float("nan")  # not needed: the one table is the closed-loop table
-            if best is None or f1 > best[0]:  # ties: the first (no feedback)
-                best = (f1, damping, table, timing, repair)
+        for i, (k, a) in enumerate(assignments):
+            sticks = (a.for_stick(LEFT), a.for_stick(RIGHT))
+            for j, damping in enumerate(dampings):
+                label = f" ({len(dampings) * i + j + 1}/{tables})" if tables > 1 else ""
+                table, timing = timed_commands(
+                    cfg, self.poses, sticks, self.start_step, self.end_step, damping, label=label
+                )
+                repair = None
+                if cfg.repair:
+                    table, repair = repair_commands(cfg, table, chain.targets, self.start_step)
+                if repair is not None:
+                    f1 = repair.f1_after
+                elif tables > 1 or cfg.timing == "best":
+                    f1 = replay_f1(cfg, table, chain.targets, self.start_step)
+                else:
+                    f1 = float("nan")  # not needed: the one table is the closed-loop table
+                if best is None or f1 > best[0]:  # ties: the first (default assignment, no feedback)
+                    best = (f1, k, damping, table, timing, repair)
         assert best is not None
-        f1, self.waist_damping, timed, self.timing, self.repair = best
+        f1, variant, self.waist_damping, timed, self.timing, self.repair = best
         if cfg.timing == "best":
             # The planner owns a model of the robot: it plays both tables in plain MuJoCo
             # and keeps the one that scores higher.
@@ -134,9 +161,10 @@ class Planner:
                 "landed": np.array(list(landed.values()), dtype=np.int64),
                 **({} if self.repair is None else {"repair": np.array(dataclasses.astuple(self.repair))}),
                 "waist_damping": np.array(self.waist_damping),
+                "assignment_variant": np.array(variant),
             },
         )
-        return timed
+        return timed, variant
 
     def _table_cache_path(self) -> Path:
         c = self.chain
@@ -146,7 +174,7 @@ class Planner:
         h.update(
             repr(
                 (c.fps, c.num_steps, self.start_step, self.end_step)
-                + (self.task.timing, self.task.repair, self.task.waist_damping)
+                + (self.task.timing, self.task.repair, self.task.waist_damping, self.task.assignments)
             ).encode()
         )
         h.update(cache_path(self.task).name.encode())  # robot, kit, physics, planner and MuJoCo versions

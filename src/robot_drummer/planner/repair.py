@@ -114,6 +114,9 @@ def repair_commands(
             got[r] = h.hits[0].any(axis=0)
         return got
 
+    from tqdm import tqdm
+
+    bar = tqdm(total=n, desc="planner: repair", unit="step", disable=None, leave=False)  # a terminal only
     hits = new_hit_state(1, None)
     handled = -1  # wrong steps up to here were looked at already (an edit replays from before them)
     i = 0
@@ -140,6 +143,8 @@ def repair_commands(
                 i = lo
                 continue
         i += 1
+        bar.update(max(0, i - bar.n))  # an edit replays from before the step: the bar never goes back
+    bar.close()
     report.f1_before = replay_f1(cfg, commands, targets, start_step)
     report.f1_after = played_f1(played[inside], targets[rows[inside]])
     if report.f1_after < report.f1_before:  # edits that won their windows but lost the song: drop them

@@ -130,12 +130,16 @@ def timed_commands(
     start_step: int,
     end_step: int,
     waist_damping: float = 0.0,
+    label: str = "",
 ) -> tuple[np.ndarray, TimingReport]:
     """``[S, 15]`` commanded joint targets for song steps ``start_step … end_step`` by closed-loop timing.
 
     ``waist_damping`` (s): the waist command subtracts that × the waist's velocity at every step
-    (velocity feedback against the arms' strikes swinging the shared waist).
+    (velocity feedback against the arms' strikes swinging the shared waist). ``label``: shown on
+    the progress bar (drawn on a terminal only: the pass takes minutes on a long song).
     """
+    from tqdm import tqdm
+
     sim = PlannerSim(cfg)
     n = end_step - start_step + 1
     table = np.tile(poses.rest, (n, 1))
@@ -310,7 +314,10 @@ def timed_commands(
             return None
         return PRESS if st.step - t <= int(poses.lead[s, st.drum, lift_for_gap(st.step - prev[s])]) else None
 
-    for i, t in enumerate(range(start_step, end_step + 1)):
+    steps = tqdm(
+        range(start_step, end_step + 1), desc=f"planner: closed loop{label}", unit="step", disable=None, leave=False
+    )
+    for i, t in enumerate(steps):
         for s in (LEFT, RIGHT):  # strikes whose step has passed: lift towards the next one
             while nxt[s] < len(strikes[s]) and strikes[s][nxt[s]].step < t:
                 prev[s] = strikes[s][nxt[s]].step
