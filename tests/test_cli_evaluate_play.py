@@ -72,6 +72,11 @@ def test_evaluate_planner_reports_what_it_left_out(tmp_path, capsys):
     assert info["skipped"] > 0 and info["strikes"] + info["skipped"] + info["dropped"] == 20, info
     assert len(info["left_out"]) == info["skipped"] and {c["drum"] for c in info["left_out"]} == {"hihat"}
     assert f"{info['skipped']} left out (no stick has time for them)" in text and "closed-loop timing" in text
+    # The reach bound: what two sticks can play with the planner's stroke times — below 1 on this roll,
+    # never below what the planner's own assignment plays.
+    assert 2 * info["strikes"] / (info["strikes"] + 20) <= info["reach_f1"] < 1.0, info
+    assert f"reach bound: F1 {info['reach_f1']:.3f}" in text
+    assert info["assignment"] in (0, 1) and f"(assignment {info['assignment']})" in text
 
 
 def test_play_run_writes_everything(run_dir, song, tmp_path, capsys):

@@ -1,6 +1,7 @@
 """The repair pass: the planner replays its closed-loop table and re-times the strikes that went wrong."""
 
 import dataclasses
+import os
 
 import numpy as np
 import pytest
@@ -133,3 +134,11 @@ def test_planner_keeps_the_stick_assignment_that_plays_best(tmp_path, monkeypatc
     again = Planner(chain, cfg)  # from the cache
     assert again.assignment_variant == 1 and again.assignment.strikes == both.assignment.strikes
     np.testing.assert_array_equal(again.commands, both.commands)
+    # The variants' tables are computed side by side where there are cores for them; on one core,
+    # one after the other, the planner keeps exactly the same table.
+    monkeypatch.setenv("ROBOT_DRUMMER_CACHE", str(tmp_path / "one-core"))
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0}, raising=False)
+    monkeypatch.setattr(os, "cpu_count", lambda: 1)
+    serial = Planner(chain, cfg)
+    assert serial.assignment_variant == 1
+    np.testing.assert_array_equal(serial.commands, both.commands)

@@ -241,7 +241,9 @@ def rollout(
     try:
         with torch.inference_mode():
             obs = env.reset()
-            act, planner = _baseline(policy, chain, task, env, gen) if isinstance(policy, str) else (policy, None)
+            act, planner = (
+                _baseline(policy, chain, task, env, gen, progress) if isinstance(policy, str) else (policy, None)
+            )
             ro = _play(env, obs, act, chain, task, name, progress)
     finally:
         torch.set_num_threads(threads)
@@ -253,7 +255,7 @@ def rollout(
 
 
 def _baseline(
-    policy: str, chain: ContactChain, task: TaskOptions, env: PlayEnv, gen: torch.Generator
+    policy: str, chain: ContactChain, task: TaskOptions, env: PlayEnv, gen: torch.Generator, progress: bool = False
 ) -> tuple[Callable, dict | None]:
     """The baseline's policy callable, and with the planner its :attr:`Rollouts.planner` summary."""
     n, dim = env.num_envs, ACTION_DIM
@@ -261,7 +263,7 @@ def _baseline(
         return (lambda obs: torch.zeros(n, dim)), None
     if policy == "random":
         return (lambda obs: torch.rand(n, dim, generator=gen) * 2 - 1), None
-    plan = Planner(chain, task.planner_cfg(), start_step=env.start_step, end_step=env.end_step)
+    plan = Planner(chain, task.planner_cfg(), start_step=env.start_step, end_step=env.end_step, progress=progress)
     a = plan.assignment
     info = {
         "timing": plan.mode,

@@ -12,17 +12,21 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import multiprocessing as mp
+import os
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
 from robot_drummer.music.chain import ContactChain
-from robot_drummer.planner.assign import LEFT, RIGHT, AssignCosts, Assignment, assign_sticks, reach_f1
+from robot_drummer.planner.assign import LEFT, RIGHT, AssignCosts, Assignment, Strike, assign_sticks, reach_f1
 from robot_drummer.planner.cfg import PlannerCfg
 from robot_drummer.planner.poses import (
     HOME,
     PRESS,
     WAIST,
+    Poses,
     arm_joints,
     build_poses,
     cache_path,
@@ -37,6 +41,62 @@ from robot_drummer.sim.robot import ACTUATED_JOINTS
 TIMINGS = ("best", "open-loop", "closed-loop")
 
 
+@dataclasses.dataclass(frozen=True)
+class _VariantJob:
+    """One closed-loop table to compute: a stick assignment's strikes with one waist feedback."""
+
+    cfg: PlannerCfg
+    poses: Poses
+    sticks: tuple[list[Strike], list[Strike]]
+    window: tuple[int, int]  # start_step, end_step
+    waist_damping: float
+    targets: np.ndarray
+    score: bool  # replay it for its F1 (several tables to choose from)
+    label: str
+    position: int  # of its progress bar
+    progress: bool
+
+
+def _variant_table(job: _VariantJob) -> tuple[float, np.ndarray, TimingReport, RepairReport | None]:
+    """The closed-loop table of a variant, repaired, with its replay F1 (nan when not needed)."""
+    cfg, start = job.cfg, job.window[0]
+    table, timing = timed_commands(
+        cfg,
+        job.poses,
+        job.sticks,
+        start,
+        job.window[1],
+        job.waist_damping,
+        label=job.label,
+        position=job.position,
+        progress=job.progress,
+    )
+    repair = None
+    if cfg.repair:
+        table, repair = repair_commands(cfg, table, job.targets, start, position=job.position, progress=job.progress)
+    if repair is not None:
+        f1 = repair.f1_after
+    elif job.score:
+        f1 = replay_f1(cfg, table, job.targets, start)
+    else:
+        f1 = float("nan")  # not needed: the one table is the closed-loop table
+    return f1, table, timing, repair
+
+
+def _run_variants(jobs: list[_VariantJob]) -> list[tuple[float, np.ndarray, TimingReport, RepairReport | None]]:
+    """The variants' tables, in parallel processes where there are several and the machine has the cores.
+
+    Each table is its own deterministic simulation, so the result is the same either way; forked
+    workers start at once (a spawned one would import mjlab again, ≈ 8 s).
+    """
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    workers = min(len(jobs), cores)
+    if workers < 2 or "fork" not in mp.get_all_start_methods():
+        return [_variant_table(j) for j in jobs]
+    with ProcessPoolExecutor(workers, mp_context=mp.get_context("fork")) as pool:
+        return list(pool.map(_variant_table, jobs))
+
+
 class Planner:
     """Joint-target table of a song for the rollout window ``[start_step, end_step]``."""
 
@@ -46,8 +106,10 @@ class Planner:
         cfg: PlannerCfg,
         start_step: int | None = None,
         end_step: int | None = None,
+        progress: bool = True,
     ):
         self.task = cfg
+        self.progress = progress  # progress bars of the closed-loop set-up (drawn on a terminal only)
         self.chain = chain
         self.poses = build_poses(cfg)
         heads = self.task.kit.heads()
@@ -123,26 +185,26 @@ class Planner:
             if all(a.strikes != b.strikes for _, b in assignments):  # the same strikes play the same
                 assignments.append((k, a))
         dampings = cfg.waist_damping or (0.0,)
-        tables = len(assignments) * len(dampings)
+        variants = [(k, a, d) for k, a in assignments for d in dampings]
+        jobs = [
+            _VariantJob(
+                cfg,
+                self.poses,
+                (a.for_stick(LEFT), a.for_stick(RIGHT)),
+                (self.start_step, self.end_step),
+                d,
+                chain.targets,
+                len(variants) > 1 or cfg.timing == "best",
+                f" ({i + 1}/{len(variants)})" if len(variants) > 1 else "",
+                i,
+                self.progress,
+            )
+            for i, (k, a, d) in enumerate(variants)
+        ]
         best = None
-        for i, (k, a) in enumerate(assignments):
-            sticks = (a.for_stick(LEFT), a.for_stick(RIGHT))
-            for j, damping in enumerate(dampings):
-                label = f" ({len(dampings) * i + j + 1}/{tables})" if tables > 1 else ""
-                table, timing = timed_commands(
-                    cfg, self.poses, sticks, self.start_step, self.end_step, damping, label=label
-                )
-                repair = None
-                if cfg.repair:
-                    table, repair = repair_commands(cfg, table, chain.targets, self.start_step)
-                if repair is not None:
-                    f1 = repair.f1_after
-                elif tables > 1 or cfg.timing == "best":
-                    f1 = replay_f1(cfg, table, chain.targets, self.start_step)
-                else:
-                    f1 = float("nan")  # not needed: the one table is the closed-loop table
-                if best is None or f1 > best[0]:  # ties: the first (default assignment, no feedback)
-                    best = (f1, k, damping, table, timing, repair)
+        for (k, _, damping), (f1, table, timing, repair) in zip(variants, _run_variants(jobs), strict=True):
+            if best is None or f1 > best[0]:  # ties: the first (default assignment, no feedback)
+                best = (f1, k, damping, table, timing, repair)
         assert best is not None
         f1, variant, self.waist_damping, timed, self.timing, self.repair = best
         if cfg.timing == "best":

@@ -66,7 +66,12 @@ def _shifted(table: np.ndarray, cols: np.ndarray, lo: int, hi: int, end: int, k:
 
 
 def repair_commands(
-    cfg: PlannerCfg, commands: np.ndarray, targets: np.ndarray, start_step: int
+    cfg: PlannerCfg,
+    commands: np.ndarray,
+    targets: np.ndarray,
+    start_step: int,
+    position: int = 0,
+    progress: bool = True,
 ) -> tuple[np.ndarray, RepairReport]:
     """The table with its wrong strikes re-timed where a local edit plays them better.
 
@@ -116,7 +121,11 @@ def repair_commands(
 
     from tqdm import tqdm
 
-    bar = tqdm(total=n, desc="planner: repair", unit="step", disable=None, leave=False)  # a terminal only
+    # Drawn on a terminal only (and with ``progress``); ``position``: its line when variants are repaired
+    # side by side.
+    bar = tqdm(
+        total=n, desc="planner: repair", unit="step", disable=None if progress else True, leave=False, position=position
+    )
     hits = new_hit_state(1, None)
     handled = -1  # wrong steps up to here were looked at already (an edit replays from before them)
     i = 0

@@ -131,12 +131,15 @@ def timed_commands(
     end_step: int,
     waist_damping: float = 0.0,
     label: str = "",
+    position: int = 0,
+    progress: bool = True,
 ) -> tuple[np.ndarray, TimingReport]:
     """``[S, 15]`` commanded joint targets for song steps ``start_step … end_step`` by closed-loop timing.
 
     ``waist_damping`` (s): the waist command subtracts that × the waist's velocity at every step
     (velocity feedback against the arms' strikes swinging the shared waist). ``label``: shown on
-    the progress bar (drawn on a terminal only: the pass takes minutes on a long song).
+    the progress bar (drawn on a terminal only: the pass takes minutes on a long song), ``position``
+    its line (variants computed side by side); ``progress=False``: no bar.
     """
     from tqdm import tqdm
 
@@ -315,7 +318,12 @@ def timed_commands(
         return PRESS if st.step - t <= int(poses.lead[s, st.drum, lift_for_gap(st.step - prev[s])]) else None
 
     steps = tqdm(
-        range(start_step, end_step + 1), desc=f"planner: closed loop{label}", unit="step", disable=None, leave=False
+        range(start_step, end_step + 1),
+        desc=f"planner: closed loop{label}",
+        unit="step",
+        disable=None if progress else True,
+        leave=False,
+        position=position,
     )
     for i, t in enumerate(steps):
         for s in (LEFT, RIGHT):  # strikes whose step has passed: lift towards the next one
