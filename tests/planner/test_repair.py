@@ -22,7 +22,10 @@ from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
 def _unrepaired(song: str, timing: str = "closed-loop"):
     chain = load_song(song).chain
     cfg = dataclasses.replace(
-        TaskOptions(planner_timing=timing).planner_cfg(), repair=False, waist_damping=(0.0,), assignments=(AssignCosts(),)
+        TaskOptions(planner_timing=timing).planner_cfg(),
+        repair=False,
+        waist_damping=(0.0,),
+        assignments=(AssignCosts(),),
     )
     plan = Planner(chain, cfg)
     assert plan.repair is None
