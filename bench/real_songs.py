@@ -6,9 +6,10 @@
     python bench/real_songs.py SONG.mid --train 10 --guidance warm-start --planner-timing best
 
 For each MIDI file (or builtin:NAME, or every *.mid below a folder) it prints
-#drums, BPM, polyphony, the two-stick ceiling F1, P/R/F1 (paper metric),
+#drums, BPM, polyphony, the two-stick ceiling F1, the planner's reach bound
+(the best F1 its stroke times allow two sticks), P/R/F1 (paper metric),
 onset F1 (±50 ms), mean/std timing error of matched hits (ms, against the MIDI
-onsets, not the quantized contact steps), which timing the planner chose, how many strikes
+onsets, not the quantized contact steps), which timing and stick assignment the planner chose, how many strikes
 its stick assignment skipped (no stick in time for them), and the wall time
 (planner set-up and rollout), and writes real_songs.json, .csv and a bar plot
 real_songs.png into --out. Scores are against the unmodified contact chain of
@@ -149,8 +150,8 @@ def main() -> int:
         return 2
     out = Path(args.out)
     _plot(rows, meta, out / "real_songs.png")
-    cols = ("song", "policy", "drums", "bpm", "polyphony", "ceiling_f1", "precision", "recall", "f1", "onset_f1")
-    cols += ("timing_mean_ms", "timing_std_ms", "timing", "skipped", "iterations", "best_after", "f1_latest", "wall_s")
+    cols = ("song", "policy", "drums", "bpm", "polyphony", "ceiling_f1", "reach_f1", "precision", "recall", "f1")
+    cols += ("onset_f1", "timing_mean_ms", "timing_std_ms", "timing", "assignment", "skipped", "iterations", "best_after", "f1_latest", "wall_s")
     print("\n| " + " | ".join(cols) + " |")
     print("|" + "---|" * len(cols))
     for r in rows:
@@ -227,6 +228,9 @@ def _plot(rows: list[dict], meta: dict, path: Path) -> None:
     ax.bar(x - 0.2, [r["f1"] for r in rows], 0.4, label="F1 (paper metric)")
     ax.bar(x + 0.2, [r["onset_f1"] for r in rows], 0.4, label="onset F1 (±50 ms)")
     ax.scatter(x, [r["ceiling_f1"] for r in rows], marker="_", s=400, color="k", label="two-stick ceiling", zorder=3)
+    reach = [(i, r["reach_f1"]) for i, r in enumerate(rows) if r.get("reach_f1") is not None]
+    if reach:
+        ax.scatter(*zip(*reach, strict=True), marker="x", s=30, color="r", label="reach bound (planner)", zorder=4)
     labels = [r["song"][:18] + ("" if r["policy"] == "planner" else f" +{r['policy']}") for r in rows]
     ax.set_xticks(x, labels, rotation=30, ha="right", fontsize=8)
     ax.set_ylim(0, 1.05)

@@ -23,6 +23,8 @@ def test_real_songs_benchmark_writes_json_csv_and_plot(tmp_path):
     # Eight steps ask for crash + snare + hi-hat at once: 8 of 56 targets are beyond two sticks (F1 96/104).
     assert row["ceiling_f1"] == 0.923
     assert 0 <= row["f1"] <= row["ceiling_f1"]
+    # Its strikes otherwise have time: the reach bound is the ceiling; the planner plays below both.
+    assert row["f1"] <= row["reach_f1"] == row["ceiling_f1"] and row["assignment"] in (0, 1)
     assert data["meta"]["command"].startswith("python bench/real_songs.py")
     assert (out / "real_songs.csv").read_text().startswith("song,drums,bpm")
     assert (out / "real_songs.png").stat().st_size > 1000
