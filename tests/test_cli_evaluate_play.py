@@ -79,6 +79,15 @@ def test_evaluate_planner_reports_what_it_left_out(tmp_path, capsys):
     assert info["assignment"] in (0, 1) and f"(assignment {info['assignment']})" in text
 
 
+def test_a_bad_planner_workers_setting_is_one_line(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("ROBOT_DRUMMER_CACHE", str(tmp_path))  # no cached table: the variants are computed
+    monkeypatch.setenv("ROBOT_DRUMMER_PLANNER_WORKERS", "two")
+    argv = ["evaluate", "--policy", "planner", "--song", "builtin:rock-beat", "--planner-timing", "closed-loop"]
+    assert main([*argv, "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["robot-drummer: error: ROBOT_DRUMMER_PLANNER_WORKERS must be a positive integer, got 'two'"], err
+
+
 def test_play_run_writes_everything(run_dir, song, tmp_path, capsys):
     out = tmp_path / "play"
     rc = main(["play", str(run_dir), "--out", str(out), "--video", "--audio", "--midi", "--plot", "--no-progress"])

@@ -1,7 +1,6 @@
 """The repair pass: the planner replays its closed-loop table and re-times the strikes that went wrong."""
 
 import dataclasses
-import os
 
 import numpy as np
 import pytest
@@ -140,8 +139,7 @@ def test_planner_keeps_the_stick_assignment_that_plays_best(tmp_path, monkeypatc
     # The variants' tables are computed side by side where there are cores for them; on one core,
     # one after the other, the planner keeps exactly the same table.
     monkeypatch.setenv("ROBOT_DRUMMER_CACHE", str(tmp_path / "one-core"))
-    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0}, raising=False)
-    monkeypatch.setattr(os, "cpu_count", lambda: 1)
+    monkeypatch.setenv("ROBOT_DRUMMER_PLANNER_WORKERS", "1")
     serial = Planner(chain, cfg)
     assert serial.assignment_variant == 1
     np.testing.assert_array_equal(serial.commands, both.commands)

@@ -39,6 +39,15 @@ from robot_drummer.planner.timing import TimingReport, min_gaps, replay, replay_
 from robot_drummer.sim.robot import ACTUATED_JOINTS
 
 TIMINGS = ("best", "open-loop", "closed-loop")
+# At most this many processes compute the closed-loop variants side by side (default: the cores this
+# process may run on); 1: one after the other, in this process (e.g. a cluster task given one CPU).
+WORKERS_ENV = "ROBOT_DRUMMER_PLANNER_WORKERS"
+
+
+class WorkersError(ValueError):
+    """A bad ``ROBOT_DRUMMER_PLANNER_WORKERS``: the CLI prints this one line and exits 2."""
+
+    exit_status = 2
 
 
 @dataclasses.dataclass(frozen=True)
@@ -90,6 +99,11 @@ def _run_variants(jobs: list[_VariantJob]) -> list[tuple[float, np.ndarray, Timi
     workers start at once (a spawned one would import mjlab again, ≈ 8 s).
     """
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    limit = os.environ.get(WORKERS_ENV, "").strip()
+    if limit:
+        if not limit.isdigit() or int(limit) < 1:
+            raise WorkersError(f"{WORKERS_ENV} must be a positive integer, got {limit!r}")
+        cores = min(cores, int(limit))
     workers = min(len(jobs), cores)
     if workers < 2 or "fork" not in mp.get_all_start_methods():
         return [_variant_table(j) for j in jobs]
