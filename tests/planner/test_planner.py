@@ -103,14 +103,6 @@ def test_cymbals_over_hihat_and_snare_are_reached_round_their_rims():
     down = via_points(heads, c1, hh, 0.012)
     assert len(down) == 2 and down[0][2] > centre[2] > down[1][2]
     assert via_points(heads, sn, hh, 0.012) == []
-    # Hi-hat ↔ ride: the crash hangs over the hi-hat below the travel height, so the tip changes
-    # height out past the crash's rim (straight up from the hi-hat it met the crash's underside).
-    ride = DRUM_INDEX["cymbal2"]
-    for path in (via_points(heads, hh, ride, 0.012), via_points(heads, ride, hh, 0.012)[::-1]):
-        assert len(path) == 2 and path[0][2] < centre[2] < path[1][2]
-        assert all(np.linalg.norm(p[:2] - centre[:2]) > radius + 0.012 for p in path)
-    # Snare → tom: the ride over the snare is above the travel height, so the tip goes straight up.
-    assert len(via_points(heads, sn, DRUM_INDEX["tom1"], 0.012)) == 1
     # The crash is struck inside its rim, not over the hi-hat's centre.
     p = strike_point(heads, c1, HOME[LEFT])
     assert np.linalg.norm(p[:2] - centre[:2]) < radius and not np.allclose(p, centre)

@@ -191,34 +191,20 @@ def overhangs(upper: tuple, lower: tuple, tip_radius: float) -> bool:
 
 
 def via_points(heads: list[tuple], a: int, b: int, tip_radius: float) -> list[np.ndarray]:
-    """Tip positions a stick passes from head ``a`` to head ``b`` (before b's lift), ``[]`` if it goes straight.
-
-    Between heads at different heights the tip rises (or sinks) over the lower one. Where a head hangs
-    over the lower one below that travel height — ``b`` itself going up to it, ``a`` coming down from
-    it, or a third head: the crash over the hi-hat on the way from the hi-hat to the ride — the tip
-    changes height out past that head's rim instead, or it would meet the cymbal's underside (or come
-    down through it).
-    """
+    """Tip positions a stick passes from head ``a`` to head ``b`` (before b's lift), ``[]`` if it goes straight."""
     top = LIFTS[-1]
     ca, cb = heads[a][0], heads[b][0]
-    if abs(cb[2] - ca[2]) <= VIA_DZ:
-        return []
-    lower, upper = (a, b) if cb[2] > ca[2] else (b, a)
-    travel = heads[upper][0][2] + top
-    over = [
-        k
-        for k in range(len(heads))
-        if k != lower
-        and overhangs(heads[k], heads[lower], tip_radius)
-        and heads[k][0][2] < travel + tip_radius  # below the travel height: in the way
-    ]
-    if not over:
-        return [np.array([ca[0], ca[1], travel])] if lower == a else [np.array([cb[0], cb[1], travel])]
-    c = upper if upper in over else over[0]
-    cc = heads[c][0]
-    out = cc + _xy_unit(heads[lower][0] - cc) * (heads[c][1] + tip_radius + RIM_CLEARANCE)
-    low, high = np.array([out[0], out[1], heads[lower][0][2] + top]), np.array([out[0], out[1], travel])
-    return [low, high] if lower == a else [high, low]
+    if cb[2] > ca[2] + VIA_DZ:  # up
+        if overhangs(heads[b], heads[a], tip_radius):
+            out = cb + _xy_unit(ca - cb) * (heads[b][1] + tip_radius + RIM_CLEARANCE)
+            return [np.array([out[0], out[1], ca[2] + top]), np.array([out[0], out[1], cb[2] + top])]
+        return [np.array([ca[0], ca[1], cb[2] + top])]
+    if cb[2] < ca[2] - VIA_DZ:  # down
+        if overhangs(heads[a], heads[b], tip_radius):
+            out = ca + _xy_unit(cb - ca) * (heads[a][1] + tip_radius + RIM_CLEARANCE)
+            return [np.array([out[0], out[1], ca[2] + top]), np.array([out[0], out[1], cb[2] + top])]
+        return [np.array([cb[0], cb[1], ca[2] + top])]
+    return []
 
 
 def strike_point(heads: list[tuple], d: int, home: int) -> np.ndarray:
