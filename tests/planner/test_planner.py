@@ -170,6 +170,7 @@ def test_planner_table_is_cached_by_chain_config_and_code(tmp_path, monkeypatch)
     from robot_drummer.planner import poses as P
 
     monkeypatch.setenv("ROBOT_DRUMMER_CACHE", str(tmp_path))
+    monkeypatch.setenv("ROBOT_DRUMMER_PLANNER_WORKERS", "1")  # the patched closed loop below runs in this process
     chain = load_song("builtin:rock-beat").chain
     cfg = TaskOptions(planner_timing="best").planner_cfg()
     first = PL.Planner(chain, cfg)
