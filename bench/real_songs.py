@@ -151,7 +151,8 @@ def main() -> int:
     out = Path(args.out)
     _plot(rows, meta, out / "real_songs.png")
     cols = ("song", "policy", "drums", "bpm", "polyphony", "ceiling_f1", "reach_f1", "precision", "recall", "f1")
-    cols += ("onset_f1", "timing_mean_ms", "timing_std_ms", "timing", "assignment", "skipped", "iterations", "best_after", "f1_latest", "wall_s")
+    cols += ("onset_f1", "timing_mean_ms", "timing_std_ms", "timing", "assignment", "skipped")
+    cols += ("iterations", "best_after", "f1_latest", "wall_s")
     print("\n| " + " | ".join(cols) + " |")
     print("|" + "---|" * len(cols))
     for r in rows:
