@@ -34,8 +34,9 @@ class PlannerCfg:
     # the replay that scores highest is kept, ties to the first). The second lets the sticks cross:
     # on this kit the ride sits left of and above the snare, and with the body-side costs the left
     # stick takes the backbeat's ride while the right one has no time from the snare back to it.
-    # Measured (BENCHMARKS.md, "Assignment variants"): the full-song 0.926 → 0.975 with it alone,
-    # the GMD funk groove 0.801 → 0.761, so neither assignment is kept for every song.
+    # Measured (BENCHMARKS.md, "Not kept (yet): cheaper crossing"): the full-song 0.926 → 0.975 with
+    # it alone, the GMD funk groove 0.801 → 0.761, so neither is right for every song; both, chosen by
+    # replay: "Planner: stick-assignment variants and the reach bound".
     assignments: tuple[AssignCosts, ...] = (AssignCosts(), AssignCosts(side=0.2, crossed=0.0))
 
     @property

@@ -129,6 +129,7 @@ class Planner:
         heads = self.task.kit.heads()
         self._drum_pos = np.stack([heads[d][0] for d in heads])
         self._min_gap = min_gaps(self.poses)
+        self._assignments: dict[int, Assignment] = {}
         # The table's stick assignment: the first of cfg.assignments (the open-loop table's), or the
         # one whose closed-loop table the planner kept (assignment_variant indexes cfg.assignments).
         self.assignment_variant = 0
@@ -156,8 +157,13 @@ class Planner:
         self._states: tuple[np.ndarray, np.ndarray] | None = None
 
     def _assign(self, variant: int) -> Assignment:
-        costs = self.task.assignments[variant] if self.task.assignments else AssignCosts()
-        return assign_sticks(self.chain, self._drum_pos, self._rest_tips(), costs, min_gap=self._min_gap)
+        """The stick assignment of ``cfg.assignments[variant]`` (each Viterbi pass run once)."""
+        if variant not in self._assignments:
+            costs = self.task.assignments[variant] if self.task.assignments else AssignCosts()
+            self._assignments[variant] = assign_sticks(
+                self.chain, self._drum_pos, self._rest_tips(), costs, min_gap=self._min_gap
+            )
+        return self._assignments[variant]
 
     def reach_f1(self) -> float:
         """The best F1 two sticks can get on the chain with this planner's stroke times (``min_gaps``):
