@@ -86,6 +86,13 @@ def test_a_bad_planner_workers_setting_is_one_line(tmp_path, capsys, monkeypatch
     assert main([*argv, "--no-progress"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["robot-drummer: error: ROBOT_DRUMMER_PLANNER_WORKERS must be a positive integer, got 'two'"], err
+    # Checked up front: a song whose tables are cached (or one that needs none) does not hide it.
+    monkeypatch.setenv("ROBOT_DRUMMER_PLANNER_WORKERS", "0")
+    assert (
+        main(["evaluate", "--policy", "planner", "--song", "builtin:rock-beat", "--planner-timing", "open-loop"]) == 2
+    )
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["robot-drummer: error: ROBOT_DRUMMER_PLANNER_WORKERS must be a positive integer, got '0'"], err
 
 
 def test_play_run_writes_everything(run_dir, song, tmp_path, capsys):

@@ -1136,6 +1136,10 @@ def main(argv: list[str] | None = None) -> int:
         except SystemExit as exc:  # usage errors, --help, --version
             sys.stdout.flush()
             return int(exc.code or 0)
+        if getattr(args, "command", None) in SIMULATOR_COMMANDS:
+            from robot_drummer.planner.plan import planner_workers
+
+            planner_workers()  # a bad ROBOT_DRUMMER_PLANNER_WORKERS: one line now, not when a table is first needed
         rc = int(args.func(args) or 0)
         sys.stdout.flush()  # a reader that went away fails here, inside the handler, not at exit
         return rc

@@ -97,7 +97,26 @@ def train(
     Several chains (one per entry of ``cfg.songs``): one policy learns all the songs
     (envs spread over every song's segments); progress.csv then has a
     ``train_f1[<song>]`` column per song.
+
+    ``progress``: the training bar, and the planner set-up's bars (the training and validation envs
+    build their planners deep inside the env cfg factory).
     """
+    from robot_drummer.planner.plan import progress_bars
+
+    with progress_bars(progress):
+        return _train(cfg, chain, run_dir, iterations, resume, progress, max_minutes, validation)
+
+
+def _train(
+    cfg: RunConfig,
+    chain: ContactChain | Sequence[ContactChain],
+    run_dir: str | Path,
+    iterations: int,
+    resume: bool,
+    progress: bool,
+    max_minutes: float | None,
+    validation: Validation | None,
+) -> dict:
     import torch
     from tqdm import tqdm
 

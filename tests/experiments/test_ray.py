@@ -62,7 +62,7 @@ def test_two_job_grid_on_a_local_ray_cluster(cluster, tmp_path):
         stdin=subprocess.DEVNULL,
     )
     try:
-        out, err = proc.communicate(timeout=300)
+        out, err = proc.communicate(timeout=900)  # a hang guard: 37 s idle, over 300 s beside a 2-core benchmark
     finally:
         proc.kill()
     p = subprocess.CompletedProcess(proc.args, proc.returncode, out, err)

@@ -193,3 +193,23 @@ def test_planner_table_is_cached_by_chain_config_and_code(tmp_path, monkeypatch)
     monkeypatch.setattr(P, "_SOURCE_DIGEST", "other code")
     with pytest.raises(BaseException, match="closed loop run again"):
         PL.Planner(chain, cfg)
+
+
+def test_train_without_progress_builds_planners_without_bars(tmp_path, monkeypatch):
+    """train's ``progress=False`` reaches the planners the env cfg factory builds (their set-up bars)."""
+    from robot_drummer import train as train_mod
+    from robot_drummer.planner.plan import Planner, progress_bars
+
+    chain = _chain([["snare"], ["hihat"]], [10, 30])
+    cfg = TaskOptions().planner_cfg()
+    assert Planner(chain, cfg).progress is True
+    with progress_bars(False):
+        assert Planner(chain, cfg).progress is False
+        assert Planner(chain, cfg, progress=True).progress is True  # an explicit flag wins
+    assert Planner(chain, cfg).progress is True  # the block restores the default
+
+    seen = []
+    monkeypatch.setattr(train_mod, "_train", lambda *args: seen.append(Planner(chain, cfg).progress))
+    train_mod.train(None, chain, tmp_path, 1, progress=False)  # ty: ignore[invalid-argument-type]
+    train_mod.train(None, chain, tmp_path, 1, progress=True)  # ty: ignore[invalid-argument-type]
+    assert seen == [False, True]

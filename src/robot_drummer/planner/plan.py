@@ -14,7 +14,10 @@ import dataclasses
 import hashlib
 import multiprocessing as mp
 import os
+from collections.abc import Generator
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
+from contextvars import ContextVar
 from pathlib import Path
 
 import numpy as np
@@ -42,6 +45,21 @@ TIMINGS = ("best", "open-loop", "closed-loop")
 # At most this many processes compute the closed-loop variants side by side (default: the cores this
 # process may run on); 1: one after the other, in this process (e.g. a cluster task given one CPU).
 WORKERS_ENV = "ROBOT_DRUMMER_PLANNER_WORKERS"
+
+
+# Whether planners built without an explicit ``progress`` draw their set-up's bars: callers that build
+# planners deep inside (the training env's cfg factory) switch them off with ``progress_bars(False)``.
+_PROGRESS: ContextVar[bool] = ContextVar("planner_progress", default=True)
+
+
+@contextmanager
+def progress_bars(on: bool) -> Generator[None]:
+    """Within the block, planners built without ``progress=`` draw their bars only if ``on``."""
+    token = _PROGRESS.set(on)
+    try:
+        yield
+    finally:
+        _PROGRESS.reset(token)
 
 
 class WorkersError(ValueError):
@@ -92,19 +110,26 @@ def _variant_table(job: _VariantJob) -> tuple[float, np.ndarray, TimingReport, R
     return f1, table, timing, repair
 
 
+def planner_workers() -> int:
+    """Processes the closed-loop variants may use: the cores this process may run on, capped by
+    ``ROBOT_DRUMMER_PLANNER_WORKERS``. Raises :class:`WorkersError` on a bad setting (the CLI checks
+    it up front, so a cached table does not hide it until the next song that needs a set-up)."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    limit = os.environ.get(WORKERS_ENV, "").strip()
+    if not limit:
+        return cores
+    if not limit.isdigit() or int(limit) < 1:
+        raise WorkersError(f"{WORKERS_ENV} must be a positive integer, got {limit!r}")
+    return min(cores, int(limit))
+
+
 def _run_variants(jobs: list[_VariantJob]) -> list[tuple[float, np.ndarray, TimingReport, RepairReport | None]]:
     """The variants' tables, in parallel processes where there are several and the machine has the cores.
 
     Each table is its own deterministic simulation, so the result is the same either way; forked
     workers start at once (a spawned one would import mjlab again, ≈ 8 s).
     """
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    limit = os.environ.get(WORKERS_ENV, "").strip()
-    if limit:
-        if not limit.isdigit() or int(limit) < 1:
-            raise WorkersError(f"{WORKERS_ENV} must be a positive integer, got {limit!r}")
-        cores = min(cores, int(limit))
-    workers = min(len(jobs), cores)
+    workers = min(len(jobs), planner_workers())
     if workers < 2 or "fork" not in mp.get_all_start_methods():
         return [_variant_table(j) for j in jobs]
     with ProcessPoolExecutor(workers, mp_context=mp.get_context("fork")) as pool:
@@ -120,10 +145,11 @@ class Planner:
         cfg: PlannerCfg,
         start_step: int | None = None,
         end_step: int | None = None,
-        progress: bool = True,
+        progress: bool | None = None,
     ):
         self.task = cfg
-        self.progress = progress  # progress bars of the closed-loop set-up (drawn on a terminal only)
+        # Progress bars of the closed-loop set-up (drawn on a terminal only); None: as progress_bars says.
+        self.progress = _PROGRESS.get() if progress is None else progress
         self.chain = chain
         self.poses = build_poses(cfg)
         heads = self.task.kit.heads()
