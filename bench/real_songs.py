@@ -9,8 +9,11 @@ For each MIDI file (or builtin:NAME, or every *.mid below a folder) it prints
 #drums, BPM, polyphony, the two-stick ceiling F1, the planner's reach bound
 (the best F1 its stroke times allow two sticks), P/R/F1 (paper metric),
 onset F1 (±50 ms), mean/std timing error of matched hits (ms, against the MIDI
-onsets, not the quantized contact steps), which timing and stick assignment the planner chose, how many strikes
-its stick assignment skipped (no stick in time for them), and the wall time
+onsets, not the quantized contact steps) and its floor (``timing_floor_ms``:
+the mean error of strikes each in its target's step as near the onset as the
+step allows — onsets quantized up to the next step cannot be struck earlier),
+which timing and stick assignment the planner chose, how many strikes its
+stick assignment skipped (no stick in time for them), and the wall time
 (planner set-up and rollout), and writes real_songs.json, .csv and a bar plot
 real_songs.png into --out. Scores are against the unmodified contact chain of
 `robot-drummer analyze`.
@@ -151,7 +154,7 @@ def main() -> int:
     out = Path(args.out)
     _plot(rows, meta, out / "real_songs.png")
     cols = ("song", "policy", "drums", "bpm", "polyphony", "ceiling_f1", "reach_f1", "precision", "recall", "f1")
-    cols += ("onset_f1", "timing_mean_ms", "timing_std_ms", "timing", "assignment", "skipped")
+    cols += ("onset_f1", "timing_mean_ms", "timing_std_ms", "timing_floor_ms", "timing", "assignment", "skipped")
     cols += ("iterations", "best_after", "f1_latest", "wall_s")
     print("\n| " + " | ".join(cols) + " |")
     print("|" + "---|" * len(cols))
@@ -160,7 +163,16 @@ def main() -> int:
     return 0
 
 
-SCORE_KEYS = ("ceiling_f1", "precision", "recall", "f1", "onset_f1", "timing_mean_ms", "timing_std_ms")
+SCORE_KEYS = (
+    "ceiling_f1",
+    "precision",
+    "recall",
+    "f1",
+    "onset_f1",
+    "timing_mean_ms",
+    "timing_std_ms",
+    "timing_floor_ms",
+)
 
 
 def _scores(s: dict) -> dict:
@@ -172,6 +184,7 @@ def _scores(s: dict) -> dict:
         "onset_f1": round(s["onset_f1"]["mean"], 3),
         "timing_mean_ms": round(1000 * s["timing"]["mean_s"], 1),
         "timing_std_ms": round(1000 * s["timing"]["std_s"], 1),
+        "timing_floor_ms": round(1000 * s["timing_floor_s"], 1),
     }
 
 

@@ -514,6 +514,13 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
                 f"two-stick ceiling{label}: F1 {ceiling:.3f}"
                 " (steps asking for more than two drums cannot be played in full)"
             )
+        floor_s = next(iter(rep["runs"].values()))["timing_floor_s"]
+        if floor_s == floor_s:  # not NaN: the song has targets
+            label = f" of {_song_label(spec)}" if len(reports) > 1 else ""
+            print(
+                f"timing floor{label}: {1000 * floor_s:+.1f} ms (the mean timing error of strikes each in its"
+                " target's step, as near its MIDI onset as that step allows)"
+            )
     if args.json:
         # One song: its report; several (a multi-song run): one report per song.
         out = next(iter(reports.values())) if len(reports) == 1 else {"version": __version__, "songs": reports}

@@ -150,3 +150,34 @@ def test_timing_error_is_measured_against_the_midi_onsets():
     score = score_rollouts(ro)
     assert score["f1"]["mean"] == 1.0
     assert score["timing"]["mean_s"] == pytest.approx(0.008)
+
+
+def test_timing_floor_is_the_lateness_of_onsets_quantized_up():
+    """Hand-worked at 50 fps (steps of 20 ms): an onset on its step's start or inside the step costs
+    nothing; one 10 ms before its step (quantized up) can be struck no earlier than the step: +10 ms;
+    one past its step's end (a chain that quantized down) at best at the step's last instant."""
+    from robot_drummer.evaluate.metrics import timing_floor
+
+    fps = 50.0
+    assert timing_floor([10, 11], [0.200, 0.225], fps) == pytest.approx(0.0)
+    assert timing_floor([13], [0.250], fps) == pytest.approx(0.010)
+    assert timing_floor([10, 13], [0.200, 0.250], fps) == pytest.approx(0.005)
+    assert timing_floor([10], [0.230], fps) == pytest.approx(-0.010, abs=1e-6)
+    assert timing_floor([10], [np.nan], fps) == 0.0  # no MIDI time: on the step
+    assert np.isnan(timing_floor([], [], fps))
+    with pytest.raises(ValueError):
+        timing_floor([1, 2], [0.0], fps)
+    with pytest.raises(ValueError):
+        timing_floor([1], [0.0], 0.0)
+
+
+def test_timing_floor_of_a_song_with_half_step_onsets():
+    """tom-fills (120 BPM 16ths = 6.25 steps): every other hi-hat onset falls half a step before its
+    step, so even a perfect performance is late on average — the report says by how much."""
+    from robot_drummer.evaluate.metrics import timing_floor
+    from robot_drummer.music.song import load_song
+
+    chain = load_song("builtin:tom-fills").chain
+    steps, drums = np.nonzero(chain.targets > 0)
+    floor = timing_floor(steps, chain.dense_onset_times[steps, drums], chain.fps)
+    assert 0.002 < floor < 0.010, floor

@@ -119,7 +119,14 @@ def test_strikes_with_time_are_never_skipped():
 
 @pytest.mark.parametrize(
     "song,floor,timing_ms",
-    [("builtin:hihat-140", 0.95, 5.0), ("builtin:tom-fills", 0.80, 10.0), ("builtin:five-four", 0.75, 10.0)],
+    [
+        ("builtin:hihat-140", 0.95, 5.0),
+        ("builtin:tom-fills", 0.80, 10.0),
+        ("builtin:five-four", 0.75, 10.0),
+        # 16th-note hi-hat strokes a few steps apart: 0.940 with the 2-cm lift for short gaps, 0.988 with
+        # 4 cm (poses.lift_for_gap; BENCHMARKS.md "Planner: higher lifts (session 10)").
+        ("builtin:funk-16ths", 0.97, 5.0),
+    ],
 )
 def test_planner_floor_on_hard_builtins(song, floor, timing_ms):
     s = score_rollouts(

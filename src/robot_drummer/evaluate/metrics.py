@@ -17,6 +17,10 @@
 * :func:`two_stick_ceiling` — the best paper-metric score any performance with
   two sticks could get: a control step asking for more than two drums can
   have at most two of them hit.
+* :func:`timing_floor` — the mean timing error of a performance that scores
+  every target in its step as early as the step allows: the paper's metric
+  wants a MIDI onset quantized up to the next step struck in that step, so at
+  least that much late (timing's counterpart of the ceiling).
 
 Conventions for empty inputs: precision is 1 when nothing was played (no
 false strike was made), recall is 1 when nothing was asked, and F1 is 1 when
@@ -179,3 +183,30 @@ def two_stick_ceiling(targets, sticks: int = 2) -> PRF:
     per_step = _binary("targets", targets).sum(axis=1)
     tp = int(np.minimum(per_step, sticks).sum())
     return prf_from_counts(tp, 0, int(per_step.sum()) - tp)
+
+
+def timing_floor(target_steps, onset_times, fps: float) -> float:
+    """Mean signed timing error (s) of strikes each in its target's control step, as near its MIDI
+    onset as that step allows (the step spans ``[step, step + 1) / fps``): what :func:`timing_stats`
+    measures of a performance that is perfect for the paper's metric and as early or late as it may be.
+
+    Args:
+        target_steps: ``[N]`` control step of each target (a (step, drum) cell of the chain).
+        onset_times: ``[N]`` its MIDI onset (s); NaN (no MIDI time known) counts as on the step's start.
+    Returns NaN for no targets.
+    """
+    steps = np.asarray(target_steps, dtype=float)
+    onsets = np.asarray(onset_times, dtype=float)
+    if steps.shape != onsets.shape or steps.ndim != 1:
+        raise ValueError(
+            f"target_steps and onset_times must be equal-length 1-D arrays, got {steps.shape}, {onsets.shape}"
+        )
+    if fps <= 0:
+        raise ValueError("fps must be > 0")
+    if steps.size == 0:
+        return float("nan")
+    start = steps / fps
+    onsets = np.where(np.isfinite(onsets), onsets, start)
+    # The latest instant inside the step: a hair before the next step's start.
+    best = np.clip(onsets, start, (steps + 1) / fps - 1e-9)
+    return float(np.mean(best - onsets))

@@ -17,6 +17,7 @@ from robot_drummer.evaluate.metrics import (
     onsets_from_matrix,
     per_drum_timestep_prf,
     timestep_prf,
+    timing_floor,
     timing_stats,
     two_stick_ceiling,
 )
@@ -100,7 +101,15 @@ def score_rollouts(ro: Rollouts, window_s: float = 0.05) -> dict:
         "policy": ro.policy,
         # What no two sticks can do (drums beyond two in one step): read the F1 against it.
         "two_stick_ceiling_f1": two_stick_ceiling(targets).f1,
+        # The timing error that perfect play in the metric's steps still has (onsets quantized up).
+        "timing_floor_s": timing_floor(*_target_cells(ro.chain), ro.chain.fps),
     }
+
+
+def _target_cells(chain: ContactChain) -> tuple[np.ndarray, np.ndarray]:
+    """Control step and MIDI onset time of every (step, drum) target of a chain, ``[N]`` each."""
+    steps, drums = np.nonzero(chain.targets > 0)
+    return steps, chain.dense_onset_times[steps, drums]
 
 
 def combine_runs(run_scores: list[dict]) -> dict:

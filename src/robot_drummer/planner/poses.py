@@ -53,8 +53,14 @@ def arm_joints(stick: int) -> tuple[str, ...]:
 
 
 def lift_for_gap(gap_steps: int) -> int:
-    """Index into LIFTS for the time (control steps) a stick has between strikes."""
-    return 2 if gap_steps >= 14 else 1 if gap_steps >= 8 else 0
+    """Index into LIFTS for the time (control steps) a stick has between strikes: higher with more time,
+    but never the lowest. From 2 cm over a head the PD builds barely more than the hit threshold (five-four's
+    fast ride strokes peaked at 6–7 N against 5 N), and a stick that has just struck hardly leaves the head
+    before it must come down again. Measured (planner F1; BENCHMARKS.md, "Planner: higher lifts (session
+    10)"): the lowest lift under 8 steps, the middle under 14, else the top (before): mean 0.935 over 13
+    songs, 0.940 over the 8 short built-ins; the middle under 14, else the top: 0.943 on those 8; the middle
+    under 8, else the top: 0.943 over 13, 0.952 on the 8."""
+    return 2 if gap_steps >= 8 else 1
 
 
 @dataclass

@@ -99,7 +99,8 @@ def min_gaps(poses: Poses) -> np.ndarray:
     """``[2, 7, 6]`` control steps stick s needs between a strike on drum a (6: rest) and one on b.
 
     The closed loop's own travel: from a's strike pose through the via points to b's lowest
-    lift at TRAVEL_RATE per step (each via point at least one step), then the stroke.
+    lift at TRAVEL_RATE per step (each via point at least one step), then the stroke. (The closed
+    loop commands the middle lift at least — ``lift_for_gap`` — so this errs fast, as it did before.)
     """
     out = np.zeros((2, 7, 6), dtype=int)
     for s in (LEFT, RIGHT):
