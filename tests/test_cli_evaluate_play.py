@@ -76,6 +76,9 @@ def test_evaluate_planner_reports_what_it_left_out(tmp_path, capsys):
     # never below what the planner's own assignment plays.
     assert 2 * info["strikes"] / (info["strikes"] + 20) <= info["reach_f1"] < 1.0, info
     assert f"reach bound: F1 {info['reach_f1']:.3f}" in text
+    # The timing floor of the song, in the report and printed.
+    floor_s = json.loads(out.read_text())["runs"]["policy:planner"]["timing_floor_s"]
+    assert 0.0 <= floor_s < 0.010 and f"timing floor: {1000 * floor_s:+.1f} ms" in text
     assert info["assignment"] in (0, 1) and f"(assignment {info['assignment']})" in text
 
 
