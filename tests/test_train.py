@@ -121,7 +121,8 @@ def test_validation_keeps_the_best_full_song_actor(tmp_path, capsys):
     best = read_best(run)
     scores = [planner["f1"]["mean"], *evals]
     assert best["f1"] == pytest.approx(max(scores), abs=1e-4)
-    assert best["iterations_trained"] == scores.index(max(scores))
+    # progress.csv rounds eval_f1 to 4 decimals: the best is the first score that ties the max at that precision.
+    assert best["iterations_trained"] == next(i for i, f in enumerate(scores) if f >= max(scores) - 1e-4)
     assert "best: " in out and "model_best.pt" in out
 
     rc = main(["evaluate", str(run), "--rollouts", "1", "--no-progress", "--json", str(tmp_path / "best.json")])

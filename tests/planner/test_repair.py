@@ -48,7 +48,7 @@ def test_repair_fixes_wrong_strikes(five_four):
     # fresh replay of its table plays: the restore is exact.
     assert report.f1_after == pytest.approx(after)
     assert report.kept > 0 and report.examined >= report.kept
-    assert after > before + 0.05  # measured: 0.459 → 0.603
+    assert after > before + 0.02  # measured: 0.810 → 0.840 (before session 10's higher lifts: 0.459 → 0.603)
 
 
 def test_repair_only_retimes_rows_the_table_has(five_four):
@@ -87,10 +87,11 @@ def test_planner_repairs_its_closed_loop_table(five_four):
 
 
 def test_planner_keeps_the_waist_feedback_that_plays_best(tmp_path, monkeypatch):
-    """tom-fills: the arms' tom strikes swing the shared waist; with the feedback variant tried too the
-    planner keeps it (measured 0.917 vs 0.817 without), and the cached table says which it kept."""
+    """fill-groove: the arms' strikes round the kit swing the shared waist; with the feedback variant tried
+    too the planner keeps it (measured 0.964 vs 0.894 without; on tom-fills, before session 10's higher
+    lifts, 0.917 vs 0.817), and the cached table says which it kept."""
     monkeypatch.setenv("ROBOT_DRUMMER_CACHE", str(tmp_path))
-    chain = load_song("builtin:tom-fills").chain
+    chain = load_song("builtin:fill-groove").chain
     cfg = TaskOptions(planner_timing="closed-loop").planner_cfg()
     assert cfg.waist_damping == (0.0, 0.05)
     only = Planner(chain, dataclasses.replace(cfg, waist_damping=(0.0,)))
