@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import sys
 import time
 import typing
@@ -507,15 +508,16 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             " times; no assignment beats it)"
         )
     for spec, rep in reports.items():
-        ceiling = next(iter(rep["runs"].values()))["two_stick_ceiling_f1"]
+        first = next(iter(rep["runs"].values()))  # the song's ceiling and floor: the same in every run
+        ceiling = first["two_stick_ceiling_f1"]
         if ceiling < 1.0:
             label = f" of {_song_label(spec)}" if len(reports) > 1 else ""
             print(
                 f"two-stick ceiling{label}: F1 {ceiling:.3f}"
                 " (steps asking for more than two drums cannot be played in full)"
             )
-        floor_s = next(iter(rep["runs"].values()))["timing_floor_s"]
-        if floor_s == floor_s:  # not NaN: the song has targets
+        floor_s = first["timing_floor_s"]
+        if not math.isnan(floor_s):  # NaN: the song has no targets
             label = f" of {_song_label(spec)}" if len(reports) > 1 else ""
             print(
                 f"timing floor{label}: {1000 * floor_s:+.1f} ms (the mean timing error of strikes each in its"
