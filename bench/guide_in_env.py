@@ -40,7 +40,7 @@ def guide_f1(chain, task, steps: int, seed: int) -> float:
     import numpy as np
     import torch
 
-    from robot_drummer.evaluate.metrics import prf_from_counts
+    from robot_drummer.metrics import prf_from_counts
     from robot_drummer.runs import make_env
     from robot_drummer.tasks.drumming.drumming_env_cfg import song_layout
     from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND

@@ -34,7 +34,7 @@ def check_eval_report(rep: dict, run_key: str, num_targets: int) -> dict:
     tp + fn is the number of target (step, drum) pairs, the run's means are the
     means over rollouts, and with one run the report's top level is that run.
     """
-    from robot_drummer.evaluate.metrics import prf_from_counts
+    from robot_drummer.metrics import prf_from_counts
 
     run = rep["runs"][run_key]
     per = run["per_rollout"]
@@ -84,7 +84,7 @@ def check_play_summary(printed: str, hits: list[dict], num_steps: int) -> tuple[
     """Assert ``play``'s summary line agrees with its ``hits.json`` log; returns the log's (tp, fp, fn)."""
     import re
 
-    from robot_drummer.evaluate.metrics import prf_from_counts
+    from robot_drummer.metrics import prf_from_counts
 
     m = re.search(r": F1 (\d\.\d{3}), onset F1 (\d\.\d{3}), (\d+) correct, (\d+) wrong, (\d+) missed", printed)
     assert m, printed

@@ -4,7 +4,7 @@
 * no module imports a ``_private`` name of another module, and nothing but the CLI
   itself imports :mod:`robot_drummer.cli` (``src/`` and ``bench/`` scanned);
 * the pure modules really are pure at run time: importing :mod:`robot_drummer.functional`
-  loads neither mjlab nor warp, importing :mod:`robot_drummer.evaluate.metrics` not even torch;
+  loads neither mjlab nor warp, importing :mod:`robot_drummer.metrics` not even torch;
 * whichever of the task's modules is imported first, mjlab's entry-point import of the
   task (``robot_drummer.tasks.drumming.config.g1``) succeeds and registers it: no import circle.
 """
@@ -210,7 +210,7 @@ def test_ast_scan_sees_the_violations_it_looks_for(tmp_path, monkeypatch):
             ["robot_drummer.functional.mdp", "robot_drummer.functional.hits"],
             ["mjlab", "warp", "mujoco_warp", "mujoco"],
         ),
-        (["robot_drummer.evaluate.metrics"], ["torch", "mjlab", "warp", "mujoco_warp", "mujoco"]),
+        (["robot_drummer.metrics"], ["torch", "mjlab", "warp", "mujoco_warp", "mujoco"]),
     ],
 )
 def test_pure_modules_load_no_simulator(modules, absent):

@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Protocol
 
 from robot_drummer.atomic import write_json
-from robot_drummer.evaluate.metrics import PRF
+from robot_drummer.metrics import PRF
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.runs import RUN_FILE, RunConfig, latest_checkpoint, make_env, make_runner, quiet, save_chains
 
@@ -98,13 +98,9 @@ def train(
     (envs spread over every song's segments); progress.csv then has a
     ``train_f1[<song>]`` column per song.
 
-    ``progress``: the training bar, and the planner set-up's bars (the training and validation envs
-    build their planners deep inside the env cfg factory).
+    ``progress``: the training bar (the planners the env cfg factory builds draw none).
     """
-    from robot_drummer.planner.plan import progress_bars
-
-    with progress_bars(progress):
-        return _train(cfg, chain, run_dir, iterations, resume, progress, max_minutes, validation)
+    return _train(cfg, chain, run_dir, iterations, resume, progress, max_minutes, validation)
 
 
 def _train(

@@ -5,7 +5,7 @@ import itertools
 import numpy as np
 import pytest
 
-from robot_drummer.evaluate.metrics import (
+from robot_drummer.metrics import (
     match_onsets,
     mean_std,
     onset_prf,
@@ -117,7 +117,7 @@ def test_onset_matching_known_values():
 
 
 def test_two_stick_ceiling_counts_only_drums_beyond_two_per_step():
-    from robot_drummer.evaluate.metrics import two_stick_ceiling
+    from robot_drummer.metrics import two_stick_ceiling
 
     t = np.zeros((5, 6), dtype=bool)
     t[0, [0, 3]] = True  # two drums: playable
@@ -156,7 +156,7 @@ def test_timing_floor_is_the_lateness_of_onsets_quantized_up():
     """Hand-worked at 50 fps (steps of 20 ms): an onset on its step's start or inside the step costs
     nothing; one 10 ms before its step (quantized up) can be struck no earlier than the step: +10 ms;
     one past its step's end (a chain that quantized down) at best at the step's last instant."""
-    from robot_drummer.evaluate.metrics import timing_floor
+    from robot_drummer.metrics import timing_floor
 
     fps = 50.0
     assert timing_floor([10, 11], [0.200, 0.225], fps) == pytest.approx(0.0)
@@ -174,7 +174,7 @@ def test_timing_floor_is_the_lateness_of_onsets_quantized_up():
 def test_timing_floor_of_a_song_with_half_step_onsets():
     """tom-fills (120 BPM 16ths = 6.25 steps): every other hi-hat onset falls half a step before its
     step, so even a perfect performance is late on average — the report says by how much."""
-    from robot_drummer.evaluate.metrics import timing_floor
+    from robot_drummer.metrics import timing_floor
     from robot_drummer.music.song import load_song
 
     chain = load_song("builtin:tom-fills").chain

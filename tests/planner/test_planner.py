@@ -1,5 +1,8 @@
 """The planner drummer: stick assignment, IK strike poses, and its score against the baselines."""
 
+import dataclasses
+import json
+
 import numpy as np
 import pytest
 
@@ -9,7 +12,8 @@ from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUM_INDEX
 from robot_drummer.music.song import load_song
 from robot_drummer.planner.assign import LEFT, RIGHT, assign_sticks
-from robot_drummer.planner.poses import HOME, LIFTS, PRESS, PRESSES, WAIST, build_poses, strike_point, via_points
+from robot_drummer.planner.params import PlannerParams
+from robot_drummer.planner.poses import HOME, WAIST, build_poses, strike_point, via_points
 from robot_drummer.sim.kit import KitCfg
 from robot_drummer.sim.robot import ACTUATED_JOINTS
 from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
@@ -17,6 +21,8 @@ from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
 HEADS = KitCfg().heads()
 DRUM_POS = np.stack([HEADS[d][0] for d in HEADS])
 REST = np.stack([HEADS["hihat"][0], HEADS["snare"][0]]) + [0, 0, 0.05]
+PARAMS = PlannerParams()
+PRESSES, PRESS, LIFTS = PARAMS.presses, PARAMS.press, PARAMS.lifts
 
 
 def _chain(rows, steps, sticks=None):
@@ -86,7 +92,7 @@ def test_strike_poses_reach_every_head_and_lifts_hold_under_gravity():
         mujoco.mj_kinematics(m, d)
         _, _, tilt = HEADS[drum]
         # Over the head's strike point: its centre, or a cymbal's edge towards the stick's home drum.
-        point = strike_point(list(HEADS.values()), k, HOME[s])
+        point = strike_point(list(HEADS.values()), k, HOME[s], PARAMS)
         want = point + np.array([-math.sin(tilt), 0, math.cos(tilt)]) * LIFTS[2]
         assert np.linalg.norm(d.site(tips[s]).xpos - want) < 0.01, (drum, d.site(tips[s]).xpos, want)
 
@@ -95,18 +101,18 @@ def test_cymbals_over_hihat_and_snare_are_reached_round_their_rims():
     """Hi-hat → crash goes out past the crash's rim, then up; a drum beside another at its height goes straight."""
     heads = list(HEADS.values())
     hh, c1, sn, t2 = (DRUM_INDEX[d] for d in ("hihat", "cymbal1", "snare", "tom2"))
-    up = via_points(heads, hh, c1, 0.012)
+    up = via_points(heads, hh, c1, 0.012, PARAMS)
     centre, radius, _ = HEADS["cymbal1"]
     assert len(up) == 2
     assert all(np.linalg.norm(p[:2] - centre[:2]) > radius + 0.012 for p in up)  # outside the rim
     assert up[0][2] < centre[2] < up[1][2]  # rise there from below the crash to above it
-    down = via_points(heads, c1, hh, 0.012)
+    down = via_points(heads, c1, hh, 0.012, PARAMS)
     assert len(down) == 2 and down[0][2] > centre[2] > down[1][2]
-    assert via_points(heads, sn, hh, 0.012) == []
+    assert via_points(heads, sn, hh, 0.012, PARAMS) == []
     # The crash is struck inside its rim, not over the hi-hat's centre.
-    p = strike_point(heads, c1, HOME[LEFT])
+    p = strike_point(heads, c1, HOME[LEFT], PARAMS)
     assert np.linalg.norm(p[:2] - centre[:2]) < radius and not np.allclose(p, centre)
-    assert np.allclose(strike_point(heads, t2, HOME[RIGHT]), HEADS["tom2"][0])
+    assert np.allclose(strike_point(heads, t2, HOME[RIGHT], PARAMS), HEADS["tom2"][0])
 
 
 @pytest.fixture(scope="module")
@@ -125,27 +131,29 @@ def test_planner_beats_the_baselines_by_a_margin(scores):
 
 def test_planner_setup_is_cached_on_disk(tmp_path, monkeypatch):
     from robot_drummer.planner import poses as P
+    from robot_drummer.planner.cache import poses_path
 
     monkeypatch.setenv("ROBOT_DRUMMER_CACHE", str(tmp_path))
-    monkeypatch.setattr(P, "_POSE_CACHE", {})
     cfg = TaskOptions().planner_cfg()
     first = P.build_poses(cfg)
-    assert P.cache_path(cfg).is_file() and P.cache_path(cfg).parent.parent == tmp_path
-    # A second process (empty memory cache) loads it instead of solving again.
-    monkeypatch.setattr(P, "_POSE_CACHE", {})
-    monkeypatch.setattr(P, "_build_poses", lambda cfg: pytest.fail("solved again despite the disk cache"))
+    assert poses_path(cfg).is_file() and poses_path(cfg).parent.parent == tmp_path
+    # Another process (nothing kept in memory) loads it instead of solving again.
+    monkeypatch.setattr(P, "solve_poses", lambda cfg: pytest.fail("solved again despite the disk cache"))
     again = P.build_poses(cfg)
     np.testing.assert_array_equal(again.strike, first.strike)
     np.testing.assert_array_equal(again.lead, first.lead)
     # A file of another planner version (here: one strike depth) is solved again, not trusted.
     stale = {k: getattr(first, k) for k in P.POSE_FIELDS} | {"strike": first.strike[:, :, 0]}
-    np.savez(P.cache_path(cfg), **stale)
-    monkeypatch.setattr(P, "_POSE_CACHE", {})
-    monkeypatch.setattr(P, "_build_poses", lambda cfg: first)
+    np.savez(poses_path(cfg), **stale)
+    monkeypatch.setattr(P, "solve_poses", lambda cfg: first)
     assert P.build_poses(cfg) is first
-    # Another robot/kit configuration has another key.
+    # Another robot/kit configuration, or other pose parameters, have another key; timing knobs do not.
     other = TaskOptions(kit=KitCfg(scale=0.5)).planner_cfg()
-    assert P.cache_path(other) != P.cache_path(cfg)
+    assert poses_path(other) != poses_path(cfg)
+    lifts = dataclasses.replace(cfg, params=dataclasses.replace(cfg.params, lifts=(0.02, 0.05, 0.07)))
+    assert poses_path(lifts) != poses_path(cfg)
+    timing = dataclasses.replace(cfg, params=dataclasses.replace(cfg.params, horizon=10, timing="closed-loop"))
+    assert poses_path(timing) == poses_path(cfg)
 
 
 def test_closed_loop_prediction_is_what_the_env_plays():
@@ -167,49 +175,92 @@ def test_closed_loop_prediction_is_what_the_env_plays():
 
 def test_planner_table_is_cached_by_chain_config_and_code(tmp_path, monkeypatch):
     from robot_drummer.planner import plan as PL
-    from robot_drummer.planner import poses as P
+    from robot_drummer.planner.cache import table_path
 
     monkeypatch.setenv("ROBOT_DRUMMER_CACHE", str(tmp_path))
-    monkeypatch.setenv("ROBOT_DRUMMER_PLANNER_WORKERS", "1")  # the patched closed loop below runs in this process
     chain = load_song("builtin:rock-beat").chain
     cfg = TaskOptions(planner_timing="best").planner_cfg()
-    first = PL.Planner(chain, cfg)
+    first = PL.Planner(chain, cfg, workers=1)  # the patched closed loop below runs in this process
     assert len(list(tmp_path.glob("planner/table-*.npz"))) == 1
-    # Another window or timing: another table.
-    other_window = PL.Planner(chain, cfg, start_step=first.start_step - 1)
-    other_timing = PL.Planner(chain, TaskOptions(planner_timing="closed-loop").planner_cfg())
-    paths = {p._table_cache_path() for p in (first, other_window, other_timing)}
+    # Another window, timing or planner parameter: another table.
+    other_window = PL.Planner(chain, cfg, start_step=first.start_step - 1, workers=1)
+    other_timing = PL.Planner(chain, TaskOptions(planner_timing="closed-loop").planner_cfg(), workers=1)
+    guard = dataclasses.replace(cfg, params=dataclasses.replace(cfg.params, guard_steps=3))
+    paths = {table_path(p.chain, p.task, (p.start_step, p.end_step)) for p in (first, other_window, other_timing)}
     assert len(paths) == 3 and len(list(tmp_path.glob("planner/table-*.npz"))) == 3
-    monkeypatch.setattr(PL, "timed_commands", lambda *a, **k: pytest.fail("closed loop run again despite the cache"))
-    again = PL.Planner(chain, cfg)
-    np.testing.assert_array_equal(again.commands, first.commands)
-    assert again.mode == first.mode and again.simulated_f1 == first.simulated_f1
-    assert again.timing is not None and first.timing is not None
-    assert again.timing.predictions == first.timing.predictions and again.timing.landed == first.timing.landed
+    assert table_path(chain, guard, (first.start_step, first.end_step)) not in paths
+    monkeypatch.setattr(PL, "ClosedLoop", lambda *a, **k: pytest.fail("closed loop run again despite the cache"))
+    again = PL.Planner(chain, cfg, workers=1)
+    assert again.result == first.result
+    assert again.timing is not None and again.timing.predictions > len(chain)
     # Another chain (the same grid, other MIDI onsets) or other code: computed again.
     moved = ContactChain(chain.steps, chain.drums, chain.velocities, onset_times=chain.onset_times + 0.004)
     with pytest.raises(BaseException, match="closed loop run again"):
-        PL.Planner(moved, cfg)
-    monkeypatch.setattr(P, "_SOURCE_DIGEST", "other code")
+        PL.Planner(moved, cfg, workers=1)
+    monkeypatch.setattr(PL, "source_digest", lambda: "other code")
     with pytest.raises(BaseException, match="closed loop run again"):
-        PL.Planner(chain, cfg)
+        PL.Planner(chain, cfg, workers=1)
 
 
-def test_train_without_progress_builds_planners_without_bars(tmp_path, monkeypatch):
-    """train's ``progress=False`` reaches the planners the env cfg factory builds (their set-up bars)."""
-    from robot_drummer import train as train_mod
-    from robot_drummer.planner.plan import Planner, progress_bars
+def test_plan_song_is_pure(tmp_path, monkeypatch):
+    """The same inputs give an equal PlanResult, with or without the cache, in one process or two."""
+    from robot_drummer.planner.plan import PlanResult, plan_song
 
-    chain = _chain([["snare"], ["hihat"]], [10, 30])
-    cfg = TaskOptions().planner_cfg()
-    assert Planner(chain, cfg).progress is True
-    with progress_bars(False):
-        assert Planner(chain, cfg).progress is False
-        assert Planner(chain, cfg, progress=True).progress is True  # an explicit flag wins
-    assert Planner(chain, cfg).progress is True  # the block restores the default
+    chain = _chain([["snare"], ["hihat"], ["tom1", "hihat"], ["snare"]], [10, 22, 30, 36])
+    cfg = TaskOptions(planner_timing="best").planner_cfg()
+    monkeypatch.setenv("ROBOT_DRUMMER_CACHE", str(tmp_path / "a"))
+    one = plan_song(chain, cfg, workers=1)
+    monkeypatch.setenv("ROBOT_DRUMMER_CACHE", str(tmp_path / "b"))
+    two = plan_song(chain, cfg, workers=2, progress=True)
+    cached = plan_song(chain, cfg, workers=2)
+    assert isinstance(one, PlanResult) and one == two == cached
+    assert one.timing is not None and one.simulated_f1 and one.mode in ("open-loop", "closed-loop")
+    # Equality looks at the values: another table is another result.
+    other = dataclasses.replace(one, commands=one.commands + 1e-9)
+    assert other != one
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        one.mode = "closed-loop"  # ty: ignore[invalid-assignment]
 
-    seen = []
-    monkeypatch.setattr(train_mod, "_train", lambda *args: seen.append(Planner(chain, cfg).progress))
-    train_mod.train(None, chain, tmp_path, 1, progress=False)  # ty: ignore[invalid-argument-type]
-    train_mod.train(None, chain, tmp_path, 1, progress=True)  # ty: ignore[invalid-argument-type]
-    assert seen == [False, True]
+
+def test_planner_params_round_trip_and_defaults():
+    from robot_drummer.planner.params import AssignCosts
+
+    p = PlannerParams()
+    assert PlannerParams.from_dict(json.loads(json.dumps(p.to_dict()))) == p
+    q = dataclasses.replace(p, assignments=(AssignCosts(skip=float("inf")),), waist_damping=(0.0,))
+    assert PlannerParams.from_dict(json.loads(json.dumps(q.to_dict()))) == q
+    assert p.digest() != q.digest()
+    with pytest.raises(ValueError, match="unknown PlannerParams settings: bogus"):
+        PlannerParams.from_dict({"bogus": 1})
+    with pytest.raises(ValueError, match="planner timing"):
+        PlannerParams(timing="sometimes")  # ty: ignore[invalid-argument-type]
+    assert [p.lift_for_gap(g) for g in (1, 7, 8, 30)] == [1, 1, 2, 2]
+    assert p.waist_turns[:3] == (0.0, -0.1, 0.1) and max(p.waist_turns) == pytest.approx(1.2)
+
+
+def test_planner_params_import_no_simulator():
+    """The CLI reads PlannerParams to build its flags: importing it loads neither numpy's simulators nor torch."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, robot_drummer.planner.params\nprint([m for m in ('mujoco', 'mjlab', 'torch') if m in sys.modules])"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
+
+
+def test_no_planner_function_is_longer_than_80_lines():
+    import ast
+    from pathlib import Path
+
+    import robot_drummer.planner
+
+    too_long = []
+    for f in sorted(Path(robot_drummer.planner.__file__).parent.glob("*.py")):
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                n = (node.end_lineno or node.lineno) - node.lineno + 1
+                if n > 80:
+                    too_long.append(f"{f.name}:{node.name} ({n} lines)")
+    assert not too_long, too_long

@@ -13,14 +13,28 @@ from robot_drummer.planner.assign import LEFT, RIGHT, AssignCosts
 from robot_drummer.planner.plan import Planner
 from robot_drummer.planner.poses import arm_joints
 from robot_drummer.planner.repair import repair_commands
-from robot_drummer.planner.timing import replay_f1
+from robot_drummer.planner.scene import Scene
+from robot_drummer.planner.scene import replay_f1 as scene_replay_f1
 from robot_drummer.sim.robot import ACTUATED_JOINTS
 from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
 
 
+def _with(cfg, **params):
+    """``cfg`` with some planner parameters changed."""
+    return dataclasses.replace(cfg, params=dataclasses.replace(cfg.params, **params))
+
+
+def replay_f1(cfg, commands, targets, start_step) -> float:
+    return scene_replay_f1(Scene(cfg), commands, targets, start_step)
+
+
+def _repair(cfg, commands, targets, start_step):
+    return repair_commands(Scene(cfg), cfg.params, commands, targets, start_step)
+
+
 def _unrepaired(song: str, timing: str = "closed-loop"):
     chain = load_song(song).chain
-    cfg = dataclasses.replace(
+    cfg = _with(
         TaskOptions(planner_timing=timing).planner_cfg(),
         repair=False,
         waist_damping=(0.0,),
@@ -35,7 +49,7 @@ def _unrepaired(song: str, timing: str = "closed-loop"):
 def five_four():
     """The closed-loop table of the hardest built-in (a 160-BPM ride pattern: strikes land early and late)."""
     chain, cfg, plan = _unrepaired("builtin:five-four")
-    fixed, report = repair_commands(cfg, plan.commands, chain.targets, plan.start_step)
+    fixed, report = _repair(cfg, plan.commands, chain.targets, plan.start_step)
     return chain, cfg, plan, fixed, report
 
 
@@ -48,7 +62,7 @@ def test_repair_fixes_wrong_strikes(five_four):
     # fresh replay of its table plays: the restore is exact.
     assert report.f1_after == pytest.approx(after)
     assert report.kept > 0 and report.examined >= report.kept
-    assert after > before + 0.02  # measured: 0.810 → 0.840 (before session 10's higher lifts: 0.459 → 0.603)
+    assert after > before + 0.02  # measured 0.810 → 0.840 (BENCHMARKS.md, "Planner: higher lifts")
 
 
 def test_repair_only_retimes_rows_the_table_has(five_four):
@@ -64,7 +78,7 @@ def test_repair_only_retimes_rows_the_table_has(five_four):
 def test_a_table_that_plays_every_strike_is_left_alone():
     chain, cfg, plan = _unrepaired("builtin:rock-beat", timing="open-loop")
     assert replay_f1(cfg, plan.commands, chain.targets, plan.start_step) == 1.0
-    fixed, report = repair_commands(cfg, plan.commands, chain.targets, plan.start_step)
+    fixed, report = _repair(cfg, plan.commands, chain.targets, plan.start_step)
     assert report.examined == 0 and np.array_equal(fixed, plan.commands)
 
 
@@ -72,13 +86,13 @@ def test_edits_that_lose_the_song_are_dropped(five_four, monkeypatch):
     """If the edited table scored below the original over the whole song, the original is returned."""
     chain, cfg, plan, _, _ = five_four
     monkeypatch.setattr(repair, "replay_f1", lambda *a: 1.0)  # pretend the original was perfect
-    fixed, report = repair_commands(cfg, plan.commands, chain.targets, plan.start_step)
+    fixed, report = _repair(cfg, plan.commands, chain.targets, plan.start_step)
     assert np.array_equal(fixed, plan.commands) and report.kept == 0
 
 
 def test_planner_repairs_its_closed_loop_table(five_four):
     chain, cfg, unrepaired, fixed, _ = five_four
-    plan = Planner(chain, dataclasses.replace(cfg, repair=True))
+    plan = Planner(chain, _with(cfg, repair=True))
     assert plan.repair is not None and plan.repair.kept > 0
     np.testing.assert_array_equal(plan.commands, fixed)
     assert replay_f1(cfg, plan.commands, chain.targets, plan.start_step) > replay_f1(
@@ -88,13 +102,12 @@ def test_planner_repairs_its_closed_loop_table(five_four):
 
 def test_planner_keeps_the_waist_feedback_that_plays_best(tmp_path, monkeypatch):
     """fill-groove: the arms' strikes round the kit swing the shared waist; with the feedback variant tried
-    too the planner keeps it (measured 0.964 vs 0.894 without; on tom-fills, before session 10's higher
-    lifts, 0.917 vs 0.817), and the cached table says which it kept."""
+    too the planner keeps it (measured 0.964 vs 0.894 without), and the cached table says which it kept."""
     monkeypatch.setenv("ROBOT_DRUMMER_CACHE", str(tmp_path))
     chain = load_song("builtin:fill-groove").chain
     cfg = TaskOptions(planner_timing="closed-loop").planner_cfg()
-    assert cfg.waist_damping == (0.0, 0.05)
-    only = Planner(chain, dataclasses.replace(cfg, waist_damping=(0.0,)))
+    assert cfg.params.waist_damping == (0.0, 0.05)
+    only = Planner(chain, _with(cfg, waist_damping=(0.0,)))
     both = Planner(chain, cfg)
     f_only, f_both = (replay_f1(cfg, p.commands, chain.targets, p.start_step) for p in (only, both))
     assert only.waist_damping == 0.0 and both.waist_damping == 0.05
@@ -122,9 +135,9 @@ def test_planner_keeps_the_stick_assignment_that_plays_best(tmp_path, monkeypatc
     trying both, keeps it — and says so from the cache too."""
     monkeypatch.setenv("ROBOT_DRUMMER_CACHE", str(tmp_path))
     chain = _ride_groove()
-    cfg = dataclasses.replace(TaskOptions(planner_timing="closed-loop").planner_cfg(), waist_damping=(0.0,))
-    assert len(cfg.assignments) == 2 and cfg.assignments[0] == AssignCosts()
-    only = Planner(chain, dataclasses.replace(cfg, assignments=cfg.assignments[:1]))
+    cfg = _with(TaskOptions(planner_timing="closed-loop").planner_cfg(), waist_damping=(0.0,))
+    assert len(cfg.params.assignments) == 2 and cfg.params.assignments[0] == AssignCosts()
+    only = Planner(chain, _with(cfg, assignments=cfg.params.assignments[:1]))
     both = Planner(chain, cfg)
     f_only, f_both = (replay_f1(cfg, p.commands, chain.targets, p.start_step) for p in (only, both))
     assert only.assignment_variant == 0 and both.assignment_variant == 1
@@ -140,7 +153,6 @@ def test_planner_keeps_the_stick_assignment_that_plays_best(tmp_path, monkeypatc
     # The variants' tables are computed side by side where there are cores for them; on one core,
     # one after the other, the planner keeps exactly the same table.
     monkeypatch.setenv("ROBOT_DRUMMER_CACHE", str(tmp_path / "one-core"))
-    monkeypatch.setenv("ROBOT_DRUMMER_PLANNER_WORKERS", "1")
-    serial = Planner(chain, cfg)
+    serial = Planner(chain, cfg, workers=1)
     assert serial.assignment_variant == 1
     np.testing.assert_array_equal(serial.commands, both.commands)

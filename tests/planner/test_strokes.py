@@ -13,8 +13,9 @@ from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUM_INDEX, NUM_DRUMS
 from robot_drummer.music.song import load_song
 from robot_drummer.planner.assign import LEFT, REST, RIGHT, AssignCosts, assign_sticks, reach_f1
-from robot_drummer.planner.poses import PRESSES, build_poses
-from robot_drummer.planner.timing import STROKE_STEPS, min_gaps
+from robot_drummer.planner.params import PlannerParams
+from robot_drummer.planner.poses import build_poses
+from robot_drummer.planner.timing import min_gaps
 from robot_drummer.sim.kit import KitCfg
 from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
 
@@ -40,13 +41,14 @@ def test_one_stick_restrikes_the_hihat_every_four_control_steps():
 
 
 def test_min_gaps_follow_the_travel():
-    gaps = min_gaps(build_poses(TaskOptions().planner_cfg()))
-    assert gaps.shape == (2, NUM_DRUMS + 1, NUM_DRUMS) and np.all(gaps > STROKE_STEPS)
+    params = PlannerParams()
+    gaps = min_gaps(build_poses(TaskOptions().planner_cfg()), params)
+    assert gaps.shape == (2, NUM_DRUMS + 1, NUM_DRUMS) and np.all(gaps > params.stroke_steps)
     # Round the crash's rim takes longer than striking the hi-hat again, for either stick.
     for s in (LEFT, RIGHT):
         assert gaps[s, HH, HH] < gaps[s, HH, C1]
     assert gaps[RIGHT, SN, RIDE] > gaps[RIGHT, SN, SN]
-    assert len(PRESSES) > 1
+    assert len(params.presses) > 1
 
 
 def test_assignment_gives_a_stick_only_what_it_has_time_for():
@@ -124,7 +126,7 @@ def test_strikes_with_time_are_never_skipped():
         ("builtin:tom-fills", 0.80, 10.0),
         ("builtin:five-four", 0.75, 10.0),
         # 16th-note hi-hat strokes a few steps apart: 0.940 with the 2-cm lift for short gaps, 0.988 with
-        # 4 cm (poses.lift_for_gap; BENCHMARKS.md "Planner: higher lifts (session 10)").
+        # 4 cm (PlannerParams.lift_for_gap; BENCHMARKS.md "Planner: higher lifts").
         ("builtin:funk-16ths", 0.97, 5.0),
     ],
 )

@@ -6,7 +6,7 @@ import torch
 
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUM_INDEX
-from robot_drummer.planner.timing import replay
+from robot_drummer.planner.scene import Scene, replay
 from robot_drummer.runs import make_env
 from robot_drummer.sim.robot import ACTUATED_JOINTS, rest_pose
 from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions, song_layout
@@ -73,7 +73,7 @@ def test_states_are_the_planners_own_replay():
     rest = rest_pose(task.drummer)
     np.testing.assert_allclose(qpos[0], [rest[j] for j in ACTUATED_JOINTS])  # the performance starts at rest
     np.testing.assert_allclose(qvel[0], 0.0)
-    _, q2, _ = replay(task.planner_cfg(), p.commands, chain.num_steps, p.start_step)
+    _, q2, _ = replay(Scene(task.planner_cfg()), p.commands, chain.num_steps, p.start_step)
     np.testing.assert_array_equal(q2, qpos)  # plain MuJoCo is deterministic
 
 
@@ -81,7 +81,7 @@ def test_from_the_planners_state_the_table_strikes_as_the_planner_does(played):
     """Mid-song episodes, playing the planner's table, hit what the planner's own performance hits."""
     plan, start, _, _, hits = played[True]
     p = plan.plans[0]
-    ref, _, _ = replay(p.task, p.commands, p.chain.num_steps, p.start_step)  # [T, 6]
+    ref, _, _ = replay(Scene(p.task), p.commands, p.chain.num_steps, p.start_step)  # [T, 6]
 
     def agreement(start, hits) -> float:
         steps = start[:, None] + np.arange(STEPS)[None]

@@ -11,7 +11,8 @@ from typing import Any
 import numpy as np
 
 from robot_drummer import __version__
-from robot_drummer.evaluate.metrics import (
+from robot_drummer.evaluate.rollout import Backend, Rollouts, load_run_policy, rollout
+from robot_drummer.metrics import (
     mean_std,
     onset_prf,
     onsets_from_matrix,
@@ -21,7 +22,6 @@ from robot_drummer.evaluate.metrics import (
     timing_stats,
     two_stick_ceiling,
 )
-from robot_drummer.evaluate.rollout import Backend, Rollouts, load_run_policy, rollout
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUMS
 from robot_drummer.runs import load_run_chains

@@ -1,7 +1,7 @@
-"""The planner drummer: stick assignment, IK strike poses, timed joint targets (imports sim and music only)."""
+"""The planner drummer: stick assignment, IK strike poses, timed joint targets (imports sim, music and metrics).
 
-# robot_drummer.sim imports mjlab, whose __init__ loads our task entry point
-# (robot_drummer.tasks.drumming.config.g1), which imports planner.cfg. Importing sim
-# here, before any planner module, lets that happen with no planner module
-# half-initialized (tests/test_architecture.py imports planner.plan first to check it).
-import robot_drummer.sim  # noqa: F401
+This package's ``__init__`` imports nothing, so :mod:`robot_drummer.planner.params` loads without a
+simulator. The modules that need one import :mod:`robot_drummer.sim` (hence mjlab, whose entry point
+imports the task) before any planner module the task imports: see :mod:`robot_drummer.planner.cfg`,
+which imports no simulator.
+"""

@@ -18,8 +18,9 @@ sticks (one drum per stick). Costs:
 Steps asking for more than two drums keep the two that matter most (highest
 MIDI velocity, ties in ``PRIORITY`` order) and report the rest as dropped. An
 explicit S_i in the chain restricts the options. The Viterbi state also keeps
-the step of each stick's last strike (forgotten after ``MEMORY`` steps), so
+the step of each stick's last strike (forgotten after ``AssignCosts.memory`` steps), so
 each stick's own time between strikes is known.
+The costs' values: :class:`~robot_drummer.planner.params.AssignCosts`.
 """
 
 from __future__ import annotations
@@ -32,10 +33,10 @@ import numpy as np
 
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUM_INDEX, NUM_DRUMS
+from robot_drummer.planner.params import AssignCosts
 
 REST = NUM_DRUMS  # "no drum yet": the stick is at its rest position
 PRIORITY = ("snare", "cymbal1", "tom1", "tom2", "cymbal2", "hihat")
-MEMORY = 24  # control steps after which a stick's last strike no longer constrains the next
 LEFT, RIGHT = 0, 1
 
 
@@ -56,20 +57,6 @@ class Assignment:
 
     def for_stick(self, stick: int) -> list[Strike]:
         return [s for s in self.strikes if s.stick == stick]
-
-
-@dataclass(frozen=True)
-class AssignCosts:
-    travel: float = 1.0
-    hurry: float = 2.0  # per control step short of the stick's min_gap
-    min_restrike_steps: int = 5  # the min_gap of a re-strike when none is given
-    side: float = 2.0
-    crossed: float = 3.0
-    # Per drum of a step left unplayed (inf: every kept drum is struck). A strike a stick has no time
-    # for mostly misses and throws the arm off the next ones. Measured (closed-loop F1 before the
-    # repair pass, mean over 7 built-ins and the 4 files in ../shared/midi): inf 0.810, 4 0.870,
-    # 2.5 0.877, 1.5 0.876 (GMD funk 0.361 → 0.769, five-four 0.459 → 0.776 at 2.5).
-    skip: float = 2.5
 
 
 def _keep_two(drums: np.ndarray, velocities: np.ndarray) -> tuple[list[int], list[int]]:
@@ -104,31 +91,11 @@ def _options(drums: list[int], allowed: np.ndarray, skip: bool = False) -> list[
     return opts
 
 
-def assign_sticks(
-    chain: ContactChain,
-    drum_pos: np.ndarray,
-    rest_pos: np.ndarray,
-    costs: AssignCosts = AssignCosts(),
-    min_gap: np.ndarray | None = None,
-) -> Assignment:
-    """Minimum-cost stick assignment for a chain.
-
-    Args:
-        drum_pos: ``[6, 3]`` head centres; rest_pos: ``[2, 3]`` tip positions at rest.
-        min_gap: ``[2, 7, 6]`` control steps stick s needs from a strike on drum a (index 6:
-            rest) to a strike on drum b; default: ``min_restrike_steps`` for a re-strike, else 1.
-    """
-    if len(chain) == 0:
-        return Assignment([], [], [])
-    if min_gap is None:
-        min_gap = np.ones((2, NUM_DRUMS + 1, NUM_DRUMS), dtype=int)
-        for d in range(NUM_DRUMS):
-            min_gap[:, d, d] = costs.min_restrike_steps
-    pos = np.concatenate([drum_pos, np.zeros((1, 3))])  # REST filled per stick below
+def _step_options(chain: ContactChain, skip: bool) -> tuple[list, list[list[int]], list[tuple[int, int]]]:
+    """Per contact step: its (left, right) options, the drums it plays or skips, and the drops."""
     dropped: list[tuple[int, int]] = []
     steps_opts = []
     steps_keep: list[list[int]] = []  # the drums of each step the assignment plays or skips
-    skip = bool(np.isfinite(costs.skip))
     for i in range(len(chain)):
         keep, drop = _keep_two(chain.drums[i], chain.velocities[i])
         dropped += [(int(chain.steps[i]), d) for d in drop]
@@ -139,16 +106,38 @@ def assign_sticks(
             opts = _options(keep, chain.sticks[i])
         steps_opts.append(opts)
         steps_keep.append(keep)
+    return steps_opts, steps_keep, dropped
 
-    def where(stick: int, d: int) -> np.ndarray:
-        return rest_pos[stick] if d == REST else pos[d]
 
-    def side_cost(stick: int, d: int) -> float:
-        y = drum_pos[d, 1]
-        return costs.side * max(0.0, -y if stick == LEFT else y)
+@dataclass(frozen=True)
+class _Strokes:
+    """The per-stroke cost terms that depend only on where a stick is and where it goes."""
 
+    travel: np.ndarray  # [2, 7, 6] costs.travel × tip distance from drum a (6: rest) to drum b
+    side: np.ndarray  # [2, 6] costs.side × how far drum b lies across the body's midline
+    min_gap: np.ndarray  # [2, 7, 6]
+
+    @classmethod
+    def of(cls, costs: AssignCosts, drum_pos: np.ndarray, rest_pos: np.ndarray, min_gap: np.ndarray) -> _Strokes:
+        travel = np.zeros((2, NUM_DRUMS + 1, NUM_DRUMS))
+        side = np.zeros((2, NUM_DRUMS))
+        for stick in (LEFT, RIGHT):
+            for cur in range(NUM_DRUMS + 1):
+                at = rest_pos[stick] if cur == REST else drum_pos[cur]
+                for d in range(NUM_DRUMS):
+                    travel[stick, cur, d] = costs.travel * float(np.linalg.norm(at - drum_pos[d]))
+            for d in range(NUM_DRUMS):
+                y = drum_pos[d, 1]
+                side[stick, d] = costs.side * max(0.0, -y if stick == LEFT else y)
+        return cls(travel, side, min_gap)
+
+
+def _viterbi(chain, costs: AssignCosts, strokes: _Strokes, drum_y: list[float], steps_opts, steps_keep) -> list:
+    """The Viterbi tables of every contact step: state → (cost, previous state, option)."""
+    skip = bool(np.isfinite(costs.skip))
+    travel, side, min_gap = strokes.travel.tolist(), strokes.side.tolist(), strokes.min_gap.tolist()
     # State: (posL, posR, lastL, lastR) -> (cost, backpointer, option); last = step of that stick's
-    # last strike, or NEVER once MEMORY steps have passed (states that differ only there merge).
+    # last strike, or NEVER once costs.memory steps have passed (states that differ only there merge).
     never = -(10**9)
     # A read-only Mapping, so that each step's `new` table (backpointers never None) can be assigned to it.
     states: Mapping[tuple, tuple[float, tuple | None, tuple[int, int] | None]] = {
@@ -166,21 +155,49 @@ def assign_sticks(
                     if d < 0:
                         continue
                     age = t - last
-                    dt = min(age, MEMORY) / chain.fps
-                    c += costs.travel * float(np.linalg.norm(where(stick, cur) - pos[d])) / dt * 0.02
-                    c += costs.hurry * max(0, int(min_gap[stick, cur, d]) - age)
-                    c += side_cost(stick, d)
-                if dl >= 0 and dr >= 0 and drum_pos[dl, 1] < drum_pos[dr, 1] - 0.05:
+                    dt = min(age, costs.memory) / chain.fps
+                    c += travel[stick][cur][d] / dt * costs.travel_period
+                    c += costs.hurry * max(0, min_gap[stick][cur][d] - age)
+                    c += side[stick][d]
+                if dl >= 0 and dr >= 0 and drum_y[dl] < drum_y[dr] - costs.crossed_margin:
                     c += costs.crossed
-                nl = t if dl >= 0 else (tl if t - tl < MEMORY else never)
-                nr = t if dr >= 0 else (tr if t - tr < MEMORY else never)
+                nl = t if dl >= 0 else (tl if t - tl < costs.memory else never)
+                nr = t if dr >= 0 else (tr if t - tr < costs.memory else never)
                 nk = (dl if dl >= 0 else pl, dr if dr >= 0 else pr, nl, nr)
                 if nk not in new or c < new[nk][0]:
                     new[nk] = (c, key, (dl, dr))
         history.append(new)
         states = new
+    return history
+
+
+def assign_sticks(
+    chain: ContactChain,
+    drum_pos: np.ndarray,
+    rest_pos: np.ndarray,
+    costs: AssignCosts | None = None,
+    min_gap: np.ndarray | None = None,
+) -> Assignment:
+    """Minimum-cost stick assignment for a chain.
+
+    Args:
+        drum_pos: ``[6, 3]`` head centres; rest_pos: ``[2, 3]`` tip positions at rest.
+        min_gap: ``[2, 7, 6]`` control steps stick s needs from a strike on drum a (index 6:
+            rest) to a strike on drum b; default: ``min_restrike_steps`` for a re-strike, else 1.
+    """
+    costs = AssignCosts() if costs is None else costs
+    if len(chain) == 0:
+        return Assignment([], [], [])
+    if min_gap is None:
+        min_gap = np.ones((2, NUM_DRUMS + 1, NUM_DRUMS), dtype=int)
+        for d in range(NUM_DRUMS):
+            min_gap[:, d, d] = costs.min_restrike_steps
+    steps_opts, steps_keep, dropped = _step_options(chain, bool(np.isfinite(costs.skip)))
+    strokes = _Strokes.of(costs, drum_pos, rest_pos, np.asarray(min_gap, dtype=int))
+    history = _viterbi(chain, costs, strokes, drum_pos[:, 1].tolist(), steps_opts, steps_keep)
     # Backtrack.
-    key = min(states, key=lambda k: states[k][0])
+    last = history[-1]
+    key = min(last, key=lambda k: last[k][0])
     strikes: list[Strike] = []
     skipped: list[tuple[int, int]] = []
     for i in range(len(steps_opts) - 1, -1, -1):

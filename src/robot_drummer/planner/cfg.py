@@ -1,15 +1,18 @@
-"""What the planner needs to know of the task: the robot, the kit, the control timing."""
+"""What the planner needs to know of the task: the robot, the kit, the control timing, and its own knobs."""
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
+from typing import TYPE_CHECKING
 
-from robot_drummer.planner.assign import AssignCosts
-from robot_drummer.sim.kit import KitCfg
-from robot_drummer.sim.robot import DrummerCfg
+from robot_drummer.planner.params import PlannerParams
+
+if TYPE_CHECKING:  # annotations only: this module imports no simulator (the task imports it from mjlab's entry point)
+    from robot_drummer.sim.kit import KitCfg
+    from robot_drummer.sim.robot import DrummerCfg
 
 
-@dataclass
+@dataclass(frozen=True)
 class PlannerCfg:
     """Everything the planner drummer depends on (built by the task from its options)."""
 
@@ -21,31 +24,15 @@ class PlannerCfg:
     action_scale: float  # β in q_d = β·a + q0
     lead_in_steps: int  # control steps before the first contact
     tail_steps: int  # control steps after the last contact
-    # Downstroke timing: "best" (replay both and keep the better), "open-loop" or "closed-loop".
-    timing: str = "best"
-    # The closed-loop table then goes through the repair pass (planner.repair): replayed, and its
-    # wrong strikes re-timed where a local edit plays them better. False: the closed loop as is.
-    repair: bool = True
-    # The closed-loop pass is run once per waist velocity feedback here (s; timing.timed_commands),
-    # each table repaired, and the one whose replay scores highest is kept: the feedback calms the
-    # waist the arms' strikes swing, but helps some songs and hurts others (BENCHMARKS.md).
-    waist_damping: tuple[float, ...] = (0.0, 0.05)
-    # Stick assignments tried by the closed-loop pass (each distinct one with each waist variant;
-    # the replay that scores highest is kept, ties to the first). The second lets the sticks cross:
-    # on this kit the ride sits left of and above the snare, and with the body-side costs the left
-    # stick takes the backbeat's ride while the right one has no time from the snare back to it.
-    # Measured (BENCHMARKS.md, "Not kept (yet): cheaper crossing"): the full-song 0.926 → 0.975 with
-    # it alone, the GMD funk groove 0.801 → 0.761, so neither is right for every song; both, chosen by
-    # replay: "Planner: stick-assignment variants and the reach bound".
-    assignments: tuple[AssignCosts, ...] = (AssignCosts(), AssignCosts(side=0.2, crossed=0.0))
+    params: PlannerParams = field(default_factory=PlannerParams)  # every tunable number of the planner
 
     @property
     def fps(self) -> float:
         return 1.0 / (self.physics_dt * self.decimation)
 
     def model_key(self) -> str:
-        """What the poses and leads depend on (robot, kit, physics), as a stable string."""
+        """What the poses and leads depend on (robot, kit, physics, pose parameters), as a stable string."""
         d = asdict(self)
-        for k in ("action_scale", "lead_in_steps", "tail_steps", "timing", "repair", "waist_damping", "assignments"):
+        for k in ("action_scale", "lead_in_steps", "tail_steps", "params"):
             d.pop(k)
-        return repr(sorted(d.items()))
+        return repr(sorted(d.items())) + repr(self.params.pose_key())

@@ -6,138 +6,302 @@ steps before the strike, up again right after (poses and leads from
 :mod:`robot_drummer.planner.poses`). The result is a joint-target table over
 the rollout window, fed to the same PD controller as the learned policy
 (actions a = (q_cmd − q0)/β).
+
+:func:`plan_song` computes a :class:`PlanResult` (pure: the same inputs give an equal result;
+the closed-loop table is cached on disk by :mod:`robot_drummer.planner.cache`); :class:`Planner`
+is the accessor the rollouts, the env and the exporter read it through.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import hashlib
-import multiprocessing as mp
-import os
-from collections.abc import Generator
-from concurrent.futures import ProcessPoolExecutor
-from contextlib import contextmanager
-from contextvars import ContextVar
-from pathlib import Path
+from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from robot_drummer.music.chain import ContactChain
-from robot_drummer.planner.assign import LEFT, RIGHT, AssignCosts, Assignment, Strike, assign_sticks, reach_f1
+from robot_drummer.planner.assign import LEFT, RIGHT, Assignment, assign_sticks, reach_f1
+from robot_drummer.planner.cache import load_npz, save_npz, source_digest, table_path
 from robot_drummer.planner.cfg import PlannerCfg
-from robot_drummer.planner.poses import (
-    HOME,
-    PRESS,
-    WAIST,
-    Poses,
-    arm_joints,
-    build_poses,
-    cache_path,
-    lift_for_gap,
-    save_cache_npz,
-    source_digest,
-)
+from robot_drummer.planner.params import TIMINGS, AssignCosts, PlannerParams
+from robot_drummer.planner.poses import HOME, Poses, build_poses
 from robot_drummer.planner.repair import RepairReport, repair_commands
-from robot_drummer.planner.timing import TimingReport, min_gaps, replay, replay_f1, timed_commands
-from robot_drummer.sim.robot import ACTUATED_JOINTS
+from robot_drummer.planner.scene import Scene, played_rows, replay, table_f1
+from robot_drummer.planner.timing import ARMS, TOP, ClosedLoop, TimingReport, W, min_gaps, waist_leader
+from robot_drummer.planner.variants import WORKERS_ENV, WorkersError, planner_workers, run_jobs
 
-TIMINGS = ("best", "open-loop", "closed-loop")
-# At most this many processes compute the closed-loop variants side by side (default: the cores this
-# process may run on); 1: one after the other, in this process (e.g. a cluster task given one CPU).
-WORKERS_ENV = "ROBOT_DRUMMER_PLANNER_WORKERS"
+__all__ = ["TIMINGS", "WORKERS_ENV", "PlanResult", "Planner", "WorkersError", "plan_song", "planner_workers"]
 
 
-# Whether planners built without an explicit ``progress`` draw their set-up's bars: callers that build
-# planners deep inside (the training env's cfg factory) switch them off with ``progress_bars(False)``.
-_PROGRESS: ContextVar[bool] = ContextVar("planner_progress", default=True)
+@dataclass(frozen=True, eq=False)
+class PlanResult:
+    """Everything the planner decided for one song and window (compare with ``==``: arrays by value)."""
+
+    start_step: int
+    end_step: int
+    commands: np.ndarray  # [S, 15] joint targets of song steps start_step … end_step
+    actions: np.ndarray  # [S, 15] policy actions a = (q_cmd − q0)/β of the same steps
+    mode: str  # "open-loop" or "closed-loop": which table it is
+    assignment_variant: int  # index into PlannerParams.assignments of the table's stick assignment
+    assignment: Assignment
+    waist_damping: float | None  # the closed-loop table's waist feedback (None: no closed loop run)
+    timing: TimingReport | None  # the closed-loop pass of the kept variant
+    repair: RepairReport | None  # its repair pass
+    simulated_f1: dict[str, float] = field(default_factory=dict)  # timing "best": each table's replay F1
+    reach_f1: float = float("nan")  # the best F1 two sticks get with the planner's stroke times
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, PlanResult):
+            return NotImplemented
+        return all(_same(getattr(self, f.name), getattr(other, f.name)) for f in dataclasses.fields(self))
+
+    __hash__ = None  # type: ignore[assignment]  # arrays inside: not hashable
 
 
-@contextmanager
-def progress_bars(on: bool) -> Generator[None]:
-    """Within the block, planners built without ``progress=`` draw their bars only if ``on``."""
-    token = _PROGRESS.set(on)
-    try:
-        yield
-    finally:
-        _PROGRESS.reset(token)
+def _same(a: object, b: object) -> bool:
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return isinstance(a, np.ndarray) and isinstance(b, np.ndarray) and np.array_equal(a, b)
+    if isinstance(a, float) and isinstance(b, float):
+        return a == b or (np.isnan(a) and np.isnan(b))
+    # Reports and assignments hold floats that may be NaN (a strike without a MIDI onset): their
+    # reprs are equal exactly when their values are (repr of a float round-trips).
+    return repr(a) == repr(b)
 
 
-class WorkersError(ValueError):
-    """A bad ``ROBOT_DRUMMER_PLANNER_WORKERS``: the CLI prints this one line and exits 2."""
-
-    exit_status = 2
-
-
-@dataclasses.dataclass(frozen=True)
-class _VariantJob:
-    """One closed-loop table to compute: a stick assignment's strikes with one waist feedback."""
+@dataclass(frozen=True)
+class _Context:
+    """What every set-up job of one song shares (inherited by forked workers, never pickled)."""
 
     cfg: PlannerCfg
     poses: Poses
-    sticks: tuple[list[Strike], list[Strike]]
-    window: tuple[int, int]  # start_step, end_step
+    scene: Scene
+    chain: ContactChain
+    window: tuple[int, int]
+
+
+def default_window(chain: ContactChain, cfg: PlannerCfg) -> tuple[int, int]:
+    """Song steps from ``lead_in_steps`` before the first contact to ``tail_steps`` after the last."""
+    first = int(chain.steps[0]) if len(chain) else 0
+    last = int(chain.steps[-1]) if len(chain) else 0
+    return first - cfg.lead_in_steps, max(chain.num_steps, last + cfg.tail_steps + 1)
+
+
+def rest_tips(cfg: PlannerCfg) -> np.ndarray:
+    """Where the tips rest: ``rest_height`` over each stick's home drum."""
+    return cfg.kit.centres()[list(HOME)] + np.array([0, 0, cfg.params.rest_height])
+
+
+def assign(chain: ContactChain, cfg: PlannerCfg, poses: Poses, variant: int) -> Assignment:
+    """The stick assignment of ``params.assignments[variant]`` (the default costs without any)."""
+    p = cfg.params
+    costs = p.assignments[variant] if p.assignments else AssignCosts()
+    heads = cfg.kit.heads()
+    drum_pos = np.stack([heads[d][0] for d in heads])
+    return assign_sticks(chain, drum_pos, rest_tips(cfg), costs, min_gap=min_gaps(poses, p))
+
+
+def song_reach_f1(chain: ContactChain, cfg: PlannerCfg, poses: Poses) -> float:
+    """The best F1 two sticks can get on the chain with the planner's stroke times (``min_gaps``):
+    what no stick assignment can beat (:func:`robot_drummer.planner.assign.reach_f1`)."""
+    heads = cfg.kit.heads()
+    drum_pos = np.stack([heads[d][0] for d in heads])
+    return reach_f1(chain, drum_pos, rest_tips(cfg), min_gaps(poses, cfg.params))
+
+
+def open_loop_table(poses: Poses, params: PlannerParams, a: Assignment, window: tuple[int, int]) -> np.ndarray:
+    """Open-loop commands (calibrated leads); each stick plans its arm and a wanted waist angle,
+    the shared waist follows :func:`~robot_drummer.planner.timing.waist_leader`."""
+    start, end = window
+    n = end - start + 1
+    cmd = np.tile(poses.rest, (n, 1))
+    want = np.zeros((2, n))
+    soon = np.full((2, n), 10**9)
+    for s in (LEFT, RIGHT):
+        _open_loop_stick(poses, params, a.for_stick(s), s, window, cmd, want[s], soon[s])
+    cmd[:, W] = want[waist_leader(soon, want), np.arange(n)]
+    return cmd
+
+
+def _open_loop_stick(poses, params, strikes, s, window, cmd, want, soon) -> None:
+    """One stick's arm columns of the open-loop table, its waist wish and next-strike steps (in place)."""
+    start, end = window
+    n, idx = end - start + 1, ARMS[s]
+    if not strikes:
+        return
+    prev_step, cursor = start - 100, start
+    for st in strikes:
+        h = params.lift_for_gap(st.step - prev_step)
+        lead = int(poses.lead[s, st.drum, h])
+        down_from = min(max(st.step - lead, prev_step + params.open_loop_release_steps, cursor), st.step)
+        # Lift over this drum until the downstroke, then strike; release after the step.
+        for t in range(cursor, down_from):
+            cmd[t - start, idx] = poses.lift[s, st.drum, h, idx]
+            want[t - start] = poses.lift[s, st.drum, h, W]
+        for t in range(down_from, st.step + 1):
+            if 0 <= t - start < n:
+                cmd[t - start, idx] = poses.strike[s, st.drum, params.press, idx]
+                want[t - start] = poses.strike[s, st.drum, params.press, W]
+        for t in range(cursor, st.step + 1):
+            if 0 <= t - start < n:
+                soon[t - start] = st.step
+        cursor, prev_step = st.step + 1, st.step
+    last = strikes[-1]
+    for t in range(cursor, end + 1):
+        cmd[t - start, idx] = poses.lift[s, last.drum, TOP, idx]
+        want[t - start] = poses.lift[s, last.drum, TOP, W]
+
+
+@dataclass(frozen=True)
+class _Variant:
+    """One closed-loop job: a stick assignment's strikes with one waist feedback, then its repair."""
+
+    ctx: _Context
+    assignment: Assignment
     waist_damping: float
-    targets: np.ndarray
-    score: bool  # replay it for its F1 (several tables to choose from)
-    label: str
-    position: int  # of its progress bar
-    progress: bool
+
+    def __call__(self, progress: Callable[[int], None]):
+        c, p = self.ctx, self.ctx.cfg.params
+        a = self.assignment
+        loop = ClosedLoop(c.scene, c.poses, p, (a.for_stick(LEFT), a.for_stick(RIGHT)), *c.window, self.waist_damping)
+        table, played = loop.run(progress)
+        targets = c.chain.targets
+        f1 = table_f1(played_rows(played, targets, c.window[0]), targets)
+        repair = None
+        if p.repair:
+            table, repair = repair_commands(c.scene, p, table, targets, c.window[0], f1_before=f1, progress=progress)
+            f1 = repair.f1_after
+        else:
+            progress(len(table))  # the bar counted a repair pass per variant
+        return f1, table, loop.report, repair
 
 
-def _variant_table(job: _VariantJob) -> tuple[float, np.ndarray, TimingReport, RepairReport | None]:
-    """The closed-loop table of a variant, repaired, with its replay F1 (nan when not needed)."""
-    cfg, start = job.cfg, job.window[0]
-    table, timing = timed_commands(
-        cfg,
-        job.poses,
-        job.sticks,
-        start,
-        job.window[1],
-        job.waist_damping,
-        label=job.label,
-        position=job.position,
-        progress=job.progress,
-    )
-    repair = None
-    if cfg.repair:
-        table, repair = repair_commands(cfg, table, job.targets, start, position=job.position, progress=job.progress)
-    if repair is not None:
-        f1 = repair.f1_after
-    elif job.score:
-        f1 = replay_f1(cfg, table, job.targets, start)
-    else:
-        f1 = float("nan")  # not needed: the one table is the closed-loop table
-    return f1, table, timing, repair
+@dataclass(frozen=True)
+class _OpenLoopReplay:
+    """The open-loop table's replay F1 (timing "best" compares it with the closed loop's)."""
+
+    ctx: _Context
+    table: np.ndarray
+
+    def __call__(self, progress: Callable[[int], None]) -> float:
+        c = self.ctx
+        played = replay(c.scene, self.table, c.chain.num_steps, c.window[0])[0]
+        progress(len(self.table))
+        return table_f1(played, c.chain.targets)
 
 
-def planner_workers() -> int:
-    """Processes the closed-loop variants may use: the cores this process may run on, capped by
-    ``ROBOT_DRUMMER_PLANNER_WORKERS``. Raises :class:`WorkersError` on a bad setting (the CLI checks
-    it up front, so a cached table does not hide it until the next song that needs a set-up)."""
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    limit = os.environ.get(WORKERS_ENV, "").strip()
-    if not limit:
-        return cores
-    if not limit.isdigit() or int(limit) < 1:
-        raise WorkersError(f"{WORKERS_ENV} must be a positive integer, got {limit!r}")
-    return min(cores, int(limit))
+def plan_song(
+    chain: ContactChain,
+    cfg: PlannerCfg,
+    window: tuple[int, int] | None = None,
+    progress: bool = False,
+    workers: int | None = None,
+) -> PlanResult:
+    """The planner's table of a song over ``window`` (song steps; default :func:`default_window`).
 
-
-def _run_variants(jobs: list[_VariantJob]) -> list[tuple[float, np.ndarray, TimingReport, RepairReport | None]]:
-    """The variants' tables, in parallel processes where there are several and the machine has the cores.
-
-    Each table is its own deterministic simulation, so the result is the same either way; forked
-    workers start at once (a spawned one would import mjlab again, ≈ 8 s).
+    ``progress``: one bar (drawn on a terminal only) over every simulation of the set-up, with an
+    ETA; ``workers``: processes for the set-up's simulations (default :func:`planner_workers`). Neither
+    changes the result.
     """
-    workers = min(len(jobs), planner_workers())
-    if workers < 2 or "fork" not in mp.get_all_start_methods():
-        return [_variant_table(j) for j in jobs]
-    with ProcessPoolExecutor(workers, mp_context=mp.get_context("fork")) as pool:
-        return list(pool.map(_variant_table, jobs))
+    window = default_window(chain, cfg) if window is None else window
+    poses = build_poses(cfg)
+    p = cfg.params
+    base = assign(chain, cfg, poses, 0)
+    open_table = open_loop_table(poses, p, base, window)
+    reach = song_reach_f1(chain, cfg, poses)
+    result = PlanResult(window[0], window[1], open_table, _actions(open_table, poses, cfg), "open-loop", 0, base,
+                        None, None, None, {}, reach)  # fmt: skip
+    if p.timing == "open-loop" or not len(chain):
+        return result
+    path = table_path(chain, cfg, window, source_digest())
+    cached = _load_table(path, open_table.shape)
+    if cached is None:
+        cached = _closed_loop(chain, cfg, poses, window, base, open_table, progress, workers)
+        _save_table(path, cached)
+    timed, f1s, variant, damping, timing, repair = cached
+    simulated = {"open-loop": f1s[0], "closed-loop": f1s[1]} if p.timing == "best" else {}
+    if p.timing == "closed-loop" or simulated["closed-loop"] > simulated["open-loop"]:
+        a = base if variant == 0 else assign(chain, cfg, poses, variant)
+        return dataclasses.replace(result, commands=timed, actions=_actions(timed, poses, cfg), mode="closed-loop",
+                                   assignment_variant=variant, assignment=a, waist_damping=damping, timing=timing,
+                                   repair=repair, simulated_f1=simulated)  # fmt: skip
+    return dataclasses.replace(result, waist_damping=damping, timing=timing, repair=repair, simulated_f1=simulated)
+
+
+def _actions(commands: np.ndarray, poses: Poses, cfg: PlannerCfg) -> np.ndarray:
+    return (commands - poses.rest) / cfg.action_scale
+
+
+def _closed_loop(chain, cfg, poses, window, base, open_table, progress, workers):
+    """Run every distinct variant (and the open-loop replay with timing "best"); keep the best."""
+    from tqdm import tqdm
+
+    p = cfg.params
+    ctx = _Context(cfg, poses, Scene(cfg), chain, window)
+    assignments = [(0, base)]
+    for k in range(1, len(p.assignments)):
+        a = assign(chain, cfg, poses, k)
+        if all(a.strikes != b.strikes for _, b in assignments):  # the same strikes play the same
+            assignments.append((k, a))
+    variants = [(k, a, d) for k, a in assignments for d in (p.waist_damping or (0.0,))]
+    jobs: list = [_Variant(ctx, a, d) for _, a, d in variants]
+    if p.timing == "best":
+        jobs.append(_OpenLoopReplay(ctx, open_table))
+    n = len(open_table)
+    bar = tqdm(total=n * (2 * len(variants) + (p.timing == "best")), desc="planner set-up", unit="step",
+               disable=None if progress else True, leave=False)  # fmt: skip
+    with bar:
+        results = run_jobs(jobs, planner_workers(workers), bar.update)
+    best = None
+    for (k, _, damping), (f1, table, timing, repair) in zip(variants, results, strict=False):
+        if best is None or f1 > best[0]:  # ties: the first (default assignment, no feedback)
+            best = (f1, table, k, damping, timing, repair)
+    assert best is not None
+    f1, table, k, damping, timing, repair = best
+    open_f1 = results[-1] if p.timing == "best" else float("nan")
+    return table, (open_f1, f1), k, damping, timing, repair
+
+
+def _save_table(path, cached) -> None:
+    table, f1s, variant, damping, timing, repair = cached
+    landed = timing.landed
+    save_npz(
+        path,
+        {
+            "commands": table,
+            "simulated_f1": np.array(f1s),
+            "predictions": np.array(timing.predictions),
+            "landed_at": np.array(list(landed), dtype=np.int64).reshape(-1, 2),
+            "landed": np.array(list(landed.values()), dtype=np.int64),
+            **({} if repair is None else {"repair": np.array(dataclasses.astuple(repair))}),
+            "waist_damping": np.array(damping),
+            "assignment_variant": np.array(variant),
+        },
+    )
+
+
+def _load_table(path, shape):
+    f = load_npz(path)
+    if f is None:
+        return None
+    try:
+        if f["commands"].shape != shape:
+            return None
+        landed = dict(zip(map(tuple, f["landed_at"].tolist()), f["landed"].tolist(), strict=True))
+        timing = TimingReport(int(f["predictions"]), landed)
+        repair = None
+        if "repair" in f:
+            ex, tried, kept, before, after = f["repair"].tolist()
+            repair = RepairReport(int(ex), int(tried), int(kept), before, after)
+        f1s = tuple(float(x) for x in f["simulated_f1"])
+        return f["commands"], f1s, int(f["assignment_variant"]), float(f["waist_damping"]), timing, repair
+    except (KeyError, ValueError):  # a damaged cache file is computed again
+        return None
 
 
 class Planner:
-    """Joint-target table of a song for the rollout window ``[start_step, end_step]``."""
+    """Joint-target table of a song for the rollout window ``[start_step, end_step]`` (a thin
+    accessor over :func:`plan_song`'s :class:`PlanResult`)."""
 
     def __init__(
         self,
@@ -145,211 +309,46 @@ class Planner:
         cfg: PlannerCfg,
         start_step: int | None = None,
         end_step: int | None = None,
-        progress: bool | None = None,
+        progress: bool = False,
+        workers: int | None = None,
     ):
-        self.task = cfg
-        # Progress bars of the closed-loop set-up (drawn on a terminal only); None: as progress_bars says.
-        self.progress = _PROGRESS.get() if progress is None else progress
-        self.chain = chain
-        self.poses = build_poses(cfg)
-        heads = self.task.kit.heads()
-        self._drum_pos = np.stack([heads[d][0] for d in heads])
-        self._min_gap = min_gaps(self.poses)
-        self._assignments: dict[int, Assignment] = {}
-        # The table's stick assignment: the first of cfg.assignments (the open-loop table's), or the
-        # one whose closed-loop table the planner kept (assignment_variant indexes cfg.assignments).
-        self.assignment_variant = 0
-        self.assignment: Assignment = self._assign(0)
-        first = int(chain.steps[0]) if len(chain) else 0
-        last = int(chain.steps[-1]) if len(chain) else 0
-        self.start_step = first - self.task.lead_in_steps if start_step is None else start_step
-        self.end_step = max(chain.num_steps, last + self.task.tail_steps + 1) if end_step is None else end_step
-        if cfg.timing not in TIMINGS:
-            raise ValueError(f"planner timing must be one of {TIMINGS}, got {cfg.timing!r}")
-        self.timing: TimingReport | None = None
-        self.repair: RepairReport | None = None  # the repair pass of the closed-loop table
-        self.waist_damping: float | None = None  # the closed-loop table's waist feedback (PlannerCfg.waist_damping)
-        self.simulated_f1: dict[str, float] = {}  # with timing "best": the F1 of each table's replay
-        self.commands = self._commands()
-        self.mode = "open-loop"
-        if cfg.timing != "open-loop" and len(chain):
-            timed, variant = self._closed_loop()
-            if cfg.timing == "closed-loop" or self.simulated_f1["closed-loop"] > self.simulated_f1["open-loop"]:
-                self.commands, self.mode = timed, "closed-loop"
-                if variant != self.assignment_variant:
-                    self.assignment_variant, self.assignment = variant, self._assign(variant)
-        # Policy actions a = (q_cmd − q0)/β, once: rollouts look them up every step.
-        self._actions = (self.commands - self.poses.rest) / self.task.action_scale
+        start, end = default_window(chain, cfg)
+        window = (start if start_step is None else start_step, end if end_step is None else end_step)
+        self._init(chain, cfg, plan_song(chain, cfg, window, progress, workers))
+
+    def _init(self, chain: ContactChain, cfg: PlannerCfg, result: PlanResult) -> None:
+        self.chain, self.task, self.result = chain, cfg, result
         self._states: tuple[np.ndarray, np.ndarray] | None = None
 
-    def _assign(self, variant: int) -> Assignment:
-        """The stick assignment of ``cfg.assignments[variant]`` (each Viterbi pass run once)."""
-        if variant not in self._assignments:
-            costs = self.task.assignments[variant] if self.task.assignments else AssignCosts()
-            self._assignments[variant] = assign_sticks(
-                self.chain, self._drum_pos, self._rest_tips(), costs, min_gap=self._min_gap
-            )
-        return self._assignments[variant]
+    @classmethod
+    def from_result(cls, chain: ContactChain, cfg: PlannerCfg, result: PlanResult) -> Planner:
+        """The accessor of a result computed elsewhere (e.g. before the env cfg is built)."""
+        plan = cls.__new__(cls)
+        plan._init(chain, cfg, result)
+        return plan
+
+    start_step = property(lambda self: self.result.start_step)
+    end_step = property(lambda self: self.result.end_step)
+    commands = property(lambda self: self.result.commands)
+    mode = property(lambda self: self.result.mode)
+    assignment = property(lambda self: self.result.assignment)
+    assignment_variant = property(lambda self: self.result.assignment_variant)
+    waist_damping = property(lambda self: self.result.waist_damping)
+    timing = property(lambda self: self.result.timing)
+    repair = property(lambda self: self.result.repair)
+    simulated_f1 = property(lambda self: self.result.simulated_f1)
 
     def reach_f1(self) -> float:
-        """The best F1 two sticks can get on the chain with this planner's stroke times (``min_gaps``):
-        what no stick assignment can beat (:func:`robot_drummer.planner.assign.reach_f1`)."""
-        return reach_f1(self.chain, self._drum_pos, self._rest_tips(), self._min_gap)
-
-    def _closed_loop(self) -> tuple[np.ndarray, int]:
-        """The closed-loop table and the index of its assignment variant (and with timing "best"
-        both tables' simulated F1), cached on disk.
-
-        The pass costs about a fifth of the song's duration per variant (each distinct stick
-        assignment × each waist feedback); its result depends only on the chain, the planner
-        configuration and the code, all in the cache key.
-        """
-        cfg, chain = self.task, self.chain
-        path = self._table_cache_path()
-        if path.is_file():
-            try:
-                with np.load(path) as f:
-                    timed, f1 = f["commands"], f["simulated_f1"]
-                    self.timing = TimingReport(
-                        int(f["predictions"]),
-                        dict(zip(map(tuple, f["landed_at"].tolist()), f["landed"].tolist(), strict=True)),
-                    )
-                    self.waist_damping = float(f["waist_damping"])
-                    variant = int(f["assignment_variant"])
-                    if "repair" in f:
-                        ex, tried, kept, before, after = f["repair"].tolist()
-                        self.repair = RepairReport(int(ex), int(tried), int(kept), before, after)
-                if timed.shape == self.commands.shape:
-                    if cfg.timing == "best":
-                        self.simulated_f1 = {"open-loop": float(f1[0]), "closed-loop": float(f1[1])}
-                    return timed, variant
-            except (OSError, KeyError, ValueError):  # a damaged cache file is computed again
-                pass
-        assignments = [(0, self.assignment)]
-        for k in range(1, len(cfg.assignments)):
-            a = self._assign(k)
-            if all(a.strikes != b.strikes for _, b in assignments):  # the same strikes play the same
-                assignments.append((k, a))
-        dampings = cfg.waist_damping or (0.0,)
-        variants = [(k, a, d) for k, a in assignments for d in dampings]
-        jobs = [
-            _VariantJob(
-                cfg,
-                self.poses,
-                (a.for_stick(LEFT), a.for_stick(RIGHT)),
-                (self.start_step, self.end_step),
-                d,
-                chain.targets,
-                len(variants) > 1 or cfg.timing == "best",
-                f" ({i + 1}/{len(variants)})" if len(variants) > 1 else "",
-                i,
-                self.progress,
-            )
-            for i, (k, a, d) in enumerate(variants)
-        ]
-        best = None
-        for (k, _, damping), (f1, table, timing, repair) in zip(variants, _run_variants(jobs), strict=True):
-            if best is None or f1 > best[0]:  # ties: the first (default assignment, no feedback)
-                best = (f1, k, damping, table, timing, repair)
-        assert best is not None
-        f1, variant, self.waist_damping, timed, self.timing, self.repair = best
-        if cfg.timing == "best":
-            # The planner owns a model of the robot: it plays both tables in plain MuJoCo
-            # and keeps the one that scores higher.
-            self.simulated_f1 = {"open-loop": replay_f1(cfg, self.commands, chain.targets, self.start_step)}
-            self.simulated_f1["closed-loop"] = f1
-        landed = self.timing.landed
-        save_cache_npz(
-            path,
-            {
-                "commands": timed,
-                "simulated_f1": np.array([self.simulated_f1.get(k, np.nan) for k in ("open-loop", "closed-loop")]),
-                "predictions": np.array(self.timing.predictions),
-                "landed_at": np.array(list(landed), dtype=np.int64).reshape(-1, 2),
-                "landed": np.array(list(landed.values()), dtype=np.int64),
-                **({} if self.repair is None else {"repair": np.array(dataclasses.astuple(self.repair))}),
-                "waist_damping": np.array(self.waist_damping),
-                "assignment_variant": np.array(variant),
-            },
-        )
-        return timed, variant
-
-    def _table_cache_path(self) -> Path:
-        c = self.chain
-        h = hashlib.sha256()
-        for a in (c.steps, c.drums, c.velocities, c.sticks, c.onset_times):
-            h.update(np.ascontiguousarray(a).tobytes())
-        h.update(
-            repr(
-                (c.fps, c.num_steps, self.start_step, self.end_step)
-                + (self.task.timing, self.task.repair, self.task.waist_damping, self.task.assignments)
-            ).encode()
-        )
-        h.update(cache_path(self.task).name.encode())  # robot, kit, physics, planner and MuJoCo versions
-        h.update(source_digest().encode())
-        return cache_path(self.task).parent / f"table-{h.hexdigest()[:24]}.npz"
-
-    def _rest_tips(self) -> np.ndarray:
-        """Where the tips rest: 5 cm over each stick's home drum."""
-        centres = self.task.kit.centres()
-        return centres[list(HOME)] + np.array([0, 0, 0.05])
-
-    def _commands(self) -> np.ndarray:
-        """Open-loop commands (calibrated leads); each stick plans its arm and a wanted waist angle.
-
-        The shared waist follows the stick whose next strike comes first (on a
-        tie, the one striking the drum that needs more waist rotation).
-        """
-        p = self.poses
-        n = self.end_step - self.start_step + 1
-        cmd = np.tile(p.rest, (n, 1))
-        w = ACTUATED_JOINTS.index(WAIST)
-        waist_want = np.zeros((2, n))
-        next_strike = np.full((2, n), 10**9)
-        for s in (LEFT, RIGHT):
-            idx = [ACTUATED_JOINTS.index(j) for j in arm_joints(s)]
-            strikes = self.assignment.for_stick(s)
-            if not strikes:
-                continue
-            prev_step = self.start_step - 100
-            cursor = self.start_step
-            for st in strikes:
-                gap = st.step - prev_step
-                h = lift_for_gap(gap)
-                lead = int(p.lead[s, st.drum, h])
-                down_from = min(max(st.step - lead, prev_step + 2, cursor), st.step)
-                # Lift over this drum until the downstroke, then strike; release after the step.
-                for t in range(cursor, down_from):
-                    cmd[t - self.start_step, idx] = p.lift[s, st.drum, h, idx]
-                    waist_want[s, t - self.start_step] = p.lift[s, st.drum, h, w]
-                for t in range(down_from, st.step + 1):
-                    if 0 <= t - self.start_step < n:
-                        cmd[t - self.start_step, idx] = p.strike[s, st.drum, PRESS, idx]
-                        waist_want[s, t - self.start_step] = p.strike[s, st.drum, PRESS, w]
-                for t in range(cursor, st.step + 1):
-                    if 0 <= t - self.start_step < n:
-                        next_strike[s, t - self.start_step] = st.step
-                cursor = st.step + 1
-                prev_step = st.step
-            last = strikes[-1]
-            for t in range(cursor, self.end_step + 1):
-                cmd[t - self.start_step, idx] = p.lift[s, last.drum, 2, idx]
-                waist_want[s, t - self.start_step] = p.lift[s, last.drum, 2, w]
-        lead_stick = np.where(
-            next_strike[LEFT] == next_strike[RIGHT],
-            np.argmax(np.abs(waist_want), axis=0),
-            np.argmin(next_strike, axis=0),
-        )
-        cmd[:, w] = waist_want[lead_stick, np.arange(n)]
-        return cmd
+        """The best F1 two sticks can get on the chain with this planner's stroke times."""
+        return self.result.reach_f1
 
     def actions(self) -> np.ndarray:
         """``[S, 15]`` policy actions a = (q_cmd − q0)/β over the window."""
-        return self._actions
+        return self.result.actions
 
     def action_at(self, steps: np.ndarray) -> np.ndarray:
         """Actions for song steps (clamped to the window), ``[B, 15]``."""
-        a = self._actions
+        a = self.result.actions
         i = np.clip(np.asarray(steps) - self.start_step, 0, len(a) - 1)
         return a[i]
 
@@ -361,6 +360,6 @@ class Planner:
         where planner state initialization starts an episode.
         """
         if self._states is None:
-            _, qpos, qvel = replay(self.task, self.commands, self.chain.num_steps, self.start_step)
+            _, qpos, qvel = replay(Scene(self.task), self.commands, self.chain.num_steps, self.start_step)
             self._states = (qpos, qvel)
         return self._states

@@ -12,6 +12,9 @@ An edit is kept when it plays the surrounding window with fewer wrong and missed
 strikes than the table had; the replay then continues from the edited table.
 Edits only re-time rows the table already has, so every command stays one the
 closed-loop planner produced. The targets are never changed.
+
+A candidate edit is simulated from its first changed row (the rows before it play as the
+table does) and given up once it has as many errors as the best so far: it could not win.
 """
 
 from __future__ import annotations
@@ -23,20 +26,12 @@ import mujoco
 import numpy as np
 
 from robot_drummer.planner.assign import LEFT, RIGHT
-from robot_drummer.planner.cfg import PlannerCfg
+from robot_drummer.planner.params import PlannerParams
 from robot_drummer.planner.poses import arm_joints
-from robot_drummer.planner.timing import PlannerSim, copy_hits, played_f1, replay_f1
-from robot_drummer.sim.hits import HitState, new_hit_state
+from robot_drummer.planner.scene import Scene, Sim, replay_f1, table_f1
 from robot_drummer.sim.robot import ACTUATED_JOINTS
 
-BEFORE = 12  # control steps before a wrong step that an edit may re-time (about one stroke and its travel)
-# Control steps after it that score an edit: at least the next strike of each stick, or an edit
-# that fixes this strike can spoil the next. Measured on the undamped closed-loop table (mean F1
-# over 7 built-ins and the 4 files in ../shared/midi, 0.795 unrepaired): 12 steps took the GMD
-# soul groove from 0.859 to 0.731; 30 steps 0.842; 50 steps 0.838.
-AFTER = 30
-AFTER_STRIKE = 2  # rows past the wrong step the re-timed stretch extends (the release)
-SHIFTS = (-3, -2, -1, 1, 2, 3)  # control steps an edit moves a stretch by (negative: earlier)
+STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 
 
 @dataclass
@@ -50,13 +45,13 @@ class RepairReport:
     f1_after: float = float("nan")
 
 
-def _column_groups() -> list[np.ndarray]:
+def column_groups() -> list[np.ndarray]:
     """The column sets an edit re-times: each stick's arm, and the whole robot (arms and waist)."""
     arms = [np.array([ACTUATED_JOINTS.index(j) for j in arm_joints(s)]) for s in (LEFT, RIGHT)]
     return [*arms, np.arange(len(ACTUATED_JOINTS))]
 
 
-def _shifted(table: np.ndarray, cols: np.ndarray, lo: int, hi: int, end: int, k: int) -> np.ndarray:
+def shifted(table: np.ndarray, cols: np.ndarray, lo: int, hi: int, end: int, k: int) -> np.ndarray:
     """Rows ``lo … end`` of ``table``, with rows ``lo … hi`` of ``cols`` taken from ``k`` rows
     earlier (k > 0: the stroke comes later)."""
     out = table[lo : end + 1].copy()
@@ -65,97 +60,130 @@ def _shifted(table: np.ndarray, cols: np.ndarray, lo: int, hi: int, end: int, k:
     return out
 
 
+class Repair:
+    """One repair pass over a table: the replay, its saved states, and the edits tried on them."""
+
+    def __init__(self, scene: Scene, params: PlannerParams, commands: np.ndarray, targets: np.ndarray, start: int):
+        self.scene, self.params = scene, params
+        self.table = commands.copy()
+        n = len(self.table)
+        self.want = np.zeros((n, targets.shape[1]), dtype=bool)
+        self.scored = np.zeros(n, dtype=bool)
+        rows = np.arange(n) + start
+        self.inside = (rows >= 0) & (rows < len(targets))
+        self.want[self.inside] = targets[rows[self.inside]] > 0
+        self.scored[self.inside] = True
+        self.states = np.zeros((n, mujoco.mj_stateSize(scene.model, STATE)))
+        self.engaged = np.zeros((n, 2, targets.shape[1]), dtype=bool)
+        self.played = np.zeros_like(self.want)
+        self.sim = scene.start()
+        self.scratch = scene.start()
+        self.groups = column_groups()
+        self.report = RepairReport()
+
+    def save(self, i: int) -> None:
+        mujoco.mj_getState(self.scene.model, self.sim.data, self.states[i], STATE)
+        self.engaged[i] = self.sim.engaged
+
+    def restore(self, sim: Sim, i: int) -> Sim:
+        mujoco.mj_setState(self.scene.model, sim.data, self.states[i], STATE)
+        sim.engaged = self.engaged[i].copy()
+        return sim
+
+    def errors(self, got: np.ndarray, lo: int) -> int:
+        """Wrong plus missed strikes of rows ``lo …`` played as ``got``."""
+        w, s = self.want[lo : lo + len(got)], self.scored[lo : lo + len(got), None]
+        return int(((got != w) & s).sum())
+
+    def play(self, sim: Sim, rows: np.ndarray, lo: int, stop_at: int | None = None) -> int:
+        """Errors of table rows ``rows`` (row ``lo`` first) played from ``sim``; with ``stop_at``,
+        given up (returning it) once that many are reached."""
+        err = 0
+        for r, cmd in enumerate(rows):
+            hits, _ = sim.step(cmd)
+            err += self.errors(np.any(hits, axis=0, keepdims=True), lo + r)
+            if stop_at is not None and err >= stop_at:
+                return err
+        return err
+
+    def candidate_errors(self, cand: np.ndarray, lo: int, i: int, best: int) -> int:
+        """Errors of the window ``cand`` (rows ``lo …``), at least ``best`` once it cannot beat it."""
+        same = np.all(cand == self.table[lo : lo + len(cand)], axis=1)
+        first = int(np.argmin(same)) if not same.all() else len(cand)
+        first = min(first, i - lo)  # states up to row i are saved for the current table
+        err = self.errors(self.played[lo : lo + first], lo)
+        if err >= best:
+            return err
+        sim = self.restore(self.scratch, lo + first)
+        return err + self.play(sim, cand[first:], lo + first, stop_at=best - err)
+
+    def examine(self, i: int) -> np.ndarray | None:
+        """The best edit of the window round wrong row i (rows ``lo …``), or None to keep the table."""
+        p, n = self.params, len(self.table)
+        self.report.examined += 1
+        lo, hi = max(0, i - p.repair_before), min(n - 1, i + p.repair_after)
+        # The table's own window: rows lo … i are played already, the rest from the current state.
+        best_err = self.errors(self.played[lo : i + 1], lo)
+        best_err += self.play(self.sim.copy_into(self.scratch), self.table[i + 1 : hi + 1], i + 1)
+        best = None
+        for cols in self.groups:
+            for k in p.repair_shifts:
+                cand = shifted(self.table, cols, lo, min(hi, i + p.repair_release), hi, k)
+                self.report.tried += 1
+                e = self.candidate_errors(cand, lo, i, best_err)
+                if e < best_err:
+                    best, best_err = cand, e
+        return best
+
+    def run(self, progress=None) -> np.ndarray:
+        """The repaired table (``played`` then holds its performance). ``progress``: called with the
+        rows newly reached (an edit replays from before the wrong step: the count never goes back)."""
+        n = len(self.table)
+        handled = -1  # wrong steps up to here were looked at already (an edit replays from before them)
+        i = reached = 0
+        while i < n:
+            self.save(i)
+            hits, _ = self.sim.step(self.table[i])
+            self.played[i] = hits.any(axis=0)
+            if i > handled and self.scored[i] and (self.played[i] != self.want[i]).any():
+                handled = i
+                best = self.examine(i)
+                if best is not None:
+                    self.report.kept += 1
+                    lo = max(0, i - self.params.repair_before)
+                    self.table[lo : lo + len(best)] = best
+                    self.restore(self.sim, lo)
+                    i = lo
+                    continue
+            i += 1
+            if progress is not None and i > reached:
+                progress(i - reached)
+                reached = i
+        return self.table
+
+
 def repair_commands(
-    cfg: PlannerCfg,
+    scene: Scene,
+    params: PlannerParams,
     commands: np.ndarray,
     targets: np.ndarray,
     start_step: int,
-    position: int = 0,
-    progress: bool = True,
+    f1_before: float | None = None,
+    progress=None,
 ) -> tuple[np.ndarray, RepairReport]:
     """The table with its wrong strikes re-timed where a local edit plays them better.
 
     Args:
         commands: ``[S, 15]`` joint targets for song steps ``start_step …``.
         targets: ``[T, 6]`` the chain's target matrix (hits outside the song's steps are not scored).
+        f1_before: the F1 of ``commands``' replay when known (the closed loop played them already).
     """
-    sim = PlannerSim(cfg)
-    table = commands.copy()
-    n = len(table)
-    want = np.zeros((n, targets.shape[1]), dtype=bool)
-    scored = np.zeros(n, dtype=bool)
-    rows = np.arange(n) + start_step
-    inside = (rows >= 0) & (rows < len(targets))
-    want[inside] = targets[rows[inside]] > 0
-    scored[inside] = True
-    size = mujoco.mj_stateSize(sim.model, mujoco.mjtState.mjSTATE_INTEGRATION)
-    states = np.zeros((n, size))
-    hit_states: list[HitState | None] = [None] * n
-    played = np.zeros_like(want)
-    groups = _column_groups()
-    report = RepairReport()
-
-    def save(i: int, hits: HitState) -> None:
-        mujoco.mj_getState(sim.model, sim.data, states[i], mujoco.mjtState.mjSTATE_INTEGRATION)
-        hit_states[i] = copy_hits(hits)
-
-    def restore(data: mujoco.MjData, i: int) -> HitState:
-        mujoco.mj_setState(sim.model, data, states[i], mujoco.mjtState.mjSTATE_INTEGRATION)
-        h = hit_states[i]
-        assert h is not None
-        return copy_hits(h)
-
-    def errors(got: np.ndarray, lo: int) -> int:
-        """Wrong plus missed strikes of rows ``lo …`` played as ``got``."""
-        w, s = want[lo : lo + len(got)], scored[lo : lo + len(got), None]
-        return int(((got != w) & s).sum())
-
-    def play_window(rows: np.ndarray, lo: int) -> np.ndarray:
-        """What the table rows ``rows`` (from row ``lo``) play, from the saved state at ``lo``."""
-        h = restore(sim.scratch, lo)
-        got = np.zeros((len(rows), want.shape[1]), dtype=bool)
-        for r, cmd in enumerate(rows):
-            h = sim.step(sim.scratch, cmd, h)
-            got[r] = h.hits[0].any(axis=0)
-        return got
-
-    from tqdm import tqdm
-
-    # Drawn on a terminal only (and with ``progress``); ``position``: its line when variants are repaired
-    # side by side.
-    bar = tqdm(
-        total=n, desc="planner: repair", unit="step", disable=None if progress else True, leave=False, position=position
-    )
-    hits = new_hit_state(1, None)
-    handled = -1  # wrong steps up to here were looked at already (an edit replays from before them)
-    i = 0
-    while i < n:
-        save(i, hits)
-        hits = sim.step(sim.data, table[i], hits)
-        played[i] = hits.hits[0].any(axis=0)
-        if i > handled and scored[i] and (played[i] != want[i]).any():
-            handled = i
-            report.examined += 1
-            lo, hi = max(0, i - BEFORE), min(n - 1, i + AFTER)
-            best, best_err = None, errors(play_window(table[lo : hi + 1], lo), lo)
-            for cols in groups:
-                for k in SHIFTS:
-                    cand = _shifted(table, cols, lo, min(hi, i + AFTER_STRIKE), hi, k)
-                    report.tried += 1
-                    e = errors(play_window(cand, lo), lo)
-                    if e < best_err:
-                        best, best_err = cand, e
-            if best is not None:
-                report.kept += 1
-                table[lo : hi + 1] = best
-                hits = restore(sim.data, lo)
-                i = lo
-                continue
-        i += 1
-        bar.update(max(0, i - bar.n))  # an edit replays from before the step: the bar never goes back
-    bar.close()
-    report.f1_before = replay_f1(cfg, commands, targets, start_step)
-    report.f1_after = played_f1(played[inside], targets[rows[inside]])
+    rep = Repair(scene, params, commands, targets, start_step)
+    table = rep.run(progress)
+    report = rep.report
+    report.f1_before = replay_f1(scene, commands, targets, start_step) if f1_before is None else f1_before
+    rows = np.arange(len(table)) + start_step
+    report.f1_after = table_f1(rep.played[rep.inside], targets[rows[rep.inside]])
     if report.f1_after < report.f1_before:  # edits that won their windows but lost the song: drop them
         return commands.copy(), dataclasses.replace(report, kept=0, f1_after=report.f1_before)
     return table, report

@@ -12,10 +12,11 @@ The downstroke starts as soon as a depth lands in the target step (the one
 with the fewest other onsets, then nearest the MIDI onset); a stroke under
 way is re-predicted every step and may change depth; travel near a head is
 checked for early strikes (model-predictive: re-planned every step from the
-simulated state). Travelling arms get extra velocity damping (``TRAVEL_DAMPING``)
-so they stop over the next drum instead of swinging past it. The commands of this
-closed-loop performance (repaired by :mod:`robot_drummer.planner.repair`) are the
-planner's joint-target table, replayed by either backend.
+simulated state). Travelling arms get extra velocity damping
+(``PlannerParams.travel_damping``) so they stop over the next drum instead of
+swinging past it. The commands of this closed-loop performance (repaired by
+:mod:`robot_drummer.planner.repair`) are the planner's joint-target table,
+replayed by either backend.
 
 A strike is a hit onset as the env's hit sensor sees it (same contact
 sensors, same onset state machine, so a stick still resting on a head must
@@ -24,37 +25,28 @@ leave it before it can strike again).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 
-import mujoco
 import numpy as np
 
-from robot_drummer.music.kit import NUM_DRUMS
 from robot_drummer.planner.assign import LEFT, RIGHT, Strike
-from robot_drummer.planner.cfg import PlannerCfg
-from robot_drummer.planner.poses import HOME, PRESS, PRESSES, WAIST, Poses, arm_joints, lift_for_gap
-from robot_drummer.sim.hits import HitState, hit_control_step, hit_sensor_addresses, new_hit_state, read_contacts
-from robot_drummer.sim.names import ROBOT, TIP_SITES, scoped
-from robot_drummer.sim.robot import ACTUATED_JOINTS, rest_pose
-from robot_drummer.sim.scene import actuated_joint_indices, compile_scene
+from robot_drummer.planner.params import PlannerParams
+from robot_drummer.planner.poses import HOME, WAIST, Poses, arm_joints
+from robot_drummer.planner.scene import Scene, Sim
+from robot_drummer.sim.robot import ACTUATED_JOINTS
 
-HORIZON = 12  # control steps ahead of a strike at which predictions start
-LATE_MARGIN = 3  # steps past the target a prediction keeps looking for the strike
-# Via points are passed once the tip is VIA_TOLERANCE close, or given up after VIA_STEPS. Measured
-# (mean planner F1 over the 9 built-ins and the 4 files in ../shared/midi): 0.02 m / 8 steps 0.653,
-# 0.04 / 4 0.668, 0.04 / 6 0.646.
-VIA_TOLERANCE = 0.04  # m
-TRAVEL_RATE = 0.2  # rad per control step (measured best of 0.1, 0.2, 0.35 on the real files)
-VIA_STEPS = 4  # control steps; then the next pose takes over
-AFTER = 2  # control steps after a predicted strike watched for bounces
-GUARD_DIST = 0.10  # m from a head within which travel is checked for early strikes
-GUARD_STEPS = 4  # control steps that check looks ahead
-# Travel commands subtract TRAVEL_DAMPING × the arm's joint velocity (measured at the start of
-# the control step): damping on top of the PD's, so an arm arriving over a cymbal stops there
-# instead of swinging past its rim. Measured (mean closed-loop F1 over 7 built-ins and the 4
-# files in ../shared/midi, before the repair pass): 0 s 0.795, 0.005 s 0.802, 0.01 s 0.810,
-# 0.015 s 0.798, 0.03 s 0.699 (the 20-ms hold of the command delays the feedback).
-TRAVEL_DAMPING = 0.01  # s
+NEVER = 10**9  # "no next strike" (a step no song reaches)
+W = ACTUATED_JOINTS.index(WAIST)
+ARMS = tuple(np.array([ACTUATED_JOINTS.index(j) for j in arm_joints(s)]) for s in (LEFT, RIGHT))
+TOP = 2  # index of the top lift (PlannerParams.lifts): where a stick waits after its last strike
+
+
+def waist_leader(soon: np.ndarray, want: np.ndarray) -> np.ndarray:
+    """Which stick the shared waist follows: the one whose next strike comes first (``soon [2, …]``,
+    control steps); on a tie the one whose pose wants the larger turn (``want [2, …]``, rad).
+    The one rule of both the open-loop table and the closed loop."""
+    return np.where(soon[LEFT] == soon[RIGHT], np.argmax(np.abs(want), axis=0), np.argmin(soon, axis=0))
 
 
 @dataclass
@@ -65,343 +57,313 @@ class TimingReport:
     landed: dict[tuple[int, int], int]  # (stick, strike index) → control step of the onset (absent: no onset)
 
 
-class PlannerSim:
-    """One plain-MuJoCo drummer scene with the env's actuators and the hit sensor's contact data."""
-
-    def __init__(self, cfg: PlannerCfg):
-        self.cfg = cfg
-        self.model = compile_scene(cfg.drummer, cfg.kit, cfg.physics_dt, cfg.force_threshold, cfg.decimation)
-        self.qadr, self.dadr, self.act = actuated_joint_indices(self.model)
-        self.found, self.force = hit_sensor_addresses(self.model)
-        self.tips = [self.model.site(scoped(ROBOT, TIP_SITES[s])).id for s in (LEFT, RIGHT)]
-        self.data = mujoco.MjData(self.model)
-        self.scratch = mujoco.MjData(self.model)
-        rest = rest_pose(cfg.drummer)
-        mujoco.mj_resetData(self.model, self.data)
-        self.data.qpos[self.qadr] = [rest[j] for j in ACTUATED_JOINTS]
-        mujoco.mj_forward(self.model, self.data)
-        self._sd = np.zeros((cfg.decimation, self.model.nsensordata))
-
-    def step(self, data: mujoco.MjData, cmd: np.ndarray, hits: HitState) -> HitState:
-        """One control step (``decimation`` physics steps) holding ``cmd``; returns the hit state after it."""
-        data.ctrl[self.act] = cmd
-        for k in range(self.cfg.decimation):
-            mujoco.mj_step(self.model, data)
-            self._sd[k] = data.sensordata
-        touching, force = read_contacts(self._sd[:, None], self.found, self.force)  # [K, 1, 2, 6]
-        return hit_control_step(hits, touching, force, self.cfg.force_threshold, self.cfg.decimation)
-
-
-STROKE_STEPS = 3  # control steps of a downstroke and its release, on top of the travel
-
-
-def min_gaps(poses: Poses) -> np.ndarray:
+def min_gaps(poses: Poses, params: PlannerParams) -> np.ndarray:
     """``[2, 7, 6]`` control steps stick s needs between a strike on drum a (6: rest) and one on b.
 
     The closed loop's own travel: from a's strike pose through the via points to b's lowest
-    lift at TRAVEL_RATE per step (each via point at least one step), then the stroke. (The closed
+    lift at ``travel_rate`` per step (each via point at least one step), then the stroke. (The closed
     loop commands the middle lift at least — ``lift_for_gap`` — so this errs fast, as it did before.)
     """
     out = np.zeros((2, 7, 6), dtype=int)
     for s in (LEFT, RIGHT):
-        idx = np.array([ACTUATED_JOINTS.index(j) for j in arm_joints(s)])
+        idx = ARMS[s]
         for a in range(7):
             for b in range(6):
-                path = [poses.rest if a == 6 else poses.strike[s, a, PRESS]]
+                path = [poses.rest if a == 6 else poses.strike[s, a, params.press]]
                 if a < 6:
                     path += list(poses.via[s, a, b, : poses.via_count[s, a, b]])
                 path.append(poses.lift[s, b, 0])
                 travel = sum(
-                    max(1, int(np.ceil(np.abs(q1[idx] - q0[idx]).max() / TRAVEL_RATE)))
+                    max(1, int(np.ceil(np.abs(q1[idx] - q0[idx]).max() / params.travel_rate)))
                     for q0, q1 in zip(path, path[1:], strict=False)
                 )
-                out[s, a, b] = travel + STROKE_STEPS
+                out[s, a, b] = travel + params.stroke_steps
     return out
 
 
-def copy_hits(h: HitState) -> HitState:
-    """An independent copy of a hit state (predictions run on copies)."""
-    return HitState(h.engaged.copy(), h.hits.copy(), h.peak.copy(), h.onset.copy(), h.substep)
+@dataclass
+class Stick:
+    """One stick's progress through its strikes in the closed loop."""
+
+    index: int  # LEFT / RIGHT
+    strikes: Sequence[Strike]
+    prev: int  # step of the previous strike
+    via_since: int  # step the current via point was first commanded
+    nxt: int = 0  # index of the next strike
+    down: bool = False  # downstroke commanded for the next strike
+    depth: int = 0  # index into PlannerParams.presses of the downstroke
+    at: int = 0  # drum last struck (or rested over)
+    via: int = 0  # via points towards the next drum passed so far
+
+    @property
+    def done(self) -> bool:
+        return self.nxt >= len(self.strikes)
+
+    @property
+    def next(self) -> Strike:
+        return self.strikes[self.nxt]
+
+    @property
+    def soon(self) -> int:
+        return NEVER if self.done else self.next.step
+
+    def advance(self, t: int) -> None:
+        """Strikes whose step has passed: lift towards the next one."""
+        while not self.done and self.next.step < t:
+            self.prev, self.at = self.next.step, self.next.drum
+            self.nxt += 1
+            self.down = False
+            self.via, self.via_since = 0, t
 
 
-def timed_commands(
-    cfg: PlannerCfg,
-    poses: Poses,
-    strikes: tuple[list[Strike], list[Strike]],
-    start_step: int,
-    end_step: int,
-    waist_damping: float = 0.0,
-    label: str = "",
-    position: int = 0,
-    progress: bool = True,
-) -> tuple[np.ndarray, TimingReport]:
-    """``[S, 15]`` commanded joint targets for song steps ``start_step … end_step`` by closed-loop timing.
+@dataclass
+class ClosedLoop:
+    """The closed-loop performance of one stick assignment with one waist feedback."""
 
-    ``waist_damping`` (s): the waist command subtracts that × the waist's velocity at every step
-    (velocity feedback against the arms' strikes swinging the shared waist). ``label``: shown on
-    the progress bar (drawn on a terminal only: the pass takes minutes on a long song), ``position``
-    its line (variants computed side by side); ``progress=False``: no bar.
-    """
-    from tqdm import tqdm
+    scene: Scene
+    poses: Poses
+    params: PlannerParams
+    strikes: tuple[Sequence[Strike], Sequence[Strike]]
+    start_step: int
+    end_step: int
+    waist_damping: float = 0.0
+    report: TimingReport = field(default_factory=lambda: TimingReport(0, {}))
 
-    sim = PlannerSim(cfg)
-    n = end_step - start_step + 1
-    table = np.tile(poses.rest, (n, 1))
-    nominal = table.copy()
-    w = ACTUATED_JOINTS.index(WAIST)
-    arm = [np.array([ACTUATED_JOINTS.index(j) for j in arm_joints(s)]) for s in (LEFT, RIGHT)]
-    dadr = sim.dadr
+    def __post_init__(self) -> None:
+        p = self.params
+        self.sticks = [
+            Stick(s, self.strikes[s], self.start_step - 100, self.start_step, depth=p.press, at=HOME[s])
+            for s in (LEFT, RIGHT)
+        ]
+        self.sim = self.scene.start()
+        self.scratch = self.scene.start()
 
-    def damped(data: mujoco.MjData, cmd: np.ndarray, is_down: list[bool]) -> np.ndarray:
-        """``cmd`` with the travelling arms' velocity feedback (TRAVEL_DAMPING) in the state ``data``."""
-        out = cmd.copy()
-        v = data.qvel[dadr]
-        for s in (LEFT, RIGHT):
-            if not is_down[s]:
-                out[arm[s]] -= TRAVEL_DAMPING * v[arm[s]]
-        out[w] -= waist_damping * v[w]
-        return out
+    # --- poses and commands ------------------------------------------------------------------------
 
-    nxt = [0, 0]  # index of each stick's next strike
-    prev = [start_step - 100, start_step - 100]  # step of each stick's previous strike
-    down = [False, False]  # downstroke commanded for the next strike
-    depth = [PRESS, PRESS]  # index into PRESSES of each stick's downstroke
-    at = list(HOME)  # drum each stick last struck (or rests over)
-    via = [0, 0]  # via points towards the next drum passed so far
-    via_since = [start_step, start_step]  # step the current via point was first commanded
-
-    def vias_left(s: int) -> int:
-        if nxt[s] >= len(strikes[s]):
+    def vias_left(self, st: Stick) -> int:
+        if st.done:
             return 0
-        return int(poses.via_count[s, at[s], strikes[s][nxt[s]].drum]) - via[s]
+        return int(self.poses.via_count[st.index, st.at, st.next.drum]) - st.via
 
-    hits = new_hit_state(1, None)
-    report = TimingReport(0, {})
+    def pose(self, st: Stick, down: bool, depth: int) -> np.ndarray:
+        """Stick st's wanted 15-joint pose (its arm's columns and its wish for the waist)."""
+        ps, s = self.poses, st.index
+        if st.done:
+            return ps.lift[s, st.strikes[-1].drum, TOP] if st.strikes else ps.rest
+        nx = st.next
+        if down:
+            return ps.strike[s, nx.drum, depth]
+        if self.vias_left(st) > 0:
+            return ps.via[s, st.at, nx.drum, st.via]
+        return ps.lift[s, nx.drum, self.params.lift_for_gap(nx.step - st.prev)]
 
-    def pose(s: int, is_down: bool, p: int) -> np.ndarray:
-        if nxt[s] >= len(strikes[s]):
-            last = strikes[s][-1].drum if strikes[s] else None
-            return poses.lift[s, last, 2] if last is not None else poses.rest
-        st = strikes[s][nxt[s]]
-        if is_down:
-            return poses.strike[s, st.drum, p]
-        if vias_left(s) > 0:
-            return poses.via[s, at[s], st.drum, via[s]]
-        return poses.lift[s, st.drum, lift_for_gap(st.step - prev[s])]
-
-    def update_via(s: int, t: int) -> None:
-        """Pass stick s's current via point once its simulated tip gets there (or it took too long)."""
-        if vias_left(s) <= 0:
-            return
-        want = poses.via_tip[s, at[s], strikes[s][nxt[s]].drum, via[s]]
-        tip = sim.data.site_xpos[sim.tips[s]]
-        if np.linalg.norm(tip - want) <= VIA_TOLERANCE or t - via_since[s] >= VIA_STEPS:
-            via[s] += 1
-            via_since[s] = t
-
-    def compose(is_down: list[bool], depths: list[int]) -> np.ndarray:
-        cmd = poses.rest.copy()
-        want = []
-        for s in (LEFT, RIGHT):
-            p = pose(s, is_down[s], depths[s])
-            cmd[arm[s]] = p[arm[s]]
-            want.append(p[w])
-        # The shared waist follows the stick whose next strike comes first (tie: the larger turn).
-        soon = [strikes[s][nxt[s]].step if nxt[s] < len(strikes[s]) else 10**9 for s in (LEFT, RIGHT)]
-        lead = int(np.argmax(np.abs(want))) if soon[LEFT] == soon[RIGHT] else int(np.argmin(soon))
-        cmd[w] = want[lead]
+    def compose(self, down: Sequence[bool], depth: Sequence[int]) -> np.ndarray:
+        """Both arms' poses, and the waist of the stick :func:`waist_leader` picks."""
+        cmd = self.poses.rest.copy()
+        want = np.zeros(2)
+        for st in self.sticks:
+            p = self.pose(st, down[st.index], depth[st.index])
+            cmd[ARMS[st.index]] = p[ARMS[st.index]]
+            want[st.index] = p[W]
+        cmd[W] = want[int(waist_leader(np.array([st.soon for st in self.sticks]), want))]
         return cmd
 
-    def limit(last: np.ndarray, cmd: np.ndarray, is_down: list[bool]) -> np.ndarray:
+    def limit(self, last: np.ndarray, cmd: np.ndarray, down: Sequence[bool]) -> np.ndarray:
         """Travel (lifts, via points) moves at a bounded joint speed: a step change of the PD
         target swings the lightly damped arms past the pose, through other heads."""
         out = cmd.copy()
+        r = self.params.travel_rate
         for s in (LEFT, RIGHT):
-            if not is_down[s]:
-                out[arm[s]] = last[arm[s]] + np.clip(cmd[arm[s]] - last[arm[s]], -TRAVEL_RATE, TRAVEL_RATE)
+            if not down[s]:
+                a = ARMS[s]
+                out[a] = last[a] + np.clip(cmd[a] - last[a], -r, r)
         return out
 
-    def release(s: int) -> np.ndarray:
-        """Stick s's arm target after its next strike: towards the strike after it."""
-        st = strikes[s][nxt[s]]
-        if nxt[s] + 1 >= len(strikes[s]):
-            return poses.lift[s, st.drum, 2]
-        after = strikes[s][nxt[s] + 1]
-        if poses.via_count[s, st.drum, after.drum] > 0:
-            return poses.via[s, st.drum, after.drum, 0]
-        return poses.lift[s, after.drum, lift_for_gap(after.step - st.step)]
+    def damped(self, sim: Sim, cmd: np.ndarray, down: Sequence[bool]) -> np.ndarray:
+        """``cmd`` with the travelling arms' velocity feedback (travel_damping) and the waist's."""
+        out = cmd.copy()
+        v = sim.data.qvel[self.scene.dadr]
+        for s in (LEFT, RIGHT):
+            if not down[s]:
+                out[ARMS[s]] -= self.params.travel_damping * v[ARMS[s]]
+        out[W] -= self.waist_damping * v[W]
+        return out
 
-    def predict(t: int, s: int, p: int, last: np.ndarray | None) -> tuple[float, int] | None:
-        """Stick s's downstroke to depth PRESSES[p] started at step t: when it strikes its next
-        drum (control steps, substep resolution) and how many other onsets of that stick come with
-        it (other heads on the way, bounces in the AFTER steps that follow); None if it does not
-        strike the drum within the margin."""
-        st = strikes[s][nxt[s]]
-        report.predictions += 1
-        mujoco.mj_copyData(sim.scratch, sim.model, sim.data)
-        h = copy_hits(hits)
-        trial, depths = list(down), list(depth)
-        trial[s], depths[s] = True, p
-        raw = compose(trial, depths)
-        cmd = raw if last is None else limit(last, raw, trial)
+    def release(self, st: Stick) -> np.ndarray:
+        """Stick st's arm target after its next strike: towards the strike after it."""
+        ps, s, nx = self.poses, st.index, st.next
+        if st.nxt + 1 >= len(st.strikes):
+            return ps.lift[s, nx.drum, TOP]
+        after = st.strikes[st.nxt + 1]
+        if ps.via_count[s, nx.drum, after.drum] > 0:
+            return ps.via[s, nx.drum, after.drum, 0]
+        return ps.lift[s, after.drum, self.params.lift_for_gap(after.step - nx.step)]
+
+    def update_via(self, st: Stick, t: int) -> None:
+        """Pass st's current via point once its simulated tip gets there (or it took too long)."""
+        if self.vias_left(st) <= 0:
+            return
+        want = self.poses.via_tip[st.index, st.at, st.next.drum, st.via]
+        tip = self.sim.data.site_xpos[self.scene.tips[st.index]]
+        if np.linalg.norm(tip - want) <= self.params.via_tolerance or t - st.via_since >= self.params.via_steps:
+            st.via += 1
+            st.via_since = t
+
+    # --- predictions -------------------------------------------------------------------------------
+
+    def predict(self, t: int, st: Stick, depth: int, last: np.ndarray | None, exact_only: bool = False):
+        """St's downstroke to ``presses[depth]`` started at step t: ``(landed, extra)`` — when it strikes
+        its next drum (control steps, substep resolution) and how many other onsets of that stick come
+        with it (other heads on the way, bounces in the ``bounce_steps`` after); None if it does not
+        strike the drum within ``late_margin``. ``exact_only``: the caller only needs landings in the
+        target step, so a stroke is given up (None) as soon as it cannot land there."""
+        p, s, nx = self.params, st.index, st.next
+        self.report.predictions += 1
+        sim = self.sim.copy_into(self.scratch)
+        down = [x.down for x in self.sticks]
+        depths = [x.depth for x in self.sticks]
+        down[s], depths[s] = True, depth
+        raw = self.compose(down, depths)
+        cmd = raw if last is None else self.limit(last, raw, down)
         landed, extra, end = None, 0, 0
-        for k in range(st.step - t + LATE_MARGIN + 1 + AFTER):
-            h = sim.step(sim.scratch, damped(sim.scratch, cmd, trial), h)
-            onsets = h.hits[0, s]
-            if landed is None and onsets[st.drum]:
-                landed = t + k + float(h.onset[0, s, st.drum]) / cfg.decimation
-                extra += int(onsets.sum()) - 1
-                end = t + k + AFTER
+        for k in range(nx.step - t + p.late_margin + 1 + p.bounce_steps):
+            hits, onset = sim.step(self.damped(sim, cmd, down))
+            mine = hits[s]
+            if landed is None and mine[nx.drum]:
+                if exact_only and t + k != nx.step:
+                    return None
+                landed = t + k + float(onset[s, nx.drum]) / self.scene.cfg.decimation
+                extra += int(mine.sum()) - 1
+                end = t + k + p.bounce_steps
                 raw = raw.copy()
-                raw[arm[s]] = release(s)[arm[s]]
-                trial[s] = False
+                raw[ARMS[s]] = self.release(st)[ARMS[s]]
+                down[s] = False
             else:
-                extra += int(onsets.sum())
+                extra += int(mine.sum())
+                if exact_only and landed is None and t + k >= nx.step:
+                    return None
             if landed is not None and t + k >= end:
                 break
-            cmd = limit(cmd, raw, trial)
+            cmd = self.limit(cmd, raw, down)
         return None if landed is None else (landed, extra)
 
-    centres = np.stack([c for c, _, _ in cfg.kit.heads().values()])
-    radii = np.array([r for _, r, _ in cfg.kit.heads().values()])
-
-    def near_head(s: int) -> bool:
-        """Whether stick s's tip is within GUARD_DIST of a head (only then can travel strike one)."""
-        v = sim.data.site_xpos[sim.tips[s]] - centres
-        lateral = np.maximum(np.linalg.norm(v[:, :2], axis=1) - radii, 0.0)
-        return bool((np.hypot(lateral, v[:, 2]) < GUARD_DIST).any())
-
-    def strikes_early(t: int, s: int, last: np.ndarray, raw: np.ndarray) -> bool:
-        """Whether travelling towards ``raw`` makes stick s strike anything before its next strike step."""
-        st = strikes[s][nxt[s]]
-        report.predictions += 1
-        mujoco.mj_copyData(sim.scratch, sim.model, sim.data)
-        h = copy_hits(hits)
-        cmd = limit(last, raw, down)
-        for _ in range(min(st.step - t, GUARD_STEPS)):
-            h = sim.step(sim.scratch, damped(sim.scratch, cmd, down), h)
-            if h.hits[0, s].any():
-                return True
-            cmd = limit(cmd, raw, down)
-        return False
-
-    def guard_travel(t: int, s: int, last: np.ndarray, cmd: np.ndarray) -> np.ndarray:
-        """Travel that would strike a head early (a lightly damped arm overshooting its lift or
-        coming down from a cymbal) holds the arm's last command instead. Measured (mean planner F1
-        over 13 songs): hold 0.831, the highest lift over the next drum 0.807, that lift else hold 0.818."""
-        if not strikes_early(t, s, last, cmd):
-            return cmd
-        trial = cmd.copy()
-        trial[arm[s]] = last[arm[s]]
-        return trial if not strikes_early(t, s, last, trial) else cmd
-
-    def choose(t: int, s: int, last: np.ndarray | None, exact_only: bool = False) -> int | None:
-        """The depth to start stick s's downstroke with now, or None to wait a step.
+    def choose(self, t: int, st: Stick, last: np.ndarray | None, exact_only: bool = False) -> int | None:
+        """The depth to start st's downstroke with now, or None to wait a step.
 
         Of the depths predicted to strike in the target step, the one with the fewest other
         onsets, then nearest the MIDI onset. If every predicted strike is late, the earliest; if
         all are early, wait. Without any predicted strike on the target (from here the stroke
         would miss it or meet another drum first), fall back on the calibrated open-loop lead.
+        The open-loop depth is predicted first: once one depth lands in the target step, the
+        others only matter if they do too, and are given up as soon as they cannot.
         """
-        st = strikes[s][nxt[s]]
-        landed = {p: predict(t, s, p, last) for p in range(len(PRESSES))}
-        hit = {p: v for p, v in landed.items() if v is not None}
-        onset = st.onset * cfg.fps if np.isfinite(st.onset) else float(st.step)
-        exact = {p: v for p, v in hit.items() if int(v[0]) == st.step}
+        p, nx = self.params, st.next
+        order = [p.press] + [d for d in range(len(p.presses)) if d != p.press]
+        landed: dict[int, tuple[float, int] | None] = {}
+        for d in order:
+            exact_known = any(v is not None and int(v[0]) == nx.step for v in landed.values())
+            landed[d] = self.predict(t, st, d, last, exact_only=exact_only or exact_known)
+        hit = {d: v for d, v in sorted(landed.items()) if v is not None}
+        onset = nx.onset * self.scene.cfg.fps if np.isfinite(nx.onset) else float(nx.step)
+        exact = {d: v for d, v in hit.items() if int(v[0]) == nx.step}
         if exact:
-            return min(exact, key=lambda p: (exact[p][1], abs(exact[p][0] - onset), abs(p - PRESS)))
+            return min(exact, key=lambda d: (exact[d][1], abs(exact[d][0] - onset), abs(d - p.press)))
         if exact_only:
             return None
-        if hit and all(int(v[0]) > st.step for v in hit.values()):
-            return min(hit, key=lambda p: (hit[p][0], hit[p][1]))
+        if hit and all(int(v[0]) > nx.step for v in hit.values()):
+            return min(hit, key=lambda d: (hit[d][0], hit[d][1]))
         if hit:
             return None
-        return PRESS if st.step - t <= int(poses.lead[s, st.drum, lift_for_gap(st.step - prev[s])]) else None
+        lead = int(self.poses.lead[st.index, nx.drum, p.lift_for_gap(nx.step - st.prev)])
+        return p.press if nx.step - t <= lead else None
 
-    steps = tqdm(
-        range(start_step, end_step + 1),
-        desc=f"planner: closed loop{label}",
-        unit="step",
-        disable=None if progress else True,
-        leave=False,
-        position=position,
-    )
-    for i, t in enumerate(steps):
-        for s in (LEFT, RIGHT):  # strikes whose step has passed: lift towards the next one
-            while nxt[s] < len(strikes[s]) and strikes[s][nxt[s]].step < t:
-                prev[s] = strikes[s][nxt[s]].step
-                at[s] = strikes[s][nxt[s]].drum
-                nxt[s] += 1
-                down[s] = False
-                via[s], via_since[s] = 0, t
-        for s in (LEFT, RIGHT):
-            if nxt[s] >= len(strikes[s]):
-                continue
-            if down[s]:
-                # Re-plan a stroke under way from the simulated state (the other arm moved since it
-                # started): keep its depth while it is still predicted to land in the target step.
-                st = strikes[s][nxt[s]]
-                if t < st.step and i > 0:
-                    now = predict(t, s, depth[s], nominal[i - 1])
-                    if now is None or int(now[0]) != st.step:
-                        alt = choose(t, s, nominal[i - 1], exact_only=True)
-                        if alt is not None:
-                            depth[s] = alt
-                continue
-            update_via(s, t)
-            st = strikes[s][nxt[s]]
-            # Until the via points are passed a downstroke would meet another head on its way.
-            if st.step - t <= HORIZON and (vias_left(s) <= 0 or st.step <= t):
-                p = choose(t, s, nominal[i - 1] if i > 0 else None)
-                if p is not None:
-                    down[s], depth[s] = True, p
-        cmd = compose(down, depth)
-        if i > 0:
-            for s in (LEFT, RIGHT):
-                if not down[s] and nxt[s] < len(strikes[s]) and near_head(s):
-                    cmd = guard_travel(t, s, nominal[i - 1], cmd)
-        nominal[i] = cmd if i == 0 else limit(nominal[i - 1], cmd, down)
-        table[i] = damped(sim.data, nominal[i], down)
-        hits = sim.step(sim.data, table[i], hits)
-        for s in (LEFT, RIGHT):
-            if nxt[s] < len(strikes[s]) and hits.hits[0, s, strikes[s][nxt[s]].drum]:
-                report.landed.setdefault((s, nxt[s]), t)
-    return table, report
+    # --- the travel guard --------------------------------------------------------------------------
 
+    def near_head(self, st: Stick) -> bool:
+        """Whether st's tip is within guard_dist of a head (only then can travel strike one)."""
+        sc = self.scene
+        v = self.sim.data.site_xpos[sc.tips[st.index]] - sc.head_centres
+        lateral = np.maximum(np.linalg.norm(v[:, :2], axis=1) - sc.head_radii, 0.0)
+        return bool((np.hypot(lateral, v[:, 2]) < self.params.guard_dist).any())
 
-def replay(
-    cfg: PlannerCfg, commands: np.ndarray, num_steps: int, start_step: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Play a command table (song steps ``start_step …``) in plain MuJoCo from the rest pose.
+    def strikes_early(self, t: int, st: Stick, last: np.ndarray, raw: np.ndarray) -> bool:
+        """Whether travelling towards ``raw`` makes st strike anything before its next strike step."""
+        self.report.predictions += 1
+        sim = self.sim.copy_into(self.scratch)
+        down = [x.down for x in self.sticks]
+        cmd = self.limit(last, raw, down)
+        for _ in range(min(st.next.step - t, self.params.guard_steps)):
+            hits, _ = sim.step(self.damped(sim, cmd, down))
+            if hits[st.index].any():
+                return True
+            cmd = self.limit(cmd, raw, down)
+        return False
 
-    Returns ``played [num_steps, 6]`` (hits on the song's steps; hits outside them are not
-    scored) and the robot's actuated joint positions and velocities ``[S, 15]`` at the start
-    of each table step — where the planner drummer is at that song step.
-    """
-    sim = PlannerSim(cfg)
-    hits = new_hit_state(1, None)
-    played = np.zeros((num_steps, NUM_DRUMS), dtype=bool)
-    qpos = np.zeros((len(commands), len(sim.qadr)))
-    qvel = np.zeros_like(qpos)
-    for i, cmd in enumerate(commands):
-        qpos[i], qvel[i] = sim.data.qpos[sim.qadr], sim.data.qvel[sim.dadr]
-        hits = sim.step(sim.data, cmd, hits)
-        t = start_step + i
-        if 0 <= t < num_steps:
-            played[t] = hits.hits[0].any(axis=0)
-    return played, qpos, qvel
+    def guard_travel(self, t: int, st: Stick, last: np.ndarray, cmd: np.ndarray) -> np.ndarray:
+        """Travel that would strike a head early (a lightly damped arm overshooting its lift or
+        coming down from a cymbal) holds the arm's last command instead. Measured: BENCHMARKS.md,
+        "Planner drummer on real songs" (hold 0.831, the highest lift over the next drum 0.807,
+        that lift else hold 0.818)."""
+        if not self.strikes_early(t, st, last, cmd):
+            return cmd
+        trial = cmd.copy()
+        trial[ARMS[st.index]] = last[ARMS[st.index]]
+        return trial if not self.strikes_early(t, st, last, trial) else cmd
 
+    # --- one control step, and the whole song --------------------------------------------------------
 
-def replay_f1(cfg: PlannerCfg, commands: np.ndarray, targets: np.ndarray, start_step: int) -> float:
-    """The paper-metric F1 of playing a command table (song steps ``start_step …``) in plain MuJoCo.
+    def decide(self, t: int, st: Stick, last: np.ndarray | None) -> None:
+        """Start, re-plan or keep waiting with st's next downstroke at step t."""
+        if st.done:
+            return
+        nx = st.next
+        if st.down:
+            # Re-plan a stroke under way from the simulated state (the other arm moved since it
+            # started): keep its depth while it is still predicted to land in the target step.
+            if t < nx.step and last is not None:
+                now = self.predict(t, st, st.depth, last, exact_only=True)
+                if now is None:
+                    alt = self.choose(t, st, last, exact_only=True)
+                    if alt is not None:
+                        st.depth = alt
+            return
+        self.update_via(st, t)
+        # Until the via points are passed a downstroke would meet another head on its way.
+        if nx.step - t <= self.params.horizon and (self.vias_left(st) <= 0 or nx.step <= t):
+            d = self.choose(t, st, last)
+            if d is not None:
+                st.down, st.depth = True, d
 
-    ``targets [T, 6]``: the chain's target matrix; hits outside the song's steps are not scored.
-    """
-    return played_f1(replay(cfg, commands, len(targets), start_step)[0], targets)
+    def control_step(self, t: int, last: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Decide, command and simulate step t: ``(nominal command, commanded row, onsets [2, 6])``."""
+        for st in self.sticks:
+            st.advance(t)
+        for st in self.sticks:
+            self.decide(t, st, last)
+        down = [st.down for st in self.sticks]
+        cmd = self.compose(down, [st.depth for st in self.sticks])
+        if last is not None:
+            for st in self.sticks:
+                if not st.down and not st.done and self.near_head(st):
+                    cmd = self.guard_travel(t, st, last, cmd)
+        nominal = cmd if last is None else self.limit(last, cmd, down)
+        row = self.damped(self.sim, nominal, down)
+        hits, _ = self.sim.step(row)
+        for st in self.sticks:
+            if not st.done and hits[st.index, st.next.drum]:
+                self.report.landed.setdefault((st.index, st.nxt), t)
+        return nominal, row, hits
 
-
-def played_f1(played: np.ndarray, targets: np.ndarray) -> float:
-    """Paper-metric F1 of hits ``played [T, 6]`` (bool) against a target matrix ``targets [T, 6]``."""
-    want = targets > 0
-    tp, fp, fn = int((played & want).sum()), int((played & ~want).sum()), int((~played & want).sum())
-    return 2 * tp / (2 * tp + fp + fn) if tp + fp + fn else 1.0
+    def run(self, progress=None) -> tuple[np.ndarray, np.ndarray]:
+        """``([S, 15] commanded joint targets, [S, 6] onsets of the performance)`` for steps
+        ``start_step … end_step``. ``progress``: called with 1 after each step (a progress bar)."""
+        n = self.end_step - self.start_step + 1
+        table = np.tile(self.poses.rest, (n, 1))
+        played = np.zeros((n, 6), dtype=bool)
+        last = None
+        for i, t in enumerate(range(self.start_step, self.end_step + 1)):
+            last, table[i], hits = self.control_step(t, last)
+            played[i] = hits.any(axis=0)
+            if progress is not None:
+                progress(1)
+        return table, played

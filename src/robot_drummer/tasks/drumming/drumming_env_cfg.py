@@ -29,6 +29,7 @@ from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUMS
 from robot_drummer.music.segments import segment_chain
 from robot_drummer.planner.cfg import PlannerCfg
+from robot_drummer.planner.params import PlannerParams
 from robot_drummer.sim.kit import KitCfg
 from robot_drummer.sim.names import KIT, ROBOT, TIP_SITES
 from robot_drummer.sim.robot import ACTUATED_JOINTS, DrummerCfg, PDGains, StickCfg
@@ -133,7 +134,7 @@ class TaskOptions:
             action_scale=self.action_scale,
             lead_in_steps=self.lead_in_steps,
             tail_steps=self.tail_steps,
-            timing=self.planner_timing,
+            params=PlannerParams(timing=self.planner_timing),
         )
 
     def replace(self, **changes) -> TaskOptions:

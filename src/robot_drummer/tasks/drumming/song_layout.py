@@ -18,13 +18,16 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.segments import Segment
 from robot_drummer.planner.cfg import PlannerCfg
-from robot_drummer.planner.plan import Planner
+
+if TYPE_CHECKING:
+    from robot_drummer.planner.plan import Planner
 
 
 @dataclass(frozen=True)
@@ -97,6 +100,9 @@ class SongLayout:
 
     def plan(self, cfg: PlannerCfg) -> LayoutPlan:
         """The planner drummer of every song (one plan per song), as one action table on the timeline."""
+        # Imported here: planner.plan imports the simulator (mjlab), whose entry point imports this module.
+        from robot_drummer.planner.plan import Planner
+
         return LayoutPlan(self, [Planner(c, cfg) for c in self.chains])
 
 

@@ -4,7 +4,7 @@
 ``train RobotDrummer-G1-v0`` use. Its logger writes, after rsl_rl's
 statistics, the paper's P/R/F1 of the song steps played during the
 iteration (``Drumming/train_f1`` …) — pooled TP/FP/FN from the song command,
-turned into scores by the same :func:`~robot_drummer.evaluate.metrics.prf_from_counts`
+turned into scores by the same :func:`~robot_drummer.metrics.prf_from_counts`
 that ``evaluate`` uses — and then calls the registered iteration callbacks.
 A multi-song run also logs each song's score (``Drumming/train_f1/<song>`` …;
 the callbacks find them in :attr:`DrummingLogger.song_scores`).
@@ -42,7 +42,7 @@ import torch
 from mjlab.rl import MjlabOnPolicyRunner
 from rsl_rl.utils.logger import Logger
 
-from robot_drummer.evaluate.metrics import PRF, prf_from_counts
+from robot_drummer.metrics import PRF, prf_from_counts
 from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND, SongCommand
 
 IterationCallback = Callable[[int, PRF, Logger], None]

@@ -1,0 +1,201 @@
+"""Every tunable number of the planner drummer, in one frozen dataclass (numpy-free, simulator-free).
+
+One line per field says where its value comes from: a measurement (the BENCHMARKS.md section that
+holds it) or a physical reason. The CLI reads these fields to generate its flags, ``run.json`` stores
+:meth:`PlannerParams.to_dict`, and the planner's caches are keyed by them. This module imports only
+the standard library, so reading the defaults costs no simulator import.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+PlannerTiming = Literal["best", "open-loop", "closed-loop"]
+TIMINGS: tuple[str, ...] = ("best", "open-loop", "closed-loop")
+
+
+@dataclass(frozen=True)
+class AssignCosts:
+    """Costs of the stick assignment's Viterbi pass (:mod:`robot_drummer.planner.assign`)."""
+
+    # Per metre of tip travel per control step of time available: speed m/s × the 20-ms control period.
+    travel: float = 1.0
+    travel_period: float = 0.02  # s: turns tip speed (m/s) into metres per control step (50-Hz control)
+    hurry: float = 2.0  # per control step short of the stick's min_gap (hand-set: two steps ≈ one skip)
+    min_restrike_steps: int = 5  # the min_gap of a re-strike when none is given (5 × 20 ms: one PD stroke)
+    side: float = 2.0  # per metre a stick plays across the body's midline (hand-set against crossing)
+    crossed: float = 3.0  # left stick right of the right one in one step (hand-set: arms collide)
+    crossed_margin: float = 0.05  # m of lateral overlap of two heads before the sticks count as crossed
+    # Per drum of a step left unplayed (inf: every kept drum is struck). Measured: BENCHMARKS.md,
+    # "Planner: skipping strikes no stick has time for" (inf 0.810, 4 0.870, 2.5 0.877, 1.5 0.876).
+    skip: float = 2.5
+    memory: int = 24  # control steps after which a stick's last strike no longer constrains the next (≈ 0.5 s)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> AssignCosts:
+        _check_keys(cls, d)
+        kw: dict[str, Any] = {k: float(v) if isinstance(v, str) else v for k, v in d.items()}  # "inf" from JSON
+        return cls(**kw)
+
+
+def _default_assignments() -> tuple[AssignCosts, ...]:
+    # The second lets the sticks cross (on this kit the ride sits left of and above the snare).
+    # Measured: BENCHMARKS.md, "Planner: stick-assignment variants and the reach bound".
+    return (AssignCosts(), AssignCosts(side=0.2, crossed=0.0))
+
+
+@dataclass(frozen=True)
+class PlannerParams:
+    """The planner's knobs. Changing one changes the planner's tables (and their cache keys)."""
+
+    # --- which table, and which variants of it the closed loop tries -------------------------------
+    # "best": replay the open- and closed-loop tables and keep the better; or one of them.
+    timing: PlannerTiming = "best"
+    # Repair the closed-loop table (planner.repair). Measured: BENCHMARKS.md, "Planner: travel damping
+    # and the repair pass".
+    repair: bool = True
+    # Waist velocity feedbacks (s) tried by the closed loop, the best replay kept. Measured:
+    # BENCHMARKS.md, "Planner: waist feedback variants" (helps some songs, hurts others).
+    waist_damping: tuple[float, ...] = (0.0, 0.05)
+    # Stick assignments tried by the closed loop (each distinct one with each waist variant).
+    assignments: tuple[AssignCosts, ...] = field(default_factory=_default_assignments)
+
+    # --- poses (planner.poses) ---------------------------------------------------------------------
+    lifts: tuple[float, ...] = (0.02, 0.04, 0.07)  # m above the head (the kit's heads sit ≥ 8 cm apart)
+    # Strike targets below the head surface (deeper: faster downstroke). Measured: BENCHMARKS.md,
+    # "Planner drummer on real songs" (one depth for all: 0.02 m 0.668, 0.04 m 0.711, 0.06 m 0.739).
+    presses: tuple[float, ...] = (0.02, 0.04, 0.06, 0.08, 0.10)
+    press: int = 2  # index into presses of the open-loop depth (the best single depth above)
+    rest_height: float = 0.05  # m over its home drum where a tip rests (clear of the head)
+    via_dz: float = 0.05  # m of head-height difference above which travel goes round the higher head
+    rim_clearance: float = 0.03  # m beyond a rim (plus the tip radius) where the tip rises
+    edge: float = 0.035  # m inside the rim where a cymbal over another head is struck
+    waist_limit: float = 1.2  # rad, largest waist turn tried for a stick that cannot reach straight
+    waist_step: float = 0.1  # rad between the waist turns tried
+    ik_restarts: int = 8  # IK starts per pose (the seed, then random ones): converged poses nearest the seed
+    ik_restart_noise: float = 0.4  # rad, spread of the random IK starts around the seed
+    ik_iters: int = 400  # damped-least-squares iterations per IK start (converges in < 100 on this arm)
+    settle_steps: int = 80  # physics steps a lift is held before a lead is calibrated (0.4 s: the PD settles)
+    calibrate_steps: int = 60  # physics steps a calibration downstroke may take to touch (0.3 s)
+    fallback_lead: int = 3  # control steps of lead where a calibration downstroke never touches
+
+    # --- lifts between strikes (both loops) --------------------------------------------------------
+    # The middle lift under this many control steps between a stick's strikes, else the top one; the
+    # lowest is never commanded (from 2 cm the PD builds barely more than the hit threshold).
+    # Measured: BENCHMARKS.md, "Planner: higher lifts".
+    lift_gap_steps: int = 8
+    open_loop_release_steps: int = 2  # control steps after a strike before the open loop's next downstroke
+
+    # --- closed-loop timing (planner.timing) -------------------------------------------------------
+    horizon: int = 12  # control steps ahead of a strike at which predictions start (> the slowest lead)
+    late_margin: int = 3  # control steps past the target a prediction keeps looking for the strike
+    bounce_steps: int = 2  # control steps after a predicted strike watched for bounces (a rebound's time)
+    # Via points are passed once the tip is this close (m), or given up after via_steps. Measured
+    # (mean F1 over 13 songs): 0.02 m / 8 steps 0.653, 0.04 / 4 0.668, 0.04 / 6 0.646.
+    via_tolerance: float = 0.04
+    via_steps: int = 4
+    travel_rate: float = 0.2  # rad per control step of travel (measured best of 0.1, 0.2, 0.35 on the real files)
+    guard_dist: float = 0.10  # m from a head within which travel is checked for early strikes
+    guard_steps: int = 4  # control steps that check looks ahead (one stroke)
+    # Arm velocity feedback (s) on travel commands. Measured: BENCHMARKS.md, "Planner: travel damping
+    # and the repair pass" (0 s 0.795, 0.005 s 0.802, 0.01 s 0.810, 0.015 s 0.798, 0.03 s 0.699).
+    travel_damping: float = 0.01
+    stroke_steps: int = 3  # control steps of a downstroke and its release (the calibrated leads: 2–3)
+
+    # --- repair pass (planner.repair) --------------------------------------------------------------
+    repair_before: int = 12  # control steps before a wrong step an edit may re-time (a stroke and its travel)
+    # Control steps after it that score an edit (at least each stick's next strike). Measured:
+    # BENCHMARKS.md, "Planner: travel damping and the repair pass" (12: 0.731, 30: 0.842, 50: 0.838).
+    repair_after: int = 30
+    repair_release: int = 2  # rows past the wrong step the re-timed stretch extends (the release)
+    repair_shifts: tuple[int, ...] = (-3, -2, -1, 1, 2, 3)  # control steps an edit moves a stretch by
+
+    def __post_init__(self) -> None:
+        if self.timing not in TIMINGS:
+            raise ValueError(f"planner timing must be one of {TIMINGS}, got {self.timing!r}")
+        if not 0 <= self.press < len(self.presses):
+            raise ValueError(f"planner press must index presses (0 … {len(self.presses) - 1}), got {self.press}")
+        if len(self.lifts) != 3:
+            raise ValueError(f"planner lifts must be three heights (low, middle, top), got {self.lifts}")
+
+    @property
+    def waist_turns(self) -> tuple[float, ...]:
+        """Waist angles tried for a stick that cannot reach straight, smallest turn first."""
+        n = int(round(self.waist_limit / self.waist_step))
+        return tuple(sorted((round(k * self.waist_step, 6) for k in range(-n, n + 1)), key=abs))
+
+    def lift_for_gap(self, gap_steps: int) -> int:
+        """Index into ``lifts`` for the control steps a stick has between strikes (``lift_gap_steps``)."""
+        return 2 if gap_steps >= self.lift_gap_steps else 1
+
+    def pose_key(self) -> tuple:
+        """The fields the poses and leads depend on (the poses cache's key)."""
+        return tuple((f, getattr(self, f)) for f in POSE_PARAMS)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready (tuples become lists, ``inf`` stays a float: json writes Infinity)."""
+        d = dataclasses.asdict(self)
+        d["assignments"] = [a.to_dict() for a in self.assignments]
+        return d
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> PlannerParams:
+        """The inverse of :meth:`to_dict` (JSON lists become the tuples they were); unknown keys are an error."""
+        _check_keys(cls, d)
+        kw: dict[str, Any] = {}
+        for f in dataclasses.fields(cls):
+            if f.name not in d:
+                continue
+            v = d[f.name]
+            if f.name == "assignments":
+                v = tuple(AssignCosts.from_dict(a) for a in v)
+            elif isinstance(v, list):
+                v = tuple(v)
+            kw[f.name] = v
+        return cls(**kw)
+
+    def digest(self) -> str:
+        """A stable string of every value (cache keys): repr of the sorted dict, ``inf`` spelled out."""
+        return repr(sorted(_stable(self.to_dict()).items()))
+
+
+POSE_PARAMS = (
+    "lifts",
+    "presses",
+    "press",
+    "rest_height",
+    "via_dz",
+    "rim_clearance",
+    "edge",
+    "waist_limit",
+    "waist_step",
+    "ik_restarts",
+    "ik_restart_noise",
+    "ik_iters",
+    "settle_steps",
+    "calibrate_steps",
+    "fallback_lead",
+)
+
+
+def _stable(v: Any) -> Any:
+    if isinstance(v, dict):
+        return {k: _stable(x) for k, x in sorted(v.items())}
+    if isinstance(v, list | tuple):
+        return [_stable(x) for x in v]
+    if isinstance(v, float) and not math.isfinite(v):
+        return str(v)
+    return v
+
+
+def _check_keys(cls: Any, d: Mapping[str, Any]) -> None:
+    unknown = set(d) - {f.name for f in dataclasses.fields(cls)}
+    if unknown:
+        raise ValueError(f"unknown {cls.__name__} settings: {', '.join(sorted(unknown))}")
