@@ -82,7 +82,7 @@ def main() -> int:
 
     from robot_drummer.music.midi import MidiError
     from robot_drummer.music.song import load_song
-    from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
+    from robot_drummer.options.task import TaskOptions
 
     rows = []
     for spec in args.songs or default_songs():

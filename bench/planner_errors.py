@@ -82,7 +82,7 @@ def main() -> int:
     from robot_drummer.evaluate.rollout import rollout
     from robot_drummer.music.kit import DRUM_INDEX
     from robot_drummer.music.song import load_song
-    from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
+    from robot_drummer.options.task import TaskOptions
 
     songs = args.songs or BUILTINS + (sorted(str(p) for p in SHARED_MIDI.glob("*.mid")) if SHARED_MIDI.is_dir() else [])
     rows = []

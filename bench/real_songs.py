@@ -93,7 +93,7 @@ def main() -> int:
     from robot_drummer.evaluate.rollout import rollout
     from robot_drummer.music.midi import MidiError
     from robot_drummer.music.song import find_midi_files, is_builtin, load_song
-    from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
+    from robot_drummer.options.task import TaskOptions
 
     specs: list[str] = []
     for s in args.songs or default_songs():

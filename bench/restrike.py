@@ -39,7 +39,7 @@ def main() -> int:
     from robot_drummer.evaluate.rollout import rollout
     from robot_drummer.music.chain import ContactChain
     from robot_drummer.music.kit import DRUM_INDEX
-    from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
+    from robot_drummer.options.task import TaskOptions
 
     task = TaskOptions(planner_timing="closed-loop")
     rows = []

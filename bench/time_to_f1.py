@@ -42,9 +42,9 @@ def main() -> None:
     from robot_drummer.evaluate.report import score_rollouts
     from robot_drummer.evaluate.rollout import load_run_policy, rollout
     from robot_drummer.music.song import load_song
+    from robot_drummer.options.ppo import PPOOptions
+    from robot_drummer.options.task import TaskOptions
     from robot_drummer.runs import new_run_config
-    from robot_drummer.tasks.drumming.config.g1.rl_cfg import PPOOptions
-    from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
     from robot_drummer.train import train
 
     out = Path(args.out)
@@ -59,10 +59,9 @@ def main() -> None:
             shutil.rmtree(run)
         cfg = new_run_config(
             args.song,
-            TaskOptions(num_envs=args.num_envs),
+            TaskOptions(num_envs=args.num_envs, guidance=mode),
             PPOOptions(save_interval=args.eval_every),
             preset=args.preset,
-            guidance=mode,
             seed=args.seed,
             device=args.device,
         )

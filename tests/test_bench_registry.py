@@ -39,15 +39,8 @@ def test_bench_rollout_json_reports_native_rate_and_raw_rate(capsys):
     assert rows[0]["threads"] == 1
 
 
-def test_cli_backend_names_match_the_rollout_module():
-    from robot_drummer import cli
-    from robot_drummer.evaluate import rollout
-
-    assert cli.BACKENDS == rollout.BACKENDS
-
-
-def test_cli_planner_timings_match_the_planner():
-    from robot_drummer import cli
+def test_option_planner_timings_match_the_planner():
+    from robot_drummer.options.task import PLANNER_TIMINGS
     from robot_drummer.planner.plan import TIMINGS
 
-    assert cli.PLANNER_TIMINGS == TIMINGS
+    assert PLANNER_TIMINGS == TIMINGS

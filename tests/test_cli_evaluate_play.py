@@ -6,7 +6,7 @@ import pretty_midi
 import pytest
 
 from robot_drummer.cli import main
-from robot_drummer.music import ContactChain
+from robot_drummer.music.chain import ContactChain
 from robot_drummer.render.video import probe
 from tests.helpers import check_eval_report, check_play_summary, make_midi
 

@@ -104,7 +104,7 @@ def test_export_of_a_residual_run_says_the_output_is_a_correction(run, tmp_path,
     cfg, chain = load_run(run)
     res = tmp_path / "residual"
     res.mkdir()
-    rcfg = new_run_config(cfg.song, cfg.task, guidance="residual")
+    rcfg = new_run_config(cfg.song, cfg.task.replace(guidance="residual"))
     write_json(res / "run.json", rcfg.to_json())
     shutil.copy(run / "chain.npz", res / "chain.npz")
     obs_dim = 225 + 30  # planner_targets: a_planner(t), a_planner(t+1)

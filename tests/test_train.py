@@ -105,8 +105,8 @@ def test_validation_keeps_the_best_full_song_actor(tmp_path, capsys):
     from robot_drummer.evaluate.report import score_rollouts
     from robot_drummer.evaluate.rollout import rollout
     from robot_drummer.music.song import load_song
+    from robot_drummer.options.task import TaskOptions
     from robot_drummer.runs import read_best
-    from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
 
     run = tmp_path / "run"
     argv = ["train", "--song", "builtin:funk-16ths", "--guidance", "residual", "--num-envs", "8", "--iterations", "2"]
@@ -152,9 +152,9 @@ def test_checkpoint_usage_errors(tmp_path_factory, capsys):
 def test_critic_warmup_freezes_the_actor_for_its_iterations(tmp_path):
     """PPOOptions.critic_warmup = 2: iterations 0 and 1 change only the critic, iteration 2 the actor too."""
     from robot_drummer.music.song import load_song
+    from robot_drummer.options.ppo import PPOOptions
+    from robot_drummer.options.task import TaskOptions
     from robot_drummer.runs import new_run_config
-    from robot_drummer.tasks.drumming.config.g1.rl_cfg import PPOOptions
-    from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
     from robot_drummer.train import train
 
     cfg = new_run_config("builtin:rock-beat", TaskOptions(num_envs=4), PPOOptions(save_interval=1, critic_warmup=2))

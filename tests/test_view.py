@@ -15,7 +15,7 @@ import pytest
 
 from robot_drummer.cli import main
 from robot_drummer.music.song import load_song
-from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
+from robot_drummer.options.task import TaskOptions
 from robot_drummer.viewer import Playback, WebViewer, make_viewer, run_viewer
 from tests.trained_run import tiny_run
 

@@ -12,9 +12,9 @@ def tiny_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     run = tmp_path_factory.getbasetemp() / "shared-tiny-run"
     if not (run / "model_1.pt").is_file():
         from robot_drummer.music.song import load_song
+        from robot_drummer.options.ppo import PPOOptions
+        from robot_drummer.options.task import TaskOptions
         from robot_drummer.runs import new_run_config
-        from robot_drummer.tasks.drumming.config.g1.rl_cfg import PPOOptions
-        from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
         from robot_drummer.train import train
 
         song = load_song("builtin:rock-beat")

@@ -36,8 +36,8 @@ def bench_env(num_envs: int, device: str = "cpu", steps: int = 50, song: str = "
     import torch
 
     from robot_drummer.music.song import load_song
+    from robot_drummer.options.task import TaskOptions
     from robot_drummer.runs import make_env, quiet
-    from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
 
     chain = load_song(song).chain
     env = make_env(chain, TaskOptions(num_envs=num_envs), device).unwrapped
@@ -77,9 +77,9 @@ def bench_rollout(num_rollouts: int, steps: int = 300, song: str = "builtin:rock
     from robot_drummer.evaluate.rollout import ACTION_DIM
     from robot_drummer.music.song import load_song
     from robot_drummer.native.env import NativePlayEnv
+    from robot_drummer.options.ppo import PPOOptions
+    from robot_drummer.options.task import TaskOptions
     from robot_drummer.runs import make_actor
-    from robot_drummer.tasks.drumming.config.g1.rl_cfg import PPOOptions
-    from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
 
     chain = load_song(song).chain
     env = NativePlayEnv(chain, TaskOptions(), num_rollouts)

@@ -33,6 +33,7 @@ import numpy as np
 
 from robot_drummer import __version__
 from robot_drummer.atomic import write_json
+from robot_drummer.errors import UsageError
 
 ONNX_OPSET = 18
 INPUT_NAME = "obs"
@@ -41,7 +42,7 @@ METADATA_FORMAT = 1
 DEFAULT_NAME = "policy.onnx"
 
 
-class ExportError(ValueError):
+class ExportError(UsageError, ValueError):
     """A run, checkpoint or output path that cannot be exported (one line, for the CLI)."""
 
 
@@ -106,19 +107,19 @@ def resolve_checkpoint(run_dir: Path, checkpoint: str | None) -> Path:
     try:
         return resolve(run_dir, checkpoint)
     except FileNotFoundError as exc:
-        raise ExportError(str(exc)) from None
+        raise ExportError(exc.problem, exc.setting) if isinstance(exc, UsageError) else ExportError(str(exc)) from None
 
 
 def _check_output(out: Path) -> None:
     if out.is_dir():
-        raise ExportError(f"--onnx {out}: is a directory")
+        raise ExportError(f"{out}: is a directory", "onnx")
     parent = out.parent
     if not parent.is_dir():
-        raise ExportError(f"--onnx {out}: folder {parent} does not exist")
+        raise ExportError(f"{out}: folder {parent} does not exist", "onnx")
     if not os.access(parent, os.W_OK):
-        raise ExportError(f"--onnx {out}: folder {parent} is not writable")
+        raise ExportError(f"{out}: folder {parent} is not writable", "onnx")
     if out.with_suffix(".json") == out:
-        raise ExportError(f"--onnx {out}: the metadata would overwrite the model (use a .onnx name)")
+        raise ExportError(f"{out}: the metadata would overwrite the model (use a .onnx name)", "onnx")
 
 
 def export_policy(run_dir: str | Path, onnx_path: str | Path | None = None, checkpoint: str | None = None):
@@ -175,7 +176,7 @@ def export_policy(run_dir: str | Path, onnx_path: str | Path | None = None, chec
         os.replace(tmp_meta, meta_path)
         os.replace(tmp_onnx, out)
     except OSError as exc:
-        raise ExportError(f"--onnx {out}: cannot write ({exc.strerror or exc})") from None
+        raise ExportError(f"{out}: cannot write ({exc.strerror or exc})", "onnx") from None
     finally:
         tmp_onnx.unlink(missing_ok=True)
         tmp_meta.unlink(missing_ok=True)

@@ -24,50 +24,73 @@ import dataclasses
 import io
 import json
 import re
-from collections.abc import Generator, Sequence
-from dataclasses import asdict, dataclass, field
+from collections.abc import Generator, Mapping, Sequence
+from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Literal, get_args
+from typing import Any
 
 from robot_drummer import __version__
+from robot_drummer.errors import UsageError
 from robot_drummer.music.chain import ContactChain
-from robot_drummer.tasks.drumming.config.g1.env_cfgs import PRESETS
-from robot_drummer.tasks.drumming.config.g1.rl_cfg import WARM_START_STD, PPOOptions, unitree_g1_drumming_ppo_runner_cfg
-from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions, make_drumming_env_cfg
+from robot_drummer.options.fields import apply, knob
+from robot_drummer.options.ppo import WARM_START_STD, PPOOptions
+from robot_drummer.options.presets import DEFAULT_PRESET, PRESETS
+from robot_drummer.options.task import TaskOptions
 
 RUN_FILE = "run.json"
 CHAIN_FILE = "chain.npz"
 CKPT_RE = re.compile(r"model_(\d+)\.pt$")
-# 1: session-1 run directories (no format_version field); 2: format_version added;
+# 1: the first run directories (no format_version field); 2: format_version added;
 # 3: task.planner_timing (runs before it were guided by the open-loop planner);
-# 4: songs (every song of the run; multi-song runs store chain_<i>.npz for song i >= 1).
-FORMAT_VERSION = 4
+# 4: songs (every song of the run; multi-song runs store chain_<i>.npz for song i >= 1);
+# 5: warm start is task.guidance = "warm-start" (was the flag warm_start).
+FORMAT_VERSION = 5
+
+
+class RunDirError(UsageError, FileNotFoundError):
+    """A run directory (or a checkpoint in it) that is missing or unreadable."""
 
 
 @dataclass
 class RunConfig:
-    song: str  # the first (for a one-song run: the) song
-    mapping: dict[str, str] | None = None
-    merge_articulations: bool = False
-    task: TaskOptions = field(default_factory=TaskOptions)
-    ppo: PPOOptions = field(default_factory=PPOOptions)
-    seed: int = 1
-    device: str = "cpu"
-    # Warm start: behaviour-clone the planner drummer into the actor before PPO.
-    warm_start: bool = False
-    bc_steps: int = 48  # env steps of planner demonstrations per env
-    bc_epochs: int = 40
+    song: str = knob(expose=False)  # the first (for a one-song run: the) song
+    mapping: dict[str, str] | None = knob(None, expose=False)  # the note → drum mapping the songs were read with
+    merge_articulations: bool = knob(False, "keep every articulation of a drum (default: the most frequent only)")
+    task: TaskOptions = knob(default_factory=TaskOptions, flag_format="{}")
+    ppo: PPOOptions = knob(default_factory=PPOOptions, flag_format="{}")
+    seed: int = knob(1, "random seed of PPO and the envs")
+    device: str = knob("cpu", expose=False)  # "cpu" or "cuda:N"
+    # Warm start (task.guidance "warm-start"): planner demonstrations behaviour-cloned before PPO.
+    bc_steps: int = knob(48, "warm start: env steps of planner demonstrations per env")
+    bc_epochs: int = knob(40, "warm start: behaviour-cloning epochs")
     # Full-song validation every N iterations, the best actor kept as model_best.pt (0: off).
-    eval_every: int = 0
-    songs: list[str] = field(default_factory=list)  # every song the policy trains on (default: [song])
-    version: str = __version__
-    format_version: int = FORMAT_VERSION
+    eval_every: int = knob(
+        25,
+        "play the whole song with the deterministic actor before PPO and every N iterations (native backend;"
+        " counts in the wall-clock budget), keep the best as model_best.pt (0: off)",
+    )
+    songs: list[str] = knob(default_factory=list, expose=False)  # every song the policy trains on (default: [song])
+    version: str = knob(__version__, expose=False)
+    format_version: int = knob(FORMAT_VERSION, expose=False)
 
     def __post_init__(self) -> None:
         if not self.songs:
             self.songs = [self.song]
         if self.songs[0] != self.song:
             raise ValueError(f"songs[0] ({self.songs[0]}) must be the run's song ({self.song})")
+
+    def validate(self) -> None:
+        """Raise UsageError naming the first impossible setting (``task.num_envs``, ``eval_every``, …)."""
+        for name, part in (("task", self.task), ("ppo", self.ppo)):
+            try:
+                part.validate()
+            except UsageError as exc:
+                raise exc.within(name) from None
+        if self.eval_every < 0:
+            raise UsageError("must be >= 0", "eval_every")
+        for name in ("bc_steps", "bc_epochs"):
+            if getattr(self, name) < 1:
+                raise UsageError("must be >= 1", name)
 
     def to_json(self) -> dict:
         d = asdict(self)
@@ -100,6 +123,10 @@ def upgrade_run_json(d: dict) -> dict:
     if version == 3:  # one song per run
         d["songs"] = [d["song"]] if "song" in d else []
         version = 4
+    if version == 4:  # the warm start flag became a guidance
+        if d.pop("warm_start", False):
+            d["task"] = {**d["task"], "guidance": "warm-start"}
+        version = 5
     d["format_version"] = version
     return d
 
@@ -120,13 +147,13 @@ def resolve_checkpoint(run_dir: str | Path, checkpoint: str | None = None) -> Pa
     """The checkpoint a command plays: ``None`` → model_best.pt if the run kept one, else the latest;
     ``best``, ``latest``; ``N`` → model_N.pt; a file name in the run directory, or a path.
 
-    Raises FileNotFoundError (one line) when there is no such checkpoint.
+    Raises :class:`RunDirError` (one line, naming the setting ``checkpoint``) when there is no such checkpoint.
     """
     run_dir = Path(run_dir)
     if checkpoint is None or checkpoint == "latest":
         ckpt = (run_dir / BEST_CHECKPOINT) if checkpoint is None and read_best(run_dir) else latest_checkpoint(run_dir)
         if ckpt is None:
-            raise FileNotFoundError(f"{run_dir}: has no checkpoint (model_*.pt)")
+            raise RunDirError(f"{run_dir}: has no checkpoint (model_*.pt)")
         return ckpt
     if checkpoint == "best":
         ckpt = run_dir / BEST_CHECKPOINT
@@ -137,7 +164,7 @@ def resolve_checkpoint(run_dir: str | Path, checkpoint: str | None = None) -> Pa
     else:
         ckpt = Path(checkpoint)
     if not ckpt.is_file():
-        raise FileNotFoundError(f"--checkpoint {checkpoint}: no such checkpoint ({ckpt})")
+        raise RunDirError(f"{checkpoint}: no such checkpoint ({ckpt})", "checkpoint")
     return ckpt
 
 
@@ -160,15 +187,15 @@ def save_chains(run_dir: Path, chains: list[ContactChain]) -> None:
 def load_run(run_dir: str | Path) -> tuple[RunConfig, ContactChain]:
     """(config, chain) of a run directory — of a multi-song run, its first song's (see :func:`load_run_chains`).
 
-    FileNotFoundError/ValueError name what is wrong.
+    :class:`RunDirError` names what is wrong.
     """
     run_dir = Path(run_dir)
     if not (run_dir / RUN_FILE).is_file() or not (run_dir / CHAIN_FILE).is_file():
-        raise FileNotFoundError(f"{run_dir}: not a Robot Drummer run directory (no {RUN_FILE}/{CHAIN_FILE})")
+        raise RunDirError(f"{run_dir}: not a Robot Drummer run directory (no {RUN_FILE}/{CHAIN_FILE})")
     try:
         cfg = RunConfig.from_json(json.loads((run_dir / RUN_FILE).read_text()))
     except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
-        raise ValueError(f"{run_dir / RUN_FILE}: unreadable run configuration ({exc})") from None
+        raise RunDirError(f"{run_dir / RUN_FILE}: unreadable run configuration ({exc})") from None
     return cfg, ContactChain.load(run_dir / CHAIN_FILE)
 
 
@@ -180,7 +207,7 @@ def load_run_chains(run_dir: str | Path) -> tuple[RunConfig, list[ContactChain]]
     for i in range(1, len(cfg.songs)):
         path = run_dir / chain_file(i)
         if not path.is_file():
-            raise FileNotFoundError(f"{run_dir}: {path.name} (the chain of {cfg.songs[i]}) is missing")
+            raise RunDirError(f"{run_dir}: {path.name} (the chain of {cfg.songs[i]}) is missing")
         chains.append(ContactChain.load(path))
     return cfg, chains
 
@@ -213,6 +240,8 @@ def make_env(
     from mjlab.envs import ManagerBasedRlEnv
     from mjlab.rl import RslRlVecEnvWrapper
 
+    from robot_drummer.tasks.drumming.drumming_env_cfg import make_drumming_env_cfg
+
     cfg = make_drumming_env_cfg(chain, task, play=play)
     cfg.seed = seed
     with quiet():
@@ -222,6 +251,7 @@ def make_env(
 
 def make_runner(env, cfg: RunConfig, run_dir: str | Path, iterations: int):
     """The drumming runner for a run (constructing it writes nothing; logging starts in learn())."""
+    from robot_drummer.tasks.drumming.config.g1.rl_cfg import unitree_g1_drumming_ppo_runner_cfg
     from robot_drummer.tasks.drumming.rl.runner import DrummerRunner
 
     agent = asdict(unitree_g1_drumming_ppo_runner_cfg(cfg.ppo, cfg.seed, iterations))
@@ -248,6 +278,8 @@ def make_actor(ppo: PPOOptions, obs_dim: int, num_actions: int):
     import torch
     from rsl_rl.utils import resolve_callable
     from tensordict import TensorDict
+
+    from robot_drummer.tasks.drumming.config.g1.rl_cfg import unitree_g1_drumming_ppo_runner_cfg
 
     actor_cfg = asdict(unitree_g1_drumming_ppo_runner_cfg(ppo))["actor"]
     actor_cls = resolve_callable(actor_cfg.pop("class_name"))
@@ -279,45 +311,35 @@ def load_actor(
     return actor.to(device).eval(), ckpt
 
 
-GuidanceMode = Literal["none", "residual", "warm-start"]
-GUIDANCE_MODES: tuple[str, ...] = get_args(GuidanceMode)
-
-
 def new_run_config(
     song: str,
     task: TaskOptions | None = None,
     ppo: PPOOptions | None = None,
-    preset: str = "paper",
-    guidance: GuidanceMode = "none",
-    tolerance: int | None = None,
-    restrike_weight: float | None = None,
-    init_std: float | None = None,
+    preset: str = DEFAULT_PRESET,
+    changes: Mapping[str, Any] | None = None,
     **run: Any,
 ) -> RunConfig:
-    """The RunConfig of a new run, as ``robot-drummer train`` builds it (shared with the benchmarks).
+    """The RunConfig of a new run, as ``robot-drummer train`` and experiment specs build it.
 
-    ``preset`` names a variant of ``config/g1/env_cfgs.PRESETS``; ``tolerance`` and
-    ``restrike_weight`` override it. ``guidance``: none (pure PPO), residual (the
-    policy corrects the planner) or warm-start (behaviour-clone the planner, then
-    PPO with initial std :data:`WARM_START_STD` unless ``init_std`` is given); the
-    residual's actor starts with a zero output layer (``PPOOptions.zero_init_mean``).
+    ``preset`` (``options.presets.PRESETS``) edits ``task``; then the dotted ``changes``
+    (``{"task.tolerance_steps": 1, "task.rewards.restrike": -0.5, "ppo.learning_rate": 1e-3}``,
+    what the user set) win over both. The guidance (``task.guidance``) decides two PPO
+    settings the user did not set: warm start explores with std :data:`WARM_START_STD`
+    (``ppo.init_std``), and the residual's actor starts with a zero output layer
+    (``PPOOptions.zero_init_mean``: PPO starts from the planner itself).
     ``run``: the other RunConfig fields (seed, device, mapping, songs, …).
+    UsageError names the first impossible setting (dotted from the RunConfig).
     """
     if preset not in PRESETS:
-        raise ValueError(f"unknown preset {preset!r} (one of {', '.join(PRESETS)})")
-    if guidance not in GUIDANCE_MODES:
-        raise ValueError(f"unknown guidance {guidance!r} (one of {', '.join(GUIDANCE_MODES)})")
-    task = PRESETS[preset](task or TaskOptions())
-    if tolerance is not None:
-        task = task.replace(tolerance_steps=tolerance)
-    if restrike_weight is not None:
-        task = task.replace(rewards=dataclasses.replace(task.rewards, restrike=restrike_weight))
-    task = task.replace(guidance="residual" if guidance == "residual" else "none")
-    ppo = ppo or PPOOptions()
-    if init_std is None and guidance == "warm-start":
-        init_std = WARM_START_STD
-    if init_std is not None:
-        ppo = dataclasses.replace(ppo, init_std=init_std)
-    if guidance == "residual":  # start from the planner itself: a zero correction
-        ppo = dataclasses.replace(ppo, zero_init_mean=True)
-    return RunConfig(song=song, task=task, ppo=ppo, warm_start=guidance == "warm-start", **run)
+        raise UsageError(f"{preset!r} is not one of {', '.join(PRESETS)}", "preset")
+    changes = dict(changes or {})
+    cfg = apply(
+        RunConfig(song=song, task=PRESETS[preset](task or TaskOptions()), ppo=ppo or PPOOptions(), **run), changes
+    )
+    guidance = cfg.task.guidance
+    if guidance == "warm-start" and "ppo.init_std" not in changes:
+        cfg.ppo = dataclasses.replace(cfg.ppo, init_std=WARM_START_STD)
+    if guidance == "residual":
+        cfg.ppo = dataclasses.replace(cfg.ppo, zero_init_mean=True)
+    cfg.validate()
+    return cfg

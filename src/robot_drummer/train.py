@@ -147,7 +147,7 @@ def _train(
         wall_before = truncate_progress(csv_path, runner.current_learning_iteration)
         runner.current_learning_iteration += 1
         runner.logger.resume_at(runner.current_learning_iteration)
-    if cfg.warm_start and not resume:
+    if cfg.task.guidance == "warm-start" and not resume:
         # One planner per song, on the env's song timeline (the song command's steps).
         plan = song_layout(chains, cfg.task).plan(cfg.task.planner_cfg())
         with quiet():

@@ -40,14 +40,16 @@ import numpy as np
 import torch
 from mjlab.viewer.base import BaseViewer
 
+from robot_drummer.errors import UsageError
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUMS
 from robot_drummer.native.env import NativePlayEnv
+from robot_drummer.options.task import TaskOptions
 from robot_drummer.planner.plan import Planner
 from robot_drummer.render.video import FLASH_S
 from robot_drummer.sim.names import KIT, scoped, skin_geom_name
 from robot_drummer.sim.robot import ACTUATED_JOINTS
-from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions, make_drumming_env_cfg
+from robot_drummer.tasks.drumming.drumming_env_cfg import make_drumming_env_cfg
 
 VIEWERS = ("auto", "native", "web")
 BASELINES = ("planner", "zero", "random")
@@ -524,7 +526,7 @@ def make_viewer(
         mode = "native" if has_display() else "web"
     if mode == "native":
         if not has_display():
-            raise ValueError("--viewer native needs a display (DISPLAY is not set); use --viewer web")
+            raise UsageError("native: needs a display (DISPLAY is not set); use web", "viewer")
         return NativeViewer(playback, speed=speed)
     return WebViewer(playback, host=host, port=port, speed=speed, on_ready=on_ready)
 

@@ -18,9 +18,9 @@ from robot_drummer.evaluate.report import score_rollouts
 from robot_drummer.evaluate.rollout import MjlabPlayEnv, rollout
 from robot_drummer.music.song import load_song
 from robot_drummer.native.env import NativePlayEnv
+from robot_drummer.options.task import TaskOptions
 from robot_drummer.planner.plan import Planner
 from robot_drummer.sim.names import HIT_SENSOR
-from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
 
 FREE_TOL = 1e-4  # no contact in the step
 CONTACT_TOL = 1e-3  # through contacts

@@ -5,7 +5,8 @@ import json
 import pytest
 
 from robot_drummer.cli import main
-from robot_drummer.music import ContactChain, load_song
+from robot_drummer.music.chain import ContactChain
+from robot_drummer.music.song import load_song
 from tests.helpers import check_eval_report, check_play_summary, make_midi, zero_policy_output
 
 NOTES = [(38 if i % 2 else 42, 0.2 + 0.2 * i, 100) for i in range(7)]
@@ -39,10 +40,9 @@ def test_guided_training_runs_and_is_playable(guidance, song, tmp_path, capsys):
     out = capsys.readouterr().out
     assert rc == 0, out
     meta = json.loads((run / "run.json").read_text())
-    if guidance == "residual":
-        assert meta["task"]["guidance"] == "residual" and not meta["warm_start"]
-    else:
-        assert meta["warm_start"] and "behaviour-cloned the planner" in out
+    assert meta["task"]["guidance"] == guidance and "warm_start" not in meta
+    if guidance == "warm-start":
+        assert "behaviour-cloned the planner" in out
     assert (run / "model_0.pt").is_file()
     rep = tmp_path / "eval.json"
     assert main(["evaluate", str(run), "--rollouts", "1", "--json", str(rep)]) == 0

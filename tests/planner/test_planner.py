@@ -8,11 +8,11 @@ from robot_drummer.evaluate.rollout import rollout
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUM_INDEX
 from robot_drummer.music.song import load_song
+from robot_drummer.options.task import TaskOptions
 from robot_drummer.planner.assign import LEFT, RIGHT, assign_sticks
 from robot_drummer.planner.poses import HOME, LIFTS, PRESS, PRESSES, WAIST, build_poses, strike_point, via_points
-from robot_drummer.sim.kit import KitCfg
+from robot_drummer.scene_cfg import KitCfg
 from robot_drummer.sim.robot import ACTUATED_JOINTS
-from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
 
 HEADS = KitCfg().heads()
 DRUM_POS = np.stack([HEADS[d][0] for d in HEADS])

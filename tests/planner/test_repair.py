@@ -8,6 +8,7 @@ import pytest
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUM_INDEX
 from robot_drummer.music.song import load_song
+from robot_drummer.options.task import TaskOptions
 from robot_drummer.planner import repair
 from robot_drummer.planner.assign import LEFT, RIGHT, AssignCosts
 from robot_drummer.planner.plan import Planner
@@ -15,7 +16,6 @@ from robot_drummer.planner.poses import arm_joints
 from robot_drummer.planner.repair import repair_commands
 from robot_drummer.planner.timing import replay_f1
 from robot_drummer.sim.robot import ACTUATED_JOINTS
-from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
 
 
 def _unrepaired(song: str, timing: str = "closed-loop"):

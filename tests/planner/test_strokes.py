@@ -12,11 +12,11 @@ from robot_drummer.evaluate.rollout import rollout
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUM_INDEX, NUM_DRUMS
 from robot_drummer.music.song import load_song
+from robot_drummer.options.task import TaskOptions
 from robot_drummer.planner.assign import LEFT, REST, RIGHT, AssignCosts, assign_sticks, reach_f1
 from robot_drummer.planner.poses import PRESSES, build_poses
 from robot_drummer.planner.timing import STROKE_STEPS, min_gaps
-from robot_drummer.sim.kit import KitCfg
-from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
+from robot_drummer.scene_cfg import KitCfg
 
 HEADS = KitCfg().heads()
 DRUM_POS = np.stack([HEADS[d][0] for d in HEADS])

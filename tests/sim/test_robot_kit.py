@@ -6,9 +6,10 @@ import pytest
 from mjlab.entity import Entity
 
 from robot_drummer.music.kit import DRUMS
+from robot_drummer.scene_cfg import DEFAULT_POSE, KitCfg
 from robot_drummer.sim.ik import solve_tip_ik
-from robot_drummer.sim.kit import HEAD_THICKNESS, KitCfg, kit_spec
-from robot_drummer.sim.robot import ACTUATED_JOINTS, DEFAULT_POSE, drummer_entity_cfg, drummer_spec, rest_pose
+from robot_drummer.sim.kit import HEAD_THICKNESS, kit_spec
+from robot_drummer.sim.robot import ACTUATED_JOINTS, drummer_entity_cfg, drummer_spec, rest_pose
 
 PAPER_GAINS = {
     "waist_yaw_joint": (100, 2),

@@ -7,11 +7,11 @@ import torch
 from robot_drummer.functional.hits import advance_hits
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUM_INDEX
+from robot_drummer.options.task import TaskOptions
 from robot_drummer.runs import make_env
+from robot_drummer.scene_cfg import DEFAULT_POSE, KitCfg
 from robot_drummer.sim.ik import solve_tip_ik
-from robot_drummer.sim.kit import KitCfg
-from robot_drummer.sim.robot import ACTUATED_JOINTS, DEFAULT_POSE, drummer_spec
-from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
+from robot_drummer.sim.robot import ACTUATED_JOINTS, drummer_spec
 
 SN = DRUM_INDEX["snare"]
 

@@ -6,10 +6,11 @@ import torch
 
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUM_INDEX
+from robot_drummer.options.task import TaskOptions
 from robot_drummer.planner.timing import replay
 from robot_drummer.runs import make_env
 from robot_drummer.sim.robot import ACTUATED_JOINTS, rest_pose
-from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions, song_layout
+from robot_drummer.tasks.drumming.drumming_env_cfg import song_layout
 from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND
 
 NUM_ENVS = 12

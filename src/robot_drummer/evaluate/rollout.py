@@ -21,31 +21,25 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal, Protocol, get_args
+from typing import Any, Protocol
 
 import numpy as np
 import torch
 from tensordict import TensorDict
 
+from robot_drummer.errors import UsageError
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUMS
+from robot_drummer.options.evaluate import BACKENDS, BASELINES, Backend, default_backend
+from robot_drummer.options.task import TaskOptions
 from robot_drummer.planner.plan import Planner
 from robot_drummer.runs import load_actor, load_run, make_env, quiet, resolve_checkpoint
 from robot_drummer.sim.names import HIT_SENSOR, ROBOT
 from robot_drummer.sim.robot import ACTUATED_JOINTS
-from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
 from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND
 
 STICK_NAMES = ("left", "right")
-Backend = Literal["native", "mjlab"]
-BACKENDS: tuple[str, ...] = get_args(Backend)
-BASELINES = ("zero", "random", "planner")
 ACTION_DIM = len(ACTUATED_JOINTS)
-
-
-def default_backend(device: str) -> Backend:
-    """native on a CPU (C-speed rollouts), mjlab on a GPU (thousands of worlds in Warp)."""
-    return "native" if device == "cpu" else "mjlab"
 
 
 @dataclass
@@ -201,7 +195,7 @@ def make_play_env(
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
     if backend == "native":
         if device != "cpu":
-            raise ValueError("the native backend runs on the CPU (use --backend mjlab on a GPU)")
+            raise UsageError("native: runs on the CPU (use mjlab on a GPU)", "backend")
         from robot_drummer.native.env import NativePlayEnv
 
         return NativePlayEnv(chain, task, num_rollouts)

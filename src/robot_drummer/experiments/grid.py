@@ -11,13 +11,14 @@ from pathlib import Path
 
 from robot_drummer import __version__
 from robot_drummer.atomic import write_json
+from robot_drummer.errors import UsageError
 from robot_drummer.experiments.jobs import EXPERIMENT_FILE, job_status, read_json
 from robot_drummer.experiments.spec import Job, Spec
 
 EXPERIMENT_FORMAT = 1
 
 
-class ExperimentError(ValueError):
+class ExperimentError(UsageError, ValueError):
     """An experiment directory that does not fit the request (or is not one)."""
 
 

@@ -20,6 +20,7 @@ from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
+from robot_drummer.errors import UsageError
 from robot_drummer.experiments.jobs import run_job_safely
 from robot_drummer.experiments.spec import Job, Spec
 
@@ -86,8 +87,8 @@ def ray_job(args: tuple[Spec, str, Job, Path, str]) -> dict:
     return run_job_safely(spec, budget, job, exp_dir, device, progress=False)
 
 
-class LaunchError(RuntimeError):
-    """The cluster cannot run the grid (unreachable, or no GPU for --device cuda); one line."""
+class LaunchError(UsageError, RuntimeError):
+    """The cluster cannot run the grid (unreachable, or no GPU for the device cuda); one line."""
 
 
 def connect_ray(address: str, device: str) -> None:
@@ -103,15 +104,15 @@ def connect_ray(address: str, device: str) -> None:
         try:
             socket.create_connection((host, int(port)), timeout=5).close()
         except OSError as exc:
-            raise LaunchError(f"--address {address}: no Ray cluster answers there ({exc})") from None
+            raise LaunchError(f"{address}: no Ray cluster answers there ({exc})", "address") from None
     try:
         ray.init(address=address, log_to_driver=False, logging_level=logging.ERROR)
     except (ConnectionError, RuntimeError, ValueError) as exc:
-        raise LaunchError(f"--address {address}: cannot join the Ray cluster ({str(exc).splitlines()[0]})") from None
+        raise LaunchError(f"{address}: cannot join the Ray cluster ({str(exc).splitlines()[0]})", "address") from None
     if device != "cpu" and ray.cluster_resources().get("GPU", 0) < 1:
         ray.shutdown()
         # Tasks asking for a GPU would wait forever on a cluster without one.
-        raise LaunchError(f"--device cuda: the Ray cluster at {address} has no GPU")
+        raise LaunchError(f"cuda: the Ray cluster at {address} has no GPU", "device")
 
 
 def run_ray(

@@ -17,13 +17,18 @@ A spec file (``experiments/*.toml``)::
     [variants.full]                                          # a variant: named overrides of a new run
     label = "correct + wrong + missed"
     [variants.correct-only]
-    rewards = { wrong = 0.0, missed = 0.0 }
+    task = { rewards = { wrong = 0.0, missed = 0.0 } }
+    [variants.residual]
+    task = { guidance = "residual" }
 
-Variant keys: ``label``, ``preset`` (``train --preset``), ``guidance`` (none, residual,
-warm-start), ``multi_song`` (one policy for all the spec's songs instead of one per
-song), and tables ``task`` (:class:`TaskOptions` fields), ``rewards``
-(:class:`RewardWeights` fields) and ``ppo`` (:class:`PPOOptions` fields). The budget
-owns ``num_envs``, the iteration count and the checkpoint interval.
+Variant keys: ``label``, ``preset`` (``train --preset``), ``multi_song`` (one policy
+for all the spec's songs instead of one per song), and the tables of the run's
+option dataclasses: ``task`` (:class:`~robot_drummer.options.task.TaskOptions`
+fields, its ``rewards`` a table of :class:`~robot_drummer.options.task.RewardWeights`
+fields) and ``ppo`` (:class:`~robot_drummer.options.ppo.PPOOptions` fields) — the
+settings ``train`` has flags for, checked by the same code
+(:mod:`robot_drummer.options.fields`). The budget owns ``task.num_envs``, the
+iteration count and ``ppo.save_interval``.
 
 :func:`load_spec` raises :class:`SpecError` naming the file and the key for anything
 it cannot run: unknown keys, wrong types, unknown songs or options.
@@ -31,27 +36,36 @@ it cannot run: unknown keys, wrong types, unknown songs or options.
 
 from __future__ import annotations
 
-import dataclasses
 import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, cast, get_args
+from typing import Any
+
+from robot_drummer.errors import UsageError
+from robot_drummer.options.fields import Setting, settings, table_changes
+from robot_drummer.options.presets import DEFAULT_PRESET, PRESETS
 
 BUDGETS = ("smoke", "cpu", "paper")
 BUDGET_KEYS = ("num_envs", "iterations", "seeds", "rollouts", "save_interval")
-VARIANT_KEYS = ("label", "preset", "guidance", "multi_song", "task", "rewards", "ppo")
+VARIANT_KEYS = ("label", "preset", "multi_song", "task", "ppo")
 SPEC_KEYS = ("name", "title", "description", "songs", "reference", "budgets", "variants")
 # The budget sets these; a variant setting them would make budgets meaningless.
-BUDGET_OWNED_TASK = ("num_envs",)
-BUDGET_OWNED_PPO = ("save_interval",)
-# Nested option objects that a variant cannot set through a spec (the robot and kit stay the paper's).
-NOT_SETTABLE_TASK = ("rewards", "kit", "drummer")
+BUDGET_OWNED = ("task.num_envs", "ppo.save_interval")
 NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
 
-class SpecError(ValueError):
+class SpecError(UsageError, ValueError):
     """A spec that cannot be run; the message names the file and the key."""
+
+
+def variant_settings() -> tuple[Setting, ...]:
+    """What a variant's ``task`` and ``ppo`` tables may set: the run's task and PPO settings, minus the budget's."""
+    from robot_drummer.runs import RunConfig
+
+    return tuple(
+        s for s in settings(RunConfig) if s.path.split(".")[0] in ("task", "ppo") and s.path not in BUDGET_OWNED
+    )
 
 
 @dataclass(frozen=True)
@@ -67,12 +81,9 @@ class Budget:
 class Variant:
     name: str
     label: str
-    preset: str = "paper"
-    guidance: str = "none"
+    preset: str = DEFAULT_PRESET
     multi_song: bool = False
-    task: dict[str, Any] = field(default_factory=dict)
-    rewards: dict[str, float] = field(default_factory=dict)
-    ppo: dict[str, Any] = field(default_factory=dict)
+    changes: dict[str, Any] = field(default_factory=dict)  # dotted RunConfig settings: {"task.observation": "none"}
 
 
 @dataclass(frozen=True)
@@ -109,6 +120,8 @@ class Spec:
 
     def jobs(self, budget: str) -> list[Job]:
         """Every job of the grid at ``budget``: variants × songs × seeds (a multi-song variant: one job per seed)."""
+        from robot_drummer.music.song import song_label
+
         b = self.budgets[budget]
         out = []
         for v in self.variants:
@@ -123,44 +136,33 @@ class Spec:
         return variant_run_config(self.variant(job.variant), self.budgets[budget], job.songs, job.seed, device)
 
 
-def song_label(spec: str) -> str:
-    """A song's short name in job ids and tables: the built-in's name or the MIDI file's stem."""
-    name = spec.split(":", 1)[1] if spec.startswith("builtin:") else Path(spec).stem
-    return re.sub(r"[^A-Za-z0-9_.-]+", "-", name)
-
-
 def variant_run_config(variant: Variant, budget: Budget, songs: tuple[str, ...], seed: int, device: str):
-    """A new run's config: the variant's overrides on the defaults, at the budget's scale."""
-    from robot_drummer.runs import GuidanceMode, new_run_config
-    from robot_drummer.tasks.drumming.config.g1.rl_cfg import PPOOptions
-    from robot_drummer.tasks.drumming.drumming_env_cfg import RewardWeights, TaskOptions
+    """A new run's config: the variant's settings on the defaults, at the budget's scale.
 
-    task = TaskOptions(num_envs=budget.num_envs, **variant.task)
-    ppo_kw = dict(variant.ppo)
-    if "hidden_dims" in ppo_kw:
-        ppo_kw["hidden_dims"] = tuple(ppo_kw["hidden_dims"])
-    ppo = PPOOptions(**ppo_kw, save_interval=budget.save_interval)
-    cfg = new_run_config(
+    Grid jobs score their last iteration (no full-song validation during training: ``eval_every`` 0).
+    """
+    from robot_drummer.options.ppo import PPOOptions
+    from robot_drummer.options.task import TaskOptions
+    from robot_drummer.runs import new_run_config
+
+    return new_run_config(
         songs[0],
-        task,
-        ppo,
+        TaskOptions(num_envs=budget.num_envs),
+        PPOOptions(save_interval=budget.save_interval),
         preset=variant.preset,
-        guidance=cast(GuidanceMode, variant.guidance),  # checked against GUIDANCE_MODES on loading
+        changes=variant.changes,
         seed=seed,
         device=device,
         songs=list(songs),
+        eval_every=0,
     )
-    if variant.rewards:  # after the preset, so a variant's weights win
-        cfg.task = cfg.task.replace(
-            rewards=RewardWeights(**{**dataclasses.asdict(cfg.task.rewards), **variant.rewards})
-        )
-    cfg.task.validate()
-    return cfg
 
 
 # ---------------------------------------------------------------------------- loading
 def load_spec(path: str | Path, check_songs: bool = True) -> Spec:
     """Parse and validate a spec file (``check_songs``: load every song, as a run would)."""
+    from robot_drummer.music.song import song_label
+
     path = Path(path)
     if not path.is_file():
         raise SpecError(f"{path}: no such spec file")
@@ -213,8 +215,8 @@ def load_spec(path: str | Path, check_songs: bool = True) -> Spec:
         for b in BUDGETS:
             try:
                 variant_run_config(v, budgets[b], spec.songs, 1, "cpu")
-            except (TypeError, ValueError) as exc:
-                err.fail(f"variants.{v.name}", str(exc))
+            except UsageError as exc:
+                err.fail(f"variants.{v.name}" + (f".{exc.setting}" if exc.setting else ""), exc.problem)
     if check_songs:
         _check_songs(err, spec.songs)
     return spec
@@ -265,17 +267,6 @@ def _budget(err: _Errors, table, where: str) -> Budget:
 
 
 def _variant(err: _Errors, name: str, table) -> Variant:
-    from robot_drummer.runs import GUIDANCE_MODES
-    from robot_drummer.tasks.drumming.config.g1.env_cfgs import PRESETS
-    from robot_drummer.tasks.drumming.config.g1.rl_cfg import PPOOptions
-    from robot_drummer.tasks.drumming.drumming_env_cfg import (
-        GUIDANCES,
-        OBSERVATIONS,
-        PlannerTiming,
-        RewardWeights,
-        TaskOptions,
-    )
-
     where = f"variants.{name}"
     if not NAME_RE.match(name) or "__" in name:
         err.fail(where, "variant names are letters, digits, . _ - (no '__')")
@@ -283,64 +274,26 @@ def _variant(err: _Errors, name: str, table) -> Variant:
         err.fail(where, "must be a table")
     err.keys(table, VARIANT_KEYS, where)
     label = table.get("label", name)
-    preset = table.get("preset", "paper")
+    preset = table.get("preset", DEFAULT_PRESET)
     if preset not in PRESETS:
         err.fail(f"{where}.preset", f"unknown preset {preset!r} (one of {', '.join(PRESETS)})")
-    guidance = table.get("guidance", "none")
-    if guidance not in GUIDANCE_MODES:
-        err.fail(f"{where}.guidance", f"unknown guidance {guidance!r} (one of {', '.join(GUIDANCE_MODES)})")
     multi = table.get("multi_song", False)
     if not isinstance(multi, bool):
         err.fail(f"{where}.multi_song", "must be true or false")
-    task_defaults = dataclasses.asdict(TaskOptions())
-    settable_task = {k: v for k, v in task_defaults.items() if k not in NOT_SETTABLE_TASK + BUDGET_OWNED_TASK}
-    task = _options(err, table.get("task", {}), settable_task, f"{where}.task", owned=BUDGET_OWNED_TASK)
-    if "guidance" in task:
-        err.fail(f"{where}.task.guidance", "set guidance on the variant (guidance = ...), not in its task table")
-    choices = {
-        "observation": OBSERVATIONS,
-        "guidance": GUIDANCES,
-        "planner_timing": get_args(PlannerTiming),
-    }
-    for k, allowed in choices.items():
-        if k in task and task[k] not in allowed:
-            err.fail(f"{where}.task.{k}", f"{task[k]!r} is not one of {', '.join(allowed)}")
-    rewards = _options(err, table.get("rewards", {}), dataclasses.asdict(RewardWeights()), f"{where}.rewards")
-    ppo_defaults = {k: v for k, v in dataclasses.asdict(PPOOptions()).items() if k not in BUDGET_OWNED_PPO}
-    ppo = _options(err, table.get("ppo", {}), ppo_defaults, f"{where}.ppo", owned=BUDGET_OWNED_PPO)
-    if "schedule" in ppo and ppo["schedule"] not in ("adaptive", "fixed"):
-        err.fail(f"{where}.ppo.schedule", "must be adaptive or fixed")
-    return Variant(name, str(label), preset, guidance, multi, task, rewards, ppo)
-
-
-def _options(err: _Errors, table, defaults: dict, where: str, owned: tuple[str, ...] = ()) -> dict:
-    """Option overrides checked against the option dataclass's fields and their default values' types."""
-    if not isinstance(table, dict):
-        err.fail(where, "must be a table")
-    out = {}
-    for k, v in table.items():
-        if k in owned:
-            err.fail(f"{where}.{k}", "is set by the budget ([budgets.*]), not by a variant")
-        if k not in defaults:
-            err.fail(f"{where}.{k}", f"unknown option (one of {', '.join(defaults)})")
-        d = defaults[k]
-        if isinstance(d, bool) or isinstance(v, bool):
-            ok = isinstance(v, bool) and isinstance(d, bool)
-        elif isinstance(d, float):
-            ok = isinstance(v, (int, float))
-            v = float(v) if ok else v
-        elif isinstance(d, int):
-            ok = isinstance(v, int)
-        elif isinstance(d, (tuple, list)):
-            ok = isinstance(v, list) and all(isinstance(x, type(d[0])) for x in v) and bool(v)
-        elif d is None:  # optional ints (num_segments)
-            ok = isinstance(v, int)
-        else:
-            ok = isinstance(v, type(d))
-        if not ok:
-            err.fail(f"{where}.{k}", f"must be like the default {d!r}, got {v!r}")
-        out[k] = v
-    return out
+    groups = {k: table[k] for k in ("task", "ppo") if k in table}
+    for k, v in groups.items():
+        if not isinstance(v, dict):
+            err.fail(f"{where}.{k}", "must be a table")
+    known = variant_settings()
+    for path in BUDGET_OWNED:
+        head, _, key = path.partition(".")
+        if key in groups.get(head, {}):
+            err.fail(f"{where}.{path}", "is set by the budget ([budgets.*]), not by a variant")
+    try:
+        changes = table_changes(known, groups)
+    except UsageError as exc:
+        err.fail(f"{where}.{exc.setting}" if exc.setting else where, exc.problem)
+    return Variant(name, str(label), preset, multi, changes)
 
 
 def _check_songs(err: _Errors, songs) -> None:

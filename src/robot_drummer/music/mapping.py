@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from robot_drummer.errors import UsageError
 from robot_drummer.music.kit import (
     CRASH_VOICES,
     CYMBAL_VOICE,
@@ -41,6 +42,10 @@ from robot_drummer.music.kit import (
 
 DROP = "none"
 DROP_REASONS = ("kick", "unmapped", "articulation", "user")
+
+
+class MappingError(UsageError, ValueError):
+    """A note → drum mapping file that cannot be used (one line)."""
 
 
 @dataclass(frozen=True)
@@ -169,24 +174,26 @@ def load_mapping_file(path: str | Path) -> dict[int, str]:
     """
     path = Path(path)
     if not path.is_file():
-        raise ValueError(f"{path}: no such mapping file")
+        raise MappingError(f"{path}: no such mapping file")
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ValueError(f"{path}: not a valid TOML mapping file ({exc})") from None
+        raise MappingError(f"{path}: not a valid TOML mapping file ({exc})") from None
     table = data.get("mapping", data)
     if not isinstance(table, dict) or not table:
-        raise ValueError(f"{path}: mapping file has no 'note = \"drum\"' entries")
+        raise MappingError(f"{path}: mapping file has no 'note = \"drum\"' entries")
     out: dict[int, str] = {}
     for key, value in table.items():
         try:
             note = int(key)
         except ValueError:
-            raise ValueError(f"{path}: key {key!r} is not a MIDI note number") from None
+            raise MappingError(f"{path}: key {key!r} is not a MIDI note number") from None
         if not 0 <= note <= 127:
-            raise ValueError(f"{path}: note {note} is outside 0..127")
+            raise MappingError(f"{path}: note {note} is outside 0..127")
         if not isinstance(value, str) or (value not in DRUM_INDEX and value != DROP):
-            raise ValueError(f"{path}: note {note}: unknown drum {value!r} (use one of {', '.join(DRUMS)}, or 'none')")
+            raise MappingError(
+                f"{path}: note {note}: unknown drum {value!r} (use one of {', '.join(DRUMS)}, or 'none')"
+            )
         out[note] = value
     return out
 

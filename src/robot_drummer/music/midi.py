@@ -21,8 +21,10 @@ import mido
 import numpy as np
 import pretty_midi
 
+from robot_drummer.errors import UsageError
 
-class MidiError(ValueError):
+
+class MidiError(UsageError, ValueError):
     """An input MIDI file that cannot be used (missing, corrupt, without drums)."""
 
 

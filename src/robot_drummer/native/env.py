@@ -39,11 +39,12 @@ from robot_drummer.functional.hits import HitState, hit_control_step, new_hit_st
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUMS, NUM_DRUMS
 from robot_drummer.music.segments import segment_chain
+from robot_drummer.options.task import TaskOptions
 from robot_drummer.sim.hits import hit_sensor_addresses, read_contacts
 from robot_drummer.sim.names import KIT, ROBOT, ROOT_BODY, TIP_SITES, scoped
 from robot_drummer.sim.robot import ACTUATED_JOINTS, rest_pose
 from robot_drummer.sim.scene import actuated_joint_indices, compile_scene
-from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions, make_drumming_env_cfg
+from robot_drummer.tasks.drumming.drumming_env_cfg import make_drumming_env_cfg
 from robot_drummer.tasks.drumming.mdp import ACTION_NAME, SONG_COMMAND, ResidualJointPositionActionCfg, SongCommandCfg
 
 # Observation terms the native env computes (the names the env config gives them).

@@ -5,8 +5,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 from robot_drummer.planner.assign import AssignCosts
-from robot_drummer.sim.kit import KitCfg
-from robot_drummer.sim.robot import DrummerCfg
+from robot_drummer.scene_cfg import DrummerCfg, KitCfg
 
 
 @dataclass

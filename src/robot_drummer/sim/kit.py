@@ -16,27 +16,14 @@ Toms are tilted towards the player, cymbals slightly.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import mujoco
 import numpy as np
 from mjlab.entity import EntityCfg
 
-from robot_drummer.music.kit import DRUMS
+from robot_drummer.scene_cfg import KitCfg
 from robot_drummer.sim.names import head_geom_name, skin_geom_name
 from robot_drummer.sim.robot import DRUM_CONAFFINITY
 
-# Barsky et al. 2019: (x, y, z) centre of the head and radius, metres.
-BARSKY_KIT: dict[str, tuple[tuple[float, float, float], float]] = {
-    "snare": ((0.798, -0.582, 0.922), 0.21),
-    "hihat": ((0.892, 0.531, 0.895), 0.22),
-    "cymbal1": ((0.932, 0.671, 1.404), 0.22),
-    "cymbal2": ((0.957, -0.413, 1.406), 0.22),
-    "tom1": ((1.204, 0.260, 1.152), 0.19),
-    "tom2": ((1.201, -0.253, 1.147), 0.19),
-}
-# Tilt of each head towards the player (rad, rotation about the y axis).
-TILT: dict[str, float] = {"snare": 0.0, "hihat": 0.0, "tom1": 0.35, "tom2": 0.35, "cymbal1": 0.17, "cymbal2": 0.17}
 COLORS: dict[str, tuple[float, float, float, float]] = {
     "snare": (0.18, 0.55, 0.34, 1),
     "tom1": (0.63, 0.32, 0.18, 1),
@@ -46,32 +33,6 @@ COLORS: dict[str, tuple[float, float, float, float]] = {
     "cymbal2": (0.70, 0.13, 0.13, 1),
 }
 HEAD_THICKNESS = 0.05
-
-
-@dataclass
-class KitCfg:
-    """Scale and placement of the Barsky kit around the G1 (world frame, metres)."""
-
-    scale: float = 0.45
-    # Translation applied after scaling: 10 cm higher and 10 cm closer than the
-    # first placement (0.185, 0.0115, 0.187), where the heads lay at the edge of
-    # the G1's reach — strokes needed the shared waist turned up to 1.3 rad and
-    # the two sticks pulled it apart. Here every head is reachable by either
-    # arm with the waist straight (tests/sim/test_robot_kit.py).
-    offset: tuple[float, float, float] = (0.085, 0.0115, 0.287)
-    tilt: dict[str, float] = field(default_factory=lambda: dict(TILT))
-
-    def heads(self) -> dict[str, tuple[np.ndarray, float, float]]:
-        """``{drum: (centre xyz of the head surface, radius, tilt)}`` in kit order."""
-        out = {}
-        for d in DRUMS:
-            pos, r = BARSKY_KIT[d]
-            out[d] = (np.asarray(pos) * self.scale + np.asarray(self.offset), r * self.scale, self.tilt[d])
-        return out
-
-    def centres(self) -> np.ndarray:
-        """``[6, 3]`` head centres in kit order."""
-        return np.stack([h[0] for h in self.heads().values()])
 
 
 def head_normal(tilt: float) -> np.ndarray:

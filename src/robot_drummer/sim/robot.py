@@ -19,7 +19,6 @@ arms (the paper's remedy for sagging arms).
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
@@ -27,6 +26,7 @@ from mjlab.actuator import BuiltinPositionActuatorCfg
 from mjlab.asset_zoo.robots.unitree_g1 import g1_constants as g1
 from mjlab.entity import EntityArticulationInfoCfg, EntityCfg
 
+from robot_drummer.scene_cfg import DrummerCfg, PDGains, StickCfg
 from robot_drummer.sim.names import STICKS, TIP_GEOMS, TIP_SITES
 
 # Bits: stick tips collide only with drum heads (contype 2 vs conaffinity 2).
@@ -45,72 +45,6 @@ ARM_JOINTS = (
 )
 ACTUATED_JOINTS: tuple[str, ...] = WAIST + tuple(f"{s}_{j}" for s in STICKS for j in ARM_JOINTS)
 
-
-@dataclass(frozen=True)
-class PDGains:
-    """Kp (N·m/rad) and Kd (N·m·s/rad) per joint group, the paper's table."""
-
-    waist: tuple[float, float] = (100.0, 2.0)
-    shoulder_pitch: tuple[float, float] = (90.0, 2.0)
-    shoulder_roll: tuple[float, float] = (60.0, 1.0)
-    shoulder_yaw: tuple[float, float] = (20.0, 0.4)
-    elbow: tuple[float, float] = (60.0, 1.0)
-    wrist_roll: tuple[float, float] = (20.0, 0.1)
-    wrist_pitch: tuple[float, float] = (4.0, 0.2)
-    wrist_yaw: tuple[float, float] = (4.0, 0.2)
-
-    def for_joint(self, name: str) -> tuple[float, float]:
-        for key in (
-            "shoulder_pitch",
-            "shoulder_roll",
-            "shoulder_yaw",
-            "elbow",
-            "wrist_roll",
-            "wrist_pitch",
-            "wrist_yaw",
-        ):
-            if key in name:
-                return getattr(self, key)
-        if name.startswith("waist"):
-            return self.waist
-        raise KeyError(name)
-
-
-@dataclass(frozen=True)
-class StickCfg:
-    """Drumstick geometry, in the hand (wrist-yaw link) frame."""
-
-    length: float = 0.40
-    radius: float = 0.007  # ≈14 mm diameter
-    mass: float = 0.05
-    grip_from_butt: float = 0.10  # the hand holds the stick 10 cm from its butt
-    grip_pos: tuple[float, float, float] = (0.08, 0.0, 0.0)  # the palm site
-    # Direction of the stick in the hand frame: forward, slightly down.
-    direction: tuple[float, float, float] = (1.0, 0.0, -0.25)
-    tip_radius: float = 0.012  # collision sphere at the tip
-
-
-# Default pose q0 (rad): upper arms back, forearms and sticks forward and down,
-# so that at rest (the gravity equilibrium of q0, see rest_pose) both tips hover
-# 5 cm above hi-hat (left) and snare (right) of the default kit. Solved once by
-# IK from the first hand-set pose; tests/sim/test_robot_kit.py checks the hover.
-DEFAULT_POSE: dict[str, float] = {
-    "waist_yaw_joint": 0.0,
-    "left_shoulder_pitch_joint": 0.291,
-    "left_shoulder_roll_joint": 0.355,
-    "left_shoulder_yaw_joint": 0.05,
-    "left_elbow_joint": 0.053,
-    "left_wrist_roll_joint": -0.014,
-    "left_wrist_pitch_joint": -0.387,
-    "left_wrist_yaw_joint": -0.017,
-    "right_shoulder_pitch_joint": 0.496,
-    "right_shoulder_roll_joint": -0.398,
-    "right_shoulder_yaw_joint": -0.078,
-    "right_elbow_joint": 0.012,
-    "right_wrist_roll_joint": 0.03,
-    "right_wrist_pitch_joint": -0.578,
-    "right_wrist_yaw_joint": 0.045,
-}
 
 PELVIS_HEIGHT = 0.793
 
@@ -193,15 +127,6 @@ def actuator_cfgs(gains: PDGains = PDGains()) -> tuple[BuiltinPositionActuatorCf
             )
         )
     return tuple(cfgs)
-
-
-@dataclass
-class DrummerCfg:
-    """Everything that defines the simulated drummer."""
-
-    stick: StickCfg = field(default_factory=StickCfg)
-    gains: PDGains = field(default_factory=PDGains)
-    default_pose: dict[str, float] = field(default_factory=lambda: dict(DEFAULT_POSE))
 
 
 def drummer_entity_cfg(cfg: DrummerCfg | None = None) -> EntityCfg:

@@ -12,10 +12,11 @@ import numpy as np
 from mjlab.scene import Scene, SceneCfg
 from mjlab.sim import MujocoCfg
 
+from robot_drummer.scene_cfg import DrummerCfg, KitCfg
 from robot_drummer.sim.hits import DrumHitSensorCfg
-from robot_drummer.sim.kit import KitCfg, kit_entity_cfg
+from robot_drummer.sim.kit import kit_entity_cfg
 from robot_drummer.sim.names import KIT, ROBOT, scoped
-from robot_drummer.sim.robot import ACTUATED_JOINTS, DrummerCfg, drummer_entity_cfg
+from robot_drummer.sim.robot import ACTUATED_JOINTS, drummer_entity_cfg
 
 # Solver effort per physics step: contacts here are point-on-plane presses
 # with condim 1, which converge in a handful of iterations.

@@ -3,16 +3,16 @@
 ``make_drumming_env_cfg(chain, TaskOptions(...))`` returns a plain
 ``ManagerBasedRlEnvCfg``: scene (drummer + kit + hit sensor), the song command,
 observations, joint-position actions, the paper's rewards, and the segment
-termination. Everything the paper ablates is a field of :class:`TaskOptions`;
-variants (``config/g1/env_cfgs.py``) edit options or terms by name.
+termination. Everything the paper ablates is a field of
+:class:`~robot_drummer.options.task.TaskOptions`;
+presets (:mod:`robot_drummer.options.presets`) edit options or terms by name.
 """
 
 from __future__ import annotations
 
-import dataclasses
-from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, field
-from typing import Any, Literal, TypedDict, TypeVar, get_args
+from collections.abc import Sequence
+from dataclasses import asdict
+from typing import TypedDict
 
 from mjlab.envs import ManagerBasedRlEnvCfg
 from mjlab.envs.mdp import action_rate_l2, joint_acc_l2, last_action, reset_joints_by_offset
@@ -28,142 +28,12 @@ from mjlab.viewer import ViewerConfig
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUMS
 from robot_drummer.music.segments import segment_chain
-from robot_drummer.planner.cfg import PlannerCfg
-from robot_drummer.sim.kit import KitCfg
+from robot_drummer.options.task import REWARD_TERMS, TaskOptions
 from robot_drummer.sim.names import KIT, ROBOT, TIP_SITES
-from robot_drummer.sim.robot import ACTUATED_JOINTS, DrummerCfg, PDGains, StickCfg
+from robot_drummer.sim.robot import ACTUATED_JOINTS
 from robot_drummer.sim.scene import drumming_scene_cfg, mujoco_cfg
 from robot_drummer.tasks.drumming import mdp
 from robot_drummer.tasks.drumming.song_layout import SongLayout, song_gap_steps
-
-Observation = Literal["goals", "phase", "none"]
-Guidance = Literal["none", "residual"]
-PlannerTiming = Literal["best", "open-loop", "closed-loop"]
-OBSERVATIONS: tuple[str, ...] = get_args(Observation)
-GUIDANCES: tuple[str, ...] = get_args(Guidance)
-
-
-@dataclass
-class RewardWeights:
-    """The paper's reward table; weight 0 switches a term off (the term stays, by name)."""
-
-    correct: float = 1.0
-    wrong: float = -0.5
-    missed: float = -2.0
-    proximity: float = -1.0
-    action_rate: float = -1.0e-3
-    joint_acc: float = -2.5e-7
-    restrike: float = 0.0  # not in the paper: same drum again within restrike_window steps
-
-
-# Reward term name in the env config → RewardWeights field.
-REWARD_TERMS: dict[str, str] = {
-    "correct_strikes": "correct",
-    "wrong_strikes": "wrong",
-    "missed_strikes": "missed",
-    "proximity": "proximity",
-    "action_rate": "action_rate",
-    "joint_acc": "joint_acc",
-    "restrike": "restrike",
-}
-
-
-@dataclass
-class TaskOptions:
-    """Knobs of the drumming MDP (defaults: the paper's setup at CPU scale)."""
-
-    num_envs: int = 128  # the paper: 8192 on a GPU (config/g1 PAPER_NUM_ENVS)
-    # Temporal decomposition: segment_seconds (or num_segments); decomposition=False
-    # trains on the whole song per episode.
-    decomposition: bool = True
-    segment_seconds: float = 4.0
-    num_segments: int | None = None
-    music_state_init: bool = True
-    # Planner state initialization: episodes start in the state the planner drummer's
-    # performance has at their start step (reference state initialization) instead of
-    # the default pose. Only for training: evaluation always starts the song from rest.
-    planner_state_init: bool = False
-    lookahead_s: float = 0.5
-    observation: Observation = "goals"
-    rewards: RewardWeights = field(default_factory=RewardWeights)
-    tolerance_steps: int = 0
-    restrike_window: int = 3
-    action_scale: float = 0.5  # β in q_d = β·a + q0
-    force_threshold: float = 5.0  # N, minimum normal force of a hit
-    physics_dt: float = 0.005
-    decimation: int = 4  # 50 Hz policy with 5 ms physics
-    lead_in_steps: int = 10
-    tail_steps: int = 10
-    # Planner guidance: "none" (pure RL, the paper) or "residual" (the policy
-    # corrects the planner drummer's actions by at most residual_scale).
-    guidance: Guidance = "none"
-    residual_scale: float = 0.25
-    # Downstroke timing of the planner that guides RL (planner.plan.TIMINGS). Open-loop by
-    # default: measured on the GMD soul groove (BENCHMARKS.md), residual RL on the open-loop
-    # table reached F1 0.846 in 150 iterations, on the closed-loop one 0.378.
-    planner_timing: PlannerTiming = "open-loop"
-    kit: KitCfg = field(default_factory=KitCfg)
-    drummer: DrummerCfg = field(default_factory=DrummerCfg)
-
-    def validate(self) -> None:
-        """Raise ValueError naming the first impossible option."""
-        if self.guidance not in GUIDANCES:
-            raise ValueError(f"guidance must be one of {GUIDANCES}, got {self.guidance!r}")
-        if self.observation not in OBSERVATIONS:
-            raise ValueError(f"observation must be one of {OBSERVATIONS}, got {self.observation!r}")
-        if self.num_envs < 1:
-            raise ValueError("num_envs must be >= 1")
-        if self.segment_seconds <= 0 and self.num_segments is None:
-            raise ValueError("segment_seconds must be positive")
-        if self.tolerance_steps < 0 or self.lookahead_s < 0:
-            raise ValueError("tolerance and lookahead must be >= 0")
-
-    @property
-    def fps(self) -> float:
-        """Control rate (Hz)."""
-        return 1.0 / (self.physics_dt * self.decimation)
-
-    def planner_cfg(self) -> PlannerCfg:
-        return PlannerCfg(
-            drummer=self.drummer,
-            kit=self.kit,
-            physics_dt=self.physics_dt,
-            decimation=self.decimation,
-            force_threshold=self.force_threshold,
-            action_scale=self.action_scale,
-            lead_in_steps=self.lead_in_steps,
-            tail_steps=self.tail_steps,
-            timing=self.planner_timing,
-        )
-
-    def replace(self, **changes) -> TaskOptions:
-        """A copy with some fields changed."""
-        return dataclasses.replace(self, **changes)
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> TaskOptions:
-        """The inverse of :meth:`to_dict` (JSON lists become the tuples they were)."""
-        d = dict(d)
-        d["rewards"] = _from_json(RewardWeights, d.get("rewards", {}))
-        d["kit"] = _from_json(KitCfg, d.get("kit", {}))
-        dr = d.get("drummer", {})
-        d["drummer"] = DrummerCfg(
-            stick=_from_json(StickCfg, dr.get("stick", {})),
-            gains=_from_json(PDGains, dr.get("gains", {})),
-            default_pose=dr.get("default_pose") or DrummerCfg().default_pose,
-        )
-        return cls(**d)
-
-
-_Cfg = TypeVar("_Cfg")
-
-
-def _from_json(cls: type[_Cfg], fields: Mapping[str, Any]) -> _Cfg:
-    """A dataclass from its :func:`asdict` JSON form: lists back to tuples (dicts stay dicts)."""
-    return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in fields.items()})
 
 
 def _history_steps(opts: TaskOptions) -> int:

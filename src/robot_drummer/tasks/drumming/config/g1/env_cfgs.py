@@ -1,40 +1,14 @@
-"""Unitree G1 drumming env configs and the named task variants (presets).
-
-A preset is a function ``TaskOptions -> TaskOptions``; the CLI
-(``train --preset``) and the benchmarks share them from here.
-
-* ``paper`` — the paper's exact-step contact reward (the default);
-* ``fast`` — strikes within ±1 control step count as correct and re-strikes
-  of a drum within 3 steps cost 0.5: learns visibly on a CPU in minutes
-  (BENCHMARKS.md). Evaluation always uses the paper's metric.
-"""
+"""Unitree G1 drumming env configs (the named task variants live in :mod:`robot_drummer.options.presets`)."""
 
 from __future__ import annotations
-
-import dataclasses
-from collections.abc import Callable
 
 from mjlab.envs import ManagerBasedRlEnvCfg
 
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.song import load_song
 from robot_drummer.music.songs import DEFAULT_SONG
-from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions, make_drumming_env_cfg
-
-PAPER_NUM_ENVS = 8192  # the paper's parallel envs (Isaac Gym on an RTX 4090)
-
-
-def paper_preset(opts: TaskOptions) -> TaskOptions:
-    """The paper's reward: exact-step credit, no re-strike penalty."""
-    return opts.replace(tolerance_steps=0, rewards=dataclasses.replace(opts.rewards, restrike=0.0))
-
-
-def fast_preset(opts: TaskOptions) -> TaskOptions:
-    """±1-step credit and a re-strike penalty of 0.5 (learns faster on a CPU)."""
-    return opts.replace(tolerance_steps=1, rewards=dataclasses.replace(opts.rewards, restrike=-0.5))
-
-
-PRESETS: dict[str, Callable[[TaskOptions], TaskOptions]] = {"paper": paper_preset, "fast": fast_preset}
+from robot_drummer.options.task import PAPER_NUM_ENVS, TaskOptions
+from robot_drummer.tasks.drumming.drumming_env_cfg import make_drumming_env_cfg
 
 
 def unitree_g1_drumming_env_cfg(

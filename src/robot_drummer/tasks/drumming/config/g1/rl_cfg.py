@@ -1,47 +1,10 @@
-"""PPO configuration of the drumming task (the paper's network; everything overridable)."""
+"""mjlab's PPO runner config of the drumming task, from :class:`~robot_drummer.options.ppo.PPOOptions`."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Literal
-
 from mjlab.rl import RslRlModelCfg, RslRlOnPolicyRunnerCfg, RslRlPpoAlgorithmCfg
 
-Schedule = Literal["adaptive", "fixed"]
-
-# Measured (BENCHMARKS.md): with std 0.3 PPO's exploration drifts a cloned
-# planner policy from F1 0.82 to 0 on rock-beat; with 0.1 it climbs to 1.0.
-WARM_START_STD = 0.1
-
-
-@dataclass
-class PPOOptions:
-    """PPO hyperparameters."""
-
-    hidden_dims: tuple[int, ...] = (128, 64, 32)
-    # Measured on CPU (BENCHMARKS.md): with init std 1.0 the joint-acceleration
-    # penalty dwarfs the musical terms, and the adaptive schedule pins the
-    # learning rate at 1e-5..4e-5; std 0.3 with a fixed 3e-4 learns.
-    init_std: float = 0.3
-    # The actor's output layer starts at zero, so its mean action is exactly 0 (with the
-    # residual: the planner itself) and PPO starts from the guide's performance.
-    zero_init_mean: bool = False
-    # Critic warm-up: for the first N iterations PPO updates only the value function and
-    # the actor stays as it starts (residual RL's burn-in: an untrained critic's
-    # advantages would move a good guided actor at random).
-    critic_warmup: int = 0
-    learning_rate: float = 3.0e-4
-    schedule: Schedule = "fixed"
-    desired_kl: float = 0.01
-    entropy_coef: float = 0.005
-    gamma: float = 0.99
-    lam: float = 0.95
-    num_steps_per_env: int = 24
-    num_learning_epochs: int = 5
-    num_mini_batches: int = 4
-    clip_param: float = 0.2
-    max_grad_norm: float = 1.0
-    save_interval: int = 25
+from robot_drummer.options.ppo import PPOOptions
 
 
 def unitree_g1_drumming_ppo_runner_cfg(

@@ -1,0 +1,223 @@
+"""What the commands share: the one-line-error parser, flags generated from settings, songs, devices, runs.
+
+Everything here is light (no torch, mjlab, warp or MuJoCo): a command checks its
+arguments with these helpers before it imports the simulator.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import ctypes.util
+import sys
+import typing
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+from robot_drummer.errors import UsageError
+from robot_drummer.options.evaluate import Backend, default_backend
+from robot_drummer.options.fields import Setting, settings
+from robot_drummer.runs import RunConfig
+
+EXIT_USAGE = UsageError.exit_status
+DEVICES = ("cpu", "cuda")
+CHECKPOINT_HELP = (
+    "best, latest, iteration N, model_N.pt or a path (default: model_best.pt if training kept one"
+    " (train --eval-every), else the latest)"
+)
+# Every setting of a run (task, rewards, PPO, run), as train spells it: path → "--flag".
+RUN_SETTINGS: tuple[Setting, ...] = settings(RunConfig)
+FLAGS: dict[str, str] = {s.path: f"--{s.flag}" for s in RUN_SETTINGS}
+
+
+class Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, not usage + message
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
+
+
+class Command:
+    """One subcommand: ``check`` (light: every argument, file and run directory) then ``run``.
+
+    ``simulator``: the command imports warp/mjlab when it runs (main initialises warp first).
+    """
+
+    name = ""
+    help = ""
+    simulator = False
+
+    def __init__(self, args: argparse.Namespace):
+        self.args = args
+
+    @classmethod
+    def add_arguments(cls, p: argparse.ArgumentParser) -> None:
+        raise NotImplementedError
+
+    def check(self) -> None:
+        """Refuse bad input (UsageError) without importing the simulator."""
+
+    def run(self) -> int:
+        raise NotImplementedError
+
+
+def fail(message: str) -> None:
+    print(f"robot-drummer: error: {message}", file=sys.stderr)
+
+
+def flag_of(setting: str) -> str:
+    """The flag that sets ``setting`` (a dotted field path, or a command's parameter name)."""
+    for path in (setting, f"task.{setting}", f"ppo.{setting}"):
+        if path in FLAGS:
+            return FLAGS[path]
+    return "--" + setting.rsplit(".", 1)[-1].replace("_", "-")
+
+
+def _shown(value: Any) -> str:
+    if isinstance(value, tuple):
+        return " ".join(_shown(v) for v in value)
+    if isinstance(value, float):
+        return f"{value:g}"
+    return "unset" if value is None else str(value)
+
+
+def add_settings(p: argparse.ArgumentParser, chosen: Iterable[Setting], title: str) -> None:
+    """One flag per setting: type, choices, help and the shown default all read from the field.
+
+    The parsed value is only present when the user gave the flag (``given``): the option
+    object is built from the dataclass defaults plus what was given, never from a copy of a default.
+    """
+    group = p.add_argument_group(title)
+    for s in chosen:
+        text = s.help.replace("%", "%%")
+        kw: dict[str, Any] = {"dest": s.path, "default": argparse.SUPPRESS}
+        if s.kind is bool:
+            name = f"--no-{s.flag}" if s.default else f"--{s.flag}"
+            kw.update(action="store_false" if s.default else "store_true")
+            kw["help"] = f"turn off: {text}" if s.default else text
+        else:
+            name = f"--{s.flag}"
+            kw.update(type=s.kind, help=f"{text} (default {_shown(s.default)})")
+            if s.choices is not None:
+                kw["choices"] = s.choices
+            else:
+                kw["metavar"] = s.flag.upper().replace("-", "_")
+            if s.many:
+                kw["nargs"] = "+"
+        group.add_argument(name, **kw)
+
+
+def given(args: argparse.Namespace, chosen: Iterable[Setting]) -> dict[str, Any]:
+    """The settings the user gave on the command line: ``{"task.lookahead_s": 0.3, …}``."""
+    values = vars(args)
+    return {s.path: tuple(values[s.path]) if s.many else values[s.path] for s in chosen if s.path in values}
+
+
+def setting_help(path: str) -> str:
+    """The help of one run setting (for the flags other commands share with train)."""
+    return next(s.help for s in RUN_SETTINGS if s.path == path)
+
+
+# ---------------------------------------------------------------------------- songs
+def add_song_loading(p: argparse.ArgumentParser) -> None:
+    """--mapping and --merge-articulations: how MIDI notes become drums."""
+    p.add_argument("--mapping", metavar="F", help="TOML file overriding the note → drum mapping")
+    p.add_argument("--merge-articulations", action="store_true", help=setting_help("merge_articulations"))
+
+
+def user_mapping(args: argparse.Namespace) -> dict[int, str] | None:
+    if args.mapping is None:
+        return None
+    from robot_drummer.music.mapping import load_mapping_file
+
+    return load_mapping_file(args.mapping)
+
+
+def load_song_argument(args: argparse.Namespace, spec: str | None = None):
+    """The Song of ``--song`` (or ``spec``) at the policy's 50 Hz, read as the arguments say."""
+    from robot_drummer.music.song import load_song
+
+    return load_song(
+        spec or args.song,
+        fps=50.0,
+        user_mapping=user_mapping(args),
+        merge_articulations=args.merge_articulations,
+    )
+
+
+# ---------------------------------------------------------------------------- devices
+def cuda_driver_present() -> bool:
+    """Whether an NVIDIA driver library loads (no torch needed: without it, there is no CUDA GPU)."""
+    name = ctypes.util.find_library("cuda") or "libcuda.so.1"
+    try:
+        ctypes.CDLL(name)
+    except OSError:
+        return False
+    return True
+
+
+def check_device(args: argparse.Namespace) -> None:
+    """--device and --gpu-ids, before anything is imported (the GPU count is checked by :func:`device`)."""
+    gpu_ids = getattr(args, "gpu_ids", None)
+    if gpu_ids and len(gpu_ids) > 1:
+        raise UsageError(
+            "several --gpu-ids: multi-GPU training runs through mjlab's launcher: "
+            "`train RobotDrummer-G1-v0 --gpu-ids " + " ".join(map(str, gpu_ids)) + "` (see docs/training.md)"
+        )
+    if args.device == "cuda" and not cuda_driver_present():
+        raise UsageError("cuda: no CUDA GPU is available on this machine (use --device cpu)", "device")
+
+
+def device(args: argparse.Namespace) -> str:
+    """``cpu`` or ``cuda:N`` (imports torch for a CUDA device)."""
+    if args.device == "cpu":
+        return "cpu"
+    import torch
+
+    if not torch.cuda.is_available():
+        raise UsageError("cuda: no CUDA GPU is available on this machine (use --device cpu)", "device")
+    gpu = args.gpu_ids[0] if getattr(args, "gpu_ids", None) else 0
+    if gpu >= torch.cuda.device_count():
+        raise UsageError(f"{gpu}: only {torch.cuda.device_count()} GPU(s) visible", "gpu_ids")
+    return f"cuda:{gpu}"
+
+
+def backend(args: argparse.Namespace, dev: str) -> Backend:
+    """--backend, or the device's default (native on a CPU, mjlab on a GPU)."""
+    return typing.cast(Backend, args.backend) if args.backend else default_backend(dev)
+
+
+def check_backend(args: argparse.Namespace) -> None:
+    if args.backend == "native" and args.device != "cpu":
+        raise UsageError("native: runs on the CPU; use --backend mjlab with --device cuda", "backend")
+
+
+# ---------------------------------------------------------------------------- runs
+def check_run(run_dir: str, checkpoint: str | None = None):
+    """(config, chains, checkpoint path) of a run directory — read, not yet loaded into torch."""
+    from robot_drummer.runs import load_run_chains, resolve_checkpoint
+
+    cfg, chains = load_run_chains(run_dir)
+    return cfg, chains, resolve_checkpoint(run_dir, checkpoint)
+
+
+def check_song_matches(args: argparse.Namespace, chain) -> None:
+    """With --song and a run: the song must be the run's (play and view replay what was learned)."""
+    if args.song and not load_song_argument(args).chain.same_targets(chain):
+        raise UsageError(
+            f"{args.song}: is not the song this run was trained on; evaluate it with --policy or train on it", "song"
+        )
+
+
+def check_policy_or_run(args: argparse.Namespace, runs: list[str], policies: str) -> None:
+    """A command plays either trained runs or a baseline --policy (which needs --song and has no checkpoint)."""
+    if bool(runs) == bool(args.policy):
+        raise UsageError(f"give RUN_DIR or --policy {policies} (with --song)")
+    if args.policy and not args.song:
+        raise UsageError(f"{args.policy}: needs --song SONG", "policy")
+    if args.policy and args.checkpoint:
+        raise UsageError("picks a checkpoint of RUN_DIR; --policy has none", "checkpoint")
+
+
+def out_dir_ok(path: str | None, setting: str) -> None:
+    if path and Path(path).exists() and not Path(path).is_dir():
+        raise UsageError(f"{path}: exists and is not a directory", setting)

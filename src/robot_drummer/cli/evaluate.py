@@ -1,0 +1,294 @@
+"""``evaluate`` (full-song P/R/F1 and onset F1) and ``play`` (one rollout → MIDI, plot, audio, video)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+from robot_drummer import __version__
+from robot_drummer.atomic import write_json
+from robot_drummer.cli.common import (
+    CHECKPOINT_HELP,
+    DEVICES,
+    Command,
+    add_song_loading,
+    backend,
+    check_backend,
+    check_device,
+    check_policy_or_run,
+    check_run,
+    check_song_matches,
+    device,
+    load_song_argument,
+    out_dir_ok,
+)
+from robot_drummer.errors import UsageError
+from robot_drummer.options.evaluate import BACKENDS, BASELINE_PLANNER_TIMING, BASELINES, Backend
+from robot_drummer.options.task import PLANNER_TIMINGS, TaskOptions
+
+BACKEND_HELP = (
+    "simulator of the rollouts: native (plain MuJoCo, default on --device cpu) or mjlab (MuJoCo Warp, default on cuda)"
+)
+PLANNER_TIMING_HELP = (
+    f"with --policy planner: its downstroke timing — best (replay both in simulation, keep the better;"
+    f" default {BASELINE_PLANNER_TIMING}), open-loop (calibrated leads) or closed-loop (predicted)"
+)
+
+
+def add_playback(p: argparse.ArgumentParser) -> None:
+    """The flags evaluate and play share: baseline policy, song, device, backend, planner timing."""
+    p.add_argument(
+        "--policy", choices=BASELINES, help="policy without a run: zero, random or the planner (needs --song)"
+    )
+    add_song_loading(p)
+    p.add_argument("--stochastic", action="store_true", help="sample actions instead of the mean action")
+    p.add_argument("--device", choices=DEVICES, default="cpu")
+    p.add_argument("--gpu-ids", type=int, nargs="+")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--backend", choices=BACKENDS, help=BACKEND_HELP)
+    p.add_argument(
+        "--planner-timing", choices=PLANNER_TIMINGS, default=BASELINE_PLANNER_TIMING, help=PLANNER_TIMING_HELP
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _check_playback(args: argparse.Namespace) -> None:
+    check_device(args)
+    check_backend(args)
+
+
+class Evaluate(Command):
+    name = "evaluate"
+    help = "full-song rollouts: P/R/F1 (paper metric) and onset F1"
+    simulator = True
+
+    @classmethod
+    def add_arguments(cls, p: argparse.ArgumentParser) -> None:
+        p.add_argument("runs", nargs="*", metavar="RUN_DIR", help="trained run directories (several = several seeds)")
+        p.add_argument(
+            "--song",
+            help="MIDI file or builtin:NAME: the song of a baseline, or of a run (a song it was not trained on:"
+            " a warning)",
+        )
+        add_playback(p)
+        p.add_argument("--rollouts", type=int, default=20, help="parallel rollouts per run (default 20)")
+        p.add_argument("--checkpoint", metavar="CKPT", help="of each run: " + CHECKPOINT_HELP)
+        p.add_argument("--window", type=float, default=0.05, help="onset-F1 tolerance in seconds (default 0.05)")
+        p.add_argument("--json", metavar="OUT", help="write the JSON report here")
+
+    def check(self) -> None:
+        args = self.args
+        if args.rollouts < 1:
+            raise UsageError("must be >= 1", "rollouts")
+        if args.window <= 0:
+            raise UsageError("must be positive", "window")
+        check_policy_or_run(args, args.runs, "zero|random|planner")
+        if args.json and not Path(args.json).parent.is_dir():
+            raise UsageError(f"{args.json}: folder {Path(args.json).parent} does not exist", "json")
+        _check_playback(args)
+        self.runs = {run_dir: check_run(run_dir, args.checkpoint)[:2] for run_dir in args.runs}
+        self.song = load_song_argument(args) if args.song else None
+
+    def run(self) -> int:
+        args = self.args
+        dev = device(args)
+        sim = backend(args, dev)
+        by_song, checkpoints, planner = self._score(dev, sim)
+        from robot_drummer.evaluate.report import report
+
+        reports = {spec: report(spec, scores) for spec, scores in by_song.items()}
+        for i, rep in enumerate(reports.values()):
+            if i:
+                print()
+            _print_eval_table(rep)
+        print(f"({args.rollouts} rollout(s) per run and song, simulated on the {sim} backend)")
+        if checkpoints:
+            print("checkpoint played: " + "; ".join(checkpoints))
+        if planner:
+            _print_planner(planner)
+        _print_bounds(reports)
+        if args.json:
+            # One song: its report; several (a multi-song run): one report per song.
+            out = next(iter(reports.values())) if len(reports) == 1 else {"version": __version__, "songs": reports}
+            write_json(Path(args.json), out)
+            print(f"report: {args.json}")
+        return 0
+
+    def _score(self, dev: str, sim: Backend) -> tuple[dict[str, dict[str, dict]], list[str], dict | None]:
+        """{song: {run or policy: scores}}, the checkpoint each run played, what the planner chose."""
+        from robot_drummer.evaluate.report import score_rollouts, score_run
+        from robot_drummer.evaluate.rollout import rollout
+
+        args = self.args
+        progress = not args.no_progress
+        if args.policy:
+            assert self.song is not None
+            task = TaskOptions(planner_timing=args.planner_timing)
+            ro = rollout(self.song.chain, task, args.policy, args.rollouts, dev, args.seed, sim, progress=progress)
+            scores = score_rollouts(ro, args.window) | {"backend": ro.backend}
+            extra = {"planner": ro.planner} if ro.planner else {}
+            return {args.song: {f"policy:{args.policy}": scores | extra}}, [], ro.planner
+        by_song: dict[str, dict[str, dict]] = {}
+        checkpoints: list[str] = []
+        for run_dir, (cfg, chains) in self.runs.items():
+            songs = dict(zip(cfg.songs, chains, strict=True))
+            if self.song is not None:
+                same = [spec for spec, c in songs.items() if c == self.song.chain]
+                if not same:
+                    print(
+                        f"robot-drummer: warning: {args.song} is not a song {run_dir} was trained on"
+                        f" ({', '.join(cfg.songs)}); scoring it anyway",
+                        file=sys.stderr,
+                    )
+                songs = {same[0] if same else args.song: self.song.chain}
+            scores = score_run(
+                run_dir,
+                songs,
+                args.rollouts,
+                dev,
+                args.seed,
+                sim,
+                args.window,
+                args.stochastic,
+                progress,
+                args.checkpoint,
+            )
+            for spec, score in scores.items():
+                runs = by_song.setdefault(spec, {})
+                runs[run_dir if run_dir not in runs else f"{run_dir}#{len(runs) + 1}"] = score
+            checkpoints.append(f"{run_dir}: {next(iter(scores.values()))['checkpoint']}")
+        return by_song, checkpoints, None
+
+
+def _print_planner(planner: dict) -> None:
+    print(
+        f"planner: {planner['timing']} timing (assignment {planner['assignment']}), {planner['strikes']}"
+        f" strikes played; {planner['skipped']}"
+        f" left out (no stick has time for them), {planner['dropped']} dropped (more than two drums in one step)"
+    )
+    print(
+        f"reach bound: F1 {planner['reach_f1']:.3f} (the most two sticks can play with the planner's stroke"
+        " times; no assignment beats it)"
+    )
+
+
+def _print_bounds(reports: dict[str, dict]) -> None:
+    from robot_drummer.music.song import song_label
+
+    for spec, rep in reports.items():
+        first = next(iter(rep["runs"].values()))  # the song's ceiling and floor: the same in every run
+        label = f" of {song_label(spec)}" if len(reports) > 1 else ""
+        ceiling = first["two_stick_ceiling_f1"]
+        if ceiling < 1.0:
+            print(
+                f"two-stick ceiling{label}: F1 {ceiling:.3f}"
+                " (steps asking for more than two drums cannot be played in full)"
+            )
+        floor_s = first["timing_floor_s"]
+        if not math.isnan(floor_s):  # NaN: the song has no targets
+            print(
+                f"timing floor{label}: {1000 * floor_s:+.1f} ms (the mean timing error of strikes each in its"
+                " target's step, as near its MIDI onset as that step allows)"
+            )
+
+
+def _print_eval_table(rep: dict) -> None:
+    from robot_drummer.music.song import song_label
+
+    def ms(x):
+        return f"{x['mean']:.3f} ± {x['std']:.3f}"
+
+    def cut(text: str, width: int) -> str:
+        return text if len(text) <= width else text[: width - 1] + "…"
+
+    song = cut(song_label(rep["song"]), 22)
+    header = f"{'Song':<22} | {'Policy':<30} | {'P':^13} | {'R':^13} | {'F1':^13} | {'Onset F1':^13}"
+    print(header)
+    print("-" * len(header))
+    for name, s in rep["runs"].items():
+        label = name if len(name) <= 30 else "…" + name[-29:]
+        print(
+            f"{song:<22} | {label:<30} | {ms(s['precision'])} | {ms(s['recall'])} | {ms(s['f1'])} | {ms(s['onset_f1'])}"
+        )
+    if rep["num_runs"] > 1:
+        print(
+            f"{song:<22} | {'mean ± std over runs':<30} | {ms(rep['precision'])} | {ms(rep['recall'])}"
+            f" | {ms(rep['f1'])} | {ms(rep['onset_f1'])}"
+        )
+
+
+OUTPUTS = ("video", "audio", "midi", "plot")
+DEFAULT_OUTPUTS = {"midi", "plot", "audio"}  # all but the video (slow to render)
+
+
+class Play(Command):
+    name = "play"
+    help = "one rollout → performance.mid, drumroll.png, performance.wav, performance.mp4"
+    simulator = True
+
+    @classmethod
+    def add_arguments(cls, p: argparse.ArgumentParser) -> None:
+        p.add_argument("run", nargs="?", metavar="RUN_DIR")
+        p.add_argument("--song", help="MIDI file or builtin:NAME")
+        add_playback(p)
+        p.add_argument("--checkpoint", metavar="CKPT", help="with RUN_DIR: " + CHECKPOINT_HELP)
+        p.add_argument("--out", metavar="DIR", help="output folder (default RUN_DIR/play, or outputs/<song>-<policy>)")
+        p.add_argument("--video", action="store_true", help="performance.mp4 with sound")
+        p.add_argument("--audio", action="store_true", help="performance.wav")
+        p.add_argument("--midi", action="store_true", help="performance.mid")
+        p.add_argument("--plot", action="store_true", help="drumroll.png (target vs executed)")
+        p.add_argument("--with-band", action="store_true", help="mix the song's other instruments into the audio")
+
+    def check(self) -> None:
+        args = self.args
+        check_policy_or_run(args, [args.run] if args.run else [], "zero|random|planner")
+        out_dir_ok(args.out, "out")
+        self.want = {k for k in OUTPUTS if getattr(args, k)} or set(DEFAULT_OUTPUTS)
+        if args.with_band and not self.want & {"audio", "video"}:
+            raise UsageError("needs --audio or --video", "with_band")
+        _check_playback(args)
+        if args.run:
+            self.cfg, chains, _ = check_run(args.run, args.checkpoint)
+            self.chain = chains[0]
+            check_song_matches(args, self.chain)
+        else:
+            self.song = load_song_argument(args)
+
+    def run(self) -> int:
+        from robot_drummer.evaluate.report import score_rollouts
+        from robot_drummer.evaluate.rollout import load_run_policy, rollout
+        from robot_drummer.render import performance
+
+        args = self.args
+        dev = device(args)
+        sim = backend(args, dev)
+        progress = not args.no_progress
+        if args.policy:
+            chain, task, song_spec = self.song.chain, TaskOptions(planner_timing=args.planner_timing), args.song
+            ro = rollout(chain, task, args.policy, 1, dev, args.seed, sim, progress=progress)
+            out = Path(args.out) if args.out else Path("outputs") / f"{self.song.name}-{args.policy}"
+        else:
+            cfg, chain, policy = load_run_policy(
+                args.run, device=dev, stochastic=args.stochastic, checkpoint=args.checkpoint
+            )
+            ro = rollout(chain, cfg.task, policy, 1, dev, args.seed, sim, progress=progress)
+            song_spec = cfg.song
+            out = Path(args.out) if args.out else Path(args.run) / "play"
+        out_dir_ok(str(out), "out")
+        out.mkdir(parents=True, exist_ok=True)
+        score = score_rollouts(ro)
+        log = ro.hit_log(0)
+        written = performance.write_outputs(
+            ro, log, song_spec, out, self.want, with_band=args.with_band, progress=progress
+        )
+        write_json(out / "hits.json", {"song": song_spec, "policy": ro.policy, "backend": ro.backend, "hits": log})
+        print(
+            f"{song_spec}: F1 {score['f1']['mean']:.3f}, onset F1 {score['onset_f1']['mean']:.3f}, "
+            f"{sum(h['result'] == 'correct' for h in log)} correct, {sum(h['result'] == 'wrong' for h in log)} wrong, "
+            f"{sum(h['result'] == 'missed' for h in log)} missed"
+        )
+        for p in written + [out / "hits.json"]:
+            print(f"  {p}")
+        return 0

@@ -1,0 +1,122 @@
+"""``export`` (a trained policy as ONNX + metadata) and ``view`` (watch a policy play, live)."""
+
+from __future__ import annotations
+
+import argparse
+
+from robot_drummer.cli.common import (
+    CHECKPOINT_HELP,
+    Command,
+    add_song_loading,
+    check_policy_or_run,
+    check_run,
+    check_song_matches,
+    load_song_argument,
+)
+from robot_drummer.errors import UsageError
+from robot_drummer.options.evaluate import BASELINE_PLANNER_TIMING, BASELINES
+from robot_drummer.options.task import TaskOptions
+
+VIEW_SPEEDS = {
+    "1/32": 1 / 32,
+    "1/16": 1 / 16,
+    "1/8": 1 / 8,
+    "1/4": 1 / 4,
+    "1/2": 0.5,
+    "1": 1.0,
+    "2": 2.0,
+    "4": 4.0,
+    "8": 8.0,
+}
+VIEWERS = ("auto", "native", "web")
+
+
+class Export(Command):
+    name = "export"
+    help = "a trained policy as ONNX + metadata JSON, for use outside this package"
+    simulator = True
+
+    @classmethod
+    def add_arguments(cls, p: argparse.ArgumentParser) -> None:
+        p.add_argument("run", metavar="RUN_DIR")
+        p.add_argument(
+            "--onnx", metavar="OUT", help="ONNX file to write (default RUN_DIR/policy.onnx; metadata OUT.json)"
+        )
+        p.add_argument("--checkpoint", metavar="CKPT", help=CHECKPOINT_HELP)
+
+    def check(self) -> None:
+        check_run(self.args.run, self.args.checkpoint)
+
+    def run(self) -> int:
+        from robot_drummer.export import export_policy
+
+        res = export_policy(self.args.run, self.args.onnx, self.args.checkpoint)
+        print(f"exported {res.checkpoint} (observation size {res.obs_dim}, 15 actions)")
+        print(f"  {res.onnx}")
+        print(f"  {res.metadata}")
+        return 0
+
+
+class View(Command):
+    name = "view"
+    help = "watch a policy play a song live: web viewer (viser) or a MuJoCo window"
+    simulator = True
+
+    @classmethod
+    def add_arguments(cls, p: argparse.ArgumentParser) -> None:
+        p.add_argument("run", nargs="?", metavar="RUN_DIR")
+        p.add_argument("--policy", choices=BASELINES, help="policy without a run (needs --song)")
+        p.add_argument("--song", help="MIDI file or builtin:NAME")
+        add_song_loading(p)
+        p.add_argument("--checkpoint", metavar="CKPT", help=CHECKPOINT_HELP)
+        p.add_argument(
+            "--viewer",
+            choices=VIEWERS,
+            default="auto",
+            help="web (viser, in a browser; works headless), native (MuJoCo window) or auto (native with a display)",
+        )
+        p.add_argument("--host", default="127.0.0.1", help="web: address to serve on (default 127.0.0.1; 0.0.0.0: all)")
+        p.add_argument("--port", type=int, default=8080, help="web: port (default 8080; 0 = any free port)")
+        p.add_argument("--speed", choices=tuple(VIEW_SPEEDS), default="1", help="initial playback speed (default 1)")
+        p.add_argument("--max-steps", type=int, metavar="N", help="stop after N env steps (50 per second of song)")
+        p.add_argument("--seed", type=int, default=0)
+
+    def check(self) -> None:
+        args = self.args
+        check_policy_or_run(args, [args.run] if args.run else [], "planner|zero|random")
+        if args.max_steps is not None and args.max_steps < 1:
+            raise UsageError("must be >= 1", "max_steps")
+        if not 0 <= args.port <= 65535:
+            raise UsageError(f"{args.port}: not a TCP port (0 = any free port)", "port")
+        if args.run:
+            _, chains, _ = check_run(args.run, args.checkpoint)
+            check_song_matches(args, chains[0])
+        else:
+            self.song = load_song_argument(args)
+
+    def run(self) -> int:
+        from robot_drummer.viewer import Playback, load_playback, make_viewer, run_viewer
+
+        args = self.args
+        if args.policy:
+            task = TaskOptions(planner_timing=BASELINE_PLANNER_TIMING)
+            playback = Playback(self.song.chain, task, args.policy, seed=args.seed)
+        else:
+            playback = load_playback(args.run, args.checkpoint, seed=args.seed)
+
+        def ready(url: str) -> None:
+            note = f" (port {args.port} was taken)" if args.port and not url.endswith(f":{args.port}") else ""
+            print(f"viewer: {url}{note} — open it in a browser; Ctrl+C stops", flush=True)
+
+        try:
+            viewer = make_viewer(playback, args.viewer, args.host, args.port, VIEW_SPEEDS[args.speed], on_ready=ready)
+        except UsageError:
+            playback.close()
+            raise
+        if args.viewer == "native" or type(viewer).__name__ == "NativeViewer":
+            print(
+                "viewer: MuJoCo window — Space pause/play, → step, Backspace/R restart, +/− speed, 0 = 1x", flush=True
+            )
+        run_viewer(viewer, args.max_steps)
+        print(viewer.summary())
+        return 0

@@ -1,0 +1,193 @@
+"""``train``: PPO on one song or several; every task, reward, PPO and run setting is a flag read from its field."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from robot_drummer.cli.common import (
+    DEVICES,
+    RUN_SETTINGS,
+    Command,
+    add_settings,
+    add_song_loading,
+    check_device,
+    device,
+    given,
+    load_song_argument,
+)
+from robot_drummer.errors import UsageError
+from robot_drummer.options.presets import DEFAULT_PRESET, PRESETS, preset_help
+from robot_drummer.options.task import REWARD_TERMS
+
+DEFAULT_ITERATIONS = 100  # a CPU-sized run (the paper: 1500)
+REWARD_NAMES = tuple(REWARD_TERMS.values())  # RewardWeights fields: correct, wrong, …
+
+
+def _group(prefix: str):
+    return tuple(s for s in RUN_SETTINGS if s.path.startswith(prefix))
+
+
+TASK_SETTINGS = tuple(s for s in _group("task.") if not s.path.startswith("task.rewards."))
+REWARD_SETTINGS = _group("task.rewards.")
+PPO_SETTINGS = _group("ppo.")
+OTHER_SETTINGS = tuple(s for s in RUN_SETTINGS if "." not in s.path and s.path != "merge_articulations")
+TRAIN_SETTINGS = (*TASK_SETTINGS, *REWARD_SETTINGS, *PPO_SETTINGS, *OTHER_SETTINGS)
+
+
+class Train(Command):
+    name = "train"
+    help = "train a drumming policy with PPO on a song"
+    simulator = True
+
+    @classmethod
+    def add_arguments(cls, p: argparse.ArgumentParser) -> None:
+        p.add_argument(
+            "--song",
+            action="append",
+            help="MIDI file, builtin:NAME, a folder of MIDI files or a .txt list (one song a line);"
+            " several --song: one policy learns them all",
+        )
+        add_song_loading(p)
+        p.add_argument(
+            "--iterations", type=int, default=DEFAULT_ITERATIONS, help="PPO iterations (default 100; the paper: 1500)"
+        )
+        p.add_argument(
+            "--max-minutes",
+            type=float,
+            help="wall-clock budget: stop (with a checkpoint) before an iteration that would end past it,"
+            " counted from the start of training (env build, planner set-up and warm start included)",
+        )
+        p.add_argument("--device", choices=DEVICES, default="cpu")
+        p.add_argument("--gpu-ids", type=int, nargs="+", help="GPU index (one; several → use mjlab's launcher)")
+        p.add_argument("--run-dir", help="where to write the run (default runs/<song>-<time>)")
+        p.add_argument(
+            "--resume", metavar="RUN_DIR", help="continue a run from its last checkpoint for --iterations more"
+        )
+        p.add_argument(
+            "--preset", choices=tuple(PRESETS), default=DEFAULT_PRESET, help=f"reward preset: {preset_help()}"
+        )
+        p.add_argument(
+            "--disable-reward",
+            nargs="+",
+            metavar="TERM",
+            help="switch reward terms off (weight 0): " + " ".join(REWARD_NAMES),
+        )
+        p.add_argument("--no-progress", action="store_true", help="no progress bar")
+        add_settings(p, TASK_SETTINGS, "task options (TaskOptions)")
+        add_settings(p, REWARD_SETTINGS, "reward weights (RewardWeights; the preset sets tolerance and restrike)")
+        add_settings(p, PPO_SETTINGS, "PPO options (PPOOptions)")
+        add_settings(p, OTHER_SETTINGS, "run options (RunConfig)")
+
+    def check(self) -> None:
+        args = self.args
+        if args.iterations < 1:
+            raise UsageError("must be >= 1", "iterations")
+        if args.max_minutes is not None and not args.max_minutes > 0:
+            raise UsageError("must be > 0", "max_minutes")
+        check_device(args)
+        if args.resume:
+            self._check_resume()
+        else:
+            self._check_new()
+
+    def _check_resume(self) -> None:
+        from robot_drummer.runs import latest_checkpoint, load_run_chains
+
+        run_dir = Path(self.args.resume)
+        self.cfg, self.chains = load_run_chains(run_dir)
+        if latest_checkpoint(run_dir) is None:
+            raise UsageError(f"{run_dir}: has no checkpoint to resume from")
+        self.run_dir = run_dir
+
+    def _check_new(self) -> None:
+        from robot_drummer.music.song import expand_song_arguments
+        from robot_drummer.runs import new_run_config
+
+        args = self.args
+        if not args.song:
+            raise UsageError("train needs --song SONG (a MIDI file or builtin:NAME), or --resume RUN_DIR")
+        changes = given(args, TRAIN_SETTINGS)
+        for term in args.disable_reward or []:
+            name = term if term in REWARD_NAMES else REWARD_TERMS.get(term)  # a field or an env-config term name
+            if name is None:
+                raise UsageError(f"{term}: unknown term (one of {', '.join(REWARD_NAMES)})", "disable_reward")
+            changes[f"task.rewards.{name}"] = 0.0
+        specs, problems = expand_song_arguments(args.song)
+        if problems:
+            raise UsageError(problems[0], "song")
+        if len(set(specs)) != len(specs):
+            raise UsageError("a song is given twice", "song")
+        cfg = new_run_config(
+            specs[0],
+            preset=args.preset,
+            changes=changes,
+            merge_articulations=args.merge_articulations,
+            device=args.device,
+            songs=specs,
+        )
+        self.loaded = [load_song_argument(args, spec) for spec in specs]
+        cfg.mapping = self.loaded[0].mapping.as_json()
+        song = self.loaded[0]
+        name = song.name if len(self.loaded) == 1 else f"{song.name}+{len(self.loaded) - 1}"
+        run_dir = Path(args.run_dir) if args.run_dir else Path("runs") / f"{name}-{time.strftime('%Y%m%d-%H%M%S')}"
+        if run_dir.exists() and any(run_dir.iterdir()):
+            raise UsageError(
+                f"{run_dir}: run directory exists and is not empty (use --resume {run_dir} to continue it)"
+            )
+        self.cfg, self.chains, self.run_dir = cfg, [s.chain for s in self.loaded], run_dir
+
+    def run(self) -> int:
+        from robot_drummer.train import train
+
+        args, cfg = self.args, self.cfg
+        if args.resume:
+            from robot_drummer.runs import latest_checkpoint
+
+            ckpt = latest_checkpoint(self.run_dir)
+            print(f"resuming {self.run_dir} from {ckpt.name if ckpt else '?'} for {args.iterations} more iterations")
+        else:
+            cfg.device = device(args)
+            loaded = self.loaded
+            what = loaded[0].name if len(loaded) == 1 else f"{len(loaded)} songs ({', '.join(s.name for s in loaded)})"
+            what += f": {sum(len(s.chain) for s in loaded)} contact steps"
+            print(f"training on {what}, {cfg.task.num_envs} envs, {args.iterations} iterations, device {cfg.device}")
+            print(f"run directory: {self.run_dir}  (TensorBoard: tensorboard --logdir {self.run_dir})")
+        stats = train(
+            cfg,
+            self.chains,
+            self.run_dir,
+            args.iterations,
+            resume=bool(args.resume),
+            progress=not args.no_progress,
+            max_minutes=args.max_minutes,
+            validation=_validation(cfg, self.chains, self.run_dir),
+        )
+        _print_summary(self.run_dir, stats)
+        return 0
+
+
+def _validation(cfg, chains: list, run_dir: Path):
+    """The full-song validation of a run with ``eval_every`` > 0 (train closes it)."""
+    if cfg.eval_every < 1:
+        return None
+    from robot_drummer.evaluate.validation import FullSongValidation
+
+    return FullSongValidation(chains, cfg.task, run_dir, cfg.device)
+
+
+def _print_summary(run_dir: Path, stats: dict) -> None:
+    from robot_drummer.runs import BEST_CHECKPOINT, latest_checkpoint, read_best
+
+    if stats:
+        print(
+            f"done: iteration {stats['iteration']}, {stats['env_steps']} env-steps, "
+            f"mean reward {stats['mean_reward']:.2f}, training F1 {stats['train_f1']:.3f}"
+        )
+    print(f"checkpoint: {latest_checkpoint(run_dir)}")
+    if best := read_best(run_dir):
+        print(
+            f"best: {run_dir / BEST_CHECKPOINT} (after {best['iterations_trained']} iterations, full-song F1"
+            f" {best['f1']:.3f}, onset F1 {best['onset_f1']:.3f}; what evaluate, play, export and view use by default)"
+        )

@@ -1,0 +1,175 @@
+"""Settings read from dataclass fields: the one description of every knob.
+
+An option dataclass declares each knob once, with :func:`knob`::
+
+    lookahead_s: float = knob(0.5, "contact-goal lookahead in seconds", flag="lookahead")
+
+:func:`settings` walks a dataclass (nested dataclass fields included, e.g.
+``TaskOptions.rewards``) and returns one :class:`Setting` per knob: its dotted
+path, flag name, type, choices (from a ``Literal``), default and help. The
+command line builds its flags from them, experiment specs check their tables
+against them (:func:`table_changes`), and :func:`apply` writes changes back
+into a (possibly frozen) dataclass. Fields of other types (dicts, tuples of
+dataclasses) are no settings: they keep their defaults unless code sets them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+import typing
+from collections.abc import Mapping
+from dataclasses import MISSING, dataclass
+from typing import Any, TypeVar
+
+from robot_drummer.errors import UsageError
+
+HELP = "help"
+FLAG = "flag"  # the flag's name when it is not the field's (lookahead_s → lookahead)
+FLAG_FORMAT = "flag_format"  # a nested dataclass field: how its fields' flags are spelled ("{}-weight")
+EXPOSE = "expose"  # False: not a setting (derived, or data no flag can spell)
+
+SCALARS = (bool, int, float, str)
+T = TypeVar("T")
+
+
+def knob(
+    default: Any = MISSING,
+    help: str = "",
+    *,
+    flag: str | None = None,
+    default_factory: Any = MISSING,
+    flag_format: str | None = None,
+    expose: bool = True,
+) -> Any:
+    """A dataclass field with the metadata of its setting (help, flag name, whether it is one)."""
+    meta: dict[str, Any] = {HELP: help, EXPOSE: expose}
+    if flag is not None:
+        meta[FLAG] = flag
+    if flag_format is not None:
+        meta[FLAG_FORMAT] = flag_format
+    if default_factory is not MISSING:
+        return dataclasses.field(default_factory=default_factory, metadata=meta)
+    return dataclasses.field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class Setting:
+    """One knob: where it lives (``path`` from the root dataclass) and how it is spelled and checked."""
+
+    path: str  # "task.lookahead_s", "task.rewards.restrike", "ppo.learning_rate"
+    flag: str  # "lookahead" (the CLI adds the dashes)
+    kind: type  # bool, int, float or str
+    default: Any
+    help: str
+    choices: tuple[Any, ...] | None = None
+    many: bool = False  # tuple[kind, ...]
+    optional: bool = False  # kind | None
+
+    def check(self, value: Any) -> Any:
+        """A value from a spec or a JSON file, checked against the type (UsageError naming the setting)."""
+        if value is None and self.optional:
+            return None
+        if self.many:
+            if not isinstance(value, (list, tuple)) or not value:
+                raise UsageError(f"must be a non-empty list, got {value!r}", self.path)
+            return tuple(self._one(v) for v in value)
+        return self._one(value)
+
+    def _one(self, value: Any) -> Any:
+        ok = isinstance(value, self.kind) and (self.kind is bool or not isinstance(value, bool))
+        if self.kind is float and isinstance(value, int) and not isinstance(value, bool):
+            value, ok = float(value), True
+        if not ok:
+            raise UsageError(f"must be {self.kind.__name__}, got {value!r}", self.path)
+        if self.choices is not None and value not in self.choices:
+            raise UsageError(f"{value!r} is not one of {', '.join(map(str, self.choices))}", self.path)
+        return value
+
+
+def _scalar(hint: Any) -> tuple[type, tuple[Any, ...] | None] | None:
+    if typing.get_origin(hint) is typing.Literal:
+        choices = typing.get_args(hint)
+        return type(choices[0]), choices
+    return (hint, None) if hint in SCALARS else None
+
+
+def _describe(hint: Any) -> tuple[type, tuple[Any, ...] | None, bool, bool] | None:
+    """(kind, choices, many, optional) of a field type, or None when no flag can spell it."""
+    optional = False
+    if typing.get_origin(hint) in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(hint) if a is not type(None)]
+        if len(args) != 1:
+            return None
+        hint, optional = args[0], True
+    if typing.get_origin(hint) is tuple:
+        args = typing.get_args(hint)
+        if len(args) == 2 and args[1] is Ellipsis and (one := _scalar(args[0])) is not None:
+            return one[0], one[1], True, optional
+        return None
+    one = _scalar(hint)
+    return None if one is None else (one[0], one[1], False, optional)
+
+
+def _default(f: dataclasses.Field) -> Any:
+    if f.default is not MISSING:
+        return f.default
+    if f.default_factory is not MISSING:
+        return f.default_factory()
+    return MISSING
+
+
+def settings(cls: type, prefix: str = "", flag_format: str = "{}") -> tuple[Setting, ...]:
+    """Every setting of dataclass ``cls`` (nested dataclass fields walked), in field order."""
+    hints = typing.get_type_hints(cls)
+    out: list[Setting] = []
+    for f in dataclasses.fields(typing.cast(Any, cls)):
+        if not f.metadata.get(EXPOSE, True):
+            continue
+        hint = hints[f.name]
+        path = f"{prefix}{f.name}"
+        if dataclasses.is_dataclass(hint):
+            inner = f.metadata.get(FLAG_FORMAT, f"{f.name.replace('_', '-')}-{{}}")
+            out.extend(settings(typing.cast(type, hint), f"{path}.", flag_format.format(inner)))
+            continue
+        kind = _describe(hint)
+        if kind is None:
+            continue
+        flag = flag_format.format(f.metadata.get(FLAG, f.name.replace("_", "-")))
+        out.append(Setting(path, flag, kind[0], _default(f), f.metadata.get(HELP, ""), *kind[1:]))
+    return tuple(out)
+
+
+def apply(obj: T, changes: Mapping[str, Any]) -> T:
+    """A copy of dataclass ``obj`` with the dotted ``changes`` made (nested and frozen dataclasses too)."""
+    direct: dict[str, Any] = {}
+    nested: dict[str, dict[str, Any]] = {}
+    for path, value in changes.items():
+        head, _, rest = path.partition(".")
+        if rest:
+            nested.setdefault(head, {})[rest] = value
+        else:
+            direct[head] = value
+    for head, sub in nested.items():
+        direct[head] = apply(getattr(obj, head), sub)
+    return dataclasses.replace(typing.cast(Any, obj), **direct) if direct else obj
+
+
+def table_changes(known: tuple[Setting, ...], table: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """A nested table (a spec's ``task = {...}``) → dotted changes, each key and value checked.
+
+    ``known``: the settings allowed here (paths with ``prefix``). UsageError names the setting.
+    """
+    by_path = {s.path: s for s in known}
+    groups = {p.rsplit(".", 1)[0] for p in by_path if "." in p}
+    out: dict[str, Any] = {}
+    for key, value in table.items():
+        path = f"{prefix}{key}"
+        if path in groups and isinstance(value, Mapping):
+            out.update(table_changes(known, value, f"{path}."))
+        elif path in by_path:
+            out[path] = by_path[path].check(value)
+        else:
+            here = sorted({p[len(prefix) :].split(".")[0] for p in by_path if p.startswith(prefix)})
+            raise UsageError(f"unknown setting (one of {', '.join(here)})", path)
+    return out

@@ -1,0 +1,175 @@
+"""Knobs of the drumming MDP (:class:`TaskOptions`) and its reward weights (:class:`RewardWeights`).
+
+``make_drumming_env_cfg(chain, TaskOptions(...))`` (:mod:`robot_drummer.tasks.drumming.drumming_env_cfg`)
+turns them into an mjlab env config; everything the paper ablates is a field here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING, Any, Literal, TypeVar, get_args
+
+from robot_drummer.errors import UsageError
+from robot_drummer.options.fields import knob
+from robot_drummer.scene_cfg import DrummerCfg, KitCfg, PDGains, StickCfg
+
+if TYPE_CHECKING:
+    from robot_drummer.planner.cfg import PlannerCfg
+
+Observation = Literal["goals", "phase", "none"]
+# none: pure RL (the paper); residual: the policy corrects the planner drummer's actions;
+# warm-start: the actor is behaviour-cloned from the planner before PPO, then acts alone.
+Guidance = Literal["none", "residual", "warm-start"]
+PlannerTiming = Literal["best", "open-loop", "closed-loop"]
+OBSERVATIONS: tuple[str, ...] = get_args(Observation)
+GUIDANCES: tuple[str, ...] = get_args(Guidance)
+PLANNER_TIMINGS: tuple[str, ...] = get_args(PlannerTiming)
+PAPER_NUM_ENVS = 8192  # the paper's parallel envs (Isaac Gym on an RTX 4090)
+
+
+@dataclass
+class RewardWeights:
+    """The paper's reward table; weight 0 switches a term off (the term stays, by name)."""
+
+    correct: float = knob(1.0, "reward weight of a correct strike")
+    wrong: float = knob(-0.5, "reward weight of a wrong strike (a drum hit that is not a target)")
+    missed: float = knob(-2.0, "reward weight of a missed target")
+    proximity: float = knob(-1.0, "reward weight of the stick tips' distance to the next targets")
+    action_rate: float = knob(-1.0e-3, "reward weight of the action rate (squared)")
+    joint_acc: float = knob(-2.5e-7, "reward weight of the joint accelerations (squared)")
+    # Not in the paper: the same drum again within restrike_window steps.
+    restrike: float = knob(0.0, "penalty per re-strike of a drum within restrike_window steps (the paper: 0 = off)")
+
+
+# Reward term name in the env config → RewardWeights field.
+REWARD_TERMS: dict[str, str] = {
+    "correct_strikes": "correct",
+    "wrong_strikes": "wrong",
+    "missed_strikes": "missed",
+    "proximity": "proximity",
+    "action_rate": "action_rate",
+    "joint_acc": "joint_acc",
+    "restrike": "restrike",
+}
+
+
+@dataclass
+class TaskOptions:
+    """Knobs of the drumming MDP (defaults: the paper's setup at CPU scale)."""
+
+    num_envs: int = knob(128, f"parallel environments (the paper: {PAPER_NUM_ENVS} on a GPU)")
+    # Temporal decomposition: episodes are segments of segment_seconds (or num_segments per song).
+    decomposition: bool = knob(True, "temporal decomposition (off: train on the whole song per episode, an ablation)")
+    segment_seconds: float = knob(4.0, "target segment length in seconds")
+    num_segments: int | None = knob(None, "segments per song, instead of a target segment length")
+    music_state_init: bool = knob(True, "music state initialization (off: episodes always start at the segment start)")
+    # Planner state initialization: episodes start in the state the planner drummer's
+    # performance has at their start step (reference state initialization) instead of
+    # the default pose. Only for training: evaluation always starts the song from rest.
+    planner_state_init: bool = knob(
+        False,
+        "start each training episode in the state the planner drummer's performance has at that song step"
+        " instead of the default pose (reference state initialization; with guidance)",
+    )
+    lookahead_s: float = knob(0.5, "contact-goal lookahead in seconds", flag="lookahead")
+    observation: Observation = knob(
+        "goals", "what the policy sees of the song: contact goals, a phase variable, or neither (ablations)"
+    )
+    rewards: RewardWeights = knob(default_factory=RewardWeights, flag_format="{}-weight")
+    tolerance_steps: int = knob(0, "credit strikes within ±N control steps (paper preset: 0)", flag="tolerance")
+    restrike_window: int = knob(3, "a re-strike: the same drum again within this many control steps")
+    action_scale: float = knob(0.5, "β in q_d = β·a + q0")
+    force_threshold: float = knob(5.0, "minimum normal force of a hit in N")
+    physics_dt: float = knob(0.005, "physics time step in s")
+    decimation: int = knob(4, "physics steps per control step (50 Hz policy with 5 ms physics)")
+    lead_in_steps: int = knob(10, "control steps before a song's first contact")
+    tail_steps: int = knob(10, "control steps after a song's last contact")
+    guidance: Guidance = knob(
+        "none",
+        "planner guidance: none (pure PPO, the paper), residual (learn a correction to the planner),"
+        " warm-start (behaviour-clone the planner first)",
+    )
+    residual_scale: float = knob(0.25, "residual guidance: the largest correction of the planner's action")
+    # Open-loop by default: measured on the GMD soul groove (BENCHMARKS.md), residual RL on the
+    # open-loop table reached F1 0.846 in 150 iterations, on the closed-loop one 0.378.
+    planner_timing: PlannerTiming = knob(
+        "open-loop",
+        "downstroke timing of the planner that guides RL: open-loop (calibrated leads), closed-loop"
+        " (predicted) or best (of the two, in simulation)",
+    )
+    kit: KitCfg = knob(default_factory=KitCfg, expose=False)
+    drummer: DrummerCfg = knob(default_factory=DrummerCfg, expose=False)
+
+    def validate(self) -> None:
+        """Raise UsageError naming the first impossible setting."""
+        for name, allowed in (
+            ("guidance", GUIDANCES),
+            ("observation", OBSERVATIONS),
+            ("planner_timing", PLANNER_TIMINGS),
+        ):
+            if getattr(self, name) not in allowed:
+                raise UsageError(f"{getattr(self, name)!r} is not one of {', '.join(allowed)}", name)
+        positive = ["num_envs", "action_scale", "physics_dt", "decimation", "residual_scale"]
+        if self.num_segments is None:  # else the segment count decides
+            positive.append("segment_seconds")
+        for name in positive:
+            if not getattr(self, name) > 0:
+                raise UsageError("must be positive", name)
+        if self.num_segments is not None and self.num_segments < 1:
+            raise UsageError("must be >= 1", "num_segments")
+        for name in ("tolerance_steps", "lookahead_s", "force_threshold", "lead_in_steps", "tail_steps"):
+            if getattr(self, name) < 0:
+                raise UsageError("must be >= 0", name)
+        if self.restrike_window < 1:
+            raise UsageError("must be >= 1", "restrike_window")
+
+    @property
+    def fps(self) -> float:
+        """Control rate (Hz)."""
+        return 1.0 / (self.physics_dt * self.decimation)
+
+    def planner_cfg(self) -> PlannerCfg:
+        from robot_drummer.planner.cfg import PlannerCfg
+
+        return PlannerCfg(
+            drummer=self.drummer,
+            kit=self.kit,
+            physics_dt=self.physics_dt,
+            decimation=self.decimation,
+            force_threshold=self.force_threshold,
+            action_scale=self.action_scale,
+            lead_in_steps=self.lead_in_steps,
+            tail_steps=self.tail_steps,
+            timing=self.planner_timing,
+        )
+
+    def replace(self, **changes) -> TaskOptions:
+        """A copy with some fields changed."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> TaskOptions:
+        """The inverse of :meth:`to_dict` (JSON lists become the tuples they were)."""
+        d = dict(d)
+        d["rewards"] = _from_json(RewardWeights, d.get("rewards", {}))
+        d["kit"] = _from_json(KitCfg, d.get("kit", {}))
+        dr = d.get("drummer", {})
+        d["drummer"] = DrummerCfg(
+            stick=_from_json(StickCfg, dr.get("stick", {})),
+            gains=_from_json(PDGains, dr.get("gains", {})),
+            default_pose=dr.get("default_pose") or DrummerCfg().default_pose,
+        )
+        return cls(**d)
+
+
+_Cfg = TypeVar("_Cfg")
+
+
+def _from_json(cls: type[_Cfg], fields: Mapping[str, Any]) -> _Cfg:
+    """A dataclass from its :func:`asdict` JSON form: lists back to tuples (dicts stay dicts)."""
+    return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in fields.items()})

@@ -1,0 +1,129 @@
+"""The drummer and the kit as data: stick, PD gains, default pose, kit placement.
+
+Plain dataclasses (numpy only, no simulator): the task options hold them, so
+the command line can build and check options without importing MuJoCo or mjlab.
+:mod:`robot_drummer.sim` turns them into MuJoCo specs and mjlab entities.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from robot_drummer.music.kit import DRUMS
+
+
+@dataclass(frozen=True)
+class PDGains:
+    """Kp (N·m/rad) and Kd (N·m·s/rad) per joint group, the paper's table."""
+
+    waist: tuple[float, float] = (100.0, 2.0)
+    shoulder_pitch: tuple[float, float] = (90.0, 2.0)
+    shoulder_roll: tuple[float, float] = (60.0, 1.0)
+    shoulder_yaw: tuple[float, float] = (20.0, 0.4)
+    elbow: tuple[float, float] = (60.0, 1.0)
+    wrist_roll: tuple[float, float] = (20.0, 0.1)
+    wrist_pitch: tuple[float, float] = (4.0, 0.2)
+    wrist_yaw: tuple[float, float] = (4.0, 0.2)
+
+    def for_joint(self, name: str) -> tuple[float, float]:
+        for key in (
+            "shoulder_pitch",
+            "shoulder_roll",
+            "shoulder_yaw",
+            "elbow",
+            "wrist_roll",
+            "wrist_pitch",
+            "wrist_yaw",
+        ):
+            if key in name:
+                return getattr(self, key)
+        if name.startswith("waist"):
+            return self.waist
+        raise KeyError(name)
+
+
+@dataclass(frozen=True)
+class StickCfg:
+    """Drumstick geometry, in the hand (wrist-yaw link) frame."""
+
+    length: float = 0.40
+    radius: float = 0.007  # ≈14 mm diameter
+    mass: float = 0.05
+    grip_from_butt: float = 0.10  # the hand holds the stick 10 cm from its butt
+    grip_pos: tuple[float, float, float] = (0.08, 0.0, 0.0)  # the palm site
+    # Direction of the stick in the hand frame: forward, slightly down.
+    direction: tuple[float, float, float] = (1.0, 0.0, -0.25)
+    tip_radius: float = 0.012  # collision sphere at the tip
+
+
+# Default pose q0 (rad): upper arms back, forearms and sticks forward and down,
+# so that at rest (the gravity equilibrium of q0, see rest_pose) both tips hover
+# 5 cm above hi-hat (left) and snare (right) of the default kit. Solved once by
+# IK from the first hand-set pose; tests/sim/test_robot_kit.py checks the hover.
+DEFAULT_POSE: dict[str, float] = {
+    "waist_yaw_joint": 0.0,
+    "left_shoulder_pitch_joint": 0.291,
+    "left_shoulder_roll_joint": 0.355,
+    "left_shoulder_yaw_joint": 0.05,
+    "left_elbow_joint": 0.053,
+    "left_wrist_roll_joint": -0.014,
+    "left_wrist_pitch_joint": -0.387,
+    "left_wrist_yaw_joint": -0.017,
+    "right_shoulder_pitch_joint": 0.496,
+    "right_shoulder_roll_joint": -0.398,
+    "right_shoulder_yaw_joint": -0.078,
+    "right_elbow_joint": 0.012,
+    "right_wrist_roll_joint": 0.03,
+    "right_wrist_pitch_joint": -0.578,
+    "right_wrist_yaw_joint": 0.045,
+}
+
+
+@dataclass
+class DrummerCfg:
+    """Everything that defines the simulated drummer."""
+
+    stick: StickCfg = field(default_factory=StickCfg)
+    gains: PDGains = field(default_factory=PDGains)
+    default_pose: dict[str, float] = field(default_factory=lambda: dict(DEFAULT_POSE))
+
+
+# Barsky et al. 2019: (x, y, z) centre of the head and radius, metres.
+BARSKY_KIT: dict[str, tuple[tuple[float, float, float], float]] = {
+    "snare": ((0.798, -0.582, 0.922), 0.21),
+    "hihat": ((0.892, 0.531, 0.895), 0.22),
+    "cymbal1": ((0.932, 0.671, 1.404), 0.22),
+    "cymbal2": ((0.957, -0.413, 1.406), 0.22),
+    "tom1": ((1.204, 0.260, 1.152), 0.19),
+    "tom2": ((1.201, -0.253, 1.147), 0.19),
+}
+# Tilt of each head towards the player (rad, rotation about the y axis).
+TILT: dict[str, float] = {"snare": 0.0, "hihat": 0.0, "tom1": 0.35, "tom2": 0.35, "cymbal1": 0.17, "cymbal2": 0.17}
+
+
+@dataclass
+class KitCfg:
+    """Scale and placement of the Barsky kit around the G1 (world frame, metres)."""
+
+    scale: float = 0.45
+    # Translation applied after scaling: 10 cm higher and 10 cm closer than the
+    # first placement (0.185, 0.0115, 0.187), where the heads lay at the edge of
+    # the G1's reach — strokes needed the shared waist turned up to 1.3 rad and
+    # the two sticks pulled it apart. Here every head is reachable by either
+    # arm with the waist straight (tests/sim/test_robot_kit.py).
+    offset: tuple[float, float, float] = (0.085, 0.0115, 0.287)
+    tilt: dict[str, float] = field(default_factory=lambda: dict(TILT))
+
+    def heads(self) -> dict[str, tuple[np.ndarray, float, float]]:
+        """``{drum: (centre xyz of the head surface, radius, tilt)}`` in kit order."""
+        out = {}
+        for d in DRUMS:
+            pos, r = BARSKY_KIT[d]
+            out[d] = (np.asarray(pos) * self.scale + np.asarray(self.offset), r * self.scale, self.tilt[d])
+        return out
+
+    def centres(self) -> np.ndarray:
+        """``[6, 3]`` head centres in kit order."""
+        return np.stack([h[0] for h in self.heads().values()])
