@@ -4,7 +4,9 @@
 * no module imports a ``_private`` name of another module, and nothing but the CLI
   itself imports :mod:`robot_drummer.cli` (``src/`` and ``bench/`` scanned);
 * the pure modules really are pure at run time: importing :mod:`robot_drummer.functional`
-  loads neither mjlab nor warp, importing :mod:`robot_drummer.evaluate.metrics` not even torch;
+  loads neither mjlab nor warp, importing :mod:`robot_drummer.evaluate.metrics`, the option
+  dataclasses (:mod:`robot_drummer.options`, :mod:`robot_drummer.scene_cfg`), :mod:`robot_drummer.errors`
+  or the CLI not even torch or MuJoCo;
 * whichever of the task's modules is imported first, mjlab's entry-point import of the
   task (``robot_drummer.tasks.drumming.config.g1``) succeeds and registers it: no import circle.
 """
@@ -57,9 +59,20 @@ def test_import_linter_contracts_hold():
 
 def test_contracts_cover_the_rules_with_few_ignores():
     contracts = {c["id"]: c for c in _contracts()}
-    assert {"one-way", "music", "functional", "sim", "planner", "tasks", "runs-train", "metrics", "cli"} <= set(
-        contracts
-    )
+    assert {
+        "one-way",
+        "music",
+        "functional",
+        "sim",
+        "planner",
+        "tasks",
+        "runs-train",
+        "metrics",
+        "cli",
+        "errors",
+        "scene-cfg",
+        "options",
+    } <= set(contracts)
     ignored = [imp for c in contracts.values() for imp in c.get("ignore_imports", [])]
     assert len(ignored) <= MAX_IGNORED_IMPORTS, ignored
     # The pure layers forbid the simulator stack even through indirect imports.
@@ -169,7 +182,7 @@ def test_no_private_name_crosses_modules():
 def test_nothing_imports_the_cli():
     bad = []
     for path in _scanned_files():
-        if path == PACKAGE / "cli.py":
+        if path.is_relative_to(PACKAGE / "cli"):
             continue
         for imp in _package_imports(path):
             target = imp.module if imp.name is None else f"{imp.module}.{imp.name}"
@@ -211,6 +224,19 @@ def test_ast_scan_sees_the_violations_it_looks_for(tmp_path, monkeypatch):
             ["mjlab", "warp", "mujoco_warp", "mujoco"],
         ),
         (["robot_drummer.evaluate.metrics"], ["torch", "mjlab", "warp", "mujoco_warp", "mujoco"]),
+        (
+            [
+                "robot_drummer.errors",
+                "robot_drummer.scene_cfg",
+                "robot_drummer.options.task",
+                "robot_drummer.options.ppo",
+                "robot_drummer.options.presets",
+                "robot_drummer.options.evaluate",
+                "robot_drummer.runs",
+                "robot_drummer.cli",
+            ],
+            ["torch", "mjlab", "warp", "mujoco_warp", "mujoco"],
+        ),
     ],
 )
 def test_pure_modules_load_no_simulator(modules, absent):

@@ -1,4 +1,8 @@
-"""The command line as a shell sees it (subprocesses): quiet CPU runs, one-line errors, quiet closed pipes."""
+"""The command line as a shell sees it: one-line errors with exit 2, a quiet CPU run, quiet closed pipes.
+
+One subprocess test holds the stderr/exit-status contract of the installed script; the bad inputs of
+every simulator command are checked in-process (``main([...])``), as the other CLI tests do.
+"""
 
 from __future__ import annotations
 
@@ -7,8 +11,9 @@ import sys
 from pathlib import Path
 
 import pytest
-import torch
 
+from robot_drummer.cli import main
+from robot_drummer.cli.common import cuda_driver_present
 from robot_drummer.console import CUDA_DRIVER_WARNING, EXIT_BROKEN_PIPE, filter_fd
 
 CLI = str(Path(sys.executable).with_name("robot-drummer"))
@@ -18,30 +23,40 @@ def _run(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
     return subprocess.run([CLI, *args], capture_output=True, text=True, timeout=timeout, stdin=subprocess.DEVNULL)
 
 
-def test_cpu_evaluate_prints_no_cuda_warning():
-    p = _run("evaluate", "--policy", "zero", "--song", "builtin:rock-beat", "--rollouts", "1", "--no-progress")
-    assert p.returncode == 0, p.stderr
-    assert "policy:zero" in p.stdout
-    assert p.stderr == ""  # no "Warp CUDA warning: Could not find or load the NVIDIA CUDA driver"
+def test_the_script_prints_one_error_line_and_a_quiet_cpu_run():
+    bad = _run("train", "--song", "builtin:rock-beat", "--num-envs", "-3")
+    assert bad.returncode == 2 and bad.stdout == "", bad.stderr
+    assert bad.stderr == "robot-drummer: error: --num-envs must be positive\n"
+    good = _run("evaluate", "--policy", "zero", "--song", "builtin:rock-beat", "--rollouts", "1", "--no-progress")
+    assert good.returncode == 0, good.stderr
+    assert "policy:zero" in good.stdout
+    assert good.stderr == ""  # no "Warp CUDA warning: Could not find or load the NVIDIA CUDA driver"
 
 
-def test_bad_input_is_one_stderr_line_and_exit_2_for_every_simulator_command(tmp_path):
-    cuda = not torch.cuda.is_available()  # on a GPU machine --device cuda is no error but a training run
+def test_bad_input_is_one_stderr_line_and_exit_2_for_every_simulator_command(tmp_path, capsys):
     cases = [
-        (["train", "--song", "builtin:rock-beat", "--device", "cuda"], "no CUDA GPU")
-        if cuda
-        else (["train", "--song", "builtin:nope"], "unknown built-in song"),
+        (["train", "--song", "builtin:nope"], "unknown built-in song"),
+        (["train", "--song", "builtin:rock-beat", "--lookahead", "-1"], "--lookahead must be >= 0"),
+        (["train", "--song", "builtin:rock-beat", "--restrike-weight", "x"], "invalid float value"),
+        (["train", "--song", "builtin:rock-beat", "--lr", "0"], "--lr must be positive"),
+        (["train", "--song", "builtin:rock-beat", "--disable-reward", "bogus"], "--disable-reward bogus"),
+        (["train", "--resume", str(tmp_path / "missing-run")], "not a Robot Drummer run directory"),
         (["evaluate", str(tmp_path / "missing-run")], "not a Robot Drummer run directory"),
+        (["evaluate", "--policy", "zero", "--song", "builtin:rock-beat", "--rollouts", "0"], "--rollouts must be"),
         (["play", "--policy", "zero"], "needs --song"),
         (["export", str(tmp_path)], "not a Robot Drummer run directory"),
         (["view", "--policy", "planner"], "needs --song"),
+        (["view", str(tmp_path / "nonexistent")], "not a Robot Drummer run directory"),
+        (["bench", "--steps", "0"], "must be >= 1"),
     ]
+    if not cuda_driver_present():  # on a GPU machine --device cuda is no error but a training run
+        cases.append((["train", "--song", "builtin:rock-beat", "--device", "cuda"], "--device cuda: no CUDA GPU"))
     for argv, fragment in cases:
-        p = _run(*argv)
-        assert p.returncode == 2, (argv, p.stderr)
-        lines = p.stderr.strip().splitlines()
-        assert len(lines) == 1 and fragment in lines[0] and lines[0].startswith("robot-drummer: error:"), (argv, lines)
-        assert "CUDA driver" not in p.stderr
+        assert main(argv) == 2, argv
+        out, err = capsys.readouterr()
+        lines = err.strip().splitlines()
+        assert len(lines) == 1 and fragment in lines[0] and lines[0].startswith("robot-drummer"), (argv, lines)
+        assert out == "", (argv, out)
     assert list(tmp_path.iterdir()) == []
 
 

@@ -1,8 +1,6 @@
 """`robot-drummer songs` / `analyze` through the CLI, including every bad input."""
 
 import json
-import subprocess
-import sys
 
 import pytest
 
@@ -161,11 +159,3 @@ def test_usage_errors(capsys, argv, fragment):
     rc, out, err = run(capsys, *argv)
     assert rc == 2
     assert len(err.strip().splitlines()) == 1 and fragment in err, err
-
-
-def test_console_script_runs(tmp_path):
-    exe = [sys.executable, "-m", "robot_drummer.cli"]
-    p = subprocess.run(exe + ["analyze", str(tmp_path / "nothing.mid")], capture_output=True, text=True)
-    assert p.returncode == 2 and p.stderr.count("\n") == 1 and "no such file" in p.stderr
-    p = subprocess.run(exe + ["songs"], capture_output=True, text=True)
-    assert p.returncode == 0 and "rock-beat" in p.stdout

@@ -11,10 +11,12 @@ A run directory holds everything needed to rebuild the exact environment:
     progress.csv      one row per iteration: env-steps/s, mean reward, training F1
 
 :func:`load_run` reads run.json of any earlier format and upgrades it
-(:data:`FORMAT_VERSION` is bumped here whenever the layout changes).
-:func:`make_env` builds the mjlab env of a chain, :func:`load_actor` the
-inference policy of a checkpoint, :func:`quiet` silences mjlab/warp start-up
-chatter.
+(:data:`FORMAT_VERSION` is bumped here whenever the layout changes);
+:func:`new_run_config` builds a new run's :class:`RunConfig` from a preset and the
+settings the user changed. Reading run directories imports no simulator (the CLI
+checks them first); :func:`make_env` (the mjlab env of a chain), :func:`load_actor`
+(the inference policy of a checkpoint) and :func:`quiet` (silences mjlab/warp
+start-up chatter) import it when called.
 """
 
 from __future__ import annotations

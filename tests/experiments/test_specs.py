@@ -51,7 +51,7 @@ def _bad(tmp_path: Path, text: str) -> Path:
     [
         (
             lambda s: s.replace("rewards = { missed = 0.0 }", "rewards = { bogus = 0.0 }"),
-            "rewards.bogus: unknown option",
+            "task.rewards.bogus: unknown setting",
         ),
         (lambda s: s.replace('"builtin:tom-fills"', '"builtin:nope"'), "unknown built-in song"),
         (lambda s: s.replace('"builtin:tom-fills"', '"missing.mid"'), "missing.mid"),
@@ -61,6 +61,9 @@ def _bad(tmp_path: Path, text: str) -> Path:
         (lambda s: s + '\n[variants.obs]\ntask = { observation = "pixels" }\n', "variants.obs.task.observation"),
         (lambda s: s + "\n[variants.envs]\ntask = { num_envs = 4 }\n", "set by the budget"),
         (lambda s: s + '\n[variants.lr]\nppo = { learning_rate = "fast" }\n', "variants.lr.ppo.learning_rate"),
+        (lambda s: s + "\n[variants.lr]\nppo = { learning_rate = -1.0 }\n", "variants.lr.ppo.learning_rate: must be"),
+        (lambda s: s + "\n[variants.la]\ntask = { lookahead = 0.2 }\n", "variants.la.task.lookahead: unknown setting"),
+        (lambda s: s + '\n[variants.g]\nguidance = "residual"\n', "variants.g.guidance: unknown key"),
         (lambda s: s.replace('name = "reward-ablation"', 'name = "reward-ablation"\nseed = 3'), "seed: unknown key"),
         (lambda s: s + "\n[[oops\n", "not valid TOML"),
     ],

@@ -41,7 +41,7 @@ class Experiment(Command):
             raise UsageError("is for --launcher ray", "address")
         if args.jobs is not None and (args.jobs < 1 or args.launcher != "local"):
             raise UsageError("N (>= 1) sizes the local pool", "jobs")
-        if args.launcher == "local":
+        if args.launcher == "local" and not args.dry_run:
             check_device(args)
         self.spec = load_spec(args.spec)
         self.out = Path(args.out) if args.out else default_out(self.spec, args.budget)

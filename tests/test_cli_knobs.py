@@ -1,0 +1,167 @@
+"""No knob is spelled twice: every task, reward, PPO and run flag of the CLI is a dataclass field.
+
+The parser is built and read back: each train flag that is not one of the command's own
+parameters names a setting (:func:`robot_drummer.options.fields.settings`), has that
+field's type, choices and default, and sets that field; experiment specs accept the same
+settings by field name. Nested dataclass fields (``TaskOptions.rewards``, a frozen one below)
+become flags without any code of their own.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import operator
+from dataclasses import dataclass
+
+import pytest
+
+from robot_drummer.cli import build_parser
+from robot_drummer.cli.common import FLAGS, RUN_SETTINGS, add_settings, given
+from robot_drummer.cli.train import TRAIN_SETTINGS
+from robot_drummer.errors import UsageError
+from robot_drummer.experiments.spec import variant_settings
+from robot_drummer.options.fields import apply, knob, settings, table_changes
+from robot_drummer.options.ppo import PPOOptions
+from robot_drummer.options.presets import PRESETS
+from robot_drummer.options.task import PLANNER_TIMINGS, RewardWeights, TaskOptions
+from robot_drummer.runs import RunConfig, new_run_config
+
+# train's own parameters: what to train on and how to run, not settings of the run's options.
+TRAIN_PARAMETERS = {
+    "help", "song", "mapping", "merge_articulations", "iterations", "max_minutes", "device", "gpu_ids",
+    "run_dir", "resume", "preset", "disable_reward", "no_progress",
+}  # fmt: skip
+
+
+def _subparser(name: str) -> argparse.ArgumentParser:
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return sub.choices[name]
+
+
+def _knob_fields(cls, prefix="") -> set[str]:
+    """Every field path of an option dataclass that is a setting (recursing into nested dataclasses)."""
+    return {s.path for s in settings(cls, prefix)}
+
+
+def test_every_train_flag_is_a_field_or_a_command_parameter():
+    settings_by_path = {s.path: s for s in RUN_SETTINGS}
+    seen = set()
+    for action in _subparser("train")._actions:
+        if action.dest in TRAIN_PARAMETERS:
+            continue
+        s = settings_by_path.get(action.dest)
+        assert s is not None, f"{action.option_strings}: neither a setting nor one of train's parameters"
+        seen.add(s.path)
+        flag = f"--no-{s.flag}" if s.kind is bool and s.default else f"--{s.flag}"
+        assert action.option_strings == [flag]
+        assert action.default is argparse.SUPPRESS  # the value comes from the field when the flag is absent
+        if s.kind is not bool:
+            assert action.type is s.kind and action.choices == s.choices
+            shown = " ".join(map(str, s.default)) if s.many else s.default
+            text = (
+                f"(default {shown:g})"
+                if isinstance(shown, float)
+                else f"(default {'unset' if shown is None else shown})"
+            )
+            assert text in action.help, (flag, action.help)
+    # Every setting of the task, its rewards and PPO has its flag (nothing left unexposed by accident).
+    assert _knob_fields(TaskOptions, "task.") | _knob_fields(PPOOptions, "ppo.") <= seen
+    assert {f"task.rewards.{f.name}" for f in dataclasses.fields(RewardWeights)} <= seen
+
+
+# Flags of other commands named like a task/PPO setting, and why they are not that setting.
+NOT_THE_SETTING = {
+    ("evaluate", "--planner-timing"): "the planner baseline's timing (options.evaluate.BASELINE_PLANNER_TIMING)",
+    ("play", "--planner-timing"): "the planner baseline's timing (options.evaluate.BASELINE_PLANNER_TIMING)",
+    ("bench", "--num-envs"): "the env counts to time (several), not one run's",
+}
+
+
+def test_no_command_spells_a_setting_by_hand():
+    """A flag of another command named like a task/PPO setting is a different knob, with the setting's vocabulary."""
+    task_flags = {FLAGS[s.path]: s for s in RUN_SETTINGS if s.path.startswith(("task.", "ppo."))}
+    found = set()
+    for name in ("evaluate", "play", "view", "export", "experiment", "report", "bench", "analyze", "songs"):
+        for action in _subparser(name)._actions:
+            for flag in action.option_strings:
+                if flag in task_flags:
+                    assert (name, flag) in NOT_THE_SETTING, (name, flag)
+                    assert action.choices == task_flags[flag].choices and (action.type or str) is task_flags[flag].kind
+                    found.add((name, flag))
+    assert found == set(NOT_THE_SETTING)
+    assert task_flags["--planner-timing"].choices == PLANNER_TIMINGS
+
+
+def _other_value(s):
+    if s.kind is bool:
+        return not s.default
+    if s.choices is not None:
+        return next(c for c in s.choices if c != s.default)
+    if s.many:
+        return tuple(v + 1 for v in s.default)
+    if s.default is None:
+        return 2
+    return s.default + 1 if s.kind is int else s.default / 2
+
+
+def _argv(s, value) -> list[str]:
+    if s.kind is bool:
+        return [f"--no-{s.flag}" if s.default else f"--{s.flag}"]
+    if s.many:
+        return [f"--{s.flag}", *map(str, value)]
+    return [f"--{s.flag}={value}"]  # "=": argparse reads "-2.5e-07" after a space as a flag
+
+
+@pytest.mark.parametrize("s", TRAIN_SETTINGS, ids=lambda s: s.path)
+def test_each_flag_sets_its_field(s):
+    value = _other_value(s)
+    args = _subparser("train").parse_args(["--song", "builtin:rock-beat", *_argv(s, value)])
+    changes = given(args, TRAIN_SETTINGS)
+    assert changes == {s.path: value}
+    cfg = new_run_config("builtin:rock-beat", changes=changes)
+    assert operator.attrgetter(s.path)(cfg) == value
+
+
+def test_without_flags_the_run_is_the_dataclass_defaults():
+    args = _subparser("train").parse_args(["--song", "builtin:rock-beat"])
+    assert given(args, TRAIN_SETTINGS) == {}
+    cfg = new_run_config("builtin:rock-beat", changes={})
+    assert cfg.task == PRESETS["paper"](TaskOptions()) and cfg.ppo == PPOOptions()
+    assert (cfg.seed, cfg.eval_every, cfg.bc_steps) == (RunConfig(song="x").seed, RunConfig(song="x").eval_every, 48)
+
+
+def test_spec_keys_are_the_same_settings():
+    flagged = {s.path for s in TRAIN_SETTINGS if s.path.startswith(("task.", "ppo."))}
+    assert {s.path for s in variant_settings()} == flagged - {"task.num_envs", "ppo.save_interval"}
+    changes = table_changes(variant_settings(), {"task": {"lookahead_s": 0.3, "rewards": {"wrong": 0}}})
+    assert changes == {"task.lookahead_s": 0.3, "task.rewards.wrong": 0.0}
+    with pytest.raises(UsageError) as err:
+        table_changes(variant_settings(), {"task": {"lookahead": 0.3}})  # the flag's name is not the field's
+    assert err.value.setting == "task.lookahead"
+
+
+@dataclass(frozen=True)
+class Inner:
+    depth: int = knob(3, "search depth")
+    mode: str = knob("fast", "how")
+
+
+@dataclass(frozen=True)
+class Outer:
+    inner: Inner = knob(default_factory=Inner)  # like TaskOptions.planner: a nested frozen dataclass
+    scale: float = knob(1.0, "scale", flag="size")
+    table: tuple[Inner, ...] = knob((Inner(),), "not a flag: no flag can spell a tuple of dataclasses")
+
+
+def test_a_nested_frozen_dataclass_becomes_prefixed_flags():
+    found = settings(Outer)
+    assert [(s.path, s.flag) for s in found] == [("inner.depth", "inner-depth"), ("inner.mode", "inner-mode"),
+                                                 ("scale", "size")]  # fmt: skip
+    p = argparse.ArgumentParser()
+    add_settings(p, found, "outer")
+    changes = given(p.parse_args(["--inner-depth", "5"]), found)
+    assert apply(Outer(), changes) == Outer(inner=Inner(depth=5))
+    with pytest.raises(UsageError, match="must be int"):
+        table_changes(found, {"inner": {"depth": "deep"}})

@@ -1,0 +1,55 @@
+"""RunConfig: the guidance is one task setting, old run.json files upgrade to it, errors name settings."""
+
+from __future__ import annotations
+
+import pytest
+
+from robot_drummer.errors import UsageError
+from robot_drummer.options.ppo import WARM_START_STD, PPOOptions
+from robot_drummer.runs import FORMAT_VERSION, RunConfig, new_run_config, upgrade_run_json
+
+
+def test_a_warm_start_run_of_format_4_upgrades_to_the_guidance():
+    old = {"format_version": 4, "song": "builtin:rock-beat", "songs": ["builtin:rock-beat"], "warm_start": True,
+           "task": {"guidance": "none"}, "ppo": {"hidden_dims": [8]}}  # fmt: skip
+    new = upgrade_run_json(old)
+    assert new["task"]["guidance"] == "warm-start" and "warm_start" not in new
+    assert new["format_version"] == FORMAT_VERSION and old["warm_start"] is True  # the input is not changed
+    plain = upgrade_run_json({**old, "warm_start": False})
+    assert plain["task"]["guidance"] == "none" and "warm_start" not in plain
+    assert RunConfig.from_json(new).task.guidance == "warm-start"
+
+
+def test_the_guidance_decides_the_ppo_settings_nobody_set():
+    warm = new_run_config("builtin:rock-beat", changes={"task.guidance": "warm-start"})
+    assert warm.ppo.init_std == WARM_START_STD and not warm.ppo.zero_init_mean
+    chosen = new_run_config("builtin:rock-beat", changes={"task.guidance": "warm-start", "ppo.init_std": 0.5})
+    assert chosen.ppo.init_std == 0.5
+    residual = new_run_config("builtin:rock-beat", changes={"task.guidance": "residual"})
+    assert residual.ppo.zero_init_mean and residual.ppo.init_std == PPOOptions().init_std
+
+
+def test_preset_then_the_users_settings():
+    fast = new_run_config("builtin:rock-beat", preset="fast")
+    assert (fast.task.tolerance_steps, fast.task.rewards.restrike) == (1, -0.5)
+    mine = new_run_config("builtin:rock-beat", preset="fast", changes={"task.tolerance_steps": 0})
+    assert (mine.task.tolerance_steps, mine.task.rewards.restrike) == (0, -0.5)
+
+
+@pytest.mark.parametrize(
+    ("changes", "setting", "problem"),
+    [
+        ({"task.num_envs": 0}, "task.num_envs", "must be positive"),
+        ({"task.lookahead_s": -0.1}, "task.lookahead_s", "must be >= 0"),
+        ({"task.guidance": "planner"}, "task.guidance", "is not one of none, residual, warm-start"),
+        ({"ppo.learning_rate": 0.0}, "ppo.learning_rate", "must be positive"),
+        ({"eval_every": -1}, "eval_every", "must be >= 0"),
+    ],
+)
+def test_an_impossible_setting_is_named_not_flagged(changes, setting, problem):
+    with pytest.raises(UsageError) as err:
+        new_run_config("builtin:rock-beat", changes=changes)
+    assert err.value.setting == setting and problem in err.value.problem
+    assert "--" not in str(err.value)  # the library names the field; the CLI spells the flag
+    with pytest.raises(UsageError, match="preset"):
+        new_run_config("builtin:rock-beat", preset="slow")
