@@ -91,8 +91,9 @@ def main() -> int:
 
     from robot_drummer.evaluate.report import score_rollouts
     from robot_drummer.evaluate.rollout import rollout
+    from robot_drummer.music.arguments import find_midi_files, is_builtin
     from robot_drummer.music.midi import MidiError
-    from robot_drummer.music.song import find_midi_files, is_builtin, load_song
+    from robot_drummer.music.song import load_song
     from robot_drummer.options.task import TaskOptions
 
     specs: list[str] = []

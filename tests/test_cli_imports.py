@@ -3,7 +3,8 @@
 One fresh interpreter parses and checks every command's arguments — good ones and bad ones
 (bad numbers, a missing song, a directory that is not a run, …) — with
 :func:`robot_drummer.cli.prepare`, the first half of ``main``, and reports which of torch,
-mjlab, warp, mujoco_warp and mujoco got imported: none may be.
+mjlab, warp, mujoco_warp and mujoco got imported: none may be. Before any song or run is
+read (``--help``, bad numbers, a missing file), not even numpy or the MIDI libraries load.
 """
 
 from __future__ import annotations
@@ -22,16 +23,9 @@ from pathlib import Path
 
 from robot_drummer.cli import prepare
 from robot_drummer.errors import UsageError
-from robot_drummer.music.song import load_song
-from robot_drummer.runs import RunConfig
 
 tmp = Path(sys.argv[1])
-run = tmp / "run"  # a run directory as train writes it (the checkpoint's content is not read)
-run.mkdir()
-(run / "run.json").write_text(json.dumps(RunConfig(song="builtin:rock-beat").to_json()))
-load_song("builtin:rock-beat").chain.save(run / "chain.npz")
-(run / "model_3.pt").write_bytes(b"")
-(tmp / "file").write_text("x")
+run = tmp / "run"
 spec = sys.argv[2]
 good = [
     ["songs"],
@@ -67,8 +61,16 @@ bad = [
     ["report", str(tmp / "missing")],
     ["bench", "--steps", "0"],
 ]
+light = [["--help"], *[[c, "--help"] for c in ("songs", "analyze", "train", "evaluate", "play", "export",
+          "view", "experiment", "report", "bench")],
+         ["train", "--song", "builtin:rock-beat", "--num-envs", "-3"], ["train", "--song", str(tmp / "missing.mid")],
+         ["evaluate", "--policy", "zero", "--song", "builtin:rock-beat", "--rollouts", "0"],
+         ["evaluate", "--policy", "zero", "--song", str(tmp / "missing.mid")],
+         ["export", str(tmp)], ["view", "/nonexistent"], ["bench", "--steps", "0"]]
 outcome = {}
-for argv in good + bad:
+for argv in light + good + bad:
+    if argv is good[0]:
+        data_libraries = [m for m in ("numpy", "mido", "pretty_midi") if m in sys.modules]
     with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
         try:
             prepare(argv)
@@ -77,12 +79,21 @@ for argv in good + bad:
             outcome[" ".join(argv)] = f"usage error: {exc}"
         except SystemExit as exc:
             outcome[" ".join(argv)] = f"exit {exc.code}"
-print(json.dumps({"good": [" ".join(a) for a in good], "outcome": outcome,
+print(json.dumps({"good": [" ".join(a) for a in good], "outcome": outcome, "data_libraries": data_libraries,
                   "heavy": [m for m in HEAVY if m in sys.modules]}))
 """
 
 
 def test_checking_every_command_imports_no_simulator(tmp_path):
+    from robot_drummer.music.song import load_song
+    from robot_drummer.runs import RunConfig
+
+    run = tmp_path / "run"  # a run directory as train writes it (the checkpoint's content is not read)
+    run.mkdir()
+    (run / "run.json").write_text(json.dumps(RunConfig(song="builtin:rock-beat").to_json()))
+    load_song("builtin:rock-beat").chain.save(run / "chain.npz")
+    (run / "model_3.pt").write_bytes(b"")
+    (tmp_path / "file").write_text("x")
     spec = str(ROOT / "experiments" / "guidance.toml")
     code = f"HEAVY = {HEAVY!r}\n" + SCRIPT
     p = subprocess.run(
@@ -96,4 +107,5 @@ def test_checking_every_command_imports_no_simulator(tmp_path):
         else:
             assert result.startswith("usage error") or result in ("exit 0", "exit 2"), (argv, result)
     assert report["outcome"]["train --help"] == "exit 0"
+    assert report["data_libraries"] == [], f"--help and bad numbers imported {report['data_libraries']}"
     assert report["heavy"] == [], f"checking the arguments imported {report['heavy']}"

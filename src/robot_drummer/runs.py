@@ -29,15 +29,17 @@ import re
 from collections.abc import Generator, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from robot_drummer import __version__
 from robot_drummer.errors import UsageError
-from robot_drummer.music.chain import ContactChain
 from robot_drummer.options.fields import apply, knob
 from robot_drummer.options.ppo import WARM_START_STD, PPOOptions
 from robot_drummer.options.presets import DEFAULT_PRESET, PRESETS
 from robot_drummer.options.task import TaskOptions
+
+if TYPE_CHECKING:
+    from robot_drummer.music.chain import ContactChain
 
 RUN_FILE = "run.json"
 CHAIN_FILE = "chain.npz"
@@ -194,6 +196,8 @@ def load_run(run_dir: str | Path) -> tuple[RunConfig, ContactChain]:
     run_dir = Path(run_dir)
     if not (run_dir / RUN_FILE).is_file() or not (run_dir / CHAIN_FILE).is_file():
         raise RunDirError(f"{run_dir}: not a Robot Drummer run directory (no {RUN_FILE}/{CHAIN_FILE})")
+    from robot_drummer.music.chain import ContactChain  # numpy: only once there is a run to read
+
     try:
         cfg = RunConfig.from_json(json.loads((run_dir / RUN_FILE).read_text()))
     except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
@@ -205,6 +209,7 @@ def load_run_chains(run_dir: str | Path) -> tuple[RunConfig, list[ContactChain]]
     """(config, the chain of every song in ``cfg.songs`` order) of a run directory."""
     run_dir = Path(run_dir)
     cfg, first = load_run(run_dir)
+    from robot_drummer.music.chain import ContactChain
     chains = [first]
     for i in range(1, len(cfg.songs)):
         path = run_dir / chain_file(i)

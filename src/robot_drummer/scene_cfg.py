@@ -1,6 +1,6 @@
 """The drummer and the kit as data: stick, PD gains, default pose, kit placement.
 
-Plain dataclasses (numpy only, no simulator): the task options hold them, so
+Plain dataclasses (no simulator; numpy only when the kit's heads are computed): the task options hold them, so
 the command line can build and check options without importing MuJoCo or mjlab.
 :mod:`robot_drummer.sim` turns them into MuJoCo specs and mjlab entities.
 """
@@ -8,10 +8,12 @@ the command line can build and check options without importing MuJoCo or mjlab.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from robot_drummer.music.kit import DRUMS
+
+if TYPE_CHECKING:
+    import numpy as np
 
 
 @dataclass(frozen=True)
@@ -118,6 +120,8 @@ class KitCfg:
 
     def heads(self) -> dict[str, tuple[np.ndarray, float, float]]:
         """``{drum: (centre xyz of the head surface, radius, tilt)}`` in kit order."""
+        import numpy as np  # here, not at the top: the CLI reads options without loading numpy
+
         out = {}
         for d in DRUMS:
             pos, r = BARSKY_KIT[d]
@@ -126,4 +130,6 @@ class KitCfg:
 
     def centres(self) -> np.ndarray:
         """``[6, 3]`` head centres in kit order."""
+        import numpy as np
+
         return np.stack([h[0] for h in self.heads().values()])

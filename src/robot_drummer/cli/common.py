@@ -134,6 +134,10 @@ def user_mapping(args: argparse.Namespace) -> dict[int, str] | None:
 
 def load_song_argument(args: argparse.Namespace, spec: str | None = None):
     """The Song of ``--song`` (or ``spec``) at the policy's 50 Hz, read as the arguments say."""
+    from robot_drummer.music.arguments import missing_file
+
+    if problem := missing_file(spec or args.song):  # before the MIDI libraries load
+        raise UsageError(problem)
     from robot_drummer.music.song import load_song
 
     return load_song(

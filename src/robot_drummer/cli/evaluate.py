@@ -25,6 +25,7 @@ from robot_drummer.cli.common import (
     out_dir_ok,
 )
 from robot_drummer.errors import UsageError
+from robot_drummer.music.arguments import song_label
 from robot_drummer.options.evaluate import BACKENDS, BASELINE_PLANNER_TIMING, BASELINES, Backend
 from robot_drummer.options.task import PLANNER_TIMINGS, TaskOptions
 
@@ -175,8 +176,6 @@ def _print_planner(planner: dict) -> None:
 
 
 def _print_bounds(reports: dict[str, dict]) -> None:
-    from robot_drummer.music.song import song_label
-
     for spec, rep in reports.items():
         first = next(iter(rep["runs"].values()))  # the song's ceiling and floor: the same in every run
         label = f" of {song_label(spec)}" if len(reports) > 1 else ""
@@ -195,8 +194,6 @@ def _print_bounds(reports: dict[str, dict]) -> None:
 
 
 def _print_eval_table(rep: dict) -> None:
-    from robot_drummer.music.song import song_label
-
     def ms(x):
         return f"{x['mean']:.3f} ± {x['std']:.3f}"
 

@@ -75,8 +75,9 @@ class Analyze(Command):
         self.mapping = user_mapping(args)
 
     def run(self) -> int:
+        from robot_drummer.music.arguments import expand_song_arguments
         from robot_drummer.music.midi import MidiError
-        from robot_drummer.music.song import expand_song_arguments, load_song
+        from robot_drummer.music.song import load_song
 
         args = self.args
         specs, errors = expand_song_arguments(args.paths)

@@ -102,7 +102,7 @@ class Train(Command):
         self.run_dir = run_dir
 
     def _check_new(self) -> None:
-        from robot_drummer.music.song import expand_song_arguments
+        from robot_drummer.music.arguments import expand_song_arguments, missing_file
         from robot_drummer.runs import new_run_config
 
         args = self.args
@@ -119,6 +119,8 @@ class Train(Command):
             raise UsageError(problems[0], "song")
         if len(set(specs)) != len(specs):
             raise UsageError("a song is given twice", "song")
+        if problem := next(filter(None, map(missing_file, specs)), None):  # before the MIDI libraries load
+            raise UsageError(problem)
         cfg = new_run_config(
             specs[0],
             preset=args.preset,

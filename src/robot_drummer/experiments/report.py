@@ -36,7 +36,7 @@ from robot_drummer.evaluate.metrics import mean_std
 from robot_drummer.experiments.grid import load_experiment
 from robot_drummer.experiments.jobs import EVAL_FILE, JOB_FILE, JOBS_DIR, read_json
 from robot_drummer.experiments.spec import Job
-from robot_drummer.music.song import song_label
+from robot_drummer.music.arguments import song_label
 
 REPORT_DIR = "report"
 # (key in the song report, column title) of the features ρ is computed for.

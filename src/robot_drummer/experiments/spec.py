@@ -43,6 +43,7 @@ from pathlib import Path
 from typing import Any
 
 from robot_drummer.errors import UsageError
+from robot_drummer.music.arguments import song_label
 from robot_drummer.options.fields import Setting, settings, table_changes
 from robot_drummer.options.presets import DEFAULT_PRESET, PRESETS
 
@@ -120,8 +121,6 @@ class Spec:
 
     def jobs(self, budget: str) -> list[Job]:
         """Every job of the grid at ``budget``: variants × songs × seeds (a multi-song variant: one job per seed)."""
-        from robot_drummer.music.song import song_label
-
         b = self.budgets[budget]
         out = []
         for v in self.variants:
@@ -161,8 +160,6 @@ def variant_run_config(variant: Variant, budget: Budget, songs: tuple[str, ...],
 # ---------------------------------------------------------------------------- loading
 def load_spec(path: str | Path, check_songs: bool = True) -> Spec:
     """Parse and validate a spec file (``check_songs``: load every song, as a run would)."""
-    from robot_drummer.music.song import song_label
-
     path = Path(path)
     if not path.is_file():
         raise SpecError(f"{path}: no such spec file")

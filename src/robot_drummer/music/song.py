@@ -8,19 +8,19 @@ the robot was asked to play.
 
 from __future__ import annotations
 
-import re
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from robot_drummer.music.arguments import is_builtin
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.features import ChainFeatures, chain_features
 from robot_drummer.music.kit import DRUM_INDEX
 from robot_drummer.music.mapping import DrumMapping, apply_user_mapping, auto_mapping
 from robot_drummer.music.midi import DrumTrack, MidiError, drum_track_from_midi, load_drum_track
-from robot_drummer.music.songs import BUILTIN_PREFIX, get_builtin
+from robot_drummer.music.songs import get_builtin
 
 DEFAULT_FPS = 50.0
 
@@ -69,10 +69,6 @@ class Song:
             "fps": self.chain.fps,
             "drum_instruments": self.track.drum_instruments,
         }
-
-
-def is_builtin(spec: str) -> bool:
-    return str(spec).startswith(BUILTIN_PREFIX)
 
 
 def load_track(spec: str | Path) -> tuple[DrumTrack, str]:
@@ -130,47 +126,3 @@ def load_song(
         raise ValueError("fps must be positive")
     track, source = load_track(spec)
     return song_from_track(track, source, fps, user_mapping, merge_articulations)
-
-
-def find_midi_files(path: str | Path) -> list[Path]:
-    """``*.mid``/``*.midi`` files under a folder (recursively, sorted)."""
-    path = Path(path)
-    return sorted(p for p in path.rglob("*") if p.is_file() and p.suffix.lower() in (".mid", ".midi"))
-
-
-def song_label(spec: str) -> str:
-    """A song's short name in tables and job ids: the built-in's name or the MIDI file's stem."""
-    name = spec.split(":", 1)[1] if is_builtin(spec) else Path(spec).stem
-    return re.sub(r"[^A-Za-z0-9_.-]+", "-", name)
-
-
-def expand_song_arguments(args: list[str]) -> tuple[list[str], list[str]]:
-    """Song arguments → (songs, problems): each a MIDI file, builtin:NAME, a folder or a .txt list file.
-
-    A folder stands for its MIDI files (recursively); a ``.txt`` file lists one song argument a
-    line (``#`` comments; relative paths are relative to the list file). A problem (an empty folder,
-    a missing or empty list) is one line; the other arguments still count.
-    """
-    songs: list[str] = []
-    problems: list[str] = []
-    for spec in args:
-        path = Path(spec)
-        if is_builtin(spec):
-            songs.append(spec)
-        elif path.is_dir():
-            found = find_midi_files(path)
-            if not found:
-                problems.append(f"{spec}: folder contains no .mid/.midi files")
-            songs.extend(str(f) for f in found)
-        elif path.suffix.lower() == ".txt":
-            if not path.is_file():
-                problems.append(f"{spec}: no such file")
-                continue
-            listed = [line.split("#", 1)[0].strip() for line in path.read_text().splitlines()]
-            listed = [s if is_builtin(s) or Path(s).is_absolute() else str(path.parent / s) for s in listed if s]
-            if not listed:
-                problems.append(f"{spec}: the list names no song")
-            songs.extend(listed)
-        else:
-            songs.append(spec)
-    return songs, problems

@@ -14,6 +14,8 @@ from pathlib import Path
 
 import pretty_midi
 
+from robot_drummer.music.arguments import BUILTIN_PREFIX
+
 # GM notes used below.
 KICK, SNARE, CLOSED_HH, PEDAL_HH, CRASH, RIDE, HIGH_TOM, LOW_TOM = 36, 38, 42, 44, 49, 51, 48, 45
 
@@ -229,7 +231,6 @@ BUILTIN_SONGS: dict[str, BuiltinSong] = {
     )
 }
 DEFAULT_SONG = "rock-beat"
-BUILTIN_PREFIX = "builtin:"
 
 
 def get_builtin(name: str) -> BuiltinSong:

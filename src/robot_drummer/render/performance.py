@@ -17,8 +17,8 @@ from robot_drummer.evaluate.rollout import Rollouts
 
 
 def _band(song_spec: str):
+    from robot_drummer.music.arguments import is_builtin
     from robot_drummer.music.midi import read_midi
-    from robot_drummer.music.song import is_builtin
     from robot_drummer.render.audio import band_of
 
     if is_builtin(song_spec):
