@@ -210,6 +210,7 @@ def load_run_chains(run_dir: str | Path) -> tuple[RunConfig, list[ContactChain]]
     run_dir = Path(run_dir)
     cfg, first = load_run(run_dir)
     from robot_drummer.music.chain import ContactChain
+
     chains = [first]
     for i in range(1, len(cfg.songs)):
         path = run_dir / chain_file(i)
