@@ -14,12 +14,13 @@ from pathlib import Path
 
 import numpy as np
 
+from robot_drummer.music.arguments import is_builtin
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.features import ChainFeatures, chain_features
 from robot_drummer.music.kit import DRUM_INDEX
 from robot_drummer.music.mapping import DrumMapping, apply_user_mapping, auto_mapping
 from robot_drummer.music.midi import DrumTrack, MidiError, drum_track_from_midi, load_drum_track
-from robot_drummer.music.songs import BUILTIN_PREFIX, get_builtin
+from robot_drummer.music.songs import get_builtin
 
 DEFAULT_FPS = 50.0
 
@@ -68,10 +69,6 @@ class Song:
             "fps": self.chain.fps,
             "drum_instruments": self.track.drum_instruments,
         }
-
-
-def is_builtin(spec: str) -> bool:
-    return str(spec).startswith(BUILTIN_PREFIX)
 
 
 def load_track(spec: str | Path) -> tuple[DrumTrack, str]:
@@ -129,9 +126,3 @@ def load_song(
         raise ValueError("fps must be positive")
     track, source = load_track(spec)
     return song_from_track(track, source, fps, user_mapping, merge_articulations)
-
-
-def find_midi_files(path: str | Path) -> list[Path]:
-    """``*.mid``/``*.midi`` files under a folder (recursively, sorted)."""
-    path = Path(path)
-    return sorted(p for p in path.rglob("*") if p.is_file() and p.suffix.lower() in (".mid", ".midi"))

@@ -3,13 +3,9 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
-from typing import TYPE_CHECKING
 
 from robot_drummer.planner.params import PlannerParams
-
-if TYPE_CHECKING:  # annotations only: this module imports no simulator (the task imports it from mjlab's entry point)
-    from robot_drummer.sim.kit import KitCfg
-    from robot_drummer.sim.robot import DrummerCfg
+from robot_drummer.scene_cfg import DrummerCfg, KitCfg
 
 
 @dataclass(frozen=True)
