@@ -44,9 +44,10 @@ def guide_f1(chain, task, steps: int, seed: int) -> float:
     from robot_drummer.runs import make_env
     from robot_drummer.tasks.drumming.drumming_env_cfg import song_layout
     from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND
+    from robot_drummer.tasks.drumming.song_layout import plan_layout
 
-    plan = song_layout(chain, task).plan(task.planner_cfg())
-    env = make_env(chain, task, "cpu", seed=seed).unwrapped
+    plan = plan_layout(song_layout(chain, task), task.planner_cfg(), states=task.planner_state_init)
+    env = make_env(chain, task, "cpu", seed=seed, plan=plan).unwrapped
     want = chain.targets > 0
     tp = fp = fn = 0
     try:

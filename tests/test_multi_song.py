@@ -148,12 +148,17 @@ def test_train_song_list_file_and_errors(tmp_path, capsys):
 
 def test_residual_guidance_has_one_plan_per_song():
     from robot_drummer.planner.plan import Planner
-    from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions, make_drumming_env_cfg, song_layout
+    from robot_drummer.tasks.drumming.drumming_env_cfg import (
+        TaskOptions,
+        make_drumming_env_cfg,
+        plan_for_env,
+        song_layout,
+    )
     from robot_drummer.tasks.drumming.mdp import ACTION_NAME
 
     chains = [load_song(s).chain for s in SONGS]
     opts = TaskOptions(num_envs=4, guidance="residual")
-    action = make_drumming_env_cfg(chains, opts).actions[ACTION_NAME]
+    action = make_drumming_env_cfg(chains, opts, plan=plan_for_env(chains, opts)).actions[ACTION_NAME]
     table, start = np.asarray(action.plan), action.plan_start_step
     layout = song_layout(chains, opts)
     for c, o in zip(chains, layout.offsets, strict=True):

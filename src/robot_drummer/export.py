@@ -28,11 +28,15 @@ import os
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from robot_drummer import __version__
 from robot_drummer.atomic import write_json
+
+if TYPE_CHECKING:  # the simulator stack loads only once the run is known to be good
+    from robot_drummer.tasks.drumming.song_layout import LayoutPlan
 
 ONNX_OPSET = 18
 INPUT_NAME = "obs"
@@ -69,7 +73,9 @@ TERM_DOCS = {
 
 def term_sizes(task, num_joints: int, num_drums: int) -> dict[str, int]:
     """Width of every observation term the drumming env config can contain."""
-    lookahead = int(round(task.lookahead_s * task.fps))
+    from robot_drummer.tasks.drumming.drumming_env_cfg import lookahead_steps
+
+    lookahead = lookahead_steps(task)
     return {
         "joint_pos": num_joints,
         "joint_vel": num_joints,
@@ -82,16 +88,15 @@ def term_sizes(task, num_joints: int, num_drums: int) -> dict[str, int]:
     }
 
 
-def observation_layout(chain, task) -> list[dict]:
+def observation_layout(task) -> list[dict]:
     """The actor observation term by term: name, start, size, meaning (the env config's order)."""
     from robot_drummer.music.kit import DRUMS
     from robot_drummer.sim.robot import ACTUATED_JOINTS
-    from robot_drummer.tasks.drumming.drumming_env_cfg import make_drumming_env_cfg
+    from robot_drummer.tasks.drumming.drumming_env_cfg import observation_terms
 
-    cfg = make_drumming_env_cfg(chain, task, play=True)
     sizes = term_sizes(task, len(ACTUATED_JOINTS), len(DRUMS))
     layout, start = [], 0
-    for name in cfg.observations["actor"].terms:
+    for name in observation_terms(task):
         if name not in sizes:
             raise ExportError(f"observation term {name!r} has no documented layout (export cannot describe it)")
         layout.append({"name": name, "start": start, "size": sizes[name], "meaning": TERM_DOCS[name]})
@@ -144,8 +149,10 @@ def export_policy(run_dir: str | Path, onnx_path: str | Path | None = None, chec
 
     from robot_drummer.native.env import NativePlayEnv
     from robot_drummer.sim.robot import ACTUATED_JOINTS
+    from robot_drummer.tasks.drumming.drumming_env_cfg import plan_for_env
 
-    env = NativePlayEnv(chain, cfg.task, 1, nthread=1)
+    plan = plan_for_env(chain, cfg.task, play=True)  # residual runs: the table the policy corrects (else None)
+    env = NativePlayEnv(chain, cfg.task, 1, nthread=1, plan=plan)
     try:
         obs0 = env.reset()["actor"][0]
         model = env.model
@@ -154,7 +161,7 @@ def export_policy(run_dir: str | Path, onnx_path: str | Path | None = None, chec
     finally:
         env.close()
     obs_dim = int(obs0.shape[-1])
-    layout = observation_layout(chain, cfg.task)
+    layout = observation_layout(cfg.task)
     if sum(t["size"] for t in layout) != obs_dim:
         raise ExportError(f"observation layout ({sum(t['size'] for t in layout)}) ≠ observation size {obs_dim}")
     try:
@@ -165,7 +172,7 @@ def export_policy(run_dir: str | Path, onnx_path: str | Path | None = None, chec
     bad = [n for n, p in actor.state_dict().items() if p.is_floating_point() and not torch.isfinite(p).all()]
     if bad:
         raise ExportError(f"{ckpt}: non-finite parameters ({', '.join(bad[:3])}); export an earlier checkpoint")
-    meta = metadata(cfg, chain, layout, obs0.numpy(), q_rest, forcerange, ckpt, int(state.get("iter", -1)), out)
+    meta = metadata(cfg, plan, layout, obs0.numpy(), q_rest, forcerange, ckpt, int(state.get("iter", -1)), out)
 
     tmp_onnx = out.with_name(f".{out.name}.tmp")
     tmp_meta = meta_path.with_name(f".{meta_path.name}.tmp")
@@ -223,10 +230,22 @@ def _json(d: dict) -> str:
     return json.dumps(d, separators=(",", ":"), default=float)
 
 
-def metadata(cfg, chain, layout, obs0: np.ndarray, q_rest, forcerange, ckpt: Path, iteration: int, out: Path) -> dict:
-    """The metadata JSON of an export (see docs/deployment.md for every field)."""
+def metadata(
+    cfg,
+    plan: LayoutPlan | None,
+    layout,
+    obs0: np.ndarray,
+    q_rest,
+    forcerange,
+    ckpt: Path,
+    iteration: int,
+    out: Path,
+) -> dict:
+    """The metadata JSON of an export (see docs/deployment.md for every field); ``plan``: the residual's
+    :class:`~robot_drummer.tasks.drumming.song_layout.LayoutPlan` (None without guidance)."""
     from robot_drummer.music.kit import DRUMS
     from robot_drummer.sim.robot import ACTUATED_JOINTS
+    from robot_drummer.tasks.drumming.drumming_env_cfg import lookahead_steps
 
     task = cfg.task
     joints = list(ACTUATED_JOINTS)
@@ -278,15 +297,13 @@ def metadata(cfg, chain, layout, obs0: np.ndarray, q_rest, forcerange, ckpt: Pat
             "terms": layout,
             "drums": list(DRUMS),
             "sticks": ["left", "right"],
-            "lookahead_steps": int(round(task.lookahead_s * task.fps)),
+            "lookahead_steps": lookahead_steps(task),
             "drum_positions_value": obs0[drums["start"] : drums["start"] + drums["size"]].tolist(),
             "initial_observation": obs0.tolist(),
         },
     }
     if residual:
-        from robot_drummer.planner.plan import Planner
-
-        plan = Planner(chain, task.planner_cfg())
+        assert plan is not None, "a residual run's export needs its plan"
         meta["residual"] = {
             "formula": "a = a_planner(t) + residual_scale · clip(a_policy, −1, 1); then q_d = default_pose + scale · a",
             "residual_scale": task.residual_scale,

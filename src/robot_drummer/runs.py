@@ -33,7 +33,8 @@ from robot_drummer import __version__
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.tasks.drumming.config.g1.env_cfgs import PRESETS
 from robot_drummer.tasks.drumming.config.g1.rl_cfg import WARM_START_STD, PPOOptions, unitree_g1_drumming_ppo_runner_cfg
-from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions, make_drumming_env_cfg
+from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions, make_drumming_env_cfg, plan_for_env
+from robot_drummer.tasks.drumming.song_layout import LayoutPlan
 
 RUN_FILE = "run.json"
 CHAIN_FILE = "chain.npz"
@@ -208,12 +209,19 @@ def make_env(
     device: str,
     play: bool = False,
     seed: int | None = None,
+    plan: LayoutPlan | None = None,
 ):
-    """The mjlab env (wrapped for rsl_rl) of a chain (several: a multi-song training env)."""
+    """The mjlab env (wrapped for rsl_rl) of a chain (several: a multi-song training env).
+
+    ``plan``: the planner data the env needs (:func:`plan_for_env`); computed here when the
+    options need one and none is given.
+    """
     from mjlab.envs import ManagerBasedRlEnv
     from mjlab.rl import RslRlVecEnvWrapper
 
-    cfg = make_drumming_env_cfg(chain, task, play=play)
+    if plan is None:
+        plan = plan_for_env(chain, task, play=play)
+    cfg = make_drumming_env_cfg(chain, task, play=play, plan=plan)
     cfg.seed = seed
     with quiet():
         env = ManagerBasedRlEnv(cfg=cfg, device=device)

@@ -120,9 +120,10 @@ def _train(
     import torch
     from tqdm import tqdm
 
-    from robot_drummer.tasks.drumming.drumming_env_cfg import song_layout
+    from robot_drummer.tasks.drumming.drumming_env_cfg import plan_for_env, song_layout
     from robot_drummer.tasks.drumming.rl.behaviour_clone import behaviour_clone
     from robot_drummer.tasks.drumming.rl.runner import NonFiniteError
+    from robot_drummer.tasks.drumming.song_layout import plan_layout
 
     chains = [chain] if isinstance(chain, ContactChain) else list(chain)
     if len(chains) != len(cfg.songs):
@@ -134,7 +135,8 @@ def _train(
         write_json(run_dir / RUN_FILE, cfg.to_json())
     torch.manual_seed(cfg.seed)
     t_start = time.time()
-    env = make_env(chains, cfg.task, cfg.device, seed=cfg.seed)
+    plan = plan_for_env(chains, cfg.task, progress=progress)  # the planner's set-up, once
+    env = make_env(chains, cfg.task, cfg.device, seed=cfg.seed, plan=plan)
     runner = make_runner(env, cfg, run_dir, iterations)
     csv_path = run_dir / PROGRESS_FILE
     wall_before = 0.0  # wall_s of the checkpoint's row: a resumed run's clock goes on from there
@@ -149,7 +151,8 @@ def _train(
         runner.logger.resume_at(runner.current_learning_iteration)
     if cfg.warm_start and not resume:
         # One planner per song, on the env's song timeline (the song command's steps).
-        plan = song_layout(chains, cfg.task).plan(cfg.task.planner_cfg())
+        if plan is None:
+            plan = plan_layout(song_layout(chains, cfg.task), cfg.task.planner_cfg(), progress=progress)
         with quiet():
             bc = behaviour_clone(runner, env, plan.action_at, cfg.seed, cfg.bc_steps, cfg.bc_epochs, cfg.device)
         print(

@@ -34,23 +34,23 @@ import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import cast
 
 import mujoco
 import numpy as np
 import torch
-from mjlab.viewer.base import BaseViewer
+from mjlab.viewer import ViewerConfig
+from mjlab.viewer.base import BaseViewer, EnvProtocol
 
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUMS
 from robot_drummer.native.env import NativePlayEnv
-from robot_drummer.planner.plan import Planner
 from robot_drummer.render.video import FLASH_S
 from robot_drummer.sim.names import KIT, scoped, skin_geom_name
-from robot_drummer.sim.robot import ACTUATED_JOINTS
-from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions, make_drumming_env_cfg
+from robot_drummer.tasks.drumming.baselines import baseline_policy
+from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions, viewer_config
 
 VIEWERS = ("auto", "native", "web")
-BASELINES = ("planner", "zero", "random")
 GOAL_WINDOW_S = 0.2  # heads targeted within this time are ringed
 HIT_RGB = (255, 250, 215)  # the video's flash (0.35·head + 0.65·warm white), as RGB
 WRONG_RGB = (255, 80, 60)
@@ -76,6 +76,13 @@ class Hit:
 
 
 @dataclass
+class PlaybackCfg:
+    """The part of an env config mjlab's viewer loop reads (the scene's default camera)."""
+
+    viewer: ViewerConfig = field(default_factory=viewer_config)
+
+
+@dataclass
 class Playback:
     """One live rollout of a song on the native backend, in the env interface mjlab's viewer loop drives.
 
@@ -98,10 +105,14 @@ class Playback:
         self.num_envs = 1
         self.device = "cpu"
         self.step_dt = 1.0 / self.task.fps
-        self.cfg = make_drumming_env_cfg(self.chain, self.task, play=True)  # BaseViewer reads its viewer config
+        self.cfg = PlaybackCfg()  # BaseViewer reads the camera from env.cfg.viewer
         self.targets = self.chain.targets > 0
         self._gen = torch.Generator().manual_seed(self.seed)
-        self.policy = self._make_policy(self.policy_spec)
+        self.policy: Callable
+        if callable(self.policy_spec):
+            self.policy = self.policy_spec
+        else:
+            self.policy, _ = baseline_policy(self.policy_spec, self.chain, self.task, self.play, self._gen)
         self.reset()
 
     # ------------------------------------------------------- env interface
@@ -191,22 +202,6 @@ class Playback:
             "missed": max(missed, 0),
         }
 
-    # ------------------------------------------------------------ policy
-    def _make_policy(self, spec: str | Callable) -> Callable:
-        if callable(spec):
-            return spec
-        n = len(ACTUATED_JOINTS)
-        if spec == "zero":
-            return lambda obs: torch.zeros(1, n)
-        if spec == "random":
-            return lambda obs: torch.rand(1, n, generator=self._gen) * 2 - 1
-        if spec != "planner":
-            raise ValueError(f"policy must be a callable or one of {BASELINES}, got {spec!r}")
-        plan = Planner(
-            self.chain, self.task.planner_cfg(), start_step=self.play.start_step, end_step=self.play.end_step
-        )
-        return lambda obs: torch.tensor(plan.action_at(self.play.song_step), dtype=torch.float32)
-
 
 class _HeadGeometry:
     """World pose and size of each drum head (the kit is fixed)."""
@@ -228,7 +223,8 @@ class DrumViewer(BaseViewer):
     """mjlab's viewer loop over a :class:`Playback`; subclasses draw it."""
 
     def __init__(self, playback: Playback, speed: float = 1.0, frame_rate: float = 30.0) -> None:
-        super().__init__(playback, playback.policy, frame_rate=frame_rate)
+        # Of an env's config the viewer loop reads only ``cfg.viewer``: a Playback has just that part.
+        super().__init__(cast("EnvProtocol", playback), playback.policy, frame_rate=frame_rate)
         self.playback = playback
         self.flashed: list[tuple[int, str]] = []  # (env step, drum) each time a head lit up on screen
         self._lit: dict[str, bool] = {}

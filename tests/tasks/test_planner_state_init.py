@@ -6,11 +6,13 @@ import torch
 
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUM_INDEX
+from robot_drummer.planner.plan import Planner
 from robot_drummer.planner.timing import replay
 from robot_drummer.runs import make_env
 from robot_drummer.sim.robot import ACTUATED_JOINTS, rest_pose
 from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions, song_layout
 from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND
+from robot_drummer.tasks.drumming.song_layout import plan_layout
 
 NUM_ENVS = 12
 STEPS = 30
@@ -26,9 +28,9 @@ def _chain() -> ContactChain:
 def _play_plan(task: TaskOptions):
     """Reset a training env, play the planner's table for STEPS steps: (start steps, start states, hits)."""
     chain = _chain()
-    env = make_env(chain, task, "cpu", seed=1).unwrapped
+    plan = plan_layout(song_layout(chain, task), task.planner_cfg(), states=True)
+    env = make_env(chain, task, "cpu", seed=1, plan=plan).unwrapped
     try:
-        plan = song_layout(chain, task).plan(task.planner_cfg())
         env.reset()
         song = env.command_manager.get_term(SONG_COMMAND)
         robot = env.scene["robot"]
@@ -67,7 +69,7 @@ def test_episodes_start_in_the_planners_state(played):
 def test_states_are_the_planners_own_replay():
     task = TaskOptions(planner_timing="closed-loop")
     chain = _chain()
-    p = song_layout(chain, task).plan(task.planner_cfg()).plans[0]
+    p = Planner(chain, task.planner_cfg())
     qpos, qvel = p.states()
     assert qpos.shape == qvel.shape == p.commands.shape
     rest = rest_pose(task.drummer)
@@ -79,8 +81,8 @@ def test_states_are_the_planners_own_replay():
 
 def test_from_the_planners_state_the_table_strikes_as_the_planner_does(played):
     """Mid-song episodes, playing the planner's table, hit what the planner's own performance hits."""
-    plan, start, _, _, hits = played[True]
-    p = plan.plans[0]
+    _, start, _, _, hits = played[True]
+    p = Planner(_chain(), TaskOptions(planner_timing="closed-loop").planner_cfg())  # the plan's own planner
     ref, _, _ = replay(p.task, p.commands, p.chain.num_steps, p.start_step)  # [T, 6]
 
     def agreement(start, hits) -> float:

@@ -11,9 +11,9 @@ Two backends step the same env config: ``native`` (plain MuJoCo C on a thread
 pool, :mod:`robot_drummer.native`; the default on a CPU) and ``mjlab``
 (MuJoCo Warp, the training engine and the reference; the default on CUDA).
 
-Policies: a trained run (mean action by default, ``stochastic=True`` samples),
-the planner drummer, or the baselines ``zero`` (hold the default pose) and
-``random`` (uniform actions in [-1, 1]).
+Policies: a trained run (mean action by default, ``stochastic=True`` samples)
+or a baseline of :mod:`robot_drummer.tasks.drumming.baselines`: the planner
+drummer, ``zero`` (hold the default pose) or ``random`` (uniform actions in [-1, 1]).
 """
 
 from __future__ import annotations
@@ -32,15 +32,13 @@ from robot_drummer.music.kit import DRUMS
 from robot_drummer.planner.plan import Planner
 from robot_drummer.runs import load_actor, load_run, make_env, quiet, resolve_checkpoint
 from robot_drummer.sim.names import HIT_SENSOR, ROBOT
-from robot_drummer.sim.robot import ACTUATED_JOINTS
+from robot_drummer.tasks.drumming.baselines import ACTION_DIM, BASELINES, baseline_policy
 from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
 from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND
 
 STICK_NAMES = ("left", "right")
 Backend = Literal["native", "mjlab"]
 BACKENDS: tuple[str, ...] = get_args(Backend)
-BASELINES = ("zero", "random", "planner")
-ACTION_DIM = len(ACTUATED_JOINTS)
 
 
 def default_backend(device: str) -> Backend:
@@ -241,8 +239,8 @@ def rollout(
     try:
         with torch.inference_mode():
             obs = env.reset()
-            act, planner = (
-                _baseline(policy, chain, task, env, gen, progress) if isinstance(policy, str) else (policy, None)
+            act, plan = (
+                baseline_policy(policy, chain, task, env, gen, progress) if isinstance(policy, str) else (policy, None)
             )
             ro = _play(env, obs, act, chain, task, name, progress)
     finally:
@@ -250,22 +248,14 @@ def rollout(
         if own_env:
             env.close()
     ro.backend = env.backend
-    ro.planner = planner
+    ro.planner = None if plan is None else planner_summary(plan)
     return ro
 
 
-def _baseline(
-    policy: str, chain: ContactChain, task: TaskOptions, env: PlayEnv, gen: torch.Generator, progress: bool = False
-) -> tuple[Callable, dict | None]:
-    """The baseline's policy callable, and with the planner its :attr:`Rollouts.planner` summary."""
-    n, dim = env.num_envs, ACTION_DIM
-    if policy == "zero":
-        return (lambda obs: torch.zeros(n, dim)), None
-    if policy == "random":
-        return (lambda obs: torch.rand(n, dim, generator=gen) * 2 - 1), None
-    plan = Planner(chain, task.planner_cfg(), start_step=env.start_step, end_step=env.end_step, progress=progress)
+def planner_summary(plan: Planner) -> dict:
+    """What the planner policy chose, as :attr:`Rollouts.planner` records it."""
     a = plan.assignment
-    info = {
+    return {
         "timing": plan.mode,
         "assignment": plan.assignment_variant,  # index into PlannerCfg.assignments
         "waist_damping": plan.waist_damping if plan.mode == "closed-loop" else None,
@@ -280,7 +270,6 @@ def _baseline(
             for t, d in cells
         ],
     }
-    return (lambda obs: torch.tensor(plan.action_at(env.song_step), dtype=torch.float32)), info
 
 
 def _play(

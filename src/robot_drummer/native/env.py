@@ -1,10 +1,13 @@
 """The play env of a song in plain MuJoCo: full-song rollouts at C speed on a CPU.
 
-:class:`NativePlayEnv` steps R rollouts of the *same* env config that
-``make_drumming_env_cfg(chain, task, play=True)`` gives mjlab — the scene is
-compiled from the same MjSpec (drummer + kit + hit sensors, same actuators,
-physics options and decimation), the observation terms are taken from the
-config in its order, and every number is computed by the pure functions of
+:class:`NativePlayEnv` steps R rollouts of the *same* env that
+``make_drumming_env_cfg(chain, task, play=True)`` configures for mjlab — the
+scene is compiled from the same MjSpec (drummer + kit + hit sensors, same
+actuators, physics options and decimation), the observation terms are the
+config's in its order (:func:`~robot_drummer.tasks.drumming.drumming_env_cfg.observation_terms`),
+every setting is read from the same task options (no config is built), the
+residual plan is the same :func:`~robot_drummer.tasks.drumming.drumming_env_cfg.plan_for_env`
+data, and every number is computed by the pure functions of
 :mod:`robot_drummer.functional` that the mjlab terms call. What differs is
 only the engine: MuJoCo C (float64) stepped by ``mujoco.rollout`` on a
 persistent thread pool (MuJoCo releases the GIL, so both cores work), instead
@@ -30,7 +33,6 @@ import os
 import mujoco
 import numpy as np
 import torch
-from mjlab.envs.mdp.actions import JointPositionActionCfg
 from mujoco import rollout as mj_rollout
 from tensordict import TensorDict
 
@@ -43,8 +45,14 @@ from robot_drummer.sim.hits import hit_sensor_addresses, read_contacts
 from robot_drummer.sim.names import KIT, ROBOT, ROOT_BODY, TIP_SITES, scoped
 from robot_drummer.sim.robot import ACTUATED_JOINTS, rest_pose
 from robot_drummer.sim.scene import actuated_joint_indices, compile_scene
-from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions, make_drumming_env_cfg
-from robot_drummer.tasks.drumming.mdp import ACTION_NAME, SONG_COMMAND, ResidualJointPositionActionCfg, SongCommandCfg
+from robot_drummer.tasks.drumming.drumming_env_cfg import (
+    TaskOptions,
+    check_rate,
+    lookahead_steps,
+    observation_terms,
+    plan_for_env,
+)
+from robot_drummer.tasks.drumming.song_layout import LayoutPlan
 
 # Observation terms the native env computes (the names the env config gives them).
 KNOWN_TERMS = (
@@ -69,17 +77,28 @@ class NativePlayEnv:
         task: the run's task options (observation variant, guidance, robot, kit, …).
         num_rollouts: R, stepped in parallel.
         nthread: threads of the MuJoCo rollout pool (default: all cores, at most R).
+        plan: with residual guidance, the planner's plan (``plan_for_env(chain, task, play=True)``;
+            computed here when not given).
     """
 
     backend = "native"
 
-    def __init__(self, chain: ContactChain, task: TaskOptions, num_rollouts: int, nthread: int | None = None):
+    def __init__(
+        self,
+        chain: ContactChain,
+        task: TaskOptions,
+        num_rollouts: int,
+        nthread: int | None = None,
+        plan: LayoutPlan | None = None,
+    ):
         if num_rollouts < 1:
             raise ValueError("num_rollouts must be >= 1")
+        task.validate()
+        check_rate([chain], task)
         self.chain, self.task, self.num_envs = chain, task, num_rollouts
-        cfg = make_drumming_env_cfg(chain, task.replace(num_envs=num_rollouts), play=True)
-        self.decimation = cfg.decimation
-        self.terms = list(cfg.observations["actor"].terms)
+        # Every setting is read from the options, as make_drumming_env_cfg(chain, task, play=True) reads them.
+        self.decimation = task.decimation
+        self.terms = list(observation_terms(task))
         unknown = set(self.terms) - set(KNOWN_TERMS)
         if unknown:
             raise ValueError(f"the native backend cannot compute observation terms {sorted(unknown)}")
@@ -92,28 +111,25 @@ class NativePlayEnv:
         self.found_adr, self.force_adr = hit_sensor_addresses(m)  # [2 sticks, 6 drums]
 
         # Actions: q_d = β·a + q0 (ACTUATED_JOINTS order), optionally a residual on the planner.
-        action = cfg.actions[ACTION_NAME]
-        assert isinstance(action, JointPositionActionCfg)
-        offset = action.offset
-        assert isinstance(action.scale, float) and isinstance(offset, dict)  # one scale, per-joint offsets
-        self.scale = action.scale
-        self.offset = torch.tensor([offset[j] for j in ACTUATED_JOINTS], dtype=torch.float64)
-        self.residual = isinstance(action, ResidualJointPositionActionCfg)
-        if isinstance(action, ResidualJointPositionActionCfg):
-            self.plan = torch.tensor(np.asarray(action.plan), dtype=torch.float32)
-            self.plan_start = action.plan_start_step
-            self.residual_scale = action.residual_scale
+        self.scale = task.action_scale
+        self.offset = torch.tensor([task.drummer.default_pose[j] for j in ACTUATED_JOINTS], dtype=torch.float64)
+        self.residual = task.guidance == "residual"
+        if self.residual:
+            if plan is None:
+                plan = plan_for_env(chain, task, play=True)
+            assert plan is not None  # residual guidance always needs one
+            self.plan = torch.tensor(np.asarray(plan.actions()), dtype=torch.float32)
+            self.plan_start = plan.start_step
+            self.residual_scale = task.residual_scale
 
         # The play episode: one segment = the whole song, from lead-in to tail.
-        song = cfg.commands[SONG_COMMAND]
-        assert isinstance(song, SongCommandCfg)
         seg = segment_chain(chain, num_segments=1)[0]
-        self.start_step = int(chain.steps[seg.first_contact]) - song.lead_in_steps
-        self.end_step = seg.last_step + song.tail_steps
+        self.start_step = int(chain.steps[seg.first_contact]) - task.lead_in_steps
+        self.end_step = seg.last_step + task.tail_steps
         self.last_song_step = seg.last_step
-        self.lookahead = song.lookahead_steps
-        self.pad = song.lead_in_steps + 1
-        pad_after = song.lookahead_steps + song.tail_steps + song.tolerance_steps + 2
+        self.lookahead = lookahead_steps(task)
+        self.pad = task.lead_in_steps + 1
+        pad_after = self.lookahead + task.tail_steps + task.tolerance_steps + 2
         self.targets_padded = F.pad_targets(torch.tensor(chain.targets, dtype=torch.float32), self.pad, pad_after)
         rest = rest_pose(task.drummer)
         self.q_rest = np.array([rest[j] for j in ACTUATED_JOINTS])

@@ -5,6 +5,13 @@
 observations, joint-position actions, the paper's rewards, and the segment
 termination. Everything the paper ablates is a field of :class:`TaskOptions`;
 variants (``config/g1/env_cfgs.py``) edit options or terms by name.
+
+Building a config is cheap and pure: the planner drummer's data that residual
+guidance and planner state initialization read (minutes of set-up on a long
+song) is computed by the caller with :func:`plan_for_env` and passed in as
+``plan=``. Code that only needs a setting of the env reads it from the options
+(:func:`observation_terms`, :func:`lookahead_steps`, :func:`viewer_config`)
+rather than building a config.
 """
 
 from __future__ import annotations
@@ -34,7 +41,7 @@ from robot_drummer.sim.names import KIT, ROBOT, TIP_SITES
 from robot_drummer.sim.robot import ACTUATED_JOINTS, DrummerCfg, PDGains, StickCfg
 from robot_drummer.sim.scene import drumming_scene_cfg, mujoco_cfg
 from robot_drummer.tasks.drumming import mdp
-from robot_drummer.tasks.drumming.song_layout import SongLayout, song_gap_steps
+from robot_drummer.tasks.drumming.song_layout import LayoutPlan, SongLayout, plan_layout, song_gap_steps
 
 Observation = Literal["goals", "phase", "none"]
 Guidance = Literal["none", "residual"]
@@ -170,11 +177,65 @@ def _history_steps(opts: TaskOptions) -> int:
     return max(8, 2 * opts.tolerance_steps + 1, opts.restrike_window)
 
 
+def lookahead_steps(opts: TaskOptions) -> int:
+    """L: how many control steps past the current one the contact goals show (``lookahead_s`` at the control rate)."""
+    return int(round(opts.lookahead_s * opts.fps))
+
+
 def song_layout(chains: ContactChain | Sequence[ContactChain], opts: TaskOptions) -> SongLayout:
     """The songs of a training env on its timeline (what the song command and the residual plan use)."""
-    lookahead = int(round(opts.lookahead_s * opts.fps))
-    gap = song_gap_steps(opts.lead_in_steps, opts.tail_steps, lookahead, opts.tolerance_steps, _history_steps(opts))
+    gap = song_gap_steps(
+        opts.lead_in_steps, opts.tail_steps, lookahead_steps(opts), opts.tolerance_steps, _history_steps(opts)
+    )
     return SongLayout.of(chains, gap)
+
+
+def check_rate(chains: Sequence[ContactChain], opts: TaskOptions) -> None:
+    """Raise ValueError unless every chain is at the policy's control rate."""
+    for c in chains:
+        if abs(opts.fps - c.fps) > 1e-6:
+            raise ValueError(f"chain is at {c.fps:g} Hz but the policy runs at {opts.fps:g} Hz")
+
+
+def observation_terms(opts: TaskOptions) -> tuple[str, ...]:
+    """The actor's (and the critic's) observation terms, in their order in the observation vector."""
+    variant = {"goals": ("contact_goals",), "phase": ("phase",), "none": ()}[opts.observation]
+    guided = ("planner_targets",) if opts.guidance == "residual" else ()
+    return ("joint_pos", "joint_vel", "last_action", "drum_positions", "stick_tips", *variant, *guided)
+
+
+def needs_plan(opts: TaskOptions, play: bool = False) -> bool:
+    """Whether the env config of ``opts`` reads planner data: its actions (residual guidance) or the
+    states of its performance (planner state initialization, training envs only)."""
+    return opts.guidance == "residual" or (opts.planner_state_init and not play)
+
+
+def plan_for_env(
+    chain: ContactChain | Sequence[ContactChain],
+    opts: TaskOptions,
+    play: bool = False,
+    progress: bool | None = None,
+) -> LayoutPlan | None:
+    """The planner data :func:`make_drumming_env_cfg` needs for ``(chain, opts, play)``; None when it needs none.
+
+    This runs the planner drummer of every song (seconds to minutes per song): callers compute it once
+    and pass it to the factory, which itself never simulates.
+    """
+    if not needs_plan(opts, play):
+        return None
+    states = opts.planner_state_init and not play
+    return plan_layout(song_layout(chain, opts), opts.planner_cfg(), states=states, progress=progress)
+
+
+def viewer_config() -> ViewerConfig:
+    """The drumming scene's default camera (mjlab's viewers read it from the env config)."""
+    return ViewerConfig(
+        origin_type=ViewerConfig.OriginType.WORLD,
+        distance=2.2,
+        elevation=-25.0,
+        azimuth=200.0,
+        lookat=(0.5, 0.0, 0.8),
+    )
 
 
 def unique_song_names(chains: Sequence[ContactChain]) -> list[str]:
@@ -202,23 +263,32 @@ class _JointActionKw(TypedDict):
 
 
 def make_drumming_env_cfg(
-    chain: ContactChain | Sequence[ContactChain], opts: TaskOptions | None = None, play: bool = False
+    chain: ContactChain | Sequence[ContactChain],
+    opts: TaskOptions | None = None,
+    play: bool = False,
+    plan: LayoutPlan | None = None,
 ) -> ManagerBasedRlEnvCfg:
     """Env config for playing ``chain``. ``play=True``: whole song, no music state init.
 
     Several chains: one env over all the songs' segments (multi-song training, see
     :mod:`~robot_drummer.tasks.drumming.song_layout`); ``play`` takes one song.
+
+    ``plan``: the planner data of residual guidance and planner state initialization
+    (:func:`plan_for_env`; ignored when :func:`needs_plan` says the options read none). The
+    factory only copies arrays: it runs no planner and steps no simulator.
     """
     opts = opts or TaskOptions()
     opts.validate()
+    if not needs_plan(opts, play):
+        plan = None
+    elif plan is None:
+        raise ValueError("residual guidance and planner state initialization need the planner's plan (plan_for_env)")
     hz = opts.fps
     chains = [chain] if isinstance(chain, ContactChain) else list(chain)
     if play and len(chains) != 1:
         raise ValueError("a play env plays one song (roll out each song of a multi-song run on its own)")
-    for c in chains:
-        if abs(hz - c.fps) > 1e-6:
-            raise ValueError(f"chain is at {c.fps:g} Hz but the policy runs at {hz:g} Hz")
-    lookahead = int(round(opts.lookahead_s * hz))
+    check_rate(chains, opts)
+    lookahead = lookahead_steps(opts)
     history = _history_steps(opts)
     layout = song_layout(chains, opts)
 
@@ -246,9 +316,7 @@ def make_drumming_env_cfg(
         song_first_step=list(layout.offsets),
         song_num_steps=[c.num_steps for c in chains],
     )
-    start_states = opts.planner_state_init and not play
-    plan = layout.plan(opts.planner_cfg()) if opts.guidance == "residual" or start_states else None
-    if plan is not None and start_states:
+    if plan is not None and opts.planner_state_init and not play:
         song_cmd.start_qpos, song_cmd.start_qvel = plan.states()
         song_cmd.start_states_step = plan.start_step
         song_cmd.joint_names = tuple(ACTUATED_JOINTS)
@@ -262,7 +330,7 @@ def make_drumming_env_cfg(
     def tips() -> SceneEntityCfg:
         return SceneEntityCfg(ROBOT, site_names=TIP_SITES, preserve_order=True)
 
-    actor = {
+    available = {
         "joint_pos": ObservationTermCfg(func=mdp.joint_pos_rel, params={"asset_cfg": joints()}),
         "joint_vel": ObservationTermCfg(func=mdp.joint_vel_rel, params={"asset_cfg": joints()}),
         "last_action": ObservationTermCfg(func=last_action),
@@ -270,13 +338,11 @@ def make_drumming_env_cfg(
             func=mdp.drum_positions, params={"kit_cfg": drums(), "robot_cfg": SceneEntityCfg(ROBOT)}
         ),
         "stick_tips": ObservationTermCfg(func=mdp.stick_tip_positions, params={"tips_cfg": tips()}),
+        "contact_goals": ObservationTermCfg(func=mdp.contact_goals),
+        "phase": ObservationTermCfg(func=mdp.segment_phase),
+        "planner_targets": ObservationTermCfg(func=mdp.planner_targets),
     }
-    if opts.observation == "goals":
-        actor["contact_goals"] = ObservationTermCfg(func=mdp.contact_goals)
-    elif opts.observation == "phase":
-        actor["phase"] = ObservationTermCfg(func=mdp.segment_phase)
-    if opts.guidance == "residual":
-        actor["planner_targets"] = ObservationTermCfg(func=mdp.planner_targets)
+    actor = {name: available[name] for name in observation_terms(opts)}
     observations = {
         "actor": ObservationGroupCfg(dict(actor), enable_corruption=False),
         "critic": ObservationGroupCfg(dict(actor), enable_corruption=False),
@@ -331,13 +397,7 @@ def make_drumming_env_cfg(
         rewards=rewards,
         terminations={"segment_done": TerminationTermCfg(func=mdp.segment_done, time_out=False)},
         sim=SimulationCfg(nconmax=16, njmax=64, mujoco=mujoco_cfg(opts.physics_dt)),
-        viewer=ViewerConfig(
-            origin_type=ViewerConfig.OriginType.WORLD,
-            distance=2.2,
-            elevation=-25.0,
-            azimuth=200.0,
-            lookat=(0.5, 0.0, 0.8),
-        ),
+        viewer=viewer_config(),
         episode_length_s=longest / hz,
         scale_rewards_by_dt=False,
         is_finite_horizon=True,

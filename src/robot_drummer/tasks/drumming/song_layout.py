@@ -95,48 +95,75 @@ class SongLayout:
                 song_of.append(i)
         return out, song_of
 
-    def plan(self, cfg: PlannerCfg) -> LayoutPlan:
-        """The planner drummer of every song (one plan per song), as one action table on the timeline."""
-        return LayoutPlan(self, [Planner(c, cfg) for c in self.chains])
 
-
+@dataclass(frozen=True, eq=False)
 class LayoutPlan:
-    """Per-song planner tables placed on the layout's timeline (the gaps: a = 0, the default pose at rest)."""
+    """The planner drummer's tables on a layout's timeline, as plain arrays (what the env config reads).
 
-    def __init__(self, layout: SongLayout, plans: list[Planner]):
-        self.plans = plans
-        self._starts = [p.start_step + o for p, o in zip(plans, layout.offsets, strict=True)]
-        self.start_step = min(self._starts)
-        self._actions = self._place([p.actions() for p in plans], np.zeros(plans[0].actions().shape[1]))
-        self._states: tuple[np.ndarray, np.ndarray] | None = None
+    Built by :func:`plan_layout` (which runs the planners); reading it simulates nothing.
 
-    def _place(self, tables: list[np.ndarray], fill: np.ndarray) -> np.ndarray:
-        """One ``[S, …]`` table of timeline steps ``start_step …`` from the songs' own tables."""
-        if len(tables) == 1:
-            return tables[0]
-        ends = [s + len(t) for s, t in zip(self._starts, tables, strict=True)]
-        out = np.tile(fill, (max(ends) - self.start_step, 1)).astype(np.float64)
-        for s, t in zip(self._starts, tables, strict=True):
-            out[s - self.start_step : s - self.start_step + len(t)] = t
-        return out
+    Attributes:
+        start_step: the timeline step of row 0.
+        table: ``[S, 15]`` actions of timeline steps ``start_step …`` (the gaps: a = 0, the default pose).
+        qpos, qvel: ``[S, 15]`` joint positions and velocities of the planners' performances on the
+            timeline (the gaps: at rest); None when :func:`plan_layout` was asked for no states.
+    """
+
+    start_step: int
+    table: np.ndarray
+    qpos: np.ndarray | None = None
+    qvel: np.ndarray | None = None
 
     def actions(self) -> np.ndarray:
         """``[S, 15]`` actions of timeline steps ``start_step …``."""
-        return self._actions
+        return self.table
 
     def action_at(self, steps: np.ndarray) -> np.ndarray:
         """Actions for timeline steps (clamped to the table), ``[B, 15]``."""
-        i = np.clip(np.asarray(steps) - self.start_step, 0, len(self._actions) - 1)
-        return self._actions[i]
+        i = np.clip(np.asarray(steps) - self.start_step, 0, len(self.table) - 1)
+        return self.table[i]
+
+    @property
+    def has_states(self) -> bool:
+        return self.qpos is not None and self.qvel is not None
 
     def states(self) -> tuple[np.ndarray, np.ndarray]:
-        """``[S, 15]`` joint positions and velocities of the planners' performances on the timeline."""
-        if self._states is None:
-            rest = self.plans[0].states()[0][0]  # every performance starts at rest
-            qpos = self._place([p.states()[0] for p in self.plans], rest)
-            qvel = self._place([p.states()[1] for p in self.plans], np.zeros_like(rest))
-            self._states = (qpos, qvel)
-        return self._states
+        """``[S, 15]`` joint positions and velocities of the performances on the timeline."""
+        if self.qpos is None or self.qvel is None:
+            raise ValueError("this plan has no states: compute it with plan_layout(..., states=True)")
+        return self.qpos, self.qvel
+
+
+def plan_layout(layout: SongLayout, cfg: PlannerCfg, states: bool = False, progress: bool | None = None) -> LayoutPlan:
+    """The planner drummer of every song (one plan per song, on its default window), placed on the timeline.
+
+    This is where the planner runs (its set-up can take minutes on a long song); ``states``: also
+    replay each table from rest for the performance's states (planner state initialization).
+    ``progress``: the planners' set-up bars (None: as :func:`robot_drummer.planner.plan.progress_bars` says).
+    """
+    plans = [Planner(c, cfg, progress=progress) for c in layout.chains]
+    starts = [p.start_step + o for p, o in zip(plans, layout.offsets, strict=True)]
+    start = min(starts)
+    table = _place([p.actions() for p in plans], starts, start, np.zeros(plans[0].actions().shape[1]))
+    if not states:
+        return LayoutPlan(start, table)
+    performances = [p.states() for p in plans]
+    rest = performances[0][0][0]  # every performance starts at rest
+    qpos = _place([q for q, _ in performances], starts, start, rest)
+    qvel = _place([v for _, v in performances], starts, start, np.zeros_like(rest))
+    return LayoutPlan(start, table, qpos, qvel)
+
+
+def _place(tables: list[np.ndarray], starts: list[int], start_step: int, fill: np.ndarray) -> np.ndarray:
+    """One ``[S, …]`` table of timeline steps ``start_step …`` from per-song tables whose row 0 is
+    timeline step ``starts[i]``; steps no song covers hold ``fill``."""
+    if len(tables) == 1:
+        return tables[0]
+    ends = [s + len(t) for s, t in zip(starts, tables, strict=True)]
+    out = np.tile(fill, (max(ends) - start_step, 1)).astype(np.float64)
+    for s, t in zip(starts, tables, strict=True):
+        out[s - start_step : s - start_step + len(t)] = t
+    return out
 
 
 def song_gap_steps(lead_in: int, tail: int, lookahead: int, tolerance: int, history: int) -> int:

@@ -19,7 +19,7 @@ from mjlab.envs import ManagerBasedRlEnvCfg
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.song import load_song
 from robot_drummer.music.songs import DEFAULT_SONG
-from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions, make_drumming_env_cfg
+from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions, make_drumming_env_cfg, plan_for_env
 
 PAPER_NUM_ENVS = 8192  # the paper's parallel envs (Isaac Gym on an RTX 4090)
 
@@ -45,4 +45,4 @@ def unitree_g1_drumming_env_cfg(
         chain = load_song(f"builtin:{DEFAULT_SONG}").chain
     if opts is None:
         opts = TaskOptions(num_envs=1 if play else PAPER_NUM_ENVS)
-    return make_drumming_env_cfg(chain, opts, play=play)
+    return make_drumming_env_cfg(chain, opts, play=play, plan=plan_for_env(chain, opts, play=play))
