@@ -50,13 +50,13 @@ def test_export_matches_the_torch_actor_on_a_rollout(run, tmp_path, capsys):
     actor, _ = load_actor(run, obs.shape[1], len(ACTUATED_JOINTS), checkpoint=run / "model_1.pt")
     with torch.no_grad():
         expected = actor(TensorDict({"actor": obs}, batch_size=[obs.shape[0]])).numpy()
-    session = ort.InferenceSession(str(out), providers=["CPUExecutionProvider"])
-    assert [i.name for i in session.get_inputs()] == [INPUT_NAME]
-    assert [o.name for o in session.get_outputs()] == [OUTPUT_NAME]
-    got = session.run([OUTPUT_NAME], {INPUT_NAME: obs.numpy()})[0]  # the whole rollout as one batch
+    onnx_run = ort.InferenceSession(str(out), providers=["CPUExecutionProvider"])
+    assert [i.name for i in onnx_run.get_inputs()] == [INPUT_NAME]
+    assert [o.name for o in onnx_run.get_outputs()] == [OUTPUT_NAME]
+    got = onnx_run.run([OUTPUT_NAME], {INPUT_NAME: obs.numpy()})[0]  # the whole rollout as one batch
     assert got.shape == expected.shape == (obs.shape[0], 15)
     assert np.abs(got - expected).max() <= 1e-5
-    one = session.run([OUTPUT_NAME], {INPUT_NAME: obs[:1].numpy()})[0]  # batch 1, as a controller calls it
+    one = onnx_run.run([OUTPUT_NAME], {INPUT_NAME: obs[:1].numpy()})[0]  # batch 1, as a controller calls it
     assert np.abs(one - expected[:1]).max() <= 1e-5
     # The normalizer is inside the graph: raw observations in, and it is not the identity after training.
     assert not torch.allclose(actor.obs_normalizer._mean, torch.zeros_like(actor.obs_normalizer._mean))
@@ -127,11 +127,11 @@ def test_export_of_a_residual_run_says_the_output_is_a_correction(run, tmp_path,
     p = meta["observation"]["terms"][-1]
     first = np.asarray(meta["observation"]["initial_observation"])[p["start"] : p["start"] + 30]
     np.testing.assert_allclose(first, plan[:2].reshape(-1), atol=1e-5)
-    session = ort.InferenceSession(str(res / "policy.onnx"), providers=["CPUExecutionProvider"])
+    onnx_run = ort.InferenceSession(str(res / "policy.onnx"), providers=["CPUExecutionProvider"])
     x = np.asarray([meta["observation"]["initial_observation"]], dtype=np.float32)
     with torch.no_grad():
         want = actor(TensorDict({"actor": torch.from_numpy(x)}, batch_size=[1])).numpy()
-    assert np.abs(session.run(None, {INPUT_NAME: x})[0] - want).max() <= 1e-5
+    assert np.abs(onnx_run.run(None, {INPUT_NAME: x})[0] - want).max() <= 1e-5
 
 
 def test_export_bad_input_one_line_exit_2_no_files(run, tmp_path, capsys):

@@ -95,7 +95,6 @@ def test_from_the_planners_state_the_table_strikes_as_the_planner_does(played):
 
     with_psi = agreement(start, hits)
     without = agreement(*(played[False][i] for i in (1, 4)))
-    # Measured: 0.957 vs 0.783 before the planner's travel damping, 0.957 vs 0.870 with it (the
-    # damped arms settle sooner from the default pose too).
+    # Measured 2026-12-16 with main 426df00's planner: 0.957 with, 0.826 without.
     assert with_psi >= 0.9, (with_psi, without)
     assert with_psi > without + 0.05, (with_psi, without)
