@@ -98,8 +98,8 @@ def train(
     (envs spread over every song's segments); progress.csv then has a
     ``train_f1[<song>]`` column per song.
 
-    ``progress``: the training bar, and the planner set-up's bars (the training and validation envs
-    build their planners deep inside the env cfg factory).
+    ``progress``: the training bar, and the planner set-up's bars (the training env's plan, computed
+    here, and the planners the validation's play envs build).
     """
     from robot_drummer.planner.plan import progress_bars
 
