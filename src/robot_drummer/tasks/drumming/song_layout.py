@@ -11,6 +11,11 @@ music state initialization picks contact steps within the env's own song.
 
 With one song the layout is that song itself (offset 0, no gap): a one-song
 env config is exactly what it was before multi-song training existed.
+
+:func:`plan_layout` runs the planner drummer of every song and places its
+tables on the timeline as a :class:`LayoutPlan` of plain arrays: the data
+residual guidance and planner state initialization read, computed once by the
+caller and handed to the env cfg factory.
 """
 
 from __future__ import annotations
@@ -122,10 +127,6 @@ class LayoutPlan:
         """Actions for timeline steps (clamped to the table), ``[B, 15]``."""
         i = np.clip(np.asarray(steps) - self.start_step, 0, len(self.table) - 1)
         return self.table[i]
-
-    @property
-    def has_states(self) -> bool:
-        return self.qpos is not None and self.qvel is not None
 
     def states(self) -> tuple[np.ndarray, np.ndarray]:
         """``[S, 15]`` joint positions and velocities of the performances on the timeline."""
