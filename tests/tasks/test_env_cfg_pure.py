@@ -31,6 +31,7 @@ from robot_drummer.tasks.drumming.drumming_env_cfg import (
     lookahead_steps,
     make_drumming_env_cfg,
     needs_plan,
+    observation_terms,
     plan_for_env,
 )
 from robot_drummer.tasks.drumming.mdp import ACTION_NAME, SONG_COMMAND, ResidualJointPositionActionCfg, SongCommandCfg
@@ -51,7 +52,7 @@ class SimulatorCalledError(AssertionError):
 
 
 def _fail(*args, **kwargs):
-    raise SimulatorCalledError("the env cfg factory simulated")
+    raise SimulatorCalledError("a call the test patched out ran")
 
 
 @pytest.fixture
@@ -166,3 +167,26 @@ def test_native_env_reads_what_the_config_says(changes):
         assert env.end_step == int(chain.steps[-1]) + song.tail_steps
     finally:
         env.close()
+
+
+def test_native_env_viewer_and_export_build_no_env_config(monkeypatch):
+    """They read the settings from the options (and the plan), not from a config built for the purpose."""
+    from mjlab.envs import ManagerBasedRlEnvCfg
+
+    from robot_drummer.export import observation_layout
+    from robot_drummer.viewer import Playback
+
+    task = TaskOptions(guidance="residual", observation="phase")
+    plan = plan_for_env(_chain(), task, play=True)
+    monkeypatch.setattr(ManagerBasedRlEnvCfg, "__init__", _fail)
+    with pytest.raises(SimulatorCalledError):
+        make_drumming_env_cfg(_chain(), task, play=True, plan=plan)  # the patch bites
+    env = NativePlayEnv(_chain(), task, 1, nthread=1, plan=plan)
+    env.close()
+    playback = Playback(_chain(), task, "zero")
+    try:
+        assert playback.cfg.viewer.distance > 0  # the camera mjlab's viewer loop reads
+        assert playback.play.terms == list(observation_terms(task))
+    finally:
+        playback.close()
+    assert [t["name"] for t in observation_layout(task)] == list(observation_terms(task))
