@@ -40,6 +40,7 @@ from robot_drummer.options.task import TaskOptions
 
 if TYPE_CHECKING:
     from robot_drummer.music.chain import ContactChain
+    from robot_drummer.tasks.drumming.song_layout import LayoutPlan
 
 RUN_FILE = "run.json"
 CHAIN_FILE = "chain.npz"
@@ -243,14 +244,21 @@ def make_env(
     device: str,
     play: bool = False,
     seed: int | None = None,
+    plan: LayoutPlan | None = None,
 ):
-    """The mjlab env (wrapped for rsl_rl) of a chain (several: a multi-song training env)."""
+    """The mjlab env (wrapped for rsl_rl) of a chain (several: a multi-song training env).
+
+    ``plan``: the planner data the env needs (:func:`plan_for_env`); computed here when the
+    options need one and none is given.
+    """
     from mjlab.envs import ManagerBasedRlEnv
     from mjlab.rl import RslRlVecEnvWrapper
 
-    from robot_drummer.tasks.drumming.drumming_env_cfg import make_drumming_env_cfg
+    from robot_drummer.tasks.drumming.drumming_env_cfg import make_drumming_env_cfg, plan_for_env
 
-    cfg = make_drumming_env_cfg(chain, task, play=play)
+    if plan is None:
+        plan = plan_for_env(chain, task, play=play)
+    cfg = make_drumming_env_cfg(chain, task, play=play, plan=plan)
     cfg.seed = seed
     with quiet():
         env = ManagerBasedRlEnv(cfg=cfg, device=device)

@@ -8,7 +8,7 @@ from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.song import load_song
 from robot_drummer.music.songs import DEFAULT_SONG
 from robot_drummer.options.task import PAPER_NUM_ENVS, TaskOptions
-from robot_drummer.tasks.drumming.drumming_env_cfg import make_drumming_env_cfg
+from robot_drummer.tasks.drumming.drumming_env_cfg import make_drumming_env_cfg, plan_for_env
 
 
 def unitree_g1_drumming_env_cfg(
@@ -19,4 +19,4 @@ def unitree_g1_drumming_env_cfg(
         chain = load_song(f"builtin:{DEFAULT_SONG}").chain
     if opts is None:
         opts = TaskOptions(num_envs=1 if play else PAPER_NUM_ENVS)
-    return make_drumming_env_cfg(chain, opts, play=play)
+    return make_drumming_env_cfg(chain, opts, play=play, plan=plan_for_env(chain, opts, play=play))
