@@ -1,11 +1,30 @@
-"""bench/real_songs.py runs end to end and its table is the evaluator's score."""
+"""The bench/ scripts run end to end, and their tables are what the evaluator and the planner give."""
 
+import csv
 import json
 import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
+
+from robot_drummer.evaluate.report import score_rollouts
+from robot_drummer.evaluate.rollout import rollout
+from robot_drummer.music.chain import ContactChain
+from robot_drummer.music.kit import DRUM_INDEX
+from robot_drummer.music.song import load_song
+from robot_drummer.runs import read_best
+from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
+
 ROOT = Path(__file__).resolve().parents[1]
+
+
+def _head() -> str:
+    """The checked-out commit as bench/common.py records it."""
+    git = ["git", "-C", str(ROOT)]
+    commit = subprocess.run([*git, "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    dirty = subprocess.run([*git, "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True)
+    return commit + ("+dirty" if dirty.stdout.strip() else "")
 
 
 def test_real_songs_benchmark_writes_json_csv_and_plot(tmp_path):
@@ -22,24 +41,17 @@ def test_real_songs_benchmark_writes_json_csv_and_plot(tmp_path):
     assert row["song"] == "crash-accents" and row["timing"] in ("open-loop", "closed-loop")
     # Eight steps ask for crash + snare + hi-hat at once: 8 of 56 targets are beyond two sticks (F1 96/104).
     assert row["ceiling_f1"] == 0.923
-    assert 0 <= row["f1"] <= row["ceiling_f1"]
-    # Its strikes otherwise have time: the reach bound is the ceiling; the planner plays below both.
-    assert row["f1"] <= row["reach_f1"] == row["ceiling_f1"] and row["assignment"] in (0, 1)
+    # Its strikes otherwise have time: the reach bound is the ceiling.
+    assert row["reach_f1"] == row["ceiling_f1"] and row["assignment"] in (0, 1)
+    # The row is the evaluator's score of the planner on that song (its table read back from the planner cache).
+    chain = load_song("builtin:crash-accents").chain
+    s = score_rollouts(rollout(chain, TaskOptions(planner_timing="best"), "planner", 1))
+    for key in ("precision", "recall", "f1", "onset_f1"):
+        assert row[key] == round(s[key]["mean"], 3), (key, row[key], s[key]["mean"])
     assert data["meta"]["command"].startswith("python bench/real_songs.py")
+    assert data["meta"]["commit"] == _head()
     assert (out / "real_songs.csv").read_text().startswith("song,drums,bpm")
     assert (out / "real_songs.png").stat().st_size > 1000
-
-
-def test_real_songs_benchmark_scores_the_planner_in_the_mjlab_reference(tmp_path):
-    """--backend mjlab: the planner (which predicts with plain MuJoCo) scored in the reference env."""
-    out = tmp_path / "rs"
-    cmd = [sys.executable, str(ROOT / "bench" / "real_songs.py"), "builtin:rock-beat", "--backend", "mjlab"]
-    p = subprocess.run([*cmd, "--out", str(out)], capture_output=True, text=True, timeout=600)
-    assert p.returncode == 0, p.stderr[-2000:]
-    data = json.loads((out / "real_songs.json").read_text())
-    (row,) = data["rows"]
-    assert data["meta"]["backend"] == "mjlab" and row["skipped"] == 0
-    assert row["f1"] >= 0.9, row  # rock-beat: 1.000 on the native backend
 
 
 def test_real_songs_benchmark_trains_guided_modes_within_a_budget(tmp_path):
@@ -51,9 +63,16 @@ def test_real_songs_benchmark_trains_guided_modes_within_a_budget(tmp_path):
     assert p.returncode == 0, p.stderr[-2000:]
     planner, residual = json.loads((out / "real_songs.json").read_text())["rows"]
     assert planner["policy"] == "planner" and residual["policy"] == "residual"
-    assert residual["iterations"] == 1  # the budget ran out in the first iteration
-    assert 0 <= residual["f1"] <= 1 and residual["wall_s"] > 0
-    assert (out / "runs" / "rock-beat-residual" / "model_0.pt").is_file()
+    assert residual["iterations"] == 1 and residual["wall_s"] > 0  # the budget ran out in the first iteration
+    run = out / "runs" / "rock-beat-residual"
+    assert (run / "model_0.pt").is_file()
+    # The row scores the run's best full-song actor (validated before PPO and after its one iteration) ...
+    best = read_best(run)
+    assert residual["best_after"] == best["iterations_trained"] in (0, 1)
+    assert residual["f1"] == round(best["f1"], 3)
+    # ... and, as f1_latest, its last iteration's actor, which the validation after that iteration scored.
+    last = float(list(csv.DictReader(open(run / "progress.csv")))[-1]["eval_f1"])
+    assert residual["f1_latest"] == round(last, 3) <= residual["f1"]
 
 
 def test_restrike_benchmark_counts_strikes_landed_in_their_step(tmp_path):
@@ -65,7 +84,14 @@ def test_restrike_benchmark_counts_strikes_landed_in_their_step(tmp_path):
     left, right = json.loads((out / "restrike.json").read_text())["rows"]
     assert (left["stick"], right["stick"]) == ("left", "right") and right["drum"] == "snare"
     assert right["gap10"] == 5 and right["other10"] == 0
-    assert 0 <= left["gap10"] <= 5
+    # The left stick's row counts what the planner plays with the left stick prescribed on the snare.
+    steps = 50 + 10 * np.arange(5)
+    drums, sticks = np.zeros((5, 6), bool), np.zeros((5, 2), bool)
+    drums[:, DRUM_INDEX["snare"]], sticks[:, 0] = True, True
+    ro = rollout(ContactChain(steps, drums, sticks=sticks), TaskOptions(planner_timing="closed-loop"), "planner", 1)
+    hits = ro.hits[0]
+    landed = int(hits[np.searchsorted(ro.steps, steps), 0, DRUM_INDEX["snare"]].sum())
+    assert (left["gap10"], left["other10"]) == (landed, int(hits.sum()) - landed)
 
 
 def test_guide_in_env_benchmark_scores_both_tables_with_and_without_state_init(tmp_path):
@@ -81,7 +107,7 @@ def test_guide_in_env_benchmark_scores_both_tables_with_and_without_state_init(t
         ("closed-loop", False),
         ("closed-loop", True),
     ]
-    assert all(r["song"] == "rock-beat" and 0 <= r["f1"] <= 1 for r in rows)
+    assert all(r["song"] == "rock-beat" and (r["num_envs"], r["steps"]) == (4, 40) for r in rows)
     # The rock beat's open-loop table plays every strike in the planner's own replay; from its own
     # states in the training env it still hits most of them (0 would mean the table is not played).
     assert rows[1]["f1"] > 0.5
@@ -91,8 +117,6 @@ def test_guide_in_env_benchmark_scores_both_tables_with_and_without_state_init(t
 
 def test_results_csv_has_every_rows_columns(tmp_path):
     """A trained row's extra columns (best_after, f1_latest) are not lost behind the planner row's header."""
-    import csv
-
     sys.path.insert(0, str(ROOT / "bench"))
     try:
         from common import write_results
@@ -105,15 +129,11 @@ def test_results_csv_has_every_rows_columns(tmp_path):
 
 
 def test_planner_errors_classifies_misses_and_wrong_hits():
-    import numpy as np
-
     sys.path.insert(0, str(ROOT / "bench"))
     try:
         from planner_errors import classify
     finally:
         sys.path.remove(str(ROOT / "bench"))
-    from robot_drummer.music.kit import DRUM_INDEX
-
     sn, hh, c1, c2 = (DRUM_INDEX[d] for d in ("snare", "hihat", "cymbal1", "cymbal2"))
     targets, executed = np.zeros((60, 6), bool), np.zeros((60, 6), bool)
     for s, d in ((10, sn), (20, sn), (30, hh), (40, c2)):

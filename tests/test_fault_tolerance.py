@@ -35,7 +35,9 @@ def _tensorboard_steps(run: Path, tag: str) -> list[int]:
 def test_sigkill_mid_run_then_resume_gives_one_row_per_iteration(tmp_path):
     run = tmp_path / "run"
     log = open(tmp_path / "train.log", "w")
-    proc = subprocess.Popen([CLI, "train", *TINY, "--iterations", "200", "--run-dir", str(run)], stdout=log, stderr=log)
+    # Half-second segments: episodes end within the first iterations, so mean rewards are logged before the kill.
+    argv = [CLI, "train", *TINY, "--segment-seconds", "0.5", "--iterations", "200", "--run-dir", str(run)]
+    proc = subprocess.Popen(argv, stdout=log, stderr=log)
     sigkill_when(proc, run / "model_2.pt", log, tmp_path / "train.log", 240, "training did not reach iteration 2", 0.2)
     assert proc.returncode == -signal.SIGKILL
     # Make the checkpoint older than the log (as when a run dies between two saves): rows after it must go.
@@ -57,7 +59,11 @@ def test_sigkill_mid_run_then_resume_gives_one_row_per_iteration(tmp_path):
     assert latest_checkpoint(run).name == f"model_{k + 2}.pt"
     assert not list(run.glob(".*.tmp"))
     assert _tensorboard_steps(run, "Drumming/train_f1") == list(range(k + 3))
-    assert all(s <= k for s in _tensorboard_steps(run, "Train/mean_reward") or [0])
+    # The killed run logged mean rewards up to the checkpoint: TensorBoard keeps exactly those, drops what the
+    # killed run logged after the checkpoint, and the resumed run adds none while its episode buffer refills.
+    rewarded = [int(r["iteration"]) for r in before[: k + 1] if r["mean_reward"] != ""]
+    assert rewarded and all(r["mean_reward"] != "" for r in before[k + 1 :]), before  # something kept, something purged
+    assert _tensorboard_steps(run, "Train/mean_reward") == rewarded
 
 
 def _nan_after(func, steps: int):

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import os
 import subprocess
 import sys
@@ -147,17 +148,25 @@ def test_smoke_grid_killed_resumed_failed_retried_and_reported(tmp_path, monkeyp
     funk = f1_of(FIRST, "builtin:funk-16ths")
     assert f"| funk-16ths | 3 | 0.59 | 5.16 | 96.0 | 0.00 | 43 | 5.1 | {funk:.3f} ± 0.000 |" in md
 
+    # 5. Spearman ρ. Four smoke iterations leave the songs' F1s about constant, where ρ is undefined; so give
+    # the reference variant's songs distinct F1s in their eval.json and report again: ρ comes from those files.
     from scipy.stats import spearmanr
 
     from robot_drummer.music.song import load_song
 
-    f1 = [f1_of(f"{s.split(':')[1]}__full__seed1", s) for s in SONGS]
+    f1 = dict(zip(SONGS, (0.2, 0.9, 0.5), strict=True))
+    for song, value in f1.items():
+        path = exp / "jobs" / f"{song.split(':')[1]}__full__seed1" / "eval.json"
+        ev = json.loads(path.read_text())
+        ev["songs"][song]["f1"]["mean"] = value
+        path.write_text(json.dumps(ev))
+    assert main(["report", str(exp)]) == 0
     feats = [load_song(s).report() for s in SONGS]
     rho = {(r["variant"], r["feature"]): r["rho"] for r in _rows(rep / "spearman.csv")}
     for key, title in (("npvi", "nPVI"), ("drums", "#Drums"), ("entropy", "Entropy"), ("bpm", "BPM")):
-        want = spearmanr([f[key] for f in feats], f1).statistic
-        got = rho["full", title]
-        assert (got == "nan") if want != want else float(got) == pytest.approx(want, abs=1e-12), (key, got, want)
+        want = spearmanr([f[key] for f in feats], [f1[s] for s in SONGS]).statistic
+        assert not math.isnan(want), key  # every feature varies over these three songs
+        assert float(rho["full", title]) == pytest.approx(want, abs=1e-12), (key, rho["full", title], want)
 
 
 def test_local_pool_runs_jobs_in_worker_processes(tmp_path, capsys):
