@@ -7,7 +7,8 @@ from the start of training (env construction and behaviour cloning included).
 
     python bench/time_to_f1.py --song builtin:rock-beat --num-envs 128 --iterations 60 --eval-every 15
 
-writes bench/results/time_to_f1.json, .csv and .png and prints a table.
+writes time_to_f1.json (with the command, machine, date and commit), .csv and .png into --out
+(default bench/results/time_to_f1) and prints a table.
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ def main() -> None:
     ap.add_argument("--preset", default="paper", help="a preset of config/g1/env_cfgs.PRESETS")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--device", default="cpu")
-    ap.add_argument("--out", default="bench/results")
+    ap.add_argument("--out", default="bench/results/time_to_f1")
     args = ap.parse_args()
 
     import warp as wp

@@ -27,46 +27,36 @@ def _head() -> str:
     return commit + ("+dirty" if dirty.stdout.strip() else "")
 
 
-def test_real_songs_benchmark_writes_json_csv_and_plot(tmp_path):
+def test_real_songs_benchmark_scores_the_planner_and_a_budgeted_guided_run(tmp_path):
+    """One song: the planner's row is the evaluator's score; --train MIN adds a row per guided mode, trained for
+    that wall-clock budget and scored the same way."""
     out = tmp_path / "rs"
-    p = subprocess.run(
-        [sys.executable, str(ROOT / "bench" / "real_songs.py"), "builtin:crash-accents", "--out", str(out)],
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    cmd = [sys.executable, str(ROOT / "bench" / "real_songs.py"), "builtin:crash-accents", "--out", str(out)]
+    cmd += ["--train", "0.01", "--guidance", "residual", "--num-envs", "8"]
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stderr[-2000:]
     data = json.loads((out / "real_songs.json").read_text())
-    (row,) = data["rows"]
-    assert row["song"] == "crash-accents" and row["timing"] in ("open-loop", "closed-loop")
+    planner, residual = data["rows"]
+    assert planner["policy"] == "planner" and residual["policy"] == "residual"
+    assert planner["song"] == "crash-accents" and planner["timing"] in ("open-loop", "closed-loop")
     # Eight steps ask for crash + snare + hi-hat at once: 8 of 56 targets are beyond two sticks (F1 96/104).
-    assert row["ceiling_f1"] == 0.923
+    assert planner["ceiling_f1"] == 0.923
     # Its strikes otherwise have time: the reach bound is the ceiling.
-    assert row["reach_f1"] == row["ceiling_f1"] and row["assignment"] in (0, 1)
-    # The row is the evaluator's score of the planner on that song (its table read back from the planner cache).
+    assert planner["reach_f1"] == planner["ceiling_f1"] and planner["assignment"] in (0, 1)
+    # The planner's row is the evaluator's score of the planner (its table read back from the planner cache).
     chain = load_song("builtin:crash-accents").chain
     s = score_rollouts(rollout(chain, TaskOptions(planner_timing="best"), "planner", 1))
     for key in ("precision", "recall", "f1", "onset_f1"):
-        assert row[key] == round(s[key]["mean"], 3), (key, row[key], s[key]["mean"])
+        assert planner[key] == round(s[key]["mean"], 3), (key, planner[key], s[key]["mean"])
     assert data["meta"]["command"].startswith("python bench/real_songs.py")
     assert data["meta"]["commit"] == _head()
     assert (out / "real_songs.csv").read_text().startswith("song,drums,bpm")
     assert (out / "real_songs.png").stat().st_size > 1000
 
-
-def test_real_songs_benchmark_trains_guided_modes_within_a_budget(tmp_path):
-    """--train MIN adds a row per guided mode, trained for that wall-clock budget and scored like the planner."""
-    out = tmp_path / "rs"
-    cmd = [sys.executable, str(ROOT / "bench" / "real_songs.py"), "builtin:rock-beat", "--out", str(out)]
-    cmd += ["--train", "0.01", "--guidance", "residual", "--num-envs", "8"]
-    p = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
-    assert p.returncode == 0, p.stderr[-2000:]
-    planner, residual = json.loads((out / "real_songs.json").read_text())["rows"]
-    assert planner["policy"] == "planner" and residual["policy"] == "residual"
     assert residual["iterations"] == 1 and residual["wall_s"] > 0  # the budget ran out in the first iteration
-    run = out / "runs" / "rock-beat-residual"
+    run = out / "runs" / "crash-accents-residual"
     assert (run / "model_0.pt").is_file()
-    # The row scores the run's best full-song actor (validated before PPO and after its one iteration) ...
+    # The guided row scores the run's best full-song actor (validated before PPO and after its iteration) ...
     best = read_best(run)
     assert residual["best_after"] == best["iterations_trained"] in (0, 1)
     assert residual["f1"] == round(best["f1"], 3)

@@ -1,4 +1,4 @@
-"""The native MuJoCo backend plays the mjlab env: step-wise in lockstep, and over whole songs.
+"""The native MuJoCo backend steps as the mjlab env does: in lockstep from the same state.
 
 Warp (float32) and MuJoCo C (float64) drift apart through contacts over long
 horizons, so the step-wise test copies the mjlab state (joint positions,
@@ -8,14 +8,14 @@ out: the next observation and the step's hits.
 
 Documented tolerances (docs/evaluation.md): observations within 1e-4 in steps
 without any tip/head contact, within 1e-3 through contacts; hits identical.
+Over a whole song the backends are compared once, on a trained residual run
+(tests/native/test_run_backends.py).
 """
 
 import numpy as np
-import pytest
 import torch
 
-from robot_drummer.evaluate.report import score_rollouts
-from robot_drummer.evaluate.rollout import MjlabPlayEnv, rollout
+from robot_drummer.evaluate.rollout import MjlabPlayEnv
 from robot_drummer.music.song import load_song
 from robot_drummer.native.env import NativePlayEnv
 from robot_drummer.planner.plan import Planner
@@ -60,9 +60,15 @@ def lockstep(chain, task, steps, planner_every=2, seed=0):
         nat.close()
 
 
-def test_lockstep_random_and_planner_actions_on_rock_beat():
+def test_lockstep_native_env_steps_as_the_mjlab_env():
+    """Default observations and actions on rock-beat; the phase observation and the residual action on fill-groove.
+
+    Rock-beat's 200 steps cover free flight and contacts (planner strokes every other step, random actions
+    between); fill-groove's six drums, the phase term, the planner targets in the observation and the residual
+    on the planner's action are the other code paths of the native env.
+    """
     chain = load_song("builtin:rock-beat").chain
-    reset_diff, out = lockstep(chain, TaskOptions(num_envs=1), steps=300)
+    reset_diff, out = lockstep(chain, TaskOptions(num_envs=1), steps=200)
     assert reset_diff < 1e-5
     diffs = np.array([d for d, _, _ in out])
     contact = np.array([c for _, c, _ in out])
@@ -71,22 +77,8 @@ def test_lockstep_random_and_planner_actions_on_rock_beat():
     assert diffs.max() <= CONTACT_TOL, diffs.max()
     assert all(same for _, _, same in out), [k for k, (_, _, same) in enumerate(out) if not same]
 
-
-@pytest.mark.parametrize("variant", [{"observation": "phase"}, {"guidance": "residual"}])
-def test_lockstep_observation_and_action_variants(variant):
-    chain = load_song("builtin:fill-groove").chain
-    reset_diff, out = lockstep(chain, TaskOptions(num_envs=1, **variant), steps=60)
+    variant = TaskOptions(num_envs=1, observation="phase", guidance="residual")
+    reset_diff, out = lockstep(load_song("builtin:fill-groove").chain, variant, steps=60)
     assert reset_diff < 1e-5
     assert max(d for d, _, _ in out) <= CONTACT_TOL
     assert all(same for _, _, same in out)
-
-
-def test_whole_song_planner_f1_agrees_across_backends():
-    chain = load_song("builtin:fill-groove").chain
-    f1 = {}
-    for backend in ("native", "mjlab"):
-        ro = rollout(chain, TaskOptions(), "planner", num_rollouts=1, backend=backend)
-        assert ro.backend == backend
-        f1[backend] = score_rollouts(ro)["f1"]["mean"]
-    assert f1["native"] > 0.2  # the planner really plays (not two empty performances)
-    assert abs(f1["native"] - f1["mjlab"]) <= 0.02, f1
