@@ -58,6 +58,24 @@ class Assignment:
     def for_stick(self, stick: int) -> list[Strike]:
         return [s for s in self.strikes if s.stick == stick]
 
+    def to_arrays(self, prefix: str) -> dict[str, np.ndarray]:
+        """The assignment as arrays (a cache file's entries, names starting with ``prefix``)."""
+        ints = np.array([(s.contact, s.step, s.drum, s.stick) for s in self.strikes], dtype=np.int64).reshape(-1, 4)
+        return {
+            f"{prefix}strikes": ints,
+            f"{prefix}onsets": np.array([s.onset for s in self.strikes], dtype=np.float64),
+            f"{prefix}dropped": np.array(self.dropped, dtype=np.int64).reshape(-1, 2),
+            f"{prefix}skipped": np.array(self.skipped, dtype=np.int64).reshape(-1, 2),
+        }
+
+    @classmethod
+    def from_arrays(cls, f: Mapping[str, np.ndarray], prefix: str) -> Assignment:
+        """The inverse of :meth:`to_arrays`."""
+        rows = zip(f[f"{prefix}strikes"].tolist(), f[f"{prefix}onsets"].tolist(), strict=True)
+        strikes = [Strike(c, t, d, s, o) for (c, t, d, s), o in rows]
+        pairs = [[tuple(x) for x in f[f"{prefix}{k}"].tolist()] for k in ("dropped", "skipped")]
+        return cls(strikes, *pairs)
+
 
 def _keep_two(drums: np.ndarray, velocities: np.ndarray) -> tuple[list[int], list[int]]:
     ids = list(np.flatnonzero(drums))

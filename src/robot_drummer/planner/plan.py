@@ -206,81 +206,117 @@ def plan_song(
     window = default_window(chain, cfg) if window is None else window
     poses = build_poses(cfg)
     p = cfg.params
-    base = assign(chain, cfg, poses, 0)
-    open_table = open_loop_table(poses, p, base, window)
-    reach = song_reach_f1(chain, cfg, poses)
-    result = PlanResult(window[0], window[1], open_table, _actions(open_table, poses, cfg), "open-loop", 0, base,
-                        None, None, None, {}, reach)  # fmt: skip
     if p.timing == "open-loop" or not len(chain):
-        return result
+        base = assign(chain, cfg, poses, 0)
+        table = open_loop_table(poses, p, base, window)
+        return PlanResult(window[0], window[1], table, _actions(table, poses, cfg), "open-loop", 0, base,
+                          None, None, None, {}, song_reach_f1(chain, cfg, poses))  # fmt: skip
     path = table_path(chain, cfg, window, source_digest())
-    cached = _load_table(path, open_table.shape)
-    if cached is None:
-        cached = _closed_loop(chain, cfg, poses, window, base, open_table, progress, workers)
-        _save_table(path, cached)
-    timed, f1s, variant, damping, timing, repair = cached
-    simulated = {"open-loop": f1s[0], "closed-loop": f1s[1]} if p.timing == "best" else {}
+    n = window[1] - window[0] + 1
+    found = _load_table(path, (n, len(poses.rest)))
+    if found is None:
+        found = _closed_loop(chain, cfg, poses, window, progress, planner_workers(workers))
+        _save_table(path, found)
+    open_table = open_loop_table(poses, p, found.base, window)
+    simulated = {"open-loop": found.f1s[0], "closed-loop": found.f1s[1]} if p.timing == "best" else {}
     if p.timing == "closed-loop" or simulated["closed-loop"] > simulated["open-loop"]:
-        a = base if variant == 0 else assign(chain, cfg, poses, variant)
-        return dataclasses.replace(result, commands=timed, actions=_actions(timed, poses, cfg), mode="closed-loop",
-                                   assignment_variant=variant, assignment=a, waist_damping=damping, timing=timing,
-                                   repair=repair, simulated_f1=simulated)  # fmt: skip
-    return dataclasses.replace(result, waist_damping=damping, timing=timing, repair=repair, simulated_f1=simulated)
+        table, mode, variant, a = found.table, "closed-loop", found.variant, found.kept
+    else:
+        table, mode, variant, a = open_table, "open-loop", 0, found.base
+    return PlanResult(window[0], window[1], table, _actions(table, poses, cfg), mode, variant, a,
+                      found.damping, found.timing, found.repair, simulated, found.reach)  # fmt: skip
 
 
 def _actions(commands: np.ndarray, poses: Poses, cfg: PlannerCfg) -> np.ndarray:
     return (commands - poses.rest) / cfg.action_scale
 
 
-def _closed_loop(chain, cfg, poses, window, base, open_table, progress, workers):
-    """Run every distinct variant (and the open-loop replay with timing "best"); keep the best."""
+@dataclass(frozen=True)
+class _Found:
+    """What the closed-loop set-up found (and the table cache holds)."""
+
+    table: np.ndarray  # the kept variant's repaired closed-loop table
+    f1s: tuple[float, float]  # replay F1 of the open-loop table (NaN unless timing "best") and of it
+    variant: int  # its index into PlannerParams.assignments
+    damping: float  # its waist feedback
+    timing: TimingReport
+    repair: RepairReport | None
+    base: Assignment  # the first assignment (the open-loop table's)
+    kept: Assignment  # the kept variant's
+    reach: float
+
+
+@dataclass(frozen=True)
+class _Assign:
+    """One stick assignment's Viterbi pass (or, with ``variant`` None, the reach bound's)."""
+
+    chain: ContactChain
+    cfg: PlannerCfg
+    poses: Poses
+    variant: int | None
+
+    def __call__(self, progress: Callable[[int], None]):
+        if self.variant is None:
+            return song_reach_f1(self.chain, self.cfg, self.poses)
+        return assign(self.chain, self.cfg, self.poses, self.variant)
+
+
+def _closed_loop(chain, cfg, poses, window, progress, workers) -> _Found:
+    """The assignments and the reach bound side by side; then every distinct variant (and the
+    open-loop replay with timing "best") side by side; the variant that plays best is kept."""
     from tqdm import tqdm
 
     p = cfg.params
-    ctx = _Context(cfg, poses, Scene(cfg), chain, window)
-    assignments = [(0, base)]
-    for k in range(1, len(p.assignments)):
-        a = assign(chain, cfg, poses, k)
+    n = window[1] - window[0] + 1
+    found = run_jobs([_Assign(chain, cfg, poses, k) for k in range(max(1, len(p.assignments)))] +
+                     [_Assign(chain, cfg, poses, None)], workers, lambda k: None)  # fmt: skip
+    *all_assignments, reach = found
+    assignments: list[tuple[int, Assignment]] = []
+    for k, a in enumerate(all_assignments):
         if all(a.strikes != b.strikes for _, b in assignments):  # the same strikes play the same
             assignments.append((k, a))
+    base = all_assignments[0]
+    ctx = _Context(cfg, poses, Scene(cfg), chain, window)
     variants = [(k, a, d) for k, a in assignments for d in (p.waist_damping or (0.0,))]
     jobs: list = [_Variant(ctx, a, d) for _, a, d in variants]
     if p.timing == "best":
-        jobs.append(_OpenLoopReplay(ctx, open_table))
-    n = len(open_table)
+        jobs.append(_OpenLoopReplay(ctx, open_loop_table(poses, p, base, window)))
     bar = tqdm(total=n * (2 * len(variants) + (p.timing == "best")), desc="planner set-up", unit="step",
                disable=None if progress else True, leave=False)  # fmt: skip
     with bar:
-        results = run_jobs(jobs, planner_workers(workers), bar.update)
+        results = run_jobs(jobs, workers, bar.update)
     best = None
-    for (k, _, damping), (f1, table, timing, repair) in zip(variants, results, strict=False):
+    for (k, a, damping), (f1, table, timing, repair) in zip(variants, results, strict=False):
         if best is None or f1 > best[0]:  # ties: the first (default assignment, no feedback)
-            best = (f1, table, k, damping, timing, repair)
+            best = (f1, table, k, damping, timing, repair, a)
     assert best is not None
-    f1, table, k, damping, timing, repair = best
+    f1, table, k, damping, timing, repair, kept = best
     open_f1 = results[-1] if p.timing == "best" else float("nan")
-    return table, (open_f1, f1), k, damping, timing, repair
+    return _Found(table, (open_f1, f1), k, damping, timing, repair, base, kept, reach)
 
 
-def _save_table(path, cached) -> None:
-    table, f1s, variant, damping, timing, repair = cached
-    landed = timing.landed
+def _save_table(path, found: _Found) -> None:
+    landed = found.timing.landed
+    repair = found.repair
     save_npz(
         path,
         {
-            "commands": table,
-            "simulated_f1": np.array(f1s),
-            "predictions": np.array(timing.predictions),
+            "commands": found.table,
+            "simulated_f1": np.array(found.f1s),
+            "predictions": np.array(found.timing.predictions),
             "landed_at": np.array(list(landed), dtype=np.int64).reshape(-1, 2),
             "landed": np.array(list(landed.values()), dtype=np.int64),
             **({} if repair is None else {"repair": np.array(dataclasses.astuple(repair))}),
-            "waist_damping": np.array(damping),
-            "assignment_variant": np.array(variant),
+            "waist_damping": np.array(found.damping),
+            "assignment_variant": np.array(found.variant),
+            "reach_f1": np.array(found.reach),
+            **found.base.to_arrays("base_"),
+            **found.kept.to_arrays("kept_"),
         },
     )
 
 
-def _load_table(path, shape):
+def _load_table(path, shape) -> _Found | None:
     f = load_npz(path)
     if f is None:
         return None
@@ -293,9 +329,11 @@ def _load_table(path, shape):
         if "repair" in f:
             ex, tried, kept, before, after = f["repair"].tolist()
             repair = RepairReport(int(ex), int(tried), int(kept), before, after)
-        f1s = tuple(float(x) for x in f["simulated_f1"])
-        return f["commands"], f1s, int(f["assignment_variant"]), float(f["waist_damping"]), timing, repair
-    except (KeyError, ValueError):  # a damaged cache file is computed again
+        f1s = (float(f["simulated_f1"][0]), float(f["simulated_f1"][1]))
+        base, kept = Assignment.from_arrays(f, "base_"), Assignment.from_arrays(f, "kept_")
+        return _Found(f["commands"], f1s, int(f["assignment_variant"]), float(f["waist_damping"]), timing, repair,
+                      base, kept, float(f["reach_f1"]))  # fmt: skip
+    except (KeyError, ValueError, TypeError):  # a damaged or older cache file is computed again
         return None
 
 

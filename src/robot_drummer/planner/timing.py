@@ -215,8 +215,9 @@ class ClosedLoop:
         """St's downstroke to ``presses[depth]`` started at step t: ``(landed, extra)`` — when it strikes
         its next drum (control steps, substep resolution) and how many other onsets of that stick come
         with it (other heads on the way, bounces in the ``bounce_steps`` after); None if it does not
-        strike the drum within ``late_margin``. ``exact_only``: the caller only needs landings in the
-        target step, so a stroke is given up (None) as soon as it cannot land there."""
+        strike the drum within ``late_margin``; an early landing returns at once, ``extra`` -1 (the
+        caller only needs to know it is early). ``exact_only``: the caller only needs landings in
+        the target step, so a stroke is given up (None) as soon as it cannot land there."""
         p, s, nx = self.params, st.index, st.next
         self.report.predictions += 1
         sim = self.sim.copy_into(self.scratch)
@@ -230,6 +231,8 @@ class ClosedLoop:
             hits, onset = sim.step(self.damped(sim, cmd, down))
             mine = hits[s]
             if landed is None and mine[nx.drum]:
+                if t + k < nx.step and not exact_only:  # early: choose only needs to know that
+                    return (t + k + float(onset[s, nx.drum]) / self.scene.cfg.decimation, -1)
                 if exact_only and t + k != nx.step:
                     return None
                 landed = t + k + float(onset[s, nx.drum]) / self.scene.cfg.decimation
@@ -255,14 +258,17 @@ class ClosedLoop:
         all are early, wait. Without any predicted strike on the target (from here the stroke
         would miss it or meet another drum first), fall back on the calibrated open-loop lead.
         The open-loop depth is predicted first: once one depth lands in the target step, the
-        others only matter if they do too, and are given up as soon as they cannot.
+        others only matter if they land in it too, and are given up as soon as they cannot (an
+        early landing is not followed through its bounces: only its being early counts).
         """
         p, nx = self.params, st.next
         order = [p.press] + [d for d in range(len(p.presses)) if d != p.press]
         landed: dict[int, tuple[float, int] | None] = {}
         for d in order:
-            exact_known = any(v is not None and int(v[0]) == nx.step for v in landed.values())
-            landed[d] = self.predict(t, st, d, last, exact_only=exact_only or exact_known)
+            # Once one depth lands in the target step, the choice is among the depths that land in
+            # it: the others need not be followed further.
+            settled = any(v is not None and int(v[0]) == nx.step for v in landed.values())
+            landed[d] = self.predict(t, st, d, last, exact_only=exact_only or settled)
         hit = {d: v for d, v in sorted(landed.items()) if v is not None}
         onset = nx.onset * self.scene.cfg.fps if np.isfinite(nx.onset) else float(nx.step)
         exact = {d: v for d, v in hit.items() if int(v[0]) == nx.step}
