@@ -66,6 +66,11 @@ class Sim:
     data: mujoco.MjData
     engaged: np.ndarray  # [2, 6] bool
 
+    def __post_init__(self) -> None:
+        # Views into the data's buffers, taken once (each attribute access builds a new array).
+        self._ctrl, self._sensordata = self.data.ctrl, self.data.sensordata
+        self._sd = np.empty((self.scene.cfg.decimation, self.scene.model.nsensordata))
+
     def copy_into(self, other: Sim) -> Sim:
         """``other`` set to this state (its data reused): the start of a prediction."""
         mujoco.mj_copyData(other.data, self.scene.model, self.data)
@@ -77,13 +82,12 @@ class Sim:
 
         The returned arrays may be shared read-only constants: copy before writing.
         """
-        sc, data = self.scene, self.data
-        data.ctrl[sc.act] = cmd
-        dec = sc.cfg.decimation
-        sd = np.empty((dec, sc.model.nsensordata))
+        sc, data, model, sd, sensordata = self.scene, self.data, self.scene.model, self._sd, self._sensordata
+        self._ctrl[sc.act] = cmd
+        dec = len(sd)
         for k in range(dec):
-            mujoco.mj_step(sc.model, data)
-            sd[k] = data.sensordata
+            mujoco.mj_step(model, data)
+            sd[k] = sensordata
         touching = sd[:, sc.found] > 0  # [K, 2, 6]
         if not touching.any():  # the common case between strikes: nothing engaged, no onset
             self.engaged = np.zeros((2, NUM_DRUMS), dtype=bool)
