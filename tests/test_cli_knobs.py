@@ -165,3 +165,14 @@ def test_a_nested_frozen_dataclass_becomes_prefixed_flags():
     assert apply(Outer(), changes) == Outer(inner=Inner(depth=5))
     with pytest.raises(UsageError, match="must be int"):
         table_changes(found, {"inner": {"depth": "deep"}})
+
+
+@dataclass(frozen=True)
+class Clash:
+    inner: Inner = knob(default_factory=Inner)
+    inner_depth: int = knob(1, "the same flag as inner.depth")
+
+
+def test_two_settings_with_one_flag_are_refused():
+    with pytest.raises(TypeError, match="inner.depth and inner_depth would both be --inner-depth"):
+        settings(Clash)

@@ -89,7 +89,7 @@ def test_resolve_checkpoint_prefers_the_best_then_the_latest(tmp_path):
     assert resolve_checkpoint(tmp_path).name == "model_3.pt"  # no best kept: the latest
     assert resolve_checkpoint(tmp_path, "0").name == "model_0.pt"
     assert resolve_checkpoint(tmp_path, "model_0.pt").name == "model_0.pt"
-    with pytest.raises(FileNotFoundError, match="--checkpoint best"):
+    with pytest.raises(FileNotFoundError, match="^checkpoint best: no such checkpoint"):
         resolve_checkpoint(tmp_path, "best")
     (tmp_path / BEST_CHECKPOINT).write_bytes(b"")
     assert resolve_checkpoint(tmp_path).name == "model_3.pt"  # a model_best.pt without its best.json is not a best

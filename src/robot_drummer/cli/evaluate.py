@@ -89,7 +89,8 @@ class Evaluate(Command):
         if args.json and not Path(args.json).parent.is_dir():
             raise UsageError(f"{args.json}: folder {Path(args.json).parent} does not exist", "json")
         _check_playback(args)
-        self.runs = {run_dir: check_run(run_dir, args.checkpoint)[:2] for run_dir in args.runs}
+        # A list, not a dict: the same run given twice is scored twice (as two seeds would be).
+        self.runs = [(run_dir, *check_run(run_dir, args.checkpoint)[:2]) for run_dir in args.runs]
         self.song = load_song_argument(args) if args.song else None
 
     def run(self) -> int:
@@ -133,7 +134,7 @@ class Evaluate(Command):
             return {args.song: {f"policy:{args.policy}": scores | extra}}, [], ro.planner
         by_song: dict[str, dict[str, dict]] = {}
         checkpoints: list[str] = []
-        for run_dir, (cfg, chains) in self.runs.items():
+        for run_dir, cfg, chains in self.runs:
             songs = dict(zip(cfg.songs, chains, strict=True))
             if self.song is not None:
                 same = [spec for spec, c in songs.items() if c == self.song.chain]

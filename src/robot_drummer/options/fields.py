@@ -120,7 +120,22 @@ def _default(f: dataclasses.Field) -> Any:
 
 
 def settings(cls: type, prefix: str = "", flag_format: str = "{}") -> tuple[Setting, ...]:
-    """Every setting of dataclass ``cls`` (nested dataclass fields walked), in field order."""
+    """Every setting of dataclass ``cls`` (nested dataclass fields walked), in field order.
+
+    Raises TypeError when two settings would have the same flag (a nested field's flag, e.g.
+    ``planner-timing`` of a ``planner`` field's ``timing``, against a field of that name):
+    give one of them a ``flag`` of its own.
+    """
+    found = _settings(cls, prefix, flag_format)
+    paths: dict[str, str] = {}
+    for s in found:
+        if s.flag in paths:
+            raise TypeError(f"{cls.__name__}: {paths[s.flag]} and {s.path} would both be --{s.flag}")
+        paths[s.flag] = s.path
+    return found
+
+
+def _settings(cls: type, prefix: str, flag_format: str) -> tuple[Setting, ...]:
     hints = typing.get_type_hints(cls)
     out: list[Setting] = []
     for f in dataclasses.fields(typing.cast(Any, cls)):
@@ -130,7 +145,7 @@ def settings(cls: type, prefix: str = "", flag_format: str = "{}") -> tuple[Sett
         path = f"{prefix}{f.name}"
         if dataclasses.is_dataclass(hint):
             inner = f.metadata.get(FLAG_FORMAT, f"{f.name.replace('_', '-')}-{{}}")
-            out.extend(settings(typing.cast(type, hint), f"{path}.", flag_format.format(inner)))
+            out.extend(_settings(typing.cast(type, hint), f"{path}.", flag_format.format(inner)))
             continue
         kind = _describe(hint)
         if kind is None:
