@@ -50,7 +50,7 @@ save_interval = 50
 label = "full reward"
 [variants.correct-only]
 label = "correct only"
-rewards = {{ wrong = 0.0, missed = 0.0 }}
+task = {{ rewards = {{ wrong = 0.0, missed = 0.0 }} }}
 """
 FIRST = "funk-16ths__full__seed1"
 FAILING = "rock-beat__correct-only__seed1"
