@@ -1,4 +1,4 @@
-"""One tiny trained run shared by the tests of export and view (trained once per test session)."""
+"""One tiny trained run shared by the tests of export and view (trained once per pytest run)."""
 
 from __future__ import annotations
 

@@ -81,7 +81,7 @@ def test_hit_control_step_equals_the_substep_loop():
 
 
 def test_run_directory_of_the_first_format_still_evaluates(residual_run, tmp_path, capsys):
-    """Session-1 run.json files had no format_version: the loader upgrades them."""
+    """The first run.json format had no format_version field: the loader upgrades such files."""
     import shutil
 
     old = tmp_path / "old"
