@@ -78,7 +78,7 @@ class Assignment:
 
 
 def _keep_two(drums: np.ndarray, velocities: np.ndarray) -> tuple[list[int], list[int]]:
-    ids = list(np.flatnonzero(drums))
+    ids = [int(d) for d in np.flatnonzero(drums)]  # plain ints: reports and cached assignments compare equal
     rank = {DRUM_INDEX[d]: i for i, d in enumerate(PRIORITY)}
     ids.sort(key=lambda d: (-int(velocities[d]), rank[d]))
     return ids[:2], ids[2:]
