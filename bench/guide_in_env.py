@@ -84,6 +84,7 @@ def main() -> int:
     from robot_drummer.music.midi import MidiError
     from robot_drummer.music.song import load_song
     from robot_drummer.options.task import TaskOptions
+    from robot_drummer.planner.params import PlannerParams
 
     rows = []
     for spec in args.songs or default_songs():
@@ -94,7 +95,7 @@ def main() -> int:
             continue
         for timing in ("open-loop", "closed-loop"):
             for psi in (False, True):
-                task = TaskOptions(num_envs=args.num_envs, planner_timing=timing, planner_state_init=psi)
+                task = TaskOptions(num_envs=args.num_envs, planner=PlannerParams(timing=timing), planner_state_init=psi)
                 t0 = time.time()
                 f1 = guide_f1(song.chain, task, args.steps, args.seed)
                 rows.append(

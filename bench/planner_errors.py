@@ -82,7 +82,7 @@ def main() -> int:
     from robot_drummer.evaluate.rollout import rollout
     from robot_drummer.music.kit import DRUM_INDEX
     from robot_drummer.music.song import load_song
-    from robot_drummer.options.task import TaskOptions
+    from robot_drummer.options.evaluate import baseline_task
 
     songs = args.songs or BUILTINS + (sorted(str(p) for p in SHARED_MIDI.glob("*.mid")) if SHARED_MIDI.is_dir() else [])
     rows = []
@@ -92,7 +92,7 @@ def main() -> int:
         except (OSError, ValueError) as exc:
             print(f"{spec}: skipped ({exc})", file=sys.stderr)
             continue
-        ro = rollout(song.chain, TaskOptions(planner_timing="best"), "planner", num_rollouts=1, backend="native")
+        ro = rollout(song.chain, baseline_task(), "planner", num_rollouts=1, backend="native")
         s = score_rollouts(ro)
         left = {(c["step"], DRUM_INDEX[c["drum"]]) for c in (ro.planner or {}).get("left_out", [])}
         c = classify(song.chain.targets > 0, ro.executed(0), left)

@@ -23,6 +23,7 @@ import time
 from pathlib import Path
 
 from common import machine_meta
+from robot_drummer.planner.params import TIMINGS, PlannerParams  # standard library only
 
 os.environ.setdefault("MJLAB_WARP_QUIET", "1")
 
@@ -35,7 +36,7 @@ def _cpu() -> float:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("songs", nargs="+", help="MIDI files, folders or builtin:NAME")
-    ap.add_argument("--timing", choices=("best", "open-loop", "closed-loop"), default="best")
+    ap.add_argument("--timing", choices=TIMINGS, default=PlannerParams().timing)
     ap.add_argument("--workers", type=int, help="set-up processes (default: the cores)")
     ap.add_argument("--poses-cached", action="store_true", help="solve the poses once first; time the songs only")
     ap.add_argument("--json", metavar="PATH", help="write {meta, rows} here")
@@ -46,7 +47,6 @@ def main() -> int:
 
     from robot_drummer.music.midi import MidiError
     from robot_drummer.music.song import find_midi_files, is_builtin, load_song
-    from robot_drummer.planner.params import PlannerParams
     from robot_drummer.planner.plan import plan_song
     from robot_drummer.planner.poses import build_poses
     from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
@@ -54,7 +54,7 @@ def main() -> int:
     specs: list[str] = []
     for s in args.songs:
         specs += [str(f) for f in find_midi_files(s)] if not is_builtin(s) and Path(s).is_dir() else [s]
-    cfg = TaskOptions(planner_timing=args.timing).planner_cfg()
+    cfg = TaskOptions(planner=PlannerParams(timing=args.timing)).planner_cfg()
     poses_dir = tempfile.mkdtemp(prefix="planner-setup-poses-")
     if args.poses_cached:
         os.environ["ROBOT_DRUMMER_CACHE"] = poses_dir

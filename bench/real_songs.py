@@ -40,6 +40,12 @@ from pathlib import Path
 
 from common import save_song_rows
 
+# Light modules (no simulator): the choices and defaults below are the dataclasses'.
+from robot_drummer.options.evaluate import BACKENDS, default_backend
+from robot_drummer.options.fields import settings
+from robot_drummer.options.task import GUIDANCES, GUIDE_PLANNER_TIMING, TaskOptions
+from robot_drummer.runs import RunConfig
+
 os.environ.setdefault("MJLAB_WARP_QUIET", "1")
 
 HARD_BUILTINS = [
@@ -52,6 +58,10 @@ HARD_BUILTINS = [
 SHARED_MIDI = Path(__file__).resolve().parents[2] / "shared" / "midi"
 
 
+RUN_SETTINGS = {s.path: s for s in settings(RunConfig)}
+TIMING, EVAL_EVERY = RUN_SETTINGS["task.planner.timing"], RUN_SETTINGS["eval_every"]
+
+
 def default_songs() -> list[str]:
     return HARD_BUILTINS + (sorted(str(p) for p in SHARED_MIDI.glob("*.mid")) if SHARED_MIDI.is_dir() else [])
 
@@ -61,18 +71,16 @@ def main() -> int:
     ap.add_argument(
         "songs", nargs="*", help="MIDI files, folders or builtin:NAME (default: hard built-ins + ../shared/midi)"
     )
-    ap.add_argument("--backend", choices=("native", "mjlab"), default="native")
+    ap.add_argument("--backend", choices=BACKENDS, default=default_backend("cpu"))
     ap.add_argument("--out", default="bench/results/real_songs")
     ap.add_argument("--train", type=float, metavar="MIN", help="also train each guided mode for MIN wall-clock minutes")
-    ap.add_argument(
-        "--guidance", nargs="+", choices=("residual", "warm-start", "none"), default=["residual", "warm-start"]
-    )
-    ap.add_argument("--num-envs", type=int, default=128, help="training envs (with --train)")
+    ap.add_argument("--guidance", nargs="+", choices=GUIDANCES, default=["residual", "warm-start"])
+    ap.add_argument("--num-envs", type=int, default=TaskOptions().num_envs, help="training envs (with --train)")
     ap.add_argument(
         "--planner-timing",
-        choices=("open-loop", "closed-loop", "best"),
-        default="open-loop",
-        help="the planner table that guides training (train --planner-timing; default open-loop)",
+        choices=TIMING.choices,
+        default=TIMING.default,
+        help=f"train --planner-timing: {TIMING.help} (default {TIMING.default})",
     )
     ap.add_argument("--planner-state-init", action="store_true", help="train --planner-state-init (with --train)")
     ap.add_argument("--init-std", type=float, help="train --init-std (with --train)")
@@ -80,8 +88,8 @@ def main() -> int:
     ap.add_argument(
         "--eval-every",
         type=int,
-        default=25,
-        help="train --eval-every (with --train; default 25): the run keeps its best full-song actor,"
+        default=EVAL_EVERY.default,
+        help=f"train --eval-every (with --train; default {EVAL_EVERY.default}): the run keeps its best full-song actor,"
         " which is scored; f1_latest is its last iteration's",
     )
     args = ap.parse_args()
@@ -94,12 +102,12 @@ def main() -> int:
     from robot_drummer.music.arguments import find_midi_files, is_builtin
     from robot_drummer.music.midi import MidiError
     from robot_drummer.music.song import load_song
-    from robot_drummer.options.task import TaskOptions
+    from robot_drummer.options.evaluate import baseline_task
 
     specs: list[str] = []
     for s in args.songs or default_songs():
         specs += [str(f) for f in find_midi_files(s)] if not is_builtin(s) and Path(s).is_dir() else [s]
-    task = TaskOptions(planner_timing="best")
+    task = baseline_task()
     rows = []
     for spec in specs:
         try:
@@ -195,7 +203,7 @@ def _train_and_score(spec: str, name: str, mode: str, args) -> dict:
     from robot_drummer.evaluate.rollout import load_run_policy, rollout
     from robot_drummer.runs import read_best
 
-    table = "" if args.planner_timing == "open-loop" else f"-{args.planner_timing}"
+    table = "" if args.planner_timing == GUIDE_PLANNER_TIMING else f"-{args.planner_timing}"
     table += "-psi" if args.planner_state_init else ""
     table += f"-std{args.init_std:g}" if args.init_std is not None else ""
     table += f"-cw{args.critic_warmup}" if args.critic_warmup else ""

@@ -40,8 +40,9 @@ def main() -> int:
     from robot_drummer.music.chain import ContactChain
     from robot_drummer.music.kit import DRUM_INDEX
     from robot_drummer.options.task import TaskOptions
+    from robot_drummer.planner.params import PlannerParams
 
-    task = TaskOptions(planner_timing="closed-loop")
+    task = TaskOptions(planner=PlannerParams(timing="closed-loop"))
     rows = []
     for stick, side in enumerate(("left", "right")):
         for drum in args.drums:

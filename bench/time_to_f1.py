@@ -20,6 +20,8 @@ import time
 from pathlib import Path
 
 from common import machine_meta, write_results
+from robot_drummer.options.presets import DEFAULT_PRESET, PRESETS
+from robot_drummer.options.task import GUIDANCES, TaskOptions
 
 os.environ.setdefault("MJLAB_WARP_QUIET", "1")
 
@@ -27,11 +29,11 @@ os.environ.setdefault("MJLAB_WARP_QUIET", "1")
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--song", default="builtin:rock-beat")
-    ap.add_argument("--num-envs", type=int, default=128)
+    ap.add_argument("--num-envs", type=int, default=TaskOptions().num_envs)
     ap.add_argument("--iterations", type=int, default=60)
     ap.add_argument("--eval-every", type=int, default=15)
-    ap.add_argument("--modes", nargs="+", default=["none", "residual", "warm-start"])
-    ap.add_argument("--preset", default="paper", help="a preset of config/g1/env_cfgs.PRESETS")
+    ap.add_argument("--modes", nargs="+", choices=GUIDANCES, default=list(GUIDANCES))
+    ap.add_argument("--preset", choices=tuple(PRESETS), default=DEFAULT_PRESET, help="a preset of options.presets")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--out", default="bench/results/time_to_f1")
@@ -44,7 +46,6 @@ def main() -> None:
     from robot_drummer.evaluate.rollout import load_run_policy, rollout
     from robot_drummer.music.song import load_song
     from robot_drummer.options.ppo import PPOOptions
-    from robot_drummer.options.task import TaskOptions
     from robot_drummer.runs import new_run_config
     from robot_drummer.train import train
 

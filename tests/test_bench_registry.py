@@ -37,10 +37,3 @@ def test_bench_rollout_json_reports_native_rate_and_raw_rate(capsys):
         assert r["rollout_env_steps_per_s"] > 0 and r["raw_mj_env_steps_per_s"] > 0
         assert abs(r["ratio"] - r["rollout_env_steps_per_s"] / r["raw_mj_env_steps_per_s"]) < 0.01
     assert rows[0]["threads"] == 1
-
-
-def test_option_planner_timings_match_the_planner():
-    from robot_drummer.options.task import PLANNER_TIMINGS
-    from robot_drummer.planner.plan import TIMINGS
-
-    assert PLANNER_TIMINGS == TIMINGS

@@ -13,6 +13,7 @@ from robot_drummer.evaluate.rollout import rollout
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUM_INDEX
 from robot_drummer.music.song import load_song
+from robot_drummer.planner.params import PlannerParams
 from robot_drummer.runs import read_best
 from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
 
@@ -45,7 +46,7 @@ def test_real_songs_benchmark_scores_the_planner_and_a_budgeted_guided_run(tmp_p
     assert planner["reach_f1"] == planner["ceiling_f1"] and planner["assignment"] in (0, 1)
     # The planner's row is the evaluator's score of the planner (its table read back from the planner cache).
     chain = load_song("builtin:crash-accents").chain
-    s = score_rollouts(rollout(chain, TaskOptions(planner_timing="best"), "planner", 1))
+    s = score_rollouts(rollout(chain, TaskOptions(planner=PlannerParams(timing="best")), "planner", 1))
     for key in ("precision", "recall", "f1", "onset_f1"):
         assert planner[key] == round(s[key]["mean"], 3), (key, planner[key], s[key]["mean"])
     assert data["meta"]["command"].startswith("python bench/real_songs.py")
@@ -78,7 +79,12 @@ def test_restrike_benchmark_counts_strikes_landed_in_their_step(tmp_path):
     steps = 50 + 10 * np.arange(5)
     drums, sticks = np.zeros((5, 6), bool), np.zeros((5, 2), bool)
     drums[:, DRUM_INDEX["snare"]], sticks[:, 0] = True, True
-    ro = rollout(ContactChain(steps, drums, sticks=sticks), TaskOptions(planner_timing="closed-loop"), "planner", 1)
+    ro = rollout(
+        ContactChain(steps, drums, sticks=sticks),
+        TaskOptions(planner=PlannerParams(timing="closed-loop")),
+        "planner",
+        1,
+    )
     hits = ro.hits[0]
     landed = int(hits[np.searchsorted(ro.steps, steps), 0, DRUM_INDEX["snare"]].sum())
     assert (left["gap10"], left["other10"]) == (landed, int(hits.sum()) - landed)

@@ -24,7 +24,8 @@ from robot_drummer.experiments.spec import variant_settings
 from robot_drummer.options.fields import apply, knob, settings, table_changes
 from robot_drummer.options.ppo import PPOOptions
 from robot_drummer.options.presets import PRESETS
-from robot_drummer.options.task import PLANNER_TIMINGS, RewardWeights, TaskOptions
+from robot_drummer.options.task import GUIDE_PLANNER_TIMING, RewardWeights, TaskOptions
+from robot_drummer.planner.params import TIMINGS, PlannerParams
 from robot_drummer.runs import RunConfig, new_run_config
 
 # train's own parameters: what to train on and how to run, not settings of the run's options.
@@ -91,7 +92,7 @@ def test_no_command_spells_a_setting_by_hand():
                     assert action.choices == task_flags[flag].choices and (action.type or str) is task_flags[flag].kind
                     found.add((name, flag))
     assert found == set(NOT_THE_SETTING)
-    assert task_flags["--planner-timing"].choices == PLANNER_TIMINGS
+    assert task_flags["--planner-timing"].choices == TIMINGS
 
 
 def _other_value(s):
@@ -176,3 +177,29 @@ class Clash:
 def test_two_settings_with_one_flag_are_refused():
     with pytest.raises(TypeError, match="inner.depth and inner_depth would both be --inner-depth"):
         settings(Clash)
+
+
+def _deep_inner() -> Inner:
+    return Inner(depth=7)
+
+
+@dataclass(frozen=True)
+class Chosen:
+    inner: Inner = knob(default_factory=_deep_inner, only=("depth",))  # like TaskOptions.planner
+
+
+def test_a_nested_field_names_its_settings_and_gives_their_defaults():
+    assert [(s.path, s.default) for s in settings(Chosen)] == [("inner.depth", 7)]
+
+
+def test_the_planner_is_one_field_with_only_its_timing_a_flag():
+    planner = [s for s in RUN_SETTINGS if s.path.startswith("task.planner.")]
+    assert [(s.path, s.flag, s.default) for s in planner] == [
+        ("task.planner.timing", "planner-timing", GUIDE_PLANNER_TIMING)
+    ]
+    timing = next(f for f in dataclasses.fields(PlannerParams) if f.name == "timing")
+    assert planner[0].help and planner[0].help == timing.metadata["help"]
+    # The baseline's flag: the same field's help and choices, the standalone planner's default.
+    flag = next(a for a in _subparser("evaluate")._actions if "--planner-timing" in a.option_strings)
+    assert flag.default == PlannerParams().timing != GUIDE_PLANNER_TIMING
+    assert planner[0].help in flag.help and f"(default {PlannerParams().timing})" in flag.help

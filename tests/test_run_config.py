@@ -2,11 +2,26 @@
 
 from __future__ import annotations
 
+import dataclasses
+import json
+
 import pytest
 
+from robot_drummer.atomic import write_json
 from robot_drummer.errors import UsageError
+from robot_drummer.music.song import load_song
 from robot_drummer.options.ppo import WARM_START_STD, PPOOptions
-from robot_drummer.runs import FORMAT_VERSION, RunConfig, new_run_config, upgrade_run_json
+from robot_drummer.options.task import GUIDE_PLANNER_TIMING, TaskOptions
+from robot_drummer.planner.params import AssignCosts, PlannerParams
+from robot_drummer.runs import (
+    CHAIN_FILE,
+    FORMAT_VERSION,
+    RUN_FILE,
+    RunConfig,
+    load_run,
+    new_run_config,
+    upgrade_run_json,
+)
 
 
 def test_a_warm_start_run_of_format_4_upgrades_to_the_guidance():
@@ -53,3 +68,37 @@ def test_an_impossible_setting_is_named_not_flagged(changes, setting, problem):
     assert "--" not in str(err.value)  # the library names the field; the CLI spells the flag
     with pytest.raises(UsageError, match="preset"):
         new_run_config("builtin:rock-beat", preset="slow")
+
+
+def test_run_json_holds_every_planner_setting():
+    cfg = new_run_config("builtin:rock-beat", changes={"task.planner.timing": "closed-loop"})
+    saved = json.loads(json.dumps(cfg.to_json()))["task"]["planner"]
+    want = PlannerParams(timing="closed-loop").to_dict()
+    assert saved == json.loads(json.dumps(want)) and set(saved) == {f.name for f in dataclasses.fields(PlannerParams)}
+    # Without the flag, the guide's own timing (not PlannerParams' standalone default).
+    assert new_run_config("builtin:rock-beat").task.planner == PlannerParams(timing=GUIDE_PLANNER_TIMING)
+    assert GUIDE_PLANNER_TIMING != PlannerParams().timing
+
+
+def test_a_format_5_run_keeps_its_planner_timing():
+    old = {"format_version": 5, "song": "builtin:rock-beat", "songs": ["builtin:rock-beat"],
+           "task": {"guidance": "residual", "planner_timing": "best"}, "ppo": {"hidden_dims": [8]}}  # fmt: skip
+    new = upgrade_run_json(old)
+    assert new["format_version"] == FORMAT_VERSION == 6
+    assert new["task"]["planner"] == {"timing": "best"} and "planner_timing" not in new["task"]
+    assert old["task"]["planner_timing"] == "best"  # the input is not changed
+    assert RunConfig.from_json(new).task.planner == PlannerParams(timing="best")  # the rest: the defaults then
+    older = upgrade_run_json({**old, "format_version": 2, "task": {"guidance": "residual"}})
+    assert older["task"]["planner"] == {"timing": "open-loop"}  # format 2: guided by the open-loop planner
+
+
+def test_a_planner_setting_survives_save_and_load(tmp_path):
+    planner = PlannerParams(
+        timing="closed-loop", repair=False, waist_damping=(0.0,), assignments=(AssignCosts(skip=float("inf")),)
+    )
+    cfg = new_run_config("builtin:rock-beat", task=TaskOptions(planner=planner))
+    write_json(tmp_path / RUN_FILE, cfg.to_json())
+    load_song("builtin:rock-beat").chain.save(tmp_path / CHAIN_FILE)
+    loaded, _ = load_run(tmp_path)
+    assert loaded.task.planner == planner and loaded.task.planner_cfg().params == planner
+    assert loaded == cfg

@@ -271,6 +271,7 @@ def metadata(
             "song": cfg.song,
             "guidance": task.guidance,
             "observation_variant": task.observation,
+            "planner": task.planner.to_dict(),  # the planner drummer the run was trained with (PlannerParams)
         },
         "control": {
             "rate_hz": task.fps,

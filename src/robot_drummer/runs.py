@@ -48,8 +48,9 @@ CKPT_RE = re.compile(r"model_(\d+)\.pt$")
 # 1: the first run directories (no format_version field); 2: format_version added;
 # 3: task.planner_timing (runs before it were guided by the open-loop planner);
 # 4: songs (every song of the run; multi-song runs store chain_<i>.npz for song i >= 1);
-# 5: warm start is task.guidance = "warm-start" (was the flag warm_start).
-FORMAT_VERSION = 5
+# 5: warm start is task.guidance = "warm-start" (was the flag warm_start);
+# 6: task.planner, every PlannerParams field (was task.planner_timing, the others at their defaults).
+FORMAT_VERSION = 6
 
 
 class RunDirError(UsageError, FileNotFoundError):
@@ -132,6 +133,11 @@ def upgrade_run_json(d: dict) -> dict:
         if d.pop("warm_start", False):
             d["task"] = {**d["task"], "guidance": "warm-start"}
         version = 5
+    if version == 5:  # the planner's timing became one field of the planner's params
+        task = dict(d["task"])
+        task["planner"] = {"timing": task.pop("planner_timing", "open-loop")}
+        d["task"] = task
+        version = 6
     d["format_version"] = version
     return d
 

@@ -93,7 +93,7 @@ def test_planner_state_init_run_and_zero_initial_residual(song, tmp_path, capsys
     argv += ["--planner-timing", "best", "--planner-state-init", "--run-dir", str(run), "--no-progress"]
     assert main(argv) == 0, capsys.readouterr().out
     cfg, chain = runs.load_run(run)
-    assert cfg.task.planner_state_init and cfg.task.planner_timing == "best" and cfg.ppo.zero_init_mean
+    assert cfg.task.planner_state_init and cfg.task.planner.timing == "best" and cfg.ppo.zero_init_mean
     assert main(["evaluate", str(run), "--rollouts", "1", "--json", str(tmp_path / "e.json")]) == 0
 
     env = runs.make_env(chain, cfg.task, "cpu")

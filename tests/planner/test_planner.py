@@ -161,12 +161,12 @@ def test_closed_loop_prediction_is_what_the_env_plays():
     from robot_drummer.planner.plan import Planner
 
     chain = load_song("builtin:tom-fills").chain
-    plan = Planner(chain, TaskOptions(planner_timing="best").planner_cfg())
+    plan = Planner(chain, TaskOptions(planner=PlannerParams(timing="best")).planner_cfg())
     assert plan.timing is not None and plan.timing.predictions > len(chain)
     predicted = plan.simulated_f1["closed-loop"]
     assert predicted > 0.5
     assert plan.simulated_f1[plan.mode] == max(plan.simulated_f1.values())  # "best" keeps the better table
-    task = TaskOptions(planner_timing="closed-loop")
+    task = TaskOptions(planner=PlannerParams(timing="closed-loop"))
     native = score_rollouts(rollout(chain, task, "planner", num_rollouts=1, backend="native"))["f1"]["mean"]
     mjlab = score_rollouts(rollout(chain, task, "planner", num_rollouts=1, backend="mjlab"))["f1"]["mean"]
     assert native == pytest.approx(predicted, abs=1e-9)
@@ -179,12 +179,12 @@ def test_planner_table_is_cached_by_chain_config_and_code(tmp_path, monkeypatch)
 
     monkeypatch.setenv("ROBOT_DRUMMER_CACHE", str(tmp_path))
     chain = load_song("builtin:rock-beat").chain
-    cfg = TaskOptions(planner_timing="best").planner_cfg()
+    cfg = TaskOptions(planner=PlannerParams(timing="best")).planner_cfg()
     first = PL.Planner(chain, cfg, workers=1)  # the patched closed loop below runs in this process
     assert len(list(tmp_path.glob("planner/table-*.npz"))) == 1
     # Another window, timing or planner parameter: another table.
     other_window = PL.Planner(chain, cfg, start_step=first.start_step - 1, workers=1)
-    other_timing = PL.Planner(chain, TaskOptions(planner_timing="closed-loop").planner_cfg(), workers=1)
+    other_timing = PL.Planner(chain, TaskOptions(planner=PlannerParams(timing="closed-loop")).planner_cfg(), workers=1)
     guard = dataclasses.replace(cfg, params=dataclasses.replace(cfg.params, guard_steps=3))
     paths = {table_path(p.chain, p.task, (p.start_step, p.end_step)) for p in (first, other_window, other_timing)}
     assert len(paths) == 3 and len(list(tmp_path.glob("planner/table-*.npz"))) == 3
@@ -207,7 +207,7 @@ def test_plan_song_is_pure(tmp_path, monkeypatch):
     from robot_drummer.planner.plan import PlanResult, plan_song
 
     chain = _chain([["snare"], ["hihat"], ["tom1", "hihat"], ["snare"]], [10, 22, 30, 36])
-    cfg = TaskOptions(planner_timing="best").planner_cfg()
+    cfg = TaskOptions(planner=PlannerParams(timing="best")).planner_cfg()
     monkeypatch.setenv("ROBOT_DRUMMER_CACHE", str(tmp_path / "a"))
     one = plan_song(chain, cfg, workers=1)
     monkeypatch.setenv("ROBOT_DRUMMER_CACHE", str(tmp_path / "b"))

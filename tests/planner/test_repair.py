@@ -11,6 +11,7 @@ from robot_drummer.music.song import load_song
 from robot_drummer.options.task import TaskOptions
 from robot_drummer.planner import repair
 from robot_drummer.planner.assign import LEFT, RIGHT, AssignCosts
+from robot_drummer.planner.params import PlannerParams
 from robot_drummer.planner.plan import Planner
 from robot_drummer.planner.poses import arm_joints
 from robot_drummer.planner.repair import repair_commands
@@ -35,7 +36,7 @@ def _repair(cfg, commands, targets, start_step):
 def _unrepaired(song: str, timing: str = "closed-loop"):
     chain = load_song(song).chain
     cfg = _with(
-        TaskOptions(planner_timing=timing).planner_cfg(),
+        TaskOptions(planner=PlannerParams(timing=timing)).planner_cfg(),
         repair=False,
         waist_damping=(0.0,),
         assignments=(AssignCosts(),),
@@ -105,7 +106,7 @@ def test_planner_keeps_the_waist_feedback_that_plays_best(tmp_path, monkeypatch)
     too the planner keeps it (measured 0.964 vs 0.894 without), and the cached table says which it kept."""
     monkeypatch.setenv("ROBOT_DRUMMER_CACHE", str(tmp_path))
     chain = load_song("builtin:fill-groove").chain
-    cfg = TaskOptions(planner_timing="closed-loop").planner_cfg()
+    cfg = TaskOptions(planner=PlannerParams(timing="closed-loop")).planner_cfg()
     assert cfg.params.waist_damping == (0.0, 0.05)
     only = Planner(chain, _with(cfg, waist_damping=(0.0,)))
     both = Planner(chain, cfg)
@@ -135,7 +136,7 @@ def test_planner_keeps_the_stick_assignment_that_plays_best(tmp_path, monkeypatc
     trying both, keeps it — and says so from the cache too."""
     monkeypatch.setenv("ROBOT_DRUMMER_CACHE", str(tmp_path))
     chain = _ride_groove()
-    cfg = _with(TaskOptions(planner_timing="closed-loop").planner_cfg(), waist_damping=(0.0,))
+    cfg = _with(TaskOptions(planner=PlannerParams(timing="closed-loop")).planner_cfg(), waist_damping=(0.0,))
     assert len(cfg.params.assignments) == 2 and cfg.params.assignments[0] == AssignCosts()
     only = Planner(chain, _with(cfg, assignments=cfg.params.assignments[:1]))
     both = Planner(chain, cfg)

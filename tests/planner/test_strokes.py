@@ -34,7 +34,9 @@ def test_one_stick_restrikes_the_hihat_every_four_control_steps():
     sticks = np.zeros((n, 2), bool)
     sticks[:, LEFT] = True
     chain = ContactChain(steps, drums, sticks=sticks)
-    ro = rollout(chain, TaskOptions(planner_timing="closed-loop"), "planner", num_rollouts=1, backend="native")
+    ro = rollout(
+        chain, TaskOptions(planner=PlannerParams(timing="closed-loop")), "planner", num_rollouts=1, backend="native"
+    )
     landed = ro.hits[0][np.searchsorted(ro.steps, steps), LEFT, HH]
     assert landed.sum() >= n - 1, landed
     assert ro.hits[0].sum() - landed.sum() <= 1  # no bounces or other heads on the way
@@ -132,7 +134,9 @@ def test_strikes_with_time_are_never_skipped():
 )
 def test_planner_floor_on_hard_builtins(song, floor, timing_ms):
     s = score_rollouts(
-        rollout(load_song(song).chain, TaskOptions(planner_timing="best"), "planner", 1, backend="native")
+        rollout(
+            load_song(song).chain, TaskOptions(planner=PlannerParams(timing="best")), "planner", 1, backend="native"
+        )
     )
     assert s["f1"]["mean"] >= floor, s["f1"]
     assert abs(s["timing"]["mean_s"]) * 1000 <= timing_ms, s["timing"]  # against the MIDI onsets
@@ -140,12 +144,16 @@ def test_planner_floor_on_hard_builtins(song, floor, timing_ms):
 
 def test_planner_floor_on_a_real_file(shared_midi):
     chain = load_song(shared_midi / "gmd_soul-groove10_102_beat_4-4.mid").chain
-    s = score_rollouts(rollout(chain, TaskOptions(planner_timing="best"), "planner", 1, backend="native"))
+    s = score_rollouts(
+        rollout(chain, TaskOptions(planner=PlannerParams(timing="best")), "planner", 1, backend="native")
+    )
     assert s["f1"]["mean"] >= 0.80 and s["onset_f1"]["mean"] >= 0.88, s
 
 
 def test_planner_skips_what_it_has_no_time_for_on_a_dense_real_groove(shared_midi):
     """GMD funk: hi-hat, ride and snare one or two steps apart (measured 0.784 with skipping, 0.493 without)."""
     chain = load_song(shared_midi / "gmd_drummer1_funk-groove1_138_beat_4-4.mid").chain
-    s = score_rollouts(rollout(chain, TaskOptions(planner_timing="best"), "planner", 1, backend="native"))
+    s = score_rollouts(
+        rollout(chain, TaskOptions(planner=PlannerParams(timing="best")), "planner", 1, backend="native")
+    )
     assert s["f1"]["mean"] >= 0.70 and s["precision"]["mean"] >= 0.9, s

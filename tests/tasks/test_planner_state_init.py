@@ -7,6 +7,7 @@ import torch
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUM_INDEX
 from robot_drummer.options.task import TaskOptions
+from robot_drummer.planner.params import PlannerParams
 from robot_drummer.planner.plan import Planner
 from robot_drummer.planner.scene import Scene, replay
 from robot_drummer.runs import make_env
@@ -51,7 +52,7 @@ def _play_plan(task: TaskOptions):
 
 @pytest.fixture(scope="module")
 def played():
-    task = TaskOptions(num_envs=NUM_ENVS, segment_seconds=2.0, planner_timing="closed-loop")
+    task = TaskOptions(num_envs=NUM_ENVS, segment_seconds=2.0, planner=PlannerParams(timing="closed-loop"))
     return {psi: _play_plan(task.replace(planner_state_init=psi)) for psi in (False, True)}
 
 
@@ -68,7 +69,7 @@ def test_episodes_start_in_the_planners_state(played):
 
 
 def test_states_are_the_planners_own_replay():
-    task = TaskOptions(planner_timing="closed-loop")
+    task = TaskOptions(planner=PlannerParams(timing="closed-loop"))
     chain = _chain()
     p = Planner(chain, task.planner_cfg())
     qpos, qvel = p.states()
@@ -83,7 +84,9 @@ def test_states_are_the_planners_own_replay():
 def test_from_the_planners_state_the_table_strikes_as_the_planner_does(played):
     """Mid-song episodes, playing the planner's table, hit what the planner's own performance hits."""
     _, start, _, _, hits = played[True]
-    p = Planner(_chain(), TaskOptions(planner_timing="closed-loop").planner_cfg())  # the plan's own planner
+    p = Planner(
+        _chain(), TaskOptions(planner=PlannerParams(timing="closed-loop")).planner_cfg()
+    )  # the plan's own planner
     ref, _, _ = replay(Scene(p.task), p.commands, p.chain.num_steps, p.start_step)  # [T, 6]
 
     def agreement(start, hits) -> float:

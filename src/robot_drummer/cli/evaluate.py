@@ -26,16 +26,15 @@ from robot_drummer.cli.common import (
 )
 from robot_drummer.errors import UsageError
 from robot_drummer.music.arguments import song_label
-from robot_drummer.options.evaluate import BACKENDS, BASELINE_PLANNER_TIMING, BASELINES, Backend
-from robot_drummer.options.task import PLANNER_TIMINGS, TaskOptions
+from robot_drummer.options.evaluate import BACKENDS, BASELINE_PLANNER_TIMING, BASELINES, Backend, baseline_task
+from robot_drummer.options.fields import settings
+from robot_drummer.planner.params import PlannerParams
 
 BACKEND_HELP = (
     "simulator of the rollouts: native (plain MuJoCo, default on --device cpu) or mjlab (MuJoCo Warp, default on cuda)"
 )
-PLANNER_TIMING_HELP = (
-    f"with --policy planner: its downstroke timing — best (replay both in simulation, keep the better;"
-    f" default {BASELINE_PLANNER_TIMING}), open-loop (calibrated leads) or closed-loop (predicted)"
-)
+# The planner baseline's timing: PlannerParams.timing's help and choices, the baseline's default.
+PLANNER_TIMING = next(s for s in settings(PlannerParams) if s.path == "timing")
 
 
 def add_playback(p: argparse.ArgumentParser) -> None:
@@ -50,7 +49,10 @@ def add_playback(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--backend", choices=BACKENDS, help=BACKEND_HELP)
     p.add_argument(
-        "--planner-timing", choices=PLANNER_TIMINGS, default=BASELINE_PLANNER_TIMING, help=PLANNER_TIMING_HELP
+        "--planner-timing",
+        choices=PLANNER_TIMING.choices,
+        default=BASELINE_PLANNER_TIMING,
+        help=f"with --policy planner: {PLANNER_TIMING.help} (default {BASELINE_PLANNER_TIMING})",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -127,7 +129,7 @@ class Evaluate(Command):
         progress = not args.no_progress
         if args.policy:
             assert self.song is not None
-            task = TaskOptions(planner_timing=args.planner_timing)
+            task = baseline_task(args.planner_timing)
             ro = rollout(self.song.chain, task, args.policy, args.rollouts, dev, args.seed, sim, progress=progress)
             scores = score_rollouts(ro, args.window) | {"backend": ro.backend}
             extra = {"planner": ro.planner} if ro.planner else {}
@@ -264,7 +266,7 @@ class Play(Command):
         sim = backend(args, dev)
         progress = not args.no_progress
         if args.policy:
-            chain, task, song_spec = self.song.chain, TaskOptions(planner_timing=args.planner_timing), args.song
+            chain, task, song_spec = self.song.chain, baseline_task(args.planner_timing), args.song
             ro = rollout(chain, task, args.policy, 1, dev, args.seed, sim, progress=progress)
             out = Path(args.out) if args.out else Path("outputs") / f"{self.song.name}-{args.policy}"
         else:

@@ -14,8 +14,7 @@ from robot_drummer.cli.common import (
     load_song_argument,
 )
 from robot_drummer.errors import UsageError
-from robot_drummer.options.evaluate import BASELINE_PLANNER_TIMING, BASELINES
-from robot_drummer.options.task import TaskOptions
+from robot_drummer.options.evaluate import BASELINES, baseline_task
 
 VIEW_SPEEDS = {
     "1/32": 1 / 32,
@@ -99,7 +98,7 @@ class View(Command):
 
         args = self.args
         if args.policy:
-            task = TaskOptions(planner_timing=BASELINE_PLANNER_TIMING)
+            task = baseline_task()
             playback = Playback(self.song.chain, task, args.policy, seed=args.seed)
         else:
             playback = load_playback(args.run, args.checkpoint, seed=args.seed)

@@ -2,17 +2,24 @@
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Literal, get_args
 
-from robot_drummer.options.task import PlannerTiming
+from robot_drummer.options.task import TaskOptions
+from robot_drummer.planner.params import PlannerParams, PlannerTiming
 
 Backend = Literal["native", "mjlab"]
 BACKENDS: tuple[str, ...] = get_args(Backend)
 Baseline = Literal["zero", "random", "planner"]
 BASELINES: tuple[str, ...] = get_args(Baseline)
-# The planner baseline replays both downstroke timings in simulation and keeps the better
-# (TaskOptions.planner_timing is the timing of the planner that guides RL, open-loop).
-BASELINE_PLANNER_TIMING: PlannerTiming = "best"
+# The planner baseline is PlannerParams' defaults: it replays both downstroke timings in simulation
+# and keeps the better (TaskOptions.planner is the planner that guides RL, open-loop).
+BASELINE_PLANNER_TIMING: PlannerTiming = PlannerParams().timing
+
+
+def baseline_task(timing: PlannerTiming = BASELINE_PLANNER_TIMING) -> TaskOptions:
+    """The task a standalone planner baseline plays: the default task with the baseline's planner."""
+    return TaskOptions(planner=dataclasses.replace(PlannerParams(), timing=timing))
 
 
 def default_backend(device: str) -> Backend:

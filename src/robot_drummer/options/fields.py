@@ -28,6 +28,7 @@ HELP = "help"
 FLAG = "flag"  # the flag's name when it is not the field's (lookahead_s → lookahead)
 FLAG_FORMAT = "flag_format"  # a nested dataclass field: how its fields' flags are spelled ("{}-weight")
 EXPOSE = "expose"  # False: not a setting (derived, or data no flag can spell)
+ONLY = "only"  # a nested dataclass field: the names of its fields that are settings (default: all)
 
 SCALARS = (bool, int, float, str)
 T = TypeVar("T")
@@ -41,9 +42,17 @@ def knob(
     default_factory: Any = MISSING,
     flag_format: str | None = None,
     expose: bool = True,
+    only: tuple[str, ...] | None = None,
 ) -> Any:
-    """A dataclass field with the metadata of its setting (help, flag name, whether it is one)."""
+    """A dataclass field with the metadata of its setting (help, flag name, whether it is one).
+
+    A nested dataclass field's settings take their defaults from its default value (so
+    ``TaskOptions.planner`` can default to a timing other than ``PlannerParams``'); ``only``
+    names the nested fields that are settings (the others are data: in ``run.json``, no flag).
+    """
     meta: dict[str, Any] = {HELP: help, EXPOSE: expose}
+    if only is not None:
+        meta[ONLY] = only
     if flag is not None:
         meta[FLAG] = flag
     if flag_format is not None:
@@ -126,7 +135,7 @@ def settings(cls: type, prefix: str = "", flag_format: str = "{}") -> tuple[Sett
     ``planner-timing`` of a ``planner`` field's ``timing``, against a field of that name):
     give one of them a ``flag`` of its own.
     """
-    found = _settings(cls, prefix, flag_format)
+    found = _settings(cls, prefix, flag_format, None, None)
     paths: dict[str, str] = {}
     for s in found:
         if s.flag in paths:
@@ -135,23 +144,27 @@ def settings(cls: type, prefix: str = "", flag_format: str = "{}") -> tuple[Sett
     return found
 
 
-def _settings(cls: type, prefix: str, flag_format: str) -> tuple[Setting, ...]:
+def _settings(cls: type, prefix: str, flag_format: str, base: Any, only: tuple[str, ...] | None) -> tuple[Setting, ...]:
+    """``base``: the default value of the field that holds ``cls`` (None: ``cls``' own field defaults)."""
     hints = typing.get_type_hints(cls)
     out: list[Setting] = []
     for f in dataclasses.fields(typing.cast(Any, cls)):
-        if not f.metadata.get(EXPOSE, True):
+        if not f.metadata.get(EXPOSE, True) or (only is not None and f.name not in only):
             continue
         hint = hints[f.name]
         path = f"{prefix}{f.name}"
+        default = _default(f) if base is None else getattr(base, f.name)
         if dataclasses.is_dataclass(hint):
             inner = f.metadata.get(FLAG_FORMAT, f"{f.name.replace('_', '-')}-{{}}")
-            out.extend(_settings(typing.cast(type, hint), f"{path}.", flag_format.format(inner)))
+            nested = None if default is MISSING else default
+            hint_cls = typing.cast(type, hint)
+            out.extend(_settings(hint_cls, f"{path}.", flag_format.format(inner), nested, f.metadata.get(ONLY)))
             continue
         kind = _describe(hint)
         if kind is None:
             continue
         flag = flag_format.format(f.metadata.get(FLAG, f.name.replace("_", "-")))
-        out.append(Setting(path, flag, kind[0], _default(f), f.metadata.get(HELP, ""), *kind[1:]))
+        out.append(Setting(path, flag, kind[0], default, f.metadata.get(HELP, ""), *kind[1:]))
     return tuple(out)
 
 

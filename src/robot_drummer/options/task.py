@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any, Literal, TypeVar, get_args
 
 from robot_drummer.errors import UsageError
 from robot_drummer.options.fields import knob
+from robot_drummer.planner.params import PlannerParams, PlannerTiming
 from robot_drummer.scene_cfg import DrummerCfg, KitCfg, PDGains, StickCfg
 
 if TYPE_CHECKING:
@@ -22,11 +23,17 @@ Observation = Literal["goals", "phase", "none"]
 # none: pure RL (the paper); residual: the policy corrects the planner drummer's actions;
 # warm-start: the actor is behaviour-cloned from the planner before PPO, then acts alone.
 Guidance = Literal["none", "residual", "warm-start"]
-PlannerTiming = Literal["best", "open-loop", "closed-loop"]
 OBSERVATIONS: tuple[str, ...] = get_args(Observation)
 GUIDANCES: tuple[str, ...] = get_args(Guidance)
-PLANNER_TIMINGS: tuple[str, ...] = get_args(PlannerTiming)
 PAPER_NUM_ENVS = 8192  # the paper's parallel envs (Isaac Gym on an RTX 4090)
+# The guide's timing (a standalone planner baseline keeps PlannerParams' own, "best"). Measured on
+# the GMD soul groove (BENCHMARKS.md): residual RL on the open-loop table reached F1 0.846 in 150
+# iterations, on the closed-loop one 0.378.
+GUIDE_PLANNER_TIMING: PlannerTiming = "open-loop"
+
+
+def _guide_planner() -> PlannerParams:
+    return PlannerParams(timing=GUIDE_PLANNER_TIMING)
 
 
 @dataclass
@@ -92,23 +99,15 @@ class TaskOptions:
         " warm-start (behaviour-clone the planner first)",
     )
     residual_scale: float = knob(0.25, "residual guidance: the largest correction of the planner's action")
-    # Open-loop by default: measured on the GMD soul groove (BENCHMARKS.md), residual RL on the
-    # open-loop table reached F1 0.846 in 150 iterations, on the closed-loop one 0.378.
-    planner_timing: PlannerTiming = knob(
-        "open-loop",
-        "downstroke timing of the planner that guides RL: open-loop (calibrated leads), closed-loop"
-        " (predicted) or best (of the two, in simulation)",
-    )
+    # The planner drummer that guides RL (and starts episodes): every field is in run.json, only
+    # its timing is a flag (--planner-timing); the others are data a spec or code sets.
+    planner: PlannerParams = knob(default_factory=_guide_planner, only=("timing",))
     kit: KitCfg = knob(default_factory=KitCfg, expose=False)
     drummer: DrummerCfg = knob(default_factory=DrummerCfg, expose=False)
 
     def validate(self) -> None:
         """Raise UsageError naming the first impossible setting."""
-        for name, allowed in (
-            ("guidance", GUIDANCES),
-            ("observation", OBSERVATIONS),
-            ("planner_timing", PLANNER_TIMINGS),
-        ):
+        for name, allowed in (("guidance", GUIDANCES), ("observation", OBSERVATIONS)):
             if getattr(self, name) not in allowed:
                 raise UsageError(f"{getattr(self, name)!r} is not one of {', '.join(allowed)}", name)
         positive = ["num_envs", "action_scale", "physics_dt", "decimation", "residual_scale"]
@@ -132,7 +131,6 @@ class TaskOptions:
 
     def planner_cfg(self) -> PlannerCfg:
         from robot_drummer.planner.cfg import PlannerCfg
-        from robot_drummer.planner.params import PlannerParams
 
         return PlannerCfg(
             drummer=self.drummer,
@@ -143,7 +141,7 @@ class TaskOptions:
             action_scale=self.action_scale,
             lead_in_steps=self.lead_in_steps,
             tail_steps=self.tail_steps,
-            params=PlannerParams(timing=self.planner_timing),
+            params=self.planner,
         )
 
     def replace(self, **changes) -> TaskOptions:
@@ -151,13 +149,15 @@ class TaskOptions:
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        return asdict(self) | {"planner": self.planner.to_dict()}
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> TaskOptions:
         """The inverse of :meth:`to_dict` (JSON lists become the tuples they were)."""
         d = dict(d)
         d["rewards"] = _from_json(RewardWeights, d.get("rewards", {}))
+        if "planner" in d:
+            d["planner"] = PlannerParams.from_dict(d["planner"])
         d["kit"] = _from_json(KitCfg, d.get("kit", {}))
         dr = d.get("drummer", {})
         d["drummer"] = DrummerCfg(

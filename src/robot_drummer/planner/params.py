@@ -12,10 +12,10 @@ import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, Literal, get_args
 
 PlannerTiming = Literal["best", "open-loop", "closed-loop"]
-TIMINGS: tuple[str, ...] = ("best", "open-loop", "closed-loop")
+TIMINGS: tuple[str, ...] = get_args(PlannerTiming)
 
 
 @dataclass(frozen=True)
@@ -56,8 +56,16 @@ class PlannerParams:
     """The planner's knobs. Changing one changes the planner's tables (and their cache keys)."""
 
     # --- which table, and which variants of it the closed loop tries -------------------------------
-    # "best": replay the open- and closed-loop tables and keep the better; or one of them.
-    timing: PlannerTiming = "best"
+    # "best": replay the open- and closed-loop tables and keep the better; or one of them. The default
+    # is the standalone planner's (``--policy planner``); TaskOptions.planner sets the guide's own.
+    # "help" is the metadata key options.fields reads (this module sits below options: no import).
+    timing: PlannerTiming = field(
+        default="best",
+        metadata={
+            "help": "the planner's downstroke timing: open-loop (calibrated leads), closed-loop (predicted)"
+            " or best (replay both in simulation, keep the better)"
+        },
+    )
     # Repair the closed-loop table (planner.repair). Measured: BENCHMARKS.md, "Planner: travel damping
     # and the repair pass".
     repair: bool = True
