@@ -7,6 +7,7 @@ import pytest
 
 from robot_drummer.cli import main
 from robot_drummer.music.chain import ContactChain
+from robot_drummer.planner.params import PlannerParams
 from robot_drummer.render.video import probe
 from tests.helpers import check_eval_report, check_play_summary, make_midi
 
@@ -80,6 +81,7 @@ def test_evaluate_planner_reports_what_it_left_out(tmp_path, capsys):
     floor_s = json.loads(out.read_text())["runs"]["policy:planner"]["timing_floor_s"]
     assert 0.0 <= floor_s < 0.010 and f"timing floor: {1000 * floor_s:+.1f} ms" in text
     assert info["assignment"] in (0, 1) and f"(assignment {info['assignment']})" in text
+    assert PlannerParams.from_dict(info["params"]) == PlannerParams(timing="closed-loop")  # the planner played
 
 
 def test_a_bad_planner_workers_setting_is_one_line(tmp_path, capsys, monkeypatch):

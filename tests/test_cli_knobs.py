@@ -138,6 +138,12 @@ def test_spec_keys_are_the_same_settings():
     assert {s.path for s in variant_settings()} == flagged - {"task.num_envs", "ppo.save_interval"}
     changes = table_changes(variant_settings(), {"task": {"lookahead_s": 0.3, "rewards": {"wrong": 0}}})
     assert changes == {"task.lookahead_s": 0.3, "task.rewards.wrong": 0.0}
+    assert table_changes(variant_settings(), {"task": {"planner": {"timing": "best"}}}) == {
+        "task.planner.timing": "best"
+    }
+    with pytest.raises(UsageError) as err:  # the planner's other fields are data, no spec keys
+        table_changes(variant_settings(), {"task": {"planner": {"repair": False}}})
+    assert err.value.setting == "task.planner.repair"
     with pytest.raises(UsageError) as err:
         table_changes(variant_settings(), {"task": {"lookahead": 0.3}})  # the flag's name is not the field's
     assert err.value.setting == "task.lookahead"

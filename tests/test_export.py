@@ -16,6 +16,7 @@ from tensordict import TensorDict
 from robot_drummer.cli import main
 from robot_drummer.evaluate.rollout import load_run_policy, rollout
 from robot_drummer.export import INPUT_NAME, ONNX_OPSET, OUTPUT_NAME
+from robot_drummer.planner.params import PlannerParams
 from robot_drummer.runs import load_actor, load_run
 from robot_drummer.sim.robot import ACTUATED_JOINTS
 from tests.trained_run import tiny_run
@@ -94,6 +95,7 @@ def test_export_matches_the_torch_actor_on_a_rollout(run, tmp_path, capsys):
     assert meta["joints"]["kp"][0] == 100.0 and meta["joints"]["kd"][0] == 2.0  # the paper's waist gains
     assert meta["action"]["scale"] == cfg.task.action_scale and meta["control"]["rate_hz"] == 50.0
     assert meta["run"]["iteration"] == 1 and meta["run"]["checkpoint"] == "model_1.pt"
+    assert PlannerParams.from_dict(meta["run"]["planner"]) == cfg.task.planner  # the planner it was trained with
     assert "residual" not in meta
 
 
