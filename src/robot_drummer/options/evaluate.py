@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Literal, get_args
 
 from robot_drummer.options.task import TaskOptions
@@ -19,7 +18,7 @@ BASELINE_PLANNER_TIMING: PlannerTiming = PlannerParams().timing
 
 def baseline_task(timing: PlannerTiming = BASELINE_PLANNER_TIMING) -> TaskOptions:
     """The task a standalone planner baseline plays: the default task with the baseline's planner."""
-    return TaskOptions(planner=dataclasses.replace(PlannerParams(), timing=timing))
+    return TaskOptions(planner=PlannerParams(timing=timing))
 
 
 def default_backend(device: str) -> Backend:
