@@ -44,16 +44,17 @@ def main() -> int:
         print("error: --workers must be >= 1", file=sys.stderr)
         return 2
 
+    from robot_drummer.music.arguments import expand_song_arguments
     from robot_drummer.music.midi import MidiError
-    from robot_drummer.music.song import find_midi_files, is_builtin, load_song
+    from robot_drummer.music.song import load_song
+    from robot_drummer.options.task import TaskOptions
     from robot_drummer.planner.params import PlannerParams
     from robot_drummer.planner.plan import plan_song
     from robot_drummer.planner.poses import build_poses
-    from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
 
-    specs: list[str] = []
-    for s in args.songs:
-        specs += [str(f) for f in find_midi_files(s)] if not is_builtin(s) and Path(s).is_dir() else [s]
+    specs, problems = expand_song_arguments(args.songs)
+    for problem in problems:
+        print(f"skipped: {problem}", file=sys.stderr)
     cfg = TaskOptions(planner_timing=args.timing).planner_cfg()
     poses_dir = tempfile.mkdtemp(prefix="planner-setup-poses-")
     if args.poses_cached:

@@ -91,14 +91,14 @@ def main() -> int:
 
     from robot_drummer.evaluate.report import score_rollouts
     from robot_drummer.evaluate.rollout import rollout
-    from robot_drummer.music.arguments import find_midi_files, is_builtin
+    from robot_drummer.music.arguments import expand_song_arguments
     from robot_drummer.music.midi import MidiError
     from robot_drummer.music.song import load_song
     from robot_drummer.options.task import TaskOptions
 
-    specs: list[str] = []
-    for s in args.songs or default_songs():
-        specs += [str(f) for f in find_midi_files(s)] if not is_builtin(s) and Path(s).is_dir() else [s]
+    specs, problems = expand_song_arguments(args.songs or default_songs())
+    for problem in problems:
+        print(f"skipped: {problem}", file=sys.stderr)
     task = TaskOptions(planner_timing="best")
     rows = []
     for spec in specs:

@@ -1,6 +1,8 @@
 """The bench/ scripts run end to end, and their tables are what the evaluator and the planner give."""
 
+import ast
 import csv
+import importlib
 import json
 import subprocess
 import sys
@@ -14,7 +16,7 @@ from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUM_INDEX
 from robot_drummer.music.song import load_song
 from robot_drummer.runs import read_best
-from robot_drummer.tasks.drumming.drumming_env_cfg import TaskOptions
+from robot_drummer.options.task import TaskOptions
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -25,6 +27,19 @@ def _head() -> str:
     commit = subprocess.run([*git, "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     dirty = subprocess.run([*git, "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True)
     return commit + ("+dirty" if dirty.stdout.strip() else "")
+
+
+def test_bench_scripts_import_only_names_that_exist():
+    """Every ``from robot_drummer… import name`` in bench/ (most sit inside main(), after the arguments are
+    checked, so importing the script proves nothing) names something its module has: a name that moved
+    would otherwise crash the script only when someone runs it."""
+    missing = []
+    for script in sorted((ROOT / "bench").glob("*.py")):
+        for node in ast.walk(ast.parse(script.read_text())):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("robot_drummer"):
+                module = importlib.import_module(node.module)
+                missing += [f"{script.name}: {node.module}.{a.name}" for a in node.names if not hasattr(module, a.name)]
+    assert not missing
 
 
 def test_real_songs_benchmark_scores_the_planner_and_a_budgeted_guided_run(tmp_path):
