@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -200,6 +201,24 @@ def test_planner_table_is_cached_by_chain_config_and_code(tmp_path, monkeypatch)
     monkeypatch.setattr(PL, "source_digest", lambda: "other code")
     with pytest.raises(BaseException, match="closed loop run again"):
         PL.Planner(chain, cfg, workers=1)
+
+
+def test_source_digest_covers_every_module_the_planner_imports():
+    """A cached table is keyed by the source it came from: every robot_drummer module that planner/ and
+    sim/ import (transitively) is in the digest, so moving planner code to another module keeps it keyed."""
+    import ast
+    import importlib
+
+    from robot_drummer.planner.cache import digest_files
+
+    files = set(digest_files())
+    outside = []
+    for f in files:
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("robot_drummer."):
+                source = Path(importlib.import_module(node.module).__file__).resolve()
+                outside += [] if source in files else [f"{f.name} imports {node.module}"]
+    assert not outside
 
 
 def test_plan_song_is_pure(tmp_path, monkeypatch):

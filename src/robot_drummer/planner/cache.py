@@ -32,12 +32,19 @@ def cache_dir() -> Path:
     return base / "planner"
 
 
-def source_digest() -> str:
-    """Digest of the code a planner table depends on (planner, sim, hit detection): a table cached
-    by other code is never reused, without anyone having to remember to bump a version."""
+def digest_files() -> list[Path]:
+    """The source files a planner table depends on: planner/, sim/, and the modules outside them that
+    they import (hit detection, the kit and scene settings, the F1 that picks variants, the chain)."""
     root = Path(__file__).resolve().parents[1]
+    outside = ("functional/hits.py", "metrics.py", "scene_cfg.py", "music/chain.py", "music/kit.py")
+    return sorted([*(root / "planner").glob("*.py"), *(root / "sim").glob("*.py"), *(root / f for f in outside)])
+
+
+def source_digest() -> str:
+    """Digest of :func:`digest_files`: a table cached by other code is never reused, without anyone
+    having to remember to bump a version."""
     h = hashlib.sha256()
-    for f in sorted([*(root / "planner").glob("*.py"), *(root / "sim").glob("*.py"), root / "functional" / "hits.py"]):
+    for f in digest_files():
         h.update(f.name.encode() + f.read_bytes())
     return h.hexdigest()
 
