@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from robot_drummer.errors import UsageError
 from robot_drummer.evaluate.report import score_rollouts
 from robot_drummer.evaluate.rollout import rollout
 from robot_drummer.music.chain import ContactChain
@@ -251,10 +252,29 @@ def test_planner_params_round_trip_and_defaults():
     assert p.digest() != q.digest()
     with pytest.raises(ValueError, match="unknown PlannerParams settings: bogus"):
         PlannerParams.from_dict({"bogus": 1})
-    with pytest.raises(ValueError, match="planner timing"):
+    # A bad value is the user's mistake, naming its field (the CLI maps it to the flag).
+    with pytest.raises(UsageError, match="must be one of best, open-loop, closed-loop") as bad:
         PlannerParams(timing="sometimes")  # ty: ignore[invalid-argument-type]
+    assert bad.value.setting == "timing"
+    with pytest.raises(UsageError) as bad:
+        PlannerParams(press=99)
+    assert bad.value.setting == "press"
     assert [p.lift_for_gap(g) for g in (1, 7, 8, 30)] == [1, 1, 2, 2]
     assert p.waist_turns[:3] == (0.0, -0.1, 0.1) and max(p.waist_turns) == pytest.approx(1.2)
+
+
+def test_a_bad_worker_count_is_a_usage_error(monkeypatch):
+    """One user-error base class: a bad worker count exits 2 through the CLI's one handler."""
+    from robot_drummer.planner.variants import WORKERS_ENV, planner_workers
+
+    with pytest.raises(UsageError) as bad:
+        planner_workers(0)
+    assert bad.value.setting == "workers" and bad.value.problem == "must be a positive integer, got 0"
+    monkeypatch.setenv(WORKERS_ENV, "two")
+    with pytest.raises(UsageError, match=f"{WORKERS_ENV} must be a positive integer, got 'two'"):
+        planner_workers()
+    monkeypatch.setenv(WORKERS_ENV, "3")
+    assert planner_workers(2) == 2
 
 
 def test_planner_params_import_no_simulator():

@@ -14,6 +14,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+from robot_drummer.errors import UsageError
+
 PlannerTiming = Literal["best", "open-loop", "closed-loop"]
 TIMINGS: tuple[str, ...] = ("best", "open-loop", "closed-loop")
 
@@ -119,11 +121,11 @@ class PlannerParams:
 
     def __post_init__(self) -> None:
         if self.timing not in TIMINGS:
-            raise ValueError(f"planner timing must be one of {TIMINGS}, got {self.timing!r}")
+            raise UsageError(f"must be one of {', '.join(TIMINGS)}, got {self.timing!r}", setting="timing")
         if not 0 <= self.press < len(self.presses):
-            raise ValueError(f"planner press must index presses (0 … {len(self.presses) - 1}), got {self.press}")
+            raise UsageError(f"must index presses (0 … {len(self.presses) - 1}), got {self.press}", setting="press")
         if len(self.lifts) != 3:
-            raise ValueError(f"planner lifts must be three heights (low, middle, top), got {self.lifts}")
+            raise UsageError(f"must be three heights (low, middle, top), got {self.lifts}", setting="lifts")
 
     @property
     def waist_turns(self) -> tuple[float, ...]:

@@ -16,6 +16,8 @@ import queue
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from robot_drummer.errors import UsageError
+
 # At most this many processes compute the set-up's simulations side by side (default: the cores this
 # process may run on); 1: one after the other, in this process (e.g. a cluster task given one CPU).
 WORKERS_ENV = "ROBOT_DRUMMER_PLANNER_WORKERS"
@@ -24,10 +26,9 @@ PROGRESS_BATCH = 50  # steps a worker counts before it reports them (a queue mes
 Job = Callable[[Callable[[int], None]], Any]  # a job, called with its progress callback
 
 
-class WorkersError(ValueError):
-    """A bad ``ROBOT_DRUMMER_PLANNER_WORKERS``: the CLI prints this one line and exits 2."""
-
-    exit_status = 2
+class WorkersError(UsageError):
+    """A bad worker count: ``workers`` (the set-up's parameter) or ``ROBOT_DRUMMER_PLANNER_WORKERS``
+    (no field: the message names the variable)."""
 
 
 def planner_workers(requested: int | None = None) -> int:
@@ -37,7 +38,7 @@ def planner_workers(requested: int | None = None) -> int:
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     if requested is not None:
         if requested < 1:
-            raise WorkersError(f"planner workers must be a positive integer, got {requested}")
+            raise WorkersError(f"must be a positive integer, got {requested}", setting="workers")
         cores = requested
     limit = os.environ.get(WORKERS_ENV, "").strip()
     if not limit:
