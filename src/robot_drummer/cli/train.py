@@ -14,6 +14,7 @@ from robot_drummer.cli.common import (
     add_song_loading,
     check_device,
     device,
+    flag_of,
     given,
     load_song_argument,
 )
@@ -23,6 +24,8 @@ from robot_drummer.options.task import REWARD_TERMS
 
 DEFAULT_ITERATIONS = 100  # a CPU-sized run (the paper: 1500)
 REWARD_NAMES = tuple(REWARD_TERMS.values())  # RewardWeights fields: correct, wrong, …
+# Arguments of a new run that run.json records (a resumed run keeps its own).
+SONG_ARGUMENTS = ("song", "mapping", "merge_articulations", "disable_reward", "run_dir")
 
 
 def _group(prefix: str):
@@ -88,6 +91,7 @@ class Train(Command):
             raise UsageError("must be > 0", "max_minutes")
         check_device(args)
         if args.resume:
+            _refuse_settings_with_resume(args)
             self._check_resume()
         else:
             self._check_new()
@@ -129,7 +133,7 @@ class Train(Command):
             device=args.device,
             songs=specs,
         )
-        self.loaded = [load_song_argument(args, spec) for spec in specs]
+        self.loaded = [load_song_argument(args, spec, fps=cfg.task.fps) for spec in specs]
         cfg.mapping = self.loaded[0].mapping.as_json()
         song = self.loaded[0]
         name = song.name if len(self.loaded) == 1 else f"{song.name}+{len(self.loaded) - 1}"
@@ -168,6 +172,17 @@ class Train(Command):
         )
         _print_summary(self.run_dir, stats)
         return 0
+
+
+def _refuse_settings_with_resume(args: argparse.Namespace) -> None:
+    """A resumed run keeps the settings in its run.json: a setting flag given with --resume would be ignored."""
+    flags = [flag_of(path) for path in given(args, TRAIN_SETTINGS)]
+    flags += [f"--{name.replace('_', '-')}" for name in SONG_ARGUMENTS if getattr(args, name)]
+    if args.preset != DEFAULT_PRESET:
+        flags.append("--preset")
+    if flags:
+        problem = "--resume continues the run with its own settings (run.json); give no setting flags"
+        raise UsageError(f"{problem} (got {' '.join(flags)})")
 
 
 def _validation(cfg, chains: list, run_dir: Path):
