@@ -15,8 +15,8 @@ from robot_drummer.evaluate.rollout import rollout
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUM_INDEX
 from robot_drummer.music.song import load_song
-from robot_drummer.runs import read_best
 from robot_drummer.options.task import TaskOptions
+from robot_drummer.runs import read_best
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -41,6 +41,12 @@ def test_bad_input_is_one_stderr_line_and_exit_2_for_every_simulator_command(tmp
         (["train", "--song", "builtin:rock-beat", "--lr", "0"], "--lr must be positive"),
         (["train", "--song", "builtin:rock-beat", "--disable-reward", "bogus"], "--disable-reward bogus"),
         (["train", "--resume", str(tmp_path / "missing-run")], "not a Robot Drummer run directory"),
+        # A resumed run keeps its run.json: a setting flag would be ignored, so it is refused.
+        (["train", "--resume", str(tmp_path / "run"), "--lr", "1e-4"], "give no setting flags (got --lr)"),
+        (
+            ["train", "--resume", str(tmp_path / "run"), "--song", "builtin:rock-beat", "--preset", "fast"],
+            "(got --song --preset)",
+        ),
         (["evaluate", str(tmp_path / "missing-run")], "not a Robot Drummer run directory"),
         (["evaluate", "--policy", "zero", "--song", "builtin:rock-beat", "--rollouts", "0"], "--rollouts must be"),
         (["play", "--policy", "zero"], "needs --song"),

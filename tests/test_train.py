@@ -167,3 +167,23 @@ def test_critic_warmup_freezes_the_actor_for_its_iterations(tmp_path):
 
     assert not changed("actor", 0) and changed("critic", 0)
     assert changed("actor", 1)
+
+
+def test_songs_are_read_at_the_tasks_control_rate_and_a_chain_at_another_is_refused_before_writing(tmp_path):
+    """--decimation sets the control rate: the CLI reads the song at it; train() refuses a chain at another
+    rate with a UsageError naming decimation, before it writes anything into the run directory."""
+    from robot_drummer.cli import prepare
+    from robot_drummer.errors import UsageError
+    from robot_drummer.music.song import load_song
+    from robot_drummer.runs import new_run_config
+    from robot_drummer.train import train
+
+    run = tmp_path / "run"
+    cmd = prepare(["train", "--song", "builtin:rock-beat", "--decimation", "2", "--run-dir", str(run)])
+    assert cmd.cfg.task.fps == 100.0 and [c.fps for c in cmd.chains] == [100.0]
+    assert not run.exists()
+    cfg = new_run_config("builtin:rock-beat", changes={"task.decimation": 2, "eval_every": 0})
+    with pytest.raises(UsageError, match="runs the policy at 100 Hz .* chain is at 50 Hz") as bad:
+        train(cfg, load_song("builtin:rock-beat").chain, run, 1, progress=False)
+    assert bad.value.setting == "decimation"
+    assert not run.exists()

@@ -35,6 +35,7 @@ from typing import Protocol
 from robot_drummer.atomic import write_json
 from robot_drummer.metrics import PRF
 from robot_drummer.music.chain import ContactChain
+from robot_drummer.options.task import check_rate
 from robot_drummer.runs import RUN_FILE, RunConfig, latest_checkpoint, make_env, make_runner, quiet, save_chains
 
 PROGRESS_FILE = "progress.csv"
@@ -125,6 +126,7 @@ def _train(
     chains = [chain] if isinstance(chain, ContactChain) else list(chain)
     if len(chains) != len(cfg.songs):
         raise ValueError(f"{len(chains)} chain(s) for the {len(cfg.songs)} song(s) of the run")
+    check_rate(chains, cfg.task)  # before anything is written
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     if not resume:

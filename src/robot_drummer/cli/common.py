@@ -18,6 +18,7 @@ from typing import Any
 from robot_drummer.errors import UsageError
 from robot_drummer.options.evaluate import Backend, default_backend
 from robot_drummer.options.fields import Setting, settings
+from robot_drummer.options.task import TaskOptions
 from robot_drummer.runs import RunConfig
 
 EXIT_USAGE = UsageError.exit_status
@@ -132,8 +133,9 @@ def user_mapping(args: argparse.Namespace) -> dict[int, str] | None:
     return load_mapping_file(args.mapping)
 
 
-def load_song_argument(args: argparse.Namespace, spec: str | None = None):
-    """The Song of ``--song`` (or ``spec``) at the policy's 50 Hz, read as the arguments say."""
+def load_song_argument(args: argparse.Namespace, spec: str | None = None, fps: float | None = None):
+    """The Song of ``--song`` (or ``spec``) at the control rate ``fps`` (default: the default task's,
+    ``TaskOptions().fps``), read as the arguments say."""
     from robot_drummer.music.arguments import missing_file
 
     if problem := missing_file(spec or args.song):  # before the MIDI libraries load
@@ -142,7 +144,7 @@ def load_song_argument(args: argparse.Namespace, spec: str | None = None):
 
     return load_song(
         spec or args.song,
-        fps=50.0,
+        fps=TaskOptions().fps if fps is None else fps,
         user_mapping=user_mapping(args),
         merge_articulations=args.merge_articulations,
     )
@@ -206,7 +208,7 @@ def check_run(run_dir: str, checkpoint: str | None = None):
 
 def check_song_matches(args: argparse.Namespace, chain) -> None:
     """With --song and a run: the song must be the run's (play and view replay what was learned)."""
-    if args.song and not load_song_argument(args).chain.same_targets(chain):
+    if args.song and not load_song_argument(args, fps=chain.fps).chain.same_targets(chain):
         raise UsageError(
             f"{args.song}: is not the song this run was trained on; evaluate it with --policy or train on it", "song"
         )

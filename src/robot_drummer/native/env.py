@@ -41,17 +41,12 @@ from robot_drummer.functional.hits import HitState, hit_control_step, new_hit_st
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUMS, NUM_DRUMS
 from robot_drummer.music.segments import segment_chain
-from robot_drummer.options.task import TaskOptions
+from robot_drummer.options.task import TaskOptions, check_rate
 from robot_drummer.sim.hits import hit_sensor_addresses, read_contacts
 from robot_drummer.sim.names import KIT, ROBOT, ROOT_BODY, TIP_SITES, scoped
 from robot_drummer.sim.robot import ACTUATED_JOINTS, rest_pose
 from robot_drummer.sim.scene import actuated_joint_indices, compile_scene
-from robot_drummer.tasks.drumming.drumming_env_cfg import (
-    check_rate,
-    lookahead_steps,
-    observation_terms,
-    plan_for_env,
-)
+from robot_drummer.tasks.drumming.drumming_env_cfg import lookahead_steps, observation_terms, plan_for_env
 from robot_drummer.tasks.drumming.song_layout import LayoutPlan
 
 # Observation terms the native env computes (the names the env config gives them).

@@ -7,7 +7,7 @@ turns them into an mjlab env config; everything the paper ablates is a field her
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from typing import TYPE_CHECKING, Any, Literal, TypeVar, get_args
 
@@ -174,3 +174,16 @@ _Cfg = TypeVar("_Cfg")
 def _from_json(cls: type[_Cfg], fields: Mapping[str, Any]) -> _Cfg:
     """A dataclass from its :func:`asdict` JSON form: lists back to tuples (dicts stay dicts)."""
     return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in fields.items()})
+
+
+def check_rate(chains: Sequence[Any], opts: TaskOptions) -> None:
+    """Every chain (a ContactChain: anything with ``fps``) is at the policy's control rate, else a
+    UsageError naming ``decimation`` (songs are read at ``opts.fps``, so only a mismatch with a run's
+    saved chains or a hand-made chain gets here)."""
+    for c in chains:
+        if abs(opts.fps - c.fps) > 1e-6:
+            raise UsageError(
+                f"{opts.decimation} runs the policy at {opts.fps:g} Hz (physics_dt {opts.physics_dt:g} s),"
+                f" but the song's contact chain is at {c.fps:g} Hz",
+                "decimation",
+            )

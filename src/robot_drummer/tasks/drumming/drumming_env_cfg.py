@@ -35,7 +35,7 @@ from mjlab.viewer import ViewerConfig
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUMS
 from robot_drummer.music.segments import segment_chain
-from robot_drummer.options.task import REWARD_TERMS, TaskOptions
+from robot_drummer.options.task import REWARD_TERMS, TaskOptions, check_rate
 from robot_drummer.sim.names import KIT, ROBOT, TIP_SITES
 from robot_drummer.sim.robot import ACTUATED_JOINTS
 from robot_drummer.sim.scene import drumming_scene_cfg, mujoco_cfg
@@ -58,13 +58,6 @@ def song_layout(chains: ContactChain | Sequence[ContactChain], opts: TaskOptions
         opts.lead_in_steps, opts.tail_steps, lookahead_steps(opts), opts.tolerance_steps, _history_steps(opts)
     )
     return SongLayout.of(chains, gap)
-
-
-def check_rate(chains: Sequence[ContactChain], opts: TaskOptions) -> None:
-    """Raise ValueError unless every chain is at the policy's control rate."""
-    for c in chains:
-        if abs(opts.fps - c.fps) > 1e-6:
-            raise ValueError(f"chain is at {c.fps:g} Hz but the policy runs at {opts.fps:g} Hz")
 
 
 def observation_terms(opts: TaskOptions) -> tuple[str, ...]:
