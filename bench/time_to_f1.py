@@ -65,6 +65,7 @@ def main() -> None:
             preset=args.preset,
             seed=args.seed,
             device=args.device,
+            eval_every=0,  # train() is given no validation: this script scores the checkpoints itself
         )
         t0 = time.time()
         train(cfg, song.chain, run, args.iterations, progress=False)

@@ -135,9 +135,10 @@ def test_validation_keeps_the_best_full_song_actor(tmp_path, capsys):
 
 
 def test_checkpoint_usage_errors(tmp_path_factory, capsys):
-    from tests.trained_run import tiny_run  # trained by train() directly: eval_every 0, no best kept
+    from tests.trained_run import tiny_run  # train() with eval_every=0 and no validation: no best kept
 
     run = tiny_run(tmp_path_factory)
+    assert json.loads((run / "run.json").read_text())["eval_every"] == 0  # what the run did, not the default
     for argv, fragment in [
         (["evaluate", str(run), "--checkpoint", "best"], "--checkpoint best: no such checkpoint"),
         (["evaluate", str(run), "--checkpoint", "9"], "--checkpoint 9: no such checkpoint"),

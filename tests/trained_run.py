@@ -18,6 +18,7 @@ def tiny_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
         from robot_drummer.train import train
 
         song = load_song("builtin:rock-beat")
-        cfg = new_run_config("builtin:rock-beat", TaskOptions(num_envs=4), PPOOptions(save_interval=1))
+        # eval_every=0: train() is given no validation, so run.json must not promise one (no model_best.pt)
+        cfg = new_run_config("builtin:rock-beat", TaskOptions(num_envs=4), PPOOptions(save_interval=1), eval_every=0)
         train(cfg, song.chain, run, 2, progress=False)
     return run

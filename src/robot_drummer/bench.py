@@ -74,12 +74,12 @@ def bench_rollout(num_rollouts: int, steps: int = 300, song: str = "builtin:rock
     """Native rollout env-steps/s with a policy in the loop, next to the raw ``mj_step`` rate."""
     import torch
 
-    from robot_drummer.evaluate.rollout import ACTION_DIM
     from robot_drummer.music.song import load_song
     from robot_drummer.native.env import NativePlayEnv
     from robot_drummer.options.ppo import PPOOptions
     from robot_drummer.options.task import TaskOptions
     from robot_drummer.runs import make_actor
+    from robot_drummer.tasks.drumming.baselines import ACTION_DIM
 
     chain = load_song(song).chain
     env = NativePlayEnv(chain, TaskOptions(), num_rollouts)

@@ -63,7 +63,14 @@ def _bad(tmp_path: Path, text: str) -> Path:
         (lambda s: s + '\n[variants.lr]\nppo = { learning_rate = "fast" }\n', "variants.lr.ppo.learning_rate"),
         (lambda s: s + "\n[variants.lr]\nppo = { learning_rate = -1.0 }\n", "variants.lr.ppo.learning_rate: must be"),
         (lambda s: s + "\n[variants.la]\ntask = { lookahead = 0.2 }\n", "variants.la.task.lookahead: unknown setting"),
-        (lambda s: s + '\n[variants.g]\nguidance = "residual"\n', "variants.g.guidance: unknown key"),
+        (
+            lambda s: s + '\n[variants.g]\nguidance = "residual"\n',
+            "variants.g.guidance: unknown key (moved into task = { guidance = … })",
+        ),
+        (
+            lambda s: s + "\n[variants.r]\nrewards = { wrong = -1.0 }\n",
+            "variants.r.rewards: unknown key (moved into task",
+        ),
         (lambda s: s.replace('name = "reward-ablation"', 'name = "reward-ablation"\nseed = 3'), "seed: unknown key"),
         (lambda s: s + "\n[[oops\n", "not valid TOML"),
     ],

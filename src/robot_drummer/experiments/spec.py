@@ -50,6 +50,7 @@ from robot_drummer.options.presets import DEFAULT_PRESET, PRESETS
 BUDGETS = ("smoke", "cpu", "paper")
 BUDGET_KEYS = ("num_envs", "iterations", "seeds", "rollouts", "save_interval")
 VARIANT_KEYS = ("label", "preset", "multi_song", "task", "ppo")
+MOVED_INTO_TASK = ("guidance", "rewards")  # variant keys of older specs, now fields of the task table
 SPEC_KEYS = ("name", "title", "description", "songs", "reference", "budgets", "variants")
 # The budget sets these; a variant setting them would make budgets meaningless.
 BUDGET_OWNED = ("task.num_envs", "ppo.save_interval")
@@ -269,6 +270,9 @@ def _variant(err: _Errors, name: str, table) -> Variant:
         err.fail(where, "variant names are letters, digits, . _ - (no '__')")
     if not isinstance(table, dict):
         err.fail(where, "must be a table")
+    for key in MOVED_INTO_TASK:
+        if key in table:
+            err.fail(f"{where}.{key}", f"unknown key (moved into task = {{ {key} = … }})")
     err.keys(table, VARIANT_KEYS, where)
     label = table.get("label", name)
     preset = table.get("preset", DEFAULT_PRESET)
