@@ -127,8 +127,12 @@ def _check_output(out: Path) -> None:
         raise ExportError(f"{out}: the metadata would overwrite the model (use a .onnx name)", "onnx")
 
 
-def export_policy(run_dir: str | Path, onnx_path: str | Path | None = None, checkpoint: str | None = None):
+def export_policy(
+    run_dir: str | Path, onnx_path: str | Path | None = None, checkpoint: str | None = None, progress: bool = False
+):
     """Export a run's actor (with its normalizer) as ONNX plus ``<name>.json`` metadata; returns ExportResult.
+
+    ``progress``: a bar while a residual run's plan is computed (minutes on a long song, cold cache).
 
     Raises ExportError (one line) for a path that is not a run, no/unknown checkpoint, an unwritable output.
     """
@@ -152,7 +156,9 @@ def export_policy(run_dir: str | Path, onnx_path: str | Path | None = None, chec
     from robot_drummer.sim.robot import ACTUATED_JOINTS
     from robot_drummer.tasks.drumming.drumming_env_cfg import plan_for_env
 
-    plan = plan_for_env(chain, cfg.task, play=True)  # residual runs: the table the policy corrects (else None)
+    plan = plan_for_env(
+        chain, cfg.task, play=True, progress=progress
+    )  # residual runs: the table the policy corrects (else None)
     env = NativePlayEnv(chain, cfg.task, 1, nthread=1, plan=plan)
     try:
         obs0 = env.reset()["actor"][0]

@@ -103,7 +103,7 @@ class Playback:
     max_steps: int | None = None
 
     def __post_init__(self) -> None:
-        self.play = NativePlayEnv(self.chain, self.task, 1, nthread=1)
+        self.play = NativePlayEnv(self.chain, self.task, 1, nthread=1, progress=True)  # a residual run's plan
         self.num_envs = 1
         self.device = "cpu"
         self.step_dt = 1.0 / self.task.fps

@@ -43,6 +43,7 @@ class Export(Command):
             "--onnx", metavar="OUT", help="ONNX file to write (default RUN_DIR/policy.onnx; metadata OUT.json)"
         )
         p.add_argument("--checkpoint", metavar="CKPT", help=CHECKPOINT_HELP)
+        p.add_argument("--no-progress", action="store_true", help="no progress bar (a residual run's plan)")
 
     def check(self) -> None:
         check_run(self.args.run, self.args.checkpoint)
@@ -50,7 +51,8 @@ class Export(Command):
     def run(self) -> int:
         from robot_drummer.export import export_policy
 
-        res = export_policy(self.args.run, self.args.onnx, self.args.checkpoint)
+        args = self.args
+        res = export_policy(args.run, args.onnx, args.checkpoint, progress=not args.no_progress)
         print(f"exported {res.checkpoint} (observation size {res.obs_dim}, 15 actions)")
         print(f"  {res.onnx}")
         print(f"  {res.metadata}")

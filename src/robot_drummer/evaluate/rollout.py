@@ -36,7 +36,9 @@ from robot_drummer.planner.plan import Planner
 from robot_drummer.runs import load_actor, load_run, make_env, quiet, resolve_checkpoint
 from robot_drummer.sim.names import HIT_SENSOR, ROBOT
 from robot_drummer.tasks.drumming.baselines import ACTION_DIM, baseline_policy
+from robot_drummer.tasks.drumming.drumming_env_cfg import plan_for_env
 from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND
+from robot_drummer.tasks.drumming.song_layout import LayoutPlan
 
 STICK_NAMES = ("left", "right")
 
@@ -152,8 +154,17 @@ class MjlabPlayEnv:
 
     backend = "mjlab"
 
-    def __init__(self, chain: ContactChain, task: TaskOptions, num_rollouts: int, device: str = "cpu", seed: int = 0):
-        self.wrapped = make_env(chain, task.replace(num_envs=num_rollouts), device, play=True, seed=seed)
+    def __init__(
+        self,
+        chain: ContactChain,
+        task: TaskOptions,
+        num_rollouts: int,
+        device: str = "cpu",
+        seed: int = 0,
+        plan: LayoutPlan | None = None,
+    ):
+        task = task.replace(num_envs=num_rollouts)
+        self.wrapped = make_env(chain, task, device, play=True, seed=seed, plan=plan)
         self.env = self.wrapped.unwrapped
         self.num_envs = num_rollouts
         self.mj_model = self.env.sim.mj_model
@@ -187,18 +198,26 @@ class MjlabPlayEnv:
 
 
 def make_play_env(
-    chain: ContactChain, task: TaskOptions, num_rollouts: int, backend: Backend, device: str = "cpu", seed: int = 0
+    chain: ContactChain,
+    task: TaskOptions,
+    num_rollouts: int,
+    backend: Backend,
+    device: str = "cpu",
+    seed: int = 0,
+    progress: bool = False,
 ) -> PlayEnv:
-    """The play env of a song on a backend."""
+    """The play env of a song on a backend; ``progress``: a bar while the planner's plan (residual
+    guidance) is computed, which can take minutes on a long song with a cold cache."""
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    if backend == "native" and device != "cpu":
+        raise UsageError("native: runs on the CPU (use mjlab on a GPU)", "backend")
+    plan = plan_for_env(chain, task, play=True, progress=progress)  # None unless the env needs one
     if backend == "native":
-        if device != "cpu":
-            raise UsageError("native: runs on the CPU (use mjlab on a GPU)", "backend")
         from robot_drummer.native.env import NativePlayEnv
 
-        return NativePlayEnv(chain, task, num_rollouts)
-    return MjlabPlayEnv(chain, task, num_rollouts, device, seed)
+        return NativePlayEnv(chain, task, num_rollouts, plan=plan)
+    return MjlabPlayEnv(chain, task, num_rollouts, device, seed, plan=plan)
 
 
 def rollout(
@@ -224,7 +243,7 @@ def rollout(
     backend = backend or default_backend(device)
     own_env = env is None
     if env is None:
-        env = make_play_env(chain, task, num_rollouts, backend, device, seed)
+        env = make_play_env(chain, task, num_rollouts, backend, device, seed, progress=progress)
     gen = torch.Generator(device="cpu").manual_seed(seed)
     name = policy if isinstance(policy, str) else getattr(policy, "description", "policy")
     threads = torch.get_num_threads()

@@ -74,6 +74,7 @@ class NativePlayEnv:
         nthread: threads of the MuJoCo rollout pool (default: all cores, at most R).
         plan: with residual guidance, the planner's plan (``plan_for_env(chain, task, play=True)``;
             computed here when not given).
+        progress: a progress bar while that plan is computed (minutes on a long song, cold cache).
     """
 
     backend = "native"
@@ -85,6 +86,7 @@ class NativePlayEnv:
         num_rollouts: int,
         nthread: int | None = None,
         plan: LayoutPlan | None = None,
+        progress: bool = False,
     ):
         if num_rollouts < 1:
             raise ValueError("num_rollouts must be >= 1")
@@ -111,7 +113,7 @@ class NativePlayEnv:
         self.residual = task.guidance == "residual"
         if self.residual:
             if plan is None:
-                plan = plan_for_env(chain, task, play=True)
+                plan = plan_for_env(chain, task, play=True, progress=progress)
             assert plan is not None  # residual guidance always needs one
             self.plan = torch.tensor(np.asarray(plan.actions()), dtype=torch.float32)
             self.plan_start = plan.start_step
