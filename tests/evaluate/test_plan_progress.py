@@ -16,7 +16,7 @@ from robot_drummer.runs import new_run_config, save_chains
 RESIDUAL = TaskOptions(guidance="residual")
 
 
-class _Planned(Exception):
+class PlannedError(Exception):
     """Raised by the stand-in plan_for_env once it has recorded its call (nothing is simulated)."""
 
 
@@ -27,7 +27,7 @@ def planned(monkeypatch):
 
     def plan_for_env(chain, opts, play=False, progress=False):
         calls.append(progress)
-        raise _Planned
+        raise PlannedError
 
     import robot_drummer.evaluate.rollout as rollout_module
     import robot_drummer.native.env as native_env
@@ -44,7 +44,7 @@ def test_rollout_passes_progress_to_the_plan_once(planned, backend):
 
     chain = load_song("builtin:rock-beat").chain
     for progress in (True, False):
-        with pytest.raises(_Planned):
+        with pytest.raises(PlannedError):
             rollout(chain, RESIDUAL, "zero", 1, backend=backend, progress=progress)
     assert planned == [True, False]
 
@@ -52,7 +52,7 @@ def test_rollout_passes_progress_to_the_plan_once(planned, backend):
 def test_the_viewer_shows_the_plans_progress(planned):
     from robot_drummer.viewer import Playback
 
-    with pytest.raises(_Planned):
+    with pytest.raises(PlannedError):
         Playback(load_song("builtin:rock-beat").chain, RESIDUAL, "zero")
     assert planned == [True]
 
@@ -64,7 +64,7 @@ def test_export_shows_the_plans_progress_unless_no_progress(planned, tmp_path):
     write_json(run / "run.json", new_run_config("builtin:rock-beat", RESIDUAL).to_json())
     torch.save({"actor_state_dict": {}, "iter": 0}, run / "model_0.pt")
     for argv in (["export", str(run)], ["export", str(run), "--no-progress"]):
-        with pytest.raises(_Planned):
+        with pytest.raises(PlannedError):
             main(argv)
     assert planned == [True, False]
     assert not (run / "policy.onnx").exists()
