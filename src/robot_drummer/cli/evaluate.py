@@ -91,7 +91,8 @@ class Evaluate(Command):
         _check_playback(args)
         # A list, not a dict: the same run given twice is scored twice (as two seeds would be).
         self.runs = [(run_dir, *check_run(run_dir, args.checkpoint)[:2]) for run_dir in args.runs]
-        self.song = load_song_argument(args) if args.song else None
+        fps = self.runs[0][1].task.fps if self.runs else None  # a run's song at its control rate
+        self.song = load_song_argument(args, fps=fps) if args.song else None
 
     def run(self) -> int:
         args = self.args
