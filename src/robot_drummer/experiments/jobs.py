@@ -101,7 +101,7 @@ def run_job(spec: Spec, budget: str, job: Job, exp_dir: Path, device: str = "cpu
             cfg, chains = load_run_chains(d)
         else:
             cfg = spec.run_config(job, budget, device)
-            songs = [load_song(s) for s in job.songs]
+            songs = [load_song(s, fps=cfg.task.fps) for s in job.songs]  # at the variant's control rate
             cfg.mapping = songs[0].mapping.as_json()
             chains = [s.chain for s in songs]
         t0 = time.monotonic()
