@@ -2,10 +2,12 @@
 
 import dataclasses
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from robot_drummer.errors import UsageError
 from robot_drummer.evaluate.report import score_rollouts
 from robot_drummer.evaluate.rollout import rollout
 from robot_drummer.music.chain import ContactChain
@@ -202,6 +204,24 @@ def test_planner_table_is_cached_by_chain_config_and_code(tmp_path, monkeypatch)
         PL.Planner(chain, cfg, workers=1)
 
 
+def test_source_digest_covers_every_module_the_planner_imports():
+    """A cached table is keyed by the source it came from: every robot_drummer module that planner/ and
+    sim/ import (transitively) is in the digest, so moving planner code to another module keeps it keyed."""
+    import ast
+    import importlib
+
+    from robot_drummer.planner.cache import digest_files
+
+    files = set(digest_files())
+    outside = []
+    for f in files:
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("robot_drummer."):
+                source = Path(importlib.import_module(node.module).__file__).resolve()
+                outside += [] if source in files else [f"{f.name} imports {node.module}"]
+    assert not outside
+
+
 def test_plan_song_is_pure(tmp_path, monkeypatch):
     """The same inputs give an equal PlanResult, with or without the cache, in one process or two."""
     from robot_drummer.planner.plan import PlanResult, plan_song
@@ -232,10 +252,29 @@ def test_planner_params_round_trip_and_defaults():
     assert p.digest() != q.digest()
     with pytest.raises(ValueError, match="unknown PlannerParams settings: bogus"):
         PlannerParams.from_dict({"bogus": 1})
-    with pytest.raises(ValueError, match="planner timing"):
+    # A bad value is the user's mistake, naming its field (the CLI maps it to the flag).
+    with pytest.raises(UsageError, match="must be one of best, open-loop, closed-loop") as bad:
         PlannerParams(timing="sometimes")  # ty: ignore[invalid-argument-type]
+    assert bad.value.setting == "timing"
+    with pytest.raises(UsageError) as bad:
+        PlannerParams(press=99)
+    assert bad.value.setting == "press"
     assert [p.lift_for_gap(g) for g in (1, 7, 8, 30)] == [1, 1, 2, 2]
     assert p.waist_turns[:3] == (0.0, -0.1, 0.1) and max(p.waist_turns) == pytest.approx(1.2)
+
+
+def test_a_bad_worker_count_is_a_usage_error(monkeypatch):
+    """One user-error base class: a bad worker count exits 2 through the CLI's one handler."""
+    from robot_drummer.planner.variants import WORKERS_ENV, planner_workers
+
+    with pytest.raises(UsageError) as bad:
+        planner_workers(0)
+    assert bad.value.setting == "workers" and bad.value.problem == "must be a positive integer, got 0"
+    monkeypatch.setenv(WORKERS_ENV, "two")
+    with pytest.raises(UsageError, match=f"{WORKERS_ENV} must be a positive integer, got 'two'"):
+        planner_workers()
+    monkeypatch.setenv(WORKERS_ENV, "3")
+    assert planner_workers(2) == 2
 
 
 def test_planner_params_import_no_simulator():

@@ -41,17 +41,12 @@ from robot_drummer.functional.hits import HitState, hit_control_step, new_hit_st
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUMS, NUM_DRUMS
 from robot_drummer.music.segments import segment_chain
-from robot_drummer.options.task import TaskOptions
+from robot_drummer.options.task import TaskOptions, check_rate
 from robot_drummer.sim.hits import hit_sensor_addresses, read_contacts
 from robot_drummer.sim.names import KIT, ROBOT, ROOT_BODY, TIP_SITES, scoped
 from robot_drummer.sim.robot import ACTUATED_JOINTS, rest_pose
 from robot_drummer.sim.scene import actuated_joint_indices, compile_scene
-from robot_drummer.tasks.drumming.drumming_env_cfg import (
-    check_rate,
-    lookahead_steps,
-    observation_terms,
-    plan_for_env,
-)
+from robot_drummer.tasks.drumming.drumming_env_cfg import lookahead_steps, observation_terms, plan_for_env
 from robot_drummer.tasks.drumming.song_layout import LayoutPlan
 
 # Observation terms the native env computes (the names the env config gives them).
@@ -79,6 +74,7 @@ class NativePlayEnv:
         nthread: threads of the MuJoCo rollout pool (default: all cores, at most R).
         plan: with residual guidance, the planner's plan (``plan_for_env(chain, task, play=True)``;
             computed here when not given).
+        progress: a progress bar while that plan is computed (minutes on a long song, cold cache).
     """
 
     backend = "native"
@@ -90,6 +86,7 @@ class NativePlayEnv:
         num_rollouts: int,
         nthread: int | None = None,
         plan: LayoutPlan | None = None,
+        progress: bool = False,
     ):
         if num_rollouts < 1:
             raise ValueError("num_rollouts must be >= 1")
@@ -116,7 +113,7 @@ class NativePlayEnv:
         self.residual = task.guidance == "residual"
         if self.residual:
             if plan is None:
-                plan = plan_for_env(chain, task, play=True)
+                plan = plan_for_env(chain, task, play=True, progress=progress)
             assert plan is not None  # residual guidance always needs one
             self.plan = torch.tensor(np.asarray(plan.actions()), dtype=torch.float32)
             self.plan_start = plan.start_step
