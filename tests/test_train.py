@@ -11,53 +11,27 @@ from robot_drummer.music.chain import ContactChain
 from robot_drummer.runs import latest_checkpoint
 
 
-def test_train_then_resume(tmp_path, capsys):
-    run = tmp_path / "run"
-    rc = main(
-        [
-            "train",
-            "--song",
-            "builtin:rock-beat",
-            "--num-envs",
-            "8",
-            "--iterations",
-            "2",
-            "--run-dir",
-            str(run),
-            "--save-interval",
-            "1",
-            "--no-progress",
-        ]
-    )
-    assert rc == 0, capsys.readouterr().err
-    meta = json.loads((run / "run.json").read_text())
-    assert meta["song"] == "builtin:rock-beat" and meta["seed"] == 1 and meta["version"]
-    assert meta["task"]["num_envs"] == 8 and meta["ppo"]["hidden_dims"] == [128, 64, 32]
-    assert ContactChain.load(run / "chain.npz").num_hits == 40
-    assert latest_checkpoint(run).name == "model_1.pt"
-    assert list(run.glob("events.out.tfevents.*"))
-    rows = list(csv.DictReader(open(run / "progress.csv")))
-    assert [int(r["iteration"]) for r in rows] == [0, 1]
-    assert not list(run.glob("*.tmp"))
-
-    rc = main(["train", "--resume", str(run), "--iterations", "2", "--no-progress"])
-    assert rc == 0, capsys.readouterr().err
-    assert latest_checkpoint(run).name == "model_3.pt"
-    rows = list(csv.DictReader(open(run / "progress.csv")))
-    assert [int(r["iteration"]) for r in rows] == [0, 1, 2, 3]
-
-
-def test_wall_clock_budget_stops_training_with_a_checkpoint(tmp_path, capsys):
-    """--max-minutes ends the run after the iteration in which the budget ran out, saved and resumable."""
+def test_train_stopped_by_its_budget_then_resumed(tmp_path, capsys):
+    """A run stopped by --max-minutes is a complete run directory, saved although its save interval is not due;
+    --resume continues it with one progress row per iteration."""
     run = tmp_path / "run"
     args = ["train", "--song", "builtin:rock-beat", "--num-envs", "8", "--iterations", "50", "--run-dir", str(run)]
     rc = main([*args, "--max-minutes", "0.0001", "--save-interval", "100", "--no-progress"])
     out = capsys.readouterr().out
     assert rc == 0 and "budget of 0.0001 min reached: stopped after iteration 0" in out
+    meta = json.loads((run / "run.json").read_text())
+    assert meta["song"] == "builtin:rock-beat" and meta["seed"] == 1 and meta["version"]
+    assert meta["task"]["num_envs"] == 8 and meta["ppo"]["hidden_dims"] == [128, 64, 32]
+    assert ContactChain.load(run / "chain.npz").num_hits == 40
     assert latest_checkpoint(run).name == "model_0.pt"  # saved although the save interval is 100
+    assert list(run.glob("events.out.tfevents.*"))
     assert [int(r["iteration"]) for r in csv.DictReader(open(run / "progress.csv"))] == [0]
-    assert main(["train", "--resume", str(run), "--iterations", "1", "--no-progress"]) == 0
-    assert latest_checkpoint(run).name == "model_1.pt"
+    assert not list(run.glob("*.tmp"))
+
+    rc = main(["train", "--resume", str(run), "--iterations", "2", "--no-progress"])
+    assert rc == 0, capsys.readouterr().err
+    assert latest_checkpoint(run).name == "model_2.pt"
+    assert [int(r["iteration"]) for r in csv.DictReader(open(run / "progress.csv"))] == [0, 1, 2]
 
 
 def test_train_usage_errors(tmp_path, capsys):
