@@ -2,7 +2,8 @@
 
 A run directory holds everything needed to rebuild the exact environment:
 
-    run.json          format_version, song source(s), task options, PPO config, seed, device, package version
+    run.json          format_version, song source(s), task options (the planner's PlannerParams among them), PPO
+                      config, seed, device, package version
     chain.npz         the ContactChain that was learned (exact score); a multi-song run: its first song's
     chain_<i>.npz     a multi-song run: the chain of song i (i = 1, 2, …; ``songs`` in run.json lists them)
     model_<it>.pt     checkpoints (written atomically: temp file, then rename)

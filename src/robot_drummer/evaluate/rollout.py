@@ -59,7 +59,7 @@ class Rollouts:
         backend: the simulator that played (native or mjlab).
         planner: with the planner policy, what it chose: ``{"timing", "params", "assignment", "waist_damping",
             "strikes", "skipped", "dropped", "reach_f1", "left_out"}`` (its table; its PlannerParams; the index into
-            ``PlannerCfg.assignments`` and the waist feedback it kept; strikes it plays; strikes its
+            ``PlannerParams.assignments`` and the waist feedback it kept; strikes it plays; strikes its
             stick assignment left out because no stick has time for them; drums dropped from steps
             asking for more than two; the best F1 its stroke times allow two sticks; the left-out cells).
     """
@@ -272,7 +272,7 @@ def planner_summary(plan: Planner) -> dict:
     return {
         "timing": plan.mode,
         "params": plan.task.params.to_dict(),  # the planner played (PlannerParams; timing "best" picks ``timing``)
-        "assignment": plan.assignment_variant,  # index into PlannerCfg.assignments
+        "assignment": plan.assignment_variant,  # index into PlannerParams.assignments
         "waist_damping": plan.waist_damping if plan.mode == "closed-loop" else None,
         "strikes": len(a.strikes),
         "skipped": len(a.skipped),
