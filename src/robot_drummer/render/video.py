@@ -30,7 +30,9 @@ FPS = 30
 FLASH_S = 0.12
 
 
-def _ensure_gl_backend() -> None:
+def use_offscreen_gl() -> None:
+    """Headless EGL for MuJoCo's renderer unless the user chose a backend. MuJoCo picks its GL backend
+    when it is first imported, so a command that renders calls this before importing the simulator."""
     os.environ.setdefault("MUJOCO_GL", "egl")
     if os.environ["MUJOCO_GL"] == "egl":
         os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
@@ -58,7 +60,7 @@ def render_frames(
     import mujoco
     from tqdm import tqdm
 
-    _ensure_gl_backend()
+    use_offscreen_gl()
     model = mj_model
     data = mujoco.MjData(model)
     heads = {d: model.geom(scoped(KIT, skin_geom_name(d))).id for d in DRUMS}
