@@ -27,6 +27,7 @@ from robot_drummer.planner.assign import LEFT, RIGHT
 from robot_drummer.planner.cache import dataclass_arrays, load_npz, poses_path, save_npz
 from robot_drummer.planner.cfg import PlannerCfg
 from robot_drummer.planner.params import PlannerParams
+from robot_drummer.planner.variants import planner_workers, run_jobs
 from robot_drummer.sim.ik import solve_tip_ik
 from robot_drummer.sim.kit import head_normal
 from robot_drummer.sim.names import KIT, ROBOT, STICKS, TIP_GEOMS, TIP_SITES, head_geom_name, scoped
@@ -188,41 +189,49 @@ class _Solver:
         n = len(p.presses)
         return np.stack(strikes[:n]), np.stack(strikes[n:]), float(res.error), res.qpos
 
-    def vias(self, arm: list[list[np.ndarray]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Via poses, their tips and counts per (stick, from a, to b) (see :func:`via_points`)."""
-        via = np.tile(self.q0, (2, 6, 6, MAX_VIAS, 1))
-        via_tip = np.zeros((2, 6, 6, MAX_VIAS, 3))
-        via_count = np.zeros((2, 6, 6), dtype=int)
+    def vias(self, s: int, arm: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Stick s's via poses, their tips and counts per (from a, to b) (see :func:`via_points`);
+        ``arm``: its strike posture per drum."""
+        via = np.tile(self.q0, (6, 6, MAX_VIAS, 1))
+        via_tip = np.zeros((6, 6, MAX_VIAS, 3))
+        via_count = np.zeros((6, 6), dtype=int)
         tip_radius = self.task.drummer.stick.tip_radius
-        for s in (LEFT, RIGHT):
-            idx = [ACTUATED_JOINTS.index(j) for j in arm_joints(s)]
-            for a in range(6):
-                for b in range(6):
-                    points = via_points(self.heads, a, b, tip_radius, self.params)
-                    via_count[s, a, b] = len(points)
-                    seed = arm[s][a]  # the arm posture over the drum it leaves
-                    for k, tip in enumerate(points):
-                        q = self.q_rest.copy()
-                        q[idx] = seed = self.ik(s, tip, seed, 0.0).qpos
-                        via[s, a, b, k], via_tip[s, a, b, k] = self.feedforward(q), tip
+        idx = [ACTUATED_JOINTS.index(j) for j in arm_joints(s)]
+        for a in range(6):
+            for b in range(6):
+                points = via_points(self.heads, a, b, tip_radius, self.params)
+                via_count[a, b] = len(points)
+                seed = arm[a]  # the arm posture over the drum it leaves
+                for k, tip in enumerate(points):
+                    q = self.q_rest.copy()
+                    q[idx] = seed = self.ik(s, tip, seed, 0.0).qpos
+                    via[a, b, k], via_tip[a, b, k] = self.feedforward(q), tip
         return via, via_tip, via_count
 
 
-def solve_poses(task: PlannerCfg) -> Poses:
-    """Solve every pose by IK and calibrate the leads in the scene the env compiles (no cache)."""
-    sv = _Solver(task)
-    p = task.params
-    strike = np.tile(sv.q0, (2, 6, len(p.presses), 1))
-    lift = np.tile(sv.q0, (2, 6, len(p.lifts), 1))
-    err = np.zeros((2, 6))
-    arm: list[list[np.ndarray]] = [[], []]  # strike posture of each arm per drum
-    for s in (LEFT, RIGHT):
-        for d in range(6):
-            strike[s, d], lift[s, d], err[s, d], posture = sv.strike_and_lifts(s, d)
-            arm[s].append(posture)
-    via, via_tip, via_count = sv.vias(arm)
-    lead = _calibrate_leads(sv, strike, lift)
-    return Poses(strike, lift, lead, err, sv.q0, via, via_tip, via_count)
+@dataclass(frozen=True)
+class _StickPoses:
+    """One stick's poses, via points and leads: a set-up job (the two sticks' solves are independent)."""
+
+    task: PlannerCfg
+    stick: int
+
+    def __call__(self, progress) -> tuple[np.ndarray, ...]:
+        sv, s = _Solver(self.task), self.stick
+        solved = [sv.strike_and_lifts(s, d) for d in range(6)]
+        strike, lift = np.stack([x[0] for x in solved]), np.stack([x[1] for x in solved])
+        via, via_tip, via_count = sv.vias(s, [x[3] for x in solved])
+        lead = _calibrate_leads(sv, s, strike, lift)
+        return strike, lift, lead, np.array([x[2] for x in solved]), via, via_tip, via_count
+
+
+def solve_poses(task: PlannerCfg, workers: int | None = None) -> Poses:
+    """Solve every pose by IK and calibrate the leads in the scene the env compiles (no cache); the
+    two sticks side by side where there are cores (``workers``: default :func:`planner_workers`)."""
+    sticks = run_jobs([_StickPoses(task, s) for s in (LEFT, RIGHT)], planner_workers(workers), lambda k: None)
+    strike, lift, lead, err, via, via_tip, via_count = (np.stack(parts) for parts in zip(*sticks, strict=True))
+    q0 = np.array([task.drummer.default_pose[j] for j in ACTUATED_JOINTS])
+    return Poses(strike, lift, lead, err, q0, via, via_tip, via_count)
 
 
 def _ik_in_scene(model, site, target, q_init_arm, joints, waist: float, params: PlannerParams):
@@ -245,30 +254,27 @@ def _ik_in_scene(model, site, target, q_init_arm, joints, waist: float, params: 
     return best[1]
 
 
-def _calibrate_leads(sv: _Solver, strike: np.ndarray, lift: np.ndarray) -> np.ndarray:
-    """Control steps from commanding the downstroke (from a settled lift) to tip contact."""
+def _calibrate_leads(sv: _Solver, s: int, strike: np.ndarray, lift: np.ndarray) -> np.ndarray:
+    """Stick s's control steps from commanding the downstroke (from a settled lift) to tip contact, per
+    (drum, lift); ``strike``/``lift``: its poses per drum."""
     model, p = sv.model, sv.params
     data = mujoco.MjData(model)
-    tips = [model.geom(scoped(ROBOT, TIP_GEOMS[s])).id for s in (LEFT, RIGHT)]
+    tip = model.geom(scoped(ROBOT, TIP_GEOMS[s])).id
     heads = [model.geom(scoped(KIT, head_geom_name(d))).id for d in sv.task.kit.heads()]
-    lead = np.zeros((2, 6, len(p.lifts)), dtype=int)
-    for s in (LEFT, RIGHT):
-        for d in range(6):
-            for h in range(len(p.lifts)):
-                mujoco.mj_resetData(model, data)
-                data.qpos[sv.qadr] = sv.q_rest
-                data.ctrl[sv.act] = lift[s, d, h]
-                for _ in range(p.settle_steps):
-                    mujoco.mj_step(model, data)
-                data.ctrl[sv.act] = strike[s, d, p.press]
-                n = None
-                for k in range(1, p.calibrate_steps):
-                    mujoco.mj_step(model, data)
-                    if any(
-                        {data.contact[c].geom[0], data.contact[c].geom[1]} == {tips[s], heads[d]}
-                        for c in range(data.ncon)
-                    ):
-                        n = k
-                        break
-                lead[s, d, h] = (n - 1) // sv.task.decimation if n else p.fallback_lead
+    lead = np.zeros((6, len(p.lifts)), dtype=int)
+    for d in range(6):
+        for h in range(len(p.lifts)):
+            mujoco.mj_resetData(model, data)
+            data.qpos[sv.qadr] = sv.q_rest
+            data.ctrl[sv.act] = lift[d, h]
+            for _ in range(p.settle_steps):
+                mujoco.mj_step(model, data)
+            data.ctrl[sv.act] = strike[d, p.press]
+            n = None
+            for k in range(1, p.calibrate_steps):
+                mujoco.mj_step(model, data)
+                if any({data.contact[c].geom[0], data.contact[c].geom[1]} == {tip, heads[d]} for c in range(data.ncon)):
+                    n = k
+                    break
+            lead[d, h] = (n - 1) // sv.task.decimation if n else p.fallback_lead
     return lead

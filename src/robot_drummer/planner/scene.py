@@ -32,13 +32,22 @@ NO_HITS.flags.writeable = False
 NO_ONSETS.flags.writeable = False
 
 
+def _as_slice(index: np.ndarray) -> np.ndarray | slice:
+    """A run of consecutive addresses as a slice (a view, no copy: the many short predictions read
+    and write these every step), else the index array itself."""
+    index = np.asarray(index)
+    if len(index) and np.array_equal(index, np.arange(index[0], index[0] + len(index))):
+        return slice(int(index[0]), int(index[0]) + len(index))
+    return index
+
+
 class Scene:
     """The compiled drummer scene with the addresses the planner reads."""
 
     def __init__(self, cfg: PlannerCfg, rest_qpos: np.ndarray | None = None):
         self.cfg = cfg
         self.model = compile_scene(cfg.drummer, cfg.kit, cfg.physics_dt, cfg.force_threshold, cfg.decimation)
-        self.qadr, self.dadr, self.act = actuated_joint_indices(self.model)
+        self.qadr, self.dadr, self.act = (_as_slice(a) for a in actuated_joint_indices(self.model))
         self.found, self.force = hit_sensor_addresses(self.model)
         self.tips = [self.model.site(scoped(ROBOT, TIP_SITES[s])).id for s in (LEFT, RIGHT)]
         if rest_qpos is None:
@@ -85,9 +94,18 @@ class Sim:
         sc, data, model, sd, sensordata = self.scene, self.data, self.scene.model, self._sd, self._sensordata
         self._ctrl[sc.act] = cmd
         dec = len(sd)
+        contact = False
         for k in range(dec):
             mujoco.mj_step(model, data)
-            sd[k] = sensordata
+            # No contact at all (the sticks in the air): no contact sensor can have found one.
+            if data.ncon:
+                sd[k] = sensordata
+                contact = True
+            else:
+                sd[k] = 0.0
+        if not contact:
+            self.engaged = np.zeros((2, NUM_DRUMS), dtype=bool)
+            return NO_HITS, NO_ONSETS
         touching = sd[:, sc.found] > 0  # [K, 2, 6]
         if not touching.any():  # the common case between strikes: nothing engaged, no onset
             self.engaged = np.zeros((2, NUM_DRUMS), dtype=bool)
@@ -116,7 +134,7 @@ def replay(
     """
     sim = scene.start()
     played = np.zeros((num_steps, NUM_DRUMS), dtype=bool)
-    qpos = np.zeros((len(commands), len(scene.qadr)))
+    qpos = np.zeros((len(commands), len(scene.rest_qpos)))
     qvel = np.zeros_like(qpos)
     for i, cmd in enumerate(commands):
         qpos[i], qvel[i] = sim.data.qpos[scene.qadr], sim.data.qvel[scene.dadr]

@@ -25,6 +25,7 @@ leave it before it can strike again).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -137,6 +138,18 @@ class ClosedLoop:
         ]
         self.sim = self.scene.start()
         self.scratch = self.scene.start()
+        # Per (left down, right down): which joints travel (the arms not striking), and each joint's
+        # velocity feedback gain (travel_damping on those, waist_damping on the waist).
+        n = len(self.poses.rest)
+        self.travelling: dict[tuple[bool, bool], np.ndarray] = {}
+        self.gain: dict[tuple[bool, bool], np.ndarray] = {}
+        for key in ((False, False), (False, True), (True, False), (True, True)):
+            mask = np.zeros(n, dtype=bool)
+            for s in (LEFT, RIGHT):
+                mask[ARMS[s]] |= not key[s]
+            self.travelling[key] = mask
+            self.gain[key] = np.where(mask, p.travel_damping, 0.0)
+            self.gain[key][W] = self.waist_damping
 
     # --- poses and commands ------------------------------------------------------------------------
 
@@ -171,23 +184,12 @@ class ClosedLoop:
     def limit(self, last: np.ndarray, cmd: np.ndarray, down: Sequence[bool]) -> np.ndarray:
         """Travel (lifts, via points) moves at a bounded joint speed: a step change of the PD
         target swings the lightly damped arms past the pose, through other heads."""
-        out = cmd.copy()
         r = self.params.travel_rate
-        for s in (LEFT, RIGHT):
-            if not down[s]:
-                a = ARMS[s]
-                out[a] = last[a] + np.clip(cmd[a] - last[a], -r, r)
-        return out
+        return np.where(self.travelling[down[0], down[1]], last + np.minimum(np.maximum(cmd - last, -r), r), cmd)
 
     def damped(self, sim: Sim, cmd: np.ndarray, down: Sequence[bool]) -> np.ndarray:
         """``cmd`` with the travelling arms' velocity feedback (travel_damping) and the waist's."""
-        out = cmd.copy()
-        v = sim.data.qvel[self.scene.dadr]
-        for s in (LEFT, RIGHT):
-            if not down[s]:
-                out[ARMS[s]] -= self.params.travel_damping * v[ARMS[s]]
-        out[W] -= self.waist_damping * v[W]
-        return out
+        return cmd - self.gain[down[0], down[1]] * sim.data.qvel[self.scene.dadr]
 
     def release(self, st: Stick) -> np.ndarray:
         """Stick st's arm target after its next strike: towards the strike after it."""
@@ -257,26 +259,27 @@ class ClosedLoop:
         onsets, then nearest the MIDI onset. If every predicted strike is late, the earliest; if
         all are early, wait. Without any predicted strike on the target (from here the stroke
         would miss it or meet another drum first), fall back on the calibrated open-loop lead.
-        The open-loop depth is predicted first: once one depth lands in the target step, the
-        others only matter if they land in it too, and are given up as soon as they cannot (an
+        The open-loop depth is predicted first: once one depth lands in the target step or before
+        it, the others only matter if they land in it, and are given up as soon as they cannot (an
         early landing is not followed through its bounces: only its being early counts).
         """
         p, nx = self.params, st.next
         order = [p.press] + [d for d in range(len(p.presses)) if d != p.press]
         landed: dict[int, tuple[float, int] | None] = {}
         for d in order:
-            # Once one depth lands in the target step, the choice is among the depths that land in
-            # it: the others need not be followed further.
-            settled = any(v is not None and int(v[0]) == nx.step for v in landed.values())
+            # Once one depth lands in the target step, or before it (then the stroke waits unless one
+            # lands in it), the choice is among the depths that land in it: the others need not be
+            # followed further.
+            settled = any(v is not None and math.floor(v[0]) <= nx.step for v in landed.values())
             landed[d] = self.predict(t, st, d, last, exact_only=exact_only or settled)
         hit = {d: v for d, v in sorted(landed.items()) if v is not None}
         onset = nx.onset * self.scene.cfg.fps if np.isfinite(nx.onset) else float(nx.step)
-        exact = {d: v for d, v in hit.items() if int(v[0]) == nx.step}
+        exact = {d: v for d, v in hit.items() if math.floor(v[0]) == nx.step}
         if exact:
             return min(exact, key=lambda d: (exact[d][1], abs(exact[d][0] - onset), abs(d - p.press)))
         if exact_only:
             return None
-        if hit and all(int(v[0]) > nx.step for v in hit.values()):
+        if hit and all(math.floor(v[0]) > nx.step for v in hit.values()):
             return min(hit, key=lambda d: (hit[d][0], hit[d][1]))
         if hit:
             return None
