@@ -25,7 +25,6 @@ leave it before it can strike again).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -259,27 +258,26 @@ class ClosedLoop:
         onsets, then nearest the MIDI onset. If every predicted strike is late, the earliest; if
         all are early, wait. Without any predicted strike on the target (from here the stroke
         would miss it or meet another drum first), fall back on the calibrated open-loop lead.
-        The open-loop depth is predicted first: once one depth lands in the target step or before
-        it, the others only matter if they land in it, and are given up as soon as they cannot (an
+        The open-loop depth is predicted first: once one depth lands in the target step, the
+        others only matter if they land in it too, and are given up as soon as they cannot (an
         early landing is not followed through its bounces: only its being early counts).
         """
         p, nx = self.params, st.next
         order = [p.press] + [d for d in range(len(p.presses)) if d != p.press]
         landed: dict[int, tuple[float, int] | None] = {}
         for d in order:
-            # Once one depth lands in the target step, or before it (then the stroke waits unless one
-            # lands in it), the choice is among the depths that land in it: the others need not be
-            # followed further.
-            settled = any(v is not None and math.floor(v[0]) <= nx.step for v in landed.values())
+            # Once one depth lands in the target step, the choice is among the depths that land in
+            # it: the others need not be followed further.
+            settled = any(v is not None and int(v[0]) == nx.step for v in landed.values())
             landed[d] = self.predict(t, st, d, last, exact_only=exact_only or settled)
         hit = {d: v for d, v in sorted(landed.items()) if v is not None}
         onset = nx.onset * self.scene.cfg.fps if np.isfinite(nx.onset) else float(nx.step)
-        exact = {d: v for d, v in hit.items() if math.floor(v[0]) == nx.step}
+        exact = {d: v for d, v in hit.items() if int(v[0]) == nx.step}
         if exact:
             return min(exact, key=lambda d: (exact[d][1], abs(exact[d][0] - onset), abs(d - p.press)))
         if exact_only:
             return None
-        if hit and all(math.floor(v[0]) > nx.step for v in hit.values()):
+        if hit and all(int(v[0]) > nx.step for v in hit.values()):
             return min(hit, key=lambda d: (hit[d][0], hit[d][1]))
         if hit:
             return None
