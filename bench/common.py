@@ -59,3 +59,22 @@ def save_song_rows(out: str | Path, name: str, rows: list[dict], **extra) -> dic
     meta = machine_meta(f"python bench/{name}.py " + " ".join(sys.argv[1:]), **extra)
     write_results(Path(out), name, meta, rows)
     return meta
+
+
+def load_songs(arguments: list[str]):
+    """The songs of MIDI files, folders and builtin:NAME ``arguments``, one at a time, in order; an
+    argument or file that cannot be read is skipped with one line on stderr."""
+    from robot_drummer.music.arguments import expand_song_arguments
+    from robot_drummer.music.midi import MidiError
+    from robot_drummer.music.song import load_song
+
+    specs, problems = expand_song_arguments(arguments)
+    for problem in problems:
+        print(f"skipped: {problem}", file=sys.stderr)
+    for spec in specs:
+        try:
+            song = load_song(spec)
+        except MidiError as exc:
+            print(f"skipped: {exc}", file=sys.stderr)
+            continue
+        yield song

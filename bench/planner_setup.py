@@ -22,7 +22,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from common import machine_meta
+from common import load_songs, machine_meta
 from robot_drummer.planner.params import TIMINGS, PlannerParams  # standard library only
 
 os.environ.setdefault("MJLAB_WARP_QUIET", "1")
@@ -45,28 +45,17 @@ def main() -> int:
         print("error: --workers must be >= 1", file=sys.stderr)
         return 2
 
-    from robot_drummer.music.arguments import expand_song_arguments
-    from robot_drummer.music.midi import MidiError
-    from robot_drummer.music.song import load_song
     from robot_drummer.options.task import TaskOptions
     from robot_drummer.planner.plan import plan_song
     from robot_drummer.planner.poses import build_poses
 
-    specs, problems = expand_song_arguments(args.songs)
-    for problem in problems:
-        print(f"skipped: {problem}", file=sys.stderr)
     cfg = TaskOptions(planner=PlannerParams(timing=args.timing)).planner_cfg()
     poses_dir = tempfile.mkdtemp(prefix="planner-setup-poses-")
     if args.poses_cached:
         os.environ["ROBOT_DRUMMER_CACHE"] = poses_dir
         build_poses(cfg)
     rows = []
-    for spec in specs:
-        try:
-            song = load_song(spec)
-        except MidiError as exc:
-            print(f"skipped: {exc}", file=sys.stderr)
-            continue
+    for song in load_songs(args.songs):
         with tempfile.TemporaryDirectory(prefix="planner-setup-") as tmp:
             if args.poses_cached:  # the solved poses, and nothing of any song
                 (Path(tmp) / "planner").mkdir()

@@ -38,7 +38,7 @@ import sys
 import time
 from pathlib import Path
 
-from common import save_song_rows
+from common import load_songs, save_song_rows
 
 # Light modules (no simulator): the choices and defaults below are the dataclasses'.
 from robot_drummer.options.evaluate import BACKENDS, default_backend
@@ -99,22 +99,11 @@ def main() -> int:
 
     from robot_drummer.evaluate.report import score_rollouts
     from robot_drummer.evaluate.rollout import rollout
-    from robot_drummer.music.arguments import expand_song_arguments
-    from robot_drummer.music.midi import MidiError
-    from robot_drummer.music.song import load_song
     from robot_drummer.options.evaluate import baseline_task
 
-    specs, problems = expand_song_arguments(args.songs or default_songs())
-    for problem in problems:
-        print(f"skipped: {problem}", file=sys.stderr)
     task = baseline_task()
     rows = []
-    for spec in specs:
-        try:
-            song = load_song(spec)
-        except MidiError as exc:
-            print(f"skipped: {exc}", file=sys.stderr)
-            continue
+    for song in load_songs(args.songs or default_songs()):
         t0 = time.time()
         ro = rollout(song.chain, task, "planner", num_rollouts=1, backend=args.backend)
         plan = ro.planner
@@ -146,7 +135,7 @@ def main() -> int:
         )
         print(rows[-1], flush=True)
         for mode in args.guidance if args.train else ():
-            trained = _train_and_score(spec, song.name, mode, args)
+            trained = _train_and_score(song.source, song.name, mode, args)
             rows.append(
                 {
                     **base,

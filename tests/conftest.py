@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import pytest
@@ -15,3 +16,36 @@ def shared_midi() -> Path:
     if not SHARED_MIDI.is_dir() or not list(SHARED_MIDI.glob("*.mid")):
         pytest.skip("../shared/midi is not present")
     return SHARED_MIDI
+
+
+class PlannerCaches:
+    """Planner caches for tests: no tables in them, the default robot and kit's poses already solved."""
+
+    def __init__(self, root: Path, poses_file: Path, monkeypatch: pytest.MonkeyPatch):
+        self.root, self.poses_file, self.monkeypatch = root, poses_file, monkeypatch
+
+    def fresh(self, name: str = "cache") -> Path:
+        """A new cache directory under the test's tmp dir, made the one ``$ROBOT_DRUMMER_CACHE`` names."""
+        cache = self.root / name
+        (cache / "planner").mkdir(parents=True)
+        shutil.copyfile(self.poses_file, cache / "planner" / self.poses_file.name)
+        self.monkeypatch.setenv("ROBOT_DRUMMER_CACHE", str(cache))
+        return cache
+
+
+@pytest.fixture(scope="session")
+def solved_poses_file() -> Path:
+    """The default robot and kit's planner poses, solved once per session (in the user's cache)."""
+    from robot_drummer.options.task import TaskOptions
+    from robot_drummer.planner.cache import poses_path
+    from robot_drummer.planner.poses import build_poses
+
+    cfg = TaskOptions().planner_cfg()
+    build_poses(cfg)
+    return poses_path(cfg)
+
+
+@pytest.fixture
+def planner_caches(tmp_path, monkeypatch, solved_poses_file) -> PlannerCaches:
+    """Empty planner table caches (so set-ups run) that do not solve the poses again each time."""
+    return PlannerCaches(tmp_path, solved_poses_file, monkeypatch)

@@ -27,6 +27,17 @@ def make_midi(path: Path, tracks: list[list[tuple[int, float, int]]], tempo: flo
     return path
 
 
+def excerpt(chain, seconds: float):
+    """The first ``seconds`` of a song's chain (its contacts before then; the song ends a second later):
+    the tests play excerpts of real files, ``bench/real_songs.py`` the whole files."""
+    from robot_drummer.music.chain import ContactChain
+
+    keep = chain.steps < seconds * chain.fps
+    c, end = chain, int((seconds + 1.0) * chain.fps)
+    return ContactChain(c.steps[keep], c.drums[keep], c.velocities[keep], c.sticks[keep], c.fps,
+                        num_steps=end, name=c.name, onset_times=c.onset_times[keep])  # fmt: skip
+
+
 def check_eval_report(rep: dict, run_key: str, num_targets: int) -> dict:
     """Assert an ``evaluate --json`` report is consistent with its own counts; returns the run's scores.
 

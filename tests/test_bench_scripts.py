@@ -30,6 +30,13 @@ def _head() -> str:
     return commit + ("+dirty" if dirty.stdout.strip() else "")
 
 
+def _bench(name: str, argv: list[str], monkeypatch) -> int:
+    """``python bench/NAME.py ARGV``, run in this process (the simulators are imported already)."""
+    monkeypatch.syspath_prepend(str(ROOT / "bench"))
+    monkeypatch.setattr(sys, "argv", [f"bench/{name}.py", *argv])
+    return importlib.import_module(name).main()
+
+
 def test_bench_scripts_import_only_names_that_exist():
     """Every ``from robot_drummer… import name`` in bench/ (most sit inside main(), after the arguments are
     checked, so importing the script proves nothing) names something its module has: a name that moved
@@ -43,14 +50,12 @@ def test_bench_scripts_import_only_names_that_exist():
     assert not missing
 
 
-def test_real_songs_benchmark_scores_the_planner_and_a_budgeted_guided_run(tmp_path):
+def test_real_songs_benchmark_scores_the_planner_and_a_budgeted_guided_run(tmp_path, monkeypatch):
     """One song: the planner's row is the evaluator's score; --train MIN adds a row per guided mode, trained for
     that wall-clock budget and scored the same way."""
     out = tmp_path / "rs"
-    cmd = [sys.executable, str(ROOT / "bench" / "real_songs.py"), "builtin:crash-accents", "--out", str(out)]
-    cmd += ["--train", "0.01", "--guidance", "residual", "--num-envs", "8"]
-    p = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
-    assert p.returncode == 0, p.stderr[-2000:]
+    argv = ["builtin:crash-accents", "--out", str(out), "--train", "0.01", "--guidance", "residual", "--num-envs", "8"]
+    assert _bench("real_songs", argv, monkeypatch) == 0
     data = json.loads((out / "real_songs.json").read_text())
     planner, residual = data["rows"]
     assert planner["policy"] == "planner" and residual["policy"] == "residual"
@@ -81,12 +86,11 @@ def test_real_songs_benchmark_scores_the_planner_and_a_budgeted_guided_run(tmp_p
     assert residual["f1_latest"] == round(last, 3) <= residual["f1"]
 
 
-def test_restrike_benchmark_counts_strikes_landed_in_their_step(tmp_path):
+def test_restrike_benchmark_counts_strikes_landed_in_their_step(tmp_path, monkeypatch):
     """The right stick re-strikes the snare every 10 steps: every strike lands in its step, nothing else is hit."""
     out = tmp_path / "rr"
-    cmd = [sys.executable, str(ROOT / "bench" / "restrike.py"), "--drums", "snare", "--gaps", "10", "--strikes", "5"]
-    p = subprocess.run([*cmd, "--out", str(out)], capture_output=True, text=True, timeout=600)
-    assert p.returncode == 0, p.stderr[-2000:]
+    argv = ["--drums", "snare", "--gaps", "10", "--strikes", "5", "--out", str(out)]
+    assert _bench("restrike", argv, monkeypatch) == 0
     left, right = json.loads((out / "restrike.json").read_text())["rows"]
     assert (left["stick"], right["stick"]) == ("left", "right") and right["drum"] == "snare"
     assert right["gap10"] == 5 and right["other10"] == 0
@@ -105,12 +109,11 @@ def test_restrike_benchmark_counts_strikes_landed_in_their_step(tmp_path):
     assert (left["gap10"], left["other10"]) == (landed, int(hits.sum()) - landed)
 
 
-def test_guide_in_env_benchmark_scores_both_tables_with_and_without_state_init(tmp_path):
+def test_guide_in_env_benchmark_scores_both_tables_with_and_without_state_init(tmp_path, monkeypatch, capsys):
     """Four rows per song (open-/closed-loop table × planner state init): the table's F1 in the training env."""
     out = tmp_path / "g"
-    cmd = [sys.executable, str(ROOT / "bench" / "guide_in_env.py"), "builtin:rock-beat", "--num-envs", "4"]
-    p = subprocess.run([*cmd, "--steps", "40", "--out", str(out)], capture_output=True, text=True, timeout=600)
-    assert p.returncode == 0, p.stderr[-2000:]
+    argv = ["builtin:rock-beat", "--num-envs", "4"]
+    assert _bench("guide_in_env", [*argv, "--steps", "40", "--out", str(out)], monkeypatch) == 0
     rows = json.loads((out / "guide_in_env.json").read_text())["rows"]
     assert [(r["table"], r["state_init"]) for r in rows] == [
         ("open-loop", False),
@@ -122,8 +125,9 @@ def test_guide_in_env_benchmark_scores_both_tables_with_and_without_state_init(t
     # The rock beat's open-loop table plays every strike in the planner's own replay; from its own
     # states in the training env it still hits most of them (0 would mean the table is not played).
     assert rows[1]["f1"] > 0.5
-    bad = subprocess.run([*cmd, "--steps", "0"], capture_output=True, text=True, timeout=600)
-    assert bad.returncode == 2 and bad.stderr.strip().startswith("error:")
+    capsys.readouterr()
+    assert _bench("guide_in_env", [*argv, "--steps", "0"], monkeypatch) == 2
+    assert capsys.readouterr().err.strip().startswith("error:")
 
 
 def test_results_csv_has_every_rows_columns(tmp_path):

@@ -19,6 +19,7 @@ from robot_drummer.planner.params import PlannerParams
 from robot_drummer.planner.poses import HOME, WAIST, build_poses, strike_point, via_points
 from robot_drummer.scene_cfg import KitCfg
 from robot_drummer.sim.robot import ACTUATED_JOINTS
+from tests.helpers import excerpt
 
 HEADS = KitCfg().heads()
 DRUM_POS = np.stack([HEADS[d][0] for d in HEADS])
@@ -131,12 +132,14 @@ def test_planner_beats_the_baselines_by_a_margin(scores):
     assert scores["planner"] > scores["random"] + 0.4, scores
 
 
-def test_planner_setup_is_cached_on_disk(tmp_path, monkeypatch):
+def test_planner_setup_is_cached_on_disk(tmp_path, monkeypatch, solved_poses_file):
     from robot_drummer.planner import poses as P
     from robot_drummer.planner.cache import poses_path
 
-    monkeypatch.setenv("ROBOT_DRUMMER_CACHE", str(tmp_path))
     cfg = TaskOptions().planner_cfg()
+    solved = P.build_poses(cfg)  # the session's (the solve itself: the test below)
+    monkeypatch.setenv("ROBOT_DRUMMER_CACHE", str(tmp_path))
+    monkeypatch.setattr(P, "solve_poses", lambda cfg: solved)
     first = P.build_poses(cfg)
     assert poses_path(cfg).is_file() and poses_path(cfg).parent.parent == tmp_path
     # Another process (nothing kept in memory) loads it instead of solving again.
@@ -158,45 +161,58 @@ def test_planner_setup_is_cached_on_disk(tmp_path, monkeypatch):
     assert poses_path(timing) == poses_path(cfg)
 
 
+def test_poses_are_solved_alike_in_one_process_or_two(solved_poses_file):
+    """The sticks' poses are solved side by side in forked workers (the session's, with the cores
+    this machine has) or one after the other here: the same arrays."""
+    from robot_drummer.planner.poses import POSE_FIELDS, Poses, solve_poses
+
+    with np.load(solved_poses_file) as f:
+        cached = Poses(**{k: f[k] for k in POSE_FIELDS})
+    serial = solve_poses(TaskOptions().planner_cfg(), workers=1)
+    for k in POSE_FIELDS:
+        np.testing.assert_array_equal(getattr(serial, k), getattr(cached, k), err_msg=k)
+
+
 def test_closed_loop_prediction_is_what_the_env_plays():
     """The planner's own plain-MuJoCo performance is the env's: the F1 it predicts is the F1 evaluate measures."""
     from robot_drummer.planner.plan import Planner
 
     chain = load_song("builtin:tom-fills").chain
-    plan = Planner(chain, TaskOptions(planner=PlannerParams(timing="best")).planner_cfg())
+    task = TaskOptions(planner=PlannerParams(timing="best"))
+    plan = Planner(chain, task.planner_cfg())
     assert plan.timing is not None and plan.timing.predictions > len(chain)
-    predicted = plan.simulated_f1["closed-loop"]
-    assert predicted > 0.5
-    assert plan.simulated_f1[plan.mode] == max(plan.simulated_f1.values())  # "best" keeps the better table
-    task = TaskOptions(planner=PlannerParams(timing="closed-loop"))
+    assert plan.simulated_f1["closed-loop"] > 0.5
+    predicted = plan.simulated_f1[plan.mode]
+    assert predicted == max(plan.simulated_f1.values())  # "best" keeps the better table
     native = score_rollouts(rollout(chain, task, "planner", num_rollouts=1, backend="native"))["f1"]["mean"]
     mjlab = score_rollouts(rollout(chain, task, "planner", num_rollouts=1, backend="mjlab"))["f1"]["mean"]
     assert native == pytest.approx(predicted, abs=1e-9)
     assert abs(mjlab - predicted) <= 0.02, (mjlab, predicted)
 
 
-def test_planner_table_is_cached_by_chain_config_and_code(tmp_path, monkeypatch):
+def test_planner_table_is_cached_by_chain_config_and_code(planner_caches, monkeypatch):
     from robot_drummer.planner import plan as PL
     from robot_drummer.planner.cache import table_path
 
-    monkeypatch.setenv("ROBOT_DRUMMER_CACHE", str(tmp_path))
-    chain = load_song("builtin:rock-beat").chain
+    cache = planner_caches.fresh()
+    chain = excerpt(load_song("builtin:rock-beat").chain, 2.0)
     cfg = TaskOptions(planner=PlannerParams(timing="best")).planner_cfg()
     first = PL.Planner(chain, cfg, workers=1)  # the patched closed loop below runs in this process
-    assert len(list(tmp_path.glob("planner/table-*.npz"))) == 1
+    assert len(list(cache.glob("planner/table-*.npz"))) == 1
     # Another window, timing or planner parameter: another table.
     other_window = PL.Planner(chain, cfg, start_step=first.start_step - 1, workers=1)
     other_timing = PL.Planner(chain, TaskOptions(planner=PlannerParams(timing="closed-loop")).planner_cfg(), workers=1)
     guard = dataclasses.replace(cfg, params=dataclasses.replace(cfg.params, guard_steps=3))
     paths = {table_path(p.chain, p.task, (p.start_step, p.end_step)) for p in (first, other_window, other_timing)}
-    assert len(paths) == 3 and len(list(tmp_path.glob("planner/table-*.npz"))) == 3
+    assert len(paths) == 3 and len(list(cache.glob("planner/table-*.npz"))) == 3
     assert table_path(chain, guard, (first.start_step, first.end_step)) not in paths
     monkeypatch.setattr(PL, "ClosedLoop", lambda *a, **k: pytest.fail("closed loop run again despite the cache"))
     again = PL.Planner(chain, cfg, workers=1)
     assert again.result == first.result
     assert again.timing is not None and again.timing.predictions > len(chain)
     # Another chain (the same grid, other MIDI onsets) or other code: computed again.
-    moved = ContactChain(chain.steps, chain.drums, chain.velocities, onset_times=chain.onset_times + 0.004)
+    moved = ContactChain(chain.steps, chain.drums, chain.velocities, num_steps=chain.num_steps,
+                         onset_times=chain.onset_times + 0.004)  # fmt: skip
     with pytest.raises(BaseException, match="closed loop run again"):
         PL.Planner(moved, cfg, workers=1)
     monkeypatch.setattr(PL, "source_digest", lambda: "other code")
@@ -222,15 +238,15 @@ def test_source_digest_covers_every_module_the_planner_imports():
     assert not outside
 
 
-def test_plan_song_is_pure(tmp_path, monkeypatch):
+def test_plan_song_is_pure(planner_caches):
     """The same inputs give an equal PlanResult, with or without the cache, in one process or two."""
     from robot_drummer.planner.plan import PlanResult, plan_song
 
     chain = _chain([["snare"], ["hihat"], ["tom1", "hihat"], ["snare"]], [10, 22, 30, 36])
     cfg = TaskOptions(planner=PlannerParams(timing="best")).planner_cfg()
-    monkeypatch.setenv("ROBOT_DRUMMER_CACHE", str(tmp_path / "a"))
+    planner_caches.fresh("a")
     one = plan_song(chain, cfg, workers=1)
-    monkeypatch.setenv("ROBOT_DRUMMER_CACHE", str(tmp_path / "b"))
+    planner_caches.fresh("b")
     two = plan_song(chain, cfg, workers=2, progress=True)
     cached = plan_song(chain, cfg, workers=2)
     assert isinstance(one, PlanResult) and one == two == cached

@@ -101,10 +101,10 @@ def test_planner_repairs_its_closed_loop_table(five_four):
     )
 
 
-def test_planner_keeps_the_waist_feedback_that_plays_best(tmp_path, monkeypatch):
+def test_planner_keeps_the_waist_feedback_that_plays_best(planner_caches):
     """fill-groove: the arms' strikes round the kit swing the shared waist; with the feedback variant tried
     too the planner keeps it (measured 0.964 vs 0.894 without), and the cached table says which it kept."""
-    monkeypatch.setenv("ROBOT_DRUMMER_CACHE", str(tmp_path))
+    planner_caches.fresh()
     chain = load_song("builtin:fill-groove").chain
     cfg = TaskOptions(planner=PlannerParams(timing="closed-loop")).planner_cfg()
     assert cfg.params.waist_damping == (0.0, 0.05)
@@ -129,12 +129,12 @@ def _ride_groove(bars: int = 4, bpm: float = 124.0) -> ContactChain:
     return ContactChain.from_hits(np.array(times), np.array(drums), fps=50.0, duration_s=times[-1] + 1.0)
 
 
-def test_planner_keeps_the_stick_assignment_that_plays_best(tmp_path, monkeypatch):
+def test_planner_keeps_the_stick_assignment_that_plays_best(planner_caches):
     """Ride eighths with snare backbeats: the body-side costs give the backbeat's ride to the left stick
     and the snare to the right, which then has no time back round the ride's rim (measured 0.861); the
     assignment that lets the sticks cross keeps the right stick on the ride (0.975), and the planner,
     trying both, keeps it — and says so from the cache too."""
-    monkeypatch.setenv("ROBOT_DRUMMER_CACHE", str(tmp_path))
+    planner_caches.fresh()
     chain = _ride_groove()
     cfg = _with(TaskOptions(planner=PlannerParams(timing="closed-loop")).planner_cfg(), waist_damping=(0.0,))
     assert len(cfg.params.assignments) == 2 and cfg.params.assignments[0] == AssignCosts()
@@ -153,7 +153,7 @@ def test_planner_keeps_the_stick_assignment_that_plays_best(tmp_path, monkeypatc
     np.testing.assert_array_equal(again.commands, both.commands)
     # The variants' tables are computed side by side where there are cores for them; on one core,
     # one after the other, the planner keeps exactly the same table.
-    monkeypatch.setenv("ROBOT_DRUMMER_CACHE", str(tmp_path / "one-core"))
+    planner_caches.fresh("one-core")
     serial = Planner(chain, cfg, workers=1)
     assert serial.assignment_variant == 1
     np.testing.assert_array_equal(serial.commands, both.commands)

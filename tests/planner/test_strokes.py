@@ -18,6 +18,7 @@ from robot_drummer.planner.params import PlannerParams
 from robot_drummer.planner.poses import build_poses
 from robot_drummer.planner.timing import min_gaps
 from robot_drummer.scene_cfg import KitCfg
+from tests.helpers import excerpt
 
 HEADS = KitCfg().heads()
 DRUM_POS = np.stack([HEADS[d][0] for d in HEADS])
@@ -143,7 +144,8 @@ def test_planner_floor_on_hard_builtins(song, floor, timing_ms):
 
 
 def test_planner_floor_on_a_real_file(shared_midi):
-    chain = load_song(shared_midi / "gmd_soul-groove10_102_beat_4-4.mid").chain
+    """GMD soul, its first 10 s (measured F1 0.922, onset F1 0.922; the whole file: bench/real_songs.py)."""
+    chain = excerpt(load_song(shared_midi / "gmd_soul-groove10_102_beat_4-4.mid").chain, 10.0)
     s = score_rollouts(
         rollout(chain, TaskOptions(planner=PlannerParams(timing="best")), "planner", 1, backend="native")
     )
@@ -151,8 +153,9 @@ def test_planner_floor_on_a_real_file(shared_midi):
 
 
 def test_planner_skips_what_it_has_no_time_for_on_a_dense_real_groove(shared_midi):
-    """GMD funk: hi-hat, ride and snare one or two steps apart (measured 0.784 with skipping, 0.493 without)."""
-    chain = load_song(shared_midi / "gmd_drummer1_funk-groove1_138_beat_4-4.mid").chain
+    """GMD funk, its first 5 s: hi-hat, ride and snare one or two steps apart (measured F1 0.824, precision
+    1.000 with skipping; 0.617 and 0.853 with an infinite skip cost)."""
+    chain = excerpt(load_song(shared_midi / "gmd_drummer1_funk-groove1_138_beat_4-4.mid").chain, 5.0)
     s = score_rollouts(
         rollout(chain, TaskOptions(planner=PlannerParams(timing="best")), "planner", 1, backend="native")
     )
