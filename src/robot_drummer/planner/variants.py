@@ -10,6 +10,7 @@ the total of every job's steps, so it can show an ETA.
 
 from __future__ import annotations
 
+import gc
 import multiprocessing as mp
 import os
 import queue
@@ -90,8 +91,15 @@ def run_jobs(jobs: Sequence[Job], workers: int, progress: Callable[[int], None])
             done.put(("result", i, result))
 
     procs = [ctx.Process(target=work, daemon=True) for _ in range(workers)]
-    for p in procs:
-        p.start()
+    # The children never collect what the parent's garbage collector tracks: a cycle awaiting
+    # collection may own a library's thread pool (an ONNX Runtime session, say) whose locks the fork
+    # copied mid-use, and destroying it in a child waits for them forever (seen: a hung set-up).
+    gc.freeze()
+    try:
+        for p in procs:
+            p.start()
+    finally:
+        gc.unfreeze()
     try:
         return _collect(done, procs, len(jobs), progress)
     finally:
