@@ -35,7 +35,7 @@ class PlannerCaches:
 
 @pytest.fixture(scope="session")
 def solved_poses_file() -> Path:
-    """The default robot and kit's planner poses, solved once per session (in the user's cache)."""
+    """The default robot and kit's planner poses, solved once per test process (in the user's cache)."""
     from robot_drummer.options.task import TaskOptions
     from robot_drummer.planner.cache import poses_path
     from robot_drummer.planner.poses import build_poses

@@ -10,6 +10,7 @@ read (``--help``, bad numbers, a missing file), not even numpy or the MIDI libra
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -57,6 +58,7 @@ bad = [
     ["export", str(tmp / "file")],
     ["view", "/nonexistent"],
     ["view", str(run), "--song", "builtin:five-four"],
+    ["view", "--policy", "zero", "--song", "builtin:rock-beat", "--viewer", "native"],  # no display
     ["experiment", str(tmp / "missing.toml")],
     ["report", str(tmp / "missing")],
     ["bench", "--steps", "0"],
@@ -96,9 +98,9 @@ def test_checking_every_command_imports_no_simulator(tmp_path):
     (tmp_path / "file").write_text("x")
     spec = str(ROOT / "experiments" / "guidance.toml")
     code = f"HEAVY = {HEAVY!r}\n" + SCRIPT
-    p = subprocess.run(
-        [sys.executable, "-c", code, str(tmp_path), spec], cwd=ROOT, capture_output=True, text=True, timeout=300
-    )
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    argv = [sys.executable, "-c", code, str(tmp_path), spec]
+    p = subprocess.run(argv, cwd=ROOT, capture_output=True, text=True, timeout=300, env=env)
     assert p.returncode == 0, p.stderr
     report = json.loads(p.stdout.splitlines()[-1])
     for argv, result in report["outcome"].items():

@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import contextlib
 import io
-import os
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -42,17 +41,16 @@ import torch
 from mjlab.viewer import ViewerConfig
 from mjlab.viewer.base import BaseViewer, EnvProtocol
 
-from robot_drummer.errors import UsageError
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUMS
 from robot_drummer.native.env import NativePlayEnv
+from robot_drummer.options.evaluate import check_viewer
 from robot_drummer.options.task import TaskOptions
 from robot_drummer.render.video import FLASH_S
 from robot_drummer.sim.names import KIT, scoped, skin_geom_name
 from robot_drummer.tasks.drumming.baselines import baseline_policy
 from robot_drummer.tasks.drumming.drumming_env_cfg import viewer_config
 
-VIEWERS = ("auto", "native", "web")
 GOAL_WINDOW_S = 0.2  # heads targeted within this time are ringed
 HIT_RGB = (255, 250, 215)  # the video's flash (0.35·head + 0.65·warm white), as RGB
 WRONG_RGB = (255, 80, 60)
@@ -505,10 +503,6 @@ class NativeViewer(DrumViewer):
             self._model.geom_rgba[g] = self._rgba[d]
 
 
-def has_display() -> bool:
-    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-
-
 def make_viewer(
     playback: Playback,
     mode: str = "auto",
@@ -518,13 +512,8 @@ def make_viewer(
     on_ready: Callable[[str], None] | None = None,
 ) -> DrumViewer:
     """The viewer front end: ``web`` (viser), ``native`` (MuJoCo window) or ``auto`` (native with a display)."""
-    if mode not in VIEWERS:
-        raise ValueError(f"viewer must be one of {VIEWERS}")
-    if mode == "auto":
-        mode = "native" if has_display() else "web"
+    mode = check_viewer(mode)
     if mode == "native":
-        if not has_display():
-            raise UsageError("native: needs a display (DISPLAY is not set); use web", "viewer")
         return NativeViewer(playback, speed=speed)
     return WebViewer(playback, host=host, port=port, speed=speed, on_ready=on_ready)
 

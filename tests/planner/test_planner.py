@@ -137,7 +137,7 @@ def test_planner_setup_is_cached_on_disk(tmp_path, monkeypatch, solved_poses_fil
     from robot_drummer.planner.cache import poses_path
 
     cfg = TaskOptions().planner_cfg()
-    solved = P.build_poses(cfg)  # the session's (the solve itself: the test below)
+    solved = P.build_poses(cfg)  # the test process's (the solve itself: the test below)
     monkeypatch.setenv("ROBOT_DRUMMER_CACHE", str(tmp_path))
     monkeypatch.setattr(P, "solve_poses", lambda cfg: solved)
     first = P.build_poses(cfg)
@@ -162,7 +162,7 @@ def test_planner_setup_is_cached_on_disk(tmp_path, monkeypatch, solved_poses_fil
 
 
 def test_poses_are_solved_alike_in_one_process_or_two(solved_poses_file):
-    """The sticks' poses are solved side by side in forked workers (the session's, with the cores
+    """The sticks' poses are solved side by side in forked workers (the test process's, with the cores
     this machine has) or one after the other here: the same arrays."""
     from robot_drummer.planner.poses import POSE_FIELDS, Poses, solve_poses
 

@@ -14,7 +14,7 @@ from robot_drummer.cli.common import (
     load_song_argument,
 )
 from robot_drummer.errors import UsageError
-from robot_drummer.options.evaluate import BASELINES, baseline_task
+from robot_drummer.options.evaluate import BASELINES, VIEWERS, baseline_task, check_viewer
 
 VIEW_SPEEDS = {
     "1/32": 1 / 32,
@@ -27,7 +27,6 @@ VIEW_SPEEDS = {
     "4": 4.0,
     "8": 8.0,
 }
-VIEWERS = ("auto", "native", "web")
 
 
 class Export(Command):
@@ -89,6 +88,7 @@ class View(Command):
             raise UsageError("must be >= 1", "max_steps")
         if not 0 <= args.port <= 65535:
             raise UsageError(f"{args.port}: not a TCP port (0 = any free port)", "port")
+        check_viewer(args.viewer)  # before the run or song is read: a window needs a display
         if args.run:
             _, chains, _ = check_run(args.run, args.checkpoint)
             check_song_matches(args, chains[0])

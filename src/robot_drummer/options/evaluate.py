@@ -1,9 +1,11 @@
-"""Names of how a song is played back: the rollout backends and the baseline policies."""
+"""Names of how a song is played back: the rollout backends, the baseline policies and the viewers."""
 
 from __future__ import annotations
 
+import os
 from typing import Literal, get_args
 
+from robot_drummer.errors import UsageError
 from robot_drummer.options.task import TaskOptions
 from robot_drummer.planner.params import PlannerParams, PlannerTiming
 
@@ -24,3 +26,24 @@ def baseline_task(timing: PlannerTiming = BASELINE_PLANNER_TIMING) -> TaskOption
 def default_backend(device: str) -> Backend:
     """native on a CPU (C-speed rollouts), mjlab on a GPU (thousands of worlds in Warp)."""
     return "native" if device == "cpu" else "mjlab"
+
+
+Viewer = Literal["auto", "native", "web"]
+VIEWERS: tuple[str, ...] = get_args(Viewer)
+
+
+def has_display() -> bool:
+    """Whether a window can open here (the native viewer needs one; auto picks it then)."""
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def check_viewer(mode: str) -> str:
+    """The viewer front end ``mode`` stands for here: auto → native with a display, else web; a UsageError
+    (setting ``viewer``) for native without one."""
+    if mode not in VIEWERS:
+        raise UsageError(f"{mode!r}: one of {', '.join(VIEWERS)}", "viewer")
+    if mode == "auto":
+        return "native" if has_display() else "web"
+    if mode == "native" and not has_display():
+        raise UsageError("native: needs a display (DISPLAY is not set); use web", "viewer")
+    return mode
