@@ -27,12 +27,11 @@ demo: $(STAMP)
 	bash scripts/demo.sh
 
 # Two worker processes, each taking whole test files (their module fixtures — trained runs, fresh
-# interpreters — are built once), in collection order (tests/conftest.py puts the longest first);
-# TEST_WORKERS=0 runs the suite in this one process.
+# interpreters — are built once); TEST_WORKERS=0 runs the suite in this one process.
 TEST_WORKERS ?= 2
 test: $(STAMP)
 	@# pytest exits 5 when it collected nothing: treat that as a failure.
-	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder; rc=$$?; [ $$rc -ne 5 ] || echo "error: no tests were collected" >&2; exit $$rc
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile; rc=$$?; [ $$rc -ne 5 ] || echo "error: no tests were collected" >&2; exit $$rc
 
 # Every step runs even when an earlier one fails; the target fails if any did.
 check: $(STAMP)
