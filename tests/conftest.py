@@ -9,27 +9,6 @@ import pytest
 
 from tests.helpers import SHARED_MIDI
 
-TESTS = Path(__file__).resolve().parent
-# `make test`'s xdist workers are handed whole files in collection order: the longest go first, so that
-# neither worker is left with one of them at the end while the other has nothing (BENCHMARKS.md, "Test suite").
-LONGEST_FIRST = (
-    "experiments/test_grid.py",
-    "planner/test_planner.py",
-    "experiments/test_ray.py",
-    "test_bench_scripts.py",
-    "test_fault_tolerance.py",
-    "test_train.py",
-    "native/test_run_backends.py",
-    "test_view.py",
-    "planner/test_repair.py",
-    "test_architecture.py",
-)
-
-
-def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
-    items.sort(key=lambda item: rank.get(item.path.relative_to(TESTS).as_posix(), len(rank)))  # stable
-
 
 @pytest.fixture
 def shared_midi() -> Path:
