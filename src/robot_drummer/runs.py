@@ -30,7 +30,7 @@ import re
 from collections.abc import Generator, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal, get_args
 
 from robot_drummer import __version__
 from robot_drummer.errors import UsageError
@@ -50,8 +50,11 @@ CKPT_RE = re.compile(r"model_(\d+)\.pt$")
 # 3: task.planner_timing (runs before it were guided by the open-loop planner);
 # 4: songs (every song of the run; multi-song runs store chain_<i>.npz for song i >= 1);
 # 5: warm start is task.guidance = "warm-start" (was the flag warm_start);
-# 6: task.planner, every PlannerParams field (was task.planner_timing, the others at their defaults).
-FORMAT_VERSION = 6
+# 6: task.planner, every PlannerParams field (was task.planner_timing, the others at their defaults);
+# 7: backend (the runs before it trained on mjlab).
+FORMAT_VERSION = 7
+Backend = Literal["native", "mjlab"]
+BACKENDS: tuple[str, ...] = get_args(Backend)
 
 
 class RunDirError(UsageError, FileNotFoundError):
@@ -67,6 +70,11 @@ class RunConfig:
     ppo: PPOOptions = knob(default_factory=PPOOptions, flag_format="{}")
     seed: int = knob(1, "random seed of PPO and the envs")
     device: str = knob("cpu", expose=False)  # "cpu" or "cuda:N"
+    backend: Backend = knob(
+        "native",
+        "training simulator: native (plain MuJoCo on a thread pool; CPU only) or mjlab (MuJoCo Warp; CPU or CUDA)."
+        " Default: native on the CPU, mjlab on CUDA",
+    )
     # Warm start (task.guidance "warm-start"): planner demonstrations behaviour-cloned before PPO.
     bc_steps: int = knob(48, "warm start: env steps of planner demonstrations per env")
     bc_epochs: int = knob(40, "warm start: behaviour-cloning epochs")
@@ -95,6 +103,10 @@ class RunConfig:
                 raise exc.within(name) from None
         if self.eval_every < 0:
             raise UsageError("must be >= 0", "eval_every")
+        if self.backend not in BACKENDS:
+            raise UsageError(f"{self.backend!r} is not one of {', '.join(BACKENDS)}", "backend")
+        if self.backend == "native" and self.device != "cpu":
+            raise UsageError(f"the native backend runs on the CPU (device {self.device}: use --backend mjlab)", "backend")
         for name in ("bc_steps", "bc_epochs"):
             if getattr(self, name) < 1:
                 raise UsageError("must be >= 1", name)
@@ -139,6 +151,9 @@ def upgrade_run_json(d: dict) -> dict:
         task["planner"] = {"timing": task.pop("planner_timing", "open-loop")}
         d["task"] = task
         version = 6
+    if version == 6:  # every run trained on mjlab's env
+        d["backend"] = d.get("backend", "mjlab")
+        version = 7
     d["format_version"] = version
     return d
 
@@ -349,7 +364,8 @@ def new_run_config(
     what the user set) win over both. The guidance (``task.guidance``) decides two PPO
     settings the user did not set: warm start explores with std :data:`WARM_START_STD`
     (``ppo.init_std``), and the residual's actor starts with a zero output layer
-    (``PPOOptions.zero_init_mean``: PPO starts from the planner itself).
+    (``PPOOptions.zero_init_mean``: PPO starts from the planner itself). The device decides the
+    backend the user did not set: native on the CPU, mjlab on CUDA.
     ``run``: the other RunConfig fields (seed, device, mapping, songs, …).
     UsageError names the first impossible setting (dotted from the RunConfig).
     """
@@ -359,6 +375,8 @@ def new_run_config(
     cfg = apply(
         RunConfig(song=song, task=PRESETS[preset](task or TaskOptions()), ppo=ppo or PPOOptions(), **run), changes
     )
+    if "backend" not in changes and cfg.device != "cpu":
+        cfg.backend = "mjlab"  # the GPU engine
     guidance = cfg.task.guidance
     if guidance == "warm-start" and "ppo.init_std" not in changes:
         cfg.ppo = dataclasses.replace(cfg.ppo, init_std=WARM_START_STD)

@@ -135,7 +135,7 @@ def _train(
     torch.manual_seed(cfg.seed)
     t_start = time.time()
     plan = plan_for_env(chains, cfg.task, progress=progress)  # the planner's set-up, once
-    env = make_env(chains, cfg.task, cfg.device, seed=cfg.seed, plan=plan)
+    env = make_train_env(chains, cfg, plan)
     runner = make_runner(env, cfg, run_dir, iterations)
     csv_path = run_dir / PROGRESS_FILE
     wall_before = 0.0  # wall_s of the checkpoint's row: a resumed run's clock goes on from there
@@ -243,6 +243,18 @@ def _train(
         if validation is not None:
             validation.close()
     return stats
+
+
+def make_train_env(chains: Sequence[ContactChain], cfg: RunConfig, plan=None):
+    """The training env of a run on its backend (``cfg.backend``), as rsl_rl's runner steps it.
+
+    ``plan``: the planner data the task options read (:func:`plan_for_env`).
+    """
+    if cfg.backend == "native":
+        from robot_drummer.native.train_env import NativeTrainEnv
+
+        return NativeTrainEnv(chains, cfg.task, plan=plan, seed=cfg.seed)
+    return make_env(chains, cfg.task, cfg.device, seed=cfg.seed, plan=plan)
 
 
 def _cell(x: float | None) -> float | str:

@@ -7,6 +7,8 @@ simulate the same compiled model.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import mujoco
 import numpy as np
 from mjlab.scene import Scene, SceneCfg
@@ -43,10 +45,19 @@ def mujoco_cfg(physics_dt: float) -> MujocoCfg:
 
 
 def compile_scene(
-    drummer: DrummerCfg, kit: KitCfg, physics_dt: float, force_threshold: float = 5.0, decimation: int = 4
+    drummer: DrummerCfg,
+    kit: KitCfg,
+    physics_dt: float,
+    force_threshold: float = 5.0,
+    decimation: int = 4,
+    spec_fn: Callable[[mujoco.MjSpec], None] | None = None,
 ) -> mujoco.MjModel:
-    """The plain-MuJoCo model of one drummer's scene, with the env's physics options."""
+    """The plain-MuJoCo model of one drummer's scene, with the env's physics options.
+
+    ``spec_fn`` edits the scene's MjSpec before it compiles (the native backend adds read-only sensors).
+    """
     cfg = drumming_scene_cfg(drummer, kit, force_threshold, decimation)
+    cfg.spec_fn = spec_fn
     model = Scene(cfg, "cpu").compile()
     mujoco_cfg(physics_dt).apply(model)
     return model

@@ -34,7 +34,7 @@ from mjlab.viewer import ViewerConfig
 
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUMS
-from robot_drummer.music.segments import segment_chain
+from robot_drummer.music.segments import Segment, segment_chain
 from robot_drummer.options.task import REWARD_TERMS, TaskOptions, check_rate
 from robot_drummer.sim.names import KIT, ROBOT, TIP_SITES
 from robot_drummer.sim.robot import ACTUATED_JOINTS
@@ -43,7 +43,8 @@ from robot_drummer.tasks.drumming import mdp
 from robot_drummer.tasks.drumming.song_layout import LayoutPlan, SongLayout, plan_layout, song_gap_steps
 
 
-def _history_steps(opts: TaskOptions) -> int:
+def history_steps(opts: TaskOptions) -> int:
+    """H: the recent steps of hits the song state keeps (tolerance and re-strike terms)."""
     return max(8, 2 * opts.tolerance_steps + 1, opts.restrike_window)
 
 
@@ -55,7 +56,7 @@ def lookahead_steps(opts: TaskOptions) -> int:
 def song_layout(chains: ContactChain | Sequence[ContactChain], opts: TaskOptions) -> SongLayout:
     """The songs of a training env on its timeline (what the song command and the residual plan use)."""
     gap = song_gap_steps(
-        opts.lead_in_steps, opts.tail_steps, lookahead_steps(opts), opts.tolerance_steps, _history_steps(opts)
+        opts.lead_in_steps, opts.tail_steps, lookahead_steps(opts), opts.tolerance_steps, history_steps(opts)
     )
     return SongLayout.of(chains, gap)
 
@@ -71,6 +72,15 @@ def needs_plan(opts: TaskOptions, play: bool = False) -> bool:
     """Whether the env config of ``opts`` reads planner data: its actions (residual guidance) or the
     states of its performance (planner state initialization, training envs only)."""
     return opts.guidance == "residual" or (opts.planner_state_init and not play)
+
+
+def checked_plan(opts: TaskOptions, plan: LayoutPlan | None, play: bool = False) -> LayoutPlan | None:
+    """``plan`` if the env of ``(opts, play)`` reads one (ValueError if it is missing), else None."""
+    if not needs_plan(opts, play):
+        return None
+    if plan is None:
+        raise ValueError("residual guidance and planner state initialization need the planner's plan (plan_for_env)")
+    return plan
 
 
 def plan_for_env(
@@ -114,6 +124,53 @@ def unique_song_names(chains: Sequence[ContactChain]) -> list[str]:
     return names
 
 
+def split_song(chain: ContactChain, opts: TaskOptions, play: bool = False) -> list[Segment]:
+    """The segments one song's episodes play (temporal decomposition; one segment when playing or off)."""
+    if play or not opts.decomposition:
+        return segment_chain(chain, num_segments=1)
+    if opts.num_segments is not None:
+        return segment_chain(chain, num_segments=opts.num_segments)
+    return segment_chain(chain, segment_seconds=opts.segment_seconds)
+
+
+def max_episode_steps(segments: Sequence[Segment], opts: TaskOptions) -> int:
+    """The longest episode of ``segments`` in control steps (lead-in and tail included, plus a margin)."""
+    return max(s.last_step - s.first_step for s in segments) + opts.lead_in_steps + opts.tail_steps + 2
+
+
+def song_command_cfg(
+    chains: Sequence[ContactChain], opts: TaskOptions, play: bool = False, plan: LayoutPlan | None = None
+) -> tuple[mdp.SongCommandCfg, list[Segment]]:
+    """The song state of a training (or ``play``) env of ``chains``, and its segments on the timeline.
+
+    Every backend's song state is set up from this config (mjlab's song command, the native training env).
+    """
+    if play and len(chains) != 1:
+        raise ValueError("a play env plays one song (roll out each song of a multi-song run on its own)")
+    check_rate(chains, opts)
+    layout = song_layout(chains, opts)
+    segments, segment_song = layout.segments(lambda c: split_song(c, opts, play))
+    song_cmd = mdp.SongCommandCfg(
+        chain=layout.chain.to_dict(),
+        segments=[asdict(s) for s in segments],
+        lookahead_steps=lookahead_steps(opts),
+        lead_in_steps=opts.lead_in_steps,
+        tail_steps=opts.tail_steps,
+        music_state_init=opts.music_state_init and not play,
+        tolerance_steps=opts.tolerance_steps,
+        history_steps=history_steps(opts),
+        segment_song=segment_song,
+        song_names=unique_song_names(chains),
+        song_first_step=list(layout.offsets),
+        song_num_steps=[c.num_steps for c in chains],
+    )
+    if plan is not None and opts.planner_state_init and not play:
+        song_cmd.start_qpos, song_cmd.start_qvel = plan.states()
+        song_cmd.start_states_step = plan.start_step
+        song_cmd.joint_names = tuple(ACTUATED_JOINTS)
+    return song_cmd, segments
+
+
 class _JointActionKw(TypedDict):
     """The fields the plain and the residual joint-position action configs share."""
 
@@ -142,47 +199,11 @@ def make_drumming_env_cfg(
     """
     opts = opts or TaskOptions()
     opts.validate()
-    if not needs_plan(opts, play):
-        plan = None
-    elif plan is None:
-        raise ValueError("residual guidance and planner state initialization need the planner's plan (plan_for_env)")
+    plan = checked_plan(opts, plan, play)
     hz = opts.fps
     chains = [chain] if isinstance(chain, ContactChain) else list(chain)
-    if play and len(chains) != 1:
-        raise ValueError("a play env plays one song (roll out each song of a multi-song run on its own)")
-    check_rate(chains, opts)
-    lookahead = lookahead_steps(opts)
-    history = _history_steps(opts)
-    layout = song_layout(chains, opts)
-
-    def split(c: ContactChain):
-        if play or not opts.decomposition:
-            return segment_chain(c, num_segments=1)
-        if opts.num_segments is not None:
-            return segment_chain(c, num_segments=opts.num_segments)
-        return segment_chain(c, segment_seconds=opts.segment_seconds)
-
-    segments, segment_song = layout.segments(split)
+    song_cmd, segments = song_command_cfg(chains, opts, play, plan)
     w = opts.rewards
-
-    song_cmd = mdp.SongCommandCfg(
-        chain=layout.chain.to_dict(),
-        segments=[asdict(s) for s in segments],
-        lookahead_steps=lookahead,
-        lead_in_steps=opts.lead_in_steps,
-        tail_steps=opts.tail_steps,
-        music_state_init=opts.music_state_init and not play,
-        tolerance_steps=opts.tolerance_steps,
-        history_steps=history,
-        segment_song=segment_song,
-        song_names=unique_song_names(chains),
-        song_first_step=list(layout.offsets),
-        song_num_steps=[c.num_steps for c in chains],
-    )
-    if plan is not None and opts.planner_state_init and not play:
-        song_cmd.start_qpos, song_cmd.start_qvel = plan.states()
-        song_cmd.start_states_step = plan.start_step
-        song_cmd.joint_names = tuple(ACTUATED_JOINTS)
 
     def joints() -> SceneEntityCfg:
         return SceneEntityCfg(ROBOT, joint_names=ACTUATED_JOINTS, preserve_order=True)
@@ -249,7 +270,6 @@ def make_drumming_env_cfg(
         )
     else:
         action = JointPositionActionCfg(**action_kw)
-    longest = max(s.last_step - s.first_step for s in segments) + opts.lead_in_steps + opts.tail_steps + 2
     return ManagerBasedRlEnvCfg(
         decimation=opts.decimation,
         scene=drumming_scene_cfg(opts.drummer, opts.kit, opts.force_threshold, opts.decimation, opts.num_envs),
@@ -261,7 +281,7 @@ def make_drumming_env_cfg(
         terminations={"segment_done": TerminationTermCfg(func=mdp.segment_done, time_out=False)},
         sim=SimulationCfg(nconmax=16, njmax=64, mujoco=mujoco_cfg(opts.physics_dt)),
         viewer=viewer_config(),
-        episode_length_s=longest / hz,
+        episode_length_s=max_episode_steps(segments, opts) / hz,
         scale_rewards_by_dt=False,
         is_finite_horizon=True,
     )

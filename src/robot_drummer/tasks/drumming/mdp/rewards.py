@@ -33,10 +33,7 @@ def drum_hits(env: ManagerBasedRlEnv, sensor_name: str = HIT_SENSOR) -> torch.Te
 
 def _target_window(env: ManagerBasedRlEnv, command_name: str, tolerance: int) -> torch.Tensor:
     """``[B, 6]`` bool: targets of the steps [t−τ, t+τ]."""
-    song = song_command(env, command_name)
-    return F.targets_within(
-        song.targets_padded, song.pad, song.step, song.start_step, song.segment_last_step, tolerance
-    )
+    return song_command(env, command_name).targets_within(tolerance)
 
 
 def correct_strikes(
@@ -57,11 +54,7 @@ def missed_strikes(
     env: ManagerBasedRlEnv, tolerance: int = 0, command_name: str = SONG_COMMAND, sensor_name: str = HIT_SENSOR
 ) -> torch.Tensor:
     """Targets not hit (for τ > 0: targets of step t−τ with no hit in [t−2τ, t]). Shape: [B]."""
-    hits = drum_hits(env, sensor_name)
-    song = song_command(env, command_name)
-    if tolerance == 0:
-        return F.missed_strikes(hits, song.current_targets() > 0)
-    return F.missed_late(song.targets_padded, song.pad, song.step, song.start_step, hits, song.hit_history, tolerance)
+    return song_command(env, command_name).missed(drum_hits(env, sensor_name), tolerance)
 
 
 def proximity(

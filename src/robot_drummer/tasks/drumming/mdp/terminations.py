@@ -17,8 +17,7 @@ if TYPE_CHECKING:
 
 def segment_done(env: ManagerBasedRlEnv, command_name: str = SONG_COMMAND) -> torch.Tensor:
     """The episode has played its segment and tail. Shape: [B] bool."""
-    song = song_command(env, command_name)
-    return song.step >= song.end_step
+    return song_command(env, command_name).done
 
 
 def record_hits(

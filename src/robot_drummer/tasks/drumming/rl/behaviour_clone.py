@@ -6,7 +6,7 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 
-from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND
+from robot_drummer.tasks.drumming.rl.runner import song_state
 
 
 def behaviour_clone(
@@ -23,8 +23,8 @@ def behaviour_clone(
         plan_action_at: song steps ``[B]`` → planner actions ``[B, 15]`` (``Planner.action_at``).
     Returns: sample count and the action MSE before/after.
     """
-    base = env.unwrapped
-    song = base.command_manager.get_term(SONG_COMMAND)
+    song = song_state(env)
+    dev = env.device
     actor = runner.alg.get_policy()
     gen = torch.Generator(device="cpu").manual_seed(seed)
     xs, ys = [], []
@@ -32,12 +32,12 @@ def behaviour_clone(
         obs = env.get_observations()
         for _ in range(steps):
             target = torch.tensor(
-                np.asarray(plan_action_at(song.step.cpu().numpy())), dtype=torch.float32, device=base.device
+                np.asarray(plan_action_at(song.step.cpu().numpy())), dtype=torch.float32, device=dev
             )
             xs.append(obs["actor"].clone())
             ys.append(target.clone())
             actor.update_normalization(obs)
-            noise = 0.05 * torch.randn(target.shape, generator=gen).to(base.device)
+            noise = 0.05 * torch.randn(target.shape, generator=gen).to(dev)
             obs, _, _, _ = env.step(target + noise)
         env.reset()  # PPO starts from fresh episodes (inside inference mode, like its rollouts)
     x = torch.cat(xs).to(device).clone()

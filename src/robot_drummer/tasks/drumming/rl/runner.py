@@ -43,15 +43,49 @@ from mjlab.rl import MjlabOnPolicyRunner
 from rsl_rl.utils.logger import Logger
 
 from robot_drummer.metrics import PRF, prf_from_counts
-from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND, SongCommand
+from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND
+from robot_drummer.tasks.drumming.song_timeline import SongTimeline
 
 IterationCallback = Callable[[int, PRF, Logger], None]
+
+
+def song_state(env) -> SongTimeline:
+    """The song state of a training env of either backend (mjlab: its song command; native: ``env.song``)."""
+    base = env.unwrapped
+    song = getattr(base, "song", None)
+    if isinstance(song, SongTimeline):
+        return song
+    return base.command_manager.get_term(SONG_COMMAND)
+
+
+def joint_state(env) -> tuple[torch.Tensor, torch.Tensor]:
+    """(joint positions, joint velocities) of a training env of either backend (the physics state)."""
+    base = env.unwrapped
+    sim = getattr(base, "sim", None)
+    if getattr(base, "backend", None) == "native" and sim is not None:
+        return torch.from_numpy(sim.joint_pos), torch.from_numpy(sim.joint_vel)
+    data = base.scene["robot"].data
+    return data.joint_pos, data.joint_vel
+
+
+def observation_values(env, group: str) -> dict[str, torch.Tensor]:
+    """Each observation term of ``group`` recomputed, by name (a term that fails to compute is left out)."""
+    base = env.unwrapped
+    if getattr(base, "backend", None) == "native":
+        return base.term_values()
+    manager = base.observation_manager
+    out = {}
+    for name in manager.active_terms.get(group, []):
+        cfg = manager.get_term_cfg(group, name)
+        with contextlib.suppress(Exception):
+            out[name] = torch.as_tensor(cfg.func(base, **cfg.params))
+    return out
 
 
 class DrummingLogger(Logger):
     """rsl_rl's logger, quiet on stdout, plus training F1 and per-iteration callbacks."""
 
-    def __init__(self, song: SongCommand, **kwargs: Any) -> None:
+    def __init__(self, song: SongTimeline, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.song = song
         self.callbacks: list[IterationCallback] = []
@@ -168,9 +202,8 @@ class DrummerRunner(MjlabOnPolicyRunner):
 
     def __init__(self, env, train_cfg: dict, log_dir: str | None = None, device: str = "cpu") -> None:
         super().__init__(env, train_cfg, log_dir, device)
-        song = env.unwrapped.command_manager.get_term(SONG_COMMAND)
         self.logger = DrummingLogger(
-            song,
+            song_state(env),
             log_dir=log_dir,
             cfg=self.cfg,
             env_cfg=self.env.cfg,
@@ -195,7 +228,6 @@ class DrummerRunner(MjlabOnPolicyRunner):
     def _guard(self) -> None:
         """Wrap env.step and alg.update (instance attributes) with finiteness checks."""
         env_step, alg_update = self.env.step, self.alg.update
-        robot = self.env.unwrapped.scene["robot"]
 
         def step(actions: torch.Tensor):
             if bad := non_finite(actions):
@@ -207,7 +239,7 @@ class DrummerRunner(MjlabOnPolicyRunner):
                     self._fail(f"non-finite observation {self._obs_terms(group)} ({bad})")
             if bad := non_finite(rewards):
                 self._fail(f"non-finite rewards ({bad})")
-            for name, x in (("joint positions", robot.data.joint_pos), ("joint velocities", robot.data.joint_vel)):
+            for name, x in zip(("joint positions", "joint velocities"), joint_state(self.env), strict=True):
                 if bad := non_finite(x):
                     self._fail(f"non-finite physics state: {name} ({bad})")
             return obs, rewards, dones, extras
@@ -234,14 +266,7 @@ class DrummerRunner(MjlabOnPolicyRunner):
 
     def _obs_terms(self, group: str) -> str:
         """The group and its non-finite terms (recomputed from the env's observation terms), e.g. actor/stick_tips."""
-        env = self.env.unwrapped
-        manager = env.observation_manager
-        names = []
-        for name in manager.active_terms.get(group, []):
-            cfg = manager.get_term_cfg(group, name)
-            with contextlib.suppress(Exception):
-                if non_finite(torch.as_tensor(cfg.func(env, **cfg.params))):
-                    names.append(name)
+        names = [name for name, x in observation_values(self.env, group).items() if non_finite(x)]
         return f"{group}/{','.join(names)}" if names else f"group {group}"
 
     def _non_finite_parameters(self) -> str | None:

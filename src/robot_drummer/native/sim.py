@@ -1,0 +1,232 @@
+"""N drumming scenes in plain MuJoCo, stepped in parallel: the physics both native envs share.
+
+:class:`NativeSim` compiles the scene the mjlab env simulates (the same MjSpec:
+drummer + kit + hit sensors, same actuators and physics options) and steps N
+copies of it with ``mujoco.rollout`` on a persistent thread pool (MuJoCo C
+releases the GIL, so every core works), ``decimation`` physics steps per env
+step with the PD targets held. The hit detector runs on the contact sensors
+of every substep (:func:`~robot_drummer.functional.hits.hit_control_step`, as
+the mjlab sensor).
+
+With ``reward_sensors`` the model also carries read-only sensors (they do not
+change the dynamics) for the two quantities mjlab's reward terms read *before*
+its end-of-step ``forward()``, i.e. at the state before the last substep: the
+stick tips (``framepos``) and the joint accelerations ``qacc`` (recovered
+exactly from the ``frameangacc`` of each joint's body and of its parent, and
+the joint axis from the body's ``framequat``: q̈ = axis · (α_body − α_parent)).
+
+Known difference to MuJoCo Warp: the solver's warm start is carried across the
+substeps of one env step but restarts from zero at each env step
+(``mujoco.rollout`` does not return it); with 10 Newton iterations on these
+small contact problems this changes contact forces by far less than the 5 N hit
+threshold (``tests/native/test_equivalence.py``).
+"""
+
+from __future__ import annotations
+
+import os
+
+import mujoco
+import numpy as np
+from mujoco import rollout as mj_rollout
+
+from robot_drummer.functional.hits import HitState, hit_control_step, new_hit_state, reset_hit_state
+from robot_drummer.music.kit import DRUMS, NUM_DRUMS
+from robot_drummer.options.task import TaskOptions
+from robot_drummer.sim.hits import hit_sensor_addresses, read_contacts
+from robot_drummer.sim.names import KIT, ROBOT, ROOT_BODY, TIP_SITES, scoped
+from robot_drummer.sim.robot import ACTUATED_JOINTS, rest_pose
+from robot_drummer.sim.scene import actuated_joint_indices, compile_scene
+
+TIP_SENSOR = "native_tip_{}"
+ANGACC_SENSOR = "native_angacc_{}"
+QUAT_SENSOR = "native_quat_{}"
+
+
+def _joint_body_parents(spec: mujoco.MjSpec) -> dict[str, str]:
+    """{body of each actuated joint: its parent body} in the scene's spec."""
+    out = {}
+    for j in ACTUATED_JOINTS:
+        body = spec.joint(scoped(ROBOT, j)).parent
+        out[body.name] = body.parent.name
+    return out
+
+
+def add_reward_sensors(spec: mujoco.MjSpec) -> None:
+    """Read-only sensors of the stick tips, the joint bodies' angular accelerations and orientations."""
+    for s in TIP_SITES:
+        spec.add_sensor(
+            name=TIP_SENSOR.format(s),
+            type=mujoco.mjtSensor.mjSENS_FRAMEPOS,
+            objtype=mujoco.mjtObj.mjOBJ_SITE,
+            objname=scoped(ROBOT, s),
+        )
+    parents = _joint_body_parents(spec)
+    for b in sorted(set(parents) | set(parents.values())):  # each joint's body and its parent
+        spec.add_sensor(
+            name=ANGACC_SENSOR.format(b),
+            type=mujoco.mjtSensor.mjSENS_FRAMEANGACC,
+            objtype=mujoco.mjtObj.mjOBJ_BODY,
+            objname=b,
+        )
+    for b in parents:
+        spec.add_sensor(
+            name=QUAT_SENSOR.format(b),
+            type=mujoco.mjtSensor.mjSENS_FRAMEQUAT,
+            objtype=mujoco.mjtObj.mjOBJ_XBODY,  # the body frame (mjOBJ_BODY: its inertial frame)
+            objname=b,
+        )
+
+
+def _sensor_slice(m: mujoco.MjModel, name: str) -> np.ndarray:
+    s = m.sensor(name)
+    return np.arange(int(s.adr[0]), int(s.adr[0]) + int(s.dim[0]))
+
+
+def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate ``v [..., 3]`` by unit quaternions ``q [..., 4]`` (w, x, y, z)."""
+    w, u = q[..., :1], q[..., 1:]
+    t = 2.0 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
+
+
+class NativeSim:
+    """N copies of the drumming scene in plain MuJoCo (see module docstring).
+
+    Args:
+        task: the physics settings (drummer, kit, physics_dt, decimation, force_threshold).
+        num_envs: N.
+        nthread: threads of the rollout pool (default: all cores, at most N).
+        reward_sensors: also read the stick tips and qacc before the last substep (training envs).
+    """
+
+    def __init__(self, task: TaskOptions, num_envs: int, nthread: int | None = None, reward_sensors: bool = False):
+        self.num_envs, self.decimation, self.threshold = num_envs, task.decimation, task.force_threshold
+        m = self.model = compile_scene(
+            task.drummer,
+            task.kit,
+            task.physics_dt,
+            task.force_threshold,
+            task.decimation,
+            spec_fn=add_reward_sensors if reward_sensors else None,
+        )
+        self.qadr, self.dadr, self.act = actuated_joint_indices(m)
+        self.tip_sites = np.array([m.site(scoped(ROBOT, s)).id for s in TIP_SITES])
+        self.found_adr, self.force_adr = hit_sensor_addresses(m)  # [2 sticks, 6 drums]
+        rest = rest_pose(task.drummer)
+        self.q_rest = np.array([rest[j] for j in ACTUATED_JOINTS])
+        self.reward_sensors = reward_sensors
+        if reward_sensors:
+            self._tip_adr = np.stack([_sensor_slice(m, TIP_SENSOR.format(s)) for s in TIP_SITES])
+            jids = [m.joint(scoped(ROBOT, j)).id for j in ACTUATED_JOINTS]
+            bodies = [m.jnt_bodyid[j] for j in jids]
+            self._axis = m.jnt_axis[jids]  # [J, 3] in the joint body's frame
+            self._angacc_adr = np.stack([_sensor_slice(m, ANGACC_SENSOR.format(m.body(b).name)) for b in bodies])
+            self._parent_adr = np.stack(
+                [_sensor_slice(m, ANGACC_SENSOR.format(m.body(m.body_parentid[b]).name)) for b in bodies]
+            )
+            self._quat_adr = np.stack([_sensor_slice(m, QUAT_SENSOR.format(m.body(b).name)) for b in bodies])
+
+        self.nstate = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        self.nthread = max(1, min(nthread or os.cpu_count() or 1, num_envs))
+        self._pool = mj_rollout.Rollout(nthread=self.nthread)
+        self._datas = [mujoco.MjData(m) for _ in range(self.nthread)]
+        self._kin = mujoco.MjData(m)  # scratch data for kinematics
+        # Preallocated rollout buffers (skip_checks: the wrapper's shape checks cost more than 1 rollout).
+        self._ctrl = np.zeros((num_envs, self.decimation, m.nu))
+        self._state_out = np.zeros((num_envs, self.decimation, self.nstate))
+        self._sensor_out = np.zeros((num_envs, self.decimation, m.nsensordata))
+        # A state row of the model at rest (time, qpos, qvel, …): resets copy it, then write the joints.
+        mujoco.mj_resetData(m, self._kin)
+        self._blank = np.zeros(self.nstate)
+        mujoco.mj_getState(m, self._kin, self._blank, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        self.state = np.tile(self._blank, (num_envs, 1))
+        self.hit_state: HitState = new_hit_state(num_envs, None, NUM_DRUMS)
+        mujoco.mj_kinematics(m, self._kin)
+        self.root = self._kin.xpos[m.body(scoped(ROBOT, ROOT_BODY)).id].copy()  # the fixed base
+        self.drums = self._kin.xpos[[m.body(scoped(KIT, d)).id for d in DRUMS]].copy()  # [6, 3], fixed kit
+
+    # ---------------------------------------------------------------- state
+    @property
+    def qpos(self) -> np.ndarray:
+        """``[N, nq]`` joint positions (the model's qpos order; a view)."""
+        return self.state[:, 1 : 1 + self.model.nq]
+
+    @property
+    def qvel(self) -> np.ndarray:
+        nq, nv = self.model.nq, self.model.nv
+        return self.state[:, 1 + nq : 1 + nq + nv]
+
+    @property
+    def joint_pos(self) -> np.ndarray:
+        """``[N, 15]`` actuated joint positions (ACTUATED_JOINTS order)."""
+        return self.qpos[:, self.qadr]
+
+    @property
+    def joint_vel(self) -> np.ndarray:
+        return self.qvel[:, self.dadr]
+
+    def set_state(self, ids: np.ndarray, qpos: np.ndarray, qvel: np.ndarray, engaged: np.ndarray | None = None) -> None:
+        """Envs ``ids`` in a fresh state with these ``[n, nq]``/``[n, nv]`` joints (hit engagement ``[n, 2, 6]``)."""
+        nq = self.model.nq
+        self.state[ids] = self._blank
+        self.state[ids, 1 : 1 + nq] = qpos
+        self.state[ids, 1 + nq : 1 + nq + self.model.nv] = qvel
+        if engaged is not None:
+            self.hit_state.engaged[ids] = engaged
+
+    def reset(self, ids: np.ndarray, joint_pos: np.ndarray | None = None, joint_vel: np.ndarray | None = None) -> None:
+        """Envs ``ids`` at rest (or in these actuated joint states ``[n, 15]``), nothing engaged."""
+        n = len(ids)
+        qpos = np.zeros((n, self.model.nq))
+        qvel = np.zeros((n, self.model.nv))
+        qpos[:, self.qadr] = self.q_rest if joint_pos is None else joint_pos
+        if joint_vel is not None:
+            qvel[:, self.dadr] = joint_vel
+        self.set_state(ids, qpos, qvel)
+        reset_hit_state(self.hit_state, ids)
+
+    # ----------------------------------------------------------------- step
+    def step(self, q_d: np.ndarray) -> HitState:
+        """One env step of every env with PD targets ``q_d [N, 15]`` held over the substeps; returns its hits."""
+        self._ctrl[:, :, self.act] = q_d[:, None, :]
+        self._pool.rollout(
+            [self.model] * self.num_envs,
+            self._datas,
+            self.state,
+            self._ctrl,
+            control_spec=mujoco.mjtState.mjSTATE_CTRL.value,
+            skip_checks=True,
+            nstep=self.decimation,
+            state=self._state_out,
+            sensordata=self._sensor_out,
+        )
+        self.state = self._state_out[:, -1].copy()
+        sd = self._sensor_out.transpose(1, 0, 2)  # [substep, N, sensordata]
+        touching, force = read_contacts(sd, self.found_adr, self.force_adr)  # [K, N, 2, 6]
+        self.hit_state = hit_control_step(self.hit_state, touching, force, self.threshold, self.decimation)
+        return self.hit_state
+
+    def stale_tips(self) -> np.ndarray:
+        """``[N, 2, 3]`` stick tips at the state before the last substep of the last step (mjlab's rewards)."""
+        return self._sensor_out[:, -1][:, self._tip_adr]
+
+    def stale_qacc(self) -> np.ndarray:
+        """``[N, 15]`` joint accelerations of the last substep's forward dynamics (mjlab's ``joint_acc``)."""
+        sd = self._sensor_out[:, -1]
+        axis = quat_rotate(sd[:, self._quat_adr], np.broadcast_to(self._axis, (self.num_envs, *self._axis.shape)))
+        return np.einsum("njk,njk->nj", axis, sd[:, self._angacc_adr] - sd[:, self._parent_adr])
+
+    def tips(self) -> np.ndarray:
+        """``[N, 2, 3]`` stick tips (world) of the current state (``mj_kinematics`` of each env)."""
+        m, d = self.model, self._kin
+        out = np.empty((self.num_envs, 2, 3))
+        qpos = self.qpos
+        for r in range(self.num_envs):
+            d.qpos[:] = qpos[r]
+            mujoco.mj_kinematics(m, d)
+            out[r] = d.site_xpos[self.tip_sites]
+        return out
+
+    def close(self) -> None:
+        self._pool.close()
