@@ -54,6 +54,10 @@ def test_bad_input_is_one_stderr_line_and_exit_2_for_every_simulator_command(tmp
         (["view", "--policy", "planner"], "needs --song"),
         (["view", str(tmp_path / "nonexistent")], "not a Robot Drummer run directory"),
         (["bench", "--steps", "0"], "must be >= 1"),
+        (["bench", "--ppo-iterations", "-1"], "--ppo-iterations must be >= 0"),
+        (["bench", "--device", "cuda", "--backend", "native"], "native backend runs on the CPU"),
+        (["train", "--song", "builtin:rock-beat", "--device", "cuda", "--backend", "native"], "runs on the CPU"),
+        (["train", "--song", "builtin:rock-beat", "--backend", "warp"], "invalid choice"),
     ]
     if not cuda_driver_present():  # on a GPU machine --device cuda is no error but a training run
         cases.append((["train", "--song", "builtin:rock-beat", "--device", "cuda"], "--device cuda: no CUDA GPU"))

@@ -88,13 +88,24 @@ def _check_stopped(run: Path, capsys, rc: int, fragments: list[str], good: str) 
     assert not list(run.glob("*.tmp"))
 
 
-def test_non_finite_observation_stops_training_naming_iteration_and_term(tmp_path, capsys, monkeypatch):
-    from robot_drummer.tasks.drumming import mdp
-
+@pytest.mark.parametrize("backend", ["native", "mjlab"])
+def test_non_finite_observation_stops_training_naming_iteration_and_term(tmp_path, capsys, monkeypatch, backend):
     # The env takes 24 steps per iteration: NaN tip positions from the first step of iteration 2 on.
-    monkeypatch.setattr(mdp, "stick_tip_positions", _nan_after(mdp.stick_tip_positions, 2 * 24))
+    if backend == "mjlab":
+        from robot_drummer.tasks.drumming import mdp
+
+        monkeypatch.setattr(mdp, "stick_tip_positions", _nan_after(mdp.stick_tip_positions, 2 * 24))
+    else:
+        from robot_drummer.native import observations
+
+        def sim_term(name, sim, real=observations.sim_term):
+            x = real(name, sim)
+            env_steps = sim.steps_taken
+            return x * float("nan") if name == "stick_tips" and env_steps > 2 * 24 else x
+
+        monkeypatch.setattr(observations, "sim_term", sim_term)
     run = tmp_path / "nan-obs"
-    rc = main(["train", *TINY, "--iterations", "4", "--run-dir", str(run)])
+    rc = main(["train", *TINY, "--iterations", "4", "--run-dir", str(run), "--backend", backend])
     _check_stopped(run, capsys, rc, ["iteration 2", "non-finite observation actor/stick_tips", "NaN"], "model_1.pt")
     assert [int(r["iteration"]) for r in _rows(run)] == [0, 1]
 

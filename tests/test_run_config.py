@@ -84,12 +84,24 @@ def test_a_format_5_run_keeps_its_planner_timing():
     old = {"format_version": 5, "song": "builtin:rock-beat", "songs": ["builtin:rock-beat"],
            "task": {"guidance": "residual", "planner_timing": "best"}, "ppo": {"hidden_dims": [8]}}  # fmt: skip
     new = upgrade_run_json(old)
-    assert new["format_version"] == FORMAT_VERSION == 6
+    assert new["format_version"] == FORMAT_VERSION == 7
     assert new["task"]["planner"] == {"timing": "best"} and "planner_timing" not in new["task"]
     assert old["task"]["planner_timing"] == "best"  # the input is not changed
     assert RunConfig.from_json(new).task.planner == PlannerParams(timing="best")  # the rest: the defaults then
     older = upgrade_run_json({**old, "format_version": 2, "task": {"guidance": "residual"}})
     assert older["task"]["planner"] == {"timing": "open-loop"}  # format 2: guided by the open-loop planner
+
+
+def test_a_run_before_format_7_trained_on_mjlab_and_a_new_one_records_its_backend():
+    old = {"format_version": 6, "song": "builtin:rock-beat", "songs": ["builtin:rock-beat"],
+           "task": {}, "ppo": {"hidden_dims": [8]}}  # fmt: skip
+    assert RunConfig.from_json(upgrade_run_json(old)).backend == "mjlab"
+    assert new_run_config("builtin:rock-beat").backend == "native"  # the CPU default
+    assert new_run_config("builtin:rock-beat", device="cuda").backend == "mjlab"  # the GPU engine
+    assert new_run_config("builtin:rock-beat", changes={"backend": "mjlab"}).backend == "mjlab"
+    assert new_run_config("builtin:rock-beat", changes={"backend": "mjlab"}).to_json()["backend"] == "mjlab"
+    with pytest.raises(UsageError, match="native backend runs on the CPU, not cuda"):
+        new_run_config("builtin:rock-beat", device="cuda", changes={"backend": "native"})
 
 
 def test_a_planner_setting_survives_save_and_load(tmp_path):

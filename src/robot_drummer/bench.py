@@ -1,8 +1,9 @@
 """Throughput benchmarks (``robot-drummer bench``).
 
-* :func:`bench_env` — the real training environment (mjlab: observations,
-  rewards, hit detection, song command) stepped with uniform random actions
-  for N envs;
+* :func:`bench_env` — the real training environment of either backend (mjlab
+  or native: observations, rewards, hit detection, song state) stepped with
+  uniform random actions for N envs, and optionally PPO training on it
+  (rsl_rl's runner, rollouts and updates);
 * :func:`bench_rollout` — full-song evaluation rollouts on the native MuJoCo
   backend, policy inference included (a paper-size actor).
 
@@ -32,42 +33,80 @@ def raw_mj_env_steps_per_s(mj_model, decimation: int, seconds: float = 1.0) -> f
     return n / (time.perf_counter() - t0) / decimation
 
 
-def bench_env(num_envs: int, device: str = "cpu", steps: int = 50, song: str = "builtin:rock-beat") -> dict:
-    import torch
-
+def bench_env(
+    num_envs: int,
+    device: str = "cpu",
+    steps: int = 50,
+    song: str = "builtin:rock-beat",
+    backend: str = "mjlab",
+    ppo_iterations: int = 0,
+) -> dict:
+    """Env-steps/s of the training env of ``backend`` with uniform random actions (env only), and with
+    ``ppo_iterations`` > 0 also of PPO training (rsl_rl's runner: rollouts and updates), beside the raw rate."""
     from robot_drummer.music.song import load_song
-    from robot_drummer.options.task import TaskOptions
-    from robot_drummer.runs import make_env, quiet
+    from robot_drummer.runs import new_run_config
+    from robot_drummer.train import make_train_env
 
     chain = load_song(song).chain
-    env = make_env(chain, TaskOptions(num_envs=num_envs), device).unwrapped
+    cfg = new_run_config(song, changes={"task.num_envs": num_envs, "backend": backend}, device=device, eval_every=0)
+    env = make_train_env([chain], cfg)
     try:
-        with quiet():  # warp prints kernel loads on the first steps
-            env.reset()
-
-            def act() -> torch.Tensor:
-                return torch.rand(num_envs, env.action_manager.total_action_dim, device=device) * 2 - 1
-
-            for _ in range(5):  # warm-up: kernel compilation, caches
-                env.step(act())
-            if device.startswith("cuda"):
-                torch.cuda.synchronize()
-            t0 = time.perf_counter()
-            for _ in range(steps):
-                env.step(act())
-            if device.startswith("cuda"):
-                torch.cuda.synchronize()
-            dt = time.perf_counter() - t0
-            raw = raw_mj_env_steps_per_s(env.sim.mj_model, env.cfg.decimation)
+        rate = _env_rate(env, steps, device)
+        base = env.unwrapped
+        model = base.sim.model if backend == "native" else base.sim.mj_model
+        raw = raw_mj_env_steps_per_s(model, cfg.task.decimation)
+        row = {
+            "backend": backend,
+            "num_envs": num_envs,
+            "env_steps_per_s": round(rate, 1),
+            "raw_mj_env_steps_per_s": round(raw, 1),
+            "ratio": round(rate / raw, 3),
+        }
+        if ppo_iterations > 0:
+            train = _train_rate(env, cfg, ppo_iterations)
+            row.update(train_env_steps_per_s=round(train, 1), train_ratio=round(train / raw, 3))
     finally:
         env.close()
-    rate = num_envs * steps / dt
-    return {
-        "num_envs": num_envs,
-        "env_steps_per_s": round(rate, 1),
-        "raw_mj_env_steps_per_s": round(raw, 1),
-        "ratio": round(rate / raw, 3),
-    }
+    return row
+
+
+def _env_rate(env, steps: int, device: str) -> float:
+    """Env-steps/s of ``steps`` steps with uniform random actions (after 5 warm-up steps)."""
+    import torch
+
+    from robot_drummer.runs import quiet
+
+    n = env.num_envs
+    with quiet(), torch.inference_mode():  # warp prints kernel loads on the first steps
+
+        def act() -> torch.Tensor:
+            return torch.rand(n, env.num_actions, device=device) * 2 - 1
+
+        for _ in range(5):  # warm-up: kernel compilation, caches
+            env.step(act())
+        if device.startswith("cuda"):
+            torch.cuda.synchronize()
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            env.step(act())
+        if device.startswith("cuda"):
+            torch.cuda.synchronize()
+        return n * steps / (time.perf_counter() - t0)
+
+
+def _train_rate(env, cfg, iterations: int) -> float:
+    """Env-steps/s of PPO training (rollouts + updates, logging included) over ``iterations`` iterations."""
+    import tempfile
+
+    from robot_drummer.runs import make_runner, quiet
+
+    with tempfile.TemporaryDirectory() as run_dir, quiet():
+        runner = make_runner(env, cfg, run_dir, iterations + 1)
+        runner.learn(num_learning_iterations=1)  # warm-up: the logger's writer, the first update
+        t0 = time.perf_counter()
+        runner.learn(num_learning_iterations=iterations)
+        dt = time.perf_counter() - t0
+    return iterations * cfg.ppo.num_steps_per_env * env.num_envs / dt
 
 
 def bench_rollout(num_rollouts: int, steps: int = 300, song: str = "builtin:rock-beat") -> dict:

@@ -30,10 +30,11 @@ import re
 from collections.abc import Generator, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal, get_args
+from typing import TYPE_CHECKING, Any
 
 from robot_drummer import __version__
 from robot_drummer.errors import UsageError
+from robot_drummer.options.evaluate import Backend, check_backend, default_backend
 from robot_drummer.options.fields import apply, knob
 from robot_drummer.options.ppo import WARM_START_STD, PPOOptions
 from robot_drummer.options.presets import DEFAULT_PRESET, PRESETS
@@ -53,8 +54,6 @@ CKPT_RE = re.compile(r"model_(\d+)\.pt$")
 # 6: task.planner, every PlannerParams field (was task.planner_timing, the others at their defaults);
 # 7: backend (the runs before it trained on mjlab).
 FORMAT_VERSION = 7
-Backend = Literal["native", "mjlab"]
-BACKENDS: tuple[str, ...] = get_args(Backend)
 
 
 class RunDirError(UsageError, FileNotFoundError):
@@ -103,10 +102,7 @@ class RunConfig:
                 raise exc.within(name) from None
         if self.eval_every < 0:
             raise UsageError("must be >= 0", "eval_every")
-        if self.backend not in BACKENDS:
-            raise UsageError(f"{self.backend!r} is not one of {', '.join(BACKENDS)}", "backend")
-        if self.backend == "native" and self.device != "cpu":
-            raise UsageError(f"the native backend runs on the CPU (device {self.device}: use --backend mjlab)", "backend")
+        check_backend(self.backend, self.device)
         for name in ("bc_steps", "bc_epochs"):
             if getattr(self, name) < 1:
                 raise UsageError("must be >= 1", name)
@@ -375,8 +371,8 @@ def new_run_config(
     cfg = apply(
         RunConfig(song=song, task=PRESETS[preset](task or TaskOptions()), ppo=ppo or PPOOptions(), **run), changes
     )
-    if "backend" not in changes and cfg.device != "cpu":
-        cfg.backend = "mjlab"  # the GPU engine
+    if "backend" not in changes:
+        cfg.backend = default_backend(cfg.device)
     guidance = cfg.task.guidance
     if guidance == "warm-start" and "ppo.init_std" not in changes:
         cfg.ppo = dataclasses.replace(cfg.ppo, init_std=WARM_START_STD)

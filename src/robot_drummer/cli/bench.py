@@ -7,6 +7,7 @@ import json
 
 from robot_drummer.cli.common import DEVICES, Command, check_device
 from robot_drummer.errors import UsageError
+from robot_drummer.options.evaluate import BACKENDS, check_backend, default_backend
 
 
 class Bench(Command):
@@ -20,6 +21,18 @@ class Bench(Command):
         p.add_argument("--num-envs", type=int, nargs="+", default=[64, 256, 1024])
         p.add_argument("--steps", type=int, default=50, help="timed env steps per size (default 50)")
         p.add_argument(
+            "--backend",
+            choices=BACKENDS,
+            nargs="+",
+            help="training env(s) to benchmark (default: native on the CPU, mjlab on CUDA)",
+        )
+        p.add_argument(
+            "--ppo-iterations",
+            type=int,
+            default=2,
+            help="also time PPO training (rollouts + updates) for N iterations per size (default 2; 0: env only)",
+        )
+        p.add_argument(
             "--rollout", action="store_true", help="benchmark native full-song rollouts (policy included) instead"
         )
         p.add_argument(
@@ -31,6 +44,10 @@ class Bench(Command):
         args = self.args
         if any(n < 1 for n in args.num_envs + args.num_rollouts) or args.steps < 1:
             raise UsageError("--num-envs, --num-rollouts and --steps must be >= 1")
+        if args.ppo_iterations < 0:
+            raise UsageError("must be >= 0", "ppo_iterations")
+        for backend in args.backend or ():
+            check_backend(backend, args.device)
         if args.rollout and args.device != "cpu":
             raise UsageError("--rollout benchmarks the native CPU backend (use --device cpu)")
         check_device(args)
@@ -66,17 +83,29 @@ class Bench(Command):
 
         args = self.args
         dev = device(args)
+        backends = args.backend or [default_backend(dev)]
         rows = []
-        for n in args.num_envs:
-            rows.append(bench_env(n, device=dev.split(":")[0], steps=args.steps))
-            if not args.json:
-                r = rows[-1]
-                if len(rows) == 1:
-                    print(f"{'num_envs':>9} | {'env-steps/s':>12} | {'raw mj_step env-steps/s':>24} | {'ratio':>6}")
-                print(
-                    f"{r['num_envs']:>9} | {r['env_steps_per_s']:>12.0f} | {r['raw_mj_env_steps_per_s']:>24.0f}"
-                    f" | {r['ratio']:>6.2f}"
+        for backend in backends:
+            for n in args.num_envs:
+                rows.append(
+                    bench_env(n, dev.split(":")[0], args.steps, backend=backend, ppo_iterations=args.ppo_iterations)
                 )
+                if not args.json:
+                    self._print_row(rows[-1], first=len(rows) == 1)
         if args.json:
             print(json.dumps(rows, indent=2))
         return 0
+
+    @staticmethod
+    def _print_row(r: dict, first: bool) -> None:
+        if first:
+            print(
+                f"{'backend':>7} | {'num_envs':>8} | {'env-steps/s':>11} | {'with PPO':>8}"
+                f" | {'raw mj_step env-steps/s':>24} | {'ratio':>5} | {'with PPO':>8}"
+            )
+        train = f"{r['train_env_steps_per_s']:>8.0f}" if "train_env_steps_per_s" in r else f"{'-':>8}"
+        train_ratio = f"{r['train_ratio']:>8.2f}" if "train_ratio" in r else f"{'-':>8}"
+        print(
+            f"{r['backend']:>7} | {r['num_envs']:>8} | {r['env_steps_per_s']:>11.0f} | {train}"
+            f" | {r['raw_mj_env_steps_per_s']:>24.0f} | {r['ratio']:>5.2f} | {train_ratio}"
+        )

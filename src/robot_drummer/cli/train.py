@@ -19,6 +19,7 @@ from robot_drummer.cli.common import (
     load_song_argument,
 )
 from robot_drummer.errors import UsageError
+from robot_drummer.options.evaluate import check_backend
 from robot_drummer.options.presets import DEFAULT_PRESET, PRESETS, preset_help
 from robot_drummer.options.task import REWARD_TERMS
 
@@ -89,6 +90,8 @@ class Train(Command):
             raise UsageError("must be >= 1", "iterations")
         if args.max_minutes is not None and not args.max_minutes > 0:
             raise UsageError("must be > 0", "max_minutes")
+        if (backend := given(args, TRAIN_SETTINGS).get("backend")) is not None:
+            check_backend(backend, args.device)  # before the device: native + cuda is refused on any machine
         check_device(args)
         if args.resume:
             _refuse_settings_with_resume(args)

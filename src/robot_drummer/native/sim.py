@@ -142,6 +142,7 @@ class NativeSim:
         mujoco.mj_getState(m, self._kin, self._blank, mujoco.mjtState.mjSTATE_FULLPHYSICS)
         self.state = np.tile(self._blank, (num_envs, 1))
         self.hit_state: HitState = new_hit_state(num_envs, None, NUM_DRUMS)
+        self.steps_taken = 0  # env steps simulated since construction
         mujoco.mj_kinematics(m, self._kin)
         self.root = self._kin.xpos[m.body(scoped(ROBOT, ROOT_BODY)).id].copy()  # the fixed base
         self.drums = self._kin.xpos[[m.body(scoped(KIT, d)).id for d in DRUMS]].copy()  # [6, 3], fixed kit
@@ -205,6 +206,7 @@ class NativeSim:
         sd = self._sensor_out.transpose(1, 0, 2)  # [substep, N, sensordata]
         touching, force = read_contacts(sd, self.found_adr, self.force_adr)  # [K, N, 2, 6]
         self.hit_state = hit_control_step(self.hit_state, touching, force, self.threshold, self.decimation)
+        self.steps_taken += 1
         return self.hit_state
 
     def stale_tips(self) -> np.ndarray:

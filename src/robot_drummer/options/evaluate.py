@@ -28,6 +28,14 @@ def default_backend(device: str) -> Backend:
     return "native" if device == "cpu" else "mjlab"
 
 
+def check_backend(backend: str, device: str) -> None:
+    """UsageError (setting ``backend``) unless ``backend`` is one of BACKENDS that runs on ``device``."""
+    if backend not in BACKENDS:
+        raise UsageError(f"{backend!r} is not one of {', '.join(BACKENDS)}", "backend")
+    if backend == "native" and device != "cpu":
+        raise UsageError(f"the native backend runs on the CPU, not {device} (use the mjlab backend)", "backend")
+
+
 Viewer = Literal["auto", "native", "web"]
 VIEWERS: tuple[str, ...] = get_args(Viewer)
 

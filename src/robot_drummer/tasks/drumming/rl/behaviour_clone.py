@@ -31,9 +31,7 @@ def behaviour_clone(
     with torch.inference_mode():
         obs = env.get_observations()
         for _ in range(steps):
-            target = torch.tensor(
-                np.asarray(plan_action_at(song.step.cpu().numpy())), dtype=torch.float32, device=dev
-            )
+            target = torch.tensor(np.asarray(plan_action_at(song.step.cpu().numpy())), dtype=torch.float32, device=dev)
             xs.append(obs["actor"].clone())
             ys.append(target.clone())
             actor.update_normalization(obs)
