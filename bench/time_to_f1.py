@@ -1,11 +1,13 @@
 """Time-to-F1 of the three training modes: pure PPO, residual on the planner, warm-started PPO.
 
-Each mode trains on the same song with the same seed and size; every
+Each mode trains on the same song with the same seed and size, on each training backend of
+``--backends`` (native plain MuJoCo, mjlab's MuJoCo Warp env); every
 ``--eval-every`` iterations a checkpoint is scored by the real evaluator
 (full song, deterministic, paper metric and onset F1). Wall-clock time counts
 from the start of training (env construction and behaviour cloning included).
 
     python bench/time_to_f1.py --song builtin:rock-beat --num-envs 128 --iterations 60 --eval-every 15
+    python bench/time_to_f1.py --modes none --backends native mjlab   # pure PPO on both backends, same seed
 
 writes time_to_f1.json (with the command, machine, date and commit), .csv and .png into --out
 (default bench/results/time_to_f1) and prints a table.
@@ -20,6 +22,7 @@ import time
 from pathlib import Path
 
 from common import machine_meta, write_results
+from robot_drummer.options.evaluate import BACKENDS
 from robot_drummer.options.presets import DEFAULT_PRESET, PRESETS
 from robot_drummer.options.task import GUIDANCES, TaskOptions
 
@@ -34,6 +37,7 @@ def main() -> None:
     ap.add_argument("--eval-every", type=int, default=15)
     ap.add_argument("--modes", nargs="+", choices=GUIDANCES, default=list(GUIDANCES))
     ap.add_argument("--preset", choices=tuple(PRESETS), default=DEFAULT_PRESET, help="a preset of options.presets")
+    ap.add_argument("--backends", nargs="+", choices=BACKENDS, default=["native"], help="training backends")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--out", default="bench/results/time_to_f1")
@@ -53,8 +57,8 @@ def main() -> None:
     out.mkdir(parents=True, exist_ok=True)
     song = load_song(args.song)
     rows = []
-    for mode in args.modes:
-        run = out / f"run-{mode}"
+    for mode, backend in ((m, b) for m in args.modes for b in args.backends):
+        run = out / f"run-{mode}-{backend}"
         if run.exists():
             import shutil
 
@@ -66,11 +70,12 @@ def main() -> None:
             preset=args.preset,
             seed=args.seed,
             device=args.device,
+            changes={"backend": backend},
             eval_every=0,  # train() is given no validation: this script scores the checkpoints itself
         )
         t0 = time.time()
         train(cfg, song.chain, run, args.iterations, progress=False)
-        print(f"{mode}: trained {args.iterations} iterations in {time.time() - t0:.0f} s", flush=True)
+        print(f"{mode} ({backend}): trained {args.iterations} iterations in {time.time() - t0:.0f} s", flush=True)
         progress = {int(r["iteration"]): r for r in csv.DictReader(open(run / "progress.csv"))}
         for it in sorted(progress):
             if it % args.eval_every and it != args.iterations - 1:
@@ -82,6 +87,7 @@ def main() -> None:
             s = score_rollouts(rollout(chain, run_cfg.task, policy, num_rollouts=1, device=args.device))
             row = {
                 "mode": mode,
+                "backend": backend,
                 "iteration": it,
                 "env_steps": int(progress[it]["env_steps"]),
                 "wall_s": float(progress[it]["wall_s"]),
@@ -101,10 +107,10 @@ def main() -> None:
     )
     write_results(out, "time_to_f1", meta, rows)
     _plot(rows, meta, out / "time_to_f1.png")
-    print(f"\n{'mode':<11} {'it':>4} {'env-steps':>10} {'wall s':>7} {'F1':>6} {'onset F1':>9}")
+    print(f"\n{'mode':<11} {'backend':<7} {'it':>4} {'env-steps':>10} {'wall s':>7} {'F1':>6} {'onset F1':>9}")
     for r in rows:
         print(
-            f"{r['mode']:<11} {r['iteration']:>4} {r['env_steps']:>10} {r['wall_s']:>7.0f}"
+            f"{r['mode']:<11} {r['backend']:<7} {r['iteration']:>4} {r['env_steps']:>10} {r['wall_s']:>7.0f}"
             f" {r['f1']:>6.3f} {r['onset_f1']:>9.3f}"
         )
     print(f"planner alone: F1 {meta['planner_alone']['f1']:.3f}, onset F1 {meta['planner_alone']['onset_f1']:.3f}")
@@ -117,10 +123,11 @@ def _plot(rows, meta, path) -> None:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
-    for mode in dict.fromkeys(r["mode"] for r in rows):
-        rs = [r for r in rows if r["mode"] == mode]
-        axes[0].plot([r["wall_s"] / 60 for r in rs], [r["f1"] for r in rs], marker="o", label=mode)
-        axes[1].plot([r["env_steps"] for r in rs], [r["f1"] for r in rs], marker="o", label=mode)
+    for mode, backend in dict.fromkeys((r["mode"], r["backend"]) for r in rows):
+        rs = [r for r in rows if (r["mode"], r["backend"]) == (mode, backend)]
+        label = f"{mode} ({backend})"
+        axes[0].plot([r["wall_s"] / 60 for r in rs], [r["f1"] for r in rs], marker="o", label=label)
+        axes[1].plot([r["env_steps"] for r in rs], [r["f1"] for r in rs], marker="o", label=label)
     for ax in axes:
         ax.axhline(meta["planner_alone"]["f1"], color="grey", ls="--", lw=1, label="planner alone")
         ax.set_ylim(0, 1)

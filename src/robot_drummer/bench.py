@@ -33,6 +33,15 @@ def raw_mj_env_steps_per_s(mj_model, decimation: int, seconds: float = 1.0) -> f
     return n / (time.perf_counter() - t0) / decimation
 
 
+def raw_scene_env_steps_per_s(task) -> float:
+    """The raw single-thread rate of the drumming scene itself (the native training env's read-only
+    reward sensors left out, so both backends are compared with the same model)."""
+    from robot_drummer.sim.scene import compile_scene
+
+    model = compile_scene(task.drummer, task.kit, task.physics_dt, task.force_threshold, task.decimation)
+    return raw_mj_env_steps_per_s(model, task.decimation)
+
+
 def bench_env(
     num_envs: int,
     device: str = "cpu",
@@ -52,9 +61,7 @@ def bench_env(
     env = make_train_env([chain], cfg)
     try:
         rate = _env_rate(env, steps, device)
-        base = env.unwrapped
-        model = base.sim.model if backend == "native" else base.sim.mj_model
-        raw = raw_mj_env_steps_per_s(model, cfg.task.decimation)
+        raw = raw_scene_env_steps_per_s(cfg.task)
         row = {
             "backend": backend,
             "num_envs": num_envs,

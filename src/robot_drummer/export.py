@@ -163,8 +163,8 @@ def export_policy(
     try:
         obs0 = env.reset()["actor"][0]
         model = env.model
-        forcerange = model.actuator_forcerange[env.act].tolist()
-        q_rest = env.q_rest.tolist()
+        forcerange = model.actuator_forcerange[env.sim.act].tolist()
+        q_rest = env.sim.q_rest.tolist()
     finally:
         env.close()
     obs_dim = int(obs0.shape[-1])
