@@ -100,8 +100,8 @@ def test_non_finite_observation_stops_training_naming_iteration_and_term(tmp_pat
 
         def sim_term(name, sim, real=observations.sim_term):
             x = real(name, sim)
-            env_steps = sim.steps_taken
-            return x * float("nan") if name == "stick_tips" and env_steps > 2 * 24 else x
+            training = sim.reward_sensors  # the training env's, not the validation's play env
+            return x * float("nan") if training and name == "stick_tips" and sim.steps_taken > 2 * 24 else x
 
         monkeypatch.setattr(observations, "sim_term", sim_term)
     run = tmp_path / "nan-obs"

@@ -11,15 +11,17 @@ from robot_drummer.music.chain import ContactChain
 from robot_drummer.runs import latest_checkpoint
 
 
-def test_train_stopped_by_its_budget_then_resumed(tmp_path, capsys):
+@pytest.mark.parametrize("backend", ["native", "mjlab"])
+def test_train_stopped_by_its_budget_then_resumed(tmp_path, capsys, backend):
     """A run stopped by --max-minutes is a complete run directory, saved although its save interval is not due;
-    --resume continues it with one progress row per iteration."""
+    --resume continues it (on the backend run.json records) with one progress row per iteration; evaluate plays it."""
     run = tmp_path / "run"
     args = ["train", "--song", "builtin:rock-beat", "--num-envs", "8", "--iterations", "50", "--run-dir", str(run)]
-    rc = main([*args, "--max-minutes", "0.0001", "--save-interval", "100", "--no-progress"])
+    rc = main([*args, "--max-minutes", "0.0001", "--save-interval", "100", "--no-progress", "--backend", backend])
     out = capsys.readouterr().out
     assert rc == 0 and "budget of 0.0001 min reached: stopped after iteration 0" in out
     meta = json.loads((run / "run.json").read_text())
+    assert meta["backend"] == backend
     assert meta["song"] == "builtin:rock-beat" and meta["seed"] == 1 and meta["version"]
     assert meta["task"]["num_envs"] == 8 and meta["ppo"]["hidden_dims"] == [128, 64, 32]
     assert ContactChain.load(run / "chain.npz").num_hits == 40
@@ -32,6 +34,9 @@ def test_train_stopped_by_its_budget_then_resumed(tmp_path, capsys):
     assert rc == 0, capsys.readouterr().err
     assert latest_checkpoint(run).name == "model_2.pt"
     assert [int(r["iteration"]) for r in csv.DictReader(open(run / "progress.csv"))] == [0, 1, 2]
+    assert json.loads((run / "run.json").read_text())["backend"] == backend
+    assert main(["evaluate", str(run), "--rollouts", "1", "--no-progress"]) == 0
+    assert "F1" in capsys.readouterr().out
 
 
 def test_train_usage_errors(tmp_path, capsys):
