@@ -9,13 +9,32 @@ from robot_drummer.cli import main
 
 
 def test_bench_json(capsys):
-    rc = main(["bench", "--num-envs", "2", "--steps", "2", "--json"])
+    """The CPU default is the native backend; each row: env-only and PPO training env-steps/s beside the raw rate."""
+    rc = main(["bench", "--num-envs", "2", "--steps", "2", "--ppo-iterations", "1", "--json"])
     out = capsys.readouterr().out
     assert rc == 0
     (row,) = json.loads(out)
-    assert set(row) == {"num_envs", "env_steps_per_s", "raw_mj_env_steps_per_s", "ratio"}
-    assert row["num_envs"] == 2 and row["env_steps_per_s"] > 0 and row["raw_mj_env_steps_per_s"] > 0
+    assert set(row) == {
+        "backend",
+        "num_envs",
+        "env_steps_per_s",
+        "raw_mj_env_steps_per_s",
+        "ratio",
+        "train_env_steps_per_s",
+        "train_ratio",
+    }
+    assert row["backend"] == "native" and row["num_envs"] == 2
+    assert row["env_steps_per_s"] > 0 and row["raw_mj_env_steps_per_s"] > 0 and row["train_env_steps_per_s"] > 0
     assert abs(row["ratio"] - row["env_steps_per_s"] / row["raw_mj_env_steps_per_s"]) < 0.01
+    assert abs(row["train_ratio"] - row["train_env_steps_per_s"] / row["raw_mj_env_steps_per_s"]) < 0.01
+    assert row["train_env_steps_per_s"] < row["env_steps_per_s"]  # the updates take time too
+
+
+def test_bench_env_only_on_mjlab(capsys):
+    assert main(["bench", "--backend", "mjlab", "--num-envs", "2", "--steps", "2", "--ppo-iterations", "0"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert lines[0].split("|")[0].strip() == "backend" and lines[1].split("|")[0].strip() == "mjlab"
+    assert lines[1].split("|")[3].strip() == "-"  # no PPO column
 
 
 def test_mjlab_list_envs_shows_the_task():

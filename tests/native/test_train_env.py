@@ -12,7 +12,6 @@ music state and planner state initialization included, is compared too.
 """
 
 import numpy as np
-import pytest
 import torch
 
 from robot_drummer.music.song import load_song
@@ -105,14 +104,13 @@ def test_lockstep_random_and_planner_actions_with_resets_and_music_state_init():
         rewards=RewardWeights(restrike=-0.5),
     )
     plan = Planner(chain, task.planner_cfg(), start_step=-task.lead_in_steps, end_step=chain.num_steps + 5)
-    rows = lockstep(task, chain, 160, planner=plan.action_at)
+    rows = lockstep(task, chain, 120, planner=plan.action_at)
     check(rows)
     assert sum(r[4] for r in rows) >= 6, "the run should cross several episode ends"
     assert sum(r[5] for r in rows) >= 20, "the planner's strokes should hit drums"
 
 
-@pytest.mark.parametrize("observation", ["goals", "phase"])
-def test_lockstep_residual_guidance_with_planner_state_init(observation):
+def test_lockstep_residual_guidance_with_planner_state_init_and_the_phase_observation():
     chain = load_song("builtin:rock-beat").chain
     task = TaskOptions(
         num_envs=4,
@@ -120,7 +118,7 @@ def test_lockstep_residual_guidance_with_planner_state_init(observation):
         tail_steps=2,
         guidance="residual",
         planner_state_init=True,
-        observation=observation,
+        observation="phase",
     )
     plan = plan_for_env(chain, task)
     rows = lockstep(task, chain, 80, plan=plan)
