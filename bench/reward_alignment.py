@@ -44,7 +44,7 @@ def perturbations(seed: int) -> list[tuple[str, dict]]:
 def perturb(actions: np.ndarray, contacts: np.ndarray, p: dict) -> np.ndarray:
     """The action table ``[T, 15]`` (row i = episode step i) with the perturbation ``p`` applied."""
     a = actions.copy()
-    if not p:
+    if "kind" not in p:  # the planner itself
         return a
     rng = np.random.default_rng(p["seed"])
     t_max = len(a) - 1

@@ -159,3 +159,22 @@ def test_planner_errors_classifies_misses_and_wrong_hits():
     assert c["missed"] == {"left_out": 1, "early_late": 1, "not_struck": 1}
     assert c["wrong"] == {"timing": 1, "extra": 1}
     assert c["per_drum"]["snare"] == {"missed": 1, "wrong": 1} and "tom1" not in c["per_drum"]
+
+
+def test_reward_alignment_scores_the_planner_as_evaluate_does_and_its_perturbations_lower(tmp_path, monkeypatch):
+    """The unperturbed variant, played in the training env over the whole song, is the evaluator's planner
+    performance (same F1; the correct-strike return counts its true positives); dropping strokes lowers F1."""
+    from robot_drummer.options.evaluate import baseline_task
+
+    out = tmp_path / "ra"
+    assert _bench("reward_alignment", ["builtin:rock-beat", "--out", str(out)], monkeypatch) == 0
+    rows = json.loads((out / "reward_alignment.json").read_text())["rows"]
+    by = {r["variant"]: r for r in rows}
+    chain = load_song("builtin:rock-beat").chain
+    score = score_rollouts(rollout(chain, baseline_task(), "planner", num_rollouts=1))
+    assert by["planner"]["f1"] == round(score["f1"]["mean"], 4)
+    (played,) = score["per_rollout"]
+    assert by["planner"]["return[correct_strikes]"] == played["tp"]  # weight 1 per correct strike (paper)
+    assert by["drop 50%"]["f1"] < by["drop 10%"]["f1"] < by["planner"]["f1"]
+    assert by["drop 50%"]["return[missed_strikes]"] < by["planner"]["return[missed_strikes]"]
+    assert -1.0 <= by["spearman vs F1"]["return"] <= 1.0 and (out / "reward_alignment.png").is_file()
