@@ -54,6 +54,12 @@ def test_bad_input_is_one_stderr_line_and_exit_2_for_every_simulator_command(tmp
         (["view", "--policy", "planner"], "needs --song"),
         (["view", str(tmp_path / "nonexistent")], "not a Robot Drummer run directory"),
         (["bench", "--steps", "0"], "must be >= 1"),
+        (
+            ["evaluate", "--policy", "zero", "--song", "builtin:rock-beat", "--perturb", "robustness"]
+            + ["--backend", "mjlab"],
+            "--perturb perturbed worlds are simulated on the native backend",
+        ),
+        (["evaluate", "--policy", "zero", "--song", "builtin:rock-beat", "--perturb", "bogus"], "invalid choice"),
         (["bench", "--ppo-iterations", "-1"], "--ppo-iterations must be >= 0"),
         (["bench", "--device", "cuda", "--backend", "native"], "native backend runs on the CPU"),
         (["train", "--song", "builtin:rock-beat", "--device", "cuda", "--backend", "native"], "runs on the CPU"),

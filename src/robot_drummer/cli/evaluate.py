@@ -28,6 +28,7 @@ from robot_drummer.errors import UsageError
 from robot_drummer.music.arguments import song_label
 from robot_drummer.options.evaluate import BACKENDS, BASELINE_PLANNER_TIMING, BASELINES, Backend, baseline_task
 from robot_drummer.options.fields import settings
+from robot_drummer.options.perturb import SUITES, Perturbation, suite
 from robot_drummer.planner.params import PlannerParams
 
 BACKEND_HELP = (
@@ -80,6 +81,13 @@ class Evaluate(Command):
         p.add_argument("--checkpoint", metavar="CKPT", help="of each run: " + CHECKPOINT_HELP)
         p.add_argument("--window", type=float, default=0.05, help="onset-F1 tolerance in seconds (default 0.05)")
         p.add_argument("--json", metavar="OUT", help="write the JSON report here")
+        p.add_argument(
+            "--perturb",
+            metavar="SUITE",
+            choices=tuple(SUITES),
+            help="play in perturbed worlds, each alone and all together, and print F1 per perturbation"
+            f" (native backend; seeded by --seed): {', '.join(SUITES)}",
+        )
 
     def check(self) -> None:
         args = self.args
@@ -91,6 +99,8 @@ class Evaluate(Command):
         if args.json and not Path(args.json).parent.is_dir():
             raise UsageError(f"{args.json}: folder {Path(args.json).parent} does not exist", "json")
         _check_playback(args)
+        if args.perturb and (args.backend == "mjlab" or args.device != "cpu"):
+            raise UsageError("perturbed worlds are simulated on the native backend (--device cpu)", "perturb")
         # A list, not a dict: the same run given twice is scored twice (as two seeds would be).
         self.runs = [(run_dir, *check_run(run_dir, args.checkpoint)[:2]) for run_dir in args.runs]
         fps = self.runs[0][1].task.fps if self.runs else None  # a run's song at its control rate
@@ -99,6 +109,8 @@ class Evaluate(Command):
     def run(self) -> int:
         args = self.args
         dev = device(args)
+        if args.perturb:
+            return self._perturbed(dev)
         sim = backend(args, dev)
         by_song, checkpoints, planner = self._score(dev, sim)
         from robot_drummer.evaluate.report import report
@@ -121,7 +133,36 @@ class Evaluate(Command):
             print(f"report: {args.json}")
         return 0
 
-    def _score(self, dev: str, sim: Backend) -> tuple[dict[str, dict[str, dict]], list[str], dict | None]:
+    def _perturbed(self, dev: str) -> int:
+        """F1 per perturbation of the suite (``--perturb``): a table, and the rows in ``--json``."""
+        args = self.args
+        rows = []
+        for name, p in suite(args.perturb):
+            by_song, _, _ = self._score(dev, "native", p)
+            for spec, runs in by_song.items():
+                for who, sc in runs.items():
+                    rows.append(
+                        {
+                            "perturbation": name,
+                            "settings": p.to_dict(),
+                            "song": spec,
+                            "run": who,
+                            "f1": sc["f1"]["mean"],
+                            "f1_std": sc["f1"]["std"],
+                            "onset_f1": sc["onset_f1"]["mean"],
+                        }
+                    )
+                    print(f"{name:<20} {who:<28} F1 {sc['f1']['mean']:.3f}  onset F1 {sc['onset_f1']['mean']:.3f}")
+        print(f"({args.rollouts} rollout(s) per perturbation, run and song, native backend, seed {args.seed})")
+        if args.json:
+            meta = {"suite": args.perturb, "seed": args.seed, "rollouts": args.rollouts}
+            write_json(Path(args.json), {"version": __version__, "perturb": meta, "rows": rows})
+            print(f"report: {args.json}")
+        return 0
+
+    def _score(
+        self, dev: str, sim: Backend, perturbation: Perturbation | None = None
+    ) -> tuple[dict[str, dict[str, dict]], list[str], dict | None]:
         """{song: {run or policy: scores}}, the checkpoint each run played, what the planner chose."""
         from robot_drummer.evaluate.report import score_rollouts, score_run
         from robot_drummer.evaluate.rollout import rollout
@@ -131,7 +172,17 @@ class Evaluate(Command):
         if args.policy:
             assert self.song is not None
             task = baseline_task(args.planner_timing)
-            ro = rollout(self.song.chain, task, args.policy, args.rollouts, dev, args.seed, sim, progress=progress)
+            ro = rollout(
+                self.song.chain,
+                task,
+                args.policy,
+                args.rollouts,
+                dev,
+                args.seed,
+                sim,
+                progress=progress,
+                perturbation=perturbation,
+            )
             scores = score_rollouts(ro, args.window) | {"backend": ro.backend}
             extra = {"planner": ro.planner} if ro.planner else {}
             return {args.song: {f"policy:{args.policy}": scores | extra}}, [], ro.planner
@@ -159,6 +210,7 @@ class Evaluate(Command):
                 args.stochastic,
                 progress,
                 args.checkpoint,
+                perturbation,
             )
             for spec, score in scores.items():
                 runs = by_song.setdefault(spec, {})

@@ -24,6 +24,7 @@ from robot_drummer.metrics import (
 )
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUMS
+from robot_drummer.options.perturb import Perturbation
 from robot_drummer.runs import load_run_chains
 
 KEYS = ("precision", "recall", "f1", "onset_f1")
@@ -141,10 +142,12 @@ def score_run(
     stochastic: bool = False,
     progress: bool = False,
     checkpoint: str | None = None,
+    perturbation: Perturbation | None = None,
 ) -> dict[str, dict]:
     """``{song: scores}`` of a run's policy on each of its songs, or on ``songs`` ({song argument: chain}).
 
-    ``checkpoint``: as :func:`robot_drummer.runs.resolve_checkpoint` (default: model_best.pt, else the latest).
+    ``checkpoint``: as :func:`robot_drummer.runs.resolve_checkpoint` (default: model_best.pt, else the latest);
+    ``perturbation``: a perturbed world to play in.
     """
     cfg, _, policy = load_run_policy(run_dir, device=device, stochastic=stochastic, checkpoint=checkpoint)
     if songs is None:
@@ -152,6 +155,8 @@ def score_run(
         songs = dict(zip(cfg.songs, chains, strict=True))
     out = {}
     for spec, chain in songs.items():
-        ro = rollout(chain, cfg.task, policy, num_rollouts, device, seed, backend, progress=progress)
+        ro = rollout(
+            chain, cfg.task, policy, num_rollouts, device, seed, backend, progress=progress, perturbation=perturbation
+        )
         out[spec] = score_rollouts(ro, window_s) | {"backend": ro.backend, "checkpoint": policy.checkpoint.name}
     return out

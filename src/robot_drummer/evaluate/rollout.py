@@ -31,6 +31,7 @@ from robot_drummer.errors import UsageError
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUMS
 from robot_drummer.options.evaluate import BACKENDS, BASELINES, Backend, default_backend
+from robot_drummer.options.perturb import Perturbation
 from robot_drummer.options.task import TaskOptions
 from robot_drummer.planner.plan import Planner
 from robot_drummer.runs import load_actor, load_run, make_env, quiet, resolve_checkpoint
@@ -205,18 +206,22 @@ def make_play_env(
     device: str = "cpu",
     seed: int = 0,
     progress: bool = False,
+    perturbation: Perturbation | None = None,
 ) -> PlayEnv:
     """The play env of a song on a backend; ``progress``: a bar while the planner's plan (residual
-    guidance) is computed, which can take minutes on a long song with a cold cache."""
+    guidance) is computed, which can take minutes on a long song with a cold cache. ``perturbation``:
+    a perturbed world (the native backend's), seeded by ``seed``."""
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
     if backend == "native" and device != "cpu":
         raise UsageError("native: runs on the CPU (use mjlab on a GPU)", "backend")
+    if backend != "native" and perturbation is not None and not perturbation.is_nominal():
+        raise UsageError("perturbed worlds are simulated on the native backend", "perturb")
     plan = plan_for_env(chain, task, play=True, progress=progress)  # None unless the env needs one
     if backend == "native":
         from robot_drummer.native.env import NativePlayEnv
 
-        return NativePlayEnv(chain, task, num_rollouts, plan=plan)
+        return NativePlayEnv(chain, task, num_rollouts, plan=plan, perturbation=perturbation, seed=seed)
     return MjlabPlayEnv(chain, task, num_rollouts, device, seed, plan=plan)
 
 
@@ -230,11 +235,13 @@ def rollout(
     backend: Backend | None = None,
     env: PlayEnv | None = None,
     progress: bool = False,
+    perturbation: Perturbation | None = None,
 ) -> Rollouts:
     """Play the whole song ``num_rollouts`` times in parallel.
 
     ``policy`` is "zero", "random", "planner" or a callable ``obs TensorDict -> actions [N, 15]``.
     ``backend`` defaults to :func:`default_backend` of the device; an ``env`` given is used as is.
+    ``perturbation``: play in a perturbed world (:mod:`robot_drummer.options.perturb`; native backend).
     """
     if num_rollouts < 1:
         raise ValueError("num_rollouts must be >= 1")
@@ -243,7 +250,7 @@ def rollout(
     backend = backend or default_backend(device)
     own_env = env is None
     if env is None:
-        env = make_play_env(chain, task, num_rollouts, backend, device, seed, progress=progress)
+        env = make_play_env(chain, task, num_rollouts, backend, device, seed, progress, perturbation)
     gen = torch.Generator(device="cpu").manual_seed(seed)
     name = policy if isinstance(policy, str) else getattr(policy, "description", "policy")
     threads = torch.get_num_threads()

@@ -31,8 +31,9 @@ from tensordict import TensorDict
 from robot_drummer.functional import mdp as F
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.segments import segment_chain
-from robot_drummer.native.observations import check_terms, observe
+from robot_drummer.native.observations import SIM_TERMS, check_terms, term_values
 from robot_drummer.native.sim import NativeSim
+from robot_drummer.options.perturb import Perturbation
 from robot_drummer.options.task import TaskOptions, check_rate
 from robot_drummer.sim.robot import ACTUATED_JOINTS
 from robot_drummer.tasks.drumming.drumming_env_cfg import lookahead_steps, observation_terms, plan_for_env
@@ -52,6 +53,7 @@ class NativePlayEnv:
         plan: with residual guidance, the planner's plan (``plan_for_env(chain, task, play=True)``;
             computed here when not given).
         progress: a progress bar while that plan is computed (minutes on a long song, cold cache).
+        perturbation: a perturbed world (:mod:`robot_drummer.options.perturb`), seeded by ``seed``.
     """
 
     backend = "native"
@@ -64,6 +66,8 @@ class NativePlayEnv:
         nthread: int | None = None,
         plan: LayoutPlan | None = None,
         progress: bool = False,
+        perturbation: Perturbation | None = None,
+        seed: int = 0,
     ):
         if num_rollouts < 1:
             raise ValueError("num_rollouts must be >= 1")
@@ -74,7 +78,10 @@ class NativePlayEnv:
         self.decimation = task.decimation
         self.terms = list(observation_terms(task))
         check_terms(self.terms)
-        self.sim = NativeSim(task, num_rollouts, nthread)
+        self.perturbation = perturbation or Perturbation()
+        self.sim = NativeSim(task, num_rollouts, nthread, perturbation=self.perturbation, seed=seed)
+        self._noise = torch.Generator().manual_seed(seed)  # observation noise
+        self._queue: list[torch.Tensor] = []  # actions on their way to the motors (action latency)
         self.model, self.nthread = self.sim.model, self.sim.nthread
 
         # Actions: q_d = β·a + q0 (ACTUATED_JOINTS order), optionally a residual on the planner.
@@ -140,6 +147,7 @@ class NativePlayEnv:
         self.sim.reset(np.arange(self.num_envs))
         self.song_step[:] = self.start_step
         self.last_action.zero_()
+        self._queue = [torch.zeros_like(self.last_action) for _ in range(self.perturbation.action_latency)]
         return self.observe()
 
     # ----------------------------------------------------------------- step
@@ -160,6 +168,9 @@ class NativePlayEnv:
         """Simulate one env step with ``action [R, 15]`` (no observation); its hits: :meth:`step_hits`."""
         a = action.detach().to("cpu", torch.float32)
         self.last_action = a.clone()
+        if self._queue:  # action latency: the motors get the action of `action_latency` steps ago
+            self._queue.append(a)
+            a = self._queue.pop(0)
         if self.residual:
             a = F.residual_action(self.planner_action(), a, self.residual_scale)
         self.sim.step(F.joint_targets(a.double(), self.scale, self.offset).numpy())
@@ -175,7 +186,13 @@ class NativePlayEnv:
             "phase": lambda: F.segment_phase(step, start, end)[:, None],
             "planner_targets": lambda: torch.cat([self.planner_action(0), self.planner_action(1)], dim=-1),
         }
-        return observe(self.terms, self.sim, env_terms)
+        values = term_values(self.terms, self.sim, env_terms)
+        if sigma := self.perturbation.observation_noise:  # on what the robot senses, not on the score or plan
+            for t in SIM_TERMS:
+                if t in values:
+                    values[t] = values[t] + sigma * torch.randn(values[t].shape, generator=self._noise)
+        obs = torch.cat(list(values.values()), dim=-1)
+        return TensorDict({"actor": obs, "critic": obs}, batch_size=[self.num_envs])
 
     def close(self) -> None:
         self.sim.close()

@@ -32,9 +32,11 @@ from mujoco import rollout as mj_rollout
 
 from robot_drummer.functional.hits import HitState, hit_control_step, new_hit_state, reset_hit_state
 from robot_drummer.music.kit import DRUMS, NUM_DRUMS
+from robot_drummer.options.perturb import Perturbation
 from robot_drummer.options.task import TaskOptions
 from robot_drummer.sim.hits import hit_sensor_addresses, read_contacts
 from robot_drummer.sim.names import KIT, ROBOT, ROOT_BODY, TIP_SITES, scoped
+from robot_drummer.sim.perturb import perturb_model
 from robot_drummer.sim.robot import ACTUATED_JOINTS, rest_pose
 from robot_drummer.sim.scene import actuated_joint_indices, compile_scene
 
@@ -98,9 +100,18 @@ class NativeSim:
         num_envs: N.
         nthread: threads of the rollout pool (default: all cores, at most N).
         reward_sensors: also read the stick tips and qacc before the last substep (training envs).
+        perturbation: the model part of a perturbed world (motors, damping, kit, sticks), seeded by ``seed``.
     """
 
-    def __init__(self, task: TaskOptions, num_envs: int, nthread: int | None = None, reward_sensors: bool = False):
+    def __init__(
+        self,
+        task: TaskOptions,
+        num_envs: int,
+        nthread: int | None = None,
+        reward_sensors: bool = False,
+        perturbation: Perturbation | None = None,
+        seed: int = 0,
+    ):
         self.num_envs, self.decimation, self.threshold = num_envs, task.decimation, task.force_threshold
         m = self.model = compile_scene(
             task.drummer,
@@ -110,6 +121,8 @@ class NativeSim:
             task.decimation,
             spec_fn=add_reward_sensors if reward_sensors else None,
         )
+        if perturbation is not None:
+            perturb_model(m, perturbation, seed)
         self.qadr, self.dadr, self.act = actuated_joint_indices(m)
         self.tip_sites = np.array([m.site(scoped(ROBOT, s)).id for s in TIP_SITES])
         self.found_adr, self.force_adr = hit_sensor_addresses(m)  # [2 sticks, 6 drums]

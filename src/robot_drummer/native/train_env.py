@@ -172,6 +172,7 @@ class NativeTrainEnv(VecEnv):
         ids = done.nonzero().flatten()
         if len(ids):
             self.reset_envs(ids)
+            self.extras["log"]["Episode_Termination/segment_done"] = len(ids)  # as mjlab's termination manager
         self.song.advance()
         return self.get_observations(), reward, done.long(), self.extras
 
