@@ -64,3 +64,13 @@ def test_evaluate_perturb_prints_and_records_every_world_of_the_suite(tmp_path, 
         rep["rows"][0]["settings"] == Perturbation().to_dict() and rep["rows"][-1]["settings"] == ALL_TOGETHER.to_dict()
     )
     assert all(name in printed for name in names) and all(r["f1"] == 0.0 for r in rep["rows"])  # zero: no hits
+
+
+def test_a_perturbed_world_is_reproducible_by_its_seed():
+    p = Perturbation(kit_shift_m=0.015)
+    a, b, c = _model(), _model(), _model()
+    perturb_model(a, p, seed=7)
+    perturb_model(b, p, seed=7)
+    perturb_model(c, p, seed=8)
+    np.testing.assert_array_equal(a.body_pos, b.body_pos)
+    assert not np.array_equal(a.body_pos, c.body_pos)
