@@ -122,7 +122,8 @@ def study(song, preset: str, seed: int) -> list[dict]:
     seg = split_song(chain, task, play=True)[0]
     start = int(chain.steps[seg.first_contact]) - task.lead_in_steps
     length = max_episode_steps([seg], task)
-    planner = Planner(chain, task.planner_cfg(), start_step=start, end_step=start + length)
+    # The play episode's window (as evaluate's planner baseline: the same table, from the same cache).
+    planner = Planner(chain, task.planner_cfg(), start_step=start, end_step=seg.last_step + task.tail_steps)
     base = np.asarray(planner.action_at(np.arange(start, start + length)), dtype=np.float64)
     contacts = np.asarray(chain.steps) - start
     variants = perturbations(seed)

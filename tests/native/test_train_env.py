@@ -145,3 +145,13 @@ def test_reset_starts_at_the_sampled_step_in_both_backends():
         assert ((steps - first) >= 0).all()
     finally:
         nat.close()
+
+
+def test_the_env_config_rsl_rls_loggers_store_is_a_plain_dict():
+    chain = load_song("builtin:rock-beat").chain
+    nat = NativeTrainEnv(chain, TaskOptions(num_envs=1))
+    try:
+        stored = nat.cfg.to_dict()  # what W&B and Neptune upload
+        assert stored["backend"] == "native" and stored["task"]["num_envs"] == 1
+    finally:
+        nat.close()

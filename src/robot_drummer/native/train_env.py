@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 import torch
@@ -45,6 +46,17 @@ from robot_drummer.tasks.drumming.drumming_env_cfg import (
 )
 from robot_drummer.tasks.drumming.song_layout import LayoutPlan
 from robot_drummer.tasks.drumming.song_timeline import SongTimeline
+
+
+@dataclass
+class NativeEnvCfg:
+    """The env config rsl_rl's loggers store (W&B and Neptune call ``to_dict()``)."""
+
+    task: TaskOptions
+    backend: str = "native"
+
+    def to_dict(self) -> dict:
+        return {"backend": self.backend, "task": self.task.to_dict()}
 
 
 class NativeTrainEnv(VecEnv):
@@ -86,7 +98,7 @@ class NativeTrainEnv(VecEnv):
         self.max_episode_length = math.ceil(self.max_episode_length_s / (task.physics_dt * task.decimation))
         self.episode_length_buf = torch.zeros(n, dtype=torch.long)
         self.common_step_counter = 0
-        self.cfg = {"backend": self.backend, "task": task.to_dict()}  # what rsl_rl's logger stores
+        self.cfg = NativeEnvCfg(task)
         self.terms = list(observation_terms(task))
         check_terms(self.terms)
         self.weights = {name: getattr(task.rewards, field) for name, field in REWARD_TERMS.items()}
