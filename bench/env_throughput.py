@@ -1,4 +1,5 @@
-"""Environment throughput benchmark: `python bench/env_throughput.py [N ...]` (the table of `robot-drummer bench`)."""
+"""Environment throughput benchmark: `python bench/env_throughput.py [N ...]` (the env-only columns of
+`robot-drummer bench` on the CPU default, the native backend)."""
 
 import sys
 

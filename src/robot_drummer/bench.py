@@ -47,7 +47,7 @@ def bench_env(
     device: str = "cpu",
     steps: int = 50,
     song: str = "builtin:rock-beat",
-    backend: str = "mjlab",
+    backend: str = "native",
     ppo_iterations: int = 0,
 ) -> dict:
     """Env-steps/s of the training env of ``backend`` with uniform random actions (env only), and with
