@@ -71,8 +71,8 @@ class RunConfig:
     device: str = knob("cpu", expose=False)  # "cpu" or "cuda:N"
     backend: Backend = knob(
         "native",
-        "training simulator: native (plain MuJoCo on a thread pool; CPU only) or mjlab (MuJoCo Warp; CPU or CUDA)."
-        " Default: native on the CPU, mjlab on CUDA",
+        "training simulator: native (plain MuJoCo on a thread pool; CPU only) or mjlab (MuJoCo Warp; CPU or CUDA);"
+        " with --device cuda the default is mjlab",
     )
     # Warm start (task.guidance "warm-start"): planner demonstrations behaviour-cloned before PPO.
     bc_steps: int = knob(48, "warm start: env steps of planner demonstrations per env")
