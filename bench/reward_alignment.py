@@ -3,10 +3,11 @@
 For each song the planner drummer's action table is perturbed in controlled ways — k % of the strokes
 shifted by ±1–2 control steps, dropped (the arm holds its pose), doubled at a wrong time, slowed down, or
 all actions jittered — and every variant is played once over the whole song in the native training env
-(one env per variant: the training reward exactly as PPO sees it, each term weighted as the preset weights
-it). Per variant: the episode return of each term and in total, and the full-song F1 (paper metric). The
-rank correlation (Spearman) of each term's return with F1 over the variants says which terms agree with
-the score and which pull the other way.
+(one env per variant, from the rest pose: each step's reward terms are the ones PPO is trained on, weighted
+as the preset weights them; the episode is the whole song, not a training segment). Per variant: the
+episode return of each term and in total, and the full-song F1 (paper metric). The rank correlation
+(Spearman) of each term's return with F1 over the variants says which terms agree with the score and which
+pull the other way.
 
     python bench/reward_alignment.py builtin:rock-beat builtin:funk-16ths builtin:fill-groove --preset paper
 

@@ -61,6 +61,7 @@ def test_bad_input_is_one_stderr_line_and_exit_2_for_every_simulator_command(tmp
         ),
         (["evaluate", "--policy", "zero", "--song", "builtin:rock-beat", "--perturb", "bogus"], "invalid choice"),
         (["bench", "--ppo-iterations", "-1"], "--ppo-iterations must be >= 0"),
+        (["bench", "--rollout", "--backend", "mjlab"], "--rollout benchmarks the native play env"),
         (["bench", "--device", "cuda", "--backend", "native"], "native backend runs on the CPU"),
         (["train", "--song", "builtin:rock-beat", "--device", "cuda", "--backend", "native"], "runs on the CPU"),
         (["train", "--song", "builtin:rock-beat", "--backend", "warp"], "invalid choice"),

@@ -248,11 +248,13 @@ def _train(
 def make_train_env(chains: Sequence[ContactChain], cfg: RunConfig, plan=None):
     """The training env of a run on its backend (``cfg.backend``), as rsl_rl's runner steps it.
 
-    ``plan``: the planner data the task options read (:func:`plan_for_env`).
+    ``plan``: the planner data the task options read (:func:`plan_for_env`; computed here when not given).
     """
     if cfg.backend == "native":
         from robot_drummer.native.train_env import NativeTrainEnv
+        from robot_drummer.tasks.drumming.drumming_env_cfg import plan_for_env
 
+        plan = plan if plan is not None else plan_for_env(chains, cfg.task)  # as make_env: None when none is read
         return NativeTrainEnv(chains, cfg.task, plan=plan, seed=cfg.seed)
     return make_env(chains, cfg.task, cfg.device, seed=cfg.seed, plan=plan)
 

@@ -74,3 +74,33 @@ def test_a_perturbed_world_is_reproducible_by_its_seed():
     perturb_model(c, p, seed=8)
     np.testing.assert_array_equal(a.body_pos, b.body_pos)
     assert not np.array_equal(a.body_pos, c.body_pos)
+
+
+def test_latency_delays_a_residual_runs_whole_action_not_only_its_correction():
+    """With one step of latency the motors get the previous step's planner action plus correction."""
+    import torch
+
+    from robot_drummer.native.env import NativePlayEnv
+    from robot_drummer.tasks.drumming.drumming_env_cfg import plan_for_env
+
+    chain = load_song("builtin:rock-beat").chain
+    task = TaskOptions(guidance="residual")
+    plan = plan_for_env(chain, task, play=True)
+    envs = {
+        "now": NativePlayEnv(chain, task, 1, nthread=1, plan=plan),
+        "late": NativePlayEnv(chain, task, 1, nthread=1, plan=plan, perturbation=Perturbation(action_latency=1)),
+    }
+    try:
+        ctrl = {}
+        for name, env in envs.items():
+            env.reset()
+            ctrl[name] = []
+            for _ in range(40):
+                env.step(torch.zeros(1, 15))  # no correction: the planner's action
+                ctrl[name].append(env.sim._ctrl[0, 0, env.sim.act].copy())
+        now, late = np.array(ctrl["now"]), np.array(ctrl["late"])
+        assert np.abs(np.diff(now, axis=0)).max() > 0  # the planner moves
+        np.testing.assert_array_equal(late[1:], now[:-1])
+    finally:
+        for env in envs.values():
+            env.close()

@@ -155,3 +155,39 @@ def test_the_env_config_rsl_rls_loggers_store_is_a_plain_dict():
         assert stored["backend"] == "native" and stored["task"]["num_envs"] == 1
     finally:
         nat.close()
+
+
+def test_a_diverged_env_comes_out_with_a_nan_joint_state_the_guard_sees(tmp_path, monkeypatch):
+    """MuJoCo C resets a diverged env and goes on; the native sim reports it as NaN (as Warp propagates it)."""
+    from robot_drummer.native.sim import NativeSim
+
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warning to MUJOCO_LOG.TXT in the working directory
+    sim = NativeSim(TaskOptions(), 2, nthread=1)
+    try:
+        ids = np.arange(2)
+        sim.reset(ids)
+        qvel = np.zeros((2, sim.model.nv))
+        qvel[1] = 1e30  # env 1 blows up
+        sim.set_state(ids, sim.qpos.copy(), qvel)
+        sim.step(np.tile(sim.q_rest, (2, 1)))
+        assert np.isfinite(sim.joint_pos[0]).all() and np.isnan(sim.joint_pos[1]).all()
+    finally:
+        sim.close()
+
+
+def test_an_auto_reset_mjlab_env_also_plays_its_start_step_next():
+    chain = load_song("builtin:rock-beat").chain
+    task = TaskOptions(num_envs=2, num_segments=4, tail_steps=0, music_state_init=False)
+    env = make_env(chain, task, "cpu").unwrapped
+    try:
+        song = env.command_manager.get_term(SONG_COMMAND)
+        reset_seen = 0
+        with torch.inference_mode():
+            for _ in range(200):
+                _, _, terminated, truncated, _ = env.step(torch.zeros(2, 15))
+                done = terminated | truncated
+                assert (song.step[done] == song.start_step[done]).all()
+                reset_seen += int(done.sum())
+        assert reset_seen >= 2
+    finally:
+        env.close()

@@ -48,6 +48,8 @@ class Bench(Command):
             raise UsageError("must be >= 0", "ppo_iterations")
         for backend in args.backend or ():
             check_backend(backend, args.device)
+        if args.rollout and args.backend:
+            raise UsageError("--rollout benchmarks the native play env; --backend picks the training envs", "backend")
         if args.rollout and args.device != "cpu":
             raise UsageError("--rollout benchmarks the native CPU backend (use --device cpu)")
         check_device(args)

@@ -168,11 +168,11 @@ class NativePlayEnv:
         """Simulate one env step with ``action [R, 15]`` (no observation); its hits: :meth:`step_hits`."""
         a = action.detach().to("cpu", torch.float32)
         self.last_action = a.clone()
-        if self._queue:  # action latency: the motors get the action of `action_latency` steps ago
-            self._queue.append(a)
-            a = self._queue.pop(0)
         if self.residual:
             a = F.residual_action(self.planner_action(), a, self.residual_scale)
+        if self._queue:  # action latency: the motors get the (whole) action of `action_latency` steps ago
+            self._queue.append(a)
+            a = self._queue.pop(0)
         self.sim.step(F.joint_targets(a.double(), self.scale, self.offset).numpy())
         self.song_step += 1
 

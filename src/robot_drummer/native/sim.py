@@ -98,7 +98,7 @@ class NativeSim:
     Args:
         task: the physics settings (drummer, kit, physics_dt, decimation, force_threshold).
         num_envs: N.
-        nthread: threads of the rollout pool (default: all cores, at most N).
+        nthread: threads of the rollout pool (default: the cores this process may use, at most N).
         reward_sensors: also read the stick tips and qacc before the last substep (training envs).
         perturbation: the model part of a perturbed world (motors, damping, kit, sticks), seeded by ``seed``.
     """
@@ -141,7 +141,7 @@ class NativeSim:
             self._quat_adr = np.stack([_sensor_slice(m, QUAT_SENSOR.format(m.body(b).name)) for b in bodies])
 
         self.nstate = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-        self.nthread = max(1, min(nthread or os.cpu_count() or 1, num_envs))
+        self.nthread = max(1, min(nthread or len(os.sched_getaffinity(0)), num_envs))  # the cores it may use
         self._pool = mj_rollout.Rollout(nthread=self.nthread)
         self._datas = [mujoco.MjData(m) for _ in range(self.nthread)]
         self._kin = mujoco.MjData(m)  # scratch data for kinematics
@@ -202,7 +202,13 @@ class NativeSim:
 
     # ----------------------------------------------------------------- step
     def step(self, q_d: np.ndarray) -> HitState:
-        """One env step of every env with PD targets ``q_d [N, 15]`` held over the substeps; returns its hits."""
+        """One env step of every env with PD targets ``q_d [N, 15]`` held over the substeps; returns its hits.
+
+        An env whose simulation diverged comes out with NaN joint positions and velocities, as MuJoCo Warp
+        propagates them (MuJoCo C instead resets such an env's data and goes on from there, which the time
+        in its state shows): the training runner's NaN/Inf guard then stops training and names it.
+        """
+        time_before = self.state[:, 0].copy()
         self._ctrl[:, :, self.act] = q_d[:, None, :]
         self._pool.rollout(
             [self.model] * self.num_envs,
@@ -216,6 +222,9 @@ class NativeSim:
             sensordata=self._sensor_out,
         )
         self.state = self._state_out[:, -1].copy()
+        diverged = self.state[:, 0] < time_before + (self.decimation - 0.5) * self.model.opt.timestep
+        if diverged.any():
+            self.state[diverged, 1 : 1 + self.model.nq + self.model.nv] = np.nan
         sd = self._sensor_out.transpose(1, 0, 2)  # [substep, N, sensordata]
         touching, force = read_contacts(sd, self.found_adr, self.force_adr)  # [K, N, 2, 6]
         self.hit_state = hit_control_step(self.hit_state, touching, force, self.threshold, self.decimation)

@@ -28,3 +28,4 @@ def perturb_model(model: mujoco.MjModel, p, seed: int = 0) -> None:
         b = model.body(scoped(ROBOT, f"{stick}_stick")).id
         model.body_mass[b] *= p.stick_mass
         model.body_inertia[b] *= p.stick_mass
+    mujoco.mj_setConst(model, mujoco.MjData(model))  # the constants derived from masses and positions
