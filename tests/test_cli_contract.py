@@ -65,6 +65,11 @@ def test_bad_input_is_one_stderr_line_and_exit_2_for_every_simulator_command(tmp
         (["bench", "--device", "cuda", "--backend", "native"], "native backend runs on the CPU"),
         (["train", "--song", "builtin:rock-beat", "--device", "cuda", "--backend", "native"], "runs on the CPU"),
         (["train", "--song", "builtin:rock-beat", "--backend", "warp"], "invalid choice"),
+        (["train", "--song", "builtin:rock-beat", "--randomize", "-1"], "--randomize must be >= 0"),
+        (
+            ["train", "--song", "builtin:rock-beat", "--randomize", "1", "--backend", "mjlab"],
+            "--randomize domain randomization is simulated on the native backend",
+        ),
     ]
     if not cuda_driver_present():  # on a GPU machine --device cuda is no error but a training run
         cases.append((["train", "--song", "builtin:rock-beat", "--device", "cuda"], "--device cuda: no CUDA GPU"))

@@ -103,6 +103,8 @@ class RunConfig:
         if self.eval_every < 0:
             raise UsageError("must be >= 0", "eval_every")
         check_backend(self.backend, self.device)
+        if self.task.randomize and self.backend != "native":
+            raise UsageError("domain randomization is simulated on the native backend", "task.randomize")
         for name in ("bc_steps", "bc_epochs"):
             if getattr(self, name) < 1:
                 raise UsageError("must be >= 1", name)

@@ -31,7 +31,7 @@ from tensordict import TensorDict
 from robot_drummer.functional import mdp as F
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.segments import segment_chain
-from robot_drummer.native.observations import SIM_TERMS, check_terms, term_values
+from robot_drummer.native.observations import add_sensor_noise, check_terms, observation, term_values
 from robot_drummer.native.sim import NativeSim
 from robot_drummer.options.perturb import Perturbation
 from robot_drummer.options.task import TaskOptions, check_rate
@@ -187,12 +187,9 @@ class NativePlayEnv:
             "planner_targets": lambda: torch.cat([self.planner_action(0), self.planner_action(1)], dim=-1),
         }
         values = term_values(self.terms, self.sim, env_terms)
-        if sigma := self.perturbation.observation_noise:  # on what the robot senses, not on the score or plan
-            for t in SIM_TERMS:
-                if t in values:
-                    values[t] = values[t] + sigma * torch.randn(values[t].shape, generator=self._noise)
-        obs = torch.cat(list(values.values()), dim=-1)
-        return TensorDict({"actor": obs, "critic": obs}, batch_size=[self.num_envs])
+        if sigma := self.perturbation.observation_noise:
+            add_sensor_noise(values, sigma, self._noise)
+        return observation(values)
 
     def close(self) -> None:
         self.sim.close()

@@ -37,7 +37,7 @@ def sim_term(name: str, sim: NativeSim) -> torch.Tensor:
         return torch.from_numpy(sim.joint_vel.copy())
     root = torch.from_numpy(sim.root).expand(n, 3)
     if name == "drum_positions":
-        return F.points_in_robot_frame(torch.from_numpy(sim.drums).expand(n, -1, -1), root)
+        return F.points_in_robot_frame(torch.from_numpy(sim.env_drums()), root)
     return F.points_in_robot_frame(torch.from_numpy(sim.tips()), root)  # stick_tips
 
 
@@ -48,7 +48,20 @@ def term_values(
     return {t: (sim_term(t, sim) if t in SIM_TERMS else env_terms[t]()).float() for t in terms}
 
 
+def add_sensor_noise(values: dict[str, torch.Tensor], sigma: float | torch.Tensor, generator: torch.Generator) -> None:
+    """Gaussian noise of std ``sigma`` (a float or ``[N, 1]``) on what the robot senses (:data:`SIM_TERMS`),
+    in place: never on the score, the song or the plan."""
+    for t in SIM_TERMS:
+        if t in values:
+            values[t] = values[t] + sigma * torch.randn(values[t].shape, generator=generator)
+
+
+def observation(values: Mapping[str, torch.Tensor]) -> TensorDict:
+    """``{"actor", "critic"}`` observations ``[N, D]`` (float32): the term values concatenated in order."""
+    obs = torch.cat(list(values.values()), dim=-1)
+    return TensorDict({"actor": obs, "critic": obs}, batch_size=[obs.shape[0]])
+
+
 def observe(terms: Sequence[str], sim: NativeSim, env_terms: Mapping[str, Callable[[], torch.Tensor]]) -> TensorDict:
-    """``{"actor", "critic"}`` observations ``[N, D]`` (float32): the terms concatenated in order."""
-    obs = torch.cat(list(term_values(terms, sim, env_terms).values()), dim=-1)
-    return TensorDict({"actor": obs, "critic": obs}, batch_size=[sim.num_envs])
+    """:func:`observation` of the terms' current values."""
+    return observation(term_values(terms, sim, env_terms))

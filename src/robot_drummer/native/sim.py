@@ -24,7 +24,9 @@ threshold (``tests/native/test_equivalence.py``).
 
 from __future__ import annotations
 
+import copy
 import os
+from collections.abc import Sequence
 
 import mujoco
 import numpy as np
@@ -85,6 +87,13 @@ def _sensor_slice(m: mujoco.MjModel, name: str) -> np.ndarray:
     return np.arange(int(s.adr[0]), int(s.adr[0]) + int(s.dim[0]))
 
 
+def body_positions(model: mujoco.MjModel, ids: list[int]) -> np.ndarray:
+    """``[len(ids), 3]`` world positions of these bodies in the model's rest state."""
+    d = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, d)
+    return d.xpos[ids].copy()
+
+
 def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Rotate ``v [..., 3]`` by unit quaternions ``q [..., 4]`` (w, x, y, z)."""
     w, u = q[..., :1], q[..., 1:]
@@ -101,6 +110,8 @@ class NativeSim:
         nthread: threads of the rollout pool (default: the cores this process may use, at most N).
         reward_sensors: also read the stick tips and qacc before the last substep (training envs).
         perturbation: the model part of a perturbed world (motors, damping, kit, sticks), seeded by ``seed``.
+        worlds: the model parts of more worlds (domain randomization), world w seeded by ``seed + w``;
+            each env simulates world :attr:`world` ``[N]`` (0: the one above; :meth:`set_worlds`).
     """
 
     def __init__(
@@ -111,6 +122,7 @@ class NativeSim:
         reward_sensors: bool = False,
         perturbation: Perturbation | None = None,
         seed: int = 0,
+        worlds: Sequence[Perturbation] = (),
     ):
         self.num_envs, self.decimation, self.threshold = num_envs, task.decimation, task.force_threshold
         m = self.model = compile_scene(
@@ -123,6 +135,11 @@ class NativeSim:
         )
         if perturbation is not None:
             perturb_model(m, perturbation, seed)
+        self.models = [m]
+        for w, p in enumerate(worlds, start=1):
+            self.models.append(copy.copy(m))
+            perturb_model(self.models[-1], p, seed + w)
+        self.world = np.zeros(num_envs, dtype=np.int64)
         self.qadr, self.dadr, self.act = actuated_joint_indices(m)
         self.tip_sites = np.array([m.site(scoped(ROBOT, s)).id for s in TIP_SITES])
         self.found_adr, self.force_adr = hit_sensor_addresses(m)  # [2 sticks, 6 drums]
@@ -158,7 +175,17 @@ class NativeSim:
         self.steps_taken = 0  # env steps simulated since construction
         mujoco.mj_kinematics(m, self._kin)
         self.root = self._kin.xpos[m.body(scoped(ROBOT, ROOT_BODY)).id].copy()  # the fixed base
-        self.drums = self._kin.xpos[[m.body(scoped(KIT, d)).id for d in DRUMS]].copy()  # [6, 3], fixed kit
+        drum_ids = [m.body(scoped(KIT, d)).id for d in DRUMS]
+        self.world_drums = np.stack([body_positions(w, drum_ids) for w in self.models])  # [W, 6, 3]
+        self.drums = self.world_drums[0]  # [6, 3], world 0's fixed kit
+
+    def set_worlds(self, ids: np.ndarray, worlds: np.ndarray) -> None:
+        """Envs ``ids`` simulate worlds ``worlds`` (indices into :attr:`models`) from their next step."""
+        self.world[ids] = worlds
+
+    def env_drums(self) -> np.ndarray:
+        """``[N, 6, 3]`` each env's drum positions (world frame)."""
+        return self.world_drums[self.world]
 
     # ---------------------------------------------------------------- state
     @property
@@ -211,7 +238,7 @@ class NativeSim:
         time_before = self.state[:, 0].copy()
         self._ctrl[:, :, self.act] = q_d[:, None, :]
         self._pool.rollout(
-            [self.model] * self.num_envs,
+            [self.models[w] for w in self.world],
             self._datas,
             self.state,
             self._ctrl,

@@ -15,7 +15,12 @@ configures for mjlab, step for step, on :class:`~robot_drummer.native.sim.Native
   a term of weight 0 is not computed;
 * termination when the segment and its tail are played; done envs are reset in the
   step (rest pose or the planner's state, a new start), as mjlab's auto-reset;
-* observations of the state after the step, in the config's term order.
+* observations of the state after the step, in the config's term order;
+* with ``task.randomize`` > 0 (domain randomization, native only), each episode in a
+  world drawn from a pool of :data:`NUM_WORLDS` randomized ones
+  (:func:`~robot_drummer.options.perturb.randomized_world`): its motors, damping, kit and
+  sticks in its own model (``mujoco.rollout`` steps a model per env), its action latency
+  and observation noise here.
 
 The interface is rsl_rl's :class:`~rsl_rl.env.VecEnv`: the same runner, PPO config,
 logger, NaN guard, checkpoints and validation train either backend. It runs on the CPU.
@@ -34,8 +39,9 @@ from tensordict import TensorDict
 
 from robot_drummer.functional import mdp as F
 from robot_drummer.music.chain import ContactChain
-from robot_drummer.native.observations import check_terms, observe, term_values
+from robot_drummer.native.observations import add_sensor_noise, check_terms, observation, term_values
 from robot_drummer.native.sim import NativeSim
+from robot_drummer.options.perturb import Perturbation, randomized_world
 from robot_drummer.options.task import REWARD_TERMS, TaskOptions
 from robot_drummer.sim.robot import ACTUATED_JOINTS
 from robot_drummer.tasks.drumming.drumming_env_cfg import (
@@ -46,6 +52,8 @@ from robot_drummer.tasks.drumming.drumming_env_cfg import (
 )
 from robot_drummer.tasks.drumming.song_layout import LayoutPlan
 from robot_drummer.tasks.drumming.song_timeline import SongTimeline
+
+NUM_WORLDS = 32  # randomized worlds an env's episodes are drawn from (besides the nominal one)
 
 
 @dataclass
@@ -66,7 +74,8 @@ class NativeTrainEnv(VecEnv):
         chains: the song(s) (several: one env over every song's segments).
         task: the run's task options.
         plan: the planner data the options read (:func:`plan_for_env`), None when they read none.
-        seed: seeds torch's and NumPy's generators (music state initialization), as mjlab's env does.
+        seed: seeds torch's and NumPy's generators (music state initialization), as mjlab's env does,
+            and the randomized worlds.
         nthread: threads of the MuJoCo rollout pool (default: all cores).
     """
 
@@ -91,7 +100,14 @@ class NativeTrainEnv(VecEnv):
         self.task, self.device = task, torch.device("cpu")
         self.song = SongTimeline()  # the song state (mjlab: the song command)
         self.song.setup_song(song_cfg, n, self.device)
-        self.sim = NativeSim(task, n, nthread, reward_sensors=True)
+        self._rng = np.random.default_rng(seed)  # the worlds and which env plays in which
+        self._noise = torch.Generator().manual_seed(0 if seed is None else seed)
+        self.worlds = [Perturbation()]
+        if task.randomize:
+            self.worlds += [randomized_world(task.randomize, self._rng) for _ in range(NUM_WORLDS)]
+        self.sim = NativeSim(task, n, nthread, reward_sensors=True, seed=seed or 0, worlds=self.worlds[1:])
+        self.latency = torch.tensor([w.action_latency for w in self.worlds])
+        self.noise_std = torch.tensor([w.observation_noise for w in self.worlds], dtype=torch.float32)
         self.num_actions = len(ACTUATED_JOINTS)
         # As mjlab: ceil(episode_length_s / step_dt), episode_length_s = steps / fps.
         self.max_episode_length_s = max_episode_steps(segments, task) / task.fps
@@ -114,7 +130,8 @@ class NativeTrainEnv(VecEnv):
             self.residual_scale = task.residual_scale
         self.action = torch.zeros(n, self.num_actions)
         self.prev_action = torch.zeros(n, self.num_actions)
-        self.drums = torch.from_numpy(self.sim.drums).float()
+        # The actions sent to the motors in the last steps (row k: k steps ago), for the action latency.
+        self.sent = torch.zeros(int(self.latency.max()) + 1, n, self.num_actions)
         self.extras: dict = {"log": {}}
         self.step_rewards: dict[str, torch.Tensor] = {}
         self.reset()
@@ -149,6 +166,10 @@ class NativeTrainEnv(VecEnv):
             self.sim.reset(idx)
         else:
             self.sim.reset(idx, state[0].double().numpy(), state[1].double().numpy())
+        if len(self.worlds) > 1:
+            self.sim.set_worlds(idx, self._rng.integers(0, len(self.worlds), len(idx)))
+        # Until the first action arrives, the motors hold the start pose.
+        self.sent[:, ids] = ((torch.from_numpy(self.sim.joint_pos[idx]) - self.offset) / self.scale).float()
         self.episode_length_buf[ids] = 0
 
     # ----------------------------------------------------------------- step
@@ -163,7 +184,7 @@ class NativeTrainEnv(VecEnv):
         self.prev_action, self.action = self.action, a.clone()
         if self.residual:
             a = F.residual_action(self.planner_action(), a, self.residual_scale)
-        hits = self.sim.step(F.joint_targets(a.double(), self.scale, self.offset).numpy())
+        hits = self.sim.step(F.joint_targets(self.delayed(a).double(), self.scale, self.offset).numpy())
         drum_hits = torch.from_numpy(hits.hits.any(axis=1))
         self.episode_length_buf += 1
         self.common_step_counter += 1
@@ -188,6 +209,15 @@ class NativeTrainEnv(VecEnv):
         self.song.advance()
         return self.get_observations(), reward, done.long(), self.extras
 
+    def delayed(self, a: torch.Tensor) -> torch.Tensor:
+        """What reaches the motors this step: the action of ``latency`` steps ago in each env's world."""
+        if len(self.sent) == 1:
+            return a
+        self.sent = torch.roll(self.sent, 1, dims=0)
+        self.sent[0] = a
+        lat = self.latency[torch.from_numpy(self.sim.world)]
+        return self.sent[lat, torch.arange(self.num_envs)]
+
     def reward_terms(self, drum_hits: torch.Tensor) -> dict[str, Callable[[], torch.Tensor]]:
         """Each reward term (unweighted, ``[N]``) of this step, computed on demand."""
         tol, song = self.task.tolerance_steps, self.song
@@ -197,7 +227,8 @@ class NativeTrainEnv(VecEnv):
 
         def proximity() -> torch.Tensor:
             tips = torch.from_numpy(self.sim.stale_tips()).float()
-            return F.proximity(tips, self.drums.expand(self.num_envs, -1, -1), song.current_targets() > 0)
+            drums = torch.from_numpy(self.sim.env_drums()).float()
+            return F.proximity(tips, drums, song.current_targets() > 0)
 
         return {
             "correct_strikes": lambda: F.correct_strikes(drum_hits, window()),
@@ -211,11 +242,14 @@ class NativeTrainEnv(VecEnv):
 
     # ---------------------------------------------------------- observation
     def get_observations(self) -> TensorDict:
-        return observe(self.terms, self.sim, self.env_terms())
+        return observation(self.term_values())
 
     def term_values(self) -> dict[str, torch.Tensor]:
-        """Each observation term's value (the actor's and the critic's: one group)."""
-        return term_values(self.terms, self.sim, self.env_terms())
+        """Each observation term's value (the actor's and the critic's: one group), with each world's noise."""
+        values = term_values(self.terms, self.sim, self.env_terms())
+        if self.noise_std.any():
+            add_sensor_noise(values, self.noise_std[torch.from_numpy(self.sim.world)][:, None], self._noise)
+        return values
 
     def env_terms(self) -> dict[str, Callable[[], torch.Tensor]]:
         """The observation terms of the song state, the action and the planner (see :func:`observe`)."""

@@ -13,8 +13,12 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from robot_drummer.errors import UsageError
+
+if TYPE_CHECKING:  # the command line reads this module before any numerical library loads
+    import numpy as np
 
 
 @dataclass(frozen=True)
@@ -56,6 +60,35 @@ ALL_TOGETHER = Perturbation(
 SUITES: dict[str, tuple[tuple[str, Perturbation], ...]] = {
     "robustness": (("nominal", Perturbation()), *ROBUSTNESS, ("all together", ALL_TOGETHER)),
 }
+
+
+# Domain randomization (``train --randomize S``): how far each quantity of a training world may be
+# from the nominal one at S = 1, the magnitudes of the robustness suite (each alone).
+RANDOMIZATION_SPAN = {
+    "actuator_strength": 0.15,  # ± (motors stronger or weaker)
+    "joint_damping": 1.0,  # + (up to ×2)
+    "action_latency": 1,  # + whole control steps
+    "kit_shift_m": 0.015,  # + (each drum, a random direction)
+    "stick_mass": 0.3,  # + (heavier sticks)
+    "observation_noise": 0.01,  # + (the noise's std)
+}
+
+
+def randomized_world(scale: float, rng: np.random.Generator) -> Perturbation:
+    """A training world drawn uniformly within ``scale`` × :data:`RANDOMIZATION_SPAN` of the nominal one.
+
+    The latency is a whole number of steps, uniform in 0…round(scale × span); ``scale`` 0: the nominal world.
+    """
+    span = {k: scale * v for k, v in RANDOMIZATION_SPAN.items()}
+    a = span["actuator_strength"]
+    return Perturbation(
+        actuator_strength=float(rng.uniform(1.0 - a, 1.0 + a)),
+        joint_damping=float(rng.uniform(1.0, 1.0 + span["joint_damping"])),
+        action_latency=int(rng.integers(0, round(span["action_latency"]) + 1)),
+        kit_shift_m=float(rng.uniform(0.0, span["kit_shift_m"])),
+        stick_mass=float(rng.uniform(1.0, 1.0 + span["stick_mass"])),
+        observation_noise=float(rng.uniform(0.0, span["observation_noise"])),
+    )
 
 
 def suite(name: str) -> tuple[tuple[str, Perturbation], ...]:

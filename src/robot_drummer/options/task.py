@@ -99,6 +99,14 @@ class TaskOptions:
         " warm-start (behaviour-clone the planner first)",
     )
     residual_scale: float = knob(0.25, "residual guidance: the largest correction of the planner's action")
+    # Domain randomization (options.perturb.randomized_world): each training episode in its own world,
+    # so that a policy is a closed-loop controller rather than a replay. Evaluation: the nominal world.
+    randomize: float = knob(
+        0.0,
+        "domain randomization: each training episode in a world drawn within this multiple of the"
+        " robustness suite's perturbations (motors, damping, latency, kit, sticks, observation noise;"
+        " 0: off; native backend)",
+    )
     # The planner drummer that guides RL (and starts episodes): every field is in run.json, only
     # its timing is a flag (--planner-timing); the others are data a spec or code sets.
     planner: PlannerParams = knob(default_factory=_guide_planner, only=("timing",))
@@ -118,7 +126,7 @@ class TaskOptions:
                 raise UsageError("must be positive", name)
         if self.num_segments is not None and self.num_segments < 1:
             raise UsageError("must be >= 1", "num_segments")
-        for name in ("tolerance_steps", "lookahead_s", "force_threshold", "lead_in_steps", "tail_steps"):
+        for name in ("tolerance_steps", "lookahead_s", "force_threshold", "lead_in_steps", "tail_steps", "randomize"):
             if getattr(self, name) < 0:
                 raise UsageError("must be >= 0", name)
         if self.restrike_window < 1:

@@ -1,0 +1,67 @@
+"""Domain randomization in training (``train --randomize``): each episode in a world of its own."""
+
+import numpy as np
+import torch
+
+from robot_drummer.music.song import load_song
+from robot_drummer.native.observations import sim_term
+from robot_drummer.native.train_env import NUM_WORLDS, NativeTrainEnv
+from robot_drummer.options.perturb import RANDOMIZATION_SPAN, Perturbation, randomized_world
+from robot_drummer.options.task import TaskOptions
+from robot_drummer.sim.names import KIT, scoped
+
+
+def _env(randomize=1.0, seed=3, num_envs=16):
+    chain = load_song("builtin:rock-beat").chain
+    return NativeTrainEnv(chain, TaskOptions(num_envs=num_envs, randomize=randomize), seed=seed)
+
+
+def test_a_randomized_world_stays_within_its_span_and_scale_zero_is_nominal():
+    rng = np.random.default_rng(0)
+    assert randomized_world(0.0, rng) == Perturbation()
+    worlds = [randomized_world(1.0, rng) for _ in range(200)]
+    a = np.array([w.actuator_strength for w in worlds])
+    assert a.min() >= 0.85 and a.max() <= 1.15 and a.min() < 0.9 and a.max() > 1.1
+    assert {w.action_latency for w in worlds} == {0, 1}
+    for field in ("kit_shift_m", "observation_noise"):
+        v = np.array([getattr(w, field) for w in worlds])
+        assert v.min() >= 0 and v.max() <= RANDOMIZATION_SPAN[field] and v.max() > 0.8 * RANDOMIZATION_SPAN[field]
+
+
+def test_each_world_has_its_own_model_the_nominal_one_untouched_and_the_same_seed_the_same_worlds():
+    env, same, other, nominal = _env(), _env(), _env(seed=4), _env(randomize=0.0)
+    try:
+        assert len(env.worlds) == NUM_WORLDS + 1 and env.worlds[0] == Perturbation()
+        base = nominal.sim.models[0]
+        assert len(nominal.sim.models) == 1
+        np.testing.assert_array_equal(env.sim.models[0].actuator_gainprm, base.actuator_gainprm)
+        np.testing.assert_array_equal(env.sim.models[0].body_pos, base.body_pos)
+        drum = base.body(scoped(KIT, "snare")).id
+        for w, m in zip(env.worlds[1:], env.sim.models[1:], strict=True):
+            np.testing.assert_allclose(m.actuator_gainprm[:, 0], w.actuator_strength * base.actuator_gainprm[:, 0])
+            np.testing.assert_allclose(np.linalg.norm(m.body_pos[drum] - base.body_pos[drum]), w.kit_shift_m)
+        np.testing.assert_allclose(env.sim.env_drums()[:, 0], env.sim.world_drums[env.sim.world, 0])
+        assert len(set(env.sim.world.tolist())) > 4  # the envs play in many worlds
+        assert env.worlds == same.worlds and np.array_equal(env.sim.world, same.sim.world)
+        assert env.worlds != other.worlds
+    finally:
+        for e in (env, same, other, nominal):
+            e.close()
+
+
+def test_a_world_with_latency_sends_the_previous_action_and_noise_reaches_only_what_the_robot_senses():
+    env = _env()
+    try:
+        env.latency[:] = 1  # every world one step late
+        env.sent = torch.zeros(2, *env.sent[0].shape)
+        env.noise_std[:] = 0.1
+        a1, a2 = torch.full((16, 15), 0.2), torch.full((16, 15), -0.1)
+        env.step(a1)
+        env.step(a2)
+        q_d = env.sim._ctrl[:, 0, env.sim.act]
+        np.testing.assert_allclose(q_d, np.broadcast_to(0.2 * env.scale + env.offset.numpy(), q_d.shape), atol=1e-6)
+        values = env.term_values()
+        assert not torch.allclose(values["joint_pos"], sim_term("joint_pos", env.sim).float(), atol=1e-3)
+        torch.testing.assert_close(values["contact_goals"], env.song.command.float())
+    finally:
+        env.close()
