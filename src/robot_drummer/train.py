@@ -216,6 +216,9 @@ def _train(
             {"steps/s": f"{stats['env_steps_per_s']:.0f}", "reward": f"{mean_reward:.2f}", "F1": f"{score.f1:.3f}"},
             refresh=False,
         )
+        if max_minutes is not None:  # the iterations the budget leaves, so that the bar's ETA is the budget's
+            left = 60 * max_minutes - (time.time() - t_start)
+            bar.total = min(iterations, bar.n + 1 + max(0, int(left / max(it_s, 1e-9))))
         bar.update(1)
         if stop:
             raise BudgetExhaustedError(it)

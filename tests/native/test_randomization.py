@@ -11,9 +11,10 @@ from robot_drummer.options.task import TaskOptions
 from robot_drummer.sim.names import KIT, scoped
 
 
-def _env(randomize=1.0, seed=3, num_envs=16):
+def _env(randomize=1.0, seed=3, num_envs=16, latency=True):
     chain = load_song("builtin:rock-beat").chain
-    return NativeTrainEnv(chain, TaskOptions(num_envs=num_envs, randomize=randomize), seed=seed)
+    task = TaskOptions(num_envs=num_envs, randomize=randomize, randomize_latency=latency)
+    return NativeTrainEnv(chain, task, seed=seed)
 
 
 def test_a_randomized_world_stays_within_its_span_and_scale_zero_is_nominal():
@@ -23,6 +24,7 @@ def test_a_randomized_world_stays_within_its_span_and_scale_zero_is_nominal():
     a = np.array([w.actuator_strength for w in worlds])
     assert a.min() >= 0.85 and a.max() <= 1.15 and a.min() < 0.9 and a.max() > 1.1
     assert {w.action_latency for w in worlds} == {0, 1}
+    assert {randomized_world(1.0, rng, latency=False).action_latency for _ in range(50)} == {0}
     for field in ("kit_shift_m", "observation_noise"):
         v = np.array([getattr(w, field) for w in worlds])
         assert v.min() >= 0 and v.max() <= RANDOMIZATION_SPAN[field] and v.max() > 0.8 * RANDOMIZATION_SPAN[field]
@@ -30,7 +32,10 @@ def test_a_randomized_world_stays_within_its_span_and_scale_zero_is_nominal():
 
 def test_each_world_has_its_own_model_the_nominal_one_untouched_and_the_same_seed_the_same_worlds():
     env, same, other, nominal = _env(), _env(), _env(seed=4), _env(randomize=0.0)
+    on_time = _env(latency=False)
     try:
+        assert set(on_time.latency.tolist()) == {0} and set(env.latency.tolist()) == {0, 1}
+        on_time.close()
         assert len(env.worlds) == NUM_WORLDS + 1 and env.worlds[0] == Perturbation()
         base = nominal.sim.models[0]
         assert len(nominal.sim.models) == 1

@@ -104,7 +104,7 @@ class NativeTrainEnv(VecEnv):
         self._noise = torch.Generator().manual_seed(0 if seed is None else seed)
         self.worlds = [Perturbation()]
         if task.randomize:
-            self.worlds += [randomized_world(task.randomize, self._rng) for _ in range(NUM_WORLDS)]
+            self.worlds += [randomized_world(task.randomize, self._rng, task.randomize_latency) for _ in range(NUM_WORLDS)]
         self.sim = NativeSim(task, n, nthread, reward_sensors=True, seed=seed or 0, worlds=self.worlds[1:])
         self.latency = torch.tensor([w.action_latency for w in self.worlds])
         self.noise_std = torch.tensor([w.observation_noise for w in self.worlds], dtype=torch.float32)
