@@ -178,3 +178,18 @@ def test_reward_alignment_scores_the_planner_as_evaluate_does_and_its_perturbati
     assert by["drop 50%"]["f1"] < by["drop 10%"]["f1"] < by["planner"]["f1"]
     assert by["drop 50%"]["return[missed_strikes]"] < by["planner"]["return[missed_strikes]"]
     assert -1.0 <= by["spearman vs F1"]["return"] <= 1.0 and (out / "reward_alignment.png").is_file()
+
+
+def test_robustness_benchmark_averages_each_world_over_the_seeds(tmp_path, monkeypatch, capsys):
+    """One row per world, player and seed; the planner replays its table: perfect nominally, 0 one step late."""
+    from robot_drummer.options.perturb import SUITES
+
+    out = tmp_path / "rb"
+    argv = ["builtin:rock-beat", "--seeds", "1", "2", "--out", str(out)]
+    assert _bench("robustness", argv, monkeypatch) == 0
+    rows = json.loads((out / "robustness.json").read_text())["rows"]
+    assert len(rows) == 2 * len(SUITES["robustness"])
+    f1 = {(r["perturbation"], r["seed"]): r["f1"] for r in rows}
+    assert f1["nominal", 1] == f1["nominal", 2] == 1.0 and f1["latency 1 step", 2] == 0.0
+    printed = capsys.readouterr().out
+    assert "| latency 1 step | 0.000 ± 0.000 |" in printed

@@ -1,0 +1,88 @@
+"""Robustness over seeds: the planner and trained runs in every world of a perturbation suite.
+
+For one song, ``robot-drummer evaluate --perturb SUITE --seed K --json`` is run for the planner drummer
+(``--policy planner``) and for each run directory (its last checkpoint unless ``--checkpoint``), once per
+seed (the seed draws the kit's directions and the observation noise); per world and player the F1 is
+averaged over the seeds. A run's ``retained`` column is its mean F1 in a world over its nominal F1.
+
+    python bench/robustness.py ../shared/midi/gmd_soul-groove10_102_beat_4-4.mid runs/soul-dr --seeds 1 2 3 4 5
+
+writes robustness.json/.csv (rows: world × player × seed) into --out and prints the mean table (markdown).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from common import save_song_rows
+
+os.environ.setdefault("MJLAB_WARP_QUIET", "1")
+
+
+def evaluate(argv: list[str]) -> list[dict]:
+    """The rows of one ``evaluate --perturb`` call (its ``--json``)."""
+    from robot_drummer.cli import main
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "p.json"
+        rc = main([*argv, "--json", str(out), "--no-progress"])
+        if rc != 0:
+            raise SystemExit(rc)
+        return json.loads(out.read_text())["rows"]
+
+
+def table(rows: list[dict], players: list[str]) -> str:
+    """Markdown: per world, each player's mean F1 over the seeds (± std); runs also their retained share."""
+    worlds = list(dict.fromkeys(r["perturbation"] for r in rows))
+    mean = {
+        (w, p): np.mean([r["f1"] for r in rows if r["perturbation"] == w and r["player"] == p])
+        for w in worlds
+        for p in players
+    }
+    std = {
+        (w, p): np.std([r["f1"] for r in rows if r["perturbation"] == w and r["player"] == p])
+        for w in worlds
+        for p in players
+    }
+    head = ["world", *[f"{p} F1" for p in players], *[f"{p} retained" for p in players[1:]]]
+    lines = ["| " + " | ".join(head) + " |", "| --- |" + " ---: |" * (len(head) - 1)]
+    for w in worlds:
+        cells = [f"{mean[w, p]:.3f} ± {std[w, p]:.3f}" for p in players]
+        cells += [f"{mean[w, p] / max(mean[worlds[0], p], 1e-9):.2f}" for p in players[1:]]
+        lines.append(f"| {w} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("song", help="a MIDI file or builtin:NAME")
+    ap.add_argument("runs", nargs="*", help="run directories trained on the song")
+    ap.add_argument("--suite", default="robustness")
+    ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5])
+    ap.add_argument("--checkpoint", default="latest", help="the runs' checkpoint (default: the last iteration)")
+    ap.add_argument("--out", default="bench/results/robustness")
+    args = ap.parse_args()
+    players = {"planner": ["evaluate", "--policy", "planner", "--song", args.song]}
+    for run in args.runs:
+        players[run] = ["evaluate", run, "--song", args.song, "--checkpoint", args.checkpoint]
+    rows = []
+    for seed in args.seeds:
+        for player, argv in players.items():
+            for r in evaluate([*argv, "--perturb", args.suite, "--seed", str(seed), "--rollouts", "1"]):
+                rows.append({"player": player, "seed": seed, **{k: v for k, v in r.items() if k != "settings"}})
+            print(f"seed {seed}: {player} done", file=sys.stderr)
+    if save_song_rows(args.out, "robustness", rows, suite=args.suite, seeds=args.seeds) is None:
+        return 2
+    print(table(rows, list(players)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
