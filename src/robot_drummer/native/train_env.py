@@ -104,7 +104,8 @@ class NativeTrainEnv(VecEnv):
         self._noise = torch.Generator().manual_seed(0 if seed is None else seed)
         self.worlds = [Perturbation()]
         if task.randomize:
-            self.worlds += [randomized_world(task.randomize, self._rng, task.randomize_latency) for _ in range(NUM_WORLDS)]
+            draw = [randomized_world(task.randomize, self._rng, task.randomize_latency) for _ in range(NUM_WORLDS)]
+            self.worlds += draw
         self.sim = NativeSim(task, n, nthread, reward_sensors=True, seed=seed or 0, worlds=self.worlds[1:])
         self.latency = torch.tensor([w.action_latency for w in self.worlds])
         self.noise_std = torch.tensor([w.observation_noise for w in self.worlds], dtype=torch.float32)
@@ -221,9 +222,12 @@ class NativeTrainEnv(VecEnv):
     def reward_terms(self, drum_hits: torch.Tensor) -> dict[str, Callable[[], torch.Tensor]]:
         """Each reward term (unweighted, ``[N]``) of this step, computed on demand."""
         tol, song = self.task.tolerance_steps, self.song
+        cached: dict[str, torch.Tensor] = {}
 
-        def window() -> torch.Tensor:
-            return song.targets_within(tol)
+        def window() -> torch.Tensor:  # read by two terms: computed once
+            if "window" not in cached:
+                cached["window"] = song.targets_within(tol)
+            return cached["window"]
 
         def proximity() -> torch.Tensor:
             tips = torch.from_numpy(self.sim.stale_tips()).float()
