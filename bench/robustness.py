@@ -5,7 +5,7 @@ For one song, ``robot-drummer evaluate --perturb SUITE --seed K --json`` is run 
 seed (the seed draws the kit's directions and the observation noise); per world and player the F1 is
 averaged over the seeds. A run's ``retained`` column is its mean F1 in a world over its nominal F1.
 
-    python bench/robustness.py ../shared/midi/gmd_soul-groove10_102_beat_4-4.mid runs/soul-dr --seeds 1 2 3 4 5
+    python bench/robustness.py ../shared/midi/gmd_soul-groove10_102_beat_4-4.mid runs/soul-dr --seeds 1 2 3 4 5 --jobs 2
 
 writes robustness.json/.csv (rows: world × player × seed) into --out and prints the mean table (markdown).
 """
@@ -14,9 +14,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import os
 import sys
 import tempfile
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -36,6 +38,15 @@ def evaluate(argv: list[str]) -> list[dict]:
         if rc != 0:
             raise SystemExit(rc)
         return json.loads(out.read_text())["rows"]
+
+
+def play_all(calls: list[list[str]], jobs: int):
+    """Each call's rows, in order; ``jobs`` > 1: that many at once (a rollout simulates on one core)."""
+    if jobs <= 1:
+        yield from map(evaluate, calls)
+        return
+    with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+        yield from pool.map(evaluate, calls)
 
 
 def table(rows: list[dict], players: list[str]) -> str:
@@ -67,17 +78,18 @@ def main() -> int:
     ap.add_argument("--suite", default="robustness")
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5])
     ap.add_argument("--checkpoint", default="latest", help="the runs' checkpoint (default: the last iteration)")
+    ap.add_argument("--jobs", type=int, default=1, help="(player, seed) evaluations played at once (one core each)")
     ap.add_argument("--out", default="bench/results/robustness")
     args = ap.parse_args()
     players = {"planner": ["evaluate", "--policy", "planner", "--song", args.song]}
     for run in args.runs:
         players[run] = ["evaluate", run, "--song", args.song, "--checkpoint", args.checkpoint]
+    jobs = [(player, argv, seed) for seed in args.seeds for player, argv in players.items()]
+    calls = [[*argv, "--perturb", args.suite, "--seed", str(seed), "--rollouts", "1"] for _, argv, seed in jobs]
     rows = []
-    for seed in args.seeds:
-        for player, argv in players.items():
-            for r in evaluate([*argv, "--perturb", args.suite, "--seed", str(seed), "--rollouts", "1"]):
-                rows.append({"player": player, "seed": seed, **{k: v for k, v in r.items() if k != "settings"}})
-            print(f"seed {seed}: {player} done", file=sys.stderr)
+    for (player, _, seed), result in zip(jobs, play_all(calls, args.jobs), strict=True):
+        rows += [{"player": player, "seed": seed, **{k: v for k, v in r.items() if k != "settings"}} for r in result]
+        print(f"seed {seed}: {player} done", file=sys.stderr)
     if save_song_rows(args.out, "robustness", rows, suite=args.suite, seeds=args.seeds) is None:
         return 2
     print(table(rows, list(players)))
