@@ -67,8 +67,8 @@ def test_bad_input_is_one_stderr_line_and_exit_2_for_every_simulator_command(tmp
         (["train", "--song", "builtin:rock-beat", "--backend", "warp"], "invalid choice"),
         (["train", "--song", "builtin:rock-beat", "--randomize", "-1"], "--randomize must be >= 0"),
         (
-            ["train", "--song", "builtin:rock-beat", "--randomize", "1", "--backend", "mjlab"],
-            "--randomize domain randomization is simulated on the native backend",
+            ["train", "--song", "builtin:rock-beat", "--randomize", "1", "--randomize-latency", "--backend", "mjlab"],
+            "--randomize-latency action latency is randomized on the native backend only",
         ),
     ]
     if not cuda_driver_present():  # on a GPU machine --device cuda is no error but a training run

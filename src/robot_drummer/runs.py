@@ -103,8 +103,8 @@ class RunConfig:
         if self.eval_every < 0:
             raise UsageError("must be >= 0", "eval_every")
         check_backend(self.backend, self.device)
-        if self.task.randomize and self.backend != "native":
-            raise UsageError("domain randomization is simulated on the native backend", "task.randomize")
+        if self.task.randomize and self.task.randomize_latency and self.backend != "native":
+            raise UsageError("action latency is randomized on the native backend only", "task.randomize_latency")
         for name in ("bc_steps", "bc_epochs"):
             if getattr(self, name) < 1:
                 raise UsageError("must be >= 1", name)
@@ -278,7 +278,7 @@ def make_env(
 
     if plan is None:
         plan = plan_for_env(chain, task, play=play)
-    cfg = make_drumming_env_cfg(chain, task, play=play, plan=plan)
+    cfg = make_drumming_env_cfg(chain, task, play=play, plan=plan, seed=seed or 0)
     cfg.seed = seed
     with quiet():
         env = ManagerBasedRlEnv(cfg=cfg, device=device)

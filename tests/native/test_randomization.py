@@ -5,8 +5,8 @@ import torch
 
 from robot_drummer.music.song import load_song
 from robot_drummer.native.observations import sim_term
-from robot_drummer.native.train_env import NUM_WORLDS, NativeTrainEnv
-from robot_drummer.options.perturb import RANDOMIZATION_SPAN, Perturbation, randomized_world
+from robot_drummer.native.train_env import NativeTrainEnv
+from robot_drummer.options.perturb import NUM_WORLDS, RANDOMIZATION_SPAN, Perturbation, randomized_world
 from robot_drummer.options.task import TaskOptions
 from robot_drummer.sim.names import KIT, scoped
 

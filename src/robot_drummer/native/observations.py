@@ -15,9 +15,10 @@ from tensordict import TensorDict
 
 from robot_drummer.functional import mdp as F
 from robot_drummer.native.sim import NativeSim
+from robot_drummer.tasks.drumming.drumming_env_cfg import SENSED_TERMS
 
-# The terms every native env computes from its simulation; the others come from the env.
-SIM_TERMS = ("joint_pos", "joint_vel", "drum_positions", "stick_tips")
+# The terms every native env computes from its simulation (what the robot senses); the others come from the env.
+SIM_TERMS = SENSED_TERMS
 # Observation terms the native backend computes (the names the env config gives them).
 KNOWN_TERMS = (*SIM_TERMS, "last_action", "contact_goals", "phase", "planner_targets")
 

@@ -16,11 +16,10 @@ configures for mjlab, step for step, on :class:`~robot_drummer.native.sim.Native
 * termination when the segment and its tail are played; done envs are reset in the
   step (rest pose or the planner's state, a new start), as mjlab's auto-reset;
 * observations of the state after the step, in the config's term order;
-* with ``task.randomize`` > 0 (domain randomization, native only), each episode in a
-  world drawn from a pool of :data:`NUM_WORLDS` randomized ones
-  (:func:`~robot_drummer.options.perturb.randomized_world`): its motors, damping, kit and
-  sticks in its own model (``mujoco.rollout`` steps a model per env), its action latency
-  and observation noise here.
+* with ``task.randomize`` > 0 (domain randomization), each episode in a world of the
+  pool :func:`~robot_drummer.options.perturb.draw_worlds` draws (mjlab's event draws the
+  same): its motors, damping, kit and sticks in its own model (``mujoco.rollout`` steps
+  a model per env), its action latency and observation noise here.
 
 The interface is rsl_rl's :class:`~rsl_rl.env.VecEnv`: the same runner, PPO config,
 logger, NaN guard, checkpoints and validation train either backend. It runs on the CPU.
@@ -41,7 +40,7 @@ from robot_drummer.functional import mdp as F
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.native.observations import add_sensor_noise, check_terms, observation, term_values
 from robot_drummer.native.sim import NativeSim
-from robot_drummer.options.perturb import Perturbation, randomized_world
+from robot_drummer.options.perturb import Perturbation, draw_worlds
 from robot_drummer.options.task import REWARD_TERMS, TaskOptions
 from robot_drummer.sim.robot import ACTUATED_JOINTS
 from robot_drummer.tasks.drumming.drumming_env_cfg import (
@@ -52,8 +51,6 @@ from robot_drummer.tasks.drumming.drumming_env_cfg import (
 )
 from robot_drummer.tasks.drumming.song_layout import LayoutPlan
 from robot_drummer.tasks.drumming.song_timeline import SongTimeline
-
-NUM_WORLDS = 32  # randomized worlds an env's episodes are drawn from (besides the nominal one)
 
 
 @dataclass
@@ -102,10 +99,9 @@ class NativeTrainEnv(VecEnv):
         self.song.setup_song(song_cfg, n, self.device)
         self._rng = np.random.default_rng(seed)  # the worlds and which env plays in which
         self._noise = torch.Generator().manual_seed(0 if seed is None else seed)
-        self.worlds = [Perturbation()]
-        if task.randomize:
-            draw = [randomized_world(task.randomize, self._rng, task.randomize_latency) for _ in range(NUM_WORLDS)]
-            self.worlds += draw
+        self.worlds = (
+            draw_worlds(task.randomize, self._rng, task.randomize_latency) if task.randomize else [Perturbation()]
+        )
         self.sim = NativeSim(task, n, nthread, reward_sensors=True, seed=seed or 0, worlds=self.worlds[1:])
         self.latency = torch.tensor([w.action_latency for w in self.worlds])
         self.noise_std = torch.tensor([w.observation_noise for w in self.worlds], dtype=torch.float32)

@@ -94,6 +94,14 @@ def randomized_world(scale: float, rng: np.random.Generator, latency: bool = Tru
     )
 
 
+NUM_WORLDS = 32  # randomized worlds a training env's episodes are drawn from, besides the nominal one
+
+
+def draw_worlds(scale: float, rng: np.random.Generator, latency: bool) -> list[Perturbation]:
+    """A training env's worlds: the nominal one, then :data:`NUM_WORLDS` randomized ones (both backends)."""
+    return [Perturbation(), *(randomized_world(scale, rng, latency) for _ in range(NUM_WORLDS))]
+
+
 def suite(name: str) -> tuple[tuple[str, Perturbation], ...]:
     """The (name, perturbation) entries of a suite; UsageError (setting ``perturb``) for an unknown one."""
     if name not in SUITES:

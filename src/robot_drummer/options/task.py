@@ -104,13 +104,12 @@ class TaskOptions:
     randomize: float = knob(
         0.0,
         "domain randomization: each training episode in a world drawn within this multiple of the"
-        " robustness suite's perturbations (motors, damping, latency, kit, sticks, observation noise;"
-        " 0: off; native backend)",
+        " robustness suite's perturbations (motors, damping, kit, sticks, observation noise; 0: off)",
     )
     # Off by default: a policy that sees no history cannot tell a late world from the nominal one, and
     # learns to strike a step early in every world (BENCHMARKS.md, "Domain randomization").
     randomize_latency: bool = knob(
-        False, "with --randomize: also draw each world's action latency (0 to round(S) control steps)"
+        False, "with --randomize: also draw each world's action latency (0 to round(S) control steps; native backend)"
     )
     # The planner drummer that guides RL (and starts episodes): every field is in run.json, only
     # its timing is a flag (--planner-timing); the others are data a spec or code sets.

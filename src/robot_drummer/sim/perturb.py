@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+
 import mujoco
 import numpy as np
 
@@ -29,3 +31,20 @@ def perturb_model(model: mujoco.MjModel, p, seed: int = 0) -> None:
         model.body_mass[b] *= p.stick_mass
         model.body_inertia[b] *= p.stick_mass
     mujoco.mj_setConst(model, mujoco.MjData(model))  # the constants derived from masses and positions
+
+
+# The model fields perturb_model edits (and those mj_setConst derives from them that the dynamics read).
+WORLD_FIELDS = ("actuator_gainprm", "actuator_biasprm", "body_mass", "body_inertia", "body_pos")
+
+
+def world_fields(model: mujoco.MjModel, worlds, seed: int = 0) -> dict[str, np.ndarray]:
+    """``{field: [W, …]}``: each of :data:`WORLD_FIELDS` in each world (world w perturbed with seed ``seed + w``;
+    world 0 of a nominal list is the model itself), for a simulator that keeps one model per env."""
+    out: dict[str, list[np.ndarray]] = {f: [] for f in WORLD_FIELDS}
+    for w, p in enumerate(worlds):
+        m = copy.copy(model)
+        if not p.is_nominal():
+            perturb_model(m, p, seed + w)
+        for f in WORLD_FIELDS:
+            out[f].append(getattr(m, f).copy())
+    return {f: np.stack(v) for f, v in out.items()}

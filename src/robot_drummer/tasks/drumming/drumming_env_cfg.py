@@ -21,6 +21,7 @@ from collections.abc import Sequence
 from dataclasses import asdict
 from typing import TypedDict
 
+import numpy as np
 from mjlab.envs import ManagerBasedRlEnvCfg
 from mjlab.envs.mdp import action_rate_l2, joint_acc_l2, last_action, reset_joints_by_offset
 from mjlab.envs.mdp.actions import JointPositionActionCfg
@@ -32,9 +33,11 @@ from mjlab.managers.termination_manager import TerminationTermCfg
 from mjlab.sim import SimulationCfg
 from mjlab.viewer import ViewerConfig
 
+from robot_drummer.errors import UsageError
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUMS
 from robot_drummer.music.segments import Segment, segment_chain
+from robot_drummer.options.perturb import draw_worlds
 from robot_drummer.options.task import REWARD_TERMS, TaskOptions, check_rate
 from robot_drummer.sim.names import KIT, ROBOT, TIP_SITES
 from robot_drummer.sim.robot import ACTUATED_JOINTS
@@ -59,6 +62,11 @@ def song_layout(chains: ContactChain | Sequence[ContactChain], opts: TaskOptions
         opts.lead_in_steps, opts.tail_steps, lookahead_steps(opts), opts.tolerance_steps, history_steps(opts)
     )
     return SongLayout.of(chains, gap)
+
+
+# The observation terms of what the robot senses (its joints, the kit, its sticks): observation noise
+# perturbs these, never the song, the last action or the plan.
+SENSED_TERMS = ("joint_pos", "joint_vel", "drum_positions", "stick_tips")
 
 
 def observation_terms(opts: TaskOptions) -> tuple[str, ...]:
@@ -187,6 +195,7 @@ def make_drumming_env_cfg(
     opts: TaskOptions | None = None,
     play: bool = False,
     plan: LayoutPlan | None = None,
+    seed: int = 0,
 ) -> ManagerBasedRlEnvCfg:
     """Env config for playing ``chain``. ``play=True``: whole song, no music state init.
 
@@ -195,7 +204,8 @@ def make_drumming_env_cfg(
 
     ``plan``: the planner data of residual guidance and planner state initialization
     (:func:`plan_for_env`; ignored when :func:`needs_plan` says the options read none). The
-    factory only copies arrays: it runs no planner and steps no simulator.
+    factory only copies arrays: it runs no planner and steps no simulator. ``seed``: the randomized
+    training worlds' (``opts.randomize``; a play env plays the nominal world).
     """
     opts = opts or TaskOptions()
     opts.validate()
@@ -226,6 +236,12 @@ def make_drumming_env_cfg(
         "phase": ObservationTermCfg(func=mdp.segment_phase),
         "planner_targets": ObservationTermCfg(func=mdp.planner_targets),
     }
+    randomize = opts.randomize > 0 and not play
+    if randomize:  # what the robot senses carries its world's noise (not the song, the action or the plan)
+        for name in SENSED_TERMS:
+            term = available[name]
+            term.params = {"of": term.func, **term.params}
+            term.func = mdp.with_world_noise
     actor = {name: available[name] for name in observation_terms(opts)}
     observations = {
         "actor": ObservationGroupCfg(dict(actor), enable_corruption=False),
@@ -256,6 +272,13 @@ def make_drumming_env_cfg(
         ),
         "record_hits": EventTermCfg(func=mdp.record_hits, mode="step"),
     }
+    if randomize:
+        if opts.randomize_latency:
+            raise UsageError("action latency is randomized on the native backend only", "randomize_latency")
+        worlds = draw_worlds(opts.randomize, np.random.default_rng(seed), latency=False)
+        events[mdp.RANDOMIZE_EVENT] = EventTermCfg(
+            func=mdp.randomize_world, mode="reset", params={"worlds": worlds, "seed": seed}
+        )
     action_kw = _JointActionKw(
         entity_name=ROBOT,
         actuator_names=ACTUATED_JOINTS,

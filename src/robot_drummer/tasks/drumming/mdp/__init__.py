@@ -7,6 +7,7 @@ from robot_drummer.tasks.drumming.mdp.actions import (
     planner_targets,
 )
 from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND, SongCommand, SongCommandCfg
+from robot_drummer.tasks.drumming.mdp.events import RANDOMIZE_EVENT, randomize_world, with_world_noise, world_term
 from robot_drummer.tasks.drumming.mdp.observations import (
     DRUM_BODIES_CFG,
     ROBOT_CFG,
@@ -31,6 +32,7 @@ from robot_drummer.tasks.drumming.mdp.terminations import record_hits, segment_d
 
 __all__ = [
     "ACTION_NAME",
+    "RANDOMIZE_EVENT",
     "DRUM_BODIES_CFG",
     "ROBOT_CFG",
     "SONG_COMMAND",
@@ -48,11 +50,14 @@ __all__ = [
     "missed_strikes",
     "planner_targets",
     "proximity",
+    "randomize_world",
     "record_hits",
     "restrikes",
     "segment_done",
     "segment_phase",
     "song_command",
     "stick_tip_positions",
+    "with_world_noise",
+    "world_term",
     "wrong_strikes",
 ]

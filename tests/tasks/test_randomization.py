@@ -1,0 +1,59 @@
+"""Domain randomization on mjlab: each reset env's model rows are its world's, drawn as on the native backend."""
+
+import mujoco
+import numpy as np
+import pytest
+import torch
+
+from robot_drummer.errors import UsageError
+from robot_drummer.music.kit import DRUMS
+from robot_drummer.music.song import load_song
+from robot_drummer.options.perturb import NUM_WORLDS, draw_worlds
+from robot_drummer.options.task import TaskOptions
+from robot_drummer.runs import make_env
+from robot_drummer.sim.names import KIT, ROBOT, ROOT_BODY, scoped
+from robot_drummer.tasks.drumming import mdp
+from robot_drummer.tasks.drumming.drumming_env_cfg import make_drumming_env_cfg
+
+CHAIN = load_song("builtin:rock-beat").chain
+
+
+def test_each_env_simulates_its_worlds_motors_kit_and_sticks_and_senses_its_noise():
+    task = TaskOptions(num_envs=6, randomize=1.0)
+    env = make_env(CHAIN, task, "cpu", seed=2).unwrapped
+    try:
+        term = mdp.world_term(env)
+        worlds = draw_worlds(1.0, np.random.default_rng(2), latency=False)
+        assert len(worlds) == NUM_WORLDS + 1
+        np.testing.assert_allclose(term.world_noise.numpy(), [w.observation_noise for w in worlds], rtol=1e-6)
+        env.reset()
+        nominal = env.sim.mj_model
+        snare = nominal.body(scoped(KIT, "snare")).id
+        model = env.sim.model
+        seen = mdp.drum_positions(env).reshape(env.num_envs, -1, 3)[:, DRUMS.index("snare")].cpu().numpy()
+        d = mujoco.MjData(nominal)
+        mujoco.mj_kinematics(nominal, d)
+        at_rest = d.xpos[snare] - d.xpos[nominal.body(scoped(ROBOT, ROOT_BODY)).id]  # the nominal kit, robot frame
+        for i, w in enumerate(term.world.tolist()):
+            gain = model.actuator_gainprm[i, :, 0].cpu().numpy()
+            np.testing.assert_allclose(gain, worlds[w].actuator_strength * nominal.actuator_gainprm[:, 0], rtol=1e-5)
+            shift = np.linalg.norm(model.body_pos[i, snare].cpu().numpy() - nominal.body_pos[snare])
+            np.testing.assert_allclose(shift, worlds[w].kit_shift_m, atol=1e-6)
+            # The kit the policy observes is where its world put it.
+            np.testing.assert_allclose(np.linalg.norm(seen[i] - at_rest), worlds[w].kit_shift_m, atol=1e-5)
+        assert len(set(term.world.tolist())) > 1
+        term.noise_std[:] = 0.1
+        clean = mdp.joint_pos_rel(env, mdp.ROBOT_CFG)
+        noisy = mdp.with_world_noise(env, mdp.joint_pos_rel, asset_cfg=mdp.ROBOT_CFG)
+        assert (noisy - clean).abs().max() > 0.01
+        term.noise_std[:] = 0.0
+        torch.testing.assert_close(mdp.with_world_noise(env, mdp.joint_pos_rel, asset_cfg=mdp.ROBOT_CFG), clean)
+    finally:
+        env.close()
+
+
+def test_a_play_env_and_an_unrandomized_one_have_no_randomization_and_latency_is_refused():
+    assert mdp.RANDOMIZE_EVENT not in make_drumming_env_cfg(CHAIN, TaskOptions()).events
+    assert mdp.RANDOMIZE_EVENT not in make_drumming_env_cfg(CHAIN, TaskOptions(randomize=1.0), play=True).events
+    with pytest.raises(UsageError, match="native backend only"):
+        make_drumming_env_cfg(CHAIN, TaskOptions(randomize=1.0, randomize_latency=True))
