@@ -193,3 +193,19 @@ def test_robustness_benchmark_averages_each_world_over_the_seeds(tmp_path, monke
     assert f1["nominal", 1] == f1["nominal", 2] == 1.0 and f1["latency 1 step", 2] == 0.0
     printed = capsys.readouterr().out
     assert "| latency 1 step | 0.000 ± 0.000 |" in printed
+
+
+def test_learning_curves_reads_when_each_threshold_was_first_reached(tmp_path, monkeypatch, capsys):
+    run = tmp_path / "run"
+    run.mkdir()
+    rows = ["iteration,wall_s,eval_f1", "0,1.0,", "24,30.0,0.40", "49,60.0,0.85", "74,90.0,0.80", "99,120.0,0.93"]
+    (run / "progress.csv").write_text("\n".join(rows) + "\n")
+    out = tmp_path / "lc"
+    argv = [str(run), "--thresholds", "0.5", "0.9", "0.99", "--out", str(out)]
+    assert _bench("learning_curves", argv, monkeypatch) == 0
+    (row,) = json.loads((out / "learning_curves.json").read_text())["rows"]
+    assert (row["s_to_0.5"], row["it_to_0.5"], row["s_to_0.9"], row["s_to_0.99"]) == (60.0, 50, 120.0, None)
+    assert (row["iterations"], row["f1_last"], row["f1_max"]) == (100, 0.93, 0.93)
+    assert "| run | 60 | 120 | — | 100 | 120 | 0.930 |" in capsys.readouterr().out
+    assert (out / "learning_curves.png").is_file()
+    assert _bench("learning_curves", [str(tmp_path)], monkeypatch) == 2  # not a run
