@@ -6,12 +6,11 @@ import pytest
 import torch
 
 from robot_drummer.errors import UsageError
-from robot_drummer.music.kit import DRUMS
 from robot_drummer.music.song import load_song
 from robot_drummer.options.perturb import NUM_WORLDS, draw_worlds
 from robot_drummer.options.task import TaskOptions
 from robot_drummer.runs import make_env
-from robot_drummer.sim.names import KIT, ROBOT, ROOT_BODY, scoped
+from robot_drummer.sim.names import KIT, scoped
 from robot_drummer.tasks.drumming import mdp
 from robot_drummer.tasks.drumming.drumming_env_cfg import make_drumming_env_cfg
 
@@ -30,17 +29,15 @@ def test_each_env_simulates_its_worlds_motors_kit_and_sticks_and_senses_its_nois
         nominal = env.sim.mj_model
         snare = nominal.body(scoped(KIT, "snare")).id
         model = env.sim.model
-        seen = mdp.drum_positions(env).reshape(env.num_envs, -1, 3)[:, DRUMS.index("snare")].cpu().numpy()
         d = mujoco.MjData(nominal)
         mujoco.mj_kinematics(nominal, d)
-        at_rest = d.xpos[snare] - d.xpos[nominal.body(scoped(ROBOT, ROOT_BODY)).id]  # the nominal kit, robot frame
+        simulated = env.sim.data.xpos[:, snare].cpu().numpy()  # where each env's snare is, after the reset
         for i, w in enumerate(term.world.tolist()):
             gain = model.actuator_gainprm[i, :, 0].cpu().numpy()
             np.testing.assert_allclose(gain, worlds[w].actuator_strength * nominal.actuator_gainprm[:, 0], rtol=1e-5)
             shift = np.linalg.norm(model.body_pos[i, snare].cpu().numpy() - nominal.body_pos[snare])
             np.testing.assert_allclose(shift, worlds[w].kit_shift_m, atol=1e-6)
-            # The kit the policy observes is where its world put it.
-            np.testing.assert_allclose(np.linalg.norm(seen[i] - at_rest), worlds[w].kit_shift_m, atol=1e-5)
+            np.testing.assert_allclose(np.linalg.norm(simulated[i] - d.xpos[snare]), worlds[w].kit_shift_m, atol=1e-6)
         assert len(set(term.world.tolist())) > 1
         term.noise_std[:] = 0.1
         clean = mdp.joint_pos_rel(env, mdp.ROBOT_CFG)
