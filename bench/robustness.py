@@ -1,7 +1,7 @@
 """Robustness over seeds: the planner and trained runs in every world of a perturbation suite.
 
-For one song, ``robot-drummer evaluate --perturb SUITE --seed K --json`` is run for the planner drummer
-(``--policy planner``) and for each run directory (its last checkpoint unless ``--checkpoint``), once per
+For one song, the planner drummer and each run directory (its last checkpoint unless ``--checkpoint``) play
+every world of the suite as ``robot-drummer evaluate --perturb SUITE --seed K --rollouts 1`` does, once per
 seed (the seed draws the kit's directions and the observation noise); per world and player the F1 is
 averaged over the seeds. A run's ``retained`` column is its mean F1 in a world over its nominal F1.
 
@@ -13,13 +13,10 @@ writes robustness.json/.csv (rows: world × player × seed) into --out and print
 from __future__ import annotations
 
 import argparse
-import json
 import multiprocessing
 import os
 import sys
-import tempfile
 from concurrent.futures import ProcessPoolExecutor
-from pathlib import Path
 
 import numpy as np
 
@@ -28,19 +25,31 @@ from common import save_song_rows
 os.environ.setdefault("MJLAB_WARP_QUIET", "1")
 
 
-def evaluate(argv: list[str]) -> list[dict]:
-    """The rows of one ``evaluate --perturb`` call (its ``--json``)."""
-    from robot_drummer.cli import main
+def evaluate(job: tuple[str, str, str, str, int]) -> list[dict]:
+    """One player's ``{perturbation, song, f1, onset_f1}`` rows in every world of the suite, for one seed:
+    ``job`` = (player, song, suite, checkpoint, seed); player "planner" or a run directory. What
+    ``robot-drummer evaluate --perturb SUITE --seed K --rollouts 1`` plays."""
+    from robot_drummer.evaluate.report import score_rollouts, score_run
+    from robot_drummer.evaluate.rollout import rollout
+    from robot_drummer.music.song import load_song
+    from robot_drummer.options.evaluate import baseline_task
+    from robot_drummer.options.perturb import suite
 
-    with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / "p.json"
-        rc = main([*argv, "--json", str(out), "--no-progress"])
-        if rc != 0:
-            raise SystemExit(rc)
-        return json.loads(out.read_text())["rows"]
+    player, spec, name, checkpoint, seed = job
+    chain = load_song(spec).chain
+    rows = []
+    for world, p in suite(name):
+        if player == "planner":
+            ro = rollout(chain, baseline_task(), "planner", 1, seed=seed, backend="native", perturbation=p)
+            sc = score_rollouts(ro)
+        else:
+            songs = {spec: chain}
+            sc = score_run(player, songs, 1, seed=seed, backend="native", checkpoint=checkpoint, perturbation=p)[spec]
+        rows.append({"perturbation": world, "song": spec, "f1": sc["f1"]["mean"], "onset_f1": sc["onset_f1"]["mean"]})
+    return rows
 
 
-def play_all(calls: list[list[str]], jobs: int):
+def play_all(calls: list, jobs: int):
     """Each call's rows, in order; ``jobs`` > 1: that many at once (a rollout simulates on one core)."""
     if jobs <= 1:
         yield from map(evaluate, calls)
@@ -81,18 +90,15 @@ def main() -> int:
     ap.add_argument("--jobs", type=int, default=1, help="(player, seed) evaluations played at once (one core each)")
     ap.add_argument("--out", default="bench/results/robustness")
     args = ap.parse_args()
-    players = {"planner": ["evaluate", "--policy", "planner", "--song", args.song]}
-    for run in args.runs:
-        players[run] = ["evaluate", run, "--song", args.song, "--checkpoint", args.checkpoint]
-    jobs = [(player, argv, seed) for seed in args.seeds for player, argv in players.items()]
-    calls = [[*argv, "--perturb", args.suite, "--seed", str(seed), "--rollouts", "1"] for _, argv, seed in jobs]
+    players = ["planner", *args.runs]
+    jobs = [(player, args.song, args.suite, args.checkpoint, seed) for seed in args.seeds for player in players]
     rows = []
-    for (player, _, seed), result in zip(jobs, play_all(calls, args.jobs), strict=True):
-        rows += [{"player": player, "seed": seed, **{k: v for k, v in r.items() if k != "settings"}} for r in result]
-        print(f"seed {seed}: {player} done", file=sys.stderr)
+    for job, result in zip(jobs, play_all(jobs, args.jobs), strict=True):
+        rows += [{"player": job[0], "seed": job[4], **r} for r in result]
+        print(f"seed {job[4]}: {job[0]} done", file=sys.stderr)
     if save_song_rows(args.out, "robustness", rows, suite=args.suite, seeds=args.seeds) is None:
         return 2
-    print(table(rows, list(players)))
+    print(table(rows, players))
     return 0
 
 

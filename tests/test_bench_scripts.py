@@ -180,19 +180,25 @@ def test_reward_alignment_scores_the_planner_as_evaluate_does_and_its_perturbati
     assert -1.0 <= by["spearman vs F1"]["return"] <= 1.0 and (out / "reward_alignment.png").is_file()
 
 
-def test_robustness_benchmark_averages_each_world_over_the_seeds(tmp_path, monkeypatch, capsys):
+def test_robustness_benchmark_plays_every_world_and_averages_over_the_seeds(tmp_path, monkeypatch, capsys):
     """One row per world, player and seed; the planner replays its table: perfect nominally, 0 one step late."""
     from robot_drummer.options.perturb import SUITES
 
     out = tmp_path / "rb"
-    argv = ["builtin:rock-beat", "--seeds", "1", "2", "--out", str(out)]
-    assert _bench("robustness", argv, monkeypatch) == 0
+    assert _bench("robustness", ["builtin:rock-beat", "--seeds", "1", "--out", str(out)], monkeypatch) == 0
     rows = json.loads((out / "robustness.json").read_text())["rows"]
-    assert len(rows) == 2 * len(SUITES["robustness"])
-    f1 = {(r["perturbation"], r["seed"]): r["f1"] for r in rows}
-    assert f1["nominal", 1] == f1["nominal", 2] == 1.0 and f1["latency 1 step", 2] == 0.0
-    printed = capsys.readouterr().out
-    assert "| latency 1 step | 0.000 ± 0.000 |" in printed
+    assert [r["perturbation"] for r in rows] == [name for name, _ in SUITES["robustness"]]
+    f1 = {r["perturbation"]: r["f1"] for r in rows}
+    assert f1["nominal"] == 1.0 and f1["latency 1 step"] == 0.0
+    assert "| latency 1 step | 0.000 ± 0.000 |" in capsys.readouterr().out
+    import robustness  # the table: mean ± std over seeds, a run's share of its nominal F1
+
+    two = [
+        {"perturbation": w, "player": p, "f1": f}
+        for w, p, f in [("nominal", "a", 1.0), ("nominal", "b", 0.8), ("x", "a", 0.5), ("x", "b", 0.4), ("x", "b", 0.8)]
+    ]
+    text = robustness.table(two, ["a", "b"])
+    assert "| x | 0.500 ± 0.000 | 0.600 ± 0.200 | 0.75 |" in text
 
 
 def test_learning_curves_reads_when_each_threshold_was_first_reached(tmp_path, monkeypatch, capsys):

@@ -6,7 +6,7 @@ import torch
 from robot_drummer.music.song import load_song
 from robot_drummer.native.observations import sim_term
 from robot_drummer.native.train_env import NativeTrainEnv
-from robot_drummer.options.perturb import NUM_WORLDS, RANDOMIZATION_SPAN, Perturbation, randomized_world
+from robot_drummer.options.perturb import NUM_WORLDS, RANDOMIZATION_SPAN, Perturbation, draw_worlds, randomized_world
 from robot_drummer.options.task import TaskOptions
 from robot_drummer.sim.names import KIT, scoped
 
@@ -31,12 +31,10 @@ def test_a_randomized_world_stays_within_its_span_and_scale_zero_is_nominal():
 
 
 def test_each_world_has_its_own_model_the_nominal_one_untouched_and_the_same_seed_the_same_worlds():
-    env, same, other, nominal = _env(), _env(), _env(seed=4), _env(randomize=0.0)
-    on_time = _env(latency=False)
+    env, same, nominal = _env(), _env(), _env(randomize=0.0, latency=False)
     try:
-        assert set(on_time.latency.tolist()) == {0} and set(env.latency.tolist()) == {0, 1}
-        on_time.close()
         assert len(env.worlds) == NUM_WORLDS + 1 and env.worlds[0] == Perturbation()
+        assert set(env.latency.tolist()) == {0, 1} and set(nominal.latency.tolist()) == {0}
         base = nominal.sim.models[0]
         assert len(nominal.sim.models) == 1
         np.testing.assert_array_equal(env.sim.models[0].actuator_gainprm, base.actuator_gainprm)
@@ -48,9 +46,10 @@ def test_each_world_has_its_own_model_the_nominal_one_untouched_and_the_same_see
         np.testing.assert_allclose(env.sim.env_drums()[:, 0], env.sim.world_drums[env.sim.world, 0])
         assert len(set(env.sim.world.tolist())) > 4  # the envs play in many worlds
         assert env.worlds == same.worlds and np.array_equal(env.sim.world, same.sim.world)
-        assert env.worlds != other.worlds
+        assert draw_worlds(1.0, np.random.default_rng(4), True) != env.worlds  # another seed, other worlds
+        assert draw_worlds(1.0, np.random.default_rng(3), True) == env.worlds  # the env's seed, its worlds
     finally:
-        for e in (env, same, other, nominal):
+        for e in (env, same, nominal):
             e.close()
 
 
