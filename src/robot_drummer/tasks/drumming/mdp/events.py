@@ -26,7 +26,6 @@ if TYPE_CHECKING:
 RANDOMIZE_EVENT = "randomize_world"  # the event term's name in the env config
 
 
-@requires_model_fields(*WORLD_FIELDS, recompute=RecomputeLevel.set_const)
 class randomize_world:  # noqa: N801 -- mjlab names event terms as functions
     """Reset event: each reset env draws one of ``worlds`` and simulates it until its next reset.
 
@@ -51,6 +50,11 @@ class randomize_world:  # noqa: N801 -- mjlab names event terms as functions
         self.noise_std[ids] = self.world_noise[w]
         for field, table in self.tables.items():
             getattr(env.sim.model, field)[ids] = table[w]
+
+
+# mjlab's marker of the per-env model fields an event writes (and the constants to recompute after it); typed
+# for functions, it marks a class term alike (it only sets two attributes).
+requires_model_fields(*WORLD_FIELDS, recompute=RecomputeLevel.set_const)(randomize_world)  # ty: ignore[invalid-argument-type]
 
 
 def world_term(env: ManagerBasedRlEnv) -> randomize_world:
