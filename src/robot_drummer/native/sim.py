@@ -176,8 +176,7 @@ class NativeSim:
         mujoco.mj_kinematics(m, self._kin)
         self.root = self._kin.xpos[m.body(scoped(ROBOT, ROOT_BODY)).id].copy()  # the fixed base
         drum_ids = [m.body(scoped(KIT, d)).id for d in DRUMS]
-        self.world_drums = np.stack([body_positions(w, drum_ids) for w in self.models])  # [W, 6, 3]
-        self.drums = self.world_drums[0]  # [6, 3], world 0's fixed kit
+        self.world_drums = np.stack([body_positions(w, drum_ids) for w in self.models])  # [W, 6, 3], fixed kits
 
     def set_worlds(self, ids: np.ndarray, worlds: np.ndarray) -> None:
         """Envs ``ids`` simulate worlds ``worlds`` (indices into :attr:`models`) from their next step."""

@@ -33,7 +33,7 @@ def perturb_model(model: mujoco.MjModel, p, seed: int = 0) -> None:
     mujoco.mj_setConst(model, mujoco.MjData(model))  # the constants derived from masses and positions
 
 
-# The model fields perturb_model edits (and those mj_setConst derives from them that the dynamics read).
+# The model fields perturb_model edits (a simulator that writes them recomputes the constants derived from them).
 WORLD_FIELDS = ("actuator_gainprm", "actuator_biasprm", "body_mass", "body_inertia", "body_pos")
 
 
