@@ -84,12 +84,22 @@ def test_a_format_5_run_keeps_its_planner_timing():
     old = {"format_version": 5, "song": "builtin:rock-beat", "songs": ["builtin:rock-beat"],
            "task": {"guidance": "residual", "planner_timing": "best"}, "ppo": {"hidden_dims": [8]}}  # fmt: skip
     new = upgrade_run_json(old)
-    assert new["format_version"] == FORMAT_VERSION == 7
-    assert new["task"]["planner"] == {"timing": "best"} and "planner_timing" not in new["task"]
+    assert new["format_version"] == FORMAT_VERSION == 8
+    assert new["task"]["planner"] == {"timing": "best", "edge_margin": 0} and "planner_timing" not in new["task"]
     assert old["task"]["planner_timing"] == "best"  # the input is not changed
-    assert RunConfig.from_json(new).task.planner == PlannerParams(timing="best")  # the rest: the defaults then
+    # The rest: the defaults then (no edge margin before format 8).
+    assert RunConfig.from_json(new).task.planner == PlannerParams(timing="best", edge_margin=0)
     older = upgrade_run_json({**old, "format_version": 2, "task": {"guidance": "residual"}})
-    assert older["task"]["planner"] == {"timing": "open-loop"}  # format 2: guided by the open-loop planner
+    assert older["task"]["planner"] == {"timing": "open-loop", "edge_margin": 0}  # format 2: the open-loop planner
+
+
+def test_a_run_before_format_8_keeps_a_planner_without_edge_margin():
+    old = {"format_version": 7, "song": "builtin:rock-beat", "songs": ["builtin:rock-beat"], "backend": "native",
+           "task": {"planner": {"timing": "best", "edge_margin": 1}}, "ppo": {"hidden_dims": [8]}}  # fmt: skip
+    assert RunConfig.from_json(upgrade_run_json(old)).task.planner.edge_margin == 1  # set: kept
+    del old["task"]["planner"]["edge_margin"]
+    assert RunConfig.from_json(upgrade_run_json(old)).task.planner.edge_margin == 0
+    assert new_run_config("builtin:rock-beat").task.planner.edge_margin == PlannerParams().edge_margin
 
 
 def test_a_run_before_format_7_trained_on_mjlab_and_a_new_one_records_its_backend():

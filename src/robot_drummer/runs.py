@@ -52,8 +52,9 @@ CKPT_RE = re.compile(r"model_(\d+)\.pt$")
 # 4: songs (every song of the run; multi-song runs store chain_<i>.npz for song i >= 1);
 # 5: warm start is task.guidance = "warm-start" (was the flag warm_start);
 # 6: task.planner, every PlannerParams field (was task.planner_timing, the others at their defaults);
-# 7: backend (the runs before it trained on mjlab).
-FORMAT_VERSION = 7
+# 7: backend (the runs before it trained on mjlab);
+# 8: task.planner.edge_margin (the planner of earlier runs landed strikes nearest the MIDI onset only).
+FORMAT_VERSION = 8
 
 
 class RunDirError(UsageError, FileNotFoundError):
@@ -152,6 +153,11 @@ def upgrade_run_json(d: dict) -> dict:
     if version == 6:  # every run trained on mjlab's env
         d["backend"] = d.get("backend", "mjlab")
         version = 7
+    if version == 7:  # their guide and their planner replay chose landings without an edge margin
+        task = dict(d["task"])
+        task["planner"] = {"edge_margin": 0, **task.get("planner", {})}
+        d["task"] = task
+        version = 8
     d["format_version"] = version
     return d
 

@@ -319,3 +319,25 @@ def test_no_planner_function_is_longer_than_80_lines():
                 if n > 80:
                     too_long.append(f"{f.name}:{node.name} ({n} lines)")
     assert not too_long, too_long
+
+
+def test_strikes_keep_a_substep_from_the_edges_of_their_step():
+    """``edge_margin``: a depth landing inside its step is preferred to one at the step's edge substeps.
+
+    On a grid chain every MIDI onset is at a step's start, so the nearest-onset choice alone lands
+    strikes in the step's first substep, where a millisecond of perturbation moves them a step early.
+    """
+    from robot_drummer.planner.timing import near_edge
+
+    assert [near_edge(10 + k / 4, 4, 1) for k in range(4)] == [True, False, False, True]
+    assert not any(near_edge(10 + k / 4, 4, 0) for k in range(4))
+    rows = [["hihat", "snare"] if i % 2 else ["hihat"] for i in range(12)]
+    chain = _chain(rows, [20 + 12 * i for i in range(12)])
+    edges = {}
+    for margin in (0, 1):
+        task = TaskOptions(planner=PlannerParams(timing="closed-loop", edge_margin=margin, waist_damping=(0.0,)))
+        ro = rollout(chain, task, "planner", num_rollouts=1, backend="native")
+        played = ro.substep[0][ro.hits[0]]
+        edges[margin] = float(np.isin(played, (0, 3)).mean())
+        assert score_rollouts(ro)["f1"]["mean"] >= 0.9, margin
+    assert edges[1] < edges[0] - 0.3, edges

@@ -118,6 +118,9 @@ class PlannerParams:
     # and the repair pass" (0 s 0.795, 0.005 s 0.802, 0.01 s 0.810, 0.015 s 0.798, 0.03 s 0.699).
     travel_damping: float = 0.01
     stroke_steps: int = 3  # control steps of a downstroke and its release (the calibrated leads: 2–3)
+    # Physics substeps a landing keeps from its step's edges, where it can: a strike in a step's
+    # first or last substep moves to the next step under a millisecond of perturbation.
+    edge_margin: int = 1
 
     # --- repair pass (planner.repair) --------------------------------------------------------------
     repair_before: int = 12  # control steps before a wrong step an edit may re-time (a stroke and its travel)

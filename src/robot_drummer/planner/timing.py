@@ -57,6 +57,12 @@ class TimingReport:
     landed: dict[tuple[int, int], int]  # (stick, strike index) → control step of the onset (absent: no onset)
 
 
+def near_edge(landed: float, decimation: int, margin: int) -> bool:
+    """Whether a landing (control steps, to the physics substep) is within ``margin`` substeps of its step's edges."""
+    sub = int(round((landed - int(landed)) * decimation))
+    return min(sub, decimation - 1 - sub) < margin
+
+
 def min_gaps(poses: Poses, params: PlannerParams) -> np.ndarray:
     """``[2, 7, 6]`` control steps stick s needs between a strike on drum a (6: rest) and one on b.
 
@@ -255,8 +261,8 @@ class ClosedLoop:
         """The depth to start st's downstroke with now, or None to wait a step.
 
         Of the depths predicted to strike in the target step, the one with the fewest other
-        onsets, then nearest the MIDI onset. If every predicted strike is late, the earliest; if
-        all are early, wait. Without any predicted strike on the target (from here the stroke
+        onsets, then one at least ``edge_margin`` substeps inside the step, then nearest the MIDI
+        onset. If every predicted strike is late, the earliest; if all are early, wait. Without any predicted strike on the target (from here the stroke
         would miss it or meet another drum first), fall back on the calibrated open-loop lead.
         The open-loop depth is predicted first: once one depth lands in the target step, the
         others only matter if they land in it too, and are given up as soon as they cannot (an
@@ -274,7 +280,16 @@ class ClosedLoop:
         onset = nx.onset * self.scene.cfg.fps if np.isfinite(nx.onset) else float(nx.step)
         exact = {d: v for d, v in hit.items() if int(v[0]) == nx.step}
         if exact:
-            return min(exact, key=lambda d: (exact[d][1], abs(exact[d][0] - onset), abs(d - p.press)))
+            n = self.scene.cfg.decimation
+            return min(
+                exact,
+                key=lambda d: (
+                    exact[d][1],
+                    near_edge(exact[d][0], n, p.edge_margin),
+                    abs(exact[d][0] - onset),
+                    abs(d - p.press),
+                ),
+            )
         if exact_only:
             return None
         if hit and all(int(v[0]) > nx.step for v in hit.values()):
