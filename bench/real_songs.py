@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import os
 import subprocess
 import sys
@@ -73,6 +74,7 @@ def main() -> int:
     )
     ap.add_argument("--backend", choices=BACKENDS, default=default_backend("cpu"))
     ap.add_argument("--out", default="bench/results/real_songs")
+    ap.add_argument("--edge-margin", type=int, help="the planner's PlannerParams.edge_margin (default: its own)")
     ap.add_argument("--train", type=float, metavar="MIN", help="also train each guided mode for MIN wall-clock minutes")
     ap.add_argument("--guidance", nargs="+", choices=GUIDANCES, default=["residual", "warm-start"])
     ap.add_argument("--num-envs", type=int, default=TaskOptions().num_envs, help="training envs (with --train)")
@@ -96,12 +98,17 @@ def main() -> int:
     if args.train is not None and not args.train > 0:
         print("error: --train MIN must be > 0", file=sys.stderr)
         return 2
+    if args.edge_margin is not None and args.edge_margin < 0:
+        print("error: --edge-margin must be >= 0", file=sys.stderr)
+        return 2
 
     from robot_drummer.evaluate.report import score_rollouts
     from robot_drummer.evaluate.rollout import rollout
     from robot_drummer.options.evaluate import baseline_task
 
     task = baseline_task()
+    if args.edge_margin is not None:
+        task = dataclasses.replace(task, planner=dataclasses.replace(task.planner, edge_margin=args.edge_margin))
     rows = []
     for song in load_songs(args.songs or default_songs()):
         t0 = time.time()

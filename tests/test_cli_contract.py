@@ -66,6 +66,7 @@ def test_bad_input_is_one_stderr_line_and_exit_2_for_every_simulator_command(tmp
         (["train", "--song", "builtin:rock-beat", "--device", "cuda", "--backend", "native"], "runs on the CPU"),
         (["train", "--song", "builtin:rock-beat", "--backend", "warp"], "invalid choice"),
         (["train", "--song", "builtin:rock-beat", "--randomize", "-1"], "--randomize must be >= 0"),
+        (["train", "--song", "builtin:rock-beat", "--planner-edge-margin", "-1"], "--planner-edge-margin must be >= 0"),
         (
             ["train", "--song", "builtin:rock-beat", "--randomize", "1", "--randomize-latency", "--backend", "mjlab"],
             "--randomize-latency action latency is randomized on the native backend only",

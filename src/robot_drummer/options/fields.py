@@ -179,7 +179,10 @@ def apply(obj: T, changes: Mapping[str, Any]) -> T:
         else:
             direct[head] = value
     for head, sub in nested.items():
-        direct[head] = apply(getattr(obj, head), sub)
+        try:
+            direct[head] = apply(getattr(obj, head), sub)
+        except UsageError as exc:  # a nested dataclass's own check names its field: seen from here
+            raise exc.within(head) from None
     return dataclasses.replace(typing.cast(Any, obj), **direct) if direct else obj
 
 

@@ -30,10 +30,14 @@ PAPER_NUM_ENVS = 8192  # the paper's parallel envs (Isaac Gym on an RTX 4090)
 # the GMD soul groove (BENCHMARKS.md): residual RL on the open-loop table reached F1 0.846 in 150
 # iterations, on the closed-loop one 0.378.
 GUIDE_PLANNER_TIMING: PlannerTiming = "open-loop"
+# The guide's strikes keep a substep inside their step (the standalone planner's: none). Measured
+# (BENCHMARKS.md, "Planner: the edge margin"): under a residual actor's exploration noise the
+# planner with it plays closer to its noise-free F1.
+GUIDE_EDGE_MARGIN = 1
 
 
 def _guide_planner() -> PlannerParams:
-    return PlannerParams(timing=GUIDE_PLANNER_TIMING)
+    return PlannerParams(timing=GUIDE_PLANNER_TIMING, edge_margin=GUIDE_EDGE_MARGIN)
 
 
 @dataclass
@@ -112,8 +116,9 @@ class TaskOptions:
         False, "with --randomize: also draw each world's action latency (0 to round(S) control steps; native backend)"
     )
     # The planner drummer that guides RL (and starts episodes): every field is in run.json, only
-    # its timing is a flag (--planner-timing); the others are data a spec or code sets.
-    planner: PlannerParams = knob(default_factory=_guide_planner, only=("timing",))
+    # its timing and edge margin are flags (--planner-timing, --planner-edge-margin); the others are
+    # data a spec or code sets.
+    planner: PlannerParams = knob(default_factory=_guide_planner, only=("timing", "edge_margin"))
     kit: KitCfg = knob(default_factory=KitCfg, expose=False)
     drummer: DrummerCfg = knob(default_factory=DrummerCfg, expose=False)
 

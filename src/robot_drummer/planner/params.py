@@ -118,9 +118,17 @@ class PlannerParams:
     # and the repair pass" (0 s 0.795, 0.005 s 0.802, 0.01 s 0.810, 0.015 s 0.798, 0.03 s 0.699).
     travel_damping: float = 0.01
     stroke_steps: int = 3  # control steps of a downstroke and its release (the calibrated leads: 2–3)
-    # Physics substeps a landing keeps from its step's edges, where it can: a strike in a step's
-    # first or last substep moves to the next step under a millisecond of perturbation.
-    edge_margin: int = 1
+    # Physics substeps a landing keeps from its step's edges where a depth allows: a strike in a
+    # step's first or last substep moves to the next step under a millisecond of perturbation.
+    # Measured: BENCHMARKS.md, "Planner: the edge margin" (alone it plays held-out beats a little
+    # worse; under exploration noise, better: TaskOptions' guide uses 1).
+    edge_margin: int = field(
+        default=0,
+        metadata={
+            "help": "physics substeps the planner's strikes keep inside their control step's edges where a"
+            " depth allows (robust to small perturbations: exploration noise, a heavier stick)"
+        },
+    )
 
     # --- repair pass (planner.repair) --------------------------------------------------------------
     repair_before: int = 12  # control steps before a wrong step an edit may re-time (a stroke and its travel)
@@ -135,6 +143,8 @@ class PlannerParams:
             raise UsageError(f"must be one of {', '.join(TIMINGS)}, got {self.timing!r}", setting="timing")
         if not 0 <= self.press < len(self.presses):
             raise UsageError(f"must index presses (0 … {len(self.presses) - 1}), got {self.press}", setting="press")
+        if self.edge_margin < 0:
+            raise UsageError(f"must be >= 0, got {self.edge_margin}", setting="edge_margin")
         if len(self.lifts) != 3:
             raise UsageError(f"must be three heights (low, middle, top), got {self.lifts}", setting="lifts")
 

@@ -262,8 +262,9 @@ class ClosedLoop:
 
         Of the depths predicted to strike in the target step, the one with the fewest other
         onsets, then one at least ``edge_margin`` substeps inside the step, then nearest the MIDI
-        onset. If every predicted strike is late, the earliest; if all are early, wait. Without any predicted strike on the target (from here the stroke
-        would miss it or meet another drum first), fall back on the calibrated open-loop lead.
+        onset. If every predicted strike is late, the earliest; if all are early, wait. Without any
+        predicted strike on the target (from here the stroke would miss it or meet another drum
+        first), fall back on the calibrated open-loop lead.
         The open-loop depth is predicted first: once one depth lands in the target step, the
         others only matter if they land in it too, and are given up as soon as they cannot (an
         early landing is not followed through its bounces: only its being early counts).
