@@ -11,7 +11,7 @@ from robot_drummer.atomic import write_json
 from robot_drummer.errors import UsageError
 from robot_drummer.music.song import load_song
 from robot_drummer.options.ppo import WARM_START_STD, PPOOptions
-from robot_drummer.options.task import GUIDE_PLANNER_TIMING, TaskOptions
+from robot_drummer.options.task import GUIDE_EDGE_MARGIN, GUIDE_PLANNER_TIMING, TaskOptions
 from robot_drummer.planner.params import AssignCosts, PlannerParams
 from robot_drummer.runs import (
     CHAIN_FILE,
@@ -73,11 +73,14 @@ def test_an_impossible_setting_is_named_not_flagged(changes, setting, problem):
 def test_run_json_holds_every_planner_setting():
     cfg = new_run_config("builtin:rock-beat", changes={"task.planner.timing": "closed-loop"})
     saved = json.loads(json.dumps(cfg.to_json()))["task"]["planner"]
-    want = PlannerParams(timing="closed-loop").to_dict()
+    want = PlannerParams(timing="closed-loop", edge_margin=GUIDE_EDGE_MARGIN).to_dict()
     assert saved == json.loads(json.dumps(want)) and set(saved) == {f.name for f in dataclasses.fields(PlannerParams)}
-    # Without the flag, the guide's own timing (not PlannerParams' standalone default).
-    assert new_run_config("builtin:rock-beat").task.planner == PlannerParams(timing=GUIDE_PLANNER_TIMING)
-    assert GUIDE_PLANNER_TIMING != PlannerParams().timing
+    # Without the flags, the guide's own timing and edge margin (not PlannerParams' standalone defaults).
+    guide = PlannerParams(timing=GUIDE_PLANNER_TIMING, edge_margin=GUIDE_EDGE_MARGIN)
+    assert new_run_config("builtin:rock-beat").task.planner == guide
+    assert GUIDE_PLANNER_TIMING != PlannerParams().timing and GUIDE_EDGE_MARGIN != PlannerParams().edge_margin
+    edge = new_run_config("builtin:rock-beat", changes={"task.planner.edge_margin": 0})
+    assert edge.task.planner == dataclasses.replace(guide, edge_margin=0)
 
 
 def test_a_format_5_run_keeps_its_planner_timing():
@@ -99,7 +102,7 @@ def test_a_run_before_format_8_keeps_a_planner_without_edge_margin():
     assert RunConfig.from_json(upgrade_run_json(old)).task.planner.edge_margin == 1  # set: kept
     del old["task"]["planner"]["edge_margin"]
     assert RunConfig.from_json(upgrade_run_json(old)).task.planner.edge_margin == 0
-    assert new_run_config("builtin:rock-beat").task.planner.edge_margin == PlannerParams().edge_margin
+    assert new_run_config("builtin:rock-beat").task.planner.edge_margin == GUIDE_EDGE_MARGIN  # a new run: the guide's
 
 
 def test_a_run_before_format_7_trained_on_mjlab_and_a_new_one_records_its_backend():
