@@ -24,7 +24,7 @@ from robot_drummer.experiments.spec import variant_settings
 from robot_drummer.options.fields import apply, knob, settings, table_changes
 from robot_drummer.options.ppo import PPOOptions
 from robot_drummer.options.presets import PRESETS
-from robot_drummer.options.task import GUIDE_PLANNER_TIMING, RewardWeights, TaskOptions
+from robot_drummer.options.task import GUIDE_EDGE_MARGIN, GUIDE_PLANNER_TIMING, RewardWeights, TaskOptions
 from robot_drummer.planner.params import TIMINGS, PlannerParams
 from robot_drummer.runs import RunConfig, new_run_config
 
@@ -198,13 +198,15 @@ def test_a_nested_field_names_its_settings_and_gives_their_defaults():
     assert [(s.path, s.default) for s in settings(Chosen)] == [("inner.depth", 7)]
 
 
-def test_the_planner_is_one_field_with_only_its_timing_a_flag():
+def test_the_planner_is_one_field_with_its_timing_and_edge_margin_flags():
     planner = [s for s in RUN_SETTINGS if s.path.startswith("task.planner.")]
     assert [(s.path, s.flag, s.default) for s in planner] == [
-        ("task.planner.timing", "planner-timing", GUIDE_PLANNER_TIMING)
+        ("task.planner.timing", "planner-timing", GUIDE_PLANNER_TIMING),
+        ("task.planner.edge_margin", "planner-edge-margin", GUIDE_EDGE_MARGIN),
     ]
-    timing = next(f for f in dataclasses.fields(PlannerParams) if f.name == "timing")
-    assert planner[0].help and planner[0].help == timing.metadata["help"]
+    for setting in planner:  # the help is the field's own
+        field = next(f for f in dataclasses.fields(PlannerParams) if f.name == setting.path.rsplit(".", 1)[1])
+        assert setting.help and setting.help == field.metadata["help"]
     # The baseline's flag: the same field's help and choices, the standalone planner's default.
     flag = next(a for a in _subparser("evaluate")._actions if "--planner-timing" in a.option_strings)
     assert flag.default == PlannerParams().timing != GUIDE_PLANNER_TIMING
