@@ -30,7 +30,7 @@ import re
 from collections.abc import Generator, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 from robot_drummer import __version__
 from robot_drummer.errors import UsageError
@@ -154,7 +154,7 @@ def upgrade_run_json(d: dict) -> dict:
         d["backend"] = d.get("backend", "mjlab")
         version = 7
     if version == 7:  # their guide and their planner replay chose landings without an edge margin
-        task = dict(d["task"])
+        task = cast(dict[str, Any], dict(d["task"]))
         task["planner"] = {"edge_margin": 0, **task.get("planner", {})}
         d["task"] = task
         version = 8
