@@ -54,6 +54,16 @@ def test_bad_input_is_one_stderr_line_and_exit_2_for_every_simulator_command(tmp
         (["view", "--policy", "planner"], "needs --song"),
         (["view", str(tmp_path / "nonexistent")], "not a Robot Drummer run directory"),
         (["bench", "--steps", "0"], "must be >= 1"),
+        (["evaluate", "--policy", "generalist"], "needs --song"),
+        (["play", "--policy", "generalist", "--song", "builtin:nope"], "unknown built-in song"),
+        (["export", "--policy", "generalist", "--checkpoint", "1"], "--policy has none"),
+        (["export"], "give RUN_DIR or --policy generalist"),
+        (["generalist"], "needs --gmd DIR"),
+        (["generalist", "--gmd", str(tmp_path / "nope")], "no Groove MIDI Dataset here"),
+        (["generalist", "--gmd", str(tmp_path), "--max-seconds", "1"], "--max-seconds must be more than"),
+        (["generalist", "--gmd", str(tmp_path), "--rollouts", "0"], "--rollouts must be >= 1"),
+        (["generalist", "--resume", str(tmp_path / "run")], "not a generalist run to resume"),
+        (["generalist", "--resume", str(tmp_path / "run"), "--epochs", "3"], "give none (got --epochs)"),
         (
             ["evaluate", "--policy", "zero", "--song", "builtin:rock-beat", "--perturb", "robustness"]
             + ["--backend", "mjlab"],

@@ -19,12 +19,25 @@ from robot_drummer.cli.common import Command, Parser, fail, flag_of
 from robot_drummer.cli.evaluate import Evaluate, Play
 from robot_drummer.cli.experiment import Experiment, Report
 from robot_drummer.cli.export import Export, View
+from robot_drummer.cli.generalist import Generalist
 from robot_drummer.cli.music import Analyze, Songs
 from robot_drummer.cli.train import Train
 from robot_drummer.console import EXIT_BROKEN_PIPE, init_warp, stdout_to_devnull
 from robot_drummer.errors import UsageError
 
-COMMANDS: tuple[type[Command], ...] = (Songs, Analyze, Train, Evaluate, Play, Export, View, Experiment, Report, Bench)
+COMMANDS: tuple[type[Command], ...] = (
+    Songs,
+    Analyze,
+    Train,
+    Generalist,
+    Evaluate,
+    Play,
+    Export,
+    View,
+    Experiment,
+    Report,
+    Bench,
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

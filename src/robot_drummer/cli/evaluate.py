@@ -25,8 +25,16 @@ from robot_drummer.cli.common import (
     out_dir_ok,
 )
 from robot_drummer.errors import UsageError
+from robot_drummer.generalist import shipped_run
 from robot_drummer.music.arguments import song_label
-from robot_drummer.options.evaluate import BACKENDS, BASELINE_PLANNER_TIMING, BASELINES, Backend, baseline_task
+from robot_drummer.options.evaluate import (
+    BACKENDS,
+    BASELINE_PLANNER_TIMING,
+    GENERALIST,
+    POLICIES,
+    Backend,
+    baseline_task,
+)
 from robot_drummer.options.fields import settings
 from robot_drummer.options.perturb import SUITES, Perturbation, suite
 from robot_drummer.planner.params import PlannerParams
@@ -41,7 +49,10 @@ PLANNER_TIMING = next(s for s in settings(PlannerParams) if s.path == "timing")
 def add_playback(p: argparse.ArgumentParser) -> None:
     """The flags evaluate and play share: baseline policy, song, device, backend, planner timing."""
     p.add_argument(
-        "--policy", choices=BASELINES, help="policy without a run: zero, random or the planner (needs --song)"
+        "--policy",
+        choices=POLICIES,
+        help="policy without a run (needs --song): zero, random, the planner, or the generalist network the"
+        " package ships (plays any song at once)",
     )
     add_song_loading(p)
     p.add_argument("--stochastic", action="store_true", help="sample actions instead of the mean action")
@@ -95,14 +106,15 @@ class Evaluate(Command):
             raise UsageError("must be >= 1", "rollouts")
         if args.window <= 0:
             raise UsageError("must be positive", "window")
-        check_policy_or_run(args, args.runs, "zero|random|planner")
+        check_policy_or_run(args, args.runs, "zero|random|planner|generalist")
         if args.json and not Path(args.json).parent.is_dir():
             raise UsageError(f"{args.json}: folder {Path(args.json).parent} does not exist", "json")
         _check_playback(args)
         if args.perturb and (args.backend == "mjlab" or args.device != "cpu"):
             raise UsageError("perturbed worlds are simulated on the native backend (--device cpu)", "perturb")
         # A list, not a dict: the same run given twice is scored twice (as two seeds would be).
-        self.runs = [(run_dir, *check_run(run_dir, args.checkpoint)[:2]) for run_dir in args.runs]
+        runs = [str(shipped_run())] if args.policy == GENERALIST else args.runs
+        self.runs = [(run_dir, *check_run(run_dir, args.checkpoint)[:2]) for run_dir in runs]
         fps = self.runs[0][1].task.fps if self.runs else None  # a run's song at its control rate
         self.song = load_song_argument(args, fps=fps) if args.song else None
 
@@ -169,7 +181,7 @@ class Evaluate(Command):
 
         args = self.args
         progress = not args.no_progress
-        if args.policy:
+        if args.policy and args.policy != GENERALIST:
             assert self.song is not None
             task = baseline_task(args.planner_timing)
             ro = rollout(
@@ -190,7 +202,10 @@ class Evaluate(Command):
         checkpoints: list[str] = []
         for run_dir, cfg, chains in self.runs:
             songs = dict(zip(cfg.songs, chains, strict=True))
-            if self.song is not None:
+            if args.policy == GENERALIST:  # it plays any song: no warning
+                assert self.song is not None
+                songs = {args.song: self.song.chain}
+            elif self.song is not None:
                 same = [spec for spec, c in songs.items() if c == self.song.chain]
                 if not same:
                     print(
@@ -296,13 +311,16 @@ class Play(Command):
 
     def check(self) -> None:
         args = self.args
-        check_policy_or_run(args, [args.run] if args.run else [], "zero|random|planner")
+        check_policy_or_run(args, [args.run] if args.run else [], "zero|random|planner|generalist")
         out_dir_ok(args.out, "out")
         self.want = {k for k in OUTPUTS if getattr(args, k)} or set(DEFAULT_OUTPUTS)
         if args.with_band and not self.want & {"audio", "video"}:
             raise UsageError("needs --audio or --video", "with_band")
         _check_playback(args)
-        if args.run:
+        if args.policy == GENERALIST:
+            self.cfg = check_run(str(shipped_run()))[0]
+            self.song = load_song_argument(args, fps=self.cfg.task.fps)
+        elif args.run:
             self.cfg, chains, _ = check_run(args.run, args.checkpoint)
             self.chain = chains[0]
             check_song_matches(args, self.chain)
@@ -318,7 +336,12 @@ class Play(Command):
         dev = device(args)
         sim = backend(args, dev)
         progress = not args.no_progress
-        if args.policy:
+        if args.policy == GENERALIST:
+            cfg, _, policy = load_run_policy(shipped_run(), device=dev, stochastic=args.stochastic)
+            chain, song_spec = self.song.chain, args.song
+            ro = rollout(chain, cfg.task, policy, 1, dev, args.seed, sim, progress=progress)
+            out = Path(args.out) if args.out else Path("outputs") / f"{self.song.name}-{GENERALIST}"
+        elif args.policy:
             chain, task, song_spec = self.song.chain, baseline_task(args.planner_timing), args.song
             ro = rollout(chain, task, args.policy, 1, dev, args.seed, sim, progress=progress)
             out = Path(args.out) if args.out else Path("outputs") / f"{self.song.name}-{args.policy}"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from robot_drummer.cli.common import (
     CHECKPOINT_HELP,
@@ -14,7 +15,8 @@ from robot_drummer.cli.common import (
     load_song_argument,
 )
 from robot_drummer.errors import UsageError
-from robot_drummer.options.evaluate import BASELINES, VIEWERS, baseline_task, check_viewer
+from robot_drummer.generalist import shipped_run
+from robot_drummer.options.evaluate import BASELINES, GENERALIST, VIEWERS, baseline_task, check_viewer
 
 VIEW_SPEEDS = {
     "1/32": 1 / 32,
@@ -36,21 +38,36 @@ class Export(Command):
 
     @classmethod
     def add_arguments(cls, p: argparse.ArgumentParser) -> None:
-        p.add_argument("run", metavar="RUN_DIR")
+        p.add_argument("run", nargs="?", metavar="RUN_DIR")
         p.add_argument(
-            "--onnx", metavar="OUT", help="ONNX file to write (default RUN_DIR/policy.onnx; metadata OUT.json)"
+            "--policy", choices=(GENERALIST,), help="instead of RUN_DIR: the generalist network the package ships"
+        )
+        p.add_argument(
+            "--onnx",
+            metavar="OUT",
+            help="ONNX file to write (default RUN_DIR/policy.onnx, with --policy generalist ./generalist.onnx;"
+            " metadata OUT.json)",
         )
         p.add_argument("--checkpoint", metavar="CKPT", help=CHECKPOINT_HELP)
         p.add_argument("--no-progress", action="store_true", help="no progress bar (a residual run's plan)")
 
     def check(self) -> None:
-        check_run(self.args.run, self.args.checkpoint)
+        args = self.args
+        if bool(args.run) == bool(args.policy):
+            raise UsageError("give RUN_DIR or --policy generalist")
+        if args.policy and args.checkpoint:
+            raise UsageError("picks a checkpoint of RUN_DIR; --policy has none", "checkpoint")
+        self.run_dir = str(shipped_run()) if args.policy else args.run
+        self.onnx = args.onnx or (f"{GENERALIST}.onnx" if args.policy else None)
+        if self.onnx and not Path(self.onnx).resolve().parent.is_dir():
+            raise UsageError(f"{self.onnx}: folder {Path(self.onnx).parent} does not exist", "onnx")
+        check_run(self.run_dir, args.checkpoint)
 
     def run(self) -> int:
         from robot_drummer.export import export_policy
 
         args = self.args
-        res = export_policy(args.run, args.onnx, args.checkpoint, progress=not args.no_progress)
+        res = export_policy(self.run_dir, self.onnx, args.checkpoint, progress=not args.no_progress)
         print(f"exported {res.checkpoint} (observation size {res.obs_dim}, 15 actions)")
         print(f"  {res.onnx}")
         print(f"  {res.metadata}")

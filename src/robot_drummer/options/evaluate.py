@@ -13,6 +13,9 @@ Backend = Literal["native", "mjlab"]
 BACKENDS: tuple[str, ...] = get_args(Backend)
 Baseline = Literal["zero", "random", "planner"]
 BASELINES: tuple[str, ...] = get_args(Baseline)
+# The shipped generalist network (robot_drummer.generalist): a run like any other, playing any song.
+GENERALIST = "generalist"
+POLICIES: tuple[str, ...] = (*BASELINES, GENERALIST)
 # The planner baseline is PlannerParams' defaults: it replays both downstroke timings in simulation
 # and keeps the better (TaskOptions.planner is the planner that guides RL, open-loop).
 BASELINE_PLANNER_TIMING: PlannerTiming = PlannerParams().timing

@@ -1,0 +1,273 @@
+"""Learning the generalist: behaviour cloning of the planner on many songs, then DAgger.
+
+Round 0 records the planner playing every training song (:func:`~robot_drummer.generalist.demos.record`)
+and leaves out the songs it plays below ``min_planner_f1`` (the weighting rule: a file
+the planner plays badly would teach its mistakes). Each round then fits the network to
+every labelled observation recorded so far (the aggregate, as DAgger does) and saves
+``model_<round>.pt``; rounds 1, 2, … record the *network* playing the kept songs, each
+visit labelled with the planner's action there. After every round the network plays
+the validation songs alone (no planner: what ``evaluate --policy generalist`` does) and
+the round's row goes to ``progress.csv`` and ``generalist.json``.
+
+A run directory is a run like any other (``run.json``, ``chain.npz``, checkpoints with
+``actor_state_dict``): ``evaluate``, ``play`` and ``export`` read it. Killed, it resumes
+(``resume=True``) from the last finished round and the demonstrations already on disk.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from tensordict import TensorDict
+
+from robot_drummer.atomic import write_json
+from robot_drummer.errors import UsageError
+from robot_drummer.generalist.demos import Demo, play_f1, record
+from robot_drummer.music.chain import ContactChain
+from robot_drummer.music.gmd import GmdFile
+from robot_drummer.music.song import load_song
+from robot_drummer.options.generalist import GENERALIST_HIDDEN_DIMS, GENERALIST_LOOKAHEAD_S, GeneralistOptions
+from robot_drummer.options.ppo import PPOOptions
+from robot_drummer.options.task import TaskOptions
+from robot_drummer.planner.params import PlannerParams
+from robot_drummer.runs import CHAIN_FILE, RUN_FILE, RunConfig, make_actor
+from robot_drummer.sim.robot import ACTUATED_JOINTS
+
+STATE_FILE = "generalist.json"
+PROGRESS_FILE = "progress.csv"
+DEMOS = "demos"
+
+
+def generalist_task() -> TaskOptions:
+    """The generalist's MDP: the paper's observation (no planner term), its teacher the standalone planner."""
+    return TaskOptions(guidance="none", planner=PlannerParams(), lookahead_s=GENERALIST_LOOKAHEAD_S)
+
+
+def generalist_ppo() -> PPOOptions:
+    return PPOOptions(hidden_dims=GENERALIST_HIDDEN_DIMS)
+
+
+@dataclass
+class Song:
+    """A song of the run: where it came from and its chain."""
+
+    file: GmdFile
+    chain: ContactChain
+
+    @property
+    def source(self) -> str:
+        return str(self.file.path)
+
+
+@dataclass
+class Trainer:
+    """One generalist run in ``run_dir`` (see module docstring)."""
+
+    run_dir: Path
+    opts: GeneralistOptions
+    train_files: list[GmdFile]
+    val_files: list[GmdFile]
+    task: TaskOptions = field(default_factory=generalist_task)
+    ppo: PPOOptions = field(default_factory=generalist_ppo)
+    command: str = ""
+    progress: bool = True
+    log: list[dict] = field(default_factory=list)
+    kept: list[int] | None = None  # indices of the train songs round 0 kept
+    planner_f1: list[float] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        fps = self.task.fps
+        self.train = [Song(f, load_song(f.path, fps=fps).chain) for f in self.train_files]
+        self.val = [Song(f, load_song(f.path, fps=fps).chain) for f in self.val_files]
+        if not self.train:
+            raise UsageError("no training file matches the selection", "split")
+        torch.manual_seed(self.opts.seed)
+        self.actor: Any = None  # the rsl_rl actor, built at the first fit (its size comes from the data)
+        self.optimizer: Any = None
+        self.started = time.monotonic()
+        self.wall_before = 0.0
+
+    # ------------------------------------------------------------ run files
+    def state(self) -> dict:
+        return {
+            "command": self.command,
+            "options": self.opts.to_dict(),
+            "train_files": [s.source for s in self.train],
+            "planner_f1": self.planner_f1,
+            "kept": self.kept,
+            "validation_files": [s.source for s in self.val],
+            "rounds": self.log,
+        }
+
+    def write_run(self) -> None:
+        """run.json and chain.npz: the run as ``evaluate``/``play``/``export`` read it."""
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        first = self.train[0]
+        cfg = RunConfig(song=first.source, task=self.task, ppo=self.ppo, seed=self.opts.seed, eval_every=0)
+        write_json(self.run_dir / RUN_FILE, cfg.to_json())
+        first.chain.save(self.run_dir / CHAIN_FILE)
+
+    def resume(self) -> None:
+        """Read the finished rounds and the last checkpoint back (UsageError if there is nothing to resume)."""
+        path = self.run_dir / STATE_FILE
+        if not path.is_file():
+            raise UsageError(f"{self.run_dir}: nothing to resume (no {STATE_FILE})", "resume")
+        state = json.loads(path.read_text())
+        if state["train_files"] != [s.source for s in self.train]:
+            raise UsageError(f"{self.run_dir}: trained on other files than this selection", "resume")
+        self.log, self.kept, self.planner_f1 = state["rounds"], state["kept"], state["planner_f1"]
+        self.wall_before = self.log[-1]["wall_s"] if self.log else 0.0
+        if self.log:
+            self.build_actor(self.load_demos(0))
+            ckpt = torch.load(self.checkpoint(len(self.log) - 1), weights_only=False)
+            self.actor.load_state_dict(ckpt["actor_state_dict"])
+            self.optimizer.load_state_dict(ckpt["optimizer_state_dict"])
+
+    def checkpoint(self, round_: int) -> Path:
+        return self.run_dir / f"model_{round_}.pt"
+
+    # ---------------------------------------------------------------- rounds
+    def run(self) -> list[dict]:
+        """Every round not yet finished; returns the log (one row per round)."""
+        self.write_run()
+        for k in range(len(self.log), self.opts.dagger_rounds + 1):
+            demos = self.collect(k)
+            if k == 0:
+                self.choose_songs(demos)
+            loss = self.fit(k)
+            row = {"round": k, "samples": sum(len(d.labels) for d in self.all_demos(k)), "loss": loss}
+            row["train_f1"] = float(np.mean([d.f1[0] for d in demos])) if k else float("nan")
+            row["validation_f1"] = self.validate()
+            row["wall_s"] = round(self.wall_before + time.monotonic() - self.started, 1)
+            self.log.append(row)
+            self.save(k)
+        return self.log
+
+    def collect(self, k: int) -> list[Demo]:
+        """Round k's demos of the songs it plays (recorded now unless on disk from a killed run)."""
+        from tqdm import tqdm
+
+        folder = self.run_dir / DEMOS / f"round_{k}"
+        folder.mkdir(parents=True, exist_ok=True)
+        idx = range(len(self.train)) if k == 0 else self.kept or []
+        who = "planner demos" if k == 0 else "DAgger"
+        demos = []
+        for i in tqdm(idx, desc=f"round {k}: {who}", unit="song", disable=not self.progress):
+            path = folder / f"{i:04d}.npz"
+            demo = Demo.load(path)
+            if demo is None:
+                actor = None if k == 0 else self.policy()
+                demo = record(self.train[i].chain, self.task, actor, self.opts.rollouts, self.opts.noise_std,
+                              self.opts.seed * 1000 + k)  # fmt: skip
+                demo.save(path)
+            demos.append(demo)
+        return demos
+
+    def choose_songs(self, demos: list[Demo]) -> None:
+        self.planner_f1 = [float(d.f1[0]) for d in demos]
+        self.kept = [i for i, f in enumerate(self.planner_f1) if f >= self.opts.min_planner_f1]
+        if not self.kept:
+            raise UsageError(
+                f"the planner plays no training file at F1 >= {self.opts.min_planner_f1}", "min_planner_f1"
+            )
+
+    def load_demos(self, k: int) -> list[Demo]:
+        idx = range(len(self.train)) if k == 0 else self.kept or []
+        out = []
+        for i in idx:
+            d = Demo.load(self.run_dir / DEMOS / f"round_{k}" / f"{i:04d}.npz")
+            if d is not None:
+                out.append(d)
+        return out
+
+    def all_demos(self, k: int) -> list[Demo]:
+        """Round 0's demos of the kept songs and every later round's, up to round k."""
+        first = self.load_demos(0)
+        kept = [first[i] for i in (self.kept or [])]
+        return kept + [d for j in range(1, k + 1) for d in self.load_demos(j)]
+
+    # ------------------------------------------------------------------- fit
+    def build_actor(self, demos: list[Demo]) -> None:
+        """The rsl_rl actor of the run's PPO config, its observation normalizer set from round 0's data."""
+        obs_dim = demos[0].obs.shape[1]
+        self.actor = make_actor(self.ppo, obs_dim, len(ACTUATED_JOINTS))
+        self.actor.train()
+        for d in demos:
+            self.actor.update_normalization(TensorDict({"actor": torch.from_numpy(d.obs)}, batch_size=[len(d.obs)]))
+        self.optimizer = torch.optim.Adam(self.actor.parameters(), lr=self.opts.learning_rate)
+
+    def fit(self, k: int) -> float:
+        """``epochs`` passes of MSE behaviour cloning over the aggregate; the last pass's mean loss."""
+        demos = self.all_demos(k)
+        if self.actor is None:
+            self.build_actor(demos)
+        x = torch.from_numpy(np.concatenate([d.obs for d in demos]))
+        y = torch.from_numpy(np.concatenate([d.labels for d in demos]))
+        return fit_actor(self.actor, self.optimizer, x, y, self.opts, self.progress, f"round {k}: fit")
+
+    def policy(self) -> Callable[[TensorDict], torch.Tensor]:
+        actor = self.actor
+        actor.eval()
+        return lambda obs: actor(obs)
+
+    def validate(self) -> float:
+        """Mean paper-metric F1 of the network alone on the validation songs (NaN without any)."""
+        if not self.val:
+            return float("nan")
+        policy = self.policy()
+        f1 = [play_f1(s.chain, self.task, policy) for s in self.val]
+        self.actor.train()
+        return float(np.mean(f1))
+
+    def save(self, k: int) -> None:
+        tmp = self.checkpoint(k).with_suffix(".pt.tmp")
+        torch.save(
+            {"actor_state_dict": self.actor.state_dict(), "optimizer_state_dict": self.optimizer.state_dict(),
+             "iter": k}, tmp,
+        )  # fmt: skip
+        tmp.replace(self.checkpoint(k))
+        write_json(self.run_dir / STATE_FILE, self.state())
+        write_progress(self.run_dir / PROGRESS_FILE, self.log)
+
+
+def fit_actor(actor, optimizer, x: torch.Tensor, y: torch.Tensor, opts: GeneralistOptions, progress: bool,
+              desc: str) -> float:  # fmt: skip
+    """Minibatch MSE of the actor's mean action against ``y``; returns the last epoch's mean loss."""
+    from tqdm import tqdm
+
+    gen = torch.Generator().manual_seed(opts.seed)
+    actor.train()
+    batches = (len(x) + opts.batch_size - 1) // opts.batch_size
+    bar = tqdm(total=opts.epochs * batches, desc=desc, unit="batch", disable=not progress, leave=False)
+    loss_sum = 0.0
+    for _ in range(opts.epochs):
+        perm = torch.randperm(len(x), generator=gen)
+        loss_sum = 0.0
+        for i in range(batches):
+            idx = perm[i * opts.batch_size : (i + 1) * opts.batch_size]
+            pred = actor(TensorDict({"actor": x[idx]}, batch_size=[len(idx)]))
+            loss = ((pred - y[idx]) ** 2).mean()
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+            loss_sum += loss.item() * len(idx)
+            bar.update()
+    bar.close()
+    return loss_sum / len(x)
+
+
+def write_progress(path: Path, log: list[dict]) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(dict.fromkeys(k for r in log for k in r)))
+        w.writeheader()
+        w.writerows(log)
+    tmp.replace(path)

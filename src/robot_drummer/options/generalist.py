@@ -1,0 +1,63 @@
+"""Knobs of the generalist drummer's training (:class:`GeneralistOptions`).
+
+``robot-drummer generalist`` builds its flags from these fields; the run's
+``generalist.json`` records them. What the network sees and how it acts are the
+run's :class:`~robot_drummer.options.task.TaskOptions` (lookahead, action scale, …)
+and its layer sizes ``PPOOptions.hidden_dims``: they live there, not here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Literal, get_args
+
+from robot_drummer.errors import UsageError
+from robot_drummer.options.fields import knob
+
+Split = Literal["train", "validation", "test"]
+SPLITS: tuple[str, ...] = get_args(Split)
+# The generalist's layer sizes (PPOOptions.hidden_dims of its run): measured in BENCHMARKS.md,
+# "Generalist drummer".
+GENERALIST_HIDDEN_DIMS = (512, 256, 128)
+# Its lookahead (TaskOptions.lookahead_s of its run), seconds.
+GENERALIST_LOOKAHEAD_S = 0.5
+
+
+@dataclass
+class GeneralistOptions:
+    """How the generalist is learned from the planner drummer (defaults: the shipped checkpoint's)."""
+
+    # Which Groove MIDI Dataset files the demonstrations come from (info.csv's columns).
+    split: Split = knob("train", "the Groove MIDI Dataset split the demonstrations come from")
+    min_seconds: float = knob(5.0, "leave out files shorter than this (s)")
+    max_seconds: float = knob(40.0, "leave out files longer than this (s)")
+    max_songs: int | None = knob(None, "at most this many files, picked by a seeded shuffle (default: all)")
+    # The weighting rule: a file the planner plays below this F1 is left out (its mistakes are not taught).
+    min_planner_f1: float = knob(0.8, "leave out files the planner plays below this paper-metric F1")
+    rollouts: int = knob(2, "rollouts per song and round of demonstrations")
+    noise_std: float = knob(0.05, "std of the Gaussian action noise the demonstration rollouts play with")
+    dagger_rounds: int = knob(4, "DAgger rounds after behaviour cloning: the network plays, the planner relabels")
+    epochs: int = knob(6, "passes over the aggregated dataset after each round")
+    batch_size: int = knob(1024, "behaviour-cloning minibatch size")
+    learning_rate: float = knob(1e-3, "Adam learning rate of behaviour cloning")
+    seed: int = knob(0, "seed of the file shuffle, the noise and the network")
+
+    def validate(self) -> None:
+        """Raise UsageError naming the first impossible setting."""
+        if self.split not in SPLITS:
+            raise UsageError(f"{self.split!r} is not one of {', '.join(SPLITS)}", "split")
+        for name in ("rollouts", "epochs", "batch_size"):
+            if getattr(self, name) < 1:
+                raise UsageError("must be >= 1", name)
+        if self.max_songs is not None and self.max_songs < 1:
+            raise UsageError("must be >= 1", "max_songs")
+        for name in ("min_seconds", "noise_std", "dagger_rounds", "min_planner_f1"):
+            if getattr(self, name) < 0:
+                raise UsageError("must be >= 0", name)
+        if self.max_seconds <= self.min_seconds:
+            raise UsageError("must be more than --min-seconds", "max_seconds")
+        if not self.learning_rate > 0:
+            raise UsageError("must be positive", "learning_rate")
+
+    def to_dict(self) -> dict:
+        return asdict(self)

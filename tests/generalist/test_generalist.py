@@ -1,0 +1,132 @@
+"""The generalist: demonstrations are the planner's rollout, DAgger relabels with the planner, a run
+trains and resumes, and the shipped checkpoint plays a song it never saw."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from robot_drummer.generalist.demos import Teacher, record
+from robot_drummer.generalist.learn import PROGRESS_FILE, STATE_FILE, Trainer, generalist_task
+from robot_drummer.metrics import timestep_prf
+from robot_drummer.music.gmd import GmdError, read_info, select
+from robot_drummer.music.song import load_song
+from robot_drummer.native.env import NativePlayEnv
+from robot_drummer.options.generalist import GeneralistOptions
+from tests.helpers import excerpt, make_midi
+
+
+@pytest.fixture
+def song(planner_caches):
+    planner_caches.fresh()
+    return excerpt(load_song("builtin:rock-beat").chain, 3.0)
+
+
+def _planner_by_hand(chain, task):
+    """The planner's rollout stepped here: each observation, the action played, the hits."""
+    env = NativePlayEnv(chain, task, 1)
+    plan = Teacher(chain, task, env).plan
+    obs, seen, actions, hits = env.reset(), [], [], np.zeros((chain.num_steps, 6), dtype=bool)
+    for _ in range(env.end_step - env.start_step + 1):
+        step = int(env.song_step[0])
+        a = torch.tensor(plan.action_at(env.song_step), dtype=torch.float32)
+        seen.append(obs["actor"][0].numpy())
+        actions.append(a[0].numpy())
+        obs = env.step(a)
+        if 0 <= step < chain.num_steps:
+            hits[step] |= env.step_hits()[0][0].any(axis=0)
+    env.close()
+    return np.stack(seen), np.stack(actions), timestep_prf(chain.targets, hits).f1
+
+
+def test_the_demonstration_is_the_planners_rollout_step_by_step(song):
+    task = generalist_task()
+    demo = record(song, task, None, rollouts=1, noise_std=0.3, seed=0)  # rollout 0 never has noise
+    obs, actions, f1 = _planner_by_hand(song, task)
+    np.testing.assert_array_equal(demo.labels, actions)
+    np.testing.assert_allclose(demo.obs, obs, atol=1e-6)
+    assert demo.f1[0] == pytest.approx(f1) and f1 > 0.9
+
+
+def test_dagger_relabels_the_states_the_network_visits_with_the_planners_action_there(song):
+    task = generalist_task()
+    still = record(song, task, lambda o: torch.zeros(o.batch_size[0], 15), rollouts=2, noise_std=0.2, seed=1)
+    planner = record(song, task, None, rollouts=1, noise_std=0.0, seed=1)
+    n = len(planner.labels)
+    assert len(still.labels) == 2 * n
+    # The same song step, the same label, whatever state the network put the robot in ...
+    np.testing.assert_array_equal(still.labels[:n], planner.labels)
+    np.testing.assert_array_equal(still.labels[n:], planner.labels)
+    # ... and the states are the network's: it held the default pose (last_action = 0), hitting nothing.
+    assert not np.allclose(still.obs[:n], planner.obs)
+    assert still.f1[0] == 0.0
+
+
+def _fake_gmd(root: Path) -> Path:
+    """A two-beat Groove MIDI Dataset (one train, one validation) in info.csv's layout."""
+    beat = [(42, 0.5 * i, 90) for i in range(12)] + [(38, 1.0 + 1.0 * i, 100) for i in range(5)]
+    (root / "d1").mkdir(parents=True)
+    rows = []
+    for i, split in enumerate(("train", "validation")):
+        name = f"d1/{i}_rock_120_beat_4-4.mid"
+        make_midi(root / name, [beat])
+        rows.append({"drummer": "d1", "session": "d1", "id": str(i), "style": "rock/indie", "bpm": "120",
+                     "beat_type": "beat", "time_signature": "4-4", "midi_filename": name, "audio_filename": "",
+                     "duration": "6.5", "split": split})  # fmt: skip
+    with open(root / "info.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    return root
+
+
+def test_info_csv_is_read_and_filtered(tmp_path):
+    files = read_info(_fake_gmd(tmp_path / "gmd"))
+    assert [(f.split, f.style, f.bpm, f.kind) for f in files] == [
+        ("train", "rock", 120, "beat"),
+        ("validation", "rock", 120, "beat"),
+    ]
+    assert [f.name for f in select(files, "train")] == ["0_rock_120_beat_4-4"]
+    assert select(files, "train", max_seconds=5.0) == []
+    with pytest.raises(GmdError, match="no Groove MIDI Dataset"):
+        read_info(tmp_path / "missing")
+
+
+def test_a_generalist_run_trains_resumes_and_plays_like_any_run(tmp_path, planner_caches):
+    from robot_drummer.runs import load_actor, load_run
+
+    planner_caches.fresh()
+    files = read_info(_fake_gmd(tmp_path / "gmd"))
+    opts = GeneralistOptions(rollouts=1, dagger_rounds=1, epochs=2, min_planner_f1=0.0)
+    run = tmp_path / "run"
+    log = Trainer(run, opts, select(files, "train"), select(files, "validation"), progress=False).run()
+    assert [r["round"] for r in log] == [0, 1]
+    assert log[1]["samples"] == 2 * log[0]["samples"]
+    assert all(0.0 <= r["validation_f1"] <= 1.0 for r in log)
+    assert (run / "model_0.pt").is_file() and (run / "model_1.pt").is_file()
+    with open(run / PROGRESS_FILE) as fh:
+        assert len(list(csv.DictReader(fh))) == 2
+    cfg, _ = load_run(run)
+    assert cfg.task.guidance == "none" and cfg.ppo.hidden_dims == (512, 256, 128)
+    actor, ckpt = load_actor(run, log_obs_dim(run), 15)
+    assert ckpt.name == "model_1.pt"
+
+    # Killed after round 0: the resumed run records round 1 again and ends as the first did.
+    state = json.loads((run / STATE_FILE).read_text())
+    state["rounds"] = state["rounds"][:1]
+    (run / STATE_FILE).write_text(json.dumps(state))
+    (run / "model_1.pt").unlink()
+    again = Trainer(run, opts, select(files, "train"), select(files, "validation"), progress=False)
+    again.resume()
+    log2 = again.run()
+    assert [r["round"] for r in log2] == [0, 1] and log2[1]["samples"] == log[1]["samples"]
+
+
+def log_obs_dim(run: Path) -> int:
+    with np.load(run / "demos" / "round_0" / "0000.npz") as z:
+        return int(z["obs"].shape[1])
