@@ -58,6 +58,7 @@ def test_layout_keeps_songs_apart():
 def test_multi_song_run_stores_every_song_and_logs_per_song_f1(multi_run):
     meta = json.loads((multi_run / "run.json").read_text())
     assert meta["songs"] == list(SONGS) and meta["song"] == SONGS[0] and meta["format_version"] == FORMAT_VERSION
+    assert meta["command"].startswith(f"robot-drummer train --song {SONGS[0]} --song {SONGS[1]} --num-envs 8")
     for i, s in enumerate(SONGS):
         chain = ContactChain.load(multi_run / ("chain.npz" if i == 0 else f"chain_{i}.npz"))
         assert chain == load_song(s).chain

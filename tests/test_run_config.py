@@ -87,7 +87,7 @@ def test_a_format_5_run_keeps_its_planner_timing():
     old = {"format_version": 5, "song": "builtin:rock-beat", "songs": ["builtin:rock-beat"],
            "task": {"guidance": "residual", "planner_timing": "best"}, "ppo": {"hidden_dims": [8]}}  # fmt: skip
     new = upgrade_run_json(old)
-    assert new["format_version"] == FORMAT_VERSION == 8
+    assert new["format_version"] == FORMAT_VERSION == 9
     assert new["task"]["planner"] == {"timing": "best", "edge_margin": 0} and "planner_timing" not in new["task"]
     assert old["task"]["planner_timing"] == "best"  # the input is not changed
     # The rest: the defaults then (no edge margin before format 8).
@@ -127,3 +127,11 @@ def test_a_planner_setting_survives_save_and_load(tmp_path):
     loaded, _ = load_run(tmp_path)
     assert loaded.task.planner == planner and loaded.task.planner_cfg().params == planner
     assert loaded == cfg
+
+
+def test_a_run_before_format_9_has_no_command():
+    old = {"format_version": 8, "song": "builtin:rock-beat", "songs": ["builtin:rock-beat"], "backend": "native",
+           "task": {}, "ppo": {"hidden_dims": [8]}}  # fmt: skip
+    assert RunConfig.from_json(upgrade_run_json(old)).command == ""
+    cfg = new_run_config("builtin:rock-beat", command="robot-drummer train --song builtin:rock-beat")
+    assert RunConfig.from_json(cfg.to_json()).command == cfg.command

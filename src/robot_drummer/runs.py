@@ -53,8 +53,9 @@ CKPT_RE = re.compile(r"model_(\d+)\.pt$")
 # 5: warm start is task.guidance = "warm-start" (was the flag warm_start);
 # 6: task.planner, every PlannerParams field (was task.planner_timing, the others at their defaults);
 # 7: backend (the runs before it trained on mjlab);
-# 8: task.planner.edge_margin (the planner of earlier runs landed strikes nearest the MIDI onset only).
-FORMAT_VERSION = 8
+# 8: task.planner.edge_margin (the planner of earlier runs landed strikes nearest the MIDI onset only);
+# 9: command (the command line that wrote the run; "" before).
+FORMAT_VERSION = 9
 
 
 class RunDirError(UsageError, FileNotFoundError):
@@ -85,6 +86,7 @@ class RunConfig:
         " counts in the wall-clock budget), keep the best as model_best.pt (0: off)",
     )
     songs: list[str] = knob(default_factory=list, expose=False)  # every song the policy trains on (default: [song])
+    command: str = knob("", expose=False)  # the command line that wrote the run ("" when not known)
     version: str = knob(__version__, expose=False)
     format_version: int = knob(FORMAT_VERSION, expose=False)
 
@@ -158,6 +160,9 @@ def upgrade_run_json(d: dict) -> dict:
         task["planner"] = {"edge_margin": 0, **task.get("planner", {})}
         d["task"] = task
         version = 8
+    if version == 8:  # what wrote them was not recorded
+        d["command"] = d.get("command", "")
+        version = 9
     d["format_version"] = version
     return d
 

@@ -102,7 +102,7 @@ def test_a_generalist_run_trains_resumes_and_plays_like_any_run(tmp_path, planne
 
     planner_caches.fresh()
     files = read_info(_fake_gmd(tmp_path / "gmd"))
-    opts = GeneralistOptions(rollouts=1, dagger_rounds=1, epochs=2, min_planner_f1=0.0)
+    opts = GeneralistOptions(rollouts=1, dagger_rounds=1, epochs=2, dagger_epochs=1, min_planner_f1=0.0)
     run = tmp_path / "run"
     log = Trainer(run, opts, select(files, "train"), select(files, "validation"), progress=False).run()
     assert [r["round"] for r in log] == [0, 1]

@@ -55,6 +55,7 @@ def build_parser() -> argparse.ArgumentParser:
 def prepare(argv: list[str] | None) -> Command:
     """Parse and check the arguments: the command, ready to run (SystemExit for --help and parse errors)."""
     args = build_parser().parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)  # recorded as the run's command (run.json)
     cmd = args.command_class(args)
     cmd.check()
     return cmd

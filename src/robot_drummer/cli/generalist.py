@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import json
 import shlex
-import sys
 import time
 from pathlib import Path
 
@@ -60,7 +59,7 @@ class Generalist(Command):
         if run_dir.exists() and any(run_dir.iterdir()):
             raise UsageError(f"{run_dir}: exists and is not empty (use --resume {run_dir} to continue it)", "run_dir")
         self.run_dir = run_dir
-        self.command = shlex.join(["robot-drummer", *sys.argv[1:]])
+        self.command = shlex.join(["robot-drummer", *args.argv])
 
     def _check_resume(self, run_dir: Path) -> None:
         try:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import shlex
 import time
 from pathlib import Path
 
@@ -135,6 +136,7 @@ class Train(Command):
             merge_articulations=args.merge_articulations,
             device=args.device,
             songs=specs,
+            command=shlex.join(["robot-drummer", *args.argv]),
         )
         self.loaded = [load_song_argument(args, spec, fps=cfg.task.fps) for spec in specs]
         cfg.mapping = self.loaded[0].mapping.as_json()

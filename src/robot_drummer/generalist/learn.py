@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -111,7 +112,8 @@ class Trainer:
         """run.json and chain.npz: the run as ``evaluate``/``play``/``export`` read it."""
         self.run_dir.mkdir(parents=True, exist_ok=True)
         first = self.train[0]
-        cfg = RunConfig(song=first.source, task=self.task, ppo=self.ppo, seed=self.opts.seed, eval_every=0)
+        cfg = RunConfig(song=first.source, task=self.task, ppo=self.ppo, seed=self.opts.seed, eval_every=0,
+                        command=self.command)  # fmt: skip
         write_json(self.run_dir / RUN_FILE, cfg.to_json())
         first.chain.save(self.run_dir / CHAIN_FILE)
 
@@ -205,13 +207,15 @@ class Trainer:
         self.optimizer = torch.optim.Adam(self.actor.parameters(), lr=self.opts.learning_rate)
 
     def fit(self, k: int) -> float:
-        """``epochs`` passes of MSE behaviour cloning over the aggregate; the last pass's mean loss."""
+        """MSE behaviour cloning over the aggregate (``epochs`` passes after round 0, ``dagger_epochs``
+        after the others); the last pass's mean loss."""
         demos = self.all_demos(k)
         if self.actor is None:
             self.build_actor(demos)
         x = torch.from_numpy(np.concatenate([d.obs for d in demos]))
         y = torch.from_numpy(np.concatenate([d.labels for d in demos]))
-        return fit_actor(self.actor, self.optimizer, x, y, self.opts, self.progress, f"round {k}: fit")
+        epochs = self.opts.epochs if k == 0 else self.opts.dagger_epochs
+        return fit_actor(self.actor, self.optimizer, x, y, epochs, self.opts, self.progress, f"round {k}: fit")
 
     def policy(self) -> Callable[[TensorDict], torch.Tensor]:
         actor = self.actor
@@ -238,20 +242,24 @@ class Trainer:
         write_progress(self.run_dir / PROGRESS_FILE, self.log)
 
 
-def fit_actor(actor, optimizer, x: torch.Tensor, y: torch.Tensor, opts: GeneralistOptions, progress: bool,
-              desc: str) -> float:  # fmt: skip
-    """Minibatch MSE of the actor's mean action against ``y``; returns the last epoch's mean loss."""
+def fit_actor(actor, optimizer, x: torch.Tensor, y: torch.Tensor, epochs: int, opts: GeneralistOptions,
+              progress: bool, desc: str) -> float:  # fmt: skip
+    """``epochs`` minibatch passes of the actor's mean action against ``y``, the learning rate
+    cosine-annealed from ``opts.learning_rate`` to a 20th of it; returns the last pass's mean loss."""
     from tqdm import tqdm
 
     gen = torch.Generator().manual_seed(opts.seed)
     actor.train()
     batches = (len(x) + opts.batch_size - 1) // opts.batch_size
-    bar = tqdm(total=opts.epochs * batches, desc=desc, unit="batch", disable=not progress, leave=False)
-    loss_sum = 0.0
-    for _ in range(opts.epochs):
+    total = epochs * batches
+    bar = tqdm(total=total, desc=desc, unit="batch", disable=not progress, leave=False)
+    loss_sum, done = 0.0, 0
+    for _ in range(epochs):
         perm = torch.randperm(len(x), generator=gen)
         loss_sum = 0.0
         for i in range(batches):
+            for group in optimizer.param_groups:
+                group["lr"] = opts.learning_rate * (0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * done / total)))
             idx = perm[i * opts.batch_size : (i + 1) * opts.batch_size]
             pred = actor(TensorDict({"actor": x[idx]}, batch_size=[len(idx)]))
             loss = ((pred - y[idx]) ** 2).mean()
@@ -259,6 +267,7 @@ def fit_actor(actor, optimizer, x: torch.Tensor, y: torch.Tensor, opts: Generali
             loss.backward()
             optimizer.step()
             loss_sum += loss.item() * len(idx)
+            done += 1
             bar.update()
     bar.close()
     return loss_sum / len(x)

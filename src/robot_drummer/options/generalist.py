@@ -37,16 +37,18 @@ class GeneralistOptions:
     rollouts: int = knob(2, "rollouts per song and round of demonstrations")
     noise_std: float = knob(0.05, "std of the Gaussian action noise the demonstration rollouts play with")
     dagger_rounds: int = knob(4, "DAgger rounds after behaviour cloning: the network plays, the planner relabels")
-    epochs: int = knob(6, "passes over the aggregated dataset after each round")
-    batch_size: int = knob(1024, "behaviour-cloning minibatch size")
-    learning_rate: float = knob(1e-3, "Adam learning rate of behaviour cloning")
+    epochs: int = knob(40, "behaviour cloning: passes over the planner's demonstrations")
+    dagger_epochs: int = knob(8, "passes over the aggregated dataset after each DAgger round (continuing the fit)")
+    batch_size: int = knob(512, "behaviour-cloning minibatch size")
+    # Each fit anneals the rate from learning_rate to learning_rate / 20 (cosine): the last passes refine.
+    learning_rate: float = knob(1e-3, "Adam learning rate at the start of each fit (cosine-annealed to 1/20)")
     seed: int = knob(0, "seed of the file shuffle, the noise and the network")
 
     def validate(self) -> None:
         """Raise UsageError naming the first impossible setting."""
         if self.split not in SPLITS:
             raise UsageError(f"{self.split!r} is not one of {', '.join(SPLITS)}", "split")
-        for name in ("rollouts", "epochs", "batch_size"):
+        for name in ("rollouts", "epochs", "dagger_epochs", "batch_size"):
             if getattr(self, name) < 1:
                 raise UsageError("must be >= 1", name)
         if self.max_songs is not None and self.max_songs < 1:

@@ -1,0 +1,169 @@
+"""Groove MIDI Dataset benchmark: the planner, the generalist and the random baseline per file and bucket.
+
+    python bench/gmd.py --split validation --out bench/results/gmd            # ../shared/gmd
+    python bench/gmd.py --gmd ~/groove --split test --policies generalist planner
+    python bench/gmd.py --split validation --generalist runs/generalist-… --policies generalist
+
+For every beat of the split within ``--min-seconds``…``--max-seconds`` (default 5–40 s, the
+files the generalist trains on in the train split) each policy plays the whole file once in
+the native play env, as ``robot-drummer evaluate --policy … --rollouts 1`` does: paper-metric
+P/R/F1, onset F1 (±50 ms) and the wall-clock from the MIDI file to the score — the planner's
+set-up included (``--cold``: with an empty planner cache, as a user's first play), the
+generalist's none. Writes gmd.json/.csv (one row per file and policy), gmd_buckets.csv (mean
+F1 per style and tempo bucket) and gmd.png (F1 per file, one bar per policy) into ``--out``,
+and prints both tables. The random baseline is seeded (``--seed``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from common import machine_meta, write_results
+from robot_drummer.music.gmd import GmdError, bpm_bucket, read_info, select
+
+os.environ.setdefault("MJLAB_WARP_QUIET", "1")
+SHARED_GMD = Path(__file__).resolve().parents[2] / "shared" / "gmd"
+POLICIES = ("planner", "generalist", "random")
+
+
+def parse(argv: list[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--gmd", default=str(SHARED_GMD), help=f"the dataset folder with info.csv (default {SHARED_GMD})")
+    p.add_argument("--split", default="validation", choices=("train", "validation", "test"))
+    p.add_argument("--min-seconds", type=float, default=5.0)
+    p.add_argument("--max-seconds", type=float, default=40.0)
+    p.add_argument("--max-files", type=int, help="at most this many files (a seeded shuffle picks them)")
+    p.add_argument("--policies", nargs="+", choices=POLICIES, default=list(POLICIES))
+    p.add_argument("--generalist", metavar="RUN_DIR", help="a generalist run to score (default: the shipped one)")
+    p.add_argument("--cold", action="store_true", help="the planner's set-up from an empty cache (a temp dir)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default="bench/results/gmd")
+    args = p.parse_args(argv)
+    if args.max_seconds <= args.min_seconds:
+        p.error("--max-seconds must be more than --min-seconds")
+    return args
+
+
+def policy_of(name: str, run_dir: Path | None):
+    """(task, policy argument of rollout) of one policy name."""
+    from robot_drummer.evaluate.rollout import RunPolicy
+    from robot_drummer.options.evaluate import baseline_task
+    from robot_drummer.runs import load_run, resolve_checkpoint
+
+    if name != "generalist":
+        return baseline_task(), name
+    assert run_dir is not None
+    cfg, _ = load_run(run_dir)
+    return cfg.task, RunPolicy(run_dir, resolve_checkpoint(run_dir, None))
+
+
+def score_file(path: Path, name: str, run_dir: Path | None, seed: int) -> dict:
+    """One policy's full play of one file, timed from reading the MIDI to the score."""
+    from robot_drummer.evaluate.report import score_rollouts
+    from robot_drummer.evaluate.rollout import rollout
+    from robot_drummer.music.song import load_song
+
+    t0 = time.perf_counter()
+    task, policy = policy_of(name, run_dir)
+    chain = load_song(path, fps=task.fps).chain
+    sc = score_rollouts(rollout(chain, task, policy, 1, seed=seed, backend="native"))
+    return {
+        "f1": round(sc["f1"]["mean"], 4),
+        "precision": round(sc["precision"]["mean"], 4),
+        "recall": round(sc["recall"]["mean"], 4),
+        "onset_f1": round(sc["onset_f1"]["mean"], 4),
+        "wall_s": round(time.perf_counter() - t0, 1),
+    }
+
+
+def buckets(rows: list[dict]) -> list[dict]:
+    """Mean F1 of each policy per style and per tempo bucket (and over every file)."""
+    import numpy as np
+
+    out = []
+    for kind, key in (("all", lambda r: "all"), ("style", lambda r: r["style"]), ("tempo", lambda r: r["bucket"])):
+        for value in sorted({key(r) for r in rows}):
+            for pol in dict.fromkeys(r["policy"] for r in rows):
+                sel = [r for r in rows if key(r) == value and r["policy"] == pol]
+                if sel:
+                    out.append({"group": kind, "value": value, "policy": pol, "files": len(sel),
+                                "f1": round(float(np.mean([r["f1"] for r in sel])), 4),
+                                "onset_f1": round(float(np.mean([r["onset_f1"] for r in sel])), 4),
+                                "wall_s": round(float(np.mean([r["wall_s"] for r in sel])), 1)})  # fmt: skip
+    return out
+
+
+def plot(rows: list[dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    files = list(dict.fromkeys(r["file"] for r in rows))
+    pols = list(dict.fromkeys(r["policy"] for r in rows))
+    fig, ax = plt.subplots(figsize=(max(6, 0.5 * len(files) * len(pols)), 4))
+    width = 0.8 / len(pols)
+    for k, pol in enumerate(pols):
+        f1 = {r["file"]: r["f1"] for r in rows if r["policy"] == pol}
+        ax.bar(np.arange(len(files)) + k * width, [f1.get(f, 0) for f in files], width, label=pol)
+    ax.set_xticks(np.arange(len(files)) + 0.4 - width / 2, files, rotation=70, ha="right", fontsize=7)
+    ax.set_ylabel("F1 (paper metric)")
+    ax.set_ylim(0, 1.05)
+    ax.legend()
+    fig.tight_layout()
+    from robot_drummer.atomic import save_figure
+
+    save_figure(fig, path)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse(argv)
+    try:
+        files = select(read_info(args.gmd), args.split, "beat", args.min_seconds, args.max_seconds,
+                       args.max_files, args.seed)  # fmt: skip
+    except GmdError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    if not files:
+        print(f"error: no {args.split} beat of {args.gmd} lasts {args.min_seconds:g}-{args.max_seconds:g} s",
+              file=sys.stderr)  # fmt: skip
+        return 2
+    run_dir = None
+    if "generalist" in args.policies:
+        from robot_drummer.generalist import shipped_run
+
+        run_dir = Path(args.generalist) if args.generalist else shipped_run()
+    if args.cold:
+        os.environ["ROBOT_DRUMMER_CACHE"] = tempfile.mkdtemp(prefix="gmd-cold-")
+    rows = []
+    for f in files:
+        for pol in args.policies:
+            row = {"file": f.name, "style": f.style, "bpm": f.bpm, "bucket": bpm_bucket(f.bpm),
+                   "duration_s": round(f.duration_s, 1), "policy": pol}  # fmt: skip
+            row |= score_file(f.path, pol, run_dir, args.seed)
+            rows.append(row)
+            print(f"{f.name:<42} {pol:<10} F1 {row['f1']:.3f}  onset F1 {row['onset_f1']:.3f}  {row['wall_s']:6.1f} s",
+                  flush=True)  # fmt: skip
+    meta = machine_meta("python bench/gmd.py " + " ".join(sys.argv[1:] if argv is None else argv),
+                        generalist=str(run_dir) if run_dir else None)  # fmt: skip
+    out = Path(args.out)
+    write_results(out, "gmd", meta, rows)
+    table = buckets(rows)
+    write_results(out, "gmd_buckets", meta, table)
+    plot(rows, out / "gmd.png")
+    print()
+    for r in table:
+        print(f"{r['group']:<6} {r['value']:<14} {r['policy']:<10} {r['files']:3d} files  F1 {r['f1']:.3f}"
+              f"  onset F1 {r['onset_f1']:.3f}  {r['wall_s']:6.1f} s/file")  # fmt: skip
+    print(f"results: {out}/gmd.json, gmd.csv, gmd_buckets.csv, gmd.png")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
