@@ -119,3 +119,23 @@ def sigkill_when(proc, path: Path, log, log_path: Path, timeout: float, what: st
         proc.kill()
         proc.wait(timeout=30)
         log.close()
+
+
+def fake_gmd(root: Path) -> Path:
+    """A two-beat Groove MIDI Dataset (one train, one validation 6.5-s rock beat) in info.csv's layout."""
+    import csv
+
+    beat = [(42, 0.5 * i, 90) for i in range(12)] + [(38, 1.0 + 1.0 * i, 100) for i in range(5)]
+    (root / "d1").mkdir(parents=True)
+    rows = []
+    for i, split in enumerate(("train", "validation")):
+        name = f"d1/{i}_rock_120_beat_4-4.mid"
+        make_midi(root / name, [beat])
+        rows.append({"drummer": "d1", "session": "d1", "id": str(i), "style": "rock/indie", "bpm": "120",
+                     "beat_type": "beat", "time_signature": "4-4", "midi_filename": name, "audio_filename": "",
+                     "duration": "6.5", "split": split})  # fmt: skip
+    with open(root / "info.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    return root

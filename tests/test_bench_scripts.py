@@ -215,3 +215,37 @@ def test_learning_curves_reads_when_each_threshold_was_first_reached(tmp_path, m
     assert "| run | 60 | 120 | — | 100 | 120 | 0.930 |" in capsys.readouterr().out
     assert (out / "learning_curves.png").is_file()
     assert _bench("learning_curves", [str(tmp_path)], monkeypatch) == 2  # not a run
+
+
+def test_gmd_benchmark_scores_each_policy_per_file_and_bucket_as_evaluate_does(tmp_path, monkeypatch, capsys):
+    from robot_drummer.options.evaluate import baseline_task
+    from tests.helpers import fake_gmd
+
+    root, out = fake_gmd(tmp_path / "gmd"), tmp_path / "out"
+    argv = ["--gmd", str(root), "--split", "validation", "--policies", "planner", "random", "--out", str(out)]
+    assert _bench("gmd", argv, monkeypatch) == 0
+    rows = json.loads((out / "gmd.json").read_text())["rows"]
+    assert [(r["file"], r["policy"], r["style"], r["bucket"]) for r in rows] == [
+        ("1_rock_120_beat_4-4", "planner", "rock", "mid 90-129"),
+        ("1_rock_120_beat_4-4", "random", "rock", "mid 90-129"),
+    ]
+    chain = load_song(root / "d1" / "1_rock_120_beat_4-4.mid").chain
+    planner = score_rollouts(rollout(chain, baseline_task(), "planner", 1, backend="native"))
+    assert rows[0]["f1"] == round(planner["f1"]["mean"], 4) > rows[1]["f1"]
+    with open(out / "gmd_buckets.csv") as fh:
+        table = list(csv.DictReader(fh))
+    assert {(r["group"], r["policy"]) for r in table} >= {("all", "planner"), ("style", "random"), ("tempo", "planner")}
+    assert (out / "gmd.png").stat().st_size > 0
+    assert _bench("gmd", ["--gmd", str(tmp_path / "nope")], monkeypatch) == 2
+    assert "no Groove MIDI Dataset" in capsys.readouterr().err
+
+
+def test_guide_noise_plays_the_planner_alone_at_std_0_and_noisier_below_it(tmp_path, monkeypatch):
+    out = tmp_path / "gn"
+    argv = ["builtin:funk-16ths", "--std", "0", "0.3", "--edge-margin", "0", "--rollouts", "2", "--out", str(out)]
+    assert _bench("guide_noise", argv, monkeypatch) == 0
+    alone, noisy = json.loads((out / "guide_noise.json").read_text())["rows"]
+    task = TaskOptions(planner=PlannerParams(timing="best", edge_margin=0))
+    planner = score_rollouts(rollout(load_song("builtin:funk-16ths").chain, task, "planner", 1, backend="native"))
+    assert (alone["std"], alone["rollouts"], noisy["rollouts"]) == (0, 1, 2)
+    assert alone["f1"] == round(planner["f1"]["mean"], 3) > noisy["f1"]

@@ -18,7 +18,7 @@ from robot_drummer.music.gmd import GmdError, read_info, select
 from robot_drummer.music.song import load_song
 from robot_drummer.native.env import NativePlayEnv
 from robot_drummer.options.generalist import GeneralistOptions
-from tests.helpers import excerpt, make_midi
+from tests.helpers import excerpt, fake_gmd
 
 
 @pytest.fixture
@@ -67,26 +67,8 @@ def test_dagger_relabels_the_states_the_network_visits_with_the_planners_action_
     assert still.f1[0] == 0.0
 
 
-def _fake_gmd(root: Path) -> Path:
-    """A two-beat Groove MIDI Dataset (one train, one validation) in info.csv's layout."""
-    beat = [(42, 0.5 * i, 90) for i in range(12)] + [(38, 1.0 + 1.0 * i, 100) for i in range(5)]
-    (root / "d1").mkdir(parents=True)
-    rows = []
-    for i, split in enumerate(("train", "validation")):
-        name = f"d1/{i}_rock_120_beat_4-4.mid"
-        make_midi(root / name, [beat])
-        rows.append({"drummer": "d1", "session": "d1", "id": str(i), "style": "rock/indie", "bpm": "120",
-                     "beat_type": "beat", "time_signature": "4-4", "midi_filename": name, "audio_filename": "",
-                     "duration": "6.5", "split": split})  # fmt: skip
-    with open(root / "info.csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
-    return root
-
-
 def test_info_csv_is_read_and_filtered(tmp_path):
-    files = read_info(_fake_gmd(tmp_path / "gmd"))
+    files = read_info(fake_gmd(tmp_path / "gmd"))
     assert [(f.split, f.style, f.bpm, f.kind) for f in files] == [
         ("train", "rock", 120, "beat"),
         ("validation", "rock", 120, "beat"),
@@ -101,7 +83,7 @@ def test_a_generalist_run_trains_resumes_and_plays_like_any_run(tmp_path, planne
     from robot_drummer.runs import load_actor, load_run
 
     planner_caches.fresh()
-    files = read_info(_fake_gmd(tmp_path / "gmd"))
+    files = read_info(fake_gmd(tmp_path / "gmd"))
     opts = GeneralistOptions(rollouts=1, dagger_rounds=1, epochs=2, dagger_epochs=1, min_planner_f1=0.0)
     run = tmp_path / "run"
     log = Trainer(run, opts, select(files, "train"), select(files, "validation"), progress=False).run()

@@ -34,11 +34,20 @@ class Generalist(Command):
             metavar="N",
             help="score the network after each round on N validation beats in the duration range (default: all)",
         )
+        p.add_argument(
+            "--ship",
+            metavar="RUN_DIR",
+            help="copy a finished run into the package as the checkpoint --policy generalist plays (for maintainers)",
+        )
         p.add_argument("--no-progress", action="store_true", help="no progress bars")
         add_settings(p, GENERALIST_SETTINGS, "generalist options (GeneralistOptions)")
 
     def check(self) -> None:
         args = self.args
+        if args.ship:
+            if not (Path(args.ship) / STATE_FILE).is_file():
+                raise UsageError(f"{args.ship}: not a generalist run (no {STATE_FILE})", "ship")
+            return
         if args.resume:
             if flags := [flag_of(path) for path in given(args, GENERALIST_SETTINGS)]:
                 raise UsageError(f"--resume continues the run with its own settings; give none (got {' '.join(flags)})")
@@ -90,9 +99,14 @@ class Generalist(Command):
         return train, val[:n_val] if n_val is not None else val
 
     def run(self) -> int:
-        from robot_drummer.generalist.learn import Trainer
+        from robot_drummer.generalist.learn import Trainer, ship
 
         args = self.args
+        if args.ship:
+            from robot_drummer.generalist import SHIPPED
+
+            print(f"shipped {ship(Path(args.ship), SHIPPED)}")
+            return 0
         t = Trainer(self.run_dir, self.opts, self.train_files, self.val_files, command=self.command,
                     progress=not args.no_progress)  # fmt: skip
         if args.resume:

@@ -280,3 +280,30 @@ def write_progress(path: Path, log: list[dict]) -> None:
         w.writeheader()
         w.writerows(log)
     tmp.replace(path)
+
+
+def ship(run_dir: Path, dest: Path) -> Path:
+    """Copy a finished generalist run into ``dest`` as the package ships it: run.json (its command the one
+    that trained it), chain.npz, generalist.json, progress.csv and the last round's actor alone
+    (``model_<round>.pt`` without the optimizer state). Returns the checkpoint written."""
+    from robot_drummer.runs import load_run
+
+    state = json.loads((run_dir / STATE_FILE).read_text())
+    if len(state["rounds"]) != state["options"]["dagger_rounds"] + 1:
+        raise UsageError(
+            f"{run_dir}: has {len(state['rounds'])} finished rounds of {state['options']['dagger_rounds'] + 1}"
+        )
+    cfg, chain = load_run(run_dir)
+    cfg.command = state["command"]
+    last = len(state["rounds"]) - 1
+    dest.mkdir(parents=True, exist_ok=True)
+    for old in dest.glob("model_*.pt"):
+        old.unlink()
+    write_json(dest / RUN_FILE, cfg.to_json())
+    chain.save(dest / CHAIN_FILE)
+    write_json(dest / STATE_FILE, state)
+    write_progress(dest / PROGRESS_FILE, state["rounds"])
+    actor = torch.load(run_dir / f"model_{last}.pt", weights_only=False)["actor_state_dict"]
+    ckpt = dest / f"model_{last}.pt"
+    torch.save({"actor_state_dict": actor, "iter": last}, ckpt)
+    return ckpt
