@@ -249,3 +249,24 @@ def test_guide_noise_plays_the_planner_alone_at_std_0_and_noisier_below_it(tmp_p
     planner = score_rollouts(rollout(load_song("builtin:funk-16ths").chain, task, "planner", 1, backend="native"))
     assert (alone["std"], alone["rollouts"], noisy["rollouts"]) == (0, 1, 2)
     assert alone["f1"] == round(planner["f1"]["mean"], 3) > noisy["f1"]
+
+
+def test_generalist_fit_refits_a_runs_demonstrations_and_scores_the_validation_files(tmp_path, monkeypatch):
+    from robot_drummer.generalist.learn import Trainer
+    from robot_drummer.music.gmd import read_info, select
+    from robot_drummer.options.generalist import GeneralistOptions
+    from tests.helpers import fake_gmd
+
+    files = read_info(fake_gmd(tmp_path / "gmd"))
+    opts = GeneralistOptions(rollouts=1, dagger_rounds=0, epochs=1, min_planner_f1=0.0)
+    run = tmp_path / "run"
+    Trainer(run, opts, select(files, "train"), select(files, "validation"), progress=False).run()
+    out = tmp_path / "fit"
+    argv = [str(run), "--hidden-dims", "16,16", "32", "--epochs", "1", "--drop-last-action", "--out", str(out)]
+    assert _bench("generalist_fit", argv, monkeypatch) == 0
+    rows = json.loads((out / "generalist_fit.json").read_text())["rows"]
+    assert [(r["hidden_dims"], r["epochs"], r["drop_last_action"]) for r in rows] == [
+        ("16,16", 1, True),
+        ("32", 1, True),
+    ]
+    assert all(0.0 <= r["validation_f1"] <= 1.0 and len(r["per_file"]) == 1 for r in rows)

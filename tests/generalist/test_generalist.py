@@ -112,3 +112,53 @@ def test_a_generalist_run_trains_resumes_and_plays_like_any_run(tmp_path, planne
 def log_obs_dim(run: Path) -> int:
     with np.load(run / "demos" / "round_0" / "0000.npz") as z:
         return int(z["obs"].shape[1])
+
+
+# What the shipped checkpoint scores on the built-in rock beat (BENCHMARKS.md, "Generalist drummer"), less a margin.
+SHIPPED_ROCK_BEAT_F1 = 0.8
+
+
+def test_the_shipped_generalist_plays_a_song_it_never_saw_without_a_planner(tmp_path, planner_caches, capsys):
+    from robot_drummer.cli import main
+    from robot_drummer.generalist import shipped_run
+    from robot_drummer.runs import load_run
+
+    cache = planner_caches.fresh()
+    cfg, _ = load_run(shipped_run())
+    assert cfg.command.startswith("robot-drummer generalist --gmd")  # what trained it
+    out = tmp_path / "eval.json"
+    argv = ["evaluate", "--policy", "generalist", "--song", "builtin:rock-beat", "--rollouts", "1", "--json", str(out)]
+    assert main([*argv, "--no-progress"]) == 0
+    assert "not a song" not in capsys.readouterr().err  # no warning: it plays any song
+    rep = json.loads(out.read_text())
+    assert rep["f1"]["mean"] >= SHIPPED_ROCK_BEAT_F1
+    assert sorted(p.name for p in (cache / "planner").iterdir()) == [planner_caches.poses_file.name]  # no set-up
+    play = tmp_path / "play"
+    argv = ["play", "--policy", "generalist", "--song", "builtin:rock-beat", "--midi", "--out", str(play)]
+    assert main([*argv, "--no-progress"]) == 0
+    hits = json.loads((play / "hits.json").read_text())
+    assert hits["song"] == "builtin:rock-beat" and (play / "performance.mid").is_file()
+    assert sum(h["result"] == "correct" for h in hits["hits"]) > 0
+
+
+def test_the_shipped_generalist_exports_to_onnx_like_any_run(tmp_path, capsys):
+    import onnxruntime as ort
+
+    from robot_drummer.cli import main
+    from robot_drummer.export import INPUT_NAME, OUTPUT_NAME
+    from robot_drummer.generalist import shipped_run
+    from robot_drummer.runs import load_actor
+
+    out = tmp_path / "g.onnx"
+    assert main(["export", "--policy", "generalist", "--onnx", str(out)]) == 0, capsys.readouterr().err
+    meta = json.loads(out.with_suffix(".json").read_text())
+    obs = torch.randn(4, meta["observation"]["size"])
+    actor, _ = load_actor(shipped_run(), obs.shape[1], 15)
+    from tensordict import TensorDict
+
+    with torch.no_grad():
+        expected = actor(TensorDict({"actor": obs}, batch_size=[4])).numpy()
+    got = ort.InferenceSession(str(out), providers=["CPUExecutionProvider"]).run(
+        [OUTPUT_NAME], {INPUT_NAME: obs.numpy()}
+    )
+    assert np.abs(got[0] - expected).max() <= 1e-5

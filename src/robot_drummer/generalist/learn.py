@@ -35,7 +35,12 @@ from robot_drummer.generalist.demos import Demo, play_f1, record
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.gmd import GmdFile
 from robot_drummer.music.song import load_song
-from robot_drummer.options.generalist import GENERALIST_HIDDEN_DIMS, GENERALIST_LOOKAHEAD_S, GeneralistOptions
+from robot_drummer.options.generalist import (
+    GENERALIST_EDGE_MARGIN,
+    GENERALIST_HIDDEN_DIMS,
+    GENERALIST_LOOKAHEAD_S,
+    GeneralistOptions,
+)
 from robot_drummer.options.ppo import PPOOptions
 from robot_drummer.options.task import TaskOptions
 from robot_drummer.planner.params import PlannerParams
@@ -48,8 +53,10 @@ DEMOS = "demos"
 
 
 def generalist_task() -> TaskOptions:
-    """The generalist's MDP: the paper's observation (no planner term), its teacher the standalone planner."""
-    return TaskOptions(guidance="none", planner=PlannerParams(), lookahead_s=GENERALIST_LOOKAHEAD_S)
+    """The generalist's MDP: the paper's observation (no planner term); its teacher the standalone planner
+    (timing ``best``) with strikes kept off the edges of their steps."""
+    planner = PlannerParams(edge_margin=GENERALIST_EDGE_MARGIN)
+    return TaskOptions(guidance="none", planner=planner, lookahead_s=GENERALIST_LOOKAHEAD_S)
 
 
 def generalist_ppo() -> PPOOptions:

@@ -21,6 +21,9 @@ SPLITS: tuple[str, ...] = get_args(Split)
 GENERALIST_HIDDEN_DIMS = (512, 256, 128)
 # Its lookahead (TaskOptions.lookahead_s of its run), seconds.
 GENERALIST_LOOKAHEAD_S = 0.5
+# Its teacher's edge margin (TaskOptions.planner.edge_margin of its run): strikes a substep inside their
+# step, so that an imitation a little off still lands them in it (BENCHMARKS.md, "Generalist drummer").
+GENERALIST_EDGE_MARGIN = 1
 
 
 @dataclass
