@@ -3,10 +3,12 @@
     python bench/gmd.py --split validation --out bench/results/gmd            # ../shared/gmd
     python bench/gmd.py --gmd ~/groove --split test --policies generalist planner
     python bench/gmd.py --split validation --generalist runs/generalist-… --policies generalist
+    python bench/gmd.py --songs builtin:full-song ../shared/midi --out bench/results/gmd_songs   # any songs
 
 For every beat of the split within ``--min-seconds``…``--max-seconds`` (default 5–40 s, the
 files the generalist trains on in the train split) each policy plays the whole file once in
-the native play env, as ``robot-drummer evaluate --policy … --rollouts 1`` does: paper-metric
+the native play env, as ``robot-drummer evaluate --policy … --rollouts 1`` does (``--songs``: these
+MIDI files, folders or builtin:NAME songs instead, their style and tempo bucket "-"): paper-metric
 P/R/F1, onset F1 (±50 ms) and the wall-clock from the MIDI file to the score — the planner's
 set-up included (``--cold``: with an empty planner cache, as a user's first play), the
 generalist's none. Writes gmd.json/.csv (one row per file and policy), gmd_buckets.csv (mean
@@ -42,6 +44,7 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--generalist", metavar="RUN_DIR", help="a generalist run to score (default: the shipped one)")
     p.add_argument("--cold", action="store_true", help="the planner's set-up from an empty cache (a temp dir)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--songs", nargs="+", metavar="SONG", help="score these songs instead of the dataset's")
     p.add_argument("--out", default="bench/results/gmd")
     args = p.parse_args(argv)
     if args.max_seconds <= args.min_seconds:
@@ -62,7 +65,7 @@ def policy_of(name: str, run_dir: Path | None):
     return cfg.task, RunPolicy(run_dir, resolve_checkpoint(run_dir, None))
 
 
-def score_file(path: Path, name: str, run_dir: Path | None, seed: int) -> dict:
+def score_file(path: Path | str, name: str, run_dir: Path | None, seed: int) -> dict:
     """One policy's full play of one file, timed from reading the MIDI to the score."""
     from robot_drummer.evaluate.report import score_rollouts
     from robot_drummer.evaluate.rollout import rollout
@@ -122,17 +125,37 @@ def plot(rows: list[dict], path: Path) -> None:
     save_figure(fig, path)
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = parse(argv)
+def song_rows(specs: list[str]) -> list[dict]:
+    """Rows of ``--songs`` (expanded as the CLI expands song arguments), no style or tempo."""
+    from robot_drummer.music.arguments import expand_song_arguments, song_label
+
+    found, problems = expand_song_arguments(specs)
+    for problem in problems:
+        print(f"skipped: {problem}", file=sys.stderr)
+    return [{"file": song_label(s), "spec": s, "style": "-", "bpm": 0, "bucket": "-"} for s in found]
+
+
+def file_rows(args: argparse.Namespace) -> list[dict] | None:
+    """One row stub per file to score (None: an error was printed)."""
+    if args.songs:
+        return song_rows(args.songs)
     try:
         files = select(read_info(args.gmd), args.split, "beat", args.min_seconds, args.max_seconds,
                        args.max_files, args.seed)  # fmt: skip
     except GmdError as exc:
         print(f"error: {exc}", file=sys.stderr)
+        return None
+    return [{"file": f.name, "spec": str(f.path), "style": f.style, "bpm": f.bpm, "bucket": bpm_bucket(f.bpm),
+             "duration_s": round(f.duration_s, 1)} for f in files]  # fmt: skip
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse(argv)
+    files = file_rows(args)
+    if files is None:
         return 2
     if not files:
-        print(f"error: no {args.split} beat of {args.gmd} lasts {args.min_seconds:g}-{args.max_seconds:g} s",
-              file=sys.stderr)  # fmt: skip
+        print("error: no song to score (--songs, or the split's beats in the duration range)", file=sys.stderr)
         return 2
     run_dir = None
     if "generalist" in args.policies:
@@ -144,12 +167,11 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     for f in files:
         for pol in args.policies:
-            row = {"file": f.name, "style": f.style, "bpm": f.bpm, "bucket": bpm_bucket(f.bpm),
-                   "duration_s": round(f.duration_s, 1), "policy": pol}  # fmt: skip
-            row |= score_file(f.path, pol, run_dir, args.seed)
+            row = {k: v for k, v in f.items() if k != "spec"} | {"policy": pol}
+            row |= score_file(f["spec"], pol, run_dir, args.seed)
             rows.append(row)
-            print(f"{f.name:<42} {pol:<10} F1 {row['f1']:.3f}  onset F1 {row['onset_f1']:.3f}  {row['wall_s']:6.1f} s",
-                  flush=True)  # fmt: skip
+            line = f"{f['file']:<42} {pol:<10} F1 {row['f1']:.3f}  onset F1 {row['onset_f1']:.3f}"
+            print(f"{line}  {row['wall_s']:6.1f} s", flush=True)
     meta = machine_meta("python bench/gmd.py " + " ".join(sys.argv[1:] if argv is None else argv),
                         generalist=str(run_dir) if run_dir else None)  # fmt: skip
     out = Path(args.out)

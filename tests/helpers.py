@@ -122,10 +122,11 @@ def sigkill_when(proc, path: Path, log, log_path: Path, timeout: float, what: st
 
 
 def fake_gmd(root: Path) -> Path:
-    """A two-beat Groove MIDI Dataset (one train, one validation 6.5-s rock beat) in info.csv's layout."""
+    """A two-beat Groove MIDI Dataset (one train, one validation rock beat) in info.csv's layout: the MIDI
+    lasts 3 s (a quick planner set-up), info.csv says 6.5 (a duration the default selection keeps)."""
     import csv
 
-    beat = [(42, 0.5 * i, 90) for i in range(12)] + [(38, 1.0 + 1.0 * i, 100) for i in range(5)]
+    beat = [(42, 0.5 * i, 90) for i in range(6)] + [(38, 1.0 + 1.0 * i, 100) for i in range(2)]
     (root / "d1").mkdir(parents=True)
     rows = []
     for i, split in enumerate(("train", "validation")):

@@ -236,6 +236,12 @@ def test_gmd_benchmark_scores_each_policy_per_file_and_bucket_as_evaluate_does(t
         table = list(csv.DictReader(fh))
     assert {(r["group"], r["policy"]) for r in table} >= {("all", "planner"), ("style", "random"), ("tempo", "planner")}
     assert (out / "gmd.png").stat().st_size > 0
+    songs = tmp_path / "songs"
+    assert (
+        _bench("gmd", ["--songs", "builtin:funk-16ths", "--policies", "random", "--out", str(songs)], monkeypatch) == 0
+    )
+    (row,) = json.loads((songs / "gmd.json").read_text())["rows"]
+    assert (row["file"], row["style"], row["policy"]) == ("funk-16ths", "-", "random")
     assert _bench("gmd", ["--gmd", str(tmp_path / "nope")], monkeypatch) == 2
     assert "no Groove MIDI Dataset" in capsys.readouterr().err
 

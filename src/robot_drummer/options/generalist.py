@@ -37,10 +37,11 @@ class GeneralistOptions:
     max_songs: int | None = knob(None, "at most this many files, picked by a seeded shuffle (default: all)")
     # The weighting rule: a file the planner plays below this F1 is left out (its mistakes are not taught).
     min_planner_f1: float = knob(0.8, "leave out files the planner plays below this paper-metric F1")
-    rollouts: int = knob(2, "rollouts per song and round of demonstrations")
+    rollouts: int = knob(3, "rollouts per song and round of demonstrations")
     noise_std: float = knob(0.05, "std of the Gaussian action noise the demonstration rollouts play with")
-    dagger_rounds: int = knob(4, "DAgger rounds after behaviour cloning: the network plays, the planner relabels")
-    epochs: int = knob(40, "behaviour cloning: passes over the planner's demonstrations")
+    # Default 0: DAgger lowered the validation F1 in every round measured (BENCHMARKS.md, "Generalist drummer").
+    dagger_rounds: int = knob(0, "DAgger rounds after behaviour cloning: the network plays, the planner relabels")
+    epochs: int = knob(60, "behaviour cloning: passes over the planner's demonstrations")
     dagger_epochs: int = knob(8, "passes over the aggregated dataset after each DAgger round (continuing the fit)")
     batch_size: int = knob(512, "behaviour-cloning minibatch size")
     # Each fit anneals the rate from learning_rate to learning_rate / 20 (cosine): the last passes refine.
