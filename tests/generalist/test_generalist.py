@@ -115,7 +115,7 @@ def log_obs_dim(run: Path) -> int:
 
 
 # What the shipped checkpoint scores on the built-in rock beat (BENCHMARKS.md, "Generalist drummer"), less a margin.
-SHIPPED_ROCK_BEAT_F1 = 0.8
+SHIPPED_ROCK_BEAT_F1 = 0.95
 
 
 def test_the_shipped_generalist_plays_a_song_it_never_saw_without_a_planner(tmp_path, planner_caches, capsys):
@@ -131,7 +131,7 @@ def test_the_shipped_generalist_plays_a_song_it_never_saw_without_a_planner(tmp_
     assert main([*argv, "--no-progress"]) == 0
     assert "not a song" not in capsys.readouterr().err  # no warning: it plays any song
     rep = json.loads(out.read_text())
-    assert rep["f1"]["mean"] >= SHIPPED_ROCK_BEAT_F1
+    assert list(rep["runs"]) == ["policy:generalist"] and rep["f1"]["mean"] >= SHIPPED_ROCK_BEAT_F1
     assert sorted(p.name for p in (cache / "planner").iterdir()) == [planner_caches.poses_file.name]  # no set-up
     play = tmp_path / "play"
     argv = ["play", "--policy", "generalist", "--song", "builtin:rock-beat", "--midi", "--out", str(play)]

@@ -227,9 +227,10 @@ class Evaluate(Command):
                 args.checkpoint,
                 perturbation,
             )
+            name = f"policy:{GENERALIST}" if args.policy == GENERALIST else run_dir
             for spec, score in scores.items():
                 runs = by_song.setdefault(spec, {})
-                runs[run_dir if run_dir not in runs else f"{run_dir}#{len(runs) + 1}"] = score
+                runs[name if name not in runs else f"{name}#{len(runs) + 1}"] = score
             checkpoints.append(f"{run_dir}: {next(iter(scores.values()))['checkpoint']}")
         return by_song, checkpoints, None
 
