@@ -41,11 +41,12 @@ def main() -> int:
     import torch
     from tensordict import TensorDict
 
+    from robot_drummer.export import observation_layout
     from robot_drummer.generalist.demos import Demo, play_f1
-    from robot_drummer.generalist.learn import DEMOS, fit_actor
+    from robot_drummer.generalist.learn import DEMOS, fit_actor, new_actor
     from robot_drummer.music.song import load_song
     from robot_drummer.options.generalist import GeneralistOptions
-    from robot_drummer.runs import load_run, make_actor
+    from robot_drummer.runs import load_run
 
     run = Path(args.run)
     state = json.loads((run / "generalist.json").read_text())
@@ -53,8 +54,8 @@ def main() -> int:
     demos = [Demo.load(run / DEMOS / "round_0" / f"{i:04d}.npz") for i in state["kept"]]
     x = torch.from_numpy(np.concatenate([d.obs for d in demos if d is not None]))
     y = torch.from_numpy(np.concatenate([d.labels for d in demos if d is not None]))
-    # The last action's columns: after joint_pos and joint_vel (the observation's term order).
-    la = slice(30, 45)
+    term = next(t for t in observation_layout(cfg.task) if t["name"] == "last_action")
+    la = slice(term["start"], term["start"] + term["size"])
     if args.drop_last_action:
         x[:, la] = 0
     val = [load_song(f, fps=cfg.task.fps).chain for f in state["validation_files"]]
@@ -64,10 +65,7 @@ def main() -> int:
             opts = GeneralistOptions(**state["options"])
             ppo = dataclasses.replace(cfg.ppo, hidden_dims=tuple(int(d) for d in dims.split(",")))
             torch.manual_seed(opts.seed)
-            actor = make_actor(ppo, x.shape[1], 15)
-            actor.train()
-            actor.update_normalization(TensorDict({"actor": x}, batch_size=[len(x)]))
-            optimizer = torch.optim.Adam(actor.parameters(), lr=opts.learning_rate)
+            actor, optimizer = new_actor(ppo, x, opts.learning_rate)
             t0 = time.perf_counter()
             loss = fit_actor(actor, optimizer, x, y, epochs, opts, False, "fit")
             fit_s = time.perf_counter() - t0

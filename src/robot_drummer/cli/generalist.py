@@ -10,12 +10,12 @@ from pathlib import Path
 
 from robot_drummer.cli.common import Command, add_settings, flag_of, given
 from robot_drummer.errors import UsageError
+from robot_drummer.generalist import STATE_FILE
 from robot_drummer.music.gmd import GmdError, GmdFile, read_info, select
 from robot_drummer.options.fields import apply, settings
 from robot_drummer.options.generalist import GeneralistOptions
 
 GENERALIST_SETTINGS = settings(GeneralistOptions)
-STATE_FILE = "generalist.json"  # robot_drummer.generalist.learn.STATE_FILE (that module loads torch)
 
 
 class Generalist(Command):

@@ -12,6 +12,8 @@ from pathlib import Path
 
 from robot_drummer.errors import UsageError
 
+# A generalist run's own record: its command, options, files, the planner's F1 on each, its rounds.
+STATE_FILE = "generalist.json"
 # The run directory the package ships (run.json, chain.npz, generalist.json, one checkpoint).
 SHIPPED = Path(__file__).with_name("shipped")
 

@@ -31,6 +31,7 @@ from tensordict import TensorDict
 
 from robot_drummer.atomic import write_json
 from robot_drummer.errors import UsageError
+from robot_drummer.generalist import STATE_FILE
 from robot_drummer.generalist.demos import Demo, play_f1, record
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.gmd import GmdFile
@@ -47,7 +48,6 @@ from robot_drummer.planner.params import PlannerParams
 from robot_drummer.runs import CHAIN_FILE, RUN_FILE, RunConfig, make_actor
 from robot_drummer.sim.robot import ACTUATED_JOINTS
 
-STATE_FILE = "generalist.json"
 PROGRESS_FILE = "progress.csv"
 DEMOS = "demos"
 
@@ -135,7 +135,9 @@ class Trainer:
         self.log, self.kept, self.planner_f1 = state["rounds"], state["kept"], state["planner_f1"]
         self.wall_before = self.log[-1]["wall_s"] if self.log else 0.0
         if self.log:
-            self.build_actor(self.load_demos(0))
+            # The observation size from one demo; the normalizer's statistics come with the checkpoint.
+            obs = torch.from_numpy(self.load_demos(0, self.kept[:1])[0].obs)
+            self.actor, self.optimizer = new_actor(self.ppo, obs, self.opts.learning_rate)
             ckpt = torch.load(self.checkpoint(len(self.log) - 1), weights_only=False)
             self.actor.load_state_dict(ckpt["actor_state_dict"])
             self.optimizer.load_state_dict(ckpt["optimizer_state_dict"])
@@ -151,8 +153,8 @@ class Trainer:
             demos = self.collect(k)
             if k == 0:
                 self.choose_songs(demos)
-            loss = self.fit(k)
-            row = {"round": k, "samples": sum(len(d.labels) for d in self.all_demos(k)), "loss": loss}
+            loss, samples = self.fit(k)
+            row = {"round": k, "samples": samples, "loss": loss}
             row["train_f1"] = float(np.mean([d.f1[0] for d in demos])) if k else float("nan")
             row["validation_f1"] = self.validate()
             row["wall_s"] = round(self.wall_before + time.monotonic() - self.started, 1)
@@ -188,41 +190,32 @@ class Trainer:
                 f"the planner plays no training file at F1 >= {self.opts.min_planner_f1}", "min_planner_f1"
             )
 
-    def load_demos(self, k: int) -> list[Demo]:
-        idx = range(len(self.train)) if k == 0 else self.kept or []
+    def load_demos(self, k: int, songs: list[int]) -> list[Demo]:
+        """Round k's demos of the train songs ``songs`` (a recorded round: UsageError if one is unreadable)."""
         out = []
-        for i in idx:
-            d = Demo.load(self.run_dir / DEMOS / f"round_{k}" / f"{i:04d}.npz")
-            if d is not None:
-                out.append(d)
+        for i in songs:
+            path = self.run_dir / DEMOS / f"round_{k}" / f"{i:04d}.npz"
+            if (d := Demo.load(path)) is None:
+                raise UsageError(f"{path}: a demonstration of a finished round is missing or unreadable", "resume")
+            out.append(d)
         return out
 
     def all_demos(self, k: int) -> list[Demo]:
-        """Round 0's demos of the kept songs and every later round's, up to round k."""
-        first = self.load_demos(0)
-        kept = [first[i] for i in (self.kept or [])]
-        return kept + [d for j in range(1, k + 1) for d in self.load_demos(j)]
+        """The kept songs' demos of every round up to round k (the aggregate each fit sees)."""
+        return [d for j in range(k + 1) for d in self.load_demos(j, self.kept or [])]
 
     # ------------------------------------------------------------------- fit
-    def build_actor(self, demos: list[Demo]) -> None:
-        """The rsl_rl actor of the run's PPO config, its observation normalizer set from round 0's data."""
-        obs_dim = demos[0].obs.shape[1]
-        self.actor = make_actor(self.ppo, obs_dim, len(ACTUATED_JOINTS))
-        self.actor.train()
-        for d in demos:
-            self.actor.update_normalization(TensorDict({"actor": torch.from_numpy(d.obs)}, batch_size=[len(d.obs)]))
-        self.optimizer = torch.optim.Adam(self.actor.parameters(), lr=self.opts.learning_rate)
-
-    def fit(self, k: int) -> float:
+    def fit(self, k: int) -> tuple[float, int]:
         """MSE behaviour cloning over the aggregate (``epochs`` passes after round 0, ``dagger_epochs``
-        after the others); the last pass's mean loss."""
+        after the others): the last pass's mean loss and the number of samples."""
         demos = self.all_demos(k)
-        if self.actor is None:
-            self.build_actor(demos)
         x = torch.from_numpy(np.concatenate([d.obs for d in demos]))
         y = torch.from_numpy(np.concatenate([d.labels for d in demos]))
+        if self.actor is None:  # round 0: the normalizer's statistics are the planner's demonstrations'
+            self.actor, self.optimizer = new_actor(self.ppo, x, self.opts.learning_rate)
         epochs = self.opts.epochs if k == 0 else self.opts.dagger_epochs
-        return fit_actor(self.actor, self.optimizer, x, y, epochs, self.opts, self.progress, f"round {k}: fit")
+        loss = fit_actor(self.actor, self.optimizer, x, y, epochs, self.opts, self.progress, f"round {k}: fit")
+        return loss, len(x)
 
     def policy(self) -> Callable[[TensorDict], torch.Tensor]:
         actor = self.actor
@@ -247,6 +240,14 @@ class Trainer:
         tmp.replace(self.checkpoint(k))
         write_json(self.run_dir / STATE_FILE, self.state())
         write_progress(self.run_dir / PROGRESS_FILE, self.log)
+
+
+def new_actor(ppo: PPOOptions, obs: torch.Tensor, learning_rate: float):
+    """(rsl_rl actor of ``ppo``'s layers, its observation normalizer set from ``obs [N, D]``; Adam over it)."""
+    actor = make_actor(ppo, obs.shape[1], len(ACTUATED_JOINTS))
+    actor.train()
+    actor.update_normalization(TensorDict({"actor": obs}, batch_size=[len(obs)]))
+    return actor, torch.optim.Adam(actor.parameters(), lr=learning_rate)
 
 
 def fit_actor(actor, optimizer, x: torch.Tensor, y: torch.Tensor, epochs: int, opts: GeneralistOptions,
