@@ -14,6 +14,14 @@
   metric but right here.
 * :func:`timing_stats` — mean and spread of executed − target onset time of
   matched strikes.
+* :func:`matched_velocities` / :func:`velocity_stats` — dynamics: the target
+  and played MIDI velocities of the onsets :func:`onset_prf` matches, their
+  mean absolute error (MIDI units) and Pearson and Spearman correlations.
+* :func:`velocity_onset_prf` — velocity-aware onset F1: a matched onset counts
+  only if its velocity is right, after the global linear rescaling of
+  mir_eval's transcription-with-velocity metric (target velocities scaled to
+  [0, 1] by their range, played ones fitted to them by least squares, a
+  tolerance of 0.1 on that scale); computed by ``mir_eval`` itself.
 * :func:`two_stick_ceiling` — the best paper-metric score any performance with
   two sticks could get: a control step asking for more than two drums can
   have at most two of them hit.
@@ -151,6 +159,106 @@ def timing_stats(
     if not errs:
         return {"mean_s": float("nan"), "std_s": float("nan"), "matched": 0}
     return {"mean_s": float(np.mean(errs)), "std_s": float(np.std(errs)), "matched": len(errs)}
+
+
+def _sorted_pairs(name: str, times, velocities) -> tuple[np.ndarray, np.ndarray]:
+    """Times and their velocities, both in time order (as :func:`match_onsets` indexes them)."""
+    t = np.asarray(times, dtype=np.float64).reshape(-1)
+    v = np.asarray(velocities, dtype=np.float64).reshape(-1)
+    if t.shape != v.shape:
+        raise ValueError(f"{name}: {t.size} onsets but {v.size} velocities")
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(v))):
+        raise ValueError(f"{name} onsets and velocities must be finite")
+    if v.size and (v.min() < 0 or v.max() > 127):
+        raise ValueError(f"{name} velocities must be MIDI velocities (0-127)")
+    order = np.argsort(t, kind="stable")
+    return t[order], v[order]
+
+
+def _check_notes(target_onsets: dict, target_velocities: dict, executed_onsets: dict, executed_velocities: dict):
+    unknown = set(target_onsets) | set(executed_onsets) | set(target_velocities) | set(executed_velocities)
+    unknown -= set(DRUMS)
+    if unknown:
+        raise ValueError(f"unknown drums: {sorted(unknown)}")
+
+
+def matched_velocities(
+    target_onsets: dict[str, np.ndarray],
+    target_velocities: dict[str, np.ndarray],
+    executed_onsets: dict[str, np.ndarray],
+    executed_velocities: dict[str, np.ndarray],
+    window_s: float = 0.05,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(target [M], played [M])`` MIDI velocities of the onsets :func:`onset_prf` matches, drum by drum.
+
+    Args:
+        *_onsets / *_velocities: ``{drum: [K] onset times (s)}`` and ``{drum: [K] their velocities}``.
+    """
+    _check_notes(target_onsets, target_velocities, executed_onsets, executed_velocities)
+    tv, ev = [], []
+    for d in DRUMS:
+        t, vt = _sorted_pairs("target", target_onsets.get(d, []), target_velocities.get(d, []))
+        e, ve = _sorted_pairs("executed", executed_onsets.get(d, []), executed_velocities.get(d, []))
+        for i, j in match_onsets(t, e, window_s):
+            tv.append(vt[i])
+            ev.append(ve[j])
+    return np.asarray(tv, dtype=float), np.asarray(ev, dtype=float)
+
+
+def velocity_stats(target, played) -> dict[str, float]:
+    """``{"mae", "pearson", "spearman", "matched"}`` of matched target/played velocities ``[M]``.
+
+    MAE in MIDI units; a correlation is NaN with fewer than two pairs or a constant side.
+    """
+    from scipy.stats import pearsonr, spearmanr
+
+    t, p = np.asarray(target, dtype=float), np.asarray(played, dtype=float)
+    if t.shape != p.shape or t.ndim != 1:
+        raise ValueError(f"target and played must be equal-length 1-D arrays, got {t.shape}, {p.shape}")
+    out = {"mae": float(np.mean(np.abs(p - t))) if t.size else float("nan"), "matched": int(t.size)}
+    varied = t.size >= 2 and np.ptp(t) > 0 and np.ptp(p) > 0
+    out["pearson"] = float(pearsonr(t, p).statistic) if varied else float("nan")
+    out["spearman"] = float(spearmanr(t, p).statistic) if varied else float("nan")
+    return out
+
+
+def velocity_onset_prf(
+    target_onsets: dict[str, np.ndarray],
+    target_velocities: dict[str, np.ndarray],
+    executed_onsets: dict[str, np.ndarray],
+    executed_velocities: dict[str, np.ndarray],
+    window_s: float = 0.05,
+    tolerance: float = 0.1,
+) -> PRF:
+    """Velocity-aware onset P/R/F1 over all drums: ``mir_eval.transcription_velocity``'s note
+    matching with onsets only (no offsets), each drum its own pitch, ``tolerance`` on the [0, 1]
+    velocity scale after the global linear rescaling (module docstring)."""
+    import mir_eval.transcription_velocity as tv
+
+    _check_notes(target_onsets, target_velocities, executed_onsets, executed_velocities)
+    if window_s <= 0 or tolerance <= 0:
+        raise ValueError("window_s and tolerance must be > 0")
+
+    def notes(name, onsets, velocities):
+        parts = [
+            (*_sorted_pairs(name, onsets.get(d, []), velocities.get(d, [])), 440.0 * 2 ** ((36 + 2 * i - 69) / 12))
+            for i, d in enumerate(DRUMS)
+        ]
+        t = np.concatenate([p[0] for p in parts])
+        v = np.concatenate([p[1] for p in parts])
+        hz = np.concatenate([np.full(len(p[0]), p[2]) for p in parts])
+        return np.stack([t, t + 0.05], axis=1) if t.size else np.zeros((0, 2)), hz, v
+
+    ti, tp_, tv_ = notes("target", target_onsets, target_velocities)
+    ei, ep, ev = notes("executed", executed_onsets, executed_velocities)
+    if not len(ti) or not len(ei):
+        return prf_from_counts(0, len(ei), len(ti))
+    m = len(
+        tv.match_notes(
+            ti, tp_, tv_, ei, ep, ev, onset_tolerance=window_s, offset_ratio=None, velocity_tolerance=tolerance
+        )
+    )
+    return prf_from_counts(m, len(ei) - m, len(ti) - m)
 
 
 def onsets_from_matrix(matrix, fps: float, times: np.ndarray | None = None) -> dict[str, np.ndarray]:

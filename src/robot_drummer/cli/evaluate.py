@@ -245,6 +245,11 @@ def _print_planner(planner: dict) -> None:
         f"reach bound: F1 {planner['reach_f1']:.3f} (the most two sticks can play with the planner's stroke"
         " times; no assignment beats it)"
     )
+    if planner.get("rushed"):
+        print(
+            f"dynamics: {planner['rushed']} loud strikes come too soon after their stick's previous one for a"
+            " high lift (played from the middle lift: softer than asked)"
+        )
 
 
 def _print_bounds(reports: dict[str, dict]) -> None:
@@ -285,6 +290,16 @@ def _print_eval_table(rep: dict) -> None:
         print(
             f"{song:<22} | {'mean ± std over runs':<30} | {ms(rep['precision'])} | {ms(rep['recall'])}"
             f" | {ms(rep['f1'])} | {ms(rep['onset_f1'])}"
+        )
+    header = f"{'Dynamics':<22} | {'Policy':<30} | {'velocity MAE':^14} | {'Pearson':^7} | {'Spearman':^8} | {'vel. onset F1':^13}"
+    print()
+    print(header)
+    print("-" * len(header))
+    for name, s in rep["runs"].items():
+        label = name if len(name) <= 30 else "…" + name[-29:]
+        print(
+            f"{song:<22} | {label:<30} | {s['velocity_mae']['mean']:^14.1f} | {s['velocity_pearson']['mean']:^7.3f}"
+            f" | {s['velocity_spearman']['mean']:^8.3f} | {ms(s['velocity_onset_f1'])}"
         )
 
 
@@ -364,7 +379,9 @@ class Play(Command):
         print(
             f"{song_spec}: F1 {score['f1']['mean']:.3f}, onset F1 {score['onset_f1']['mean']:.3f}, "
             f"{sum(h['result'] == 'correct' for h in log)} correct, {sum(h['result'] == 'wrong' for h in log)} wrong, "
-            f"{sum(h['result'] == 'missed' for h in log)} missed"
+            f"{sum(h['result'] == 'missed' for h in log)} missed; velocity MAE {score['velocity_mae']['mean']:.1f},"
+            f" Pearson {score['velocity_pearson']['mean']:.3f}, velocity-aware onset F1"
+            f" {score['velocity_onset_f1']['mean']:.3f}"
         )
         for p in written + [out / "hits.json"]:
             print(f"  {p}")

@@ -12,7 +12,9 @@ import numpy as np
 
 from robot_drummer import __version__
 from robot_drummer.evaluate.rollout import Backend, Rollouts, load_run_policy, rollout
+from robot_drummer.functional.velocity import force_to_velocity
 from robot_drummer.metrics import (
+    matched_velocities,
     mean_std,
     onset_prf,
     onsets_from_matrix,
@@ -21,6 +23,8 @@ from robot_drummer.metrics import (
     timing_floor,
     timing_stats,
     two_stick_ceiling,
+    velocity_onset_prf,
+    velocity_stats,
 )
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUMS
@@ -28,23 +32,53 @@ from robot_drummer.options.perturb import Perturbation
 from robot_drummer.runs import load_run_chains
 
 KEYS = ("precision", "recall", "f1", "onset_f1")
+# Dynamics (functional.velocity; metrics.velocity_stats, velocity_onset_prf): mean ± std over rollouts.
+VELOCITY_KEYS = ("velocity_mae", "velocity_pearson", "velocity_spearman", "velocity_onset_f1")
 
 
-def executed_onsets(ro: Rollouts, r: int) -> dict[str, np.ndarray]:
-    """``{drum: onset times (s)}`` of rollout r, at physics-substep resolution, inside the song.
+def executed_notes(ro: Rollouts, r: int) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """``({drum: onset times (s)}, {drum: their MIDI velocities})`` of rollout r, at physics-substep
+    resolution, inside the song.
 
     A drum struck by both sticks in one step counts once (as in the step
-    metric), at the earlier of the two onsets.
+    metric), at the earlier of the two onsets, with that strike's velocity.
     """
     inside = (ro.steps >= 0) & (ro.steps < ro.chain.num_steps)
     hit = ro.hits[r][inside]  # [S, 2, 6]
-    sub = np.where(hit, ro.substep[r][inside], ro.decimation).min(axis=1)  # [S, 6]
+    onset = np.where(hit, ro.substep[r][inside], ro.decimation)  # [S, 2, 6]
+    first = onset.argmin(axis=1)  # [S, 6] the stick of the earlier onset
+    sub = onset.min(axis=1)
+    force = np.take_along_axis(ro.force[r][inside], first[:, None, :], axis=1)[:, 0]  # [S, 6]
     steps = ro.steps[inside]
-    out = {}
+    times, velocities = {}, {}
     for d, name in enumerate(DRUMS):
         k = np.flatnonzero(hit[:, :, d].any(axis=1))
-        out[name] = (steps[k] + sub[k, d] / ro.decimation) / ro.chain.fps
-    return out
+        times[name] = (steps[k] + sub[k, d] / ro.decimation) / ro.chain.fps
+        velocities[name] = force_to_velocity(force[k, d], np.full(len(k), d))
+    return times, velocities
+
+
+def executed_onsets(ro: Rollouts, r: int) -> dict[str, np.ndarray]:
+    """``{drum: onset times (s)}`` of rollout r (:func:`executed_notes`)."""
+    return executed_notes(ro, r)[0]
+
+
+def target_velocities(chain: ContactChain) -> dict[str, np.ndarray]:
+    """``{drum: MIDI velocities}`` of the targets, in the order of :func:`onsets_from_matrix`'s times."""
+    dense = chain.dense_velocities
+    return {d: dense[np.flatnonzero(chain.targets[:, i] > 0), i] for i, d in enumerate(DRUMS)}
+
+
+def dynamics(target_on, target_vel, ex_on, ex_vel, window_s: float) -> dict[str, float]:
+    """Velocity MAE and correlations of the matched onsets, and the velocity-aware onset F1."""
+    stats = velocity_stats(*matched_velocities(target_on, target_vel, ex_on, ex_vel, window_s))
+    prf = velocity_onset_prf(target_on, target_vel, ex_on, ex_vel, window_s)
+    return {
+        "velocity_mae": stats["mae"],
+        "velocity_pearson": stats["pearson"],
+        "velocity_spearman": stats["spearman"],
+        "velocity_onset_f1": prf.f1,
+    }
 
 
 def score_rollouts(ro: Rollouts, window_s: float = 0.05) -> dict:
@@ -52,11 +86,12 @@ def score_rollouts(ro: Rollouts, window_s: float = 0.05) -> dict:
     targets = ro.chain.targets
     # Timing is measured against the MIDI onsets behind the targets, not the quantized steps.
     target_onsets = onsets_from_matrix(targets, ro.chain.fps, times=ro.chain.dense_onset_times)
+    target_vel = target_velocities(ro.chain)
     per_rollout: list[dict[str, Any]] = []  # JSON-like: numbers and nested dicts
     for r in range(ro.num_rollouts):
         ex = ro.executed(r)
         step = timestep_prf(targets, ex)
-        ex_on = executed_onsets(ro, r)
+        ex_on, ex_vel = executed_notes(ro, r)
         onset, onset_per = onset_prf(target_onsets, ex_on, window_s)
         per_rollout.append(
             {
@@ -66,6 +101,7 @@ def score_rollouts(ro: Rollouts, window_s: float = 0.05) -> dict:
                 "onset_f1": onset.f1,
                 "onset_precision": onset.precision,
                 "onset_recall": onset.recall,
+                **dynamics(target_onsets, target_vel, ex_on, ex_vel, window_s),
                 "tp": step.tp,
                 "fp": step.fp,
                 "fn": step.fn,
@@ -82,7 +118,7 @@ def score_rollouts(ro: Rollouts, window_s: float = 0.05) -> dict:
                 "timing": timing_stats(target_onsets, ex_on, window_s),
             }
         )
-    summary = {k: mean_std(x[k] for x in per_rollout) for k in KEYS}
+    summary = {k: mean_std(x[k] for x in per_rollout) for k in KEYS + VELOCITY_KEYS}
     per_drum = {
         d: {k: mean_std(x["per_drum"][d][k] for x in per_rollout) for k in ("precision", "recall", "f1", "onset_f1")}
         | {"targets": per_rollout[0]["per_drum"][d]["targets"]}

@@ -28,6 +28,7 @@ import torch
 from tensordict import TensorDict
 
 from robot_drummer.errors import UsageError
+from robot_drummer.functional.velocity import force_to_velocity
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUMS
 from robot_drummer.options.evaluate import BACKENDS, BASELINES, Backend, default_backend
@@ -59,7 +60,7 @@ class Rollouts:
         policy: a description of the policy.
         backend: the simulator that played (native or mjlab).
         planner: with the planner policy, what it chose: ``{"timing", "params", "assignment", "waist_damping",
-            "strikes", "skipped", "dropped", "reach_f1", "left_out"}`` (its table; its PlannerParams; the index into
+            "strikes", "skipped", "dropped", "reach_f1", "rushed", "left_out"}`` (its table; its PlannerParams; the index into
             ``PlannerParams.assignments`` and the waist feedback it kept; strikes it plays; strikes its
             stick assignment left out because no stick has time for them; drums dropped from steps
             asking for more than two; the best F1 its stroke times allow two sticks; the left-out cells).
@@ -90,9 +91,11 @@ class Rollouts:
         return out
 
     def hit_log(self, r: int) -> list[dict]:
-        """Every executed hit and every missed target of rollout r, in time order."""
+        """Every executed hit and every missed target of rollout r, in time order: its time, step,
+        drum, stick, peak force, MIDI velocity (:mod:`robot_drummer.functional.velocity`; None for a
+        miss), the target's MIDI velocity (None for a wrong hit) and result."""
         fps = self.chain.fps
-        targets = self.chain.targets
+        targets, wanted = self.chain.targets, self.chain.dense_velocities
         log = []
         hit_cells = set()
         for k, s in enumerate(self.steps):
@@ -101,13 +104,16 @@ class Rollouts:
                     inside = 0 <= s < self.chain.num_steps
                     correct = bool(inside and targets[s, d] > 0)
                     hit_cells.add((int(s), int(d)))
+                    force = float(self.force[r, k, stick, d])
                     log.append(
                         {
                             "time_s": round(float((s + self.substep[r, k, stick, d] / self.decimation) / fps), 4),
                             "step": int(s),
                             "drum": DRUMS[d],
                             "stick": STICK_NAMES[stick],
-                            "force_n": round(float(self.force[r, k, stick, d]), 2),
+                            "force_n": round(force, 2),
+                            "velocity": int(force_to_velocity(force, int(d))),
+                            "target_velocity": int(wanted[s, d]) if correct else None,
                             "result": "correct" if correct else "wrong",
                         }
                     )
@@ -120,6 +126,8 @@ class Rollouts:
                         "drum": DRUMS[d],
                         "stick": None,
                         "force_n": 0.0,
+                        "velocity": None,
+                        "target_velocity": int(wanted[s, d]),
                         "result": "missed",
                     }
                 )
@@ -285,6 +293,7 @@ def planner_summary(plan: Planner) -> dict:
         "skipped": len(a.skipped),
         "dropped": len(a.dropped),
         "reach_f1": plan.reach_f1(),  # the best F1 its stroke times allow two sticks
+        "rushed": plan.rushed(),  # loud strikes a fast passage leaves no time for the top lift
         # Which (step, drum) cells, so that reports can tell these misses from the others.
         "left_out": [
             {"step": t, "drum": DRUMS[d], "why": why}

@@ -47,6 +47,7 @@ class Strike:
     drum: int
     stick: int  # LEFT / RIGHT
     onset: float = float("nan")  # MIDI onset time (s) of this drum in this contact step
+    velocity: float = 0.0  # its target MIDI velocity (the chain's V_i)
 
 
 @dataclass
@@ -64,6 +65,7 @@ class Assignment:
         return {
             f"{prefix}strikes": ints,
             f"{prefix}onsets": np.array([s.onset for s in self.strikes], dtype=np.float64),
+            f"{prefix}velocities": np.array([s.velocity for s in self.strikes], dtype=np.float64),
             f"{prefix}dropped": np.array(self.dropped, dtype=np.int64).reshape(-1, 2),
             f"{prefix}skipped": np.array(self.skipped, dtype=np.int64).reshape(-1, 2),
         }
@@ -71,8 +73,9 @@ class Assignment:
     @classmethod
     def from_arrays(cls, f: Mapping[str, np.ndarray], prefix: str) -> Assignment:
         """The inverse of :meth:`to_arrays`."""
-        rows = zip(f[f"{prefix}strikes"].tolist(), f[f"{prefix}onsets"].tolist(), strict=True)
-        strikes = [Strike(c, t, d, s, o) for (c, t, d, s), o in rows]
+        ints, onsets = f[f"{prefix}strikes"].tolist(), f[f"{prefix}onsets"].tolist()
+        vel = f[f"{prefix}velocities"].tolist() if f"{prefix}velocities" in f else [0.0] * len(ints)
+        strikes = [Strike(c, t, d, s, o, v) for (c, t, d, s), o, v in zip(ints, onsets, vel, strict=True)]
         pairs = [[tuple(x) for x in f[f"{prefix}{k}"].tolist()] for k in ("dropped", "skipped")]
         return cls(strikes, *pairs)
 
@@ -222,7 +225,16 @@ def assign_sticks(
         _, prev, (dl, dr) = history[i][key]
         for stick, d in ((LEFT, dl), (RIGHT, dr)):
             if d >= 0:
-                strikes.append(Strike(i, int(chain.steps[i]), int(d), stick, float(chain.onset_times[i, d])))
+                strikes.append(
+                    Strike(
+                        i,
+                        int(chain.steps[i]),
+                        int(d),
+                        stick,
+                        float(chain.onset_times[i, d]),
+                        float(chain.velocities[i, d]),
+                    )
+                )
         skipped += [(int(chain.steps[i]), d) for d in steps_keep[i] if d not in (dl, dr)]
         key = prev
     strikes.sort(key=lambda s: (s.step, s.stick))

@@ -130,6 +130,24 @@ class PlannerParams:
         },
     )
 
+    # --- dynamics (functional.velocity: a strike's MIDI velocity from its peak force) ---------------
+    # The closed loop predicts each strike depth's velocity with its landing and plays the one nearest
+    # the MIDI velocity among those that land in the target step (after onsets and edges, before
+    # the substep nearest the onset). Measured: BENCHMARKS.md, "Planner dynamics".
+    dynamics: bool = field(
+        default=True,
+        metadata={
+            "help": "play the MIDI velocities (stroke depth and lift per target velocity; off: the paper's"
+            " one-intensity planner)"
+        },
+    )
+    # From this target velocity a stroke starts from the top lift where the gap allows; softer ones
+    # from the middle lift (a ghost note from a low stick).
+    loud_velocity: int = 64
+    # MIDI units: a downstroke that would land in the target step waits a step where a depth that
+    # lands within the step before it is this much nearer the target velocity (a louder stroke).
+    velocity_wait: int = 16
+
     # --- repair pass (planner.repair) --------------------------------------------------------------
     repair_before: int = 12  # control steps before a wrong step an edit may re-time (a stroke and its travel)
     # Control steps after it that score an edit (at least each stick's next strike). Measured:
@@ -154,9 +172,16 @@ class PlannerParams:
         n = int(round(self.waist_limit / self.waist_step))
         return tuple(sorted((round(k * self.waist_step, 6) for k in range(-n, n + 1)), key=abs))
 
-    def lift_for_gap(self, gap_steps: int) -> int:
-        """Index into ``lifts`` for the control steps a stick has between strikes (``lift_gap_steps``)."""
+    def lift_for_gap(self, gap_steps: int, velocity: float = 127.0) -> int:
+        """Index into ``lifts`` for the control steps a stick has between strikes (``lift_gap_steps``)
+        and, with ``dynamics``, the strike's target velocity (a soft one from the middle lift)."""
+        if self.dynamics and velocity < self.loud_velocity:
+            return 1
         return 2 if gap_steps >= self.lift_gap_steps else 1
+
+    def rushed(self, gap_steps: int, velocity: float) -> bool:
+        """Whether a loud strike (``loud_velocity``) has too short a gap for the top lift."""
+        return self.dynamics and velocity >= self.loud_velocity and gap_steps < self.lift_gap_steps
 
     def pose_key(self) -> tuple:
         """The fields the poses and leads depend on (the poses cache's key)."""

@@ -380,6 +380,17 @@ class Planner:
         """The best F1 two sticks can get on the chain with this planner's stroke times."""
         return self.result.reach_f1
 
+    def rushed(self) -> int:
+        """Loud strikes (``PlannerParams.loud_velocity``) whose stick has too few steps since its
+        previous strike for the top lift: a fast passage leaves them softer than asked."""
+        p, out = self.task.params, 0
+        for stick in (LEFT, RIGHT):
+            prev = None
+            for st in self.assignment.for_stick(stick):
+                out += prev is not None and p.rushed(st.step - prev, st.velocity)
+                prev = st.step
+        return out
+
     def actions(self) -> np.ndarray:
         """``[S, 15]`` policy actions a = (q_cmd − q0)/β over the window."""
         return self.result.actions

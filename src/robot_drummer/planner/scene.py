@@ -28,7 +28,9 @@ from robot_drummer.sim.scene import actuated_joint_indices, compile_scene
 
 NO_HITS = np.zeros((2, NUM_DRUMS), dtype=bool)
 NO_ONSETS = np.full((2, NUM_DRUMS), -1, dtype=np.int64)
+NO_FORCE = np.zeros((2, NUM_DRUMS))
 NO_HITS.flags.writeable = False
+NO_FORCE.flags.writeable = False
 NO_ONSETS.flags.writeable = False
 
 
@@ -76,6 +78,7 @@ class Sim:
     engaged: np.ndarray  # [2, 6] bool
 
     def __post_init__(self) -> None:
+        self.peak = NO_FORCE
         # Views into the data's buffers, taken once (each attribute access builds a new array).
         self._ctrl, self._sensordata = self.data.ctrl, self.data.sensordata
         self._sd = np.empty((self.scene.cfg.decimation, self.scene.model.nsensordata))
@@ -87,10 +90,13 @@ class Sim:
         return other
 
     def step(self, cmd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """One control step holding ``cmd``: ``(onsets [2, 6] bool, first-onset substep [2, 6], -1 none)``.
+        """One control step holding ``cmd``: ``(onsets [2, 6] bool, first-onset substep [2, 6], -1 none)``;
+        :attr:`peak` then holds the step's peak normal force of engaged contacts ``[2, 6]`` (N, the
+        hit detector's ``peak``: a strike's loudness, :mod:`robot_drummer.functional.velocity`).
 
         The returned arrays may be shared read-only constants: copy before writing.
         """
+        self.peak = NO_FORCE
         sc, data, model, sd, sensordata = self.scene, self.data, self.scene.model, self._sd, self._sensordata
         self._ctrl[sc.act] = cmd
         dec = len(sd)
@@ -110,16 +116,20 @@ class Sim:
         if not touching.any():  # the common case between strikes: nothing engaged, no onset
             self.engaged = np.zeros((2, NUM_DRUMS), dtype=bool)
             return NO_HITS, NO_ONSETS
-        pushing = np.abs(sd[:, sc.force]) > sc.cfg.force_threshold
+        force = np.abs(sd[:, sc.force])
+        pushing = force > sc.cfg.force_threshold
         engaged = self.engaged
         hits = np.zeros((2, NUM_DRUMS), dtype=bool)
         onset = np.full((2, NUM_DRUMS), -1, dtype=np.int64)
+        peak = np.zeros((2, NUM_DRUMS))
         for k in range(dec):
             new = ~engaged & touching[k] & pushing[k]
             onset[new & ~hits] = k
             hits |= new
             engaged = (engaged | new) & touching[k]
+            peak = np.maximum(peak, np.where(engaged, force[k], 0.0))
         self.engaged = engaged
+        self.peak = peak
         return hits, onset
 
 

@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from robot_drummer.functional.velocity import force_to_velocity
 from robot_drummer.planner.assign import LEFT, RIGHT, Strike
 from robot_drummer.planner.params import PlannerParams
 from robot_drummer.planner.poses import HOME, WAIST, Poses, arm_joints
@@ -173,7 +174,7 @@ class ClosedLoop:
             return ps.strike[s, nx.drum, depth]
         if self.vias_left(st) > 0:
             return ps.via[s, st.at, nx.drum, st.via]
-        return ps.lift[s, nx.drum, self.params.lift_for_gap(nx.step - st.prev)]
+        return ps.lift[s, nx.drum, self.params.lift_for_gap(nx.step - st.prev, nx.velocity)]
 
     def compose(self, down: Sequence[bool], depth: Sequence[int]) -> np.ndarray:
         """Both arms' poses, and the waist of the stick :func:`waist_leader` picks."""
@@ -204,7 +205,7 @@ class ClosedLoop:
         after = st.strikes[st.nxt + 1]
         if ps.via_count[s, nx.drum, after.drum] > 0:
             return ps.via[s, nx.drum, after.drum, 0]
-        return ps.lift[s, after.drum, self.params.lift_for_gap(after.step - nx.step)]
+        return ps.lift[s, after.drum, self.params.lift_for_gap(after.step - nx.step, after.velocity)]
 
     def update_via(self, st: Stick, t: int) -> None:
         """Pass st's current via point once its simulated tip gets there (or it took too long)."""
@@ -219,12 +220,13 @@ class ClosedLoop:
     # --- predictions -------------------------------------------------------------------------------
 
     def predict(self, t: int, st: Stick, depth: int, last: np.ndarray | None, exact_only: bool = False):
-        """St's downstroke to ``presses[depth]`` started at step t: ``(landed, extra)`` — when it strikes
-        its next drum (control steps, substep resolution) and how many other onsets of that stick come
-        with it (other heads on the way, bounces in the ``bounce_steps`` after); None if it does not
-        strike the drum within ``late_margin``; an early landing returns at once, ``extra`` -1 (the
-        caller only needs to know it is early). ``exact_only``: the caller only needs landings in
-        the target step, so a stroke is given up (None) as soon as it cannot land there."""
+        """St's downstroke to ``presses[depth]`` started at step t: ``(landed, extra, velocity)`` — when
+        it strikes its next drum (control steps, substep resolution), how many other onsets of that
+        stick come with it (other heads on the way, bounces in the ``bounce_steps`` after) and the
+        strike's MIDI velocity (:mod:`robot_drummer.functional.velocity`); None if it does not strike
+        the drum within ``late_margin``; an early landing returns at once, ``extra`` -1 (the caller
+        only needs to know it is early, and how loud). ``exact_only``: the caller only needs landings
+        in the target step, so a stroke is given up (None) as soon as it cannot land there."""
         p, s, nx = self.params, st.index, st.next
         self.report.predictions += 1
         sim = self.sim.copy_into(self.scratch)
@@ -238,8 +240,9 @@ class ClosedLoop:
             hits, onset = sim.step(self.damped(sim, cmd, down))
             mine = hits[s]
             if landed is None and mine[nx.drum]:
+                loud = float(force_to_velocity(float(sim.peak[s, nx.drum]), nx.drum))
                 if t + k < nx.step and not exact_only:  # early: choose only needs to know that
-                    return (t + k + float(onset[s, nx.drum]) / self.scene.cfg.decimation, -1)
+                    return (t + k + float(onset[s, nx.drum]) / self.scene.cfg.decimation, -1, loud)
                 if exact_only and t + k != nx.step:
                     return None
                 landed = t + k + float(onset[s, nx.drum]) / self.scene.cfg.decimation
@@ -255,14 +258,17 @@ class ClosedLoop:
             if landed is not None and t + k >= end:
                 break
             cmd = self.limit(cmd, raw, down)
-        return None if landed is None else (landed, extra)
+        return None if landed is None else (landed, extra, loud)
 
     def choose(self, t: int, st: Stick, last: np.ndarray | None, exact_only: bool = False) -> int | None:
         """The depth to start st's downstroke with now, or None to wait a step.
 
         Of the depths predicted to strike in the target step, the one with the fewest other
-        onsets, then one at least ``edge_margin`` substeps inside the step, then nearest the MIDI
-        onset. If every predicted strike is late, the earliest; if all are early, wait. Without any
+        onsets, then one at least ``edge_margin`` substeps inside the step, then (``dynamics``) the
+        nearest the target velocity, then nearest the MIDI onset; with ``dynamics`` it waits a step
+        instead where a depth landing within the step before is ``velocity_wait`` nearer the target
+        velocity (a faster, louder stroke started a step later). If every predicted strike is late,
+        the earliest; if all are early, wait. Without any
         predicted strike on the target (from here the stroke would miss it or meet another drum
         first), fall back on the calibrated open-loop lead.
         The open-loop depth is predicted first: once one depth lands in the target step, the
@@ -271,33 +277,44 @@ class ClosedLoop:
         """
         p, nx = self.params, st.next
         order = [p.press] + [d for d in range(len(p.presses)) if d != p.press]
-        landed: dict[int, tuple[float, int] | None] = {}
+        landed: dict[int, tuple[float, int, float] | None] = {}
         for d in order:
             # Once one depth lands in the target step, the choice is among the depths that land in
-            # it: the others need not be followed further.
+            # it: the others need not be followed further (with dynamics, early ones still count).
             settled = any(v is not None and int(v[0]) == nx.step for v in landed.values())
-            landed[d] = self.predict(t, st, d, last, exact_only=exact_only or settled)
+            landed[d] = self.predict(t, st, d, last, exact_only=exact_only or (settled and not p.dynamics))
         hit = {d: v for d, v in sorted(landed.items()) if v is not None}
         onset = nx.onset * self.scene.cfg.fps if np.isfinite(nx.onset) else float(nx.step)
         exact = {d: v for d, v in hit.items() if int(v[0]) == nx.step}
+
+        def miss(d: int) -> float:  # MIDI units off the target velocity (0 without dynamics)
+            return abs(hit[d][2] - nx.velocity) if p.dynamics else 0.0
+
         if exact:
             n = self.scene.cfg.decimation
-            return min(
+            best = min(
                 exact,
                 key=lambda d: (
                     exact[d][1],
                     near_edge(exact[d][0], n, p.edge_margin),
+                    miss(d),
                     abs(exact[d][0] - onset),
                     abs(d - p.press),
                 ),
             )
+            louder_later = [
+                d for d, v in hit.items() if int(v[0]) == nx.step - 1 and miss(d) + p.velocity_wait <= miss(best)
+            ]
+            if p.dynamics and not exact_only and louder_later and t + 1 < nx.step:
+                return None
+            return best
         if exact_only:
             return None
         if hit and all(int(v[0]) > nx.step for v in hit.values()):
             return min(hit, key=lambda d: (hit[d][0], hit[d][1]))
         if hit:
             return None
-        lead = int(self.poses.lead[st.index, nx.drum, p.lift_for_gap(nx.step - st.prev)])
+        lead = int(self.poses.lead[st.index, nx.drum, p.lift_for_gap(nx.step - st.prev, nx.velocity)])
         return p.press if nx.step - t <= lead else None
 
     # --- the travel guard --------------------------------------------------------------------------

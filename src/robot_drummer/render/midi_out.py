@@ -2,30 +2,28 @@
 
 Each hit becomes a short note on the drum's GM note (snare 38, tom1 48, tom2
 45, hi-hat 42, cymbal1 49 crash, cymbal2 51 ride — ``music.kit.DRUM_TO_GM_NOTE``),
-the MIDI file an electronic kit would record from the robot. The velocity
-comes from the peak impact force: ``velocity = clip(round(127·√(F / F_full)), 1, 127)``
-with ``F_full = 150 N`` (the square root spreads the wide force range over
-audible dynamics).
+the MIDI file an electronic kit would record from the robot. The velocity is
+the hit log's ``velocity``: the peak impact force through the calibrated curve
+of :mod:`robot_drummer.functional.velocity`.
 """
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import pretty_midi
 
-from robot_drummer.music.kit import DRUM_TO_GM_NOTE
+from robot_drummer.functional.velocity import force_to_velocity
+from robot_drummer.music.kit import DRUM_INDEX, DRUM_TO_GM_NOTE
 
-F_FULL = 150.0
 NOTE_LENGTH_S = 0.1
 
 
-def force_to_velocity(force_n: float, full_scale_n: float = F_FULL) -> int:
-    """MIDI velocity of a strike with the given peak normal force."""
-    if force_n <= 0:
-        return 1
-    return int(min(127, max(1, round(127 * math.sqrt(force_n / full_scale_n)))))
+def hit_velocity(hit: dict) -> int:
+    """A logged hit's MIDI velocity: its ``velocity``, or (older logs) its ``force_n`` through the curve."""
+    if hit.get("velocity") is not None:
+        return int(hit["velocity"])
+    return int(force_to_velocity(float(hit["force_n"]), DRUM_INDEX[hit["drum"]]))
 
 
 def hits_to_midi(hits: list[dict], tempo_bpm: float = 120.0, name: str = "Robot Drummer") -> pretty_midi.PrettyMIDI:
@@ -38,7 +36,7 @@ def hits_to_midi(hits: list[dict], tempo_bpm: float = 120.0, name: str = "Robot 
         t = max(0.0, float(h["time_s"]))
         drums.notes.append(
             pretty_midi.Note(
-                velocity=force_to_velocity(h["force_n"]),
+                velocity=hit_velocity(h),
                 pitch=DRUM_TO_GM_NOTE[h["drum"]],
                 start=t,
                 end=t + NOTE_LENGTH_S,

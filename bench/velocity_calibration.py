@@ -1,0 +1,183 @@
+"""Calibrate the impact → MIDI velocity model: a sweep of stroke heights and downstroke speeds.
+
+    python bench/velocity_calibration.py                 # both sticks × every drum × 3 lifts × 5 depths
+    python bench/velocity_calibration.py --out /tmp/cal
+
+For each (stick, drum, lift height, strike depth) the planner's poses (``planner.poses``) play one
+stroke in plain MuJoCo on the scene the env compiles: the arm settles at the lift, then the
+downstroke to that depth is commanded (a higher lift: a longer swing; a deeper target: a stiffer,
+faster PD drive). At the hit onset (the env's hit rule: the first substep whose tip/head normal force
+exceeds the threshold) it records the tip's speed and the peak normal force of the onset's control
+step, the quantity both backends' hit detectors report. Per drum it prints the force range the
+strokes span, whether force grows with tip speed (Spearman rank correlation over that drum's
+strokes) and the full-scale force ``functional.velocity.CALIBRATED`` should hold: the hardest
+stroke's force. Writes velocity_calibration.json/.csv (one row per stroke) and .png (force against
+speed per drum, and the resulting velocity curves) into --out.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from common import machine_meta, write_results
+
+os.environ.setdefault("MJLAB_WARP_QUIET", "1")
+
+
+def stroke(sim, poses, s: int, d: int, h: int, depth: int, settle: int, steps: int) -> tuple[float, float] | None:
+    """(tip speed m/s just before the onset, peak force N of the onset's control step), None if no hit."""
+    import mujoco
+    import numpy as np
+
+    from robot_drummer.sim.hits import read_contacts
+
+    m, data, threshold, dec = sim.model, sim.data, sim.task.force_threshold, sim.task.decimation
+    mujoco.mj_resetData(m, data)
+    data.qpos[sim.qadr] = sim.q_rest
+    data.ctrl[sim.act] = poses.lift[s, d, h]
+    for _ in range(settle):
+        mujoco.mj_step(m, data)
+    data.ctrl[sim.act] = poses.strike[s, d, depth]
+    vel, speed = np.zeros(6), 0.0
+    for k in range(steps):
+        mujoco.mj_objectVelocity(m, data, mujoco.mjtObj.mjOBJ_SITE, sim.tip_site[s], vel, 0)
+        speed = float(np.linalg.norm(vel[3:]))  # before this substep: the approach speed
+        mujoco.mj_step(m, data)
+        touching, force = read_contacts(data.sensordata, sim.found_adr, sim.force_adr)
+        if touching[s, d] and force[s, d] > threshold:
+            peak = float(force[s, d])
+            for _ in range(dec - 1 - k % dec):  # the rest of the onset's control step
+                mujoco.mj_step(m, data)
+                touching, force = read_contacts(data.sensordata, sim.found_adr, sim.force_adr)
+                if not touching[s, d]:
+                    break
+                peak = max(peak, float(force[s, d]))
+            return speed, peak
+    return None
+
+
+class Sweep:
+    """The scene, the planner's poses and the addresses one stroke reads."""
+
+    def __init__(self):
+        import mujoco
+
+        from robot_drummer.options.task import TaskOptions
+        from robot_drummer.planner.poses import build_poses
+        from robot_drummer.sim.hits import hit_sensor_addresses
+        from robot_drummer.sim.names import ROBOT, TIP_SITES, scoped
+        from robot_drummer.sim.robot import ACTUATED_JOINTS, rest_pose
+        from robot_drummer.sim.scene import actuated_joint_indices, compile_scene
+
+        self.task = cfg = TaskOptions().planner_cfg()
+        self.params = cfg.params
+        self.poses = build_poses(cfg)
+        self.model = compile_scene(cfg.drummer, cfg.kit, cfg.physics_dt, cfg.force_threshold, cfg.decimation)
+        self.data = mujoco.MjData(self.model)
+        self.qadr, _, self.act = actuated_joint_indices(self.model)
+        rest = rest_pose(cfg.drummer)
+        self.q_rest = [rest[j] for j in ACTUATED_JOINTS]
+        self.tip_site = [self.model.site(scoped(ROBOT, t)).id for t in TIP_SITES]
+        self.found_adr, self.force_adr = hit_sensor_addresses(self.model)
+
+    def rows(self) -> list[dict]:
+        from robot_drummer.music.kit import DRUMS
+
+        p, out = self.params, []
+        for s, side in enumerate(("left", "right")):
+            for d, drum in enumerate(DRUMS):
+                for h, lift in enumerate(p.lifts):
+                    for k, depth in enumerate(p.presses):
+                        hit = stroke(self, self.poses, s, d, h, k, p.settle_steps, p.calibrate_steps)
+                        row = {"stick": side, "drum": drum, "lift_m": lift, "depth_m": depth}
+                        row["speed_ms"] = round(hit[0], 3) if hit else None
+                        row["force_n"] = round(hit[1], 2) if hit else None
+                        out.append(row)
+        return out
+
+
+def summarise(rows: list[dict], threshold: float) -> list[dict]:
+    """Per drum: strokes that hit, force range, rank correlation of force with speed, full scale."""
+    from scipy.stats import spearmanr
+
+    from robot_drummer.music.kit import DRUMS
+
+    out = []
+    for drum in DRUMS:
+        hit = [r for r in rows if r["drum"] == drum and r["force_n"] is not None]
+        forces = [r["force_n"] for r in hit]
+        rho = float(spearmanr([r["speed_ms"] for r in hit], forces).statistic) if len(hit) > 2 else float("nan")
+        out.append(
+            {
+                "drum": drum,
+                "strokes": len([r for r in rows if r["drum"] == drum]),
+                "hits": len(hit),
+                "min_force_n": min(forces, default=float("nan")),
+                "max_force_n": max(forces, default=float("nan")),
+                "spearman_speed_force": round(rho, 3),
+                "full_scale_n": round(max(forces, default=threshold * 2), 1),
+            }
+        )
+    return out
+
+
+def plot(rows: list[dict], summary: list[dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from robot_drummer.functional.velocity import CALIBRATED, force_to_velocity
+    from robot_drummer.music.kit import DRUMS
+
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.2))
+    for drum in DRUMS:
+        hit = [r for r in rows if r["drum"] == drum and r["force_n"] is not None]
+        a.scatter([r["speed_ms"] for r in hit], [r["force_n"] for r in hit], s=14, label=drum)
+    a.set_xlabel("tip speed before the onset (m/s)")
+    a.set_ylabel("peak normal force of the onset step (N)")
+    a.set_title("strokes of the sweep")
+    a.legend(fontsize=8)
+    for d, drum in enumerate(DRUMS):
+        f = np.linspace(CALIBRATED.threshold_n, CALIBRATED.full_scale_n[d] * 1.2, 100)
+        b.plot(f, force_to_velocity(f, np.full(f.shape, d)), label=drum)
+    b.set_xscale("log")
+    b.set_xlabel("peak force (N)")
+    b.set_ylabel("MIDI velocity")
+    b.set_title("functional.velocity.CALIBRATED")
+    b.legend(fontsize=8)
+    fig.tight_layout()
+    tmp = path.with_name(f".{path.name}.tmp.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    tmp.replace(path)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="bench/results/velocity_calibration")
+    args = ap.parse_args()
+    sweep = Sweep()
+    rows = sweep.rows()
+    summary = summarise(rows, sweep.task.force_threshold)
+    print(f"{'drum':8} {'hits':>9} {'force range (N)':>16} {'rho(speed, force)':>18} {'full scale (N)':>15}")
+    for r in summary:
+        span = f"{r['min_force_n']:.1f}–{r['max_force_n']:.1f}"
+        print(
+            f"{r['drum']:8} {r['hits']:>4}/{r['strokes']:<4} {span:>16} "
+            f"{r['spearman_speed_force']:>18.3f} {r['full_scale_n']:>15.1f}"
+        )
+    out = Path(args.out)
+    meta = machine_meta("python bench/velocity_calibration.py " + " ".join(sys.argv[1:]), summary=summary)
+    write_results(out, "velocity_calibration", meta, rows)
+    plot(rows, summary, out / "velocity_calibration.png")
+    print(f"wrote {out}/velocity_calibration.json, .csv, .png")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
