@@ -9,7 +9,9 @@ For every beat of the split within ``--min-seconds``…``--max-seconds`` (defaul
 files the generalist trains on in the train split) each policy plays the whole file once in
 the native play env, as ``robot-drummer evaluate --policy … --rollouts 1`` does (``--songs``: these
 MIDI files, folders or builtin:NAME songs instead, their style and tempo bucket "-"): paper-metric
-P/R/F1, onset F1 (±50 ms) and the wall-clock from the MIDI file to the score — the planner's
+P/R/F1, onset F1 (±50 ms), dynamics (velocity MAE, Pearson and Spearman correlation of matched
+onsets, velocity-aware onset F1; ``planner-blind``: the planner without dynamics; ``--planner-set``:
+a variant of the planner's PlannerParams) and the wall-clock from the MIDI file to the score — the planner's
 set-up included (``--cold``: with an empty planner cache, as a user's first play), the
 generalist's none. Writes gmd.json/.csv (one row per file and policy), gmd_buckets.csv (mean
 F1 per style and tempo bucket) and gmd.png (F1 per file, one bar per policy) into ``--out``,
@@ -19,6 +21,7 @@ and prints both tables. The random baseline is seeded (``--seed``).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import sys
 import tempfile
@@ -30,7 +33,9 @@ from robot_drummer.music.gmd import GmdError, bpm_bucket, read_info, select
 
 os.environ.setdefault("MJLAB_WARP_QUIET", "1")
 SHARED_GMD = Path(__file__).resolve().parents[2] / "shared" / "gmd"
-POLICIES = ("planner", "generalist", "random")
+# planner-blind: the planner without dynamics (PlannerParams.dynamics off), one intensity for all.
+POLICIES = ("planner", "planner-blind", "generalist", "random")
+VELOCITY = ("velocity_mae", "velocity_pearson", "velocity_spearman", "velocity_onset_f1")
 
 
 def parse(argv: list[str] | None = None) -> argparse.Namespace:
@@ -45,6 +50,8 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--cold", action="store_true", help="the planner's set-up from an empty cache (a temp dir)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--songs", nargs="+", metavar="SONG", help="score these songs instead of the dataset's")
+    p.add_argument("--planner-set", nargs="+", default=[], metavar="FIELD=VALUE",
+                   help="PlannerParams fields of the planner policies (e.g. ghost_velocity=0)")  # fmt: skip
     p.add_argument("--out", default="bench/results/gmd")
     args = p.parse_args(argv)
     if args.max_seconds <= args.min_seconds:
@@ -52,12 +59,30 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     return args
 
 
-def policy_of(name: str, run_dir: Path | None):
-    """(task, policy argument of rollout) of one policy name."""
+def planner_overrides(pairs: list[str]) -> dict:
+    """``{field: value}`` of ``--planner-set FIELD=VALUE`` pairs, each value typed as the field's default."""
+    from robot_drummer.planner.params import PlannerParams
+
+    defaults, out = PlannerParams(), {}
+    for pair in pairs:
+        key, _, text = pair.partition("=")
+        if not hasattr(defaults, key) or not text:
+            raise SystemExit(f"error: --planner-set wants FIELD=VALUE of a PlannerParams field, got {pair!r}")
+        kind = type(getattr(defaults, key))
+        out[key] = text.lower() in ("1", "true", "yes") if kind is bool else kind(text)
+    return out
+
+
+def policy_of(name: str, run_dir: Path | None, overrides: dict | None = None):
+    """(task, policy argument of rollout) of one policy name (``overrides``: PlannerParams fields)."""
     from robot_drummer.evaluate.rollout import RunPolicy
     from robot_drummer.options.evaluate import baseline_task
     from robot_drummer.runs import load_run, resolve_checkpoint
 
+    if name in ("planner", "planner-blind"):
+        task = baseline_task()
+        fields = (overrides or {}) | ({"dynamics": False} if name == "planner-blind" else {})
+        return task.replace(planner=dataclasses.replace(task.planner, **fields)), "planner"
     if name != "generalist":
         return baseline_task(), name
     assert run_dir is not None
@@ -65,14 +90,14 @@ def policy_of(name: str, run_dir: Path | None):
     return cfg.task, RunPolicy(run_dir, resolve_checkpoint(run_dir, None))
 
 
-def score_file(path: Path | str, name: str, run_dir: Path | None, seed: int) -> dict:
+def score_file(path: Path | str, name: str, run_dir: Path | None, seed: int, overrides: dict | None = None) -> dict:
     """One policy's full play of one file, timed from reading the MIDI to the score."""
     from robot_drummer.evaluate.report import score_rollouts
     from robot_drummer.evaluate.rollout import rollout
     from robot_drummer.music.song import load_song
 
     t0 = time.perf_counter()
-    task, policy = policy_of(name, run_dir)
+    task, policy = policy_of(name, run_dir, overrides)
     chain = load_song(path, fps=task.fps).chain
     sc = score_rollouts(rollout(chain, task, policy, 1, seed=seed, backend="native"))
     return {
@@ -80,8 +105,15 @@ def score_file(path: Path | str, name: str, run_dir: Path | None, seed: int) -> 
         "precision": round(sc["precision"]["mean"], 4),
         "recall": round(sc["recall"]["mean"], 4),
         "onset_f1": round(sc["onset_f1"]["mean"], 4),
+        **{k: round(sc[k]["mean"], 4) for k in VELOCITY},
         "wall_s": round(time.perf_counter() - t0, 1),
     }
+
+
+def dynamics_text(row: dict) -> str:
+    """The velocity columns of a row, for the printed tables."""
+    return (f"velocity MAE {row['velocity_mae']:5.1f}  r {row['velocity_pearson']:6.3f}"
+            f"  rho {row['velocity_spearman']:6.3f}  velocity onset F1 {row['velocity_onset_f1']:.3f}")  # fmt: skip
 
 
 def buckets(rows: list[dict]) -> list[dict]:
@@ -97,6 +129,7 @@ def buckets(rows: list[dict]) -> list[dict]:
                     out.append({"group": kind, "value": value, "policy": pol, "files": len(sel),
                                 "f1": round(float(np.mean([r["f1"] for r in sel])), 4),
                                 "onset_f1": round(float(np.mean([r["onset_f1"] for r in sel])), 4),
+                                **{k: round(float(np.nanmean([r[k] for r in sel])), 4) for k in VELOCITY},
                                 "wall_s": round(float(np.mean([r["wall_s"] for r in sel])), 1)})  # fmt: skip
     return out
 
@@ -157,6 +190,7 @@ def main(argv: list[str] | None = None) -> int:
     if not files:
         print("error: no song to score (--songs, or the split's beats in the duration range)", file=sys.stderr)
         return 2
+    overrides = planner_overrides(args.planner_set)
     run_dir = None
     if "generalist" in args.policies:
         from robot_drummer.generalist import shipped_run
@@ -168,10 +202,10 @@ def main(argv: list[str] | None = None) -> int:
     for f in files:
         for pol in args.policies:
             row = {k: v for k, v in f.items() if k != "spec"} | {"policy": pol}
-            row |= score_file(f["spec"], pol, run_dir, args.seed)
+            row |= score_file(f["spec"], pol, run_dir, args.seed, overrides)
             rows.append(row)
-            line = f"{f['file']:<42} {pol:<10} F1 {row['f1']:.3f}  onset F1 {row['onset_f1']:.3f}"
-            print(f"{line}  {row['wall_s']:6.1f} s", flush=True)
+            line = f"{f['file']:<42} {pol:<13} F1 {row['f1']:.3f}  onset F1 {row['onset_f1']:.3f}"
+            print(f"{line}  {dynamics_text(row)}  {row['wall_s']:6.1f} s", flush=True)
     meta = machine_meta("python bench/gmd.py " + " ".join(sys.argv[1:] if argv is None else argv),
                         generalist=str(run_dir) if run_dir else None)  # fmt: skip
     out = Path(args.out)
@@ -181,8 +215,8 @@ def main(argv: list[str] | None = None) -> int:
     plot(rows, out / "gmd.png")
     print()
     for r in table:
-        print(f"{r['group']:<6} {r['value']:<14} {r['policy']:<10} {r['files']:3d} files  F1 {r['f1']:.3f}"
-              f"  onset F1 {r['onset_f1']:.3f}  {r['wall_s']:6.1f} s/file")  # fmt: skip
+        print(f"{r['group']:<6} {r['value']:<14} {r['policy']:<13} {r['files']:3d} files  F1 {r['f1']:.3f}"
+              f"  onset F1 {r['onset_f1']:.3f}  {dynamics_text(r)}  {r['wall_s']:6.1f} s/file")  # fmt: skip
     print(f"results: {out}/gmd.json, gmd.csv, gmd_buckets.csv, gmd.png")
     return 0
 

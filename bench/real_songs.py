@@ -8,7 +8,8 @@
 For each MIDI file (or builtin:NAME, or every *.mid below a folder) it prints
 #drums, BPM, polyphony, the two-stick ceiling F1, the planner's reach bound
 (the best F1 its stroke times allow two sticks), P/R/F1 (paper metric),
-onset F1 (±50 ms), mean/std timing error of matched hits (ms, against the MIDI
+onset F1 (±50 ms), dynamics (velocity MAE, Pearson and Spearman correlation of
+matched strikes' velocities, velocity-aware onset F1), mean/std timing error of matched hits (ms, against the MIDI
 onsets, not the quantized contact steps) and its floor (``timing_floor_ms``:
 the mean error of strikes each in its target's step as near the onset as the
 step allows — onsets quantized up to the next step cannot be struck earlier),
@@ -160,6 +161,7 @@ def main() -> int:
     _plot(rows, meta, out / "real_songs.png")
     cols = ("song", "policy", "drums", "bpm", "polyphony", "ceiling_f1", "reach_f1", "precision", "recall", "f1")
     cols += ("onset_f1", "timing_mean_ms", "timing_std_ms", "timing_floor_ms", "timing", "assignment", "skipped")
+    cols += ("velocity_mae", "velocity_pearson", "velocity_onset_f1")
     cols += ("iterations", "best_after", "f1_latest", "wall_s")
     print("\n| " + " | ".join(cols) + " |")
     print("|" + "---|" * len(cols))
@@ -177,6 +179,10 @@ SCORE_KEYS = (
     "timing_mean_ms",
     "timing_std_ms",
     "timing_floor_ms",
+    "velocity_mae",
+    "velocity_pearson",
+    "velocity_spearman",
+    "velocity_onset_f1",
 )
 
 
@@ -190,6 +196,11 @@ def _scores(s: dict) -> dict:
         "timing_mean_ms": round(1000 * s["timing"]["mean_s"], 1),
         "timing_std_ms": round(1000 * s["timing"]["std_s"], 1),
         "timing_floor_ms": round(1000 * s["timing_floor_s"], 1),
+        # Dynamics (functional.velocity): matched strikes' velocity error and correlation.
+        "velocity_mae": round(s["velocity_mae"]["mean"], 1),
+        "velocity_pearson": round(s["velocity_pearson"]["mean"], 3),
+        "velocity_spearman": round(s["velocity_spearman"]["mean"], 3),
+        "velocity_onset_f1": round(s["velocity_onset_f1"]["mean"], 3),
     }
 
 

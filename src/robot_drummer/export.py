@@ -67,6 +67,8 @@ TERM_DOCS = {
     "stick_tips": "left then right stick tip relative to the pelvis origin (m), x y z each",
     "contact_goals": "target rows of song steps t … t+L (1 = strike that drum in that step), row-major "
     "[L+1, 6] in drum order; 0 before the song, after its last step and outside the song",
+    "velocity_goals": "target MIDI velocity / 127 of each contact goal (0 where none), laid out as contact_goals"
+    " (TaskOptions.observe_velocity)",
     "phase": "progress through the episode in [0, 1]: (t − start_step) / (end_step − start_step)",
     "planner_targets": "the planner's actions for steps t and t+1 (15 + 15, joint order), from the planner table",
 }
@@ -84,6 +86,7 @@ def term_sizes(task, num_joints: int, num_drums: int) -> dict[str, int]:
         "drum_positions": 3 * num_drums,
         "stick_tips": 6,
         "contact_goals": (lookahead + 1) * num_drums,
+        "velocity_goals": (lookahead + 1) * num_drums,
         "phase": 1,
         "planner_targets": 2 * num_joints,
     }

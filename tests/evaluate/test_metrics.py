@@ -7,6 +7,7 @@ import pytest
 
 from robot_drummer.metrics import (
     match_onsets,
+    matched_velocities,
     mean_std,
     onset_prf,
     onsets_from_matrix,
@@ -14,6 +15,8 @@ from robot_drummer.metrics import (
     prf_from_counts,
     timestep_prf,
     timing_stats,
+    velocity_onset_prf,
+    velocity_stats,
 )
 
 T = 20
@@ -181,3 +184,77 @@ def test_timing_floor_of_a_song_with_half_step_onsets():
     steps, drums = np.nonzero(chain.targets > 0)
     floor = timing_floor(steps, chain.dense_onset_times[steps, drums], chain.fps)
     assert 0.002 < floor < 0.010, floor
+
+
+# ----------------------------------------------------------------------------- dynamics
+def test_matched_velocities_follow_the_onset_matching():
+    t = {"snare": [1.0, 0.0, 2.0], "hihat": [0.5]}
+    tv = {"snare": [30, 100, 60], "hihat": [80]}  # in the targets' own (unsorted) order
+    e = {"snare": [0.02, 1.03, 3.0], "hihat": [0.52]}
+    ev = {"snare": [90, 40, 127], "hihat": [70]}
+    target, played = matched_velocities(t, tv, e, ev, window_s=0.05)
+    # snare 0.0↔0.02 (100/90), 1.0↔1.03 (30/40); 2.0 and 3.0 unmatched; hihat 0.5↔0.52 (80/70).
+    assert target.tolist() == [100, 30, 80] and played.tolist() == [90, 40, 70]
+
+
+def test_velocity_stats_known_values():
+    s = velocity_stats([20, 60, 100], [30, 60, 90])
+    assert s["mae"] == pytest.approx(20 / 3) and s["matched"] == 3
+    assert s["pearson"] == pytest.approx(1.0) and s["spearman"] == pytest.approx(1.0)
+    s = velocity_stats([20, 60, 100], [90, 60, 30])
+    assert s["pearson"] == pytest.approx(-1.0) and s["spearman"] == pytest.approx(-1.0)
+    s = velocity_stats([20, 60, 100, 40], [10, 80, 70, 50])
+    assert s["spearman"] == pytest.approx(0.8)  # ranks (1,3,4,2) vs (1,4,3,2): 1 − 6·2/(4·15)
+    flat = velocity_stats([80, 80], [70, 90])
+    assert np.isnan(flat["pearson"]) and flat["mae"] == 10
+    empty = velocity_stats([], [])
+    assert empty["matched"] == 0 and np.isnan(empty["mae"])
+
+
+def test_velocity_onset_f1_rescales_globally():
+    t = {"snare": [0.0, 0.5, 1.0, 1.5], "hihat": [0.25, 0.75]}
+    tv = {"snare": [30, 120, 30, 120], "hihat": [75, 75]}
+    # Played at half the loudness plus 20: an affine map of the targets, so every velocity is right.
+    e = t
+    ev = {k: [0.5 * v + 20 for v in vs] for k, vs in tv.items()}
+    assert velocity_onset_prf(t, tv, e, ev).f1 == pytest.approx(1.0)
+    assert onset_prf(t, e)[0].f1 == pytest.approx(1.0)
+    # One ghost note played as loud as a backbeat: that onset is matched but wrong in velocity.
+    ev2 = {"snare": [35, 80, 80, 80], "hihat": [57.5, 57.5]}
+    prf = velocity_onset_prf(t, tv, e, ev2)
+    assert prf.tp < 6 and prf.fp == 6 - prf.tp and prf.fn == 6 - prf.tp
+    assert velocity_onset_prf(t, tv, {}, {}).f1 == 0.0
+
+
+def test_velocity_onset_f1_is_mir_evals():
+    import mir_eval
+
+    rng = np.random.default_rng(3)
+    # Onsets 0.2 s apart, played within ±30 ms or 80 ms off: one maximum matching (no ties to break).
+    t = {"snare": 0.2 * np.arange(40), "tom1": 0.1 + 0.2 * np.arange(15)}
+    tv = {k: rng.integers(10, 128, len(v)) for k, v in t.items()}
+    e = {k: v + rng.choice([-0.03, 0.0, 0.03, 0.08], len(v)) for k, v in t.items()}
+    ev = {k: np.clip(v + rng.normal(0, 12, len(v)), 1, 127) for k, v in tv.items()}
+    ours = velocity_onset_prf(t, tv, e, ev)
+
+    def notes(on, vel, pitch):
+        times = np.concatenate([on["snare"], on["tom1"]])
+        return (np.stack([times, times + 0.05], 1),
+                np.array([pitch[0]] * len(on["snare"]) + [pitch[1]] * len(on["tom1"])),
+                np.concatenate([vel["snare"], vel["tom1"]]))  # fmt: skip
+
+    hz = (440.0 * 2 ** ((36 - 69) / 12), 440.0 * 2 ** ((38 - 69) / 12))
+    p, r, f, _ = mir_eval.transcription_velocity.precision_recall_f1_overlap(
+        *notes(t, tv, hz), *notes(e, ev, hz), offset_ratio=None
+    )
+    assert (ours.precision, ours.recall, ours.f1) == pytest.approx((p, r, f))
+    assert 0.1 < ours.f1 < 0.95  # neither trivial end: the test can tell
+
+
+def test_velocity_inputs_validated():
+    with pytest.raises(ValueError, match="velocities"):
+        matched_velocities({"snare": [0.0, 1.0]}, {"snare": [10]}, {}, {})
+    with pytest.raises(ValueError, match="MIDI"):
+        velocity_onset_prf({"snare": [0.0]}, {"snare": [300]}, {}, {})
+    with pytest.raises(ValueError, match="unknown drums"):
+        velocity_onset_prf({"kick": [0.0]}, {"kick": [30]}, {}, {})

@@ -95,13 +95,15 @@ def check(rows) -> None:
 
 
 def test_lockstep_random_and_planner_actions_with_resets_and_music_state_init():
+    """Also the dynamics terms: target velocities in the observation, the velocity reward on."""
     chain = load_song("builtin:rock-beat").chain
     task = TaskOptions(
         num_envs=6,
         segment_seconds=1.0,
         tail_steps=2,
         tolerance_steps=1,
-        rewards=RewardWeights(restrike=-0.5),
+        observe_velocity=True,
+        rewards=RewardWeights(restrike=-0.5, velocity=-1.0),
     )
     plan = Planner(chain, task.planner_cfg(), start_step=-task.lead_in_steps, end_step=chain.num_steps + 5)
     rows = lockstep(task, chain, 120, planner=plan.action_at)

@@ -44,6 +44,7 @@ BACKEND_HELP = (
 )
 # The planner baseline's timing: PlannerParams.timing's help and choices, the baseline's default.
 PLANNER_TIMING = next(s for s in settings(PlannerParams) if s.path == "timing")
+PLANNER_DYNAMICS = next(s for s in settings(PlannerParams) if s.path == "dynamics")
 
 
 def add_playback(p: argparse.ArgumentParser) -> None:
@@ -65,6 +66,12 @@ def add_playback(p: argparse.ArgumentParser) -> None:
         choices=PLANNER_TIMING.choices,
         default=BASELINE_PLANNER_TIMING,
         help=f"with --policy planner: {PLANNER_TIMING.help} (default {BASELINE_PLANNER_TIMING})",
+    )
+    p.add_argument(
+        "--no-planner-dynamics",
+        dest="planner_dynamics",
+        action="store_false",
+        help=f"with --policy planner: turn off: {PLANNER_DYNAMICS.help}",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -183,7 +190,7 @@ class Evaluate(Command):
         progress = not args.no_progress
         if args.policy and args.policy != GENERALIST:
             assert self.song is not None
-            task = baseline_task(args.planner_timing)
+            task = baseline_task(args.planner_timing, args.planner_dynamics)
             ro = rollout(
                 self.song.chain,
                 task,
@@ -291,7 +298,10 @@ def _print_eval_table(rep: dict) -> None:
             f"{song:<22} | {'mean ± std over runs':<30} | {ms(rep['precision'])} | {ms(rep['recall'])}"
             f" | {ms(rep['f1'])} | {ms(rep['onset_f1'])}"
         )
-    header = f"{'Dynamics':<22} | {'Policy':<30} | {'velocity MAE':^14} | {'Pearson':^7} | {'Spearman':^8} | {'vel. onset F1':^13}"
+    header = (
+        f"{'Dynamics':<22} | {'Policy':<30} | {'velocity MAE':^14} | {'Pearson':^7} | {'Spearman':^8}"
+        f" | {'vel. onset F1':^13}"
+    )
     print()
     print(header)
     print("-" * len(header))
@@ -358,7 +368,7 @@ class Play(Command):
             ro = rollout(chain, cfg.task, policy, 1, dev, args.seed, sim, progress=progress)
             out = Path(args.out) if args.out else Path("outputs") / f"{self.song.name}-{GENERALIST}"
         elif args.policy:
-            chain, task, song_spec = self.song.chain, baseline_task(args.planner_timing), args.song
+            chain, task, song_spec = self.song.chain, baseline_task(args.planner_timing, args.planner_dynamics), args.song
             ro = rollout(chain, task, args.policy, 1, dev, args.seed, sim, progress=progress)
             out = Path(args.out) if args.out else Path("outputs") / f"{self.song.name}-{args.policy}"
         else:

@@ -60,8 +60,9 @@ class Rollouts:
         policy: a description of the policy.
         backend: the simulator that played (native or mjlab).
         planner: with the planner policy, what it chose: ``{"timing", "params", "assignment", "waist_damping",
-            "strikes", "skipped", "dropped", "reach_f1", "rushed", "left_out"}`` (its table; its PlannerParams; the index into
-            ``PlannerParams.assignments`` and the waist feedback it kept; strikes it plays; strikes its
+            "strikes", "skipped", "dropped", "reach_f1", "rushed", "left_out"}`` (its table; its PlannerParams;
+            the index into ``PlannerParams.assignments`` and the waist feedback it kept; strikes it plays;
+            loud strikes too soon after their stick's last for the top lift; strikes its
             stick assignment left out because no stick has time for them; drums dropped from steps
             asking for more than two; the best F1 its stroke times allow two sticks; the left-out cells).
     """
@@ -88,6 +89,17 @@ class Rollouts:
         out = np.zeros((t, len(DRUMS)), dtype=bool)
         inside = (self.steps >= 0) & (self.steps < t)
         out[self.steps[inside]] = self.hits[r][inside].any(axis=1)
+        return out
+
+    def velocities(self, r: int) -> np.ndarray:
+        """``[T, 6]`` MIDI velocity of each drum's hit in each song step of rollout r (0: no hit; a drum
+        struck by both sticks in one step plays its harder strike)."""
+        t = self.chain.num_steps
+        out = np.zeros((t, len(DRUMS)), dtype=np.int64)
+        inside = (self.steps >= 0) & (self.steps < t)
+        force = np.where(self.hits[r][inside], self.force[r][inside], 0.0).max(axis=1)  # [S, 6]
+        played = force_to_velocity(force, np.broadcast_to(np.arange(len(DRUMS)), force.shape))
+        out[self.steps[inside]] = np.where(self.hits[r][inside].any(axis=1), played, 0)
         return out
 
     def hit_log(self, r: int) -> list[dict]:

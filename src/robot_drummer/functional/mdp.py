@@ -22,6 +22,8 @@ from __future__ import annotations
 
 import torch
 
+from robot_drummer.functional.velocity import force_to_velocity
+
 
 # ------------------------------------------------------------------ score
 def pad_targets(targets: torch.Tensor, pad_before: int, pad_after: int) -> torch.Tensor:
@@ -151,6 +153,19 @@ def proximity(tips_w: torch.Tensor, drums_w: torch.Tensor, targets: torch.Tensor
     dist = torch.where(targets[:, None, :], dist, torch.full_like(dist, float("inf")))
     nearest = dist.min(dim=-1).values  # [B, 2]
     return torch.where(targets.any(-1), nearest.sum(-1), torch.zeros_like(nearest[:, 0]))
+
+
+def velocity_error(
+    hits: torch.Tensor, peak_force: torch.Tensor, targets: torch.Tensor, target_velocity: torch.Tensor
+) -> torch.Tensor:
+    """Σ over correct strikes of |played − target velocity| / 127. ``hits, peak_force [B, 2, 6]`` (stick ×
+    drum; a drum struck by both sticks plays its harder strike), ``targets [B, 6]`` bool,
+    ``target_velocity [B, 6]`` (MIDI velocity / 127) → ``[B]``."""
+    force = torch.where(hits, peak_force, torch.zeros_like(peak_force)).amax(dim=1)  # [B, 6]
+    drums = torch.arange(force.shape[-1], device=force.device).expand_as(force)
+    played = force_to_velocity(force, drums) / 127.0
+    correct = hits.any(dim=1) & targets
+    return torch.where(correct, (played - target_velocity).abs(), torch.zeros_like(played)).sum(-1).float()
 
 
 def strike_counts(hits: torch.Tensor, targets: torch.Tensor, inside: torch.Tensor) -> torch.Tensor:

@@ -10,13 +10,14 @@ tip creeps onto the head at one speed while the PD push, and the force, grow wit
 
 The curve is logarithmic, per drum (a kit module's per-pad sensitivity)::
 
-    velocity = clip(round(1 + 126 · ln(F / F_min) / ln(F_full[d] / F_min)), 1, 127)
+    velocity = clip(round(1 + 126 · ln(F / F_soft[d]) / ln(F_loud[d] / F_soft[d])), 1, 127)
 
-``F_min`` is the hit threshold (the softest strike that counts is velocity 1) and ``F_full[d]`` the
-hardest stroke the planner's poses play on drum d in that sweep (velocity 127): equal force ratios
-give equal velocity steps, as loudness in decibels grows with the log of the impact. The numbers
-in :data:`CALIBRATED` are the sweep's (BENCHMARKS.md, "Impact → velocity calibration"); they
-belong to the default drummer and kit.
+``F_soft[d]`` and ``F_loud[d]`` are the robot's playing range on drum d, measured by
+``bench/velocity_calibration.py``: the median peak force of the planner's strikes when it plays
+a set of Groove MIDI Dataset train beats with every target at velocity 1 (its softest strokes that
+land on time) and at velocity 127 (its loudest). Equal force ratios give equal velocity steps, as
+loudness in decibels grows with the log of the impact. The numbers in :data:`CALIBRATED` are that
+bench's (BENCHMARKS.md, "Impact → velocity calibration"); they belong to the default drummer and kit.
 """
 
 from __future__ import annotations
@@ -35,34 +36,37 @@ from robot_drummer.music.kit import NUM_DRUMS
 class VelocityCurve:
     """Per-drum log map from peak force (N) to MIDI velocity (see the module docstring)."""
 
-    threshold_n: float  # F_min: the hit threshold (TaskOptions.force_threshold's default)
-    full_scale_n: tuple[float, ...]  # F_full per drum (kit order): velocity 127
+    soft_n: tuple[float, ...]  # F_soft per drum (kit order): velocity 1
+    loud_n: tuple[float, ...]  # F_loud per drum: velocity 127
 
     def __post_init__(self) -> None:
-        if len(self.full_scale_n) != NUM_DRUMS or min(self.full_scale_n) <= self.threshold_n:
-            raise ValueError(f"full_scale_n must be {NUM_DRUMS} forces above threshold_n, got {self.full_scale_n}")
+        if len(self.soft_n) != NUM_DRUMS or len(self.loud_n) != NUM_DRUMS:
+            raise ValueError(f"soft_n and loud_n must have {NUM_DRUMS} forces (kit order)")
+        if not all(0 < a < b for a, b in zip(self.soft_n, self.loud_n, strict=True)):
+            raise ValueError(f"need 0 < soft_n < loud_n per drum, got {self.soft_n}, {self.loud_n}")
 
 
 # bench/velocity_calibration.py on the default drummer and kit (snare, tom1, tom2, hi-hat, crash, ride).
-CALIBRATED = VelocityCurve(threshold_n=5.0, full_scale_n=(19.3, 51.9, 46.9, 22.2, 10.3, 9.1))
+CALIBRATED = VelocityCurve(soft_n=(6.4, 12.0, 14.4, 6.5, 6.9, 6.1), loud_n=(18.9, 30.8, 45.3, 22.5, 15.1, 14.9))
 
 
 def force_to_velocity(force: Any, drum: Any, curve: VelocityCurve = CALIBRATED) -> Any:
     """MIDI velocity (1–127, rounded) of strikes with peak force ``force`` (N) on drums ``drum`` (kit
     index), elementwise (NumPy arrays or torch tensors, broadcast; scalars give an int)."""
     if isinstance(force, torch.Tensor):
-        full = torch.tensor(curve.full_scale_n, dtype=force.dtype, device=force.device)[drum]
-        f = torch.clamp(force, min=curve.threshold_n)
-        v = 1 + 126 * torch.log(f / curve.threshold_n) / torch.log(full / curve.threshold_n)
+        soft = torch.tensor(curve.soft_n, dtype=force.dtype, device=force.device)[drum]
+        loud = torch.tensor(curve.loud_n, dtype=force.dtype, device=force.device)[drum]
+        v = 1 + 126 * torch.log(torch.maximum(force, soft) / soft) / torch.log(loud / soft)
         return torch.clamp(torch.round(v), 1, 127)
-    f = np.maximum(np.asarray(force, dtype=float), curve.threshold_n)
-    full = np.asarray(curve.full_scale_n)[np.asarray(drum)]
-    v = np.clip(np.round(1 + 126 * np.log(f / curve.threshold_n) / np.log(full / curve.threshold_n)), 1, 127)
+    drum = np.asarray(drum)
+    soft, loud = np.asarray(curve.soft_n)[drum], np.asarray(curve.loud_n)[drum]
+    f = np.maximum(np.asarray(force, dtype=float), soft)
+    v = np.clip(np.round(1 + 126 * np.log(f / soft) / np.log(loud / soft)), 1, 127)
     return int(v) if v.ndim == 0 else v.astype(np.int64)
 
 
 def velocity_to_force(velocity: float, drum: int, curve: VelocityCurve = CALIBRATED) -> float:
     """The peak force (N) the curve maps to ``velocity`` on ``drum`` (its inverse, before rounding)."""
     v = min(127.0, max(1.0, float(velocity)))
-    full = curve.full_scale_n[drum]
-    return curve.threshold_n * math.exp((v - 1) / 126 * math.log(full / curve.threshold_n))
+    soft, loud = curve.soft_n[drum], curve.loud_n[drum]
+    return soft * math.exp((v - 1) / 126 * math.log(loud / soft))

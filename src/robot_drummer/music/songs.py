@@ -153,8 +153,10 @@ def _crash_accents() -> list[Hit]:
     return hits
 
 
-def _humanize(hits: list[Hit], bpm: float, seed: int, jitter_ms: float = 8.0, velocity: int = 12) -> list[Hit]:
-    """Timing jitter (uniform ± jitter_ms) and velocity variation, as played by a person (seeded)."""
+def _humanize(hits: list[Hit], bpm: float, seed: int, jitter_ms: float = 8.0, velocity_sd: float = 9.0) -> list[Hit]:
+    """Timing jitter (uniform ± jitter_ms) and velocity variation as played by a person (seeded): a
+    Gaussian spread around each written velocity (about what one drummer's repeated strokes of a
+    groove vary by in the Groove MIDI Dataset) on top of the pattern's own accents."""
     import random
 
     rng = random.Random(seed)
@@ -162,8 +164,21 @@ def _humanize(hits: list[Hit], bpm: float, seed: int, jitter_ms: float = 8.0, ve
     out = []
     for beat, note, vel in hits:
         b = max(0.0, beat + rng.uniform(-jitter_ms, jitter_ms) * beat_per_ms)
-        out.append((b, note, max(1, min(127, vel + rng.randint(-velocity, velocity)))))
+        out.append((b, note, max(1, min(127, round(vel + rng.gauss(0.0, velocity_sd))))))
     return out
+
+
+def _ghost_groove() -> list[Hit]:
+    """Dynamics: accented quarter-note hi-hats over soft off-beats, loud backbeats, ghost snares between."""
+    hits: list[Hit] = [(0.0, CRASH, 115)]
+    for bar in range(4):
+        b0 = 4 * bar
+        hits += [(b0 + 0.5 * k, CLOSED_HH, 105 if k % 2 == 0 else 55) for k in range(8) if bar or k]
+        hits += [(b0 + 1, SNARE, 122), (b0 + 3, SNARE, 122)]
+        hits += [(b0 + 0.75, SNARE, 28), (b0 + 2.25, SNARE, 32), (b0 + 2.75, SNARE, 25)]
+        hits += [(b0, KICK, 110), (b0 + 1.5, KICK, 90), (b0 + 2.5, KICK, 100)]
+    hits.append((16.0, CRASH, 120))
+    return hits
 
 
 def _full_song() -> list[Hit]:
@@ -218,11 +233,19 @@ BUILTIN_SONGS: dict[str, BuiltinSong] = {
         BuiltinSong("tom-fills", 120.0, 4, 4, "rock groove with 16th-note fills across snare, tom1, tom2", _tom_fills),
         BuiltinSong("crash-accents", 112.0, 4, 4, "crash + snare + hi-hat accents (3-drum chords)", _crash_accents),
         BuiltinSong(
+            "ghost-notes",
+            92.0,
+            4,
+            4,
+            "dynamics: hi-hat accents (105 / 55), backbeats at 122, ghost snares at 25–32",
+            _ghost_groove,
+        ),
+        BuiltinSong(
             "humanized",
             100.0,
             4,
             4,
-            "the rock beat with a drummer's ±8 ms timing and velocity variation",
+            "the rock beat with a drummer's ±8 ms timing and velocity spread (σ 9)",
             lambda: _humanize(_rock_beat(4), 100.0, seed=7),
         ),
         BuiltinSong(

@@ -108,8 +108,11 @@ class NativePlayEnv:
         # Contact goals of every step of the episode, by the same pure function the
         # mjlab command calls per step: a row lookup per env step instead.
         steps = torch.arange(self.start_step, self.end_step + 2)
-        self.goal_table = F.goal_window(
-            self.targets_padded, self.pad, steps, self.lookahead, torch.full_like(steps, self.last_song_step)
+        last = torch.full_like(steps, self.last_song_step)
+        self.goal_table = F.goal_window(self.targets_padded, self.pad, steps, self.lookahead, last).flatten(1)
+        velocities = torch.tensor(chain.dense_velocities / 127.0, dtype=torch.float32)
+        self.velocity_table = F.goal_window(
+            F.pad_targets(velocities, self.pad, pad_after), self.pad, steps, self.lookahead, last
         ).flatten(1)
 
         self.song_step = np.zeros(num_rollouts, dtype=np.int64)
@@ -183,6 +186,7 @@ class NativePlayEnv:
         env_terms = {
             "last_action": lambda: self.last_action,
             "contact_goals": lambda: self.goal_table[(step - self.start_step).clamp(0, len(self.goal_table) - 1)],
+            "velocity_goals": lambda: self.velocity_table[(step - self.start_step).clamp(0, len(self.goal_table) - 1)],
             "phase": lambda: F.segment_phase(step, start, end)[:, None],
             "planner_targets": lambda: torch.cat([self.planner_action(0), self.planner_action(1)], dim=-1),
         }

@@ -20,7 +20,7 @@ from robot_drummer.tasks.drumming.drumming_env_cfg import SENSED_TERMS
 # The terms every native env computes from its simulation (what the robot senses); the others come from the env.
 SIM_TERMS = SENSED_TERMS
 # Observation terms the native backend computes (the names the env config gives them).
-KNOWN_TERMS = (*SIM_TERMS, "last_action", "contact_goals", "phase", "planner_targets")
+KNOWN_TERMS = (*SIM_TERMS, "last_action", "contact_goals", "velocity_goals", "phase", "planner_targets")
 
 
 def check_terms(terms: Sequence[str]) -> None:

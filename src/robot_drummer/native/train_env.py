@@ -37,6 +37,7 @@ from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
 from robot_drummer.functional import mdp as F
+from robot_drummer.functional.hits import HitState
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.native.observations import add_sensor_noise, check_terms, observation, term_values
 from robot_drummer.native.sim import NativeSim
@@ -186,7 +187,7 @@ class NativeTrainEnv(VecEnv):
         self.episode_length_buf += 1
         self.common_step_counter += 1
         done = self.song.done.clone()
-        terms = self.reward_terms(drum_hits)
+        terms = self.reward_terms(drum_hits, hits)
         # Weighted terms of this step (a term of weight 0 is not computed, as mjlab's reward manager).
         # NaN/Inf zeroed as mjlab's reward manager does (the runner's guard checks the physics state).
         self.step_rewards = {
@@ -215,8 +216,9 @@ class NativeTrainEnv(VecEnv):
         lat = self.latency[torch.from_numpy(self.sim.world)]
         return self.sent[lat, torch.arange(self.num_envs)]
 
-    def reward_terms(self, drum_hits: torch.Tensor) -> dict[str, Callable[[], torch.Tensor]]:
-        """Each reward term (unweighted, ``[N]``) of this step, computed on demand."""
+    def reward_terms(self, drum_hits: torch.Tensor, hits: HitState) -> dict[str, Callable[[], torch.Tensor]]:
+        """Each reward term (unweighted, ``[N]``) of this step, computed on demand (``hits``: the
+        step's hit state, per stick)."""
         tol, song = self.task.tolerance_steps, self.song
         cached: dict[str, torch.Tensor] = {}
 
@@ -238,6 +240,12 @@ class NativeTrainEnv(VecEnv):
             "action_rate": lambda: ((self.action - self.prev_action) ** 2).sum(-1),
             "joint_acc": lambda: torch.from_numpy(self.sim.stale_qacc() ** 2).sum(-1),
             "restrike": lambda: F.restrikes(drum_hits, song.hit_history, self.task.restrike_window),
+            "velocity_error": lambda: F.velocity_error(
+                torch.from_numpy(hits.hits),
+                torch.from_numpy(hits.peak).float(),
+                song.current_targets() > 0,
+                song.current_velocities(),
+            ),
         }
 
     # ---------------------------------------------------------- observation
@@ -256,6 +264,7 @@ class NativeTrainEnv(VecEnv):
         return {
             "last_action": lambda: self.action,
             "contact_goals": lambda: self.song.command,
+            "velocity_goals": lambda: self.song.velocity_goals,
             "phase": lambda: self.song.phase[:, None],
             "planner_targets": lambda: torch.cat([self.planner_action(0), self.planner_action(1)], dim=-1),
         }

@@ -21,9 +21,10 @@ POLICIES: tuple[str, ...] = (*BASELINES, GENERALIST)
 BASELINE_PLANNER_TIMING: PlannerTiming = PlannerParams().timing
 
 
-def baseline_task(timing: PlannerTiming = BASELINE_PLANNER_TIMING) -> TaskOptions:
-    """The task a standalone planner baseline plays: the default task with the baseline's planner."""
-    return TaskOptions(planner=PlannerParams(timing=timing))
+def baseline_task(timing: PlannerTiming = BASELINE_PLANNER_TIMING, dynamics: bool = True) -> TaskOptions:
+    """The task a standalone planner baseline plays: the default task with the baseline's planner
+    (``dynamics`` off: the velocity-blind planner, PlannerParams.dynamics)."""
+    return TaskOptions(planner=PlannerParams(timing=timing, dynamics=dynamics))
 
 
 def default_backend(device: str) -> Backend:

@@ -52,6 +52,12 @@ class RewardWeights:
     joint_acc: float = knob(-2.5e-7, "reward weight of the joint accelerations (squared)")
     # Not in the paper: the same drum again within restrike_window steps.
     restrike: float = knob(0.0, "penalty per re-strike of a drum within restrike_window steps (the paper: 0 = off)")
+    # Not in the paper: dynamics (functional.velocity). Negative: a penalty.
+    velocity: float = knob(
+        0.0,
+        "reward weight of the velocity error of correct strikes, Σ |played − target MIDI velocity| / 127"
+        " (the paper: 0 = off)",
+    )
 
 
 # Reward term name in the env config → RewardWeights field.
@@ -63,6 +69,7 @@ REWARD_TERMS: dict[str, str] = {
     "action_rate": "action_rate",
     "joint_acc": "joint_acc",
     "restrike": "restrike",
+    "velocity_error": "velocity",
 }
 
 
@@ -85,6 +92,11 @@ class TaskOptions:
         " instead of the default pose (reference state initialization; with guidance)",
     )
     lookahead_s: float = knob(0.5, "contact-goal lookahead in seconds", flag="lookahead")
+    observe_velocity: bool = knob(
+        False,
+        "the lookahead also shows each contact goal's target MIDI velocity (v/127): a policy that can"
+        " play dynamics (off: the paper's observation)",
+    )
     observation: Observation = knob(
         "goals", "what the policy sees of the song: contact goals, a phase variable, or neither (ablations)"
     )
@@ -116,9 +128,10 @@ class TaskOptions:
         False, "with --randomize: also draw each world's action latency (0 to round(S) control steps; native backend)"
     )
     # The planner drummer that guides RL (and starts episodes): every field is in run.json, only
-    # its timing and edge margin are flags (--planner-timing, --planner-edge-margin); the others are
+    # its timing, edge margin and dynamics are flags (--planner-timing, --planner-edge-margin,
+    # --no-planner-dynamics); the others are
     # data a spec or code sets.
-    planner: PlannerParams = knob(default_factory=_guide_planner, only=("timing", "edge_margin"))
+    planner: PlannerParams = knob(default_factory=_guide_planner, only=("timing", "edge_margin", "dynamics"))
     kit: KitCfg = knob(default_factory=KitCfg, expose=False)
     drummer: DrummerCfg = knob(default_factory=DrummerCfg, expose=False)
 
@@ -140,6 +153,10 @@ class TaskOptions:
                 raise UsageError("must be >= 0", name)
         if self.restrike_window < 1:
             raise UsageError("must be >= 1", "restrike_window")
+        if self.observe_velocity and self.observation != "goals":
+            raise UsageError(
+                "target velocities are shown with the contact goals (--observation goals)", "observe_velocity"
+            )
 
     @property
     def fps(self) -> float:

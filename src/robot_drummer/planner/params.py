@@ -144,6 +144,8 @@ class PlannerParams:
     # From this target velocity a stroke starts from the top lift where the gap allows; softer ones
     # from the middle lift (a ghost note from a low stick).
     loud_velocity: int = 64
+    # Below this target velocity (a ghost note) from the lowest lift: barely above the hit threshold.
+    ghost_velocity: int = 32
     # MIDI units: a downstroke that would land in the target step waits a step where a depth that
     # lands within the step before it is this much nearer the target velocity (a louder stroke).
     velocity_wait: int = 16
@@ -175,6 +177,8 @@ class PlannerParams:
     def lift_for_gap(self, gap_steps: int, velocity: float = 127.0) -> int:
         """Index into ``lifts`` for the control steps a stick has between strikes (``lift_gap_steps``)
         and, with ``dynamics``, the strike's target velocity (a soft one from the middle lift)."""
+        if self.dynamics and velocity < self.ghost_velocity:
+            return 0
         if self.dynamics and velocity < self.loud_velocity:
             return 1
         return 2 if gap_steps >= self.lift_gap_steps else 1

@@ -219,7 +219,9 @@ def plan_song(
         _save_table(path, found)
     open_table = open_loop_table(poses, p, found.base, window)
     simulated = {"open-loop": found.f1s[0], "closed-loop": found.f1s[1]} if p.timing == "best" else {}
-    if p.timing == "closed-loop" or simulated["closed-loop"] > simulated["open-loop"]:
+    # With dynamics a tie goes to the closed loop: the open-loop table plays one intensity.
+    closed_wins = p.timing == "closed-loop" or simulated["closed-loop"] > simulated["open-loop"]
+    if closed_wins or (p.dynamics and simulated["closed-loop"] >= simulated["open-loop"]):
         table, mode, variant, a = found.table, "closed-loop", found.variant, found.kept
     else:
         table, mode, variant, a = open_table, "open-loop", 0, found.base

@@ -30,11 +30,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from robot_drummer.functional.velocity import force_to_velocity
 from robot_drummer.planner.assign import LEFT, RIGHT, Strike
 from robot_drummer.planner.params import PlannerParams
 from robot_drummer.planner.poses import HOME, WAIST, Poses, arm_joints
 from robot_drummer.planner.scene import Scene, Sim
+from robot_drummer.sim.hits import force_to_velocity
 from robot_drummer.sim.robot import ACTUATED_JOINTS
 
 NEVER = 10**9  # "no next strike" (a step no song reaches)

@@ -52,6 +52,8 @@ def write_outputs(
                 out / "drumroll.png",
                 executed=ro.executed(0),
                 title=f"{Path(song_spec).name} — {ro.policy}",
+                target_velocities=ro.chain.dense_velocities,
+                played_velocities=ro.velocities(0),
             )
         )
     if "audio" in want or "video" in want:

@@ -2,6 +2,8 @@
 
 ``plot_drumroll`` draws the target contact steps of a chain and, when given,
 the executed hits, marking correct, wrong and missed strikes differently.
+Given velocities, a marker's area grows with the MIDI velocity: a played
+strike is a filled dot of its played velocity inside a ring of the target's.
 Files are written atomically (temporary file, then rename).
 """
 
@@ -17,12 +19,30 @@ from robot_drummer.music.kit import DRUMS, NUM_DRUMS
 DRUM_COLORS = ("#2e8b57", "#a0522d", "#8b0000", "#ff8c00", "#6b4226", "#b22222")
 
 
+def _velocities(v: np.ndarray | None, shape: tuple[int, ...], name: str) -> np.ndarray | None:
+    if v is None:
+        return None
+    v = np.asarray(v, dtype=float)
+    if v.shape != shape:
+        raise ValueError(f"{name} must have the shape of targets {shape}, got {v.shape}")
+    return v
+
+
+def _area(velocities: np.ndarray | None, s: np.ndarray, d: np.ndarray, default: float) -> np.ndarray | float:
+    """Marker areas (pt²): from 6 at velocity 1 to 90 at 127, or ``default`` without velocities."""
+    if velocities is None:
+        return default
+    return 6.0 + 84.0 * np.clip(velocities[s, d], 1, 127) / 127.0
+
+
 def plot_drumroll(
     targets: np.ndarray,
     fps: float,
     path: str | Path,
     executed: np.ndarray | None = None,
     title: str = "",
+    target_velocities: np.ndarray | None = None,
+    played_velocities: np.ndarray | None = None,
 ) -> Path:
     """Write a drum-roll PNG.
 
@@ -32,6 +52,7 @@ def plot_drumroll(
         path: output PNG path.
         executed: optional ``[T, 6]`` 0/1 executed hits.
         title: figure title.
+        target_velocities / played_velocities: optional ``[T, 6]`` MIDI velocities (marker areas).
     """
     import matplotlib
 
@@ -42,30 +63,38 @@ def plot_drumroll(
     if targets.ndim != 2 or targets.shape[1] != NUM_DRUMS:
         raise ValueError(f"targets must be [T, {NUM_DRUMS}], got {targets.shape}")
     t_steps = targets.shape[0]
+    tv = _velocities(target_velocities, targets.shape, "target_velocities")
+    pv = _velocities(played_velocities, targets.shape, "played_velocities")
     width = float(np.clip(t_steps / fps * 0.6, 6.0, 30.0))
     fig, ax = plt.subplots(figsize=(width, 3.2), dpi=100)
     for d in range(NUM_DRUMS):
         ax.axhline(d, color="#dddddd", lw=0.8, zorder=0)
     if executed is None:
         s, d = np.nonzero(targets)
-        ax.scatter(s / fps, d, c=[DRUM_COLORS[i] for i in d], marker="s", s=28, label="target", zorder=2)
+        ax.scatter(s / fps, d, c=[DRUM_COLORS[i] for i in d], marker="s", s=_area(tv, s, d, 28), label="target")
     else:
         executed = np.asarray(executed) > 0
         if executed.shape != targets.shape:
             raise ValueError("executed must have the same shape as targets")
         correct, wrong, missed = targets & executed, executed & ~targets, targets & ~executed
-        for mask, marker, color, label, face in (
-            (correct, "o", "#1f9e3a", "correct", None),
-            (missed, "o", "#d62728", "missed", "none"),
-            (wrong, "x", "#555555", "wrong", None),
+        if tv is not None and pv is not None:  # the target's velocity as a ring round the played dot
+            s, d = np.nonzero(correct)
+            ax.scatter(s / fps, d, facecolors="none", edgecolors="#888888", s=_area(tv, s, d, 30), lw=0.6, zorder=2)
+        for mask, marker, color, label, face, vel in (
+            (correct, "o", "#1f9e3a", "correct", None, pv),
+            (missed, "o", "#d62728", "missed", "none", tv),
+            (wrong, "x", "#555555", "wrong", None, pv),
         ):
             s, d = np.nonzero(mask)
             text = f"{label} ({mask.sum()})"
+            area = _area(vel, s, d, 30)
             if face == "none":
-                ax.scatter(s / fps, d, facecolors="none", edgecolors=color, marker=marker, s=30, label=text, zorder=3)
+                ax.scatter(s / fps, d, facecolors="none", edgecolors=color, marker=marker, s=area, label=text, zorder=3)
             else:
-                ax.scatter(s / fps, d, c=color, marker=marker, s=30, label=text, zorder=3)
+                ax.scatter(s / fps, d, c=color, marker=marker, s=area, label=text, zorder=3)
         ax.legend(loc="upper right", fontsize=8, ncol=3, framealpha=0.9)
+    if tv is not None or pv is not None:
+        ax.text(0.0, 1.02, "marker area: MIDI velocity (ring: target)", transform=ax.transAxes, fontsize=7)
     ax.set_yticks(range(NUM_DRUMS), DRUMS)
     ax.set_ylim(-0.7, NUM_DRUMS - 0.3)
     ax.set_xlim(-0.1, max(t_steps / fps, 1e-3) + 0.1)  # margin: edge strikes stay visible

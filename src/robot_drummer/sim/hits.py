@@ -20,6 +20,7 @@ from mjlab.sensor import ContactMatch, ContactSensorCfg
 from mjlab.sensor.sensor import Sensor, SensorCfg
 
 from robot_drummer.functional.hits import HitState, hit_control_step, hit_substep, new_hit_state, reset_hit_state
+from robot_drummer.functional.velocity import force_to_velocity
 from robot_drummer.music.kit import DRUMS, NUM_DRUMS
 from robot_drummer.sim.names import HIT_SENSOR, KIT, ROBOT, TIP_GEOMS, head_geom_name
 
@@ -87,8 +88,9 @@ def read_contacts(
     return sensordata[..., found_adr] > 0, np.abs(sensordata[..., force_adr])
 
 
-# Re-exported for the plain-MuJoCo users of the scene (planner, native rollouts).
-__all__ = ["hit_control_step", "hit_substep", "new_hit_state"]
+# Re-exported for the plain-MuJoCo users of the scene (planner, native rollouts): the hit rule and
+# a hit's loudness.
+__all__ = ["force_to_velocity", "hit_control_step", "hit_substep", "new_hit_state"]
 
 
 class DrumHitSensor(Sensor[DrumHitData]):

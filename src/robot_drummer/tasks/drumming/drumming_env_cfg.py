@@ -72,6 +72,8 @@ SENSED_TERMS = ("joint_pos", "joint_vel", "drum_positions", "stick_tips")
 def observation_terms(opts: TaskOptions) -> tuple[str, ...]:
     """The actor's (and the critic's) observation terms, in their order in the observation vector."""
     variant = {"goals": ("contact_goals",), "phase": ("phase",), "none": ()}[opts.observation]
+    if opts.observe_velocity:  # validate(): only with the contact goals
+        variant = (*variant, "velocity_goals")
     guided = ("planner_targets",) if opts.guidance == "residual" else ()
     return ("joint_pos", "joint_vel", "last_action", "drum_positions", "stick_tips", *variant, *guided)
 
@@ -233,6 +235,7 @@ def make_drumming_env_cfg(
         ),
         "stick_tips": ObservationTermCfg(func=mdp.stick_tip_positions, params={"tips_cfg": tips()}),
         "contact_goals": ObservationTermCfg(func=mdp.contact_goals),
+        "velocity_goals": ObservationTermCfg(func=mdp.velocity_goals),
         "phase": ObservationTermCfg(func=mdp.segment_phase),
         "planner_targets": ObservationTermCfg(func=mdp.planner_targets),
     }
@@ -257,6 +260,7 @@ def make_drumming_env_cfg(
         "action_rate": (action_rate_l2, {}),
         "joint_acc": (joint_acc_l2, {"asset_cfg": joints()}),
         "restrike": (mdp.restrikes, {"window": opts.restrike_window}),
+        "velocity_error": (mdp.velocity_error, {}),
     }
     # Every term stays in the config (weight 0 = off, and mjlab skips computing it),
     # so a variant can switch any term back on by name.

@@ -54,6 +54,9 @@ class SongTimeline:
         targets = torch.tensor(chain.targets, dtype=torch.float32, device=dev)
         pad_after = cfg.lookahead_steps + cfg.tail_steps + cfg.tolerance_steps + 2
         self.targets_padded = F.pad_targets(targets, self.pad, pad_after)
+        # Target MIDI velocities / 127 on the same rows (TaskOptions.observe_velocity, the velocity reward).
+        velocities = torch.tensor(chain.dense_velocities / 127.0, dtype=torch.float32, device=dev)
+        self.velocities_padded = F.pad_targets(velocities, self.pad, pad_after)
         self.song_steps = chain.num_steps
         self.contact_steps = longs(chain.steps)
         self.seg_first = longs(s.first_contact for s in segs)
@@ -88,6 +91,17 @@ class SongTimeline:
     def command(self) -> torch.Tensor:
         """Contact goals ``[B, (L+1)·6]``: target rows for steps t … t+L."""
         return self.goals(self.lookahead).flatten(1)
+
+    @property
+    def velocity_goals(self) -> torch.Tensor:
+        """Target velocities / 127 of the contact goals ``[B, (L+1)·6]`` (0 where no strike)."""
+        return F.goal_window(
+            self.velocities_padded, self.pad, self.step, self.lookahead, self.segment_last_step
+        ).flatten(1)
+
+    def current_velocities(self) -> torch.Tensor:
+        """``[B, 6]`` target velocities / 127 of the step being played."""
+        return F.goal_window(self.velocities_padded, self.pad, self.step, 0, self.segment_last_step)[:, 0]
 
     @property
     def segment_last_step(self) -> torch.Tensor:

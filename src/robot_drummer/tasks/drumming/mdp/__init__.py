@@ -19,6 +19,7 @@ from robot_drummer.tasks.drumming.mdp.observations import (
     segment_phase,
     song_command,
     stick_tip_positions,
+    velocity_goals,
 )
 from robot_drummer.tasks.drumming.mdp.rewards import (
     correct_strikes,
@@ -26,6 +27,7 @@ from robot_drummer.tasks.drumming.mdp.rewards import (
     missed_strikes,
     proximity,
     restrikes,
+    velocity_error,
     wrong_strikes,
 )
 from robot_drummer.tasks.drumming.mdp.terminations import record_hits, segment_done
@@ -57,6 +59,8 @@ __all__ = [
     "segment_phase",
     "song_command",
     "stick_tip_positions",
+    "velocity_error",
+    "velocity_goals",
     "with_world_noise",
     "world_term",
     "wrong_strikes",

@@ -62,6 +62,11 @@ def contact_goals(env: ManagerBasedRlEnv, command_name: str = SONG_COMMAND) -> t
     return song_command(env, command_name).command
 
 
+def velocity_goals(env: ManagerBasedRlEnv, command_name: str = SONG_COMMAND) -> torch.Tensor:
+    """Target velocities / 127 of the contact goals (TaskOptions.observe_velocity). Shape: [B, (L+1)·6]."""
+    return song_command(env, command_name).velocity_goals
+
+
 def segment_phase(env: ManagerBasedRlEnv, command_name: str = SONG_COMMAND) -> torch.Tensor:
     """Progress through the episode's segment in [0, 1]. Shape: [B, 1]."""
     return song_command(env, command_name).phase[:, None]

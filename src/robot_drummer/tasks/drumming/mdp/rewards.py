@@ -69,6 +69,17 @@ def proximity(
     return F.proximity(tips, drums, song_command(env, command_name).current_targets() > 0)
 
 
+def velocity_error(
+    env: ManagerBasedRlEnv, command_name: str = SONG_COMMAND, sensor_name: str = HIT_SENSOR
+) -> torch.Tensor:
+    """Σ over correct strikes of |played − target velocity| / 127 (functional.velocity). Shape: [B]."""
+    sensor = env.scene[sensor_name]
+    assert isinstance(sensor, DrumHitSensor)
+    song = song_command(env, command_name)
+    d = sensor.data
+    return F.velocity_error(d.hits, d.peak_force, song.current_targets() > 0, song.current_velocities())
+
+
 def restrikes(
     env: ManagerBasedRlEnv, window: int = 3, command_name: str = SONG_COMMAND, sensor_name: str = HIT_SENSOR
 ) -> torch.Tensor:
