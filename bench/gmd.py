@@ -59,17 +59,26 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     return args
 
 
-def planner_overrides(pairs: list[str]) -> dict:
-    """``{field: value}`` of ``--planner-set FIELD=VALUE`` pairs, each value typed as the field's default."""
+def planner_overrides(pairs: list[str]) -> dict | None:
+    """``{field: value}`` of ``--planner-set FIELD=VALUE`` pairs, each value typed as the field's default
+    (None: an error was printed)."""
     from robot_drummer.planner.params import PlannerParams
 
     defaults, out = PlannerParams(), {}
     for pair in pairs:
         key, _, text = pair.partition("=")
-        if not hasattr(defaults, key) or not text:
-            raise SystemExit(f"error: --planner-set wants FIELD=VALUE of a PlannerParams field, got {pair!r}")
-        kind = type(getattr(defaults, key))
-        out[key] = text.lower() in ("1", "true", "yes") if kind is bool else kind(text)
+        kind = type(getattr(defaults, key, None))
+        if not hasattr(defaults, key) or not text or kind not in (bool, int, float, str):
+            print(
+                f"error: --planner-set wants FIELD=VALUE of a PlannerParams number or flag, got {pair!r}",
+                file=sys.stderr,
+            )
+            return None
+        try:
+            out[key] = text.lower() in ("1", "true", "yes") if kind is bool else kind(text)
+        except ValueError:
+            print(f"error: --planner-set {key}: {text!r} is not a {kind.__name__}", file=sys.stderr)
+            return None
     return out
 
 
@@ -191,6 +200,8 @@ def main(argv: list[str] | None = None) -> int:
         print("error: no song to score (--songs, or the split's beats in the duration range)", file=sys.stderr)
         return 2
     overrides = planner_overrides(args.planner_set)
+    if overrides is None:
+        return 2
     run_dir = None
     if "generalist" in args.policies:
         from robot_drummer.generalist import shipped_run

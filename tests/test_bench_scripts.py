@@ -276,3 +276,34 @@ def test_generalist_fit_refits_a_runs_demonstrations_and_scores_the_validation_f
         ("32", 1, True),
     ]
     assert all(0.0 <= r["validation_f1"] <= 1.0 and len(r["per_file"]) == 1 for r in rows)
+
+
+def test_gmd_benchmark_scores_the_velocity_blind_planner_and_the_dynamics(tmp_path, monkeypatch):
+    from robot_drummer.options.evaluate import baseline_task
+
+    out = tmp_path / "out"
+    argv = ["--songs", "builtin:ghost-notes", "--policies", "planner", "planner-blind", "--out", str(out)]
+    assert _bench("gmd", argv, monkeypatch) == 0
+    rows = {r["policy"]: r for r in json.loads((out / "gmd.json").read_text())["rows"]}
+    chain = load_song("builtin:ghost-notes").chain
+    for name, dynamics in (("planner", True), ("planner-blind", False)):
+        s = score_rollouts(rollout(chain, baseline_task(dynamics=dynamics), "planner", 1, backend="native"))
+        for k in ("f1", "velocity_mae", "velocity_pearson", "velocity_onset_f1"):
+            assert rows[name][k] == round(s[k]["mean"], 4), (name, k)
+    # The ghost-note groove is what dynamics are for: the velocity-aware planner follows its accents.
+    assert rows["planner"]["velocity_pearson"] > rows["planner-blind"]["velocity_pearson"] + 0.3
+    assert _bench("gmd", ["--songs", "builtin:rock-beat", "--planner-set", "nope=1"], monkeypatch) == 2
+
+
+def test_velocity_calibration_sweeps_strokes_and_measures_the_planners_range(tmp_path, monkeypatch, capsys):
+    out = tmp_path / "cal"
+    assert _bench("velocity_calibration", ["--songs", "builtin:rock-beat", "--out", str(out)], monkeypatch) == 0
+    data = json.loads((out / "velocity_calibration.json").read_text())
+    assert len(data["rows"]) == 2 * 6 * 3 * 5  # sticks × drums × lifts × depths
+    hit = [r for r in data["rows"] if r["force_n"] is not None]
+    assert len(hit) > 100 and min(r["force_n"] for r in hit) > 5.0  # every hit is above the threshold
+    ranges = {r["drum"]: r for r in data["meta"]["playing_range"]}
+    for drum in ("snare", "hihat"):  # the rock beat's drums: softest strokes below the loudest
+        assert ranges[drum]["soft_n"] < ranges[drum]["loud_n"]
+    assert "CALIBRATED = VelocityCurve(soft_n=" in capsys.readouterr().out
+    assert (out / "velocity_calibration.png").stat().st_size > 0

@@ -1,12 +1,15 @@
 """Performance MIDI round trip and FluidSynth audio of a known hit list."""
 
+import json
+
 import numpy as np
 import pretty_midi
 from scipy.io import wavfile
 
-from robot_drummer.music.kit import DRUM_TO_GM_NOTE
+from robot_drummer.functional.velocity import force_to_velocity
+from robot_drummer.music.kit import DRUM_INDEX, DRUM_TO_GM_NOTE
 from robot_drummer.render.audio import SAMPLE_RATE, performance_audio, shift, write_wav
-from robot_drummer.render.midi_out import force_to_velocity, hits_to_midi, write_performance_midi
+from robot_drummer.render.midi_out import hits_to_midi, write_performance_midi
 
 HITS = [
     {"time_s": 0.25, "drum": "snare", "stick": "right", "force_n": 80.0, "result": "correct"},
@@ -24,9 +27,13 @@ def test_performance_midi_round_trip(tmp_path):
     assert inst.is_drum
     got = [(round(n.start, 3), n.pitch, n.velocity) for n in inst.notes]
     played = [h for h in HITS if h["result"] != "missed"]
-    assert got == [(h["time_s"], DRUM_TO_GM_NOTE[h["drum"]], force_to_velocity(h["force_n"])) for h in played]
-    assert force_to_velocity(150.0) == 127 and force_to_velocity(300.0) == 127 and force_to_velocity(0.0) == 1
-    assert force_to_velocity(20.0) < force_to_velocity(80.0) < force_to_velocity(150.0)
+    # A log without velocities (an older hits.json): the curve of functional.velocity on the force.
+    want = [force_to_velocity(h["force_n"], DRUM_INDEX[h["drum"]]) for h in played]
+    assert got == [(h["time_s"], DRUM_TO_GM_NOTE[h["drum"]], v) for h, v in zip(played, want, strict=True)]
+    # A log with velocities: those.
+    logged = [dict(h, velocity=10 + 20 * k) for k, h in enumerate(HITS)]
+    pm = pretty_midi.PrettyMIDI(str(write_performance_midi(logged, tmp_path / "logged.mid")))
+    assert [n.velocity for n in pm.instruments[0].notes] == [10 + 20 * k for k, h in enumerate(HITS) if k != 3]
 
 
 def _energy_onsets(wave, fs, frame=0.005):
@@ -62,3 +69,31 @@ def test_shift_pads_and_trims():
     fs = 10
     assert shift(wave, -0.2, 0.5, fs).tolist() == [0, 0, 0, 1, 2]
     assert shift(wave, 0.8, 0.5, fs).tolist() == [8, 9, 0, 0, 0]
+
+
+def _window_rms(wave: np.ndarray, fs: int, t: float, length_s: float = 0.05) -> float:
+    a = int(t * fs)
+    return float(np.sqrt(np.mean(wave[a : a + int(length_s * fs)] ** 2)))
+
+
+def test_played_ghost_notes_are_quieter_in_the_wav_than_the_backbeats(tmp_path, capsys):
+    """``play --audio`` of the ghost-note groove: the WAV's loudness in each snare hit's window follows
+    the targets (every backbeat louder than every ghost note); the velocity-blind planner's does not."""
+    from robot_drummer.cli import main
+
+    order = {}
+    for name, extra in (("dynamics", []), ("blind", ["--no-planner-dynamics"])):
+        out = tmp_path / name
+        argv = ["play", "--policy", "planner", "--song", "builtin:ghost-notes", "--audio", "--out", str(out)]
+        assert main([*argv, "--no-progress", *extra]) == 0
+        hits = json.loads((out / "hits.json").read_text())["hits"]
+        fs, data = wavfile.read(out / "performance.wav")
+        wave = data.astype(float) / 32767
+        snare = [h for h in hits if h["drum"] == "snare" and h["result"] == "correct"]
+        ghost = [_window_rms(wave, fs, h["time_s"]) for h in snare if h["target_velocity"] < 64]
+        back = [_window_rms(wave, fs, h["time_s"]) for h in snare if h["target_velocity"] >= 64]
+        assert len(ghost) == 12 and len(back) == 8  # 4 bars of 3 ghost notes and 2 backbeats, all played
+        order[name] = min(back) / max(ghost)
+    assert order["dynamics"] > 1.2, order
+    assert order["blind"] < 1.0, order
+    assert "velocity MAE" in capsys.readouterr().out

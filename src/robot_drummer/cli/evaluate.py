@@ -368,7 +368,11 @@ class Play(Command):
             ro = rollout(chain, cfg.task, policy, 1, dev, args.seed, sim, progress=progress)
             out = Path(args.out) if args.out else Path("outputs") / f"{self.song.name}-{GENERALIST}"
         elif args.policy:
-            chain, task, song_spec = self.song.chain, baseline_task(args.planner_timing, args.planner_dynamics), args.song
+            chain, task, song_spec = (
+                self.song.chain,
+                baseline_task(args.planner_timing, args.planner_dynamics),
+                args.song,
+            )
             ro = rollout(chain, task, args.policy, 1, dev, args.seed, sim, progress=progress)
             out = Path(args.out) if args.out else Path("outputs") / f"{self.song.name}-{args.policy}"
         else:
