@@ -18,7 +18,8 @@ swinging past it. With ``PlannerParams.dynamics`` each prediction also says how
 loud the strike would be (its peak force as a MIDI velocity,
 :mod:`robot_drummer.functional.velocity`): the depth nearest the target
 velocity is struck, a louder stroke a step later may be waited for, and the
-lift a stick waits at depends on the velocity (docs/dynamics.md). The commands of this closed-loop performance (repaired by
+lift a stick waits at depends on the velocity (docs/dynamics.md). The
+commands of this closed-loop performance (repaired by
 :mod:`robot_drummer.planner.repair`) are the planner's joint-target table,
 replayed by either backend.
 
