@@ -115,14 +115,16 @@ def score_file(path: Path | str, name: str, run_dir: Path | None, seed: int, ove
         "recall": round(sc["recall"]["mean"], 4),
         "onset_f1": round(sc["onset_f1"]["mean"], 4),
         **{k: round(sc[k]["mean"], 4) for k in VELOCITY},
+        "timing_mean_ms": round(1000 * sc["timing"]["mean_s"], 1),  # matched onsets, against the MIDI
         "wall_s": round(time.perf_counter() - t0, 1),
     }
 
 
 def dynamics_text(row: dict) -> str:
     """The velocity columns of a row, for the printed tables."""
-    return (f"velocity MAE {row['velocity_mae']:5.1f}  r {row['velocity_pearson']:6.3f}"
-            f"  rho {row['velocity_spearman']:6.3f}  velocity onset F1 {row['velocity_onset_f1']:.3f}")  # fmt: skip
+    return (f"timing {row['timing_mean_ms']:+5.1f} ms  velocity MAE {row['velocity_mae']:5.1f}"
+            f"  r {row['velocity_pearson']:6.3f}  rho {row['velocity_spearman']:6.3f}"
+            f"  velocity onset F1 {row['velocity_onset_f1']:.3f}")  # fmt: skip
 
 
 def buckets(rows: list[dict]) -> list[dict]:
@@ -139,6 +141,7 @@ def buckets(rows: list[dict]) -> list[dict]:
                                 "f1": round(float(np.mean([r["f1"] for r in sel])), 4),
                                 "onset_f1": round(float(np.mean([r["onset_f1"] for r in sel])), 4),
                                 **{k: round(float(np.nanmean([r[k] for r in sel])), 4) for k in VELOCITY},
+                                "timing_mean_ms": round(float(np.nanmean([r["timing_mean_ms"] for r in sel])), 1),
                                 "wall_s": round(float(np.mean([r["wall_s"] for r in sel])), 1)})  # fmt: skip
     return out
 

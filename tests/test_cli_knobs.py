@@ -198,11 +198,12 @@ def test_a_nested_field_names_its_settings_and_gives_their_defaults():
     assert [(s.path, s.default) for s in settings(Chosen)] == [("inner.depth", 7)]
 
 
-def test_the_planner_is_one_field_with_its_timing_and_edge_margin_flags():
+def test_the_planner_is_one_field_with_its_timing_edge_margin_and_dynamics_flags():
     planner = [s for s in RUN_SETTINGS if s.path.startswith("task.planner.")]
     assert [(s.path, s.flag, s.default) for s in planner] == [
         ("task.planner.timing", "planner-timing", GUIDE_PLANNER_TIMING),
         ("task.planner.edge_margin", "planner-edge-margin", GUIDE_EDGE_MARGIN),
+        ("task.planner.dynamics", "planner-dynamics", True),
     ]
     for setting in planner:  # the help is the field's own
         field = next(f for f in dataclasses.fields(PlannerParams) if f.name == setting.path.rsplit(".", 1)[1])

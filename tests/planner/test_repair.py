@@ -103,10 +103,11 @@ def test_planner_repairs_its_closed_loop_table(five_four):
 
 def test_planner_keeps_the_waist_feedback_that_plays_best(planner_caches):
     """fill-groove: the arms' strikes round the kit swing the shared waist; with the feedback variant tried
-    too the planner keeps it (measured 0.964 vs 0.894 without), and the cached table says which it kept."""
+    too the planner keeps it (measured 0.964 vs 0.894 without, velocity-blind), and the cached table says
+    which it kept."""
     planner_caches.fresh()
     chain = load_song("builtin:fill-groove").chain
-    cfg = TaskOptions(planner=PlannerParams(timing="closed-loop")).planner_cfg()
+    cfg = TaskOptions(planner=PlannerParams(timing="closed-loop", dynamics=False)).planner_cfg()
     assert cfg.params.waist_damping == (0.0, 0.05)
     only = Planner(chain, _with(cfg, waist_damping=(0.0,)))
     both = Planner(chain, cfg)

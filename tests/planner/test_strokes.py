@@ -134,11 +134,10 @@ def test_strikes_with_time_are_never_skipped():
     ],
 )
 def test_planner_floor_on_hard_builtins(song, floor, timing_ms):
-    s = score_rollouts(
-        rollout(
-            load_song(song).chain, TaskOptions(planner=PlannerParams(timing="best")), "planner", 1, backend="native"
-        )
-    )
+    """The velocity-blind planner (its strokes time themselves to the MIDI onsets; with dynamics a
+    louder stroke may land later in its step: BENCHMARKS.md, "Planner dynamics")."""
+    task = TaskOptions(planner=PlannerParams(timing="best", dynamics=False))
+    s = score_rollouts(rollout(load_song(song).chain, task, "planner", 1, backend="native"))
     assert s["f1"]["mean"] >= floor, s["f1"]
     assert abs(s["timing"]["mean_s"]) * 1000 <= timing_ms, s["timing"]  # against the MIDI onsets
 

@@ -34,10 +34,11 @@ def cache_dir() -> Path:
 
 def digest_files() -> list[Path]:
     """The source files a planner table depends on: planner/, sim/, and the modules outside them that
-    they import (hit detection, the kit and scene settings, the F1 that picks variants, the chain, the
-    error class their checks raise)."""
+    they import (hit detection and a hit's velocity, the kit and scene settings, the F1 that picks
+    variants, the chain, the error class their checks raise)."""
     root = Path(__file__).resolve().parents[1]
-    outside = ("errors.py", "functional/hits.py", "metrics.py", "scene_cfg.py", "music/chain.py", "music/kit.py")
+    outside = ("errors.py", "functional/hits.py", "functional/velocity.py", "metrics.py", "scene_cfg.py")
+    outside += ("music/chain.py", "music/kit.py")
     return sorted([*(root / "planner").glob("*.py"), *(root / "sim").glob("*.py"), *(root / f for f in outside)])
 
 

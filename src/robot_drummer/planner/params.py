@@ -149,6 +149,9 @@ class PlannerParams:
     # MIDI units: a downstroke that would land in the target step waits a step where a depth that
     # lands within the step before it is this much nearer the target velocity (a louder stroke).
     velocity_wait: int = 16
+    # MIDI units within which two depths count as equally loud (then the one nearer the MIDI onset):
+    # the velocity-aware onset F1's tolerance is about this on a 1–127 range.
+    velocity_bin: int = 12
 
     # --- repair pass (planner.repair) --------------------------------------------------------------
     repair_before: int = 12  # control steps before a wrong step an edit may re-time (a stroke and its travel)

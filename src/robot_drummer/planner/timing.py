@@ -295,20 +295,26 @@ class ClosedLoop:
         def miss(d: int) -> float:  # MIDI units off the target velocity (0 without dynamics)
             return abs(hit[d][2] - nx.velocity) if p.dynamics else 0.0
 
+        n = self.scene.cfg.decimation
         if exact:
-            n = self.scene.cfg.decimation
             best = min(
                 exact,
                 key=lambda d: (
                     exact[d][1],
                     near_edge(exact[d][0], n, p.edge_margin),
-                    miss(d),
+                    miss(d) // p.velocity_bin,  # within a bin, timing decides
                     abs(exact[d][0] - onset),
                     abs(d - p.press),
                 ),
             )
+            # A step later a stroke lands about a step later, at the same phase of its step.
+            edge = near_edge(exact[best][0], n, p.edge_margin)
             louder_later = [
-                d for d, v in hit.items() if int(v[0]) == nx.step - 1 and miss(d) + p.velocity_wait <= miss(best)
+                d
+                for d, v in hit.items()
+                if int(v[0]) == nx.step - 1
+                and miss(d) + p.velocity_wait <= miss(best)
+                and near_edge(v[0], n, p.edge_margin) <= edge
             ]
             if p.dynamics and not exact_only and louder_later and t + 1 < nx.step:
                 return None
