@@ -76,6 +76,7 @@ def main() -> int:
     ap.add_argument("--backend", choices=BACKENDS, default=default_backend("cpu"))
     ap.add_argument("--out", default="bench/results/real_songs")
     ap.add_argument("--edge-margin", type=int, help="the planner's PlannerParams.edge_margin (default: its own)")
+    ap.add_argument("--no-planner-dynamics", dest="dynamics", action="store_false", help="the velocity-blind planner")
     ap.add_argument("--train", type=float, metavar="MIN", help="also train each guided mode for MIN wall-clock minutes")
     ap.add_argument("--guidance", nargs="+", choices=GUIDANCES, default=["residual", "warm-start"])
     ap.add_argument("--num-envs", type=int, default=TaskOptions().num_envs, help="training envs (with --train)")
@@ -110,6 +111,7 @@ def main() -> int:
     task = baseline_task()
     if args.edge_margin is not None:
         task = dataclasses.replace(task, planner=dataclasses.replace(task.planner, edge_margin=args.edge_margin))
+    task = dataclasses.replace(task, planner=dataclasses.replace(task.planner, dynamics=args.dynamics))
     rows = []
     for song in load_songs(args.songs or default_songs()):
         t0 = time.time()

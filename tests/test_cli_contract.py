@@ -78,6 +78,10 @@ def test_bad_input_is_one_stderr_line_and_exit_2_for_every_simulator_command(tmp
         (["train", "--song", "builtin:rock-beat", "--randomize", "-1"], "--randomize must be >= 0"),
         (["train", "--song", "builtin:rock-beat", "--planner-edge-margin", "-1"], "--planner-edge-margin must be >= 0"),
         (
+            ["train", "--song", "builtin:rock-beat", "--observe-velocity", "--observation", "phase"],
+            "--observe-velocity target velocities are shown with the contact goals",
+        ),
+        (
             ["train", "--song", "builtin:rock-beat", "--randomize", "1", "--randomize-latency", "--backend", "mjlab"],
             "--randomize-latency action latency is randomized on the native backend only",
         ),

@@ -155,8 +155,8 @@ def _crash_accents() -> list[Hit]:
 
 def _humanize(hits: list[Hit], bpm: float, seed: int, jitter_ms: float = 8.0, velocity_sd: float = 9.0) -> list[Hit]:
     """Timing jitter (uniform ± jitter_ms) and velocity variation as played by a person (seeded): a
-    Gaussian spread around each written velocity (about what one drummer's repeated strokes of a
-    groove vary by in the Groove MIDI Dataset) on top of the pattern's own accents."""
+    Gaussian spread of ``velocity_sd`` MIDI units around each written velocity, on top of the
+    pattern's own accents (no two strokes alike, as a drummer plays them)."""
     import random
 
     rng = random.Random(seed)
