@@ -78,10 +78,13 @@ def _window_rms(wave: np.ndarray, fs: int, t: float, length_s: float = 0.05) -> 
 
 def test_played_ghost_notes_are_quieter_in_the_wav_than_the_backbeats(tmp_path, capsys):
     """``play --audio`` of the ghost-note groove: the WAV's loudness in each snare hit's window follows
-    the targets (every backbeat louder than every ghost note); the velocity-blind planner's does not."""
+    the targets' order (rank correlation; backbeats share their window with a hi-hat, ghost notes do
+    not, so the test compares loudness, not velocity); the velocity-blind planner's runs against it."""
+    from scipy.stats import spearmanr
+
     from robot_drummer.cli import main
 
-    order = {}
+    rho, ratio = {}, {}
     for name, extra in (("dynamics", []), ("blind", ["--no-planner-dynamics"])):
         out = tmp_path / name
         argv = ["play", "--policy", "planner", "--song", "builtin:ghost-notes", "--audio", "--out", str(out)]
@@ -90,10 +93,12 @@ def test_played_ghost_notes_are_quieter_in_the_wav_than_the_backbeats(tmp_path, 
         fs, data = wavfile.read(out / "performance.wav")
         wave = data.astype(float) / 32767
         snare = [h for h in hits if h["drum"] == "snare" and h["result"] == "correct"]
-        ghost = [_window_rms(wave, fs, h["time_s"]) for h in snare if h["target_velocity"] < 64]
-        back = [_window_rms(wave, fs, h["time_s"]) for h in snare if h["target_velocity"] >= 64]
-        assert len(ghost) == 12 and len(back) == 8  # 4 bars of 3 ghost notes and 2 backbeats, all played
-        order[name] = min(back) / max(ghost)
-    assert order["dynamics"] > 1.2, order
-    assert order["blind"] < 1.0, order
+        assert len(snare) == 20  # 4 bars of 3 ghost notes and 2 backbeats, all played
+        loud = [_window_rms(wave, fs, h["time_s"]) for h in snare]
+        target = [h["target_velocity"] for h in snare]
+        rho[name] = spearmanr(target, loud).statistic
+        ghost = np.mean([x for x, v in zip(loud, target, strict=True) if v < 64])
+        ratio[name] = np.mean([x for x, v in zip(loud, target, strict=True) if v >= 64]) / ghost
+    assert rho["dynamics"] > 0.6 and ratio["dynamics"] > 3.0, (rho, ratio)
+    assert rho["blind"] < 0.0 and ratio["blind"] < 1.0, (rho, ratio)
     assert "velocity MAE" in capsys.readouterr().out
