@@ -58,6 +58,7 @@ def plot_drumroll(
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.collections import PathCollection
 
     targets = np.asarray(targets) > 0
     if targets.ndim != 2 or targets.shape[1] != NUM_DRUMS:
@@ -92,7 +93,10 @@ def plot_drumroll(
                 ax.scatter(s / fps, d, facecolors="none", edgecolors=color, marker=marker, s=area, label=text, zorder=3)
             else:
                 ax.scatter(s / fps, d, c=color, marker=marker, s=area, label=text, zorder=3)
-        ax.legend(loc="upper right", fontsize=8, ncol=3, framealpha=0.9)
+        legend = ax.legend(loc="upper right", fontsize=8, ncol=3, framealpha=0.9)
+        for handle in legend.legend_handles:  # one size in the legend whatever the velocities
+            if isinstance(handle, PathCollection):
+                handle.set_sizes([30])
     if tv is not None or pv is not None:
         ax.text(0.0, 1.02, "marker area: MIDI velocity (ring: target)", transform=ax.transAxes, fontsize=7)
     ax.set_yticks(range(NUM_DRUMS), DRUMS)
