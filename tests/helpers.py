@@ -140,3 +140,14 @@ def fake_gmd(root: Path) -> Path:
         w.writeheader()
         w.writerows(rows)
     return root
+
+
+def bench_main(name: str, argv: list[str], monkeypatch) -> int:
+    """``python bench/NAME.py ARGV``, run in this process (the simulators are imported already)."""
+    import importlib
+    import sys
+
+    root = Path(__file__).resolve().parents[1]
+    monkeypatch.syspath_prepend(str(root / "bench"))
+    monkeypatch.setattr(sys, "argv", [f"bench/{name}.py", *argv])
+    return importlib.import_module(name).main()

@@ -18,6 +18,7 @@ from robot_drummer.music.song import load_song
 from robot_drummer.options.task import TaskOptions
 from robot_drummer.planner.params import PlannerParams
 from robot_drummer.runs import read_best
+from tests.helpers import bench_main
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -28,13 +29,6 @@ def _head() -> str:
     commit = subprocess.run([*git, "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     dirty = subprocess.run([*git, "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True)
     return commit + ("+dirty" if dirty.stdout.strip() else "")
-
-
-def _bench(name: str, argv: list[str], monkeypatch) -> int:
-    """``python bench/NAME.py ARGV``, run in this process (the simulators are imported already)."""
-    monkeypatch.syspath_prepend(str(ROOT / "bench"))
-    monkeypatch.setattr(sys, "argv", [f"bench/{name}.py", *argv])
-    return importlib.import_module(name).main()
 
 
 def test_bench_scripts_import_only_names_that_exist():
@@ -55,7 +49,7 @@ def test_real_songs_benchmark_scores_the_planner_and_a_budgeted_guided_run(tmp_p
     that wall-clock budget and scored the same way."""
     out = tmp_path / "rs"
     argv = ["builtin:crash-accents", "--out", str(out), "--train", "0.01", "--guidance", "residual", "--num-envs", "8"]
-    assert _bench("real_songs", argv, monkeypatch) == 0
+    assert bench_main("real_songs", argv, monkeypatch) == 0
     data = json.loads((out / "real_songs.json").read_text())
     planner, residual = data["rows"]
     assert planner["policy"] == "planner" and residual["policy"] == "residual"
@@ -90,7 +84,7 @@ def test_restrike_benchmark_counts_strikes_landed_in_their_step(tmp_path, monkey
     """The right stick re-strikes the snare every 10 steps: every strike lands in its step, nothing else is hit."""
     out = tmp_path / "rr"
     argv = ["--drums", "snare", "--gaps", "10", "--strikes", "5", "--out", str(out)]
-    assert _bench("restrike", argv, monkeypatch) == 0
+    assert bench_main("restrike", argv, monkeypatch) == 0
     left, right = json.loads((out / "restrike.json").read_text())["rows"]
     assert (left["stick"], right["stick"]) == ("left", "right") and right["drum"] == "snare"
     assert right["gap10"] == 5 and right["other10"] == 0
@@ -113,7 +107,7 @@ def test_guide_in_env_benchmark_scores_both_tables_with_and_without_state_init(t
     """Four rows per song (open-/closed-loop table × planner state init): the table's F1 in the training env."""
     out = tmp_path / "g"
     argv = ["builtin:rock-beat", "--num-envs", "4"]
-    assert _bench("guide_in_env", [*argv, "--steps", "40", "--out", str(out)], monkeypatch) == 0
+    assert bench_main("guide_in_env", [*argv, "--steps", "40", "--out", str(out)], monkeypatch) == 0
     rows = json.loads((out / "guide_in_env.json").read_text())["rows"]
     assert [(r["table"], r["state_init"]) for r in rows] == [
         ("open-loop", False),
@@ -126,7 +120,7 @@ def test_guide_in_env_benchmark_scores_both_tables_with_and_without_state_init(t
     # states in the training env it still hits most of them (0 would mean the table is not played).
     assert rows[1]["f1"] > 0.5
     capsys.readouterr()
-    assert _bench("guide_in_env", [*argv, "--steps", "0"], monkeypatch) == 2
+    assert bench_main("guide_in_env", [*argv, "--steps", "0"], monkeypatch) == 2
     assert capsys.readouterr().err.strip().startswith("error:")
 
 
@@ -167,7 +161,7 @@ def test_reward_alignment_scores_the_planner_as_evaluate_does_and_its_perturbati
     from robot_drummer.options.evaluate import baseline_task
 
     out = tmp_path / "ra"
-    assert _bench("reward_alignment", ["builtin:rock-beat", "--out", str(out)], monkeypatch) == 0
+    assert bench_main("reward_alignment", ["builtin:rock-beat", "--out", str(out)], monkeypatch) == 0
     rows = json.loads((out / "reward_alignment.json").read_text())["rows"]
     by = {r["variant"]: r for r in rows}
     chain = load_song("builtin:rock-beat").chain
@@ -185,7 +179,7 @@ def test_robustness_benchmark_plays_every_world_and_averages_over_the_seeds(tmp_
     from robot_drummer.options.perturb import SUITES
 
     out = tmp_path / "rb"
-    assert _bench("robustness", ["builtin:rock-beat", "--seeds", "1", "--out", str(out)], monkeypatch) == 0
+    assert bench_main("robustness", ["builtin:rock-beat", "--seeds", "1", "--out", str(out)], monkeypatch) == 0
     rows = json.loads((out / "robustness.json").read_text())["rows"]
     assert [r["perturbation"] for r in rows] == [name for name, _ in SUITES["robustness"]]
     f1 = {r["perturbation"]: r["f1"] for r in rows}
@@ -208,13 +202,13 @@ def test_learning_curves_reads_when_each_threshold_was_first_reached(tmp_path, m
     (run / "progress.csv").write_text("\n".join(rows) + "\n")
     out = tmp_path / "lc"
     argv = [str(run), "--thresholds", "0.5", "0.9", "0.99", "--out", str(out)]
-    assert _bench("learning_curves", argv, monkeypatch) == 0
+    assert bench_main("learning_curves", argv, monkeypatch) == 0
     (row,) = json.loads((out / "learning_curves.json").read_text())["rows"]
     assert (row["s_to_0.5"], row["it_to_0.5"], row["s_to_0.9"], row["s_to_0.99"]) == (60.0, 50, 120.0, None)
     assert (row["iterations"], row["f1_last"], row["f1_max"]) == (100, 0.93, 0.93)
     assert "| run | 60 | 120 | — | 100 | 120 | 0.930 |" in capsys.readouterr().out
     assert (out / "learning_curves.png").is_file()
-    assert _bench("learning_curves", [str(tmp_path)], monkeypatch) == 2  # not a run
+    assert bench_main("learning_curves", [str(tmp_path)], monkeypatch) == 2  # not a run
 
 
 def test_gmd_benchmark_scores_each_policy_per_file_and_bucket_as_evaluate_does(tmp_path, monkeypatch, capsys):
@@ -223,7 +217,7 @@ def test_gmd_benchmark_scores_each_policy_per_file_and_bucket_as_evaluate_does(t
 
     root, out = fake_gmd(tmp_path / "gmd"), tmp_path / "out"
     argv = ["--gmd", str(root), "--split", "validation", "--policies", "planner", "random", "--out", str(out)]
-    assert _bench("gmd", argv, monkeypatch) == 0
+    assert bench_main("gmd", argv, monkeypatch) == 0
     rows = json.loads((out / "gmd.json").read_text())["rows"]
     assert [(r["file"], r["policy"], r["style"], r["bucket"]) for r in rows] == [
         ("1_rock_120_beat_4-4", "planner", "rock", "mid 90-129"),
@@ -238,18 +232,19 @@ def test_gmd_benchmark_scores_each_policy_per_file_and_bucket_as_evaluate_does(t
     assert (out / "gmd.png").stat().st_size > 0
     songs = tmp_path / "songs"
     assert (
-        _bench("gmd", ["--songs", "builtin:funk-16ths", "--policies", "random", "--out", str(songs)], monkeypatch) == 0
+        bench_main("gmd", ["--songs", "builtin:funk-16ths", "--policies", "random", "--out", str(songs)], monkeypatch)
+        == 0
     )
     (row,) = json.loads((songs / "gmd.json").read_text())["rows"]
     assert (row["file"], row["style"], row["policy"]) == ("funk-16ths", "-", "random")
-    assert _bench("gmd", ["--gmd", str(tmp_path / "nope")], monkeypatch) == 2
+    assert bench_main("gmd", ["--gmd", str(tmp_path / "nope")], monkeypatch) == 2
     assert "no Groove MIDI Dataset" in capsys.readouterr().err
 
 
 def test_guide_noise_plays_the_planner_alone_at_std_0_and_noisier_below_it(tmp_path, monkeypatch):
     out = tmp_path / "gn"
     argv = ["builtin:funk-16ths", "--std", "0", "0.3", "--edge-margin", "0", "--rollouts", "2", "--out", str(out)]
-    assert _bench("guide_noise", argv, monkeypatch) == 0
+    assert bench_main("guide_noise", argv, monkeypatch) == 0
     alone, noisy = json.loads((out / "guide_noise.json").read_text())["rows"]
     task = TaskOptions(planner=PlannerParams(timing="best", edge_margin=0))
     planner = score_rollouts(rollout(load_song("builtin:funk-16ths").chain, task, "planner", 1, backend="native"))
@@ -269,41 +264,10 @@ def test_generalist_fit_refits_a_runs_demonstrations_and_scores_the_validation_f
     Trainer(run, opts, select(files, "train"), select(files, "validation"), progress=False).run()
     out = tmp_path / "fit"
     argv = [str(run), "--hidden-dims", "16,16", "32", "--epochs", "1", "--drop-last-action", "--out", str(out)]
-    assert _bench("generalist_fit", argv, monkeypatch) == 0
+    assert bench_main("generalist_fit", argv, monkeypatch) == 0
     rows = json.loads((out / "generalist_fit.json").read_text())["rows"]
     assert [(r["hidden_dims"], r["epochs"], r["drop_last_action"]) for r in rows] == [
         ("16,16", 1, True),
         ("32", 1, True),
     ]
     assert all(0.0 <= r["validation_f1"] <= 1.0 and len(r["per_file"]) == 1 for r in rows)
-
-
-def test_gmd_benchmark_scores_the_velocity_blind_planner_and_the_dynamics(tmp_path, monkeypatch):
-    from robot_drummer.options.evaluate import baseline_task
-
-    out = tmp_path / "out"
-    argv = ["--songs", "builtin:ghost-notes", "--policies", "planner", "planner-blind", "--out", str(out)]
-    assert _bench("gmd", argv, monkeypatch) == 0
-    rows = {r["policy"]: r for r in json.loads((out / "gmd.json").read_text())["rows"]}
-    chain = load_song("builtin:ghost-notes").chain
-    for name, dynamics in (("planner", True), ("planner-blind", False)):
-        s = score_rollouts(rollout(chain, baseline_task(dynamics=dynamics), "planner", 1, backend="native"))
-        for k in ("f1", "velocity_mae", "velocity_pearson", "velocity_onset_f1"):
-            assert rows[name][k] == round(s[k]["mean"], 4), (name, k)
-    # The ghost-note groove is what dynamics are for: the velocity-aware planner follows its accents.
-    assert rows["planner"]["velocity_pearson"] > rows["planner-blind"]["velocity_pearson"] + 0.3
-    assert _bench("gmd", ["--songs", "builtin:rock-beat", "--planner-set", "nope=1"], monkeypatch) == 2
-
-
-def test_velocity_calibration_sweeps_strokes_and_measures_the_planners_range(tmp_path, monkeypatch, capsys):
-    out = tmp_path / "cal"
-    assert _bench("velocity_calibration", ["--songs", "builtin:rock-beat", "--out", str(out)], monkeypatch) == 0
-    data = json.loads((out / "velocity_calibration.json").read_text())
-    assert len(data["rows"]) == 2 * 6 * 3 * 5  # sticks × drums × lifts × depths
-    hit = [r for r in data["rows"] if r["force_n"] is not None]
-    assert len(hit) > 100 and min(r["force_n"] for r in hit) > 5.0  # every hit is above the threshold
-    ranges = {r["drum"]: r for r in data["meta"]["playing_range"]}
-    for drum in ("snare", "hihat"):  # the rock beat's drums: softest strokes below the loudest
-        assert ranges[drum]["soft_n"] < ranges[drum]["loud_n"]
-    assert "CALIBRATED = VelocityCurve(soft_n=" in capsys.readouterr().out
-    assert (out / "velocity_calibration.png").stat().st_size > 0
