@@ -36,7 +36,7 @@ def test_evaluate_run_prints_table_and_writes_report(run_dir, tmp_path, capsys):
     rc = main(["evaluate", str(run_dir), "--rollouts", "2", "--json", str(out)])
     text = capsys.readouterr().out
     assert rc == 0
-    assert "F1" in text and "Onset F1" in text and "short" in text
+    assert "F1" in text and "Onset F1" in text and "short" in text and "velocity MAE" in text
     rep = json.loads(out.read_text())
     for k in ("precision", "recall", "f1", "onset_f1"):
         assert set(rep[k]) == {"mean", "std"}

@@ -277,40 +277,42 @@ def _print_bounds(reports: dict[str, dict]) -> None:
             )
 
 
+def _print_table(header: str, lines: list[str]) -> None:
+    print(header)
+    print("-" * len(header))
+    for line in lines:
+        print(line)
+
+
 def _print_eval_table(rep: dict) -> None:
+    """The scores table (P/R/F1, onset F1) and the dynamics table, one row per run."""
+
     def ms(x):
         return f"{x['mean']:.3f} ± {x['std']:.3f}"
 
-    def cut(text: str, width: int) -> str:
-        return text if len(text) <= width else text[: width - 1] + "…"
-
-    song = cut(song_label(rep["song"]), 22)
-    header = f"{'Song':<22} | {'Policy':<30} | {'P':^13} | {'R':^13} | {'F1':^13} | {'Onset F1':^13}"
-    print(header)
-    print("-" * len(header))
-    for name, s in rep["runs"].items():
-        label = name if len(name) <= 30 else "…" + name[-29:]
-        print(
-            f"{song:<22} | {label:<30} | {ms(s['precision'])} | {ms(s['recall'])} | {ms(s['f1'])} | {ms(s['onset_f1'])}"
-        )
+    song = song_label(rep["song"])
+    song = song if len(song) <= 22 else song[:21] + "…"
+    runs = [(name if len(name) <= 30 else "…" + name[-29:], s) for name, s in rep["runs"].items()]
+    rows = [
+        f"{song:<22} | {label:<30} | {ms(s['precision'])} | {ms(s['recall'])} | {ms(s['f1'])} | {ms(s['onset_f1'])}"
+        for label, s in runs
+    ]
     if rep["num_runs"] > 1:
-        print(
+        rows.append(
             f"{song:<22} | {'mean ± std over runs':<30} | {ms(rep['precision'])} | {ms(rep['recall'])}"
             f" | {ms(rep['f1'])} | {ms(rep['onset_f1'])}"
         )
-    header = (
-        f"{'Dynamics':<22} | {'Policy':<30} | {'velocity MAE':^14} | {'Pearson':^7} | {'Spearman':^8}"
-        f" | {'vel. onset F1':^13}"
-    )
+    _print_table(f"{'Song':<22} | {'Policy':<30} | {'P':^13} | {'R':^13} | {'F1':^13} | {'Onset F1':^13}", rows)
     print()
-    print(header)
-    print("-" * len(header))
-    for name, s in rep["runs"].items():
-        label = name if len(name) <= 30 else "…" + name[-29:]
-        print(
+    _print_table(
+        f"{'Dynamics':<22} | {'Policy':<30} | {'velocity MAE':^14} | {'Pearson':^7} | {'Spearman':^8}"
+        f" | {'vel. onset F1':^13}",
+        [
             f"{song:<22} | {label:<30} | {s['velocity_mae']['mean']:^14.1f} | {s['velocity_pearson']['mean']:^7.3f}"
             f" | {s['velocity_spearman']['mean']:^8.3f} | {ms(s['velocity_onset_f1'])}"
-        )
+            for label, s in runs
+        ],
+    )
 
 
 OUTPUTS = ("video", "audio", "midi", "plot")
