@@ -12,7 +12,6 @@ import numpy as np
 
 from robot_drummer import __version__
 from robot_drummer.evaluate.rollout import Backend, Rollouts, load_run_policy, rollout
-from robot_drummer.functional.velocity import force_to_velocity
 from robot_drummer.metrics import (
     matched_velocities,
     mean_std,
@@ -41,20 +40,19 @@ def executed_notes(ro: Rollouts, r: int) -> tuple[dict[str, np.ndarray], dict[st
     resolution, inside the song.
 
     A drum struck by both sticks in one step counts once (as in the step
-    metric), at the earlier of the two onsets, with that strike's velocity.
+    metric), at the earlier of the two onsets, with the harder strike's velocity
+    (as :meth:`Rollouts.velocities` and the velocity reward).
     """
     inside = (ro.steps >= 0) & (ro.steps < ro.chain.num_steps)
     hit = ro.hits[r][inside]  # [S, 2, 6]
-    onset = np.where(hit, ro.substep[r][inside], ro.decimation)  # [S, 2, 6]
-    first = onset.argmin(axis=1)  # [S, 6] the stick of the earlier onset
-    sub = onset.min(axis=1)
-    force = np.take_along_axis(ro.force[r][inside], first[:, None, :], axis=1)[:, 0]  # [S, 6]
+    sub = np.where(hit, ro.substep[r][inside], ro.decimation).min(axis=1)  # [S, 6]
+    played = ro.velocities(r)[ro.steps[inside]]  # [S, 6]
     steps = ro.steps[inside]
     times, velocities = {}, {}
     for d, name in enumerate(DRUMS):
         k = np.flatnonzero(hit[:, :, d].any(axis=1))
         times[name] = (steps[k] + sub[k, d] / ro.decimation) / ro.chain.fps
-        velocities[name] = force_to_velocity(force[k, d], np.full(len(k), d))
+        velocities[name] = played[k, d]
     return times, velocities
 
 
