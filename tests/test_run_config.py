@@ -87,13 +87,14 @@ def test_a_format_5_run_keeps_its_planner_timing():
     old = {"format_version": 5, "song": "builtin:rock-beat", "songs": ["builtin:rock-beat"],
            "task": {"guidance": "residual", "planner_timing": "best"}, "ppo": {"hidden_dims": [8]}}  # fmt: skip
     new = upgrade_run_json(old)
-    assert new["format_version"] == FORMAT_VERSION == 9
-    assert new["task"]["planner"] == {"timing": "best", "edge_margin": 0} and "planner_timing" not in new["task"]
+    assert new["format_version"] == FORMAT_VERSION == 10
+    assert new["task"]["planner"] == {"timing": "best", "edge_margin": 0, "dynamics": False}
+    assert "planner_timing" not in new["task"]
     assert old["task"]["planner_timing"] == "best"  # the input is not changed
     # The rest: the defaults then (no edge margin before format 8).
-    assert RunConfig.from_json(new).task.planner == PlannerParams(timing="best", edge_margin=0)
+    assert RunConfig.from_json(new).task.planner == PlannerParams(timing="best", edge_margin=0, dynamics=False)
     older = upgrade_run_json({**old, "format_version": 2, "task": {"guidance": "residual"}})
-    assert older["task"]["planner"] == {"timing": "open-loop", "edge_margin": 0}  # format 2: the open-loop planner
+    assert older["task"]["planner"] == {"timing": "open-loop", "edge_margin": 0, "dynamics": False}  # format 2
 
 
 def test_a_run_before_format_8_keeps_a_planner_without_edge_margin():
@@ -135,3 +136,12 @@ def test_a_run_before_format_9_has_no_command():
     assert RunConfig.from_json(upgrade_run_json(old)).command == ""
     cfg = new_run_config("builtin:rock-beat", command="robot-drummer train --song builtin:rock-beat")
     assert RunConfig.from_json(cfg.to_json()).command == cfg.command
+
+
+def test_a_run_before_format_10_keeps_a_velocity_blind_planner():
+    old = {"format_version": 9, "song": "builtin:rock-beat", "songs": ["builtin:rock-beat"], "backend": "native",
+           "command": "", "task": {"planner": {"timing": "best"}}, "ppo": {"hidden_dims": [8]}}  # fmt: skip
+    assert RunConfig.from_json(upgrade_run_json(old)).task.planner.dynamics is False
+    old["task"]["planner"]["dynamics"] = True
+    assert RunConfig.from_json(upgrade_run_json(old)).task.planner.dynamics is True  # set: kept
+    assert new_run_config("builtin:rock-beat").task.planner.dynamics is True  # a new run: the dynamics planner

@@ -54,8 +54,9 @@ CKPT_RE = re.compile(r"model_(\d+)\.pt$")
 # 6: task.planner, every PlannerParams field (was task.planner_timing, the others at their defaults);
 # 7: backend (the runs before it trained on mjlab);
 # 8: task.planner.edge_margin (the planner of earlier runs landed strikes nearest the MIDI onset only);
-# 9: command (the command line that wrote the run; "" before).
-FORMAT_VERSION = 9
+# 9: command (the command line that wrote the run; "" before);
+# 10: task.planner.dynamics (the planner of earlier runs played one intensity).
+FORMAT_VERSION = 10
 
 
 class RunDirError(UsageError, FileNotFoundError):
@@ -163,6 +164,11 @@ def upgrade_run_json(d: dict) -> dict:
     if version == 8:  # what wrote them was not recorded
         d["command"] = d.get("command", "")
         version = 9
+    if version == 9:  # their guide and their planner replay were velocity-blind
+        task = cast(dict[str, Any], dict(d["task"]))
+        task["planner"] = {"dynamics": False, **task.get("planner", {})}
+        d["task"] = task
+        version = 10
     d["format_version"] = version
     return d
 
