@@ -104,6 +104,7 @@ def test_upgrade_run_json_keeps_old_runs_on_the_planner_they_were_trained_with()
     old = {"song": "builtin:rock-beat", "task": {"guidance": "residual"}, "ppo": {}}
     new = upgrade_run_json(old)
     assert new["format_version"] == FORMAT_VERSION
-    assert new["task"]["planner"] == {"timing": "open-loop", "edge_margin": 0} and "planner" not in old["task"]
+    blind = {"edge_margin": 0, "dynamics": False}  # the planner of those runs: no edge margin, one intensity
+    assert new["task"]["planner"] == {"timing": "open-loop", **blind} and "planner" not in old["task"]
     current = {"format_version": 3, "task": {"planner_timing": "best"}}
-    assert upgrade_run_json(current)["task"]["planner"] == {"timing": "best", "edge_margin": 0}
+    assert upgrade_run_json(current)["task"]["planner"] == {"timing": "best", **blind}
