@@ -41,24 +41,25 @@ def stroke(sim, poses, s: int, d: int, h: int, depth: int, settle: int, steps: i
 
     from robot_drummer.sim.hits import read_contacts
 
-    m, data, threshold, dec = sim.model, sim.data, sim.task.force_threshold, sim.task.decimation
+    sc = sim.scene
+    m, data, threshold, dec = sc.model, sim.data, sc.cfg.force_threshold, sc.cfg.decimation
     mujoco.mj_resetData(m, data)
-    data.qpos[sim.qadr] = sim.q_rest
-    data.ctrl[sim.act] = poses.lift[s, d, h]
+    data.qpos[sc.qadr] = sc.rest_qpos
+    data.ctrl[sc.act] = poses.lift[s, d, h]
     for _ in range(settle):
         mujoco.mj_step(m, data)
-    data.ctrl[sim.act] = poses.strike[s, d, depth]
+    data.ctrl[sc.act] = poses.strike[s, d, depth]
     vel, speed = np.zeros(6), 0.0
     for k in range(steps):
-        mujoco.mj_objectVelocity(m, data, mujoco.mjtObj.mjOBJ_SITE, sim.tip_site[s], vel, 0)
+        mujoco.mj_objectVelocity(m, data, mujoco.mjtObj.mjOBJ_SITE, sc.tips[s], vel, 0)
         speed = float(np.linalg.norm(vel[3:]))  # before this substep: the approach speed
         mujoco.mj_step(m, data)
-        touching, force = read_contacts(data.sensordata, sim.found_adr, sim.force_adr)
+        touching, force = read_contacts(data.sensordata, sc.found, sc.force)
         if touching[s, d] and force[s, d] > threshold:
             peak = float(force[s, d])
             for _ in range(dec - 1 - k % dec):  # the rest of the onset's control step
                 mujoco.mj_step(m, data)
-                touching, force = read_contacts(data.sensordata, sim.found_adr, sim.force_adr)
+                touching, force = read_contacts(data.sensordata, sc.found, sc.force)
                 if not touching[s, d]:
                     break
                 peak = max(peak, float(force[s, d]))
@@ -67,28 +68,19 @@ def stroke(sim, poses, s: int, d: int, h: int, depth: int, settle: int, steps: i
 
 
 class Sweep:
-    """The scene, the planner's poses and the addresses one stroke reads."""
+    """The planner's scene (``planner.scene.Scene``: the env's compiled model and the addresses it
+    reads), its poses, and one MjData for the strokes."""
 
     def __init__(self):
         import mujoco
 
         from robot_drummer.options.task import TaskOptions
         from robot_drummer.planner.poses import build_poses
-        from robot_drummer.sim.hits import hit_sensor_addresses
-        from robot_drummer.sim.names import ROBOT, TIP_SITES, scoped
-        from robot_drummer.sim.robot import ACTUATED_JOINTS, rest_pose
-        from robot_drummer.sim.scene import actuated_joint_indices, compile_scene
+        from robot_drummer.planner.scene import Scene
 
-        self.task = cfg = TaskOptions().planner_cfg()
-        self.params = cfg.params
-        self.poses = build_poses(cfg)
-        self.model = compile_scene(cfg.drummer, cfg.kit, cfg.physics_dt, cfg.force_threshold, cfg.decimation)
-        self.data = mujoco.MjData(self.model)
-        self.qadr, _, self.act = actuated_joint_indices(self.model)
-        rest = rest_pose(cfg.drummer)
-        self.q_rest = [rest[j] for j in ACTUATED_JOINTS]
-        self.tip_site = [self.model.site(scoped(ROBOT, t)).id for t in TIP_SITES]
-        self.found_adr, self.force_adr = hit_sensor_addresses(self.model)
+        cfg = TaskOptions().planner_cfg()
+        self.scene, self.params, self.poses = Scene(cfg), cfg.params, build_poses(cfg)
+        self.data = mujoco.MjData(self.scene.model)
 
     def rows(self) -> list[dict]:
         from robot_drummer.music.kit import DRUMS
@@ -106,7 +98,7 @@ class Sweep:
         return out
 
 
-def summarise(rows: list[dict], threshold: float) -> list[dict]:
+def summarise(rows: list[dict]) -> list[dict]:
     """Per drum: strokes that hit, force range, rank correlation of force with speed."""
     from scipy.stats import spearmanr
 
@@ -222,7 +214,7 @@ def main() -> int:
     args = ap.parse_args()
     sweep = Sweep()
     rows = sweep.rows()
-    summary = summarise(rows, sweep.task.force_threshold)
+    summary = summarise(rows)
     print(f"{'drum':8} {'hits':>9} {'force range (N)':>16} {'rho(speed, force)':>18}")
     for r in summary:
         span = f"{r['min_force_n']:.1f}–{r['max_force_n']:.1f}"

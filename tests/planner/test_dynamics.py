@@ -6,7 +6,7 @@ from scipy.stats import spearmanr
 
 from robot_drummer.evaluate.rollout import rollout
 from robot_drummer.music.chain import ContactChain
-from robot_drummer.music.kit import DRUM_INDEX, DRUMS, NUM_DRUMS
+from robot_drummer.music.kit import DRUM_INDEX, NUM_DRUMS
 from robot_drummer.options.task import TaskOptions
 from robot_drummer.planner.params import PlannerParams
 
@@ -23,13 +23,14 @@ def _accents() -> ContactChain:
     return ContactChain(steps, drums, velocities, name="accents")
 
 
-def _played(dynamics: bool) -> tuple[np.ndarray, np.ndarray, dict]:
+def _played(dynamics: bool) -> tuple[np.ndarray, np.ndarray, dict, np.ndarray]:
     chain = _accents()
     task = TaskOptions(planner=PlannerParams(timing="closed-loop", dynamics=dynamics))
     ro = rollout(chain, task, "planner", num_rollouts=1, backend="native")
     log = [h for h in ro.hit_log(0) if h["result"] == "correct"]
     assert len(log) == len(chain)  # every strike on time either way
-    return np.array([h["target_velocity"] for h in log]), np.array([h["velocity"] for h in log]), ro.planner or {}
+    target = np.array([h["target_velocity"] for h in log])
+    return target, np.array([h["velocity"] for h in log]), ro.planner or {}, ro.velocities(0)
 
 
 @pytest.fixture(scope="module")
@@ -38,7 +39,7 @@ def both():
 
 
 def test_accents_are_louder_than_ghost_notes(both):
-    (target, played, planner), _ = both
+    (target, played, planner, _), _ = both
     loud, soft = played[target >= 100], played[target < 100]
     assert loud.min() > soft.max(), (loud, soft)
     assert spearmanr(target, played).statistic > 0.8
@@ -46,13 +47,16 @@ def test_accents_are_louder_than_ghost_notes(both):
 
 
 def test_the_velocity_blind_planner_plays_one_intensity(both):
-    _, (target, played, _) = both
+    _, (target, played, _, _) = both
     loud, soft = played[target >= 100], played[target < 100]
     # Not ordered by the targets: some ghost note is at least as loud as some accent.
     assert soft.max() >= loud.min(), (loud, soft)
 
 
 def test_hit_log_carries_target_and_played_velocity(both):
-    (target, played, _), _ = both
-    assert set(np.unique(target)) <= set(range(1, 128)) and played.min() >= 1 and played.max() <= 127
-    assert DRUMS[SN] == "snare"
+    (target, played, _, dense), _ = both
+    chain = _accents()
+    assert target.tolist() == chain.velocities[chain.drums].tolist()  # the chain's V_i, in time order
+    assert played.min() >= 1 and played.max() <= 127
+    # The log's velocities are the rollout's per-step ones (what the plot and the metrics read).
+    assert played.tolist() == dense[chain.steps][chain.drums].tolist()
