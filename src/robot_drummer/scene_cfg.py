@@ -83,6 +83,20 @@ DEFAULT_POSE: dict[str, float] = {
 }
 
 
+# The legs' default pose on the full kit (rad; sim/pedals.py): standing with the knees slightly bent
+# (the feet 4 cm off the floor, over the footboards), toes 0.1 rad up from flat so a press has the
+# ankle's travel. Commanded, so that its gravity rest (rest_pose) is hip −0.35, knee 0.75, ankle
+# −0.50, where the balls of the feet rest on the two footboards (tests/sim/test_pedals.py).
+LEG_POSE: dict[str, float] = {
+    "left_hip_pitch_joint": -0.472,
+    "left_knee_joint": 0.764,
+    "left_ankle_pitch_joint": -0.506,
+    "right_hip_pitch_joint": -0.472,
+    "right_knee_joint": 0.764,
+    "right_ankle_pitch_joint": -0.506,
+}
+
+
 @dataclass
 class DrummerCfg:
     """Everything that defines the simulated drummer."""
@@ -90,6 +104,7 @@ class DrummerCfg:
     stick: StickCfg = field(default_factory=StickCfg)
     gains: PDGains = field(default_factory=PDGains)
     default_pose: dict[str, float] = field(default_factory=lambda: dict(DEFAULT_POSE))
+    leg_pose: dict[str, float] = field(default_factory=lambda: dict(LEG_POSE))
 
 
 # Barsky et al. 2019: (x, y, z) centre of the head and radius, metres.

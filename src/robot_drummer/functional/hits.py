@@ -50,9 +50,12 @@ class HitState:
     substep: int = 0
 
 
-def new_hit_state(num_envs: int, device: str | torch.device | None = "cpu", num_drums: int = 6) -> HitState:
-    """A detector with nothing engaged: torch tensors on ``device``, or NumPy arrays if ``device`` is None."""
-    shape = (num_envs, 2, num_drums)
+def new_hit_state(
+    num_envs: int, device: str | torch.device | None = "cpu", num_drums: int = 6, num_strikers: int = 2
+) -> HitState:
+    """A detector with nothing engaged: torch tensors on ``device``, or NumPy arrays if ``device`` is None.
+    ``[B, num_strikers, num_drums]``: the sticks × the drums, or the pedals' strikers × the pedals."""
+    shape = (num_envs, num_strikers, num_drums)
     if device is None:
         return HitState(np.zeros(shape, bool), np.zeros(shape, bool), np.zeros(shape), np.full(shape, -1, np.int64))
     return HitState(
@@ -116,7 +119,7 @@ def hit_control_step(state: HitState, touching: Any, force: Any, threshold: floa
     if not bool(touching.any()):
         xp = _xp(force)
         cleared = new_hit_state(
-            state.engaged.shape[0], None if xp is np else state.engaged.device, state.engaged.shape[-1]
+            state.engaged.shape[0], None if xp is np else state.engaged.device, *state.engaged.shape[:0:-1]
         )
         cleared.substep = decimation
         return cleared

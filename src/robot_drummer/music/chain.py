@@ -3,7 +3,8 @@
 A chain is the sequence of contact steps C_i = (D_i, t_i, V_i, S_i) at the
 control rate ``fps`` (50 Hz by default):
 
-* D_i — the set of kit drums to strike in control step ``step[i]``;
+* D_i — the set of kit drums to strike in control step ``step[i]`` (the six stick drums; a chain
+  of the feet, ``drum_names=PEDALS``, has the pedals);
 * t_i — its time, ``step[i] / fps`` seconds;
 * V_i — per-drum MIDI velocity (0 where the drum is not in D_i);
 * S_i — allowed sticks ``(left, right)``; both False means "either stick".
@@ -25,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from robot_drummer.music.kit import DRUM_INDEX, DRUMS, NUM_DRUMS
+from robot_drummer.music.kit import DRUMS
 
 CHAIN_FORMAT_VERSION = 1
 
@@ -67,15 +68,18 @@ class ContactChain:
         num_steps: int | None = None,
         name: str = "",
         onset_times: np.ndarray | None = None,
+        drum_names: tuple[str, ...] = DRUMS,
     ):
+        self.drum_names = tuple(drum_names)
+        width = len(self.drum_names)
         steps = np.asarray(steps, dtype=np.int64).reshape(-1)
-        drums = np.asarray(drums, dtype=bool).reshape(-1, NUM_DRUMS)
+        drums = np.asarray(drums, dtype=bool).reshape(-1, width)
         n = steps.shape[0]
         if drums.shape[0] != n:
             raise ValueError(f"drums has {drums.shape[0]} rows for {n} steps")
         if velocities is None:
             velocities = np.where(drums, 100, 0)
-        velocities = np.asarray(velocities, dtype=np.int64).reshape(-1, NUM_DRUMS)
+        velocities = np.asarray(velocities, dtype=np.int64).reshape(-1, width)
         if sticks is None:
             sticks = np.zeros((n, 2), dtype=bool)
         sticks = np.asarray(sticks, dtype=bool).reshape(-1, 2)
@@ -100,7 +104,7 @@ class ContactChain:
         quantized = np.where(drums, (steps / self.fps)[:, None], np.nan)
         if onset_times is None:
             onset_times = quantized
-        onset_times = np.asarray(onset_times, dtype=np.float64).reshape(-1, NUM_DRUMS)
+        onset_times = np.asarray(onset_times, dtype=np.float64).reshape(-1, width)
         if onset_times.shape[0] != n:
             raise ValueError("onset_times must have one row per contact step")
         self.onset_times = np.where(drums, np.where(np.isnan(onset_times), quantized, onset_times), np.nan)
@@ -115,8 +119,10 @@ class ContactChain:
         fps: float = 50.0,
         duration_s: float | None = None,
         name: str = "",
+        drum_names: tuple[str, ...] = DRUMS,
     ) -> ContactChain:
-        """Build a chain from individual drum onsets (times in s, kit drum indices)."""
+        """Build a chain from individual drum onsets (times in s, indices into ``drum_names``)."""
+        width = len(drum_names)
         times_s = np.asarray(times_s, dtype=np.float64).reshape(-1)
         drum_ids = np.asarray(drum_ids, dtype=np.int64).reshape(-1)
         if velocities is None:
@@ -124,20 +130,27 @@ class ContactChain:
         velocities = np.asarray(velocities, dtype=np.int64).reshape(-1)
         if not (times_s.shape == drum_ids.shape == velocities.shape):
             raise ValueError("times, drums and velocities must have the same length")
-        if np.any(drum_ids < 0) or np.any(drum_ids >= NUM_DRUMS):
+        if np.any(drum_ids < 0) or np.any(drum_ids >= width):
             raise ValueError("drum index out of range")
         q = np.maximum(quantize(times_s, fps), 0)
         uniq, inverse = np.unique(q, return_inverse=True)
-        drums = np.zeros((uniq.shape[0], NUM_DRUMS), dtype=bool)
-        vel = np.zeros((uniq.shape[0], NUM_DRUMS), dtype=np.int64)
+        drums = np.zeros((uniq.shape[0], width), dtype=bool)
+        vel = np.zeros((uniq.shape[0], width), dtype=np.int64)
         drums[inverse, drum_ids] = True
         np.maximum.at(vel, (inverse, drum_ids), velocities)
-        onsets = np.full((uniq.shape[0], NUM_DRUMS), np.inf)
+        onsets = np.full((uniq.shape[0], width), np.inf)
         np.minimum.at(onsets, (inverse, drum_ids), times_s)
         # The tolerance keeps tick rounding in MIDI files from adding a step.
         num_steps = int(np.ceil(duration_s * fps - 1e-6)) if duration_s is not None else None
         return cls(
-            uniq, drums, vel, fps=fps, num_steps=num_steps, name=name, onset_times=np.where(drums, onsets, np.nan)
+            uniq,
+            drums,
+            vel,
+            fps=fps,
+            num_steps=num_steps,
+            name=name,
+            onset_times=np.where(drums, onsets, np.nan),
+            drum_names=tuple(drum_names),
         )
 
     # ------------------------------------------------------------------ views
@@ -150,14 +163,14 @@ class ContactChain:
             i += len(self)
         if not 0 <= i < len(self):
             raise IndexError(i)
-        names = tuple(DRUMS[d] for d in np.flatnonzero(self.drums[i]))
+        names = tuple(self.drum_names[d] for d in np.flatnonzero(self.drums[i]))
         sticks = tuple(s for s, ok in zip(("left", "right"), self.sticks[i], strict=False) if ok)
         return ContactStep(
             index=i,
             step=int(self.steps[i]),
             time=float(self.steps[i] / self.fps),
             drums=names,
-            velocities={n: int(self.velocities[i, DRUM_INDEX[n]]) for n in names},
+            velocities={n: int(self.velocities[i, self.drum_names.index(n)]) for n in names},
             sticks=sticks,
         )
 
@@ -176,28 +189,33 @@ class ContactChain:
     @property
     def targets(self) -> np.ndarray:
         """Dense ``[T, 6]`` float32 0/1 target matrix over all control steps."""
-        out = np.zeros((self.num_steps, NUM_DRUMS), dtype=np.float32)
+        out = np.zeros((self.num_steps, self.width), dtype=np.float32)
         out[self.steps] = self.drums
         return out
 
     @property
     def dense_onset_times(self) -> np.ndarray:
         """Dense ``[T, 6]`` MIDI onset times (s) of the targets (NaN where nothing is struck)."""
-        out = np.full((self.num_steps, NUM_DRUMS), np.nan)
+        out = np.full((self.num_steps, self.width), np.nan)
         out[self.steps] = self.onset_times
         return out
 
     @property
     def dense_velocities(self) -> np.ndarray:
         """Dense ``[T, 6]`` float32 MIDI velocities (0 where nothing is struck)."""
-        out = np.zeros((self.num_steps, NUM_DRUMS), dtype=np.float32)
+        out = np.zeros((self.num_steps, self.width), dtype=np.float32)
         out[self.steps] = self.velocities
         return out
 
     @property
     def hits_per_drum(self) -> dict[str, int]:
         counts = self.drums.sum(axis=0)
-        return {d: int(c) for d, c in zip(DRUMS, counts, strict=False)}
+        return {d: int(c) for d, c in zip(self.drum_names, counts, strict=False)}
+
+    @property
+    def width(self) -> int:
+        """Columns of the dense views: the number of drums the chain is over."""
+        return len(self.drum_names)
 
     @property
     def num_hits(self) -> int:
@@ -213,6 +231,7 @@ class ContactChain:
         behind them (chains saved before onset times were kept have on-grid ones)."""
         return (
             self.fps == other.fps
+            and self.drum_names == other.drum_names
             and self.num_steps == other.num_steps
             and np.array_equal(self.steps, other.steps)
             and np.array_equal(self.drums, other.drums)
@@ -246,7 +265,7 @@ class ContactChain:
                     fps=self.fps,
                     num_steps=self.num_steps,
                     name=np.array(self.name),
-                    drum_names=np.array(DRUMS),
+                    drum_names=np.array(self.drum_names),
                 )
         tmp.replace(path)
         return path
@@ -257,7 +276,7 @@ class ContactChain:
             "name": self.name,
             "fps": self.fps,
             "num_steps": self.num_steps,
-            "drum_names": list(DRUMS),
+            "drum_names": list(self.drum_names),
             "steps": self.steps.tolist(),
             "drums": self.drums.astype(int).tolist(),
             "velocities": self.velocities.tolist(),
@@ -267,29 +286,31 @@ class ContactChain:
         }
 
     @classmethod
-    def from_dict(cls, d: dict) -> ContactChain:
-        if tuple(d.get("drum_names", DRUMS)) != DRUMS:
+    def from_dict(cls, d: dict, drum_names: tuple[str, ...] = DRUMS) -> ContactChain:
+        """The inverse of :meth:`to_dict`; the chain must be over ``drum_names`` (ValueError otherwise)."""
+        if tuple(d.get("drum_names", DRUMS)) != tuple(drum_names):
             raise ValueError("chain was saved with a different kit")
-        n = len(d["steps"])
+        n, width = len(d["steps"]), len(drum_names)
         return cls(
             np.array(d["steps"], dtype=np.int64),
-            np.array(d["drums"], dtype=bool).reshape(n, NUM_DRUMS),
-            np.array(d["velocities"], dtype=np.int64).reshape(n, NUM_DRUMS),
+            np.array(d["drums"], dtype=bool).reshape(n, width),
+            np.array(d["velocities"], dtype=np.int64).reshape(n, width),
             np.array(d["sticks"], dtype=bool).reshape(n, 2),
             fps=float(d["fps"]),
             num_steps=int(d["num_steps"]),
             name=str(d.get("name", "")),
             # absent in chains saved before onset times were kept: the steps' times stand in
             onset_times=(
-                np.array(d["onset_times"], dtype=np.float64).reshape(n, NUM_DRUMS) if "onset_times" in d else None
+                np.array(d["onset_times"], dtype=np.float64).reshape(n, width) if "onset_times" in d else None
             ),
+            drum_names=tuple(drum_names),
         )
 
     @classmethod
-    def load(cls, path: str | Path) -> ContactChain:
+    def load(cls, path: str | Path, drum_names: tuple[str, ...] = DRUMS) -> ContactChain:
         path = Path(path)
         if path.suffix == ".json":
-            return cls.from_dict(json.loads(path.read_text()))
+            return cls.from_dict(json.loads(path.read_text()), drum_names)
         with np.load(path, allow_pickle=False) as z:
             d = {k: z[k] for k in z.files}
         return cls.from_dict(
@@ -303,5 +324,6 @@ class ContactChain:
                 "velocities": d["velocities"],
                 "sticks": d["sticks"],
                 **({"onset_times": d["onset_times"]} if "onset_times" in d else {}),
-            }
+            },
+            drum_names,
         )

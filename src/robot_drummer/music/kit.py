@@ -7,7 +7,13 @@ project (targets, velocities, hits).
 Each GM percussion note is given a *class* (which kit drum it can become) and,
 for toms and cymbals, a *voice* (which physical instrument it is) plus a height
 rank for toms. Notes outside the table have no kit drum and are dropped as
-"unmapped"; kick notes are dropped as "kick" (the robot plays no pedals).
+"unmapped"; on the paper's kit kick notes are dropped as "kick".
+
+The *full* kit (``--kit full``, :data:`KITS`) adds the two pedals the robot's
+feet play (:data:`PEDALS`, the column order of every ``[T, 2]`` array of the
+feet): the kick drum (notes 35/36, right foot) and the hi-hat pedal's
+"chick" (note 44, left foot); the hi-hat's open notes (46, 26) and closed
+notes (42, 22) stay one stick drum whose articulation is the pedal's state.
 """
 
 from __future__ import annotations
@@ -27,6 +33,16 @@ DRUM_TO_GM_NOTE: dict[str, int] = {
 }
 
 KICK_NOTES = frozenset({35, 36})
+
+# "paper": the six stick drums, kicks dropped (the paper); "full": + kick drum and hi-hat pedal.
+KITS: tuple[str, ...] = ("paper", "full")
+PEDALS: tuple[str, ...] = ("kick", "hihat_pedal")
+PEDAL_INDEX: dict[str, int] = {name: i for i, name in enumerate(PEDALS)}
+PEDAL_TO_GM_NOTE: dict[str, int] = {"kick": 36, "hihat_pedal": 44}
+PEDAL_HIHAT_NOTE = 44
+# Hi-hat articulations on the full kit: struck with the pedal up (open) or down (closed).
+OPEN_HIHAT_NOTES = frozenset({26, 46})
+OPEN_HIHAT_GM_NOTE = 46
 
 GM_NOTE_NAMES: dict[int, str] = {
     22: "Hi-Hat Closed Edge (Roland)",
@@ -83,10 +99,13 @@ CRASH_VOICES = ("crash1", "crash2", "china", "splash")
 RIDE_VOICES = ("ride1", "ride2")
 
 
-def note_class(note: int) -> str:
-    """Kit class of a GM percussion note: kick, snare, hihat, tom, cymbal or unmapped."""
+def note_class(note: int, kit: str = "paper") -> str:
+    """Kit class of a GM percussion note: kick, snare, hihat, tom, cymbal or unmapped; on the full
+    kit also hihat_pedal (note 44)."""
     if note in KICK_NOTES:
         return "kick"
+    if kit == "full" and note == PEDAL_HIHAT_NOTE:
+        return "hihat_pedal"
     if note in SNARE_NOTES:
         return "snare"
     if note in HIHAT_NOTES:

@@ -16,6 +16,11 @@ The automatic mapping (``auto_mapping``) follows the paper's rules, made exact:
    ("articulation"), as in the paper; ``merge_articulations=True`` keeps them
    all on that drum instead.
 
+On the full kit (``kit="full"``) kick notes go to the kick pedal and note 44
+to the hi-hat pedal (both played by the feet), and every other hi-hat note
+stays on the hi-hat: open and closed are its articulations, played by the
+pedal's state, so they are never dropped.
+
 A user mapping (``load_mapping_file``, TOML ``note = "drum"``) overrides the
 automatic result note by note; ``"none"`` drops a note.
 """
@@ -33,14 +38,16 @@ from robot_drummer.errors import UsageError
 from robot_drummer.music.kit import (
     CRASH_VOICES,
     CYMBAL_VOICE,
-    DRUM_INDEX,
     DRUMS,
+    PEDALS,
     RIDE_VOICES,
     TOM_RANK,
     note_class,
 )
 
 DROP = "none"
+# Every drum a note can be mapped to, in display order: the stick drums, then the pedals (full kit).
+KIT_ORDER: dict[str, int] = {d: i for i, d in enumerate((*DRUMS, *PEDALS))}
 DROP_REASONS = ("kick", "unmapped", "articulation", "user")
 
 
@@ -72,7 +79,7 @@ class DrumMapping:
 
     def describe(self) -> str:
         """One-line summary, e.g. ``38→snare 42→hihat | dropped: 36 kick``."""
-        kept = " ".join(f"{n}→{d}" for n, d in sorted(self.notes.items(), key=lambda x: (DRUM_INDEX[x[1]], x[0])))
+        kept = " ".join(f"{n}→{d}" for n, d in sorted(self.notes.items(), key=lambda x: (KIT_ORDER[x[1]], x[0])))
         text = kept or "(nothing)"
         if self.dropped:
             text += " | dropped: " + ", ".join(f"{n} {r}" for n, r in sorted(self.dropped.items()))
@@ -132,14 +139,18 @@ def _assign_cymbals(counts: Counter) -> dict[int, str]:
     return {n: slot_of[CYMBAL_VOICE[n]] for n in counts if note_class(n) == "cymbal"}
 
 
-def auto_mapping(pitches: np.ndarray, merge_articulations: bool = False) -> DrumMapping:
-    """Automatic mapping for a song with the given note numbers (one per note)."""
+def auto_mapping(pitches: np.ndarray, merge_articulations: bool = False, kit: str = "paper") -> DrumMapping:
+    """Automatic mapping for a song with the given note numbers (one per note) onto ``kit`` (KITS)."""
     counts = Counter(int(p) for p in np.asarray(pitches).ravel())
     candidates: dict[int, str] = {}
     dropped: dict[int, str] = {}
     for n in counts:
-        cls = note_class(n)
-        if cls == "kick":
+        cls = note_class(n, kit)
+        if cls == "kick" and kit == "full":
+            candidates[n] = "kick"
+        elif cls == "hihat_pedal":
+            candidates[n] = cls
+        elif cls == "kick":
             dropped[n] = "kick"
         elif cls == "unmapped":
             dropped[n] = "unmapped"
@@ -148,7 +159,8 @@ def auto_mapping(pitches: np.ndarray, merge_articulations: bool = False) -> Drum
     candidates.update(_assign_toms(counts))
     candidates.update(_assign_cymbals(counts))
     if not merge_articulations:
-        for drum in DRUMS:
+        # The full kit keeps every hi-hat note: open and closed are the pedal's to play.
+        for drum in DRUMS if kit == "paper" else tuple(d for d in DRUMS if d != "hihat"):
             on_drum = [n for n, d in candidates.items() if d == drum]
             if len(on_drum) > 1:
                 keep = min(on_drum, key=lambda n: (-counts[n], n))
@@ -190,9 +202,9 @@ def load_mapping_file(path: str | Path) -> dict[int, str]:
             raise MappingError(f"{path}: key {key!r} is not a MIDI note number") from None
         if not 0 <= note <= 127:
             raise MappingError(f"{path}: note {note} is outside 0..127")
-        if not isinstance(value, str) or (value not in DRUM_INDEX and value != DROP):
+        if not isinstance(value, str) or (value not in KIT_ORDER and value != DROP):
             raise MappingError(
-                f"{path}: note {note}: unknown drum {value!r} (use one of {', '.join(DRUMS)}, or 'none')"
+                f"{path}: note {note}: unknown drum {value!r} (use one of {', '.join(KIT_ORDER)}, or 'none')"
             )
         out[note] = value
     return out

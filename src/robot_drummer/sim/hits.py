@@ -21,8 +21,9 @@ from mjlab.sensor.sensor import Sensor, SensorCfg
 
 from robot_drummer.functional.hits import HitState, hit_control_step, hit_substep, new_hit_state, reset_hit_state
 from robot_drummer.functional.velocity import force_to_velocity
-from robot_drummer.music.kit import DRUMS, NUM_DRUMS
-from robot_drummer.sim.names import HIT_SENSOR, KIT, ROBOT, TIP_GEOMS, head_geom_name
+from robot_drummer.music.kit import DRUMS, NUM_DRUMS, PEDALS
+from robot_drummer.sim.names import HIT_SENSOR, KIT, PEDAL_SENSOR, ROBOT, TIP_GEOMS, head_geom_name
+from robot_drummer.sim.pedals import striker_geom_name, target_geom_name
 
 
 @dataclass
@@ -93,13 +94,39 @@ def read_contacts(
 __all__ = ["force_to_velocity", "hit_control_step", "hit_substep", "new_hit_state"]
 
 
+@dataclass(kw_only=True)
+class PedalHitSensorCfg(DrumHitSensorCfg):
+    """Config of :class:`PedalHitSensor`: the full kit's kicks and hi-hat chicks."""
+
+    name: str = PEDAL_SENSOR
+
+    def build(self) -> PedalHitSensor:
+        return PedalHitSensor(self)
+
+
+def pedal_sensor_addresses(model: mujoco.MjModel, sensor: str = PEDAL_SENSOR) -> tuple[np.ndarray, np.ndarray]:
+    """``sensordata`` addresses (found, force) of the pedal sensor's contacts, each ``[1, 2]`` (striker × pedal)."""
+    found = np.zeros((1, len(PEDALS)), int)
+    force = np.zeros((1, len(PEDALS)), int)
+    for p, pedal in enumerate(PEDALS):
+        base = f"{contact_sensor_name(sensor, pedal)}_{striker_geom_name(pedal)}"
+        found[0, p] = model.sensor_adr[model.sensor(f"{base}_found").id]
+        force[0, p] = model.sensor_adr[model.sensor(f"{base}_force").id]
+    return found, force
+
+
 class DrumHitSensor(Sensor[DrumHitData]):
     """Per-substep stick/drum hit detection (see module docstring)."""
 
     def __init__(self, cfg: DrumHitSensorCfg) -> None:
         super().__init__()
         self.cfg = cfg
-        self._contacts = [
+        self._contacts = self._contact_cfgs()
+        self.state: HitState = new_hit_state(0)
+
+    def _contact_cfgs(self) -> list:
+        cfg = self.cfg
+        return [
             ContactSensorCfg(
                 name=contact_sensor_name(cfg.name, drum),
                 primary=ContactMatch(mode="geom", pattern=TIP_GEOMS, entity=cfg.robot_name),
@@ -109,7 +136,11 @@ class DrumHitSensor(Sensor[DrumHitData]):
             ).build()
             for drum in DRUMS
         ]
-        self.state: HitState = new_hit_state(0)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(strikers, targets) of the state: 2 sticks × 6 drums."""
+        return 2, NUM_DRUMS
 
     def edit_spec(self, scene_spec: mujoco.MjSpec, entities) -> None:
         for c in self._contacts:
@@ -118,7 +149,7 @@ class DrumHitSensor(Sensor[DrumHitData]):
     def initialize(self, mj_model, model, data, device: str) -> None:
         for c in self._contacts:
             c.initialize(mj_model, model, data, device)
-        self.state = new_hit_state(data.time.shape[0], device, NUM_DRUMS)
+        self.state = new_hit_state(data.time.shape[0], device, *reversed(self.shape))
 
     @property
     def engaged(self) -> torch.Tensor:
@@ -152,3 +183,25 @@ class DrumHitSensor(Sensor[DrumHitData]):
     def _compute_data(self) -> DrumHitData:
         s = self.state
         return DrumHitData(s.hits.clone(), s.peak.clone(), s.onset.clone())
+
+
+class PedalHitSensor(DrumHitSensor):
+    """The full kit's pedal strikes, with the stick hits' rule: state ``[B, 1, 2]`` (one striker per pedal:
+    the kick's beater on the bass drum head, the hi-hat pedal on its stop)."""
+
+    def _contact_cfgs(self) -> list:
+        cfg = self.cfg
+        return [
+            ContactSensorCfg(
+                name=contact_sensor_name(cfg.name, pedal),
+                primary=ContactMatch(mode="geom", pattern=striker_geom_name(pedal), entity=cfg.kit_name),
+                secondary=ContactMatch(mode="geom", pattern=target_geom_name(pedal), entity=cfg.kit_name),
+                fields=("found", "force"),
+                reduce="maxforce",
+            ).build()
+            for pedal in PEDALS
+        ]
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return 1, len(PEDALS)

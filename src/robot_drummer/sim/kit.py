@@ -22,6 +22,7 @@ from mjlab.entity import EntityCfg
 
 from robot_drummer.scene_cfg import KitCfg
 from robot_drummer.sim.names import head_geom_name, skin_geom_name
+from robot_drummer.sim.pedals import add_pedals
 from robot_drummer.sim.robot import DRUM_CONAFFINITY
 
 COLORS: dict[str, tuple[float, float, float, float]] = {
@@ -40,9 +41,11 @@ def head_normal(tilt: float) -> np.ndarray:
     return np.array([-np.sin(tilt), 0.0, np.cos(tilt)])
 
 
-def kit_spec(cfg: KitCfg | None = None) -> mujoco.MjSpec:
+def kit_spec(cfg: KitCfg | None = None, pedals: bool = False) -> mujoco.MjSpec:
+    """The kit's MjSpec: the six stick drums (``pedals``: + bass drum, kick and hi-hat pedals, sim/pedals.py)."""
     cfg = cfg or KitCfg()
     spec = mujoco.MjSpec()
+    spec.compiler.degree = False  # the pedals' hinge ranges and spring references are in radians
     root = spec.worldbody.add_body(name="kit")
     # A visual floor and a light for rendering (no collisions).
     root.add_geom(
@@ -102,9 +105,11 @@ def kit_spec(cfg: KitCfg | None = None) -> mujoco.MjSpec:
             rgba=[0.5, 0.5, 0.55, 1],
             group=2,
         )
+    if pedals:
+        add_pedals(root)
     return spec
 
 
-def kit_entity_cfg(cfg: KitCfg | None = None) -> EntityCfg:
+def kit_entity_cfg(cfg: KitCfg | None = None, pedals: bool = False) -> EntityCfg:
     cfg = cfg or KitCfg()
-    return EntityCfg(spec_fn=lambda: kit_spec(cfg))
+    return EntityCfg(spec_fn=lambda: kit_spec(cfg, pedals))

@@ -10,6 +10,7 @@ from __future__ import annotations
 ROBOT = "robot"  # the drummer entity
 KIT = "kit"  # the drum-kit entity
 HIT_SENSOR = "drum_hits"  # the per-substep hit sensor
+PEDAL_SENSOR = "pedal_hits"  # the full kit's: kicks and hi-hat chicks
 # mjlab wraps a fixed-base entity in a mocap body of this name: the entity's root link,
 # the origin of the robot-frame observations.
 ROOT_BODY = "mocap_base"

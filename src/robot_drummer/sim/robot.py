@@ -44,6 +44,18 @@ ARM_JOINTS = (
     "wrist_yaw_joint",
 )
 ACTUATED_JOINTS: tuple[str, ...] = WAIST + tuple(f"{s}_{j}" for s in STICKS for j in ARM_JOINTS)
+# The full kit's legs (sim/pedals.py): the joints that pedalling needs, per leg, left then right.
+LEG_JOINT_NAMES = ("hip_pitch_joint", "knee_joint", "ankle_pitch_joint")
+LEG_JOINTS: tuple[str, ...] = tuple(f"{s}_{j}" for s in STICKS for j in LEG_JOINT_NAMES)
+# Feet touch only the pedals' footboards (contype 4 vs conaffinity 4).
+FOOT_CONTYPE = 4
+PEDAL_CONAFFINITY = 4
+FOOT_GEOMS = ("left_foot_ball", "right_foot_ball")
+# The ball of the foot (ankle-roll link frame): where it presses a footboard. A capsule across the
+# foot: two contact points on a footboard, not the seven of the G1's own sole capsules.
+FOOT_BALL_POS = (0.10, 0.0, -0.027)
+FOOT_BALL_RADIUS = 0.012
+FOOT_BALL_HALF_WIDTH = 0.03
 
 
 PELVIS_HEIGHT = 0.793
@@ -85,10 +97,25 @@ def _add_stick(spec: mujoco.MjSpec, side: str, cfg: StickCfg) -> None:
     stick.add_site(name=TIP_SITES[STICKS.index(side)], pos=tip, size=[0.005, 0, 0])
 
 
-def drummer_spec(stick: StickCfg = StickCfg()) -> mujoco.MjSpec:
-    """MjSpec of the fixed-base, 15-joint G1 with sticks."""
+def _add_foot(spec: mujoco.MjSpec, side: str) -> None:
+    spec.body(f"{side}_ankle_roll_link").add_geom(
+        name=FOOT_GEOMS[STICKS.index(side)],
+        type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+        pos=FOOT_BALL_POS,
+        quat=[np.cos(np.pi / 4), np.sin(np.pi / 4), 0.0, 0.0],  # the capsule's axis along y
+        size=[FOOT_BALL_RADIUS, FOOT_BALL_HALF_WIDTH, 0],
+        density=0.0,  # the foot's mass is the G1's
+        contype=FOOT_CONTYPE,
+        conaffinity=0,
+        condim=1,
+        group=3,
+    )
+
+
+def drummer_spec(stick: StickCfg = StickCfg(), legs: bool = False) -> mujoco.MjSpec:
+    """MjSpec of the fixed-base, 15-joint G1 with sticks (``legs``: + LEG_JOINTS and the balls of the feet)."""
     spec = g1.get_spec()
-    keep = set(ACTUATED_JOINTS)
+    keep = set(ACTUATED_JOINTS) | (set(LEG_JOINTS) if legs else set())
     for j in list(spec.joints):
         if j.name not in keep:
             spec.delete(j)
@@ -102,11 +129,14 @@ def drummer_spec(stick: StickCfg = StickCfg()) -> mujoco.MjSpec:
     spec.body("pelvis").pos = [0.0, 0.0, PELVIS_HEIGHT]
     for side in STICKS:
         _add_stick(spec, side, stick)
+        if legs:
+            _add_foot(spec, side)
     return spec
 
 
-def actuator_cfgs(gains: PDGains = PDGains()) -> tuple[BuiltinPositionActuatorCfg, ...]:
-    """One PD actuator config per joint, with the G1 motor's effort limit and armature."""
+def actuator_cfgs(gains: PDGains = PDGains(), legs: bool = False) -> tuple[BuiltinPositionActuatorCfg, ...]:
+    """One PD actuator config per joint, with the G1 motor's effort limit and armature; the legs' (``legs``)
+    with the G1 config's own PD gains (the paper has none for them)."""
     motor_of: dict[str, BuiltinPositionActuatorCfg] = {}
     for act in g1.G1_ARTICULATION.actuators:
         if not isinstance(act, BuiltinPositionActuatorCfg):  # mjlab types the tuple as the base ActuatorCfg
@@ -114,9 +144,9 @@ def actuator_cfgs(gains: PDGains = PDGains()) -> tuple[BuiltinPositionActuatorCf
         for expr in act.target_names_expr:
             motor_of[expr] = act
     cfgs = []
-    for name in ACTUATED_JOINTS:
+    for name in ACTUATED_JOINTS + (LEG_JOINTS if legs else ()):
         motor = next(a for expr, a in motor_of.items() if re.fullmatch(expr, name))
-        kp, kd = gains.for_joint(name)
+        kp, kd = leg_gains(name) if name in LEG_JOINTS else gains.for_joint(name)
         cfgs.append(
             BuiltinPositionActuatorCfg(
                 target_names_expr=(name,),
@@ -129,8 +159,8 @@ def actuator_cfgs(gains: PDGains = PDGains()) -> tuple[BuiltinPositionActuatorCf
     return tuple(cfgs)
 
 
-def drummer_entity_cfg(cfg: DrummerCfg | None = None) -> EntityCfg:
-    """mjlab EntityCfg of the drummer (fixed base, 15 PD joints, sticks).
+def drummer_entity_cfg(cfg: DrummerCfg | None = None, legs: bool = False) -> EntityCfg:
+    """mjlab EntityCfg of the drummer (fixed base, 15 PD joints, sticks; ``legs``: + the 6 LEG_JOINTS).
 
     The initial state is the gravity rest pose of ``default_pose``; actions are
     offsets from ``default_pose`` itself (q_d = β·a + q0), set in the env config.
@@ -138,18 +168,30 @@ def drummer_entity_cfg(cfg: DrummerCfg | None = None) -> EntityCfg:
     cfg = cfg or DrummerCfg()
     stick = cfg.stick
     return EntityCfg(
-        spec_fn=lambda: drummer_spec(stick),
-        articulation=EntityArticulationInfoCfg(actuators=actuator_cfgs(cfg.gains), soft_joint_pos_limit_factor=0.95),
+        spec_fn=lambda: drummer_spec(stick, legs),
+        articulation=EntityArticulationInfoCfg(
+            actuators=actuator_cfgs(cfg.gains, legs), soft_joint_pos_limit_factor=0.95
+        ),
         init_state=EntityCfg.InitialStateCfg(
             pos=(0.0, 0.0, 0.0),  # the spec already puts the pelvis at PELVIS_HEIGHT
-            joint_pos=rest_pose(cfg),  # start at rest, not sagging onto the drums
+            joint_pos=rest_pose(cfg, legs=legs),  # start at rest, not sagging onto the drums
             joint_vel={".*": 0.0},
         ),
         sort_actuators=True,
     )
 
 
-def rest_pose(cfg: DrummerCfg | None = None, iterations: int = 100) -> dict[str, float]:
+def leg_gains(name: str) -> tuple[float, float]:
+    """(Kp, Kd) of a leg joint: the G1 config's (mjlab's asset zoo)."""
+    motor = next(
+        a
+        for a in g1.G1_ARTICULATION.actuators
+        if isinstance(a, BuiltinPositionActuatorCfg) and any(re.fullmatch(e, name) for e in a.target_names_expr)
+    )
+    return motor.stiffness, motor.damping
+
+
+def rest_pose(cfg: DrummerCfg | None = None, iterations: int = 100, legs: bool = False) -> dict[str, float]:
     """Joint angles where the PD controller holding ``default_pose`` balances gravity.
 
     With the paper's gains the arms sag visibly under gravity (≈0.12 rad at the
@@ -158,15 +200,16 @@ def rest_pose(cfg: DrummerCfg | None = None, iterations: int = 100) -> dict[str,
     the fixed point q = q0 − τ_gravity(q) / Kp on the plain MuJoCo model.
     """
     cfg = cfg or DrummerCfg()
-    model = drummer_spec(cfg.stick).compile()
+    model = drummer_spec(cfg.stick, legs).compile()
     data = mujoco.MjData(model)
-    adr = np.array([model.joint(j).qposadr[0] for j in ACTUATED_JOINTS])
-    dof = np.array([model.joint(j).dofadr[0] for j in ACTUATED_JOINTS])
-    q0 = np.array([cfg.default_pose[j] for j in ACTUATED_JOINTS])
-    kp = np.array([cfg.gains.for_joint(j)[0] for j in ACTUATED_JOINTS])
+    joints = ACTUATED_JOINTS + (LEG_JOINTS if legs else ())
+    adr = np.array([model.joint(j).qposadr[0] for j in joints])
+    dof = np.array([model.joint(j).dofadr[0] for j in joints])
+    q0 = np.array([(cfg.default_pose | cfg.leg_pose)[j] for j in joints])
+    kp = np.array([(leg_gains(j) if j in LEG_JOINTS else cfg.gains.for_joint(j))[0] for j in joints])
     q = q0.copy()
     for _ in range(iterations):
         data.qpos[adr] = q
         mujoco.mj_forward(model, data)
         q = 0.5 * q + 0.5 * (q0 - data.qfrc_bias[dof] / kp)
-    return {j: float(v) for j, v in zip(ACTUATED_JOINTS, q, strict=False)}
+    return {j: float(v) for j, v in zip(joints, q, strict=True)}

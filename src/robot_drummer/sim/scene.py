@@ -15,7 +15,7 @@ from mjlab.scene import Scene, SceneCfg
 from mjlab.sim import MujocoCfg
 
 from robot_drummer.scene_cfg import DrummerCfg, KitCfg
-from robot_drummer.sim.hits import DrumHitSensorCfg
+from robot_drummer.sim.hits import DrumHitSensorCfg, PedalHitSensorCfg
 from robot_drummer.sim.kit import kit_entity_cfg
 from robot_drummer.sim.names import KIT, ROBOT, scoped
 from robot_drummer.sim.robot import ACTUATED_JOINTS, drummer_entity_cfg
@@ -27,15 +27,24 @@ LINESEARCH_ITERATIONS = 20
 
 
 def drumming_scene_cfg(
-    drummer: DrummerCfg, kit: KitCfg, force_threshold: float, decimation: int, num_envs: int = 1
+    drummer: DrummerCfg,
+    kit: KitCfg,
+    force_threshold: float,
+    decimation: int,
+    num_envs: int = 1,
+    full_kit: bool = False,
 ) -> SceneCfg:
-    """mjlab SceneCfg of ``num_envs`` drummers, each with a kit and a hit sensor."""
+    """mjlab SceneCfg of ``num_envs`` drummers, each with a kit and a hit sensor (``full_kit``: the legs
+    actuated, the pedals and their hit sensor, :mod:`robot_drummer.sim.pedals`)."""
+    sensors: tuple = (DrumHitSensorCfg(force_threshold=force_threshold, decimation=decimation),)
+    if full_kit:
+        sensors += (PedalHitSensorCfg(force_threshold=force_threshold, decimation=decimation),)
     return SceneCfg(
         num_envs=num_envs,
         env_spacing=3.0,
         terrain=None,
-        entities={ROBOT: drummer_entity_cfg(drummer), KIT: kit_entity_cfg(kit)},
-        sensors=(DrumHitSensorCfg(force_threshold=force_threshold, decimation=decimation),),
+        entities={ROBOT: drummer_entity_cfg(drummer, full_kit), KIT: kit_entity_cfg(kit, full_kit)},
+        sensors=sensors,
     )
 
 
@@ -51,21 +60,24 @@ def compile_scene(
     force_threshold: float = 5.0,
     decimation: int = 4,
     spec_fn: Callable[[mujoco.MjSpec], None] | None = None,
+    full_kit: bool = False,
 ) -> mujoco.MjModel:
     """The plain-MuJoCo model of one drummer's scene, with the env's physics options.
 
     ``spec_fn`` edits the scene's MjSpec before it compiles (the native backend adds read-only sensors).
     """
-    cfg = drumming_scene_cfg(drummer, kit, force_threshold, decimation)
+    cfg = drumming_scene_cfg(drummer, kit, force_threshold, decimation, full_kit=full_kit)
     cfg.spec_fn = spec_fn
     model = Scene(cfg, "cpu").compile()
     mujoco_cfg(physics_dt).apply(model)
     return model
 
 
-def actuated_joint_indices(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(qpos address, dof address, actuator id) of each of ACTUATED_JOINTS, in that order."""
-    jid = [model.joint(scoped(ROBOT, j)).id for j in ACTUATED_JOINTS]
+def actuated_joint_indices(
+    model: mujoco.MjModel, joints: tuple[str, ...] = ACTUATED_JOINTS
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(qpos address, dof address, actuator id) of each of ``joints`` (the robot's), in that order."""
+    jid = [model.joint(scoped(ROBOT, j)).id for j in joints]
     qadr = np.array([model.jnt_qposadr[j] for j in jid])
     dadr = np.array([model.jnt_dofadr[j] for j in jid])
     act = np.array([next(a for a in range(model.nu) if model.actuator_trnid[a, 0] == j) for j in jid])
