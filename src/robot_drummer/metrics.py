@@ -41,7 +41,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from robot_drummer.music.kit import DRUMS, NUM_DRUMS
+from robot_drummer.music.kit import DRUMS
 
 
 @dataclass(frozen=True)
@@ -67,33 +67,35 @@ def prf_from_counts(tp: int, fp: int, fn: int) -> PRF:
     return PRF(float(p), float(r), float(f), int(tp), int(fp), int(fn))
 
 
-def _binary(name: str, a) -> np.ndarray:
+def _binary(name: str, a, names: tuple[str, ...] | None = DRUMS) -> np.ndarray:
+    """``a`` as a bool ``[T, len(names)]`` matrix (``names`` None: any number of columns)."""
     a = np.asarray(a)
-    if a.ndim != 2 or a.shape[1] != NUM_DRUMS:
-        raise ValueError(f"{name} must have shape [T, {NUM_DRUMS}], got {a.shape}")
+    if a.ndim != 2 or (names is not None and a.shape[1] != len(names)):
+        raise ValueError(f"{name} must have shape [T, {'D' if names is None else len(names)}], got {a.shape}")
     if a.dtype != bool and not np.isin(a, (0, 1)).all():
         raise ValueError(f"{name} must be 0/1")
     return a.astype(bool)
 
 
 def timestep_prf(targets, hits) -> PRF:
-    """The paper's per-timestep P/R/F1 of ``hits[T, 6]`` against ``targets[T, 6]``."""
-    t, h = _binary("targets", targets), _binary("hits", hits)
+    """The paper's per-timestep P/R/F1 of ``hits[T, D]`` against ``targets[T, D]`` (D drums: the paper's 6, the
+    full kit's 8, one pedal's 1)."""
+    t, h = _binary("targets", targets, None), _binary("hits", hits, None)
     if t.shape != h.shape:
         raise ValueError(f"targets {t.shape} and hits {h.shape} differ in shape")
     return prf_from_counts(int((t & h).sum()), int((~t & h).sum()), int((t & ~h).sum()))
 
 
-def per_drum_timestep_prf(targets, hits) -> dict[str, PRF]:
-    """:func:`timestep_prf` of each drum column."""
-    t, h = _binary("targets", targets), _binary("hits", hits)
+def per_drum_timestep_prf(targets, hits, names: tuple[str, ...] = DRUMS) -> dict[str, PRF]:
+    """:func:`timestep_prf` of each drum column (columns named ``names``)."""
+    t, h = _binary("targets", targets, names), _binary("hits", hits, names)
     if t.shape != h.shape:
         raise ValueError("targets and hits differ in shape")
     return {
         d: prf_from_counts(
             int((t[:, i] & h[:, i]).sum()), int((~t[:, i] & h[:, i]).sum()), int((t[:, i] & ~h[:, i]).sum())
         )
-        for i, d in enumerate(DRUMS)
+        for i, d in enumerate(names)
     }
 
 

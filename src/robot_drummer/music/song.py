@@ -27,6 +27,19 @@ DEFAULT_FPS = 50.0
 
 
 @dataclass(frozen=True)
+class FeetPart:
+    """What the feet play on the full kit.
+
+    Attributes:
+        chain: the kicks and hi-hat chicks, a chain over PEDALS at the stick chain's steps, rate and length.
+        hihat_open: ``[T]`` bool, the stick chain's hi-hat targets to strike open (pedal up); the others closed.
+    """
+
+    chain: ContactChain
+    hihat_open: np.ndarray
+
+
+@dataclass(frozen=True)
 class Song:
     """A song as the robot sees it."""
 
@@ -37,10 +50,7 @@ class Song:
     chain: ContactChain
     dropped_notes: dict[str, int]
     kit: str = "paper"
-    # The full kit's: what the feet play (a chain over PEDALS at the chain's steps and rate), and
-    # ``[T]`` bool, the hi-hat targets to strike open (pedal up); None on the paper's kit.
-    feet: ContactChain | None = None
-    hihat_open: np.ndarray | None = None
+    feet: FeetPart | None = None  # the full kit's; None on the paper's
 
     @property
     def features(self) -> ChainFeatures:
@@ -48,7 +58,7 @@ class Song:
         the sticks' (steps asking more than two stick drums)."""
         if self.feet is None:
             return chain_features(self.chain)
-        whole = chain_features(whole_kit_chain(self.chain, self.feet))
+        whole = chain_features(whole_kit_chain(self.chain, self.feet.chain))
         return dataclasses.replace(whole, polyphony=polyphony_percent(self.chain))
 
     def report(self) -> dict:
@@ -203,8 +213,8 @@ def song_from_track(
             onset_times=chain.onset_times,
         )
     dropped_notes = {r: int(dropped.get(r, 0)) for r in ("kick", "unmapped", "articulation", "user")}
-    hihat_open = _hihat_open(track, keep, drum_of, chain) if kit == "full" else None
-    return Song(track.name, source, track, mapping, chain, dropped_notes, kit, feet, hihat_open)
+    part = None if feet is None else FeetPart(feet, _hihat_open(track, keep, drum_of, chain))
+    return Song(track.name, source, track, mapping, chain, dropped_notes, kit, part)
 
 
 def load_song(

@@ -33,13 +33,15 @@ import numpy as np
 from mujoco import rollout as mj_rollout
 
 from robot_drummer.functional.hits import HitState, hit_control_step, new_hit_state, reset_hit_state
-from robot_drummer.music.kit import DRUMS, NUM_DRUMS
+from robot_drummer.music.kit import DRUMS, NUM_DRUMS, PEDALS
 from robot_drummer.options.perturb import Perturbation
 from robot_drummer.options.task import TaskOptions
-from robot_drummer.sim.hits import hit_sensor_addresses, read_contacts
+from robot_drummer.sim.hits import hit_sensor_addresses, pedal_sensor_addresses, read_contacts
 from robot_drummer.sim.names import KIT, ROBOT, ROOT_BODY, TIP_SITES, scoped
+from robot_drummer.sim.pedals import hihat_closed
+from robot_drummer.sim.pedals import joint_name as pedal_joint
 from robot_drummer.sim.perturb import perturb_model
-from robot_drummer.sim.robot import ACTUATED_JOINTS, rest_pose
+from robot_drummer.sim.robot import ACTUATED_JOINTS, LEG_JOINTS, rest_pose
 from robot_drummer.sim.scene import actuated_joint_indices, compile_scene
 
 TIP_SENSOR = "native_tip_{}"
@@ -101,6 +103,36 @@ def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     return v + w * t + np.cross(u, t)
 
 
+class FeetSim:
+    """The full kit's part of :class:`NativeSim`: the legs' actuators, the pedals' hits and angles.
+
+    Attributes:
+        hit_state: the pedals' hit detector, ``[N, 1, 2]`` (striker × pedal, PEDALS order).
+        hihat_closed: ``[N]`` bool, the hi-hat pedal is closed after the last step (within CLOSED_ANGLE of its stop).
+    """
+
+    def __init__(self, m: mujoco.MjModel, task: TaskOptions, num_envs: int, rest: dict[str, float]):
+        self.qadr, self.dadr, self.act = actuated_joint_indices(m, LEG_JOINTS)
+        self.q_rest = np.array([rest[j] for j in LEG_JOINTS])
+        pose = task.drummer.leg_pose
+        self.q_default = np.tile([pose[j] for j in LEG_JOINTS], (num_envs, 1))
+        self.found_adr, self.force_adr = pedal_sensor_addresses(m)
+        self.pedal_qadr = np.array([m.jnt_qposadr[m.joint(scoped(KIT, pedal_joint(p))).id] for p in PEDALS])
+        self.hit_state: HitState = new_hit_state(num_envs, None, len(PEDALS), 1)
+        self.hihat_closed = np.zeros(num_envs, bool)
+
+    def reset(self, ids: np.ndarray, qpos: np.ndarray) -> None:
+        qpos[:, self.qadr] = self.q_rest
+        reset_hit_state(self.hit_state, ids)
+        self.hihat_closed[ids] = False
+
+    def after_step(self, sd: np.ndarray, qpos: np.ndarray, threshold: float, decimation: int) -> None:
+        """Pedal hits of the substeps' sensor data ``sd [K, N, nsensordata]``, the hi-hat's state after them."""
+        touching, force = read_contacts(sd, self.found_adr, self.force_adr)
+        self.hit_state = hit_control_step(self.hit_state, touching, force, threshold, decimation)
+        self.hihat_closed = hihat_closed(qpos[:, self.pedal_qadr[PEDALS.index("hihat_pedal")]])
+
+
 class NativeSim:
     """N copies of the drumming scene in plain MuJoCo (see module docstring).
 
@@ -132,6 +164,7 @@ class NativeSim:
             task.force_threshold,
             task.decimation,
             spec_fn=add_reward_sensors if reward_sensors else None,
+            full_kit=task.full_kit,
         )
         if perturbation is not None:
             perturb_model(m, perturbation, seed)
@@ -143,8 +176,9 @@ class NativeSim:
         self.qadr, self.dadr, self.act = actuated_joint_indices(m)
         self.tip_sites = np.array([m.site(scoped(ROBOT, s)).id for s in TIP_SITES])
         self.found_adr, self.force_adr = hit_sensor_addresses(m)  # [2 sticks, 6 drums]
-        rest = rest_pose(task.drummer)
+        rest = rest_pose(task.drummer, legs=task.full_kit)
         self.q_rest = np.array([rest[j] for j in ACTUATED_JOINTS])
+        self.feet = FeetSim(m, task, num_envs, rest) if task.full_kit else None
         self.reward_sensors = reward_sensors
         if reward_sensors:
             self._tip_adr = np.stack([_sensor_slice(m, TIP_SENSOR.format(s)) for s in TIP_SITES])
@@ -223,12 +257,17 @@ class NativeSim:
         qpos[:, self.qadr] = self.q_rest if joint_pos is None else joint_pos
         if joint_vel is not None:
             qvel[:, self.dadr] = joint_vel
+        if self.feet is not None:
+            self.feet.reset(ids, qpos)
         self.set_state(ids, qpos, qvel)
         reset_hit_state(self.hit_state, ids)
 
     # ----------------------------------------------------------------- step
-    def step(self, q_d: np.ndarray) -> HitState:
+    def step(self, q_d: np.ndarray, q_legs: np.ndarray | None = None) -> HitState:
         """One env step of every env with PD targets ``q_d [N, 15]`` held over the substeps; returns its hits.
+
+        On the full kit ``q_legs [N, 6]`` are the legs' PD targets (LEG_JOINTS; default: the leg pose) and
+        :attr:`feet` has the pedals' hits of the step.
 
         An env whose simulation diverged comes out with NaN joint positions and velocities, as MuJoCo Warp
         propagates them (MuJoCo C instead resets such an env's data and goes on from there, which the time
@@ -236,6 +275,8 @@ class NativeSim:
         """
         time_before = self.state[:, 0].copy()
         self._ctrl[:, :, self.act] = q_d[:, None, :]
+        if self.feet is not None:
+            self._ctrl[:, :, self.feet.act] = (self.feet.q_default if q_legs is None else q_legs)[:, None, :]
         self._pool.rollout(
             [self.models[w] for w in self.world],
             self._datas,
@@ -254,6 +295,8 @@ class NativeSim:
         sd = self._sensor_out.transpose(1, 0, 2)  # [substep, N, sensordata]
         touching, force = read_contacts(sd, self.found_adr, self.force_adr)  # [K, N, 2, 6]
         self.hit_state = hit_control_step(self.hit_state, touching, force, self.threshold, self.decimation)
+        if self.feet is not None:
+            self.feet.after_step(sd, self.qpos, self.threshold, self.decimation)
         self.steps_taken += 1
         return self.hit_state
 

@@ -20,6 +20,8 @@ if TYPE_CHECKING:
     from robot_drummer.planner.cfg import PlannerCfg
 
 Observation = Literal["goals", "phase", "none"]
+# The paper's six stick drums, or the full kit: + kick drum and hi-hat pedal, played by the feet.
+Kit = Literal["paper", "full"]
 # none: pure RL (the paper); residual: the policy corrects the planner drummer's actions;
 # warm-start: the actor is behaviour-cloned from the planner before PPO, then acts alone.
 Guidance = Literal["none", "residual", "warm-start"]
@@ -132,12 +134,18 @@ class TaskOptions:
     # --no-planner-dynamics); the others are
     # data a spec or code sets.
     planner: PlannerParams = knob(default_factory=_guide_planner, only=("timing", "edge_margin", "dynamics"))
+    drum_kit: Kit = knob(
+        "paper",
+        "paper: the six stick drums, kicks dropped (the paper); full: + kick drum and hi-hat pedal played by the"
+        " feet, open and closed hi-hat (docs/full_kit.md)",
+        flag="kit",
+    )
     kit: KitCfg = knob(default_factory=KitCfg, expose=False)
     drummer: DrummerCfg = knob(default_factory=DrummerCfg, expose=False)
 
     def validate(self) -> None:
         """Raise UsageError naming the first impossible setting."""
-        for name, allowed in (("guidance", GUIDANCES), ("observation", OBSERVATIONS)):
+        for name, allowed in (("guidance", GUIDANCES), ("observation", OBSERVATIONS), ("drum_kit", get_args(Kit))):
             if getattr(self, name) not in allowed:
                 raise UsageError(f"{getattr(self, name)!r} is not one of {', '.join(allowed)}", name)
         positive = ["num_envs", "action_scale", "physics_dt", "decimation", "residual_scale"]
@@ -157,6 +165,10 @@ class TaskOptions:
             raise UsageError(
                 "target velocities are shown with the contact goals (--observation goals)", "observe_velocity"
             )
+
+    @property
+    def full_kit(self) -> bool:
+        return self.drum_kit == "full"
 
     @property
     def fps(self) -> float:

@@ -70,6 +70,11 @@ def joint_name(pedal: str) -> str:
     return f"{pedal}_hinge"
 
 
+def hihat_closed(angle):
+    """Whether the hi-hat is closed at hi-hat pedal angle(s) ``angle`` (rad): within CLOSED_ANGLE of the stop."""
+    return np.asarray(angle) >= STOP_ANGLE - CLOSED_ANGLE
+
+
 def _rot_y(angle: float) -> np.ndarray:
     c, s = np.cos(angle), np.sin(angle)
     return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
