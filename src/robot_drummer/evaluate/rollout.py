@@ -28,12 +28,14 @@ import torch
 from tensordict import TensorDict
 
 from robot_drummer.errors import UsageError
-from robot_drummer.functional.velocity import force_to_velocity
+from robot_drummer.functional.velocity import PEDAL_CURVE, force_to_velocity
 from robot_drummer.music.chain import ContactChain
-from robot_drummer.music.kit import DRUMS
+from robot_drummer.music.kit import DRUMS, PEDALS
+from robot_drummer.music.song import FeetPart
 from robot_drummer.options.evaluate import BACKENDS, BASELINES, Backend, default_backend
 from robot_drummer.options.perturb import Perturbation
 from robot_drummer.options.task import TaskOptions
+from robot_drummer.planner.feet import HIHAT, FeetPlan, FootPlanner
 from robot_drummer.planner.plan import Planner
 from robot_drummer.runs import load_actor, load_run, make_env, quiet, resolve_checkpoint
 from robot_drummer.sim.names import HIT_SENSOR, ROBOT
@@ -43,6 +45,27 @@ from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND
 from robot_drummer.tasks.drumming.song_layout import LayoutPlan
 
 STICK_NAMES = ("left", "right")
+# Who plays each pedal of the full kit.
+PEDAL_LIMBS = {"kick": "right foot", "hihat_pedal": "left foot"}
+
+
+@dataclass
+class PedalRecord:
+    """What the feet did in N rollouts on the full kit (R rollouts, S recorded steps, PEDALS order).
+
+    Attributes:
+        feet: what they were asked to play.
+        hits / force / substep: ``[R, S, 2]`` onsets, peak force (N), onset substep (-1: none) per pedal.
+        hihat_closed: ``[R, S]`` bool, the hi-hat closed after each step.
+        plan: the feet planner's summary (its late starts), or None when no planner moved the legs.
+    """
+
+    feet: FeetPart
+    hits: np.ndarray
+    force: np.ndarray
+    substep: np.ndarray
+    hihat_closed: np.ndarray
+    plan: dict | None = None
 
 
 @dataclass
@@ -78,6 +101,7 @@ class Rollouts:
     mj_model: object = None  # the compiled scene, for rendering
     backend: str = "mjlab"
     planner: dict | None = None
+    pedals: PedalRecord | None = None  # the full kit's feet (None on the paper's kit)
 
     @property
     def num_rollouts(self) -> int:
@@ -101,6 +125,37 @@ class Rollouts:
         played = force_to_velocity(force, np.broadcast_to(np.arange(len(DRUMS)), force.shape))
         out[self.steps[inside]] = np.where(self.hits[r][inside].any(axis=1), played, 0)
         return out
+
+    def _song_rows(self, values: np.ndarray, fill=0) -> np.ndarray:
+        """``[T, ...]`` per song step of per-recorded-step ``values [S, ...]`` (steps outside the song dropped)."""
+        t = self.chain.num_steps
+        out = np.full((t, *values.shape[1:]), fill, dtype=values.dtype)
+        inside = (self.steps >= 0) & (self.steps < t)
+        out[self.steps[inside]] = values[inside]
+        return out
+
+    def executed_pedals(self, r: int) -> np.ndarray:
+        """``[T, 2]`` pedals struck (kick, hi-hat chick) in each song step of rollout r (full kit)."""
+        assert self.pedals is not None
+        return self._song_rows(self.pedals.hits[r], False)
+
+    def pedal_velocities(self, r: int) -> np.ndarray:
+        """``[T, 2]`` MIDI velocity of each pedal's strike in each song step of rollout r (0: none)."""
+        assert self.pedals is not None
+        p = self.pedals
+        played = force_to_velocity(p.force[r], np.broadcast_to(np.arange(len(PEDALS)), p.force[r].shape), PEDAL_CURVE)
+        return self._song_rows(np.where(p.hits[r], played, 0))
+
+    def hihat_closed(self, r: int) -> np.ndarray:
+        """``[T]`` bool: the hi-hat was closed in each song step of rollout r (full kit)."""
+        assert self.pedals is not None
+        return self._song_rows(self.pedals.hihat_closed[r], False)
+
+    def whole_kit(self, r: int) -> tuple[np.ndarray, np.ndarray]:
+        """(targets, executed), each ``[T, 8]`` over DRUMS + PEDALS: the full kit's paper metric's input."""
+        assert self.pedals is not None
+        targets = np.concatenate([self.chain.targets, self.pedals.feet.chain.targets], axis=1) > 0
+        return targets, np.concatenate([self.executed(r), self.executed_pedals(r)], axis=1)
 
     def hit_log(self, r: int) -> list[dict]:
         """Every executed hit and every missed target of rollout r, in time order: its time, step,
@@ -143,7 +198,48 @@ class Rollouts:
                         "result": "missed",
                     }
                 )
+        if self.pedals is not None:
+            log += self._pedal_log(r)
         log.sort(key=lambda e: (e["time_s"], e["drum"]))
+        return log
+
+    def _pedal_log(self, r: int) -> list[dict]:
+        """The hit log's entries of the pedals (drum: kick / hihat_pedal; stick: the foot)."""
+        assert self.pedals is not None
+        p, fps, t = self.pedals, self.chain.fps, self.chain.num_steps
+        targets, wanted = p.feet.chain.targets, p.feet.chain.dense_velocities
+        played = self.pedal_velocities(r)
+        log, hit_cells = [], set()
+        for k, s in enumerate(self.steps):
+            for d in np.flatnonzero(p.hits[r, k]):
+                correct = bool(0 <= s < t and targets[s, d] > 0)
+                hit_cells.add((int(s), int(d)))
+                log.append(
+                    {
+                        "time_s": round(float((s + p.substep[r, k, d] / self.decimation) / fps), 4),
+                        "step": int(s),
+                        "drum": PEDALS[d],
+                        "stick": PEDAL_LIMBS[PEDALS[d]],
+                        "force_n": round(float(p.force[r, k, d]), 2),
+                        "velocity": int(played[s, d]) if 0 <= s < t else None,
+                        "target_velocity": int(wanted[s, d]) if correct else None,
+                        "result": "correct" if correct else "wrong",
+                    }
+                )
+        for s, d in zip(*np.nonzero(targets), strict=False):
+            if (int(s), int(d)) not in hit_cells:
+                log.append(
+                    {
+                        "time_s": round(float(s / fps), 4),
+                        "step": int(s),
+                        "drum": PEDALS[d],
+                        "stick": None,
+                        "force_n": 0.0,
+                        "velocity": None,
+                        "target_velocity": int(wanted[s, d]),
+                        "result": "missed",
+                    }
+                )
         return log
 
 
@@ -166,6 +262,8 @@ class PlayEnv(Protocol):
     def reset(self) -> TensorDict: ...
     def step(self, action: torch.Tensor) -> TensorDict: ...
     def step_hits(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+    def step_feet(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None: ...
+    def set_feet_plan(self, plan: FeetPlan | None) -> None: ...
     def joint_pos(self, r: int) -> np.ndarray: ...
     def close(self) -> None: ...
 
@@ -211,6 +309,12 @@ class MjlabPlayEnv:
         d = self.env.scene[HIT_SENSOR].data
         return d.hits.cpu().numpy(), d.peak_force.cpu().numpy(), d.onset_substep.cpu().numpy()
 
+    def step_feet(self) -> None:
+        return None  # the full kit plays on the native backend
+
+    def set_feet_plan(self, plan: FeetPlan | None) -> None:
+        raise UsageError("the full kit plays on the native backend", "backend")
+
     def joint_pos(self, r: int) -> np.ndarray:
         return self.env.scene[ROBOT].data.joint_pos[r].cpu().numpy().copy()
 
@@ -237,6 +341,8 @@ def make_play_env(
         raise UsageError("native: runs on the CPU (use mjlab on a GPU)", "backend")
     if backend != "native" and perturbation is not None and not perturbation.is_nominal():
         raise UsageError("perturbed worlds are simulated on the native backend", "perturb")
+    if backend != "native" and task.full_kit:
+        raise UsageError("the full kit plays on the native backend (--backend native, --device cpu)", "backend")
     plan = plan_for_env(chain, task, play=True, progress=progress)  # None unless the env needs one
     if backend == "native":
         from robot_drummer.native.env import NativePlayEnv
@@ -256,15 +362,20 @@ def rollout(
     env: PlayEnv | None = None,
     progress: bool = False,
     perturbation: Perturbation | None = None,
+    feet: FeetPart | None = None,
 ) -> Rollouts:
     """Play the whole song ``num_rollouts`` times in parallel.
 
     ``policy`` is "zero", "random", "planner" or a callable ``obs TensorDict -> actions [N, 15]``.
     ``backend`` defaults to :func:`default_backend` of the device; an ``env`` given is used as is.
     ``perturbation``: play in a perturbed world (:mod:`robot_drummer.options.perturb`; native backend).
+    ``feet``: on the full kit (``task.drum_kit``), what the feet play (the song's :class:`FeetPart`): the
+    planner's feet play it (:mod:`robot_drummer.planner.feet`); with any other policy the legs hold their pose.
     """
     if num_rollouts < 1:
         raise ValueError("num_rollouts must be >= 1")
+    if task.full_kit != (feet is not None):
+        raise ValueError("the full kit needs the song's feet part, the paper's kit none")
     if isinstance(policy, str) and policy not in BASELINES:
         raise ValueError(f"policy must be a callable or one of {BASELINES}, got {policy!r}")
     backend = backend or default_backend(device)
@@ -283,7 +394,15 @@ def rollout(
             act, plan = (
                 baseline_policy(policy, chain, task, env, gen, progress) if isinstance(policy, str) else (policy, None)
             )
-            ro = _play(env, obs, act, chain, task, name, progress)
+            feet_plan = None
+            if feet is not None and policy == "planner":
+                feet_plan = FootPlanner(task.planner_cfg()).plan(
+                    feet, chain.targets[:, HIHAT], env.start_step, env.end_step
+                )
+            env.set_feet_plan(feet_plan)
+            ro = _play(env, obs, act, chain, task, name, progress, feet)
+            if ro.pedals is not None and feet_plan is not None:
+                ro.pedals.plan = {"late": feet_plan.late}
     finally:
         torch.set_num_threads(threads)
         if own_env:
@@ -316,13 +435,20 @@ def planner_summary(plan: Planner) -> dict:
 
 
 def _play(
-    env: PlayEnv, obs: TensorDict, act: Callable, chain: ContactChain, opts: TaskOptions, name: str, progress: bool
+    env: PlayEnv,
+    obs: TensorDict,
+    act: Callable,
+    chain: ContactChain,
+    opts: TaskOptions,
+    name: str,
+    progress: bool,
+    feet_part: FeetPart | None = None,
 ) -> Rollouts:
-    """One batch of rollouts from a fresh reset to the end of the song."""
+    """One batch of rollouts from a fresh reset to the end of the song (``feet_part``: the full kit's)."""
     from tqdm import tqdm
 
     start, end = env.start_step, env.end_step
-    rec_steps, hits, force, sub, qpos = [], [], [], [], []
+    rec_steps, hits, force, sub, qpos, feet = [], [], [], [], [], []
     for _ in tqdm(range(end - start + 1), desc="rollout", unit="step", disable=not progress, leave=False):
         rec_steps.append(int(env.song_step[0]))
         obs = env.step(act(obs))
@@ -331,6 +457,12 @@ def _play(
         force.append(f.copy())
         sub.append(o.copy())
         qpos.append(env.joint_pos(0))
+        if (pedals := env.step_feet()) is not None:
+            feet.append([x.copy() for x in pedals])
+    record = None
+    if feet and feet_part is not None:
+        ph, pf, po, closed = (np.stack(x, axis=1) for x in zip(*feet, strict=True))
+        record = PedalRecord(feet_part, ph, pf, po, closed)
     return Rollouts(
         chain=chain,
         steps=np.array(rec_steps),
@@ -341,6 +473,7 @@ def _play(
         decimation=opts.decimation,
         policy=name,
         mj_model=env.mj_model,
+        pedals=record,
     )
 
 

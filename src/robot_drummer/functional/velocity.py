@@ -29,25 +29,28 @@ from typing import Any
 import numpy as np
 import torch
 
-from robot_drummer.music.kit import NUM_DRUMS
+from robot_drummer.music.kit import NUM_DRUMS, PEDALS
 
 
 @dataclass(frozen=True)
 class VelocityCurve:
     """Per-drum log map from peak force (N) to MIDI velocity (see the module docstring)."""
 
-    soft_n: tuple[float, ...]  # F_soft per drum (kit order): velocity 1
+    soft_n: tuple[float, ...]  # F_soft per drum (kit order; the pedals' curve: PEDALS order): velocity 1
     loud_n: tuple[float, ...]  # F_loud per drum: velocity 127
 
     def __post_init__(self) -> None:
-        if len(self.soft_n) != NUM_DRUMS or len(self.loud_n) != NUM_DRUMS:
-            raise ValueError(f"soft_n and loud_n must have {NUM_DRUMS} forces (kit order)")
+        if len(self.soft_n) != len(self.loud_n) or len(self.soft_n) not in (NUM_DRUMS, len(PEDALS)):
+            raise ValueError(f"soft_n and loud_n must have {NUM_DRUMS} forces (kit order) or {len(PEDALS)} (pedals)")
         if not all(0 < a < b for a, b in zip(self.soft_n, self.loud_n, strict=True)):
             raise ValueError(f"need 0 < soft_n < loud_n per drum, got {self.soft_n}, {self.loud_n}")
 
 
 # bench/velocity_calibration.py on the default drummer and kit (snare, tom1, tom2, hi-hat, crash, ride).
 CALIBRATED = VelocityCurve(soft_n=(6.4, 12.0, 14.4, 6.5, 6.9, 6.1), loud_n=(18.9, 30.8, 45.3, 22.5, 15.1, 14.9))
+# The full kit's pedals (kick beater on the bass drum head, hi-hat pedal on its stop): the peak force of the feet
+# planner's softest and loudest press from rest (``bench/full_kit.py --calibrate``).
+PEDAL_CURVE = VelocityCurve(soft_n=(20.9, 12.9), loud_n=(86.9, 35.0))
 
 
 def force_to_velocity(force: Any, drum: Any, curve: VelocityCurve = CALIBRATED) -> Any:

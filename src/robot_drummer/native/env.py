@@ -35,6 +35,7 @@ from robot_drummer.native.observations import add_sensor_noise, check_terms, obs
 from robot_drummer.native.sim import NativeSim
 from robot_drummer.options.perturb import Perturbation
 from robot_drummer.options.task import TaskOptions, check_rate
+from robot_drummer.planner.feet import FeetPlan
 from robot_drummer.sim.robot import ACTUATED_JOINTS
 from robot_drummer.tasks.drumming.drumming_env_cfg import lookahead_steps, observation_terms, plan_for_env
 from robot_drummer.tasks.drumming.song_layout import LayoutPlan
@@ -117,6 +118,7 @@ class NativePlayEnv:
 
         self.song_step = np.zeros(num_rollouts, dtype=np.int64)
         self.last_action = torch.zeros(num_rollouts, len(ACTUATED_JOINTS))
+        self.feet_plan: FeetPlan | None = None  # the full kit's leg targets (else: the leg pose)
 
     # ---------------------------------------------------------------- state
     @property
@@ -127,6 +129,19 @@ class NativePlayEnv:
         """(hits bool, peak force, onset substep) of the last env step, each ``[R, 2, 6]``."""
         h = self.sim.hit_state
         return h.hits, h.peak, h.onset
+
+    def step_feet(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+        """The full kit's pedals in the last env step: (hits, peak force, onset substep) each ``[R, 2]``
+        (PEDALS order) and ``[R]`` whether the hi-hat is closed after it; None on the paper's kit."""
+        feet = self.sim.feet
+        if feet is None:
+            return None
+        h = feet.hit_state
+        return h.hits[:, 0], h.peak[:, 0], h.onset[:, 0], feet.hihat_closed
+
+    def set_feet_plan(self, plan: FeetPlan | None) -> None:
+        """The legs follow ``plan``'s targets at each song step (the planner's feet); None: the leg pose."""
+        self.feet_plan = plan
 
     def joint_pos(self, r: int) -> np.ndarray:
         """``[nq]`` joint positions of rollout r (for the video)."""
@@ -176,7 +191,8 @@ class NativePlayEnv:
         if self._queue:  # action latency: the motors get the (whole) action of `action_latency` steps ago
             self._queue.append(a)
             a = self._queue.pop(0)
-        self.sim.step(F.joint_targets(a.double(), self.scale, self.offset).numpy())
+        legs = None if self.feet_plan is None else self.feet_plan.targets_at(self.song_step)
+        self.sim.step(F.joint_targets(a.double(), self.scale, self.offset).numpy(), legs)
         self.song_step += 1
 
     def observe(self) -> TensorDict:
