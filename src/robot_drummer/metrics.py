@@ -41,7 +41,17 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from robot_drummer.music.kit import DRUMS
+from robot_drummer.music.kit import DRUMS, PEDALS
+
+KIT_DRUMS = DRUMS + PEDALS  # every drum a score can name (the full kit's pedals after the stick drums)
+
+
+def _names(*dicts: dict) -> tuple[str, ...]:
+    """The drums the onset dicts are over: the six stick drums, and the pedals if any dict has them."""
+    unknown = set().union(*dicts) - set(KIT_DRUMS)
+    if unknown:
+        raise ValueError(f"unknown drums: {sorted(unknown)}")
+    return DRUMS + tuple(p for p in PEDALS if any(p in d for d in dicts))
 
 
 @dataclass(frozen=True)
@@ -134,13 +144,11 @@ def onset_prf(
     """Onset P/R/F1 per drum and pooled over drums.
 
     Args:
-        target_onsets / executed_onsets: ``{drum: onset times in s}`` (missing drums = none).
+        target_onsets / executed_onsets: ``{drum: onset times in s}`` (missing drums = none; the full kit's
+            pedals are drums too).
     """
-    unknown = (set(target_onsets) | set(executed_onsets)) - set(DRUMS)
-    if unknown:
-        raise ValueError(f"unknown drums: {sorted(unknown)}")
     per, tp, fp, fn = {}, 0, 0, 0
-    for d in DRUMS:
+    for d in _names(target_onsets, executed_onsets):
         t = np.asarray(target_onsets.get(d, []), dtype=float)
         e = np.asarray(executed_onsets.get(d, []), dtype=float)
         m = len(match_onsets(t, e, window_s))
@@ -154,7 +162,7 @@ def timing_stats(
 ) -> dict[str, float]:
     """Mean and std (s) of executed − target time over matched strikes (NaN if none)."""
     errs = []
-    for d in DRUMS:
+    for d in _names(target_onsets, executed_onsets):
         t = _sorted_times("targets", target_onsets.get(d, []))
         e = _sorted_times("executed", executed_onsets.get(d, []))
         errs += [e[j] - t[i] for i, j in match_onsets(t, e, window_s)]
@@ -177,11 +185,11 @@ def _sorted_pairs(name: str, times, velocities) -> tuple[np.ndarray, np.ndarray]
     return t[order], v[order]
 
 
-def _check_notes(target_onsets: dict, target_velocities: dict, executed_onsets: dict, executed_velocities: dict):
-    unknown = set(target_onsets) | set(executed_onsets) | set(target_velocities) | set(executed_velocities)
-    unknown -= set(DRUMS)
-    if unknown:
-        raise ValueError(f"unknown drums: {sorted(unknown)}")
+def _check_notes(
+    target_onsets: dict, target_velocities: dict, executed_onsets: dict, executed_velocities: dict
+) -> tuple[str, ...]:
+    """The drums of the four dicts (ValueError naming any unknown one)."""
+    return _names(target_onsets, executed_onsets, target_velocities, executed_velocities)
 
 
 def matched_velocities(
@@ -196,9 +204,9 @@ def matched_velocities(
     Args:
         *_onsets / *_velocities: ``{drum: [K] onset times (s)}`` and ``{drum: [K] their velocities}``.
     """
-    _check_notes(target_onsets, target_velocities, executed_onsets, executed_velocities)
+    names = _check_notes(target_onsets, target_velocities, executed_onsets, executed_velocities)
     tv, ev = [], []
-    for d in DRUMS:
+    for d in names:
         t, vt = _sorted_pairs("target", target_onsets.get(d, []), target_velocities.get(d, []))
         e, ve = _sorted_pairs("executed", executed_onsets.get(d, []), executed_velocities.get(d, []))
         for i, j in match_onsets(t, e, window_s):
@@ -237,14 +245,14 @@ def velocity_onset_prf(
     velocity scale after the global linear rescaling (module docstring)."""
     import mir_eval.transcription_velocity as tv
 
-    _check_notes(target_onsets, target_velocities, executed_onsets, executed_velocities)
+    names = _check_notes(target_onsets, target_velocities, executed_onsets, executed_velocities)
     if window_s <= 0 or tolerance <= 0:
         raise ValueError("window_s and tolerance must be > 0")
 
     def notes(name, onsets, velocities):
         parts = [
             (*_sorted_pairs(name, onsets.get(d, []), velocities.get(d, [])), 440.0 * 2 ** ((36 + 2 * i - 69) / 12))
-            for i, d in enumerate(DRUMS)
+            for i, d in enumerate(names)
         ]
         t = np.concatenate([p[0] for p in parts])
         v = np.concatenate([p[1] for p in parts])
@@ -263,11 +271,14 @@ def velocity_onset_prf(
     return prf_from_counts(m, len(ei) - m, len(ti) - m)
 
 
-def onsets_from_matrix(matrix, fps: float, times: np.ndarray | None = None) -> dict[str, np.ndarray]:
-    """``[T, 6]`` 0/1 matrix → ``{drum: onset times}`` (step/fps, or given per-cell times ``[T, 6]``)."""
-    m = _binary("matrix", matrix)
+def onsets_from_matrix(
+    matrix, fps: float, times: np.ndarray | None = None, names: tuple[str, ...] = DRUMS
+) -> dict[str, np.ndarray]:
+    """``[T, D]`` 0/1 matrix → ``{drum: onset times}`` (step/fps, or given per-cell times ``[T, D]``); the
+    columns are ``names``."""
+    m = _binary("matrix", matrix, names)
     out = {}
-    for i, d in enumerate(DRUMS):
+    for i, d in enumerate(names):
         steps = np.flatnonzero(m[:, i])
         out[d] = (times[steps, i] if times is not None else steps / fps).astype(float)
     return out

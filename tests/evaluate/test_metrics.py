@@ -83,8 +83,10 @@ def test_empty_inputs_are_defined():
 def test_inputs_validated():
     with pytest.raises(ValueError):
         timestep_prf(np.zeros((5, 6)), np.zeros((6, 6)))
+    with pytest.raises(ValueError):  # any number of drums (the full kit: 8), but the same on both sides
+        timestep_prf(np.zeros((5, 5)), np.zeros((5, 6)))
     with pytest.raises(ValueError):
-        timestep_prf(np.zeros((5, 5)), np.zeros((5, 5)))
+        timestep_prf(np.zeros(5), np.zeros(5))
     with pytest.raises(ValueError):
         timestep_prf(np.full((2, 6), 2), np.zeros((2, 6)))
     with pytest.raises(ValueError):
@@ -257,4 +259,4 @@ def test_velocity_inputs_validated():
     with pytest.raises(ValueError, match="MIDI"):
         velocity_onset_prf({"snare": [0.0]}, {"snare": [300]}, {}, {})
     with pytest.raises(ValueError, match="unknown drums"):
-        velocity_onset_prf({"kick": [0.0]}, {"kick": [30]}, {}, {})
+        velocity_onset_prf({"cowbell": [0.0]}, {"cowbell": [30]}, {}, {})

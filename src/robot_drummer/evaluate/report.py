@@ -11,13 +11,15 @@ from typing import Any
 import numpy as np
 
 from robot_drummer import __version__
-from robot_drummer.evaluate.rollout import Backend, Rollouts, load_run_policy, rollout
+from robot_drummer.evaluate.rollout import PEDAL_LIMBS, Backend, Rollouts, load_run_policy, rollout
 from robot_drummer.metrics import (
+    PRF,
     matched_velocities,
     mean_std,
     onset_prf,
     onsets_from_matrix,
     per_drum_timestep_prf,
+    prf_from_counts,
     timestep_prf,
     timing_floor,
     timing_stats,
@@ -26,7 +28,8 @@ from robot_drummer.metrics import (
     velocity_stats,
 )
 from robot_drummer.music.chain import ContactChain
-from robot_drummer.music.kit import DRUMS
+from robot_drummer.music.kit import DRUM_INDEX, DRUMS, PEDALS
+from robot_drummer.music.song import whole_kit_chain
 from robot_drummer.options.perturb import Perturbation
 from robot_drummer.runs import load_run_chains
 
@@ -53,6 +56,13 @@ def executed_notes(ro: Rollouts, r: int) -> tuple[dict[str, np.ndarray], dict[st
         k = np.flatnonzero(hit[:, :, d].any(axis=1))
         times[name] = (steps[k] + sub[k, d] / ro.decimation) / ro.chain.fps
         velocities[name] = played[k, d]
+    if ro.pedals is not None:  # the full kit: the feet's strikes too
+        p = ro.pedals
+        pedal_vel = ro.pedal_velocities(r)[steps]
+        for d, name in enumerate(PEDALS):
+            k = np.flatnonzero(p.hits[r][inside][:, d])
+            times[name] = (steps[k] + p.substep[r][inside][k, d] / ro.decimation) / ro.chain.fps
+            velocities[name] = pedal_vel[k, d]
     return times, velocities
 
 
@@ -64,7 +74,36 @@ def executed_onsets(ro: Rollouts, r: int) -> dict[str, np.ndarray]:
 def target_velocities(chain: ContactChain) -> dict[str, np.ndarray]:
     """``{drum: MIDI velocities}`` of the targets, in the order of :func:`onsets_from_matrix`'s times."""
     dense = chain.dense_velocities
-    return {d: dense[np.flatnonzero(chain.targets[:, i] > 0), i] for i, d in enumerate(DRUMS)}
+    return {d: dense[np.flatnonzero(chain.targets[:, i] > 0), i] for i, d in enumerate(chain.drum_names)}
+
+
+def scored_chain(ro: Rollouts) -> ContactChain:
+    """What the rollouts are scored against: the song's chain, on the full kit with the feet's (DRUMS + PEDALS)."""
+    return ro.chain if ro.pedals is None else whole_kit_chain(ro.chain, ro.pedals.feet.chain)
+
+
+def executed_matrix(ro: Rollouts, r: int) -> np.ndarray:
+    """``[T, D]`` what rollout r struck, over the columns of :func:`scored_chain`."""
+    return ro.executed(r) if ro.pedals is None else ro.whole_kit(r)[1]
+
+
+def full_kit_scores(ro: Rollouts, r: int) -> dict:
+    """The full kit's extra scores of rollout r: P/R/F1 per limb (the sticks together: a score names no
+    hand), and the articulation accuracy — of the hi-hat targets the sticks struck, the share played in
+    the right state (closed, or open with the pedal up); NaN when none was struck."""
+    assert ro.pedals is not None
+    targets, ex = ro.whole_kit(r)
+    limbs = {"sticks": slice(0, len(DRUMS))} | {
+        PEDAL_LIMBS[p]: slice(len(DRUMS) + i, len(DRUMS) + i + 1) for i, p in enumerate(PEDALS)
+    }
+    hihat = DRUM_INDEX["hihat"]
+    struck = (targets[:, hihat] & ex[:, hihat]).astype(bool)
+    right = ro.hihat_closed(r)[struck] != ro.pedals.feet.hihat_open[struck]
+    return {
+        "per_limb": {k: timestep_prf(targets[:, c], ex[:, c]).as_dict() for k, c in limbs.items()},
+        "articulation_accuracy": float(right.mean()) if struck.any() else float("nan"),
+        "hihat_struck": int(struck.sum()),
+    }
 
 
 def dynamics(target_on, target_vel, ex_on, ex_vel, window_s: float) -> dict[str, float]:
@@ -80,14 +119,17 @@ def dynamics(target_on, target_vel, ex_on, ex_vel, window_s: float) -> dict[str,
 
 
 def score_rollouts(ro: Rollouts, window_s: float = 0.05) -> dict:
-    """Per-rollout scores and their mean ± std."""
-    targets = ro.chain.targets
+    """Per-rollout scores and their mean ± std (the paper metric over the kit played: on the full kit,
+    over the six stick drums and the two pedals, plus :func:`full_kit_scores`)."""
+    chain = scored_chain(ro)
+    names = chain.drum_names
+    targets = chain.targets
     # Timing is measured against the MIDI onsets behind the targets, not the quantized steps.
-    target_onsets = onsets_from_matrix(targets, ro.chain.fps, times=ro.chain.dense_onset_times)
-    target_vel = target_velocities(ro.chain)
+    target_onsets = onsets_from_matrix(targets, chain.fps, times=chain.dense_onset_times, names=names)
+    target_vel = target_velocities(chain)
     per_rollout: list[dict[str, Any]] = []  # JSON-like: numbers and nested dicts
     for r in range(ro.num_rollouts):
-        ex = ro.executed(r)
+        ex = executed_matrix(ro, r)
         step = timestep_prf(targets, ex)
         ex_on, ex_vel = executed_notes(ro, r)
         onset, onset_per = onset_prf(target_onsets, ex_on, window_s)
@@ -111,17 +153,20 @@ def score_rollouts(ro: Rollouts, window_s: float = 0.05) -> dict:
                         "onset_f1": onset_per[d].f1,
                         "targets": int(targets[:, i].sum()),
                     }
-                    for i, (d, p) in enumerate(per_drum_timestep_prf(targets, ex).items())
+                    for i, (d, p) in enumerate(per_drum_timestep_prf(targets, ex, names).items())
                 },
                 "timing": timing_stats(target_onsets, ex_on, window_s),
+                **(full_kit_scores(ro, r) if ro.pedals is not None else {}),
             }
         )
     summary = {k: mean_std(x[k] for x in per_rollout) for k in KEYS + VELOCITY_KEYS}
     per_drum = {
         d: {k: mean_std(x["per_drum"][d][k] for x in per_rollout) for k in ("precision", "recall", "f1", "onset_f1")}
         | {"targets": per_rollout[0]["per_drum"][d]["targets"]}
-        for d in DRUMS
+        for d in names
     }
+    if ro.pedals is not None:
+        summary |= _full_kit_summary(per_rollout, ro)
     timing = [x["timing"] for x in per_rollout if x["timing"]["matched"]]
     return {
         **summary,
@@ -135,9 +180,30 @@ def score_rollouts(ro: Rollouts, window_s: float = 0.05) -> dict:
         "per_rollout": per_rollout,
         "policy": ro.policy,
         # What no two sticks can do (drums beyond two in one step): read the F1 against it.
-        "two_stick_ceiling_f1": two_stick_ceiling(targets).f1,
+        "two_stick_ceiling_f1": _ceiling(targets, len(DRUMS)).f1,
         # The timing error that perfect play in the metric's steps still has (onsets quantized up).
-        "timing_floor_s": timing_floor(*_target_cells(ro.chain), ro.chain.fps),
+        "timing_floor_s": timing_floor(*_target_cells(chain), chain.fps),
+    }
+
+
+def _ceiling(targets: np.ndarray, sticks_cols: int) -> PRF:
+    """The two-stick ceiling of the stick columns; the pedals (one per foot) can all be played."""
+    c = two_stick_ceiling(targets[:, :sticks_cols])
+    feet = int((targets[:, sticks_cols:] > 0).sum())
+    return prf_from_counts(c.tp + feet, 0, c.fn)
+
+
+def _full_kit_summary(per_rollout: list[dict], ro: Rollouts) -> dict:
+    """Mean ± std over rollouts of the full kit's scores; the feet planner's late presses."""
+    limbs = per_rollout[0]["per_limb"]
+    return {
+        "kit": "full",
+        "per_limb": {
+            k: {m: mean_std(x["per_limb"][k][m] for x in per_rollout) for m in ("precision", "recall", "f1")}
+            for k in limbs
+        },
+        "articulation_accuracy": mean_std(x["articulation_accuracy"] for x in per_rollout),
+        "feet_plan": ro.pedals.plan if ro.pedals is not None else None,
     }
 
 
