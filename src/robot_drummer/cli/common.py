@@ -119,10 +119,16 @@ def setting_help(path: str) -> str:
 
 
 # ---------------------------------------------------------------------------- songs
-def add_song_loading(p: argparse.ArgumentParser) -> None:
-    """--mapping and --merge-articulations: how MIDI notes become drums."""
+KIT = next(s for s in RUN_SETTINGS if s.path == "task.drum_kit")
+
+
+def add_song_loading(p: argparse.ArgumentParser, kit: bool = True) -> None:
+    """--mapping, --merge-articulations and --kit: how MIDI notes become drums (``kit`` False: a command whose
+    flags already have ``--kit``, the run setting ``task.drum_kit``)."""
     p.add_argument("--mapping", metavar="F", help="TOML file overriding the note → drum mapping")
     p.add_argument("--merge-articulations", action="store_true", help=setting_help("merge_articulations"))
+    if kit:
+        p.add_argument("--kit", choices=KIT.choices, default=KIT.default, help=f"{KIT.help} (default {KIT.default})")
 
 
 def user_mapping(args: argparse.Namespace) -> dict[int, str] | None:
@@ -133,9 +139,11 @@ def user_mapping(args: argparse.Namespace) -> dict[int, str] | None:
     return load_mapping_file(args.mapping)
 
 
-def load_song_argument(args: argparse.Namespace, spec: str | None = None, fps: float | None = None):
+def load_song_argument(
+    args: argparse.Namespace, spec: str | None = None, fps: float | None = None, kit: str | None = None
+):
     """The Song of ``--song`` (or ``spec``) at the control rate ``fps`` (default: the default task's,
-    ``TaskOptions().fps``), read as the arguments say."""
+    ``TaskOptions().fps``) on ``kit`` (default ``--kit``), read as the arguments say."""
     from robot_drummer.music.arguments import missing_file
 
     if problem := missing_file(spec or args.song):  # before the MIDI libraries load
@@ -147,6 +155,7 @@ def load_song_argument(args: argparse.Namespace, spec: str | None = None, fps: f
         fps=TaskOptions().fps if fps is None else fps,
         user_mapping=user_mapping(args),
         merge_articulations=args.merge_articulations,
+        kit=kit or getattr(args, "kit", KIT.default),
     )
 
 

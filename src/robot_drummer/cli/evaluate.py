@@ -76,9 +76,17 @@ def add_playback(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-def _check_playback(args: argparse.Namespace) -> None:
+def _check_playback(args: argparse.Namespace, runs: bool = False) -> None:
+    """Device, backend and kit (``runs``: a trained run or the generalist plays, on the kit it was trained on)."""
     check_device(args)
     check_backend(args)
+    if args.kit == "full":
+        if runs or args.policy == GENERALIST:
+            raise UsageError(
+                "trained policies play the paper's kit; the full kit plays with --policy planner, zero or random", "kit"
+            )
+        if args.backend == "mjlab" or args.device != "cpu":
+            raise UsageError("the full kit plays on the native backend (--device cpu)", "kit")
 
 
 class Evaluate(Command):
@@ -116,7 +124,7 @@ class Evaluate(Command):
         check_policy_or_run(args, args.runs, "zero|random|planner|generalist")
         if args.json and not Path(args.json).parent.is_dir():
             raise UsageError(f"{args.json}: folder {Path(args.json).parent} does not exist", "json")
-        _check_playback(args)
+        _check_playback(args, bool(args.runs))
         if args.perturb and (args.backend == "mjlab" or args.device != "cpu"):
             raise UsageError("perturbed worlds are simulated on the native backend (--device cpu)", "perturb")
         # A list, not a dict: the same run given twice is scored twice (as two seeds would be).
@@ -190,7 +198,7 @@ class Evaluate(Command):
         progress = not args.no_progress
         if args.policy and args.policy != GENERALIST:
             assert self.song is not None
-            task = baseline_task(args.planner_timing, args.planner_dynamics)
+            task = baseline_task(args.planner_timing, args.planner_dynamics, args.kit)
             ro = rollout(
                 self.song.chain,
                 task,
@@ -201,6 +209,7 @@ class Evaluate(Command):
                 sim,
                 progress=progress,
                 perturbation=perturbation,
+                feet=self.song.feet,
             )
             scores = score_rollouts(ro, args.window) | {"backend": ro.backend}
             extra = {"planner": ro.planner} if ro.planner else {}
@@ -304,6 +313,10 @@ def _print_eval_table(rep: dict) -> None:
         )
     _print_table(f"{'Song':<22} | {'Policy':<30} | {'P':^13} | {'R':^13} | {'F1':^13} | {'Onset F1':^13}", rows)
     print()
+    if any("per_limb" in s for _, s in runs):
+        print()
+        _print_full_kit(song, runs)
+    print()
     _print_table(
         f"{'Dynamics':<22} | {'Policy':<30} | {'velocity MAE':^14} | {'Pearson':^7} | {'Spearman':^8}"
         f" | {'vel. onset F1':^13}",
@@ -311,6 +324,21 @@ def _print_eval_table(rep: dict) -> None:
             f"{song:<22} | {label:<30} | {s['velocity_mae']['mean']:^14.1f} | {s['velocity_pearson']['mean']:^7.3f}"
             f" | {s['velocity_spearman']['mean']:^8.3f} | {ms(s['velocity_onset_f1'])}"
             for label, s in runs
+        ],
+    )
+
+
+def _print_full_kit(song: str, runs: list[tuple[str, dict]]) -> None:
+    """The full kit's table: F1 per limb, the articulation accuracy."""
+    limbs = next(s["per_limb"] for _, s in runs if "per_limb" in s)
+    _print_table(
+        f"{'Full kit':<22} | {'Policy':<30} | " + " | ".join(f"{k + ' F1':^15}" for k in limbs) + " | articulation",
+        [
+            f"{song:<22} | {label:<30} | "
+            + " | ".join(f"{s['per_limb'][k]['f1']['mean']:^15.3f}" for k in limbs)
+            + f" | {s['articulation_accuracy']['mean']:^12.3f}"
+            for label, s in runs
+            if "per_limb" in s
         ],
     )
 
@@ -344,7 +372,7 @@ class Play(Command):
         self.want = {k for k in OUTPUTS if getattr(args, k)} or set(DEFAULT_OUTPUTS)
         if args.with_band and not self.want & {"audio", "video"}:
             raise UsageError("needs --audio or --video", "with_band")
-        _check_playback(args)
+        _check_playback(args, bool(args.run))
         if args.policy == GENERALIST:
             self.cfg = check_run(str(shipped_run()))[0]
             self.song = load_song_argument(args, fps=self.cfg.task.fps)
@@ -372,10 +400,10 @@ class Play(Command):
         elif args.policy:
             chain, task, song_spec = (
                 self.song.chain,
-                baseline_task(args.planner_timing, args.planner_dynamics),
+                baseline_task(args.planner_timing, args.planner_dynamics, args.kit),
                 args.song,
             )
-            ro = rollout(chain, task, args.policy, 1, dev, args.seed, sim, progress=progress)
+            ro = rollout(chain, task, args.policy, 1, dev, args.seed, sim, progress=progress, feet=self.song.feet)
             out = Path(args.out) if args.out else Path("outputs") / f"{self.song.name}-{args.policy}"
         else:
             cfg, chain, policy = load_run_policy(
@@ -399,6 +427,16 @@ class Play(Command):
             f" Pearson {score['velocity_pearson']['mean']:.3f}, velocity-aware onset F1"
             f" {score['velocity_onset_f1']['mean']:.3f}"
         )
+        if "per_limb" in score:
+            print("  " + _full_kit_line(score))
         for p in written + [out / "hits.json"]:
             print(f"  {p}")
         return 0
+
+
+def _full_kit_line(s: dict) -> str:
+    """The full kit's scores in one line: F1 per limb and the hi-hat's articulation accuracy."""
+    limbs = ", ".join(f"{limb} {v['f1']['mean']:.3f}" for limb, v in s["per_limb"].items())
+    acc = s["articulation_accuracy"]["mean"]
+    art = "n/a (no hi-hat strike)" if math.isnan(acc) else f"{acc:.3f} (hi-hat strikes open/closed as asked)"
+    return f"full kit: F1 per limb: {limbs}; articulation accuracy {art}"

@@ -54,7 +54,7 @@ class Train(Command):
             help="MIDI file, builtin:NAME, a folder of MIDI files or a .txt list (one song a line);"
             " several --song: one policy learns them all",
         )
-        add_song_loading(p)
+        add_song_loading(p, kit=False)  # --kit: the run setting task.drum_kit, among the generated flags
         p.add_argument(
             "--iterations", type=int, default=DEFAULT_ITERATIONS, help="PPO iterations (default 100; the paper: 1500)"
         )
@@ -138,7 +138,7 @@ class Train(Command):
             songs=specs,
             command=shlex.join(["robot-drummer", *args.argv]),
         )
-        self.loaded = [load_song_argument(args, spec, fps=cfg.task.fps) for spec in specs]
+        self.loaded = [load_song_argument(args, spec, fps=cfg.task.fps, kit=cfg.task.drum_kit) for spec in specs]
         cfg.mapping = self.loaded[0].mapping.as_json()
         song = self.loaded[0]
         name = song.name if len(self.loaded) == 1 else f"{song.name}+{len(self.loaded) - 1}"

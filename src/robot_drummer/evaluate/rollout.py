@@ -182,6 +182,7 @@ class Rollouts:
                             "velocity": int(force_to_velocity(force, int(d))),
                             "target_velocity": int(wanted[s, d]) if correct else None,
                             "result": "correct" if correct else "wrong",
+                            **self._articulation(r, k, int(d)),
                         }
                     )
         for s, d in zip(*np.nonzero(targets), strict=False):
@@ -202,6 +203,12 @@ class Rollouts:
             log += self._pedal_log(r)
         log.sort(key=lambda e: (e["time_s"], e["drum"]))
         return log
+
+    def _articulation(self, r: int, k: int, d: int) -> dict:
+        """A hi-hat hit's ``articulation`` on the full kit: "closed" or "open", the pedal's state (recorded step k)."""
+        if self.pedals is None or DRUMS[d] != "hihat":
+            return {}
+        return {"articulation": "closed" if self.pedals.hihat_closed[r, k] else "open"}
 
     def _pedal_log(self, r: int) -> list[dict]:
         """The hit log's entries of the pedals (drum: kick / hihat_pedal; stick: the foot)."""

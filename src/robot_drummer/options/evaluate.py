@@ -6,7 +6,7 @@ import os
 from typing import Literal, get_args
 
 from robot_drummer.errors import UsageError
-from robot_drummer.options.task import TaskOptions
+from robot_drummer.options.task import Kit, TaskOptions
 from robot_drummer.planner.params import PlannerParams, PlannerTiming
 
 Backend = Literal["native", "mjlab"]
@@ -21,10 +21,12 @@ POLICIES: tuple[str, ...] = (*BASELINES, GENERALIST)
 BASELINE_PLANNER_TIMING: PlannerTiming = PlannerParams().timing
 
 
-def baseline_task(timing: PlannerTiming = BASELINE_PLANNER_TIMING, dynamics: bool = True) -> TaskOptions:
+def baseline_task(
+    timing: PlannerTiming = BASELINE_PLANNER_TIMING, dynamics: bool = True, kit: Kit = "paper"
+) -> TaskOptions:
     """The task a standalone planner baseline plays: the default task with the baseline's planner
-    (``dynamics`` off: the velocity-blind planner, PlannerParams.dynamics)."""
-    return TaskOptions(planner=PlannerParams(timing=timing, dynamics=dynamics))
+    (``dynamics`` off: the velocity-blind planner, PlannerParams.dynamics) on ``kit`` (TaskOptions.drum_kit)."""
+    return TaskOptions(planner=PlannerParams(timing=timing, dynamics=dynamics), drum_kit=kit)
 
 
 def default_backend(device: str) -> Backend:

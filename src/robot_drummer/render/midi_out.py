@@ -2,7 +2,9 @@
 
 Each hit becomes a short note on the drum's GM note (snare 38, tom1 48, tom2
 45, hi-hat 42, cymbal1 49 crash, cymbal2 51 ride — ``music.kit.DRUM_TO_GM_NOTE``),
-the MIDI file an electronic kit would record from the robot. The velocity is
+the MIDI file an electronic kit would record from the robot. On the full kit the
+kick is 36, the hi-hat pedal's chick 44, and a hi-hat strike with the pedal up
+(``articulation`` "open") 46. The velocity is
 the hit log's ``velocity``: the peak impact force through the calibrated curve
 of :mod:`robot_drummer.functional.velocity`.
 """
@@ -13,8 +15,8 @@ from pathlib import Path
 
 import pretty_midi
 
-from robot_drummer.functional.velocity import force_to_velocity
-from robot_drummer.music.kit import DRUM_INDEX, DRUM_TO_GM_NOTE
+from robot_drummer.functional.velocity import PEDAL_CURVE, force_to_velocity
+from robot_drummer.music.kit import DRUM_INDEX, DRUM_TO_GM_NOTE, OPEN_HIHAT_GM_NOTE, PEDAL_INDEX, PEDAL_TO_GM_NOTE
 
 NOTE_LENGTH_S = 0.1
 
@@ -23,7 +25,16 @@ def hit_velocity(hit: dict) -> int:
     """A logged hit's MIDI velocity: its ``velocity``, or (older logs) its ``force_n`` through the curve."""
     if hit.get("velocity") is not None:
         return int(hit["velocity"])
+    if hit["drum"] in PEDAL_INDEX:
+        return int(force_to_velocity(float(hit["force_n"]), PEDAL_INDEX[hit["drum"]], PEDAL_CURVE))
     return int(force_to_velocity(float(hit["force_n"]), DRUM_INDEX[hit["drum"]]))
+
+
+def gm_note(hit: dict) -> int:
+    """The GM note of a logged hit: its drum's (a pedal's on the full kit), 46 for an open hi-hat."""
+    if hit.get("articulation") == "open":
+        return OPEN_HIHAT_GM_NOTE
+    return DRUM_TO_GM_NOTE.get(hit["drum"]) or PEDAL_TO_GM_NOTE[hit["drum"]]
 
 
 def hits_to_midi(hits: list[dict], tempo_bpm: float = 120.0, name: str = "Robot Drummer") -> pretty_midi.PrettyMIDI:
@@ -37,7 +48,7 @@ def hits_to_midi(hits: list[dict], tempo_bpm: float = 120.0, name: str = "Robot 
         drums.notes.append(
             pretty_midi.Note(
                 velocity=hit_velocity(h),
-                pitch=DRUM_TO_GM_NOTE[h["drum"]],
+                pitch=gm_note(h),
                 start=t,
                 end=t + NOTE_LENGTH_S,
             )

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from robot_drummer.evaluate.rollout import Rollouts
+from robot_drummer.music.song import whole_kit_chain
 
 
 def _band(song_spec: str):
@@ -45,15 +46,21 @@ def write_outputs(
     if "midi" in want:
         written.append(write_performance_midi(log, out / "performance.mid"))
     if "plot" in want:
+        chain, executed, played = ro.chain, ro.executed(0), ro.velocities(0)
+        if ro.pedals is not None:  # the full kit: the pedals' rows under the stick drums'
+            chain = whole_kit_chain(ro.chain, ro.pedals.feet.chain)
+            executed = ro.whole_kit(0)[1]
+            played = np.concatenate([played, ro.pedal_velocities(0)], axis=1)
         written.append(
             plot_drumroll(
-                ro.chain.targets,
+                chain.targets,
                 fps,
                 out / "drumroll.png",
-                executed=ro.executed(0),
+                executed=executed,
                 title=f"{Path(song_spec).name} — {ro.policy}",
-                target_velocities=ro.chain.dense_velocities,
-                played_velocities=ro.velocities(0),
+                target_velocities=chain.dense_velocities,
+                played_velocities=played,
+                names=chain.drum_names,
             )
         )
     if "audio" in want or "video" in want:

@@ -16,7 +16,7 @@ import numpy as np
 from robot_drummer.atomic import save_figure
 from robot_drummer.music.kit import DRUMS, NUM_DRUMS
 
-DRUM_COLORS = ("#2e8b57", "#a0522d", "#8b0000", "#ff8c00", "#6b4226", "#b22222")
+DRUM_COLORS = ("#2e8b57", "#a0522d", "#8b0000", "#ff8c00", "#6b4226", "#b22222", "#4b0082", "#b8860b")  # + pedals
 
 
 def _velocities(v: np.ndarray | None, shape: tuple[int, ...], name: str) -> np.ndarray | None:
@@ -43,11 +43,13 @@ def plot_drumroll(
     title: str = "",
     target_velocities: np.ndarray | None = None,
     played_velocities: np.ndarray | None = None,
+    names: tuple[str, ...] = DRUMS,
 ) -> Path:
     """Write a drum-roll PNG.
 
     Args:
-        targets: ``[T, 6]`` 0/1 target strikes per control step.
+        targets: ``[T, D]`` 0/1 target strikes per control step, a column per drum of ``names`` (the six stick
+            drums; on the full kit, + the pedals).
         fps: control rate (steps per second), for the time axis.
         path: output PNG path.
         executed: optional ``[T, 6]`` 0/1 executed hits.
@@ -61,14 +63,15 @@ def plot_drumroll(
     from matplotlib.collections import PathCollection
 
     targets = np.asarray(targets) > 0
-    if targets.ndim != 2 or targets.shape[1] != NUM_DRUMS:
-        raise ValueError(f"targets must be [T, {NUM_DRUMS}], got {targets.shape}")
+    n = len(names)
+    if targets.ndim != 2 or targets.shape[1] != n:
+        raise ValueError(f"targets must be [T, {n}], got {targets.shape}")
     t_steps = targets.shape[0]
     tv = _velocities(target_velocities, targets.shape, "target_velocities")
     pv = _velocities(played_velocities, targets.shape, "played_velocities")
     width = float(np.clip(t_steps / fps * 0.6, 6.0, 30.0))
-    fig, ax = plt.subplots(figsize=(width, 3.2), dpi=100)
-    for d in range(NUM_DRUMS):
+    fig, ax = plt.subplots(figsize=(width, 3.2 * max(1.0, n / NUM_DRUMS)), dpi=100)
+    for d in range(n):
         ax.axhline(d, color="#dddddd", lw=0.8, zorder=0)
     if executed is None:
         s, d = np.nonzero(targets)
@@ -99,8 +102,8 @@ def plot_drumroll(
                 handle.set_sizes([30])
     if tv is not None or pv is not None:
         ax.text(0.0, 1.02, "marker area: MIDI velocity (ring: target)", transform=ax.transAxes, fontsize=7)
-    ax.set_yticks(range(NUM_DRUMS), DRUMS)
-    ax.set_ylim(-0.7, NUM_DRUMS - 0.3)
+    ax.set_yticks(range(n), names)
+    ax.set_ylim(-0.7, n - 0.3)
     ax.set_xlim(-0.1, max(t_steps / fps, 1e-3) + 0.1)  # margin: edge strikes stay visible
     ax.set_xlabel("time (s)")
     if title:

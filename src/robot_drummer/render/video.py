@@ -64,11 +64,15 @@ def render_frames(
     model = mj_model
     data = mujoco.MjData(model)
     heads = {d: model.geom(scoped(KIT, skin_geom_name(d))).id for d in DRUMS}
+    full_kit = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, scoped(KIT, skin_geom_name("kick"))) >= 0
+    if full_kit:  # the bass drum flashes with its kicks, the hi-hat with its chicks too
+        heads["kick"] = model.geom(scoped(KIT, skin_geom_name("kick"))).id
+        hit_times = dict(hit_times) | {"hihat": [*hit_times.get("hihat", ()), *hit_times.get("hihat_pedal", ())]}
     base_rgba = {d: model.geom_rgba[g].copy() for d, g in heads.items()}
     cam = mujoco.MjvCamera()
     cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-    cam.lookat[:] = (0.45, 0.0, 0.75)
-    cam.distance = 1.9
+    cam.lookat[:] = (0.4, 0.0, 0.55) if full_kit else (0.45, 0.0, 0.75)  # the full kit: the pedals in view
+    cam.distance = 2.2 if full_kit else 1.9
     cam.azimuth = 150.0
     cam.elevation = -28.0
     n_frames = int(np.floor(len(qpos) / control_fps * FPS))
