@@ -77,6 +77,8 @@ NOT_THE_SETTING = {
     ("evaluate", "--planner-timing"): "the planner baseline's timing (options.evaluate.BASELINE_PLANNER_TIMING)",
     ("play", "--planner-timing"): "the planner baseline's timing (options.evaluate.BASELINE_PLANNER_TIMING)",
     ("bench", "--num-envs"): "the env counts to time (several), not one run's",
+    ("evaluate", "--kit"): "the kit a baseline policy plays and its song is read on (a run plays its own)",
+    ("play", "--kit"): "the kit a baseline policy plays and its song is read on (a run plays its own)",
 }
 
 

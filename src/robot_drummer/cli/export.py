@@ -84,7 +84,7 @@ class View(Command):
         p.add_argument("run", nargs="?", metavar="RUN_DIR")
         p.add_argument("--policy", choices=BASELINES, help="policy without a run (needs --song)")
         p.add_argument("--song", help="MIDI file or builtin:NAME")
-        add_song_loading(p)
+        add_song_loading(p, kit=False)  # the viewer shows the paper's kit
         p.add_argument("--checkpoint", metavar="CKPT", help=CHECKPOINT_HELP)
         p.add_argument(
             "--viewer",

@@ -60,7 +60,7 @@ class Analyze(Command):
             help="MIDI files, folders (searched recursively), .txt lists (one song a line) or builtin:NAME",
         )
         p.add_argument("--json", action="store_true", help="print a JSON list instead of the table")
-        add_song_loading(p)
+        add_song_loading(p, kit=False)  # both kits are reported: the paper's, and the full kit's ("full_kit")
         p.add_argument("--fps", type=float, default=50.0, help="control rate of the contact chain in Hz (default 50)")
         p.add_argument("--plot", metavar="OUT.png", help="draw the contact chain as a drum-roll PNG (one per song)")
 
@@ -83,18 +83,16 @@ class Analyze(Command):
         specs, errors = expand_song_arguments(args.paths)
         for e in errors:
             fail(e)
-        songs = []
+        songs, full = [], []
         for spec in specs:
             try:
-                songs.append(
-                    load_song(
-                        spec, fps=args.fps, user_mapping=self.mapping, merge_articulations=args.merge_articulations
-                    )
-                )
+                kw = {"fps": args.fps, "user_mapping": self.mapping, "merge_articulations": args.merge_articulations}
+                songs.append(load_song(spec, **kw))
+                full.append(_full_kit(spec, kw))
             except MidiError as exc:  # the other songs are still analysed
                 fail(str(exc))
                 errors.append(str(exc))
-        reports = [s.report() for s in songs]
+        reports = [s.report() | {"full_kit": f} for s, f in zip(songs, full, strict=True)]
         if args.json:
             print(json.dumps(reports, indent=2))
         elif songs:
@@ -111,6 +109,25 @@ class Analyze(Command):
                 if not args.json:
                     print(f"drum-roll plot: {path}")
         return UsageError.exit_status if errors else 0
+
+
+def _full_kit(spec: str, kw: dict) -> dict | str:
+    """The song's report on the full kit (kick and hi-hat pedal for the feet), or why it has none."""
+    from robot_drummer.music.midi import MidiError
+    from robot_drummer.music.song import load_song
+
+    try:
+        s = load_song(spec, kit="full", **kw)
+    except MidiError as exc:  # e.g. a part of pedals only
+        return str(exc)
+    assert s.feet is not None
+    r = s.report()
+    keys = ("drums", "entropy", "npvi", "polyphony", "hits", "contact_steps", "mapping", "dropped_notes")
+    return {k: r[k] for k in keys} | {
+        "hits_per_drum": s.features.hits_per_drum,
+        "open_hihat": int(s.feet.hihat_open.sum()),
+        "mapping_text": s.mapping.describe(),
+    }
 
 
 def _print_table(songs, reports) -> None:
@@ -137,3 +154,16 @@ def _print_table(songs, reports) -> None:
             f"  dropped notes: {dropped} · tempo {tempo} · time-signature changes {r['time_signature_changes']}"
             f" · {r['contact_steps']} contact steps @ {d['fps']:g} Hz · {d['drum_instruments']} drum track(s)"
         )
+        _print_full_kit(r["full_kit"])
+
+
+def _print_full_kit(f: dict | str) -> None:
+    if isinstance(f, str):
+        print(f"  full kit: {f}")
+        return
+    hits = ", ".join(f"{k} {v}" for k, v in f["hits_per_drum"].items() if v)
+    print(f"  full kit (--kit full): mapping {f['mapping_text']}")
+    print(
+        f"    {f['drums']} drums, entropy {f['entropy']:.2f}, nPVI {f['npvi']:.2f}, stick polyphony"
+        f" {f['polyphony']:.2f} %, {f['hits']} hits ({hits}), {f['open_hihat']} open hi-hat"
+    )

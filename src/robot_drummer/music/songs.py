@@ -18,6 +18,7 @@ from robot_drummer.music.arguments import BUILTIN_PREFIX
 
 # GM notes used below.
 KICK, SNARE, CLOSED_HH, PEDAL_HH, CRASH, RIDE, HIGH_TOM, LOW_TOM = 36, 38, 42, 44, 49, 51, 48, 45
+OPEN_HH = 46
 
 Hit = tuple[float, int, int]  # (beat from song start, GM note, velocity)
 
@@ -116,6 +117,20 @@ def _hihat_16ths(bars: int = 4, offset_bars: int = 0) -> list[Hit]:
             hits.append((b0 + 0.25 * k, CLOSED_HH, 100 if k % 4 == 0 else 75 if k % 2 == 0 else 55))
         hits += [(b0 + 1, SNARE, 110), (b0 + 3, SNARE, 110)]
         hits += [(b0 + 0, KICK, 110), (b0 + 1.5, KICK, 90), (b0 + 2, KICK, 100)]
+    return hits
+
+
+def _open_hihat() -> list[Hit]:
+    """The rock beat with an open hi-hat on the "and" of 2 and of 4, closed again on the next beat (the full
+    kit's articulations: the left foot lifts the pedal for the open notes)."""
+    hits: list[Hit] = []
+    for bar in range(4):
+        b0 = 4 * bar
+        for k in range(8):
+            note = OPEN_HH if k in (3, 7) else CLOSED_HH
+            hits.append((b0 + 0.5 * k, note, 100 if note == OPEN_HH else 90 if k % 2 == 0 else 70))
+        hits += [(b0 + 1, SNARE, 100), (b0 + 3, SNARE, 100)]
+        hits += [(b0 + 0, KICK, 100), (b0 + 2, KICK, 100), (b0 + 2.5, KICK, 80)]
     return hits
 
 
@@ -247,6 +262,9 @@ BUILTIN_SONGS: dict[str, BuiltinSong] = {
             4,
             "the rock beat with a drummer's ±8 ms timing and velocity spread (σ 9)",
             lambda: _humanize(_rock_beat(4), 100.0, seed=7),
+        ),
+        BuiltinSong(
+            "open-hihat", 100.0, 4, 4, "the rock beat with open hi-hats on the and of 2 and 4 (--kit full)", _open_hihat
         ),
         BuiltinSong(
             "full-song", 124.0, 4, 109, "3½ min: intro, verses, ride choruses with crashes, fills, outro", _full_song
