@@ -107,6 +107,12 @@ class RunConfig:
         if self.eval_every < 0:
             raise UsageError("must be >= 0", "eval_every")
         check_backend(self.backend, self.device)
+        if self.task.full_kit:
+            raise UsageError(
+                "full: training on the full kit is not built; the planner plays it"
+                " (play/evaluate --policy planner --kit full)",
+                "task.drum_kit",
+            )
         if self.task.randomize and self.task.randomize_latency and self.backend != "native":
             raise UsageError("action latency is randomized on the native backend only", "task.randomize_latency")
         for name in ("bc_steps", "bc_epochs"):

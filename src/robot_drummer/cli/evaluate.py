@@ -83,10 +83,11 @@ def _check_playback(args: argparse.Namespace, runs: bool = False) -> None:
     if args.kit == "full":
         if runs or args.policy == GENERALIST:
             raise UsageError(
-                "trained policies play the paper's kit; the full kit plays with --policy planner, zero or random", "kit"
+                "full: trained policies play the paper's kit; the full kit plays with --policy planner, zero or random",
+                "kit",
             )
         if args.backend == "mjlab" or args.device != "cpu":
-            raise UsageError("the full kit plays on the native backend (--device cpu)", "kit")
+            raise UsageError("full: the full kit plays on the native backend (--device cpu)", "kit")
 
 
 class Evaluate(Command):
