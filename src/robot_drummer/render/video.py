@@ -86,7 +86,7 @@ def render_frames(
             for d, g in heads.items():
                 lit = any(0 <= t - h < FLASH_S for h in hit_times.get(d, ()))
                 model.geom_rgba[g] = (
-                    0.35 * base_rgba[d] + 0.65 * np.array([1.0, 1.0, 0.85, 1.0]) if lit else base_rgba[d]
+                    0.3 * base_rgba[d] + 0.7 * np.array([1.0, 0.55, 0.05, 1.0]) if lit else base_rgba[d]
                 )
             renderer.update_scene(data, camera=cam)
             # Shadows cost 4x per frame in software GL (llvmpipe); the scene reads fine without.

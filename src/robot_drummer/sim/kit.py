@@ -24,7 +24,9 @@ from robot_drummer.scene_cfg import KitCfg
 from robot_drummer.sim.names import head_geom_name, skin_geom_name
 from robot_drummer.sim.pedals import add_pedals
 from robot_drummer.sim.robot import DRUM_CONAFFINITY
+from robot_drummer.sim.visual import BRONZE, HEAD, add_cymbal, add_shell, add_stand
 
+# The shells' wraps (the drum roll's colours); heads are coated white, cymbals bronze (sim/visual.py).
 COLORS: dict[str, tuple[float, float, float, float]] = {
     "snare": (0.18, 0.55, 0.34, 1),
     "tom1": (0.63, 0.32, 0.18, 1),
@@ -73,38 +75,22 @@ def kit_spec(cfg: KitCfg | None = None, pedals: bool = False) -> mujoco.MjSpec:
             rgba=[0.5, 0.5, 0.5, 0.3],
             group=3,  # collision only: not drawn by the renderer
         )
-        # What the camera sees: a thin coloured skin at the head surface.
+        # What the camera sees: a thin skin at the head surface (the video flashes it), shells, cymbals, stands.
         body.add_geom(
             name=skin_geom_name(drum),
             type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-            size=[radius, 0.004 if cymbal else 0.006, 0],
-            pos=[0, 0, -0.004 if cymbal else -0.006],
+            size=[radius, 0.003 if cymbal else 0.004, 0],
+            pos=[0, 0, -0.003 if cymbal else -0.004],
             contype=0,
             conaffinity=0,
-            rgba=list(COLORS[drum]),
+            rgba=list(BRONZE if cymbal else HEAD),
             group=2,
         )
-        if not cymbal:  # a visual shell below the head
-            depth = 0.7 * radius if drum != "snare" else 0.5 * radius
-            body.add_geom(
-                type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-                size=[radius * 1.02, depth / 2, 0],
-                pos=[0, 0, -0.012 - depth / 2],
-                contype=0,
-                conaffinity=0,
-                rgba=[0.25, 0.25, 0.28, 1],
-                group=2,
-            )
-        # Stand: a visual pole down to the floor.
-        root.add_geom(
-            type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-            fromto=[centre[0] + 0.02, centre[1], centre[2] - HEAD_THICKNESS - 0.02, centre[0] + 0.02, centre[1], 0.0],
-            size=[0.008, 0, 0],
-            contype=0,
-            conaffinity=0,
-            rgba=[0.5, 0.5, 0.55, 1],
-            group=2,
-        )
+        if cymbal:
+            add_cymbal(body, radius, hihat=drum == "hihat")
+        else:
+            add_shell(body, radius, (0.5 if drum == "snare" else 0.8) * radius, COLORS[drum])
+        add_stand(root, centre - [0.0, 0.0, 0.04 if cymbal else HEAD_THICKNESS + 0.02])
     if pedals:
         add_pedals(root)
     return spec

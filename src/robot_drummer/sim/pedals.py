@@ -29,6 +29,7 @@ import numpy as np
 
 from robot_drummer.music.kit import PEDALS
 from robot_drummer.sim.robot import PEDAL_CONAFFINITY
+from robot_drummer.sim.visual import HEAD, METAL, add_shell, add_visual
 
 # Contact bits of the pedals' own strikes (the stick tips use 2, the feet 4).
 BEATER_CONTYPE = 8
@@ -51,7 +52,6 @@ HEAD_THICKNESS = 0.05
 STOP_ANGLE = 0.17  # the hi-hat pedal meets its stop here
 CLOSED_ANGLE = 0.03  # within this of the stop, the hi-hat is closed
 STRIKER_RADIUS = 0.006
-COLOR_METAL = (0.6, 0.6, 0.65, 1)
 COLOR_BOARD = (0.15, 0.15, 0.17, 1)
 COLOR_BASS = (0.55, 0.0, 0.0, 1)
 
@@ -82,10 +82,6 @@ def _rot_y(angle: float) -> np.ndarray:
 
 def _quat_y(angle: float) -> list[float]:
     return [float(np.cos(angle / 2)), 0.0, float(np.sin(angle / 2)), 0.0]
-
-
-def _visual(body: mujoco.MjsBody, **kw) -> None:
-    body.add_geom(contype=0, conaffinity=0, group=2, density=0.0, **kw)
 
 
 def front_end(tilt: float = REST_TILT) -> np.ndarray:
@@ -139,7 +135,7 @@ def _add_kick(root: mujoco.MjsBody) -> None:
         mass=0.03,
         contype=0,
         conaffinity=0,
-        rgba=list(COLOR_METAL),
+        rgba=list(METAL),
         group=2,
     )
     body.add_geom(
@@ -168,29 +164,15 @@ def _add_kick(root: mujoco.MjsBody) -> None:
         rgba=[0.5, 0.5, 0.5, 0.3],
         group=3,
     )
-    _visual(
+    add_visual(
         drum,
         name="kick_skin",
         type=mujoco.mjtGeom.mjGEOM_CYLINDER,
         size=[BASS_RADIUS, 0.003, 0],
         pos=[0, 0, -0.003],
-        rgba=[0.93, 0.92, 0.86, 1],
+        rgba=list(HEAD),
     )
-    _visual(
-        drum,
-        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-        size=[BASS_RADIUS * 1.02, BASS_DEPTH / 2, 0],
-        pos=[0, 0, -0.007 - BASS_DEPTH / 2],
-        rgba=list(COLOR_BASS),
-    )
-    for z in (-0.004, -0.01 - BASS_DEPTH):  # hoops
-        _visual(
-            drum,
-            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-            size=[BASS_RADIUS * 1.06, 0.006, 0],
-            pos=[0, 0, z],
-            rgba=list(COLOR_METAL),
-        )
+    add_shell(drum, BASS_RADIUS, BASS_DEPTH, COLOR_BASS)
 
 
 def _add_hihat_pedal(root: mujoco.MjsBody) -> None:
@@ -206,7 +188,7 @@ def _add_hihat_pedal(root: mujoco.MjsBody) -> None:
         contype=STOP_CONTYPE,
         conaffinity=0,
         condim=1,
-        rgba=list(COLOR_METAL),
+        rgba=list(METAL),
         group=2,
     )
     # The stop: a block whose top the striker meets at STOP_ANGLE of travel.
@@ -220,7 +202,7 @@ def _add_hihat_pedal(root: mujoco.MjsBody) -> None:
         contype=0,
         conaffinity=STOP_CONTYPE,
         condim=1,
-        rgba=list(COLOR_METAL),
+        rgba=list(METAL),
         group=2,
     )
 
@@ -230,10 +212,10 @@ def add_pedals(root: mujoco.MjsBody) -> None:
     _add_kick(root)
     _add_hihat_pedal(root)
     for pedal in PEDALS:  # heel plates
-        _visual(
+        add_visual(
             root,
             type=mujoco.mjtGeom.mjGEOM_BOX,
             size=[0.03, 0.032, 0.008],
             pos=[HINGE[0] - 0.01, PEDAL_Y[pedal], 0.008],
-            rgba=list(COLOR_METAL),
+            rgba=list(METAL),
         )
