@@ -11,7 +11,8 @@ the native play env, as ``robot-drummer evaluate --policy … --rollouts 1`` doe
 MIDI files, folders or builtin:NAME songs instead, their style and tempo bucket "-"): paper-metric
 P/R/F1, onset F1 (±50 ms), dynamics (velocity MAE, Pearson and Spearman correlation of matched
 onsets, velocity-aware onset F1; ``planner-blind``: the planner without dynamics; ``--planner-set``:
-a variant of the planner's PlannerParams) and the wall-clock from the MIDI file to the score — the planner's
+a variant of the planner's PlannerParams; ``planner-full``: the planner on the full kit, scored over it,
+with F1 per limb and the articulation accuracy) and the wall-clock from the MIDI file to the score — the planner's
 set-up included (``--cold``: with an empty planner cache, as a user's first play), the
 generalist's none. Writes gmd.json/.csv (one row per file and policy), gmd_buckets.csv (mean
 F1 per style and tempo bucket) and gmd.png (F1 per file, one bar per policy) into ``--out``,
@@ -33,8 +34,10 @@ from robot_drummer.music.gmd import GmdError, bpm_bucket, read_info, select
 
 os.environ.setdefault("MJLAB_WARP_QUIET", "1")
 SHARED_GMD = Path(__file__).resolve().parents[2] / "shared" / "gmd"
-# planner-blind: the planner without dynamics (PlannerParams.dynamics off), one intensity for all.
-POLICIES = ("planner", "planner-blind", "generalist", "random")
+# planner-blind: the planner without dynamics (PlannerParams.dynamics off), one intensity for all;
+# planner-full: the planner on the full kit (--kit full: kick and hi-hat pedal by the feet).
+POLICIES = ("planner", "planner-blind", "planner-full", "generalist", "random")
+FULL_KIT = ("sticks_f1", "right_foot_f1", "left_foot_f1", "articulation")
 VELOCITY = ("velocity_mae", "velocity_pearson", "velocity_spearman", "velocity_onset_f1")
 
 
@@ -88,8 +91,8 @@ def policy_of(name: str, run_dir: Path | None, overrides: dict | None = None):
     from robot_drummer.options.evaluate import baseline_task
     from robot_drummer.runs import load_run, resolve_checkpoint
 
-    if name in ("planner", "planner-blind"):
-        task = baseline_task()
+    if name in ("planner", "planner-blind", "planner-full"):
+        task = baseline_task(kit="full" if name == "planner-full" else "paper")
         fields = (overrides or {}) | ({"dynamics": False} if name == "planner-blind" else {})
         return task.replace(planner=dataclasses.replace(task.planner, **fields)), "planner"
     if name != "generalist":
@@ -107,8 +110,8 @@ def score_file(path: Path | str, name: str, run_dir: Path | None, seed: int, ove
 
     t0 = time.perf_counter()
     task, policy = policy_of(name, run_dir, overrides)
-    chain = load_song(path, fps=task.fps).chain
-    sc = score_rollouts(rollout(chain, task, policy, 1, seed=seed, backend="native"))
+    song = load_song(path, fps=task.fps, kit=task.drum_kit)
+    sc = score_rollouts(rollout(song.chain, task, policy, 1, seed=seed, backend="native", feet=song.feet))
     return {
         "f1": round(sc["f1"]["mean"], 4),
         "precision": round(sc["precision"]["mean"], 4),
@@ -116,7 +119,21 @@ def score_file(path: Path | str, name: str, run_dir: Path | None, seed: int, ove
         "onset_f1": round(sc["onset_f1"]["mean"], 4),
         **{k: round(sc[k]["mean"], 4) for k in VELOCITY},
         "timing_mean_ms": round(1000 * sc["timing"]["mean_s"], 1),  # matched onsets, against the MIDI
+        **full_kit_columns(sc),
         "wall_s": round(time.perf_counter() - t0, 1),
+    }
+
+
+def full_kit_columns(sc: dict) -> dict:
+    """The full kit's F1 per limb and articulation accuracy (NaN on the paper's kit, or with no hi-hat)."""
+    limbs = sc.get("per_limb")
+    if limbs is None:
+        return dict.fromkeys(FULL_KIT, float("nan"))
+    return {
+        "sticks_f1": round(limbs["sticks"]["f1"]["mean"], 4),
+        "right_foot_f1": round(limbs["right foot"]["f1"]["mean"], 4),
+        "left_foot_f1": round(limbs["left foot"]["f1"]["mean"], 4),
+        "articulation": round(sc["articulation_accuracy"]["mean"], 4),
     }
 
 
@@ -125,6 +142,14 @@ def dynamics_text(row: dict) -> str:
     return (f"timing {row['timing_mean_ms']:+5.1f} ms  velocity MAE {row['velocity_mae']:5.1f}"
             f"  r {row['velocity_pearson']:6.3f}  rho {row['velocity_spearman']:6.3f}"
             f"  velocity onset F1 {row['velocity_onset_f1']:.3f}")  # fmt: skip
+
+
+def limbs_text(row: dict) -> str:
+    """The full kit's columns of a row (nothing on the paper's kit)."""
+    if row["sticks_f1"] != row["sticks_f1"]:  # NaN
+        return ""
+    return (f"  sticks {row['sticks_f1']:.3f}  right foot {row['right_foot_f1']:.3f}"
+            f"  left foot {row['left_foot_f1']:.3f}  articulation {row['articulation']:.3f}")  # fmt: skip
 
 
 def buckets(rows: list[dict]) -> list[dict]:
@@ -140,7 +165,7 @@ def buckets(rows: list[dict]) -> list[dict]:
                     out.append({"group": kind, "value": value, "policy": pol, "files": len(sel),
                                 "f1": round(float(np.mean([r["f1"] for r in sel])), 4),
                                 "onset_f1": round(float(np.mean([r["onset_f1"] for r in sel])), 4),
-                                **{k: round(float(np.nanmean([r[k] for r in sel])), 4) for k in VELOCITY},
+                                **{k: round(float(np.nanmean([r[k] for r in sel])), 4) for k in VELOCITY + FULL_KIT},
                                 "timing_mean_ms": round(float(np.nanmean([r["timing_mean_ms"] for r in sel])), 1),
                                 "wall_s": round(float(np.mean([r["wall_s"] for r in sel])), 1)})  # fmt: skip
     return out
@@ -219,7 +244,7 @@ def main(argv: list[str] | None = None) -> int:
             row |= score_file(f["spec"], pol, run_dir, args.seed, overrides)
             rows.append(row)
             line = f"{f['file']:<42} {pol:<13} F1 {row['f1']:.3f}  onset F1 {row['onset_f1']:.3f}"
-            print(f"{line}  {dynamics_text(row)}  {row['wall_s']:6.1f} s", flush=True)
+            print(f"{line}  {dynamics_text(row)}{limbs_text(row)}  {row['wall_s']:6.1f} s", flush=True)
     meta = machine_meta("python bench/gmd.py " + " ".join(sys.argv[1:] if argv is None else argv),
                         generalist=str(run_dir) if run_dir else None)  # fmt: skip
     out = Path(args.out)
@@ -230,7 +255,8 @@ def main(argv: list[str] | None = None) -> int:
     print()
     for r in table:
         print(f"{r['group']:<6} {r['value']:<14} {r['policy']:<13} {r['files']:3d} files  F1 {r['f1']:.3f}"
-              f"  onset F1 {r['onset_f1']:.3f}  {dynamics_text(r)}  {r['wall_s']:6.1f} s/file")  # fmt: skip
+              f"  onset F1 {r['onset_f1']:.3f}  {dynamics_text(r)}{limbs_text(r)}"
+              f"  {r['wall_s']:6.1f} s/file")  # fmt: skip
     print(f"results: {out}/gmd.json, gmd.csv, gmd_buckets.csv, gmd.png")
     return 0
 

@@ -31,4 +31,5 @@ class PlannerCfg:
         d = asdict(self)
         for k in ("action_scale", "lead_in_steps", "tail_steps", "params"):
             d.pop(k)
+        d["drummer"].pop("leg_pose")  # the full kit's legs: no stick stroke depends on them (a fixed pelvis)
         return repr(sorted(d.items())) + repr(self.params.pose_key())
