@@ -39,7 +39,6 @@ def test_evaluate_full_kit_prints_the_limbs_table_and_json(tmp_path, capsys):
     "argv",
     [
         ["train", "--song", "builtin:rock-beat", "--kit", "full"],
-        ["evaluate", "--policy", "planner", "--song", "builtin:rock-beat", "--kit", "full", "--backend", "mjlab"],
         ["play", "--policy", "generalist", "--song", "builtin:rock-beat", "--kit", "full"],
         ["play", "--policy", "planner", "--song", "builtin:rock-beat", "--kit", "drums"],
     ],

@@ -77,17 +77,14 @@ def add_playback(p: argparse.ArgumentParser) -> None:
 
 
 def _check_playback(args: argparse.Namespace, runs: bool = False) -> None:
-    """Device, backend and kit (``runs``: a trained run or the generalist plays, on the kit it was trained on)."""
+    """Device, backend and kit (``runs``: a trained run plays, on the kit it was trained on; so does the generalist)."""
     check_device(args)
     check_backend(args)
-    if args.kit == "full":
-        if runs or args.policy == GENERALIST:
-            raise UsageError(
-                "full: trained policies play the paper's kit; the full kit plays with --policy planner, zero or random",
-                "kit",
-            )
-        if args.backend == "mjlab" or args.device != "cpu":
-            raise UsageError("full: the full kit plays on the native backend (--device cpu)", "kit")
+    if args.kit == "full" and (runs or args.policy == GENERALIST):
+        raise UsageError(
+            "full: trained policies play the paper's kit; the full kit plays with --policy planner, zero or random",
+            "kit",
+        )
 
 
 class Evaluate(Command):

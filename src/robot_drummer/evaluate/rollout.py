@@ -38,7 +38,10 @@ from robot_drummer.options.task import TaskOptions
 from robot_drummer.planner.feet import HIHAT, FeetPlan, FootPlanner
 from robot_drummer.planner.plan import Planner
 from robot_drummer.runs import load_actor, load_run, make_env, quiet, resolve_checkpoint
-from robot_drummer.sim.names import HIT_SENSOR, ROBOT
+from robot_drummer.sim.names import HIT_SENSOR, KIT, PEDAL_SENSOR, ROBOT
+from robot_drummer.sim.pedals import hihat_closed
+from robot_drummer.sim.pedals import joint_name as pedal_joint_name
+from robot_drummer.sim.robot import LEG_JOINTS
 from robot_drummer.tasks.drumming.baselines import ACTION_DIM, baseline_policy
 from robot_drummer.tasks.drumming.drumming_env_cfg import plan_for_env
 from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND
@@ -296,6 +299,13 @@ class MjlabPlayEnv:
         self.mj_model = self.env.sim.mj_model
         self.song = self.env.command_manager.get_term(SONG_COMMAND)
         self.start_step = self.end_step = 0
+        self.full_kit = task.full_kit
+        self.feet_plan: FeetPlan | None = None
+        if self.full_kit:
+            robot, kit = self.env.scene[ROBOT], self.env.scene[KIT]
+            self.leg_ids = torch.tensor(robot.find_joints(LEG_JOINTS, preserve_order=True)[0], device=device)
+            self.leg_pose = torch.tensor([task.drummer.leg_pose[j] for j in LEG_JOINTS], device=device)
+            self.hihat_id = kit.find_joints(pedal_joint_name("hihat_pedal"))[0][0]
 
     @property
     def song_step(self) -> np.ndarray:
@@ -308,6 +318,13 @@ class MjlabPlayEnv:
         return obs
 
     def step(self, action: torch.Tensor) -> TensorDict:
+        if self.full_kit:  # the legs' targets: the feet plan's at this song step, else the leg pose
+            legs = (
+                self.leg_pose.expand(self.num_envs, -1)
+                if self.feet_plan is None
+                else torch.as_tensor(self.feet_plan.targets_at(self.song_step), dtype=torch.float32)
+            )
+            self.env.scene[ROBOT].set_joint_position_target(legs.to(self.env.device), joint_ids=self.leg_ids)
         with quiet():
             obs, _, _, _ = self.wrapped.step(action.to(self.env.device))
         return obs
@@ -316,11 +333,15 @@ class MjlabPlayEnv:
         d = self.env.scene[HIT_SENSOR].data
         return d.hits.cpu().numpy(), d.peak_force.cpu().numpy(), d.onset_substep.cpu().numpy()
 
-    def step_feet(self) -> None:
-        return None  # the full kit plays on the native backend
+    def step_feet(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+        if not self.full_kit:
+            return None
+        d = self.env.scene[PEDAL_SENSOR].data
+        closed = hihat_closed(self.env.scene[KIT].data.joint_pos[:, self.hihat_id].cpu().numpy())
+        return d.hits[:, 0].cpu().numpy(), d.peak_force[:, 0].cpu().numpy(), d.onset_substep[:, 0].cpu().numpy(), closed
 
     def set_feet_plan(self, plan: FeetPlan | None) -> None:
-        raise UsageError("the full kit plays on the native backend", "backend")
+        self.feet_plan = plan
 
     def joint_pos(self, r: int) -> np.ndarray:
         return self.env.scene[ROBOT].data.joint_pos[r].cpu().numpy().copy()
@@ -348,8 +369,6 @@ def make_play_env(
         raise UsageError("native: runs on the CPU (use mjlab on a GPU)", "backend")
     if backend != "native" and perturbation is not None and not perturbation.is_nominal():
         raise UsageError("perturbed worlds are simulated on the native backend", "perturb")
-    if backend != "native" and task.full_kit:
-        raise UsageError("the full kit plays on the native backend (--backend native, --device cpu)", "backend")
     plan = plan_for_env(chain, task, play=True, progress=progress)  # None unless the env needs one
     if backend == "native":
         from robot_drummer.native.env import NativePlayEnv

@@ -299,14 +299,19 @@ def make_drumming_env_cfg(
         action = JointPositionActionCfg(**action_kw)
     return ManagerBasedRlEnvCfg(
         decimation=opts.decimation,
-        scene=drumming_scene_cfg(opts.drummer, opts.kit, opts.force_threshold, opts.decimation, opts.num_envs),
+        scene=drumming_scene_cfg(
+            opts.drummer, opts.kit, opts.force_threshold, opts.decimation, opts.num_envs, opts.full_kit
+        ),
         observations=observations,
         actions={mdp.ACTION_NAME: action},
         commands={mdp.SONG_COMMAND: song_cmd},
         events=events,
         rewards=rewards,
         terminations={"segment_done": TerminationTermCfg(func=mdp.segment_done, time_out=False)},
-        sim=SimulationCfg(nconmax=16, njmax=64, mujoco=mujoco_cfg(opts.physics_dt)),
+        # The full kit: + the feet on the footboards, the beater, the hi-hat stop and the pedals' limits.
+        sim=SimulationCfg(
+            nconmax=24 if opts.full_kit else 16, njmax=96 if opts.full_kit else 64, mujoco=mujoco_cfg(opts.physics_dt)
+        ),
         viewer=viewer_config(),
         episode_length_s=max_episode_steps(segments, opts) / hz,
         scale_rewards_by_dt=False,
