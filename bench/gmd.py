@@ -152,6 +152,14 @@ def limbs_text(row: dict) -> str:
             f"  left foot {row['left_foot_f1']:.3f}  articulation {row['articulation']:.3f}")  # fmt: skip
 
 
+def mean_of(rows: list[dict], key: str) -> float:
+    """The mean of a column over rows, NaNs left out (NaN when every row's is)."""
+    import numpy as np
+
+    v = np.array([r[key] for r in rows], dtype=float)
+    return round(float(v[~np.isnan(v)].mean()), 4) if (~np.isnan(v)).any() else float("nan")
+
+
 def buckets(rows: list[dict]) -> list[dict]:
     """Mean F1 of each policy per style and per tempo bucket (and over every file)."""
     import numpy as np
@@ -165,7 +173,7 @@ def buckets(rows: list[dict]) -> list[dict]:
                     out.append({"group": kind, "value": value, "policy": pol, "files": len(sel),
                                 "f1": round(float(np.mean([r["f1"] for r in sel])), 4),
                                 "onset_f1": round(float(np.mean([r["onset_f1"] for r in sel])), 4),
-                                **{k: round(float(np.nanmean([r[k] for r in sel])), 4) for k in VELOCITY + FULL_KIT},
+                                **{k: mean_of(sel, k) for k in VELOCITY + FULL_KIT},
                                 "timing_mean_ms": round(float(np.nanmean([r["timing_mean_ms"] for r in sel])), 1),
                                 "wall_s": round(float(np.mean([r["wall_s"] for r in sel])), 1)})  # fmt: skip
     return out
