@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import functools
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 from robot_drummer.cli.common import Command, add_song_loading, fail, user_mapping
@@ -84,11 +86,13 @@ class Analyze(Command):
         for e in errors:
             fail(e)
         songs, full = [], []
+        load = functools.partial(
+            load_song, fps=args.fps, user_mapping=self.mapping, merge_articulations=args.merge_articulations
+        )
         for spec in specs:
             try:
-                kw = {"fps": args.fps, "user_mapping": self.mapping, "merge_articulations": args.merge_articulations}
-                songs.append(load_song(spec, **kw))
-                full.append(_full_kit(spec, kw))
+                songs.append(load(spec))
+                full.append(_full_kit(spec, load))
             except MidiError as exc:  # the other songs are still analysed
                 fail(str(exc))
                 errors.append(str(exc))
@@ -111,13 +115,13 @@ class Analyze(Command):
         return UsageError.exit_status if errors else 0
 
 
-def _full_kit(spec: str, kw: dict) -> dict | str:
-    """The song's report on the full kit (kick and hi-hat pedal for the feet), or why it has none."""
+def _full_kit(spec: str, load: Callable) -> dict | str:
+    """The song's report on the full kit (kick and hi-hat pedal for the feet; ``load``: load_song with the
+    command's settings), or why it has none."""
     from robot_drummer.music.midi import MidiError
-    from robot_drummer.music.song import load_song
 
     try:
-        s = load_song(spec, kit="full", **kw)
+        s = load(spec, kit="full")
     except MidiError as exc:  # e.g. a part of pedals only
         return str(exc)
     assert s.feet is not None
