@@ -22,6 +22,8 @@ REPORT_KEYS = {
     "tempo_changes",
     "time_signature_changes",
     "mapping",
+    "kit",  # "paper": the table's
+    "full_kit",  # the same song on the full kit (tests/test_cli_full_kit.py)
 }
 
 

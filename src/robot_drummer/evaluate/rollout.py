@@ -188,20 +188,7 @@ class Rollouts:
                             **self._articulation(r, k, int(d)),
                         }
                     )
-        for s, d in zip(*np.nonzero(targets), strict=False):
-            if (int(s), int(d)) not in hit_cells:
-                log.append(
-                    {
-                        "time_s": round(float(s / fps), 4),
-                        "step": int(s),
-                        "drum": DRUMS[d],
-                        "stick": None,
-                        "force_n": 0.0,
-                        "velocity": None,
-                        "target_velocity": int(wanted[s, d]),
-                        "result": "missed",
-                    }
-                )
+        log += missed_entries(targets, wanted, hit_cells, DRUMS, fps)
         if self.pedals is not None:
             log += self._pedal_log(r)
         log.sort(key=lambda e: (e["time_s"], e["drum"]))
@@ -236,21 +223,27 @@ class Rollouts:
                         "result": "correct" if correct else "wrong",
                     }
                 )
-        for s, d in zip(*np.nonzero(targets), strict=False):
-            if (int(s), int(d)) not in hit_cells:
-                log.append(
-                    {
-                        "time_s": round(float(s / fps), 4),
-                        "step": int(s),
-                        "drum": PEDALS[d],
-                        "stick": None,
-                        "force_n": 0.0,
-                        "velocity": None,
-                        "target_velocity": int(wanted[s, d]),
-                        "result": "missed",
-                    }
-                )
-        return log
+        return log + missed_entries(targets, wanted, hit_cells, PEDALS, fps)
+
+
+def missed_entries(
+    targets: np.ndarray, wanted: np.ndarray, hit_cells: set, names: tuple[str, ...], fps: float
+) -> list[dict]:
+    """The hit log's "missed" entries: each target cell (step, column) of ``targets [T, D]`` not in ``hit_cells``."""
+    return [
+        {
+            "time_s": round(float(s / fps), 4),
+            "step": int(s),
+            "drum": names[d],
+            "stick": None,
+            "force_n": 0.0,
+            "velocity": None,
+            "target_velocity": int(wanted[s, d]),
+            "result": "missed",
+        }
+        for s, d in zip(*np.nonzero(targets), strict=True)
+        if (int(s), int(d)) not in hit_cells
+    ]
 
 
 class PlayEnv(Protocol):

@@ -154,6 +154,20 @@ class ContactChain:
         )
 
     # ------------------------------------------------------------------ views
+    def with_num_steps(self, num_steps: int) -> ContactChain:
+        """The same chain over ``num_steps`` control steps (at least its last contact step + 1)."""
+        return ContactChain(
+            self.steps,
+            self.drums,
+            self.velocities,
+            self.sticks,
+            fps=self.fps,
+            num_steps=num_steps,
+            name=self.name,
+            onset_times=self.onset_times,
+            drum_names=self.drum_names,
+        )
+
     def __len__(self) -> int:
         return int(self.steps.shape[0])
 

@@ -192,26 +192,9 @@ def song_from_track(
         duration_s=track.end_time,
         name=track.name,
     )
-    if feet is not None:
-        feet = ContactChain(  # the sticks' length: every per-step view of the song has one T
-            feet.steps,
-            feet.drums,
-            feet.velocities,
-            fps=fps,
-            num_steps=chain.num_steps,
-            name=feet.name,
-            onset_times=feet.onset_times,
-            drum_names=PEDALS,
-        )
-        chain = ContactChain(
-            chain.steps,
-            chain.drums,
-            chain.velocities,
-            fps=fps,
-            num_steps=feet.num_steps,
-            name=chain.name,
-            onset_times=chain.onset_times,
-        )
+    if feet is not None:  # one length: every per-step view of the song has one T
+        n = max(chain.num_steps, feet.num_steps)
+        chain, feet = chain.with_num_steps(n), feet.with_num_steps(n)
     dropped_notes = {r: int(dropped.get(r, 0)) for r in ("kick", "unmapped", "articulation", "user")}
     part = None if feet is None else FeetPart(feet, _hihat_open(track, keep, drum_of, chain))
     return Song(track.name, source, track, mapping, chain, dropped_notes, kit, part)

@@ -115,6 +115,18 @@ def pedal_sensor_addresses(model: mujoco.MjModel, sensor: str = PEDAL_SENSOR) ->
     return found, force
 
 
+def contact_sensor(cfg: DrumHitSensorCfg, target: str, primary: ContactMatch, target_geom: str):
+    """The contact sensor of one drum (or pedal): ``primary`` strikers on the kit's ``target_geom``, the
+    two fields the hit detector reads, the strongest contact of each striker."""
+    return ContactSensorCfg(
+        name=contact_sensor_name(cfg.name, target),
+        primary=primary,
+        secondary=ContactMatch(mode="geom", pattern=target_geom, entity=cfg.kit_name),
+        fields=("found", "force"),
+        reduce="maxforce",
+    ).build()
+
+
 class DrumHitSensor(Sensor[DrumHitData]):
     """Per-substep stick/drum hit detection (see module docstring)."""
 
@@ -126,16 +138,8 @@ class DrumHitSensor(Sensor[DrumHitData]):
 
     def _contact_cfgs(self) -> list:
         cfg = self.cfg
-        return [
-            ContactSensorCfg(
-                name=contact_sensor_name(cfg.name, drum),
-                primary=ContactMatch(mode="geom", pattern=TIP_GEOMS, entity=cfg.robot_name),
-                secondary=ContactMatch(mode="geom", pattern=head_geom_name(drum), entity=cfg.kit_name),
-                fields=("found", "force"),
-                reduce="maxforce",
-            ).build()
-            for drum in DRUMS
-        ]
+        primary = ContactMatch(mode="geom", pattern=TIP_GEOMS, entity=cfg.robot_name)
+        return [contact_sensor(cfg, drum, primary, head_geom_name(drum)) for drum in DRUMS]
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -192,13 +196,12 @@ class PedalHitSensor(DrumHitSensor):
     def _contact_cfgs(self) -> list:
         cfg = self.cfg
         return [
-            ContactSensorCfg(
-                name=contact_sensor_name(cfg.name, pedal),
-                primary=ContactMatch(mode="geom", pattern=striker_geom_name(pedal), entity=cfg.kit_name),
-                secondary=ContactMatch(mode="geom", pattern=target_geom_name(pedal), entity=cfg.kit_name),
-                fields=("found", "force"),
-                reduce="maxforce",
-            ).build()
+            contact_sensor(
+                cfg,
+                pedal,
+                ContactMatch(mode="geom", pattern=striker_geom_name(pedal), entity=cfg.kit_name),
+                target_geom_name(pedal),
+            )
             for pedal in PEDALS
         ]
 
