@@ -60,3 +60,20 @@ def test_analyze_reports_both_kits(capsys):
     assert full["mapping"] == {"36": "kick", "38": "snare", "42": "hihat", "46": "hihat"}
     assert main(["analyze", "builtin:open-hihat"]) == 0
     assert "full kit (--kit full): mapping" in capsys.readouterr().out
+
+
+def test_the_pedals_are_heard():
+    """The kick (36) and the chick (44) of a full-kit hit log sound in the WAV (FluidSynth's GM drum kit)."""
+    import numpy as np
+
+    from robot_drummer.render.audio import SAMPLE_RATE, performance_audio
+    from robot_drummer.render.midi_out import hits_to_midi
+
+    for drum in ("kick", "hihat_pedal"):
+        log = [{"time_s": 0.5, "drum": drum, "velocity": 100, "force_n": 50.0, "result": "correct"}]
+        pm = hits_to_midi(log)
+        assert [n.pitch for n in pm.instruments[0].notes] == [{"kick": 36, "hihat_pedal": 44}[drum]]
+        wave = performance_audio(pm)
+        before = wave[: int(0.45 * SAMPLE_RATE)]
+        after = wave[int(0.5 * SAMPLE_RATE) : int(0.6 * SAMPLE_RATE)]
+        assert np.sqrt(np.mean(after**2)) > 10 * (np.sqrt(np.mean(before**2)) + 1e-6), drum
