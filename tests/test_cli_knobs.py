@@ -79,6 +79,7 @@ NOT_THE_SETTING = {
     ("bench", "--num-envs"): "the env counts to time (several), not one run's",
     ("evaluate", "--kit"): "the kit a baseline policy plays and its song is read on (a run plays its own)",
     ("play", "--kit"): "the kit a baseline policy plays and its song is read on (a run plays its own)",
+    ("view", "--kit"): "the kit a baseline policy plays and its song is read on (a run plays its own)",
 }
 
 

@@ -124,3 +124,17 @@ def test_native_viewer_in_a_virtual_display():
     )
     assert p.returncode == 0, p.stderr[-2000:]
     assert "MuJoCo window" in p.stdout and re.search(r"after \d+ env steps", p.stdout), p.stdout
+
+
+def test_playback_of_the_full_kit_plays_the_feet():
+    song = load_song("builtin:rock-beat", kit="full")
+    playback = Playback(song.chain, TaskOptions(drum_kit="full"), "planner", feet=song.feet)
+    try:
+        for _ in range(playback.play.end_step - playback.play.start_step):
+            playback.step(playback.policy(playback.get_observations()))
+        kicks = [h for h in playback.hits if h.drum == "kick"]
+        assert len(kicks) == song.feet.chain.hits_per_drum["kick"] and all(h.correct for h in kicks)
+        assert {h.stick for h in kicks} == {"right foot"}
+        assert playback.score()["missed"] == 0
+    finally:
+        playback.close()

@@ -41,11 +41,14 @@ import torch
 from mjlab.viewer import ViewerConfig
 from mjlab.viewer.base import BaseViewer, EnvProtocol
 
+from robot_drummer.evaluate.rollout import PEDAL_LIMBS
 from robot_drummer.music.chain import ContactChain
-from robot_drummer.music.kit import DRUMS
+from robot_drummer.music.kit import DRUMS, PEDALS
+from robot_drummer.music.song import FeetPart, whole_kit_chain
 from robot_drummer.native.env import NativePlayEnv
 from robot_drummer.options.evaluate import check_viewer
 from robot_drummer.options.task import TaskOptions
+from robot_drummer.planner.feet import FootPlanner
 from robot_drummer.render.video import FLASH_S
 from robot_drummer.sim.names import KIT, scoped, skin_geom_name
 from robot_drummer.tasks.drumming.baselines import baseline_policy
@@ -99,6 +102,7 @@ class Playback:
     # Steps beyond this are not taken: the viewer loop checks for its end once per frame, after
     # several env steps at high speed, so the limit is enforced here.
     max_steps: int | None = None
+    feet: FeetPart | None = None  # the full kit's (task.drum_kit "full"): what the feet play
 
     def __post_init__(self) -> None:
         self.play = NativePlayEnv(self.chain, self.task, 1, nthread=1, progress=True)  # a residual run's plan
@@ -106,7 +110,8 @@ class Playback:
         self.device = "cpu"
         self.step_dt = 1.0 / self.task.fps
         self.cfg = PlaybackCfg()  # BaseViewer reads the camera from env.cfg.viewer
-        self.targets = self.chain.targets > 0
+        whole = self.chain if self.feet is None else whole_kit_chain(self.chain, self.feet.chain)
+        self.names, self.targets = whole.drum_names, whole.targets > 0
         self._gen = torch.Generator().manual_seed(self.seed)
         self.policy: Callable
         if callable(self.policy_spec):
@@ -115,6 +120,10 @@ class Playback:
             self.policy, _ = baseline_policy(
                 self.policy_spec, self.chain, self.task, self.play, self._gen, progress=True
             )
+        if self.feet is not None and self.policy_spec == "planner":  # else the legs hold their pose
+            feet_planner = FootPlanner(self.task.planner_cfg())
+            hihat = self.chain.targets[:, DRUMS.index("hihat")]
+            self.play.set_feet_plan(feet_planner.plan(self.feet, hihat, self.play.start_step, self.play.end_step))
         self.reset()
 
     # ------------------------------------------------------- env interface
@@ -147,11 +156,27 @@ class Playback:
             )
             self.hits.append(hit)
             self.episode_hits.append(hit)
+        if (pedals := self.play.step_feet()) is not None:
+            self._pedal_hits(step, pedals[0][0], pedals[2][0])
         self.total_steps += 1
         if self.play.song_step[0] > self.play.end_step:  # the song is over: play it again
             self.restarts += 1
             self.reset()
         return self.obs, None, None, None
+
+    def _pedal_hits(self, step: int, hits: np.ndarray, onset: np.ndarray) -> None:
+        """The full kit's pedal strikes of this step (``hits``, ``onset`` ``[2]``, PEDALS order)."""
+        inside = 0 <= step < self.chain.num_steps
+        for d in np.flatnonzero(hits):
+            hit = Hit(
+                time_s=(step + onset[d] / self.play.decimation) / self.chain.fps,
+                step=step,
+                drum=PEDALS[d],
+                stick=PEDAL_LIMBS[PEDALS[d]],
+                correct=bool(inside and self.targets[step, len(DRUMS) + d]),
+            )
+            self.hits.append(hit)
+            self.episode_hits.append(hit)
 
     def close(self) -> None:
         self.play.close()
@@ -178,7 +203,8 @@ class Playback:
             if t - h.time_s >= FLASH_S:
                 break
             if 0 <= t - h.time_s:
-                lit[h.drum] = lit.get(h.drum, False) or h.correct
+                drum = "hihat" if h.drum == "hihat_pedal" else h.drum  # a chick lights the hi-hat (as the video)
+                lit[drum] = lit.get(drum, False) or h.correct
         return lit
 
     def goals(self, window_s: float = GOAL_WINDOW_S) -> dict[str, float]:
@@ -189,7 +215,7 @@ class Playback:
             s = t + k
             if 0 <= s < self.chain.num_steps:
                 for d in np.flatnonzero(self.targets[s]):
-                    out.setdefault(DRUMS[d], 1.0 - k / n)
+                    out.setdefault(self.names[d], 1.0 - k / n)
         return out
 
     def score(self) -> dict[str, int]:

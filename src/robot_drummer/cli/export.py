@@ -84,7 +84,7 @@ class View(Command):
         p.add_argument("run", nargs="?", metavar="RUN_DIR")
         p.add_argument("--policy", choices=BASELINES, help="policy without a run (needs --song)")
         p.add_argument("--song", help="MIDI file or builtin:NAME")
-        add_song_loading(p, kit=False)  # the viewer shows the paper's kit
+        add_song_loading(p)
         p.add_argument("--checkpoint", metavar="CKPT", help=CHECKPOINT_HELP)
         p.add_argument(
             "--viewer",
@@ -107,6 +107,8 @@ class View(Command):
             raise UsageError(f"{args.port}: not a TCP port (0 = any free port)", "port")
         check_viewer(args.viewer)  # before the run or song is read: a window needs a display
         if args.run:
+            if args.kit == "full":
+                raise UsageError("full: trained policies play the paper's kit (--policy planner|zero|random)", "kit")
             _, chains, _ = check_run(args.run, args.checkpoint)
             check_song_matches(args, chains[0])
         else:
@@ -117,8 +119,8 @@ class View(Command):
 
         args = self.args
         if args.policy:
-            task = baseline_task()
-            playback = Playback(self.song.chain, task, args.policy, seed=args.seed)
+            task = baseline_task(kit=args.kit)
+            playback = Playback(self.song.chain, task, args.policy, seed=args.seed, feet=self.song.feet)
         else:
             playback = load_playback(args.run, args.checkpoint, seed=args.seed)
 
