@@ -124,6 +124,10 @@ def test_each_flag_sets_its_field(s):
     args = _subparser("train").parse_args(["--song", "builtin:rock-beat", *_argv(s, value)])
     changes = given(args, TRAIN_SETTINGS)
     assert changes == {s.path: value}
+    if s.path == "task.drum_kit":  # training on the full kit is not built: refused, naming the setting
+        with pytest.raises(UsageError, match="task.drum_kit full: training on the full kit"):
+            new_run_config("builtin:rock-beat", changes=changes)
+        return
     cfg = new_run_config("builtin:rock-beat", changes=changes)
     assert operator.attrgetter(s.path)(cfg) == value
 
