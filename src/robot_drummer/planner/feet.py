@@ -16,7 +16,9 @@ the first step where the prediction does not land early:
   hi-hat is closed, but the stop's force stays under the hit threshold — no chick;
 * **open hi-hat** stick notes: the pedal up (the leg pose).
 
-Between events a foot keeps its last command: the hi-hat stays as the last note left it.
+Between events a foot keeps its last command: the hi-hat stays as the last note left it. After a press has
+struck, the kick foot rests; the hi-hat foot holds the pedal down gently if it also plays hi-hat notes (the
+hi-hat stays closed), else it rests too.
 """
 
 from __future__ import annotations
@@ -188,7 +190,10 @@ class FootPlanner:
     def plan(self, feet: FeetPart, hihat_targets: np.ndarray, start_step: int, end_step: int) -> FeetPlan:
         sim = FootSim(self.cfg)
         events = foot_events(feet, hihat_targets)
-        state = {pedal: _FootState(events[pedal]) for pedal in PEDALS}
+        state = {
+            pedal: _FootState(events[pedal], self.params.max_press, self._after_press(events[pedal]))
+            for pedal in PEDALS
+        }
         n = end_step - start_step + 1
         targets = np.tile(sim.pose, (n, 1))
         onsets = np.zeros((n, len(PEDALS)), bool)
@@ -201,6 +206,11 @@ class FootPlanner:
             for pedal in PEDALS:
                 state[pedal].after(onsets[i, PEDAL_INDEX[pedal]], step)
         return FeetPlan(start_step, targets, onsets, {p: state[p].late for p in PEDALS})
+
+    def _after_press(self, events: list[Event]) -> float:
+        """A foot's command once a press has struck: at rest after kicks (and after chicks when the foot plays
+        nothing else); held gently among hi-hat notes, so the hi-hat stays closed."""
+        return 0.0 if all(e.want == "onset" for e in events) else self.params.hihat_hold
 
     def _decide(self, sim: FootSim, pedal: str, st: _FootState, step: int) -> float:
         """The ankle amplitude of ``pedal``'s foot in this step."""
@@ -241,10 +251,11 @@ class FootPlanner:
 
 
 class _FootState:
-    """One foot's progress through its events."""
+    """One foot's progress through its events; ``after_press``: its command once a press has struck."""
 
-    def __init__(self, events: list[Event]):
+    def __init__(self, events: list[Event], max_press: int, after_press: float):
         self.events, self.i = events, 0
+        self.max_press, self.after_press = max_press, after_press
         self.amplitude = 0.0  # the command held now
         self.pressing: Event | None = None
         self.pressed_at = 0
@@ -264,18 +275,14 @@ class _FootState:
         else:
             self.i += 1
 
-    def after(self, onset: bool, step: int, max_press: int = FeetParams.max_press) -> None:
-        """A press ends at its onset (or after ``max_press`` steps without one): the foot comes back up."""
+    def after(self, onset: bool, step: int) -> None:
+        """A press ends at its onset (or after ``max_press`` steps without one)."""
         if self.pressing is None:
             return
-        if onset or step - self.pressed_at >= max_press:
+        if onset or step - self.pressed_at >= self.max_press:
             self.pressing = None
             self.i += 1
-            self.amplitude = 0.0 if self._kick_like() else FeetParams.hihat_hold
-
-    def _kick_like(self) -> bool:
-        """After a kick the foot rests; after a chick the hi-hat stays closed (held gently)."""
-        return all(e.want == "onset" for e in self.events)
+            self.amplitude = self.after_press
 
 
 # Re-exported for readers of a plan: which column of a stick chain is the hi-hat.
