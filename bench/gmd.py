@@ -48,7 +48,7 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--min-seconds", type=float, default=5.0)
     p.add_argument("--max-seconds", type=float, default=40.0)
     p.add_argument("--max-files", type=int, help="at most this many files (a seeded shuffle picks them)")
-    p.add_argument("--policies", nargs="+", choices=POLICIES, default=list(POLICIES))
+    p.add_argument("--policies", nargs="+", choices=POLICIES, default=[p for p in POLICIES if p != "planner-full"])
     p.add_argument("--generalist", metavar="RUN_DIR", help="a generalist run to score (default: the shipped one)")
     p.add_argument("--cold", action="store_true", help="the planner's set-up from an empty cache (a temp dir)")
     p.add_argument("--seed", type=int, default=0)

@@ -48,7 +48,7 @@ from robot_drummer.music.song import FeetPart, whole_kit_chain
 from robot_drummer.native.env import NativePlayEnv
 from robot_drummer.options.evaluate import check_viewer
 from robot_drummer.options.task import TaskOptions
-from robot_drummer.planner.feet import FootPlanner
+from robot_drummer.planner.feet import plan_feet
 from robot_drummer.render.video import FLASH_S
 from robot_drummer.sim.names import KIT, scoped, skin_geom_name
 from robot_drummer.tasks.drumming.baselines import baseline_policy
@@ -121,9 +121,8 @@ class Playback:
                 self.policy_spec, self.chain, self.task, self.play, self._gen, progress=True
             )
         if self.feet is not None and self.policy_spec == "planner":  # else the legs hold their pose
-            feet_planner = FootPlanner(self.task.planner_cfg())
-            hihat = self.chain.targets[:, DRUMS.index("hihat")]
-            self.play.set_feet_plan(feet_planner.plan(self.feet, hihat, self.play.start_step, self.play.end_step))
+            cfg, play = self.task.planner_cfg(), self.play
+            play.set_feet_plan(plan_feet(cfg, self.feet, self.chain, play.start_step, play.end_step))
         self.reset()
 
     # ------------------------------------------------------- env interface

@@ -312,9 +312,8 @@ def _print_eval_table(rep: dict) -> None:
     _print_table(f"{'Song':<22} | {'Policy':<30} | {'P':^13} | {'R':^13} | {'F1':^13} | {'Onset F1':^13}", rows)
     print()
     if any("per_limb" in s for _, s in runs):
-        print()
         _print_full_kit(song, runs)
-    print()
+        print()
     _print_table(
         f"{'Dynamics':<22} | {'Policy':<30} | {'velocity MAE':^14} | {'Pearson':^7} | {'Spearman':^8}"
         f" | {'vel. onset F1':^13}",

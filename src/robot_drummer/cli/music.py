@@ -78,6 +78,7 @@ class Analyze(Command):
 
     def run(self) -> int:
         from robot_drummer.music.arguments import expand_song_arguments
+        from robot_drummer.music.mapping import MappingError
         from robot_drummer.music.midi import MidiError
         from robot_drummer.music.song import load_song
 
@@ -93,7 +94,7 @@ class Analyze(Command):
             try:
                 songs.append(load(spec))
                 full.append(_full_kit(spec, load))
-            except MidiError as exc:  # the other songs are still analysed
+            except (MidiError, MappingError) as exc:  # the other songs are still analysed
                 fail(str(exc))
                 errors.append(str(exc))
         reports = [s.report() | {"full_kit": f} for s, f in zip(songs, full, strict=True)]

@@ -90,7 +90,8 @@ def executed_matrix(ro: Rollouts, r: int) -> np.ndarray:
 def full_kit_scores(ro: Rollouts, r: int) -> dict:
     """The full kit's extra scores of rollout r: P/R/F1 per limb (the sticks together: a score names no
     hand), and the articulation accuracy — of the hi-hat targets the sticks struck, the share played in
-    the right state (closed, or open with the pedal up); NaN when none was struck."""
+    the right state (closed, or open with the pedal up; the pedal's state at the end of the strike's
+    control step); NaN when none was struck."""
     assert ro.pedals is not None
     targets, ex = ro.whole_kit(r)
     limbs = {"sticks": slice(0, len(DRUMS))} | {
@@ -202,7 +203,10 @@ def _full_kit_summary(per_rollout: list[dict], ro: Rollouts) -> dict:
             k: {m: mean_std(x["per_limb"][k][m] for x in per_rollout) for m in ("precision", "recall", "f1")}
             for k in limbs
         },
-        "articulation_accuracy": mean_std(x["articulation_accuracy"] for x in per_rollout),
+        # Over the rollouts that struck a hi-hat target (NaN: none did, or the song has none).
+        "articulation_accuracy": mean_std(
+            x["articulation_accuracy"] for x in per_rollout if not np.isnan(x["articulation_accuracy"])
+        ),
         "feet_plan": ro.pedals.plan if ro.pedals is not None else None,
     }
 

@@ -35,7 +35,7 @@ from robot_drummer.music.song import FeetPart
 from robot_drummer.options.evaluate import BACKENDS, BASELINES, Backend, default_backend
 from robot_drummer.options.perturb import Perturbation
 from robot_drummer.options.task import TaskOptions
-from robot_drummer.planner.feet import HIHAT, FeetPlan, FootPlanner
+from robot_drummer.planner.feet import FeetPlan, plan_feet
 from robot_drummer.planner.plan import Planner
 from robot_drummer.runs import load_actor, load_run, make_env, quiet, resolve_checkpoint
 from robot_drummer.sim.names import HIT_SENSOR, KIT, PEDAL_SENSOR, ROBOT
@@ -395,6 +395,8 @@ def rollout(
         raise ValueError("num_rollouts must be >= 1")
     if task.full_kit != (feet is not None):
         raise ValueError("the full kit needs the song's feet part, the paper's kit none")
+    if feet is not None and not (feet.chain.num_steps == len(feet.hihat_open) == chain.num_steps):
+        raise ValueError("the feet part must span the song's control steps (Song.feet of the same song)")
     if isinstance(policy, str) and policy not in BASELINES:
         raise ValueError(f"policy must be a callable or one of {BASELINES}, got {policy!r}")
     backend = backend or default_backend(device)
@@ -415,9 +417,7 @@ def rollout(
             )
             feet_plan = None
             if feet is not None and policy == "planner":
-                feet_plan = FootPlanner(task.planner_cfg()).plan(
-                    feet, chain.targets[:, HIHAT], env.start_step, env.end_step
-                )
+                feet_plan = plan_feet(task.planner_cfg(), feet, chain, env.start_step, env.end_step)
             env.set_feet_plan(feet_plan)
             ro = _play(env, obs, act, chain, task, name, progress, feet)
             if ro.pedals is not None and feet_plan is not None:

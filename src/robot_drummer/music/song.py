@@ -31,7 +31,8 @@ class FeetPart:
     """What the feet play on the full kit.
 
     Attributes:
-        chain: the kicks and hi-hat chicks, a chain over PEDALS at the stick chain's steps, rate and length.
+        chain: the kicks and hi-hat chicks, a chain over PEDALS (its own contact steps) at the stick chain's
+            rate and length.
         hihat_open: ``[T]`` bool, the stick chain's hi-hat targets to strike open (pedal up); the others closed.
     """
 
@@ -154,7 +155,9 @@ def _hihat_open(track: DrumTrack, keep: np.ndarray, drum_of: np.ndarray, chain: 
 
 def _check_kit(mapping: DrumMapping, kit: str) -> None:
     if kit == "paper" and (pedal := next((n for n, d in mapping.notes.items() if d in PEDALS), None)) is not None:
-        raise MappingError(f"note {pedal} → {mapping.notes[pedal]}: a pedal of the full kit (use --kit full)")
+        raise MappingError(
+            f"note {pedal} → {mapping.notes[pedal]}: a pedal of the full kit (play/evaluate/view --kit full)"
+        )
 
 
 def song_from_track(
@@ -182,7 +185,9 @@ def song_from_track(
         raise MidiError(f"{source}: only pedal notes; the sticks would have nothing to play")
     if not keep.any():
         if set(int(p) for p in track.pitch) <= {35, 36}:
-            raise MidiError(f"{source}: only kick-drum notes; nothing to play on the kit (the robot has no pedals)")
+            raise MidiError(
+                f"{source}: only kick-drum notes; nothing to play on the paper's kit (--kit full has the kick)"
+            )
         raise MidiError(f"{source}: none of the drum notes map onto the kit ({mapping.describe()})")
     chain = ContactChain.from_hits(
         track.onset[keep],

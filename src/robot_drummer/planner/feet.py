@@ -39,6 +39,7 @@ from robot_drummer.sim.robot import ACTUATED_JOINTS, LEG_JOINTS, rest_pose
 from robot_drummer.sim.scene import actuated_joint_indices, compile_scene
 
 KICK, CHICK = PEDAL_INDEX["kick"], PEDAL_INDEX["hihat_pedal"]
+HIHAT = DRUM_INDEX["hihat"]  # the hi-hat's column of a stick chain
 # The ankle of each foot in LEG_JOINTS (left leg first): the hi-hat foot is the left, the kick foot the right.
 ANKLE = {"hihat_pedal": LEG_JOINTS.index("left_ankle_pitch_joint"), "kick": LEG_JOINTS.index("right_ankle_pitch_joint")}
 
@@ -134,21 +135,23 @@ class Event:
     velocity: float = field(default=100.0, compare=False)
 
 
+def _strikes(chain, pedal: int) -> list[Event]:
+    """A pedal's strikes of the feet's chain as "onset" events (with their MIDI velocities)."""
+    on = chain.drums[:, pedal]
+    return [Event(int(s), "onset", float(v)) for s, v in zip(chain.steps[on], chain.velocities[on, pedal], strict=True)]
+
+
 def foot_events(feet: FeetPart, hihat_targets: np.ndarray) -> dict[str, list[Event]]:
     """Each pedal's events in time order: the kicks; the chicks and the hi-hat notes' open/closed states."""
-    kicks = [
-        Event(int(s), "onset", float(v))
-        for s, v in zip(feet.chain.steps, feet.chain.velocities[:, KICK], strict=True)
-        if feet.chain.drums[np.searchsorted(feet.chain.steps, s), KICK]
-    ]
-    hihat = [
-        Event(int(s), "onset", float(v))
-        for s, v in zip(feet.chain.steps, feet.chain.velocities[:, CHICK], strict=True)
-        if feet.chain.drums[np.searchsorted(feet.chain.steps, s), CHICK]
-    ]
+    hihat = _strikes(feet.chain, CHICK)
     for s in np.flatnonzero(hihat_targets):
         hihat.append(Event(int(s), "open" if feet.hihat_open[s] else "closed"))
-    return {"kick": kicks, "hihat_pedal": sorted(hihat)}
+    return {"kick": _strikes(feet.chain, KICK), "hihat_pedal": sorted(hihat)}
+
+
+def plan_feet(cfg: PlannerCfg, feet: FeetPart, chain, start_step: int, end_step: int) -> FeetPlan:
+    """The feet's plan of a song (``chain``: its sticks' chain, whose hi-hat notes the pedal's state serves)."""
+    return FootPlanner(cfg).plan(feet, chain.targets[:, HIHAT], start_step, end_step)
 
 
 @dataclass
@@ -215,13 +218,15 @@ class FootPlanner:
     def _decide(self, sim: FootSim, pedal: str, st: _FootState, step: int) -> float:
         """The ankle amplitude of ``pedal``'s foot in this step."""
         st.drop_past(step)
-        if st.pressing is not None:  # a kick or chick on its way: held until its onset
+        if st.pressing is not None or step <= st.hold_until:
+            # A kick or chick on its way (held until its onset), or a hi-hat note's state until its step.
             return st.amplitude
         event = st.next()
         if event is None or event.step - step > self.params.horizon:
             return st.amplitude
         amp = self.command(pedal, event)
-        if event.want != "onset" and st.amplitude == amp:
+        if event.want != "onset" and st.amplitude == amp:  # already in the asked state: hold it to its step
+            st.start(event, amp, step)
             return amp
         q = sim.pose.copy()
         q[ANKLE[pedal]] += amp
@@ -259,6 +264,7 @@ class _FootState:
         self.amplitude = 0.0  # the command held now
         self.pressing: Event | None = None
         self.pressed_at = 0
+        self.hold_until = -(10**9)  # the step of the hi-hat note whose state the foot holds
         self.late = 0
 
     def next(self) -> Event | None:
@@ -274,6 +280,7 @@ class _FootState:
             self.pressing, self.pressed_at = event, step
         else:
             self.i += 1
+            self.hold_until = event.step
 
     def after(self, onset: bool, step: int) -> None:
         """A press ends at its onset (or after ``max_press`` steps without one)."""
@@ -283,7 +290,3 @@ class _FootState:
             self.pressing = None
             self.i += 1
             self.amplitude = self.after_press
-
-
-# Re-exported for readers of a plan: which column of a stick chain is the hi-hat.
-HIHAT = DRUM_INDEX["hihat"]

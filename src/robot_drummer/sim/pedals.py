@@ -28,6 +28,7 @@ import mujoco
 import numpy as np
 
 from robot_drummer.music.kit import PEDALS
+from robot_drummer.sim.names import skin_geom_name
 from robot_drummer.sim.robot import PEDAL_CONAFFINITY
 from robot_drummer.sim.visual import HEAD, METAL, add_shell, add_visual
 
@@ -166,7 +167,7 @@ def _add_kick(root: mujoco.MjsBody) -> None:
     )
     add_visual(
         drum,
-        name="kick_skin",
+        name=skin_geom_name("kick"),
         type=mujoco.mjtGeom.mjGEOM_CYLINDER,
         size=[BASS_RADIUS, 0.003, 0],
         pos=[0, 0, -0.003],
