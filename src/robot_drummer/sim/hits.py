@@ -65,21 +65,29 @@ def contact_sensor_name(sensor: str, drum: str) -> str:
     return f"{sensor}_{drum}"
 
 
+def sensor_addresses(
+    model: mujoco.MjModel, sensor: str, strikers: list[tuple[str, ...]], targets: tuple[str, ...]
+) -> tuple[np.ndarray, np.ndarray]:
+    """``sensordata`` addresses (found, force), each ``[S, D]``, of a hit sensor's contact data: target d's
+    contact sensor, striker geom s (``strikers[d][s]``). mjlab names its MuJoCo sensors
+    ``<sensor>_<target>_<primary geom>_<field>``."""
+    shape = (len(strikers[0]), len(targets))
+    found, force = np.zeros(shape, int), np.zeros(shape, int)
+    for d, target in enumerate(targets):
+        for s, geom in enumerate(strikers[d]):
+            base = f"{contact_sensor_name(sensor, target)}_{geom}"
+            found[s, d] = model.sensor_adr[model.sensor(f"{base}_found").id]
+            force[s, d] = model.sensor_adr[model.sensor(f"{base}_force").id]
+    return found, force
+
+
 def hit_sensor_addresses(model: mujoco.MjModel, sensor: str = HIT_SENSOR) -> tuple[np.ndarray, np.ndarray]:
     """``sensordata`` addresses of the hit sensor's contact data in a compiled scene, each ``[2, 6]`` (stick × drum).
 
     (found, force): the number of tip/head contacts, and the first (normal) force
     component in the contact frame — the two fields :class:`DrumHitSensor` reads.
-    mjlab names its MuJoCo sensors ``<sensor>_<primary>_<field>``.
     """
-    found = np.zeros((2, NUM_DRUMS), int)
-    force = np.zeros((2, NUM_DRUMS), int)
-    for d, drum in enumerate(DRUMS):
-        for s, tip in enumerate(TIP_GEOMS):
-            base = f"{contact_sensor_name(sensor, drum)}_{tip}"
-            found[s, d] = model.sensor_adr[model.sensor(f"{base}_found").id]
-            force[s, d] = model.sensor_adr[model.sensor(f"{base}_force").id]
-    return found, force
+    return sensor_addresses(model, sensor, [TIP_GEOMS] * NUM_DRUMS, DRUMS)
 
 
 def read_contacts(
@@ -106,13 +114,7 @@ class PedalHitSensorCfg(DrumHitSensorCfg):
 
 def pedal_sensor_addresses(model: mujoco.MjModel, sensor: str = PEDAL_SENSOR) -> tuple[np.ndarray, np.ndarray]:
     """``sensordata`` addresses (found, force) of the pedal sensor's contacts, each ``[1, 2]`` (striker × pedal)."""
-    found = np.zeros((1, len(PEDALS)), int)
-    force = np.zeros((1, len(PEDALS)), int)
-    for p, pedal in enumerate(PEDALS):
-        base = f"{contact_sensor_name(sensor, pedal)}_{striker_geom_name(pedal)}"
-        found[0, p] = model.sensor_adr[model.sensor(f"{base}_found").id]
-        force[0, p] = model.sensor_adr[model.sensor(f"{base}_force").id]
-    return found, force
+    return sensor_addresses(model, sensor, [(striker_geom_name(p),) for p in PEDALS], PEDALS)
 
 
 def contact_sensor(cfg: DrumHitSensorCfg, target: str, primary: ContactMatch, target_geom: str):
