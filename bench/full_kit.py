@@ -49,8 +49,8 @@ def calibrate(cfg) -> list[dict]:
 def fastest(cfg) -> list[dict]:
     """Per pedal and repeat interval k: how many of STRIKES strikes k steps apart land in their step."""
     from robot_drummer.music.chain import ContactChain
+    from robot_drummer.music.feet import FeetPart
     from robot_drummer.music.kit import PEDALS
-    from robot_drummer.music.song import FeetPart
     from robot_drummer.planner.feet import FootPlanner
 
     rows = []

@@ -43,8 +43,9 @@ from mjlab.viewer.base import BaseViewer, EnvProtocol
 
 from robot_drummer.evaluate.rollout import PEDAL_LIMBS
 from robot_drummer.music.chain import ContactChain
+from robot_drummer.music.feet import FeetPart
 from robot_drummer.music.kit import DRUMS, PEDALS
-from robot_drummer.music.song import FeetPart, whole_kit_chain
+from robot_drummer.music.song import whole_kit_chain
 from robot_drummer.native.env import NativePlayEnv
 from robot_drummer.options.evaluate import check_viewer
 from robot_drummer.options.task import TaskOptions

@@ -30,8 +30,8 @@ from tensordict import TensorDict
 from robot_drummer.errors import UsageError
 from robot_drummer.functional.velocity import PEDAL_CURVE, force_to_velocity
 from robot_drummer.music.chain import ContactChain
+from robot_drummer.music.feet import FeetPart
 from robot_drummer.music.kit import DRUMS, PEDALS
-from robot_drummer.music.song import FeetPart
 from robot_drummer.options.evaluate import BACKENDS, BASELINES, Backend, default_backend
 from robot_drummer.options.perturb import Perturbation
 from robot_drummer.options.task import TaskOptions

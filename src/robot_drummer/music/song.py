@@ -18,26 +18,13 @@ import numpy as np
 from robot_drummer.music.arguments import is_builtin
 from robot_drummer.music.chain import ContactChain, quantize
 from robot_drummer.music.features import ChainFeatures, chain_features, polyphony_percent
+from robot_drummer.music.feet import FeetPart
 from robot_drummer.music.kit import DRUM_INDEX, KITS, OPEN_HIHAT_NOTES, PEDAL_INDEX, PEDALS
 from robot_drummer.music.mapping import DrumMapping, MappingError, apply_user_mapping, auto_mapping
 from robot_drummer.music.midi import DrumTrack, MidiError, drum_track_from_midi, load_drum_track
 from robot_drummer.music.songs import get_builtin
 
 DEFAULT_FPS = 50.0
-
-
-@dataclass(frozen=True)
-class FeetPart:
-    """What the feet play on the full kit.
-
-    Attributes:
-        chain: the kicks and hi-hat chicks, a chain over PEDALS (its own contact steps) at the stick chain's
-            rate and length.
-        hihat_open: ``[T]`` bool, the stick chain's hi-hat targets to strike open (pedal up); the others closed.
-    """
-
-    chain: ContactChain
-    hihat_open: np.ndarray
 
 
 @dataclass(frozen=True)

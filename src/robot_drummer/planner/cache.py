@@ -38,7 +38,7 @@ def digest_files() -> list[Path]:
     variants, the chain, the error class their checks raise)."""
     root = Path(__file__).resolve().parents[1]
     outside = ("errors.py", "functional/hits.py", "functional/velocity.py", "metrics.py", "scene_cfg.py")
-    outside += ("music/chain.py", "music/kit.py")
+    outside += ("music/chain.py", "music/kit.py", "music/feet.py")
     return sorted([*(root / "planner").glob("*.py"), *(root / "sim").glob("*.py"), *(root / f for f in outside)])
 
 

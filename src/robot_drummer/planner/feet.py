@@ -28,8 +28,8 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from robot_drummer.music.feet import FeetPart
 from robot_drummer.music.kit import DRUM_INDEX, PEDAL_INDEX, PEDALS
-from robot_drummer.music.song import FeetPart
 from robot_drummer.planner.cfg import PlannerCfg
 from robot_drummer.sim.hits import hit_substep, new_hit_state, pedal_sensor_addresses, read_contacts
 from robot_drummer.sim.names import KIT, scoped
