@@ -203,8 +203,11 @@ class Playback:
             if t - h.time_s >= FLASH_S:
                 break
             if 0 <= t - h.time_s:
-                drum = "hihat" if h.drum == "hihat_pedal" else h.drum  # a chick lights the hi-hat (as the video)
-                lit[drum] = lit.get(drum, False) or h.correct
+                # The heads drawn are the stick drums': a chick lights the hi-hat (as in the video); a kick
+                # shows as the beater's swing.
+                drum = "hihat" if h.drum == "hihat_pedal" else h.drum
+                if drum in DRUMS:
+                    lit[drum] = lit.get(drum, False) or h.correct
         return lit
 
     def goals(self, window_s: float = GOAL_WINDOW_S) -> dict[str, float]:

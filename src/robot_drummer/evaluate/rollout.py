@@ -31,7 +31,7 @@ from robot_drummer.errors import UsageError
 from robot_drummer.functional.velocity import PEDAL_CURVE, force_to_velocity
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.feet import FeetPart
-from robot_drummer.music.kit import DRUMS, PEDALS
+from robot_drummer.music.kit import DRUMS, PEDAL_FOOT, PEDALS
 from robot_drummer.options.evaluate import BACKENDS, BASELINES, Backend, default_backend
 from robot_drummer.options.perturb import Perturbation
 from robot_drummer.options.task import TaskOptions
@@ -49,7 +49,7 @@ from robot_drummer.tasks.drumming.song_layout import LayoutPlan
 
 STICK_NAMES = ("left", "right")
 # Who plays each pedal of the full kit.
-PEDAL_LIMBS = {"kick": "right foot", "hihat_pedal": "left foot"}
+PEDAL_LIMBS = {pedal: f"{side} foot" for pedal, side in PEDAL_FOOT.items()}
 
 
 @dataclass

@@ -38,6 +38,8 @@ KICK_NOTES = frozenset({35, 36})
 KITS: tuple[str, ...] = ("paper", "full")
 PEDALS: tuple[str, ...] = ("kick", "hihat_pedal")
 PEDAL_INDEX: dict[str, int] = {name: i for i, name in enumerate(PEDALS)}
+# The foot that plays each pedal (a right-handed drummer's): the robot's side of its leg joints.
+PEDAL_FOOT: dict[str, str] = {"kick": "right", "hihat_pedal": "left"}
 PEDAL_TO_GM_NOTE: dict[str, int] = {"kick": 36, "hihat_pedal": 44}
 PEDAL_HIHAT_NOTE = 44
 # Hi-hat articulations on the full kit: struck with the pedal up (open) or down (closed).

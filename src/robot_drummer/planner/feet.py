@@ -29,7 +29,7 @@ import mujoco
 import numpy as np
 
 from robot_drummer.music.feet import FeetPart
-from robot_drummer.music.kit import DRUM_INDEX, PEDAL_INDEX, PEDALS
+from robot_drummer.music.kit import DRUM_INDEX, PEDAL_FOOT, PEDAL_INDEX, PEDALS
 from robot_drummer.planner.cfg import PlannerCfg
 from robot_drummer.sim.hits import hit_substep, new_hit_state, pedal_sensor_addresses, read_contacts
 from robot_drummer.sim.names import KIT, scoped
@@ -41,7 +41,7 @@ from robot_drummer.sim.scene import actuated_joint_indices, compile_scene
 KICK, CHICK = PEDAL_INDEX["kick"], PEDAL_INDEX["hihat_pedal"]
 HIHAT = DRUM_INDEX["hihat"]  # the hi-hat's column of a stick chain
 # The ankle of each foot in LEG_JOINTS (left leg first): the hi-hat foot is the left, the kick foot the right.
-ANKLE = {"hihat_pedal": LEG_JOINTS.index("left_ankle_pitch_joint"), "kick": LEG_JOINTS.index("right_ankle_pitch_joint")}
+ANKLE = {pedal: LEG_JOINTS.index(f"{side}_ankle_pitch_joint") for pedal, side in PEDAL_FOOT.items()}
 
 
 @dataclass(frozen=True)

@@ -27,7 +27,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from robot_drummer.music.kit import PEDALS
+from robot_drummer.music.kit import PEDAL_FOOT, PEDALS
 from robot_drummer.sim.names import skin_geom_name
 from robot_drummer.sim.robot import PEDAL_CONAFFINITY
 from robot_drummer.sim.visual import HEAD, METAL, add_shell, add_visual
@@ -35,7 +35,8 @@ from robot_drummer.sim.visual import HEAD, METAL, add_shell, add_visual
 # Contact bits of the pedals' own strikes (the stick tips use 2, the feet 4).
 BEATER_CONTYPE = 8
 STOP_CONTYPE = 16
-PEDAL_Y = {"kick": -0.1185, "hihat_pedal": 0.1185}  # under the right and left foot
+FOOT_Y = 0.1185  # the feet's distance from the robot's midline (left +y)
+PEDAL_Y = {p: FOOT_Y if side == "left" else -FOOT_Y for p, side in PEDAL_FOOT.items()}  # under its foot
 HINGE = (-0.04, 0.02)  # (x, z) of the heel hinge
 FOOTBOARD_LENGTH = 0.19
 FOOTBOARD_HALF = (0.095, 0.03, 0.005)
