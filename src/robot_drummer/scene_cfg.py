@@ -84,7 +84,7 @@ DEFAULT_POSE: dict[str, float] = {
 
 
 # The legs' default pose on the full kit (rad; sim/pedals.py): standing with the knees slightly bent
-# (the feet 4 cm off the floor, over the footboards), toes 0.1 rad up from flat so a press has the
+# (the feet off the floor, over the footboards), toes 0.1 rad up from flat so a press has the
 # ankle's travel. Commanded, so that its gravity rest (rest_pose) is hip −0.35, knee 0.75, ankle
 # −0.50, where the balls of the feet rest on the two footboards (tests/sim/test_pedals.py).
 LEG_POSE: dict[str, float] = {

@@ -87,13 +87,13 @@ def executed_matrix(ro: Rollouts, r: int) -> np.ndarray:
     return ro.executed(r) if ro.pedals is None else ro.whole_kit(r)[1]
 
 
-def full_kit_scores(ro: Rollouts, r: int) -> dict:
+def full_kit_scores(ro: Rollouts, r: int, targets: np.ndarray, ex: np.ndarray) -> dict:
     """The full kit's extra scores of rollout r: P/R/F1 per limb (the sticks together: a score names no
     hand), and the articulation accuracy — of the hi-hat targets the sticks struck, the share played in
     the right state (closed, or open with the pedal up; the pedal's state at the end of the strike's
-    control step); NaN when none was struck."""
+    control step); NaN when none was struck. ``targets``, ``ex``: :meth:`Rollouts.whole_kit` of rollout r."""
     assert ro.pedals is not None
-    targets, ex = ro.whole_kit(r)
+    targets = targets > 0
     limbs = {"sticks": slice(0, len(DRUMS))} | {
         PEDAL_LIMBS[p]: slice(len(DRUMS) + i, len(DRUMS) + i + 1) for i, p in enumerate(PEDALS)
     }
@@ -157,7 +157,7 @@ def score_rollouts(ro: Rollouts, window_s: float = 0.05) -> dict:
                     for i, (d, p) in enumerate(per_drum_timestep_prf(targets, ex, names).items())
                 },
                 "timing": timing_stats(target_onsets, ex_on, window_s),
-                **(full_kit_scores(ro, r) if ro.pedals is not None else {}),
+                **(full_kit_scores(ro, r, targets, ex) if ro.pedals is not None else {}),
             }
         )
     summary = {k: mean_std(x[k] for x in per_rollout) for k in KEYS + VELOCITY_KEYS}

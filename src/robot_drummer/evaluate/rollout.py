@@ -112,22 +112,14 @@ class Rollouts:
 
     def executed(self, r: int) -> np.ndarray:
         """``[T, 6]`` drums hit (by either stick) in each song step of rollout r."""
-        t = self.chain.num_steps
-        out = np.zeros((t, len(DRUMS)), dtype=bool)
-        inside = (self.steps >= 0) & (self.steps < t)
-        out[self.steps[inside]] = self.hits[r][inside].any(axis=1)
-        return out
+        return self._song_rows(self.hits[r].any(axis=1), False)
 
     def velocities(self, r: int) -> np.ndarray:
         """``[T, 6]`` MIDI velocity of each drum's hit in each song step of rollout r (0: no hit; a drum
         struck by both sticks in one step plays its harder strike)."""
-        t = self.chain.num_steps
-        out = np.zeros((t, len(DRUMS)), dtype=np.int64)
-        inside = (self.steps >= 0) & (self.steps < t)
-        force = np.where(self.hits[r][inside], self.force[r][inside], 0.0).max(axis=1)  # [S, 6]
+        force = np.where(self.hits[r], self.force[r], 0.0).max(axis=1)  # [S, 6]
         played = force_to_velocity(force, np.broadcast_to(np.arange(len(DRUMS)), force.shape))
-        out[self.steps[inside]] = np.where(self.hits[r][inside].any(axis=1), played, 0)
-        return out
+        return self._song_rows(np.where(self.hits[r].any(axis=1), played, 0).astype(np.int64))
 
     def _song_rows(self, values: np.ndarray, fill=0) -> np.ndarray:
         """``[T, ...]`` per song step of per-recorded-step ``values [S, ...]`` (steps outside the song dropped)."""
