@@ -148,3 +148,28 @@ class KitCfg:
         import numpy as np
 
         return np.stack([h[0] for h in self.heads().values()])
+
+
+@dataclass(frozen=True)
+class CameraCfg:
+    """A fixed free camera on the drumming scene, in MuJoCo's convention (``mjvCamera``, which mjlab's
+    ``ViewerConfig`` copies): it looks at ``lookat`` (world frame, m) from ``distance`` m away, its
+    viewing direction turned ``azimuth`` degrees about the vertical from +x and ``elevation`` degrees
+    above the horizontal (negative: looking down)."""
+
+    lookat: tuple[float, float, float]
+    distance: float
+    azimuth: float
+    elevation: float
+
+
+# The one camera on the scene: what ``play --video`` renders, the live viewer opens with and mjlab's
+# viewers read from the env config. It sees both sticks and all six drums from beyond the kit, on the robot's right.
+CAMERA = CameraCfg(lookat=(0.45, 0.0, 0.75), distance=1.9, azimuth=150.0, elevation=-28.0)
+# The full kit's (task.drum_kit "full"): lower and farther back, the two pedals in view.
+FULL_KIT_CAMERA = CameraCfg(lookat=(0.4, 0.0, 0.55), distance=2.2, azimuth=150.0, elevation=-28.0)
+
+
+def scene_camera(full_kit: bool = False) -> CameraCfg:
+    """The camera on the paper's kit (:data:`CAMERA`) or, ``full_kit``, on the full kit (:data:`FULL_KIT_CAMERA`)."""
+    return FULL_KIT_CAMERA if full_kit else CAMERA

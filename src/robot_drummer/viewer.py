@@ -50,7 +50,8 @@ from robot_drummer.native.env import NativePlayEnv
 from robot_drummer.options.evaluate import check_viewer
 from robot_drummer.options.task import TaskOptions
 from robot_drummer.planner.feet import plan_feet
-from robot_drummer.render.video import FLASH_S
+from robot_drummer.render.video import FLASH_S, place_camera
+from robot_drummer.scene_cfg import CameraCfg, scene_camera
 from robot_drummer.sim.names import KIT, scoped, skin_geom_name
 from robot_drummer.tasks.drumming.baselines import baseline_policy
 from robot_drummer.tasks.drumming.drumming_env_cfg import viewer_config
@@ -59,15 +60,14 @@ GOAL_WINDOW_S = 0.2  # heads targeted within this time are ringed
 HIT_RGB = (255, 250, 215)  # the video's flash (0.35·head + 0.65·warm white), as RGB
 WRONG_RGB = (255, 80, 60)
 GOAL_RGB = (60, 140, 255)
-# The web viewer's first camera: the one play --video renders with (MuJoCo's azimuth/elevation convention).
-CAMERA_LOOKAT = np.array([0.45, 0.0, 0.75])
-CAMERA_DISTANCE, CAMERA_AZIMUTH, CAMERA_ELEVATION = 1.9, 150.0, -28.0
 
 
-def _direction(azimuth_deg: float, elevation_deg: float) -> np.ndarray:
-    """MuJoCo's free-camera viewing direction for an azimuth and elevation."""
-    az, el = np.deg2rad(azimuth_deg), np.deg2rad(elevation_deg)
-    return np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+def camera_pose(camera: CameraCfg) -> tuple[np.ndarray, np.ndarray]:
+    """(position, look-at point) of a scene camera (MuJoCo's free-camera convention), as viser places one."""
+    az, el = np.deg2rad(camera.azimuth), np.deg2rad(camera.elevation)
+    direction = np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+    lookat = np.array(camera.lookat)
+    return lookat - camera.distance * direction, lookat
 
 
 @dataclass
@@ -110,7 +110,7 @@ class Playback:
         self.num_envs = 1
         self.device = "cpu"
         self.step_dt = 1.0 / self.task.fps
-        self.cfg = PlaybackCfg()  # BaseViewer reads the camera from env.cfg.viewer
+        self.cfg = PlaybackCfg(viewer_config(self.task.full_kit))  # BaseViewer reads the camera from env.cfg.viewer
         whole = self.chain if self.feet is None else whole_kit_chain(self.chain, self.feet.chain)
         self.names, self.targets = whole.drum_names, whole.targets > 0
         self._gen = torch.Generator().manual_seed(self.seed)
@@ -370,16 +370,16 @@ class WebViewer(DrumViewer):
             speed = gui.add_button_group("Speed", options=["Slower", "1x", "Faster"])
         with gui.add_folder("Score"):
             self._score = gui.add_html("")
-        # The base is fixed: world coordinates (no tracking offset), and the video's camera (render/video.py).
+        # The base is fixed: world coordinates (no tracking offset), and the video's camera (scene_cfg).
         self.scene.camera_tracking_enabled = False
-        position = CAMERA_LOOKAT - CAMERA_DISTANCE * _direction(CAMERA_AZIMUTH, CAMERA_ELEVATION)
+        position, lookat = camera_pose(scene_camera(self.playback.task.full_kit))
         server.initial_camera.position = position
-        server.initial_camera.look_at = CAMERA_LOOKAT
+        server.initial_camera.look_at = lookat
 
         @server.on_client_connect
         def _(client) -> None:
             client.camera.position = position
-            client.camera.look_at = CAMERA_LOOKAT
+            client.camera.look_at = lookat
 
         @self._pause.on_click
         def _(_) -> None:
@@ -465,6 +465,8 @@ class NativeViewer(DrumViewer):
         self._rgba = {d: model.geom_rgba[g].copy() for d, g in self._heads.ids.items()}
         before = set(threading.enumerate())
         self._handle = mujoco.viewer.launch_passive(model, self._data, key_callback=self._key)
+        with self._handle.lock():  # the video's camera (scene_cfg)
+            place_camera(self._handle.cam, scene_camera(self.playback.task.full_kit))
         # Its window thread (a daemon) must finish tearing down before the interpreter exits, or glfw's
         # exit handler crashes it: close() joins it.
         self._threads = [t for t in threading.enumerate() if t not in before]

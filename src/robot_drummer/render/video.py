@@ -1,8 +1,8 @@
 """Video of a performance: MuJoCo offscreen rendering + ffmpeg (from imageio-ffmpeg).
 
 Frames are rendered at 30 fps from the recorded 50 Hz joint positions of
-rollout 0, with a fixed camera that sees both sticks and all six drums; a
-drum head flashes bright for 0.12 s after each of its hits. The WAV is muxed
+rollout 0, with the scene's fixed camera (:func:`robot_drummer.scene_cfg.scene_camera`:
+both sticks and all six drums); a drum head flashes bright for 0.12 s after each of its hits. The WAV is muxed
 in with the bundled ffmpeg so audio and video share one clock (frame k shows
 time k/30 s after the rollout's first step; the audio is cut to the same
 window).
@@ -24,6 +24,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np
 
 from robot_drummer.music.kit import DRUMS
+from robot_drummer.scene_cfg import CameraCfg, scene_camera
 from robot_drummer.sim.names import KIT, scoped, skin_geom_name
 
 FPS = 30
@@ -42,6 +43,15 @@ def ffmpeg_exe() -> str:
     import imageio_ffmpeg
 
     return imageio_ffmpeg.get_ffmpeg_exe()
+
+
+def place_camera(cam, camera: CameraCfg) -> None:
+    """Make ``cam`` (an ``MjvCamera``: a renderer's, a viewer window's) the free camera ``camera``."""
+    import mujoco
+
+    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+    cam.lookat[:] = camera.lookat
+    cam.distance, cam.azimuth, cam.elevation = camera.distance, camera.azimuth, camera.elevation
 
 
 def render_frames(
@@ -70,11 +80,7 @@ def render_frames(
         hit_times = dict(hit_times) | {"hihat": [*hit_times.get("hihat", ()), *hit_times.get("hihat_pedal", ())]}
     base_rgba = {d: model.geom_rgba[g].copy() for d, g in heads.items()}
     cam = mujoco.MjvCamera()
-    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-    cam.lookat[:] = (0.4, 0.0, 0.55) if full_kit else (0.45, 0.0, 0.75)  # the full kit: the pedals in view
-    cam.distance = 2.2 if full_kit else 1.9
-    cam.azimuth = 150.0
-    cam.elevation = -28.0
+    place_camera(cam, scene_camera(full_kit))  # the full kit's: the pedals in view
     n_frames = int(np.floor(len(qpos) / control_fps * FPS))
     renderer = mujoco.Renderer(model, height=height, width=width)
     try:

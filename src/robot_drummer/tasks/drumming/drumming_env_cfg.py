@@ -110,14 +110,18 @@ def plan_for_env(
     return plan_layout(song_layout(chain, opts), opts.planner_cfg(), states=states, progress=progress)
 
 
-def viewer_config() -> ViewerConfig:
-    """The drumming scene's default camera (mjlab's viewers read it from the env config)."""
+def viewer_config(full_kit: bool = False) -> ViewerConfig:
+    """The drumming scene's camera (:func:`robot_drummer.scene_cfg.scene_camera`, the one ``play --video``
+    renders with) as mjlab's viewers read it from the env config."""
+    from robot_drummer.scene_cfg import scene_camera
+
+    cam = scene_camera(full_kit)
     return ViewerConfig(
         origin_type=ViewerConfig.OriginType.WORLD,
-        distance=2.2,
-        elevation=-25.0,
-        azimuth=200.0,
-        lookat=(0.5, 0.0, 0.8),
+        distance=cam.distance,
+        elevation=cam.elevation,
+        azimuth=cam.azimuth,
+        lookat=cam.lookat,
     )
 
 
