@@ -16,8 +16,7 @@ from robot_drummer.options.fields import knob
 
 Split = Literal["train", "validation", "test"]
 SPLITS: tuple[str, ...] = get_args(Split)
-# The generalist's layer sizes (PPOOptions.hidden_dims of its run): measured in BENCHMARKS.md,
-# "Generalist drummer".
+# The generalist's layer sizes (PPOOptions.hidden_dims of its run): measured in BENCHMARKS.md, "Generalist drummer".
 GENERALIST_HIDDEN_DIMS = (512, 256, 128)
 # Its lookahead (TaskOptions.lookahead_s of its run), seconds.
 GENERALIST_LOOKAHEAD_S = 0.5

@@ -14,8 +14,8 @@ from robot_drummer.options.fields import knob
 Schedule = Literal["adaptive", "fixed"]
 SCHEDULES: tuple[str, ...] = get_args(Schedule)
 
-# Measured (BENCHMARKS.md): with std 0.3 PPO's exploration drifts a cloned
-# planner policy from F1 0.82 to 0 on rock-beat; with 0.1 it climbs to 1.0.
+# With std 0.3 PPO's exploration drifted a cloned planner policy's F1 on rock-beat down to nothing; with 0.1 it
+# climbed. Measured on older code: BENCHMARKS.md, "Defaults chosen by superseded measurements".
 WARM_START_STD = 0.1
 
 
@@ -24,9 +24,9 @@ class PPOOptions:
     """PPO hyperparameters."""
 
     hidden_dims: tuple[int, ...] = knob((128, 64, 32), "hidden layer sizes of actor and critic")
-    # Measured on CPU (BENCHMARKS.md): with init std 1.0 the joint-acceleration
-    # penalty dwarfs the musical terms, and the adaptive schedule pins the
-    # learning rate at 1e-5..4e-5; std 0.3 with a fixed 3e-4 learns.
+    # With init std 1.0 the joint-acceleration penalty dwarfed the musical terms and the adaptive schedule held
+    # the learning rate far below its start; std 0.3 with a fixed 3e-4 learned. Measured on older code:
+    # BENCHMARKS.md, "Defaults chosen by superseded measurements".
     init_std: float = knob(
         0.3, f"initial action std ({WARM_START_STD:g} with warm-start guidance, so exploration keeps the clone)"
     )

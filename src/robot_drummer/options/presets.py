@@ -5,7 +5,7 @@ The CLI (``train --preset``), experiment specs and the benchmarks share them fro
 * ``paper`` — the paper's exact-step contact reward (the default);
 * ``fast`` — strikes within ±1 control step count as correct and re-strikes
   of a drum within 3 steps cost 0.5: learns visibly on a CPU in minutes
-  (BENCHMARKS.md). Evaluation always uses the paper's metric.
+  (BENCHMARKS.md, "Time to F1 on both training backends"). Evaluation always uses the paper's metric.
 """
 
 from __future__ import annotations

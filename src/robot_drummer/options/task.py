@@ -29,8 +29,8 @@ OBSERVATIONS: tuple[str, ...] = get_args(Observation)
 GUIDANCES: tuple[str, ...] = get_args(Guidance)
 PAPER_NUM_ENVS = 8192  # the paper's parallel envs (Isaac Gym on an RTX 4090)
 # The guide's timing (a standalone planner baseline keeps PlannerParams' own, "best"). Measured on
-# the GMD soul groove (BENCHMARKS.md): residual RL on the open-loop table reached F1 0.846 in 150
-# iterations, on the closed-loop one 0.378.
+# the GMD soul groove with an older planner: residual RL on the open-loop table reached a far higher
+# F1 than on the closed-loop one (BENCHMARKS.md, "Defaults chosen by superseded measurements").
 GUIDE_PLANNER_TIMING: PlannerTiming = "open-loop"
 # The guide's strikes keep a substep inside their step (the standalone planner's: none). Measured
 # (BENCHMARKS.md, "Planner: the edge margin"): under a residual actor's exploration noise the

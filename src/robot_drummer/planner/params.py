@@ -1,7 +1,8 @@
 """Every tunable number of the planner drummer, in one frozen dataclass (numpy-free, simulator-free).
 
-One line per field says where its value comes from: a measurement (the BENCHMARKS.md section that
-holds it) or a physical reason. The CLI reads these fields to generate its flags, ``run.json`` stores
+One line per field says where its value comes from: a measurement (the section of the benchmarks file
+that holds it, cited by its title; tests/test_benchmarks_doc.py checks that each exists) or a physical
+reason. The CLI reads these fields to generate its flags, ``run.json`` stores
 :meth:`PlannerParams.to_dict`, and the planner's caches are keyed by them. This module imports only
 the standard library, so reading the defaults costs no simulator import.
 """
@@ -32,8 +33,8 @@ class AssignCosts:
     side: float = 2.0  # per metre a stick plays across the body's midline (hand-set against crossing)
     crossed: float = 3.0  # left stick right of the right one in one step (hand-set: arms collide)
     crossed_margin: float = 0.05  # m of lateral overlap of two heads before the sticks count as crossed
-    # Per drum of a step left unplayed (inf: every kept drum is struck). Measured: BENCHMARKS.md,
-    # "Planner: skipping strikes no stick has time for" (inf 0.810, 4 0.870, 2.5 0.877, 1.5 0.876).
+    # Per drum of a step left unplayed (inf: every kept drum is struck). Measured on an older planner
+    # (inf, 4, 2.5 and 1.5 tried): BENCHMARKS.md, "Defaults chosen by superseded measurements".
     skip: float = 2.5
     memory: int = 24  # control steps after which a stick's last strike no longer constrains the next (≈ 0.5 s)
 
@@ -49,7 +50,7 @@ class AssignCosts:
 
 def _default_assignments() -> tuple[AssignCosts, ...]:
     # The second lets the sticks cross (on this kit the ride sits left of and above the snare).
-    # Measured: BENCHMARKS.md, "Planner: stick-assignment variants and the reach bound".
+    # Measured on an older planner: BENCHMARKS.md, "Defaults chosen by superseded measurements".
     return (AssignCosts(), AssignCosts(side=0.2, crossed=0.0))
 
 
@@ -68,19 +69,20 @@ class PlannerParams:
             " or best (replay both in simulation, keep the better)"
         },
     )
-    # Repair the closed-loop table (planner.repair). Measured: BENCHMARKS.md, "Planner: travel damping
-    # and the repair pass".
+    # Repair the closed-loop table (planner.repair). Measured on an older planner:
+    # BENCHMARKS.md, "Defaults chosen by superseded measurements".
     repair: bool = True
-    # Waist velocity feedbacks (s) tried by the closed loop, the best replay kept. Measured:
-    # BENCHMARKS.md, "Planner: waist feedback variants" (helps some songs, hurts others).
+    # Waist velocity feedbacks (s) tried by the closed loop, the best replay kept (the feedback helps some songs,
+    # hurts others). Measured on an older planner: BENCHMARKS.md, "Defaults chosen by superseded measurements".
     waist_damping: tuple[float, ...] = (0.0, 0.05)
     # Stick assignments tried by the closed loop (each distinct one with each waist variant).
     assignments: tuple[AssignCosts, ...] = field(default_factory=_default_assignments)
 
     # --- poses (planner.poses) ---------------------------------------------------------------------
     lifts: tuple[float, ...] = (0.02, 0.04, 0.07)  # m above the head (the kit's heads sit ≥ 8 cm apart)
-    # Strike targets below the head surface (deeper: faster downstroke). Measured: BENCHMARKS.md,
-    # "Planner drummer on real songs" (one depth for all: 0.02 m 0.668, 0.04 m 0.711, 0.06 m 0.739).
+    # Strike targets below the head surface (deeper: faster downstroke); one depth for all strikes plays worse
+    # than a depth per strike, each depth winning on other songs. Measured on an older planner:
+    # BENCHMARKS.md, "Defaults chosen by superseded measurements".
     presses: tuple[float, ...] = (0.02, 0.04, 0.06, 0.08, 0.10)
     press: int = 2  # index into presses of the open-loop depth (the best single depth above)
     rest_height: float = 0.05  # m over its home drum where a tip rests (clear of the head)
@@ -99,7 +101,7 @@ class PlannerParams:
     # --- lifts between strikes (both loops) --------------------------------------------------------
     # The middle lift under this many control steps between a stick's strikes, else the top one; the
     # lowest is never commanded (from 2 cm the PD builds barely more than the hit threshold).
-    # Measured: BENCHMARKS.md, "Planner: higher lifts".
+    # Measured on an older planner: BENCHMARKS.md, "Defaults chosen by superseded measurements".
     lift_gap_steps: int = 8
     open_loop_release_steps: int = 2  # control steps after a strike before the open loop's next downstroke
 
@@ -107,15 +109,15 @@ class PlannerParams:
     horizon: int = 12  # control steps ahead of a strike at which predictions start (> the slowest lead)
     late_margin: int = 3  # control steps past the target a prediction keeps looking for the strike
     bounce_steps: int = 2  # control steps after a predicted strike watched for bounces (a rebound's time)
-    # Via points are passed once the tip is this close (m), or given up after via_steps. Measured
-    # (mean F1 over 13 songs): 0.02 m / 8 steps 0.653, 0.04 / 4 0.668, 0.04 / 6 0.646.
+    # Via points are passed once the tip is this close (m), or given up after via_steps. Chosen by the mean
+    # F1 over the 13 real songs of an older planner (commit b0e9d31).
     via_tolerance: float = 0.04
     via_steps: int = 4
     travel_rate: float = 0.2  # rad per control step of travel (measured best of 0.1, 0.2, 0.35 on the real files)
     guard_dist: float = 0.10  # m from a head within which travel is checked for early strikes
     guard_steps: int = 4  # control steps that check looks ahead (one stroke)
-    # Arm velocity feedback (s) on travel commands. Measured: BENCHMARKS.md, "Planner: travel damping
-    # and the repair pass" (0 s 0.795, 0.005 s 0.802, 0.01 s 0.810, 0.015 s 0.798, 0.03 s 0.699).
+    # Arm velocity feedback (s) on travel commands (0 to 0.03 s tried). Measured on an older planner:
+    # BENCHMARKS.md, "Defaults chosen by superseded measurements".
     travel_damping: float = 0.01
     stroke_steps: int = 3  # control steps of a downstroke and its release (the calibrated leads: 2–3)
     # Physics substeps a landing keeps from its step's edges where a depth allows: a strike in a
@@ -155,8 +157,8 @@ class PlannerParams:
 
     # --- repair pass (planner.repair) --------------------------------------------------------------
     repair_before: int = 12  # control steps before a wrong step an edit may re-time (a stroke and its travel)
-    # Control steps after it that score an edit (at least each stick's next strike). Measured:
-    # BENCHMARKS.md, "Planner: travel damping and the repair pass" (12: 0.731, 30: 0.842, 50: 0.838).
+    # Control steps after it that score an edit (at least each stick's next strike; 12, 30 and 50 tried).
+    # Measured on an older planner: BENCHMARKS.md, "Defaults chosen by superseded measurements".
     repair_after: int = 30
     repair_release: int = 2  # rows past the wrong step the re-timed stretch extends (the release)
     repair_shifts: tuple[int, ...] = (-3, -2, -1, 1, 2, 3)  # control steps an edit moves a stretch by

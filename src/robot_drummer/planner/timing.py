@@ -352,9 +352,9 @@ class ClosedLoop:
 
     def guard_travel(self, t: int, st: Stick, last: np.ndarray, cmd: np.ndarray) -> np.ndarray:
         """Travel that would strike a head early (a lightly damped arm overshooting its lift or
-        coming down from a cymbal) holds the arm's last command instead. Measured: BENCHMARKS.md,
-        "Planner drummer on real songs" (hold 0.831, the highest lift over the next drum 0.807,
-        that lift else hold 0.818)."""
+        coming down from a cymbal) holds the arm's last command instead: on an older planner, better than
+        aiming at the highest lift or trying that lift first
+        (BENCHMARKS.md, "Defaults chosen by superseded measurements")."""
         if not self.strikes_early(t, st, last, cmd):
             return cmd
         trial = cmd.copy()
