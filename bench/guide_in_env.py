@@ -40,11 +40,11 @@ def guide_f1(chain, task, steps: int, seed: int) -> float:
     import numpy as np
     import torch
 
+    from robot_drummer.mdp.episode import song_layout
+    from robot_drummer.mdp.layout import plan_layout
     from robot_drummer.metrics import prf_from_counts
     from robot_drummer.runs import make_env
-    from robot_drummer.tasks.drumming.drumming_env_cfg import song_layout
     from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND
-    from robot_drummer.tasks.drumming.song_layout import plan_layout
 
     plan = plan_layout(song_layout(chain, task), task.planner_cfg(), states=task.planner_state_init)
     env = make_env(chain, task, "cpu", seed=seed, plan=plan).unwrapped

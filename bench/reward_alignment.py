@@ -82,7 +82,7 @@ def play(chain, task, tables: np.ndarray) -> tuple[dict[str, np.ndarray], np.nda
 
     from robot_drummer.metrics import timestep_prf
     from robot_drummer.music.kit import NUM_DRUMS
-    from robot_drummer.native.train_env import NativeTrainEnv
+    from robot_drummer.native.env import NativeTrainEnv
 
     v = len(tables)
     env = NativeTrainEnv(chain, task.replace(num_envs=v))
@@ -114,9 +114,9 @@ def spearman(x: np.ndarray, y: np.ndarray) -> float:
 
 
 def study(song, preset: str, seed: int) -> list[dict]:
+    from robot_drummer.mdp.episode import max_episode_steps, split_song
     from robot_drummer.options.evaluate import baseline_task
     from robot_drummer.planner.plan import Planner
-    from robot_drummer.tasks.drumming.drumming_env_cfg import max_episode_steps, split_song
 
     task = PRESETS[preset](baseline_task()).replace(decomposition=False, music_state_init=False)
     chain = song.chain

@@ -66,16 +66,6 @@ def test_sigkill_mid_run_then_resume_gives_one_row_per_iteration(tmp_path):
     assert _tensorboard_steps(run, "Train/mean_reward") == rewarded
 
 
-def _nan_after(func, steps: int):
-    """``func`` as an observation term that turns NaN once the env has taken ``steps`` steps."""
-
-    def term(env, **params):
-        x = func(env, **params)
-        return x * float("nan") if env.common_step_counter > steps else x  # counted before observing
-
-    return term
-
-
 def _check_stopped(run: Path, capsys, rc: int, fragments: list[str], good: str) -> None:
     err = capsys.readouterr().err.strip()
     assert rc == 1, err
@@ -91,19 +81,25 @@ def _check_stopped(run: Path, capsys, rc: int, fragments: list[str], good: str) 
 @pytest.mark.parametrize("backend", ["native", "mjlab"])
 def test_non_finite_observation_stops_training_naming_iteration_and_term(tmp_path, capsys, monkeypatch, backend):
     # The env takes 24 steps per iteration: NaN tip positions from the first step of iteration 2 on.
+    # The observation reads the tips through the backend's view of the env (the term table's StepView).
     if backend == "mjlab":
-        from robot_drummer.tasks.drumming import mdp
+        from robot_drummer.tasks.drumming.mdp.view import MjlabView as View
 
-        monkeypatch.setattr(mdp, "stick_tip_positions", _nan_after(mdp.stick_tip_positions, 2 * 24))
+        def poisoned(view) -> bool:
+            return view.env.common_step_counter > 2 * 24  # counted before observing
     else:
-        from robot_drummer.native import observations
+        from robot_drummer.native.view import NativeView as View
 
-        def sim_term(name, sim, real=observations.sim_term):
-            x = real(name, sim)
-            training = sim.reward_sensors  # the training env's, not the validation's play env
-            return x * float("nan") if training and name == "stick_tips" and sim.steps_taken > 2 * 24 else x
+        def poisoned(view) -> bool:
+            training = view.sim.reward_sensors  # the training env's, not the validation's play env
+            return training and not view.stale and view.sim.steps_taken > 2 * 24
 
-        monkeypatch.setattr(observations, "sim_term", sim_term)
+    real = View.tips.fget
+
+    def tips(view):
+        return real(view) * float("nan") if poisoned(view) else real(view)
+
+    monkeypatch.setattr(View, "tips", property(tips))
     run = tmp_path / "nan-obs"
     rc = main(["train", *TINY, "--iterations", "4", "--run-dir", str(run), "--backend", backend])
     _check_stopped(run, capsys, rc, ["iteration 2", "non-finite observation actor/stick_tips", "NaN"], "model_1.pt")

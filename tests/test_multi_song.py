@@ -27,9 +27,9 @@ def multi_run(tmp_path_factory):
 
 
 def test_layout_keeps_songs_apart():
+    from robot_drummer.mdp.episode import song_layout
+    from robot_drummer.mdp.layout import SongLayout
     from robot_drummer.options.task import TaskOptions
-    from robot_drummer.tasks.drumming.drumming_env_cfg import song_layout
-    from robot_drummer.tasks.drumming.song_layout import SongLayout
 
     chains = [load_song(s).chain for s in SONGS]
     opts = TaskOptions()
@@ -149,13 +149,10 @@ def test_train_song_list_file_and_errors(tmp_path, capsys):
 
 
 def test_residual_guidance_has_one_plan_per_song():
+    from robot_drummer.mdp.episode import plan_for_env, song_layout
     from robot_drummer.options.task import TaskOptions
     from robot_drummer.planner.plan import Planner
-    from robot_drummer.tasks.drumming.drumming_env_cfg import (
-        make_drumming_env_cfg,
-        plan_for_env,
-        song_layout,
-    )
+    from robot_drummer.tasks.drumming.drumming_env_cfg import make_drumming_env_cfg
     from robot_drummer.tasks.drumming.mdp import ACTION_NAME
 
     chains = [load_song(s).chain for s in SONGS]

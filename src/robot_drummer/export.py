@@ -37,7 +37,7 @@ from robot_drummer.atomic import write_json
 from robot_drummer.errors import UsageError
 
 if TYPE_CHECKING:  # the simulator stack loads only once the run is known to be good
-    from robot_drummer.tasks.drumming.song_layout import LayoutPlan
+    from robot_drummer.mdp.layout import LayoutPlan
 
 ONNX_OPSET = 18
 INPUT_NAME = "obs"
@@ -58,53 +58,16 @@ class ExportResult:
     obs_dim: int
 
 
-# What each observation term of the env config is, in the robot frame (pelvis origin, world axes).
-TERM_DOCS = {
-    "joint_pos": "q − q_rest of the 15 joints (rad), joint order; q_rest = rest_pose (the episode's initial state)",
-    "joint_vel": "q̇ of the 15 joints (rad/s), joint order",
-    "last_action": "the policy's previous output a_{t−1} (0 at the start), before clipping",
-    "drum_positions": "drum centres relative to the pelvis origin (m), x y z per drum in drum order; constant",
-    "stick_tips": "left then right stick tip relative to the pelvis origin (m), x y z each",
-    "contact_goals": "target rows of song steps t … t+L (1 = strike that drum in that step), row-major "
-    "[L+1, 6] in drum order; 0 before the song, after its last step and outside the song",
-    "velocity_goals": "target MIDI velocity / 127 of each contact goal (0 where none), laid out as contact_goals"
-    " (TaskOptions.observe_velocity)",
-    "phase": "progress through the episode in [0, 1]: (t − start_step) / (end_step − start_step)",
-    "planner_targets": "the planner's actions for steps t and t+1 (15 + 15, joint order), from the planner table",
-}
-
-
-def term_sizes(task, num_joints: int, num_drums: int) -> dict[str, int]:
-    """Width of every observation term the drumming env config can contain."""
-    from robot_drummer.tasks.drumming.drumming_env_cfg import lookahead_steps
-
-    lookahead = lookahead_steps(task)
-    return {
-        "joint_pos": num_joints,
-        "joint_vel": num_joints,
-        "last_action": num_joints,
-        "drum_positions": 3 * num_drums,
-        "stick_tips": 6,
-        "contact_goals": (lookahead + 1) * num_drums,
-        "velocity_goals": (lookahead + 1) * num_drums,
-        "phase": 1,
-        "planner_targets": 2 * num_joints,
-    }
-
-
 def observation_layout(task) -> list[dict]:
-    """The actor observation term by term: name, start, size, meaning (the env config's order)."""
-    from robot_drummer.music.kit import DRUMS
-    from robot_drummer.sim.robot import ACTUATED_JOINTS
-    from robot_drummer.tasks.drumming.drumming_env_cfg import observation_terms
+    """The actor observation term by term: name, start, size, meaning (the env config's order;
+    the meanings are the term table's, in the robot frame: pelvis origin, world axes)."""
+    from robot_drummer.mdp.terms import TERMS
 
-    sizes = term_sizes(task, len(ACTUATED_JOINTS), len(DRUMS))
     layout, start = [], 0
-    for name in observation_terms(task):
-        if name not in sizes:
-            raise ExportError(f"observation term {name!r} has no documented layout (export cannot describe it)")
-        layout.append({"name": name, "start": start, "size": sizes[name], "meaning": TERM_DOCS[name]})
-        start += sizes[name]
+    for name in TERMS.observation_terms(task):
+        row = TERMS.observation(name)
+        layout.append({"name": name, "start": start, "size": row.size(task), "meaning": row.doc})
+        start += row.size(task)
     return layout
 
 
@@ -155,9 +118,9 @@ def export_policy(
     _check_output(out)
     meta_path = out.with_suffix(".json")
 
+    from robot_drummer.mdp.episode import plan_for_env
     from robot_drummer.native.env import NativePlayEnv
     from robot_drummer.sim.robot import ACTUATED_JOINTS
-    from robot_drummer.tasks.drumming.drumming_env_cfg import plan_for_env
 
     plan = plan_for_env(
         chain, cfg.task, play=True, progress=progress
@@ -253,9 +216,9 @@ def metadata(
 ) -> dict:
     """The metadata JSON of an export (see docs/deployment.md for every field); ``plan``: the residual's
     :class:`~robot_drummer.tasks.drumming.song_layout.LayoutPlan` (None without guidance)."""
+    from robot_drummer.mdp.terms import lookahead_steps
     from robot_drummer.music.kit import DRUMS
     from robot_drummer.sim.robot import ACTUATED_JOINTS
-    from robot_drummer.tasks.drumming.drumming_env_cfg import lookahead_steps
 
     task = cfg.task
     joints = list(ACTUATED_JOINTS)

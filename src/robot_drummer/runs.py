@@ -37,12 +37,12 @@ from robot_drummer.errors import UsageError
 from robot_drummer.options.evaluate import Backend, check_backend, default_backend
 from robot_drummer.options.fields import apply, knob
 from robot_drummer.options.ppo import WARM_START_STD, PPOOptions
-from robot_drummer.options.presets import DEFAULT_PRESET, PRESETS
+from robot_drummer.options.presets import DEFAULT_PRESET, PRESETS, PresetName
 from robot_drummer.options.task import TaskOptions
 
 if TYPE_CHECKING:
+    from robot_drummer.mdp.layout import LayoutPlan
     from robot_drummer.music.chain import ContactChain
-    from robot_drummer.tasks.drumming.song_layout import LayoutPlan
 
 RUN_FILE = "run.json"
 CHAIN_FILE = "chain.npz"
@@ -55,8 +55,9 @@ CKPT_RE = re.compile(r"model_(\d+)\.pt$")
 # 7: backend (the runs before it trained on mjlab);
 # 8: task.planner.edge_margin (the planner of earlier runs landed strikes nearest the MIDI onset only);
 # 9: command (the command line that wrote the run; "" before);
-# 10: task.planner.dynamics (the planner of earlier runs played one intensity).
-FORMAT_VERSION = 10
+# 10: task.planner.dynamics (the planner of earlier runs played one intensity);
+# 11: preset (the named configuration the run started from; earlier runs recorded only its values: null).
+FORMAT_VERSION = 11
 
 
 class RunDirError(UsageError, FileNotFoundError):
@@ -66,16 +67,21 @@ class RunDirError(UsageError, FileNotFoundError):
 @dataclass
 class RunConfig:
     song: str = knob(expose=False)  # the first (for a one-song run: the) song
+    # The preset (options.presets) under the settings given; its values are the task's and PPO's below.
+    preset: PresetName | None = knob(
+        DEFAULT_PRESET, "the named configuration the run starts from (the settings given win over its values)"
+    )
     mapping: dict[str, str] | None = knob(None, expose=False)  # the note → drum mapping the songs were read with
     merge_articulations: bool = knob(False, "keep every articulation of a drum (default: the most frequent only)")
     task: TaskOptions = knob(default_factory=TaskOptions, flag_format="{}")
     ppo: PPOOptions = knob(default_factory=PPOOptions, flag_format="{}")
     seed: int = knob(1, "random seed of PPO and the envs")
     device: str = knob("cpu", expose=False)  # "cpu" or "cuda:N"
+    # The one --backend of every command (train, evaluate, play, bench): unset, the device decides.
     backend: Backend = knob(
         "native",
-        "training simulator: native (plain MuJoCo on a thread pool; CPU only) or mjlab (MuJoCo Warp; CPU or CUDA);"
-        " with --device cuda the default is mjlab",
+        "simulator: native (plain MuJoCo on a thread pool; CPU only) or mjlab (MuJoCo Warp; CPU or CUDA)",
+        shown="native on --device cpu, mjlab on cuda",
     )
     # Warm start (task.guidance "warm-start"): planner demonstrations behaviour-cloned before PPO.
     bc_steps: int = knob(48, "warm start: env steps of planner demonstrations per env")
@@ -175,6 +181,9 @@ def upgrade_run_json(d: dict) -> dict:
         task["planner"] = {"dynamics": False, **task.get("planner", {})}
         d["task"] = task
         version = 10
+    if version == 10:  # their preset's values are recorded, not its name
+        d["preset"] = d.get("preset")
+        version = 11
     d["format_version"] = version
     return d
 
@@ -297,7 +306,8 @@ def make_env(
     from mjlab.envs import ManagerBasedRlEnv
     from mjlab.rl import RslRlVecEnvWrapper
 
-    from robot_drummer.tasks.drumming.drumming_env_cfg import make_drumming_env_cfg, plan_for_env
+    from robot_drummer.mdp.episode import plan_for_env
+    from robot_drummer.tasks.drumming.drumming_env_cfg import make_drumming_env_cfg
 
     if plan is None:
         plan = plan_for_env(chain, task, play=play)
@@ -380,7 +390,8 @@ def new_run_config(
 ) -> RunConfig:
     """The RunConfig of a new run, as ``robot-drummer train`` and experiment specs build it.
 
-    ``preset`` (``options.presets.PRESETS``) edits ``task``; then the dotted ``changes``
+    ``preset`` (``options.presets.PRESETS``, recorded as ``RunConfig.preset``): its values are set on
+    ``task`` and ``ppo`` (default: the dataclass defaults); then the dotted ``changes``
     (``{"task.tolerance_steps": 1, "task.rewards.restrike": -0.5, "ppo.learning_rate": 1e-3}``,
     what the user set) win over both. The guidance (``task.guidance``) decides two PPO
     settings the user did not set: warm start explores with std :data:`WARM_START_STD`
@@ -390,12 +401,13 @@ def new_run_config(
     ``run``: the other RunConfig fields (seed, device, mapping, songs, …).
     UsageError names the first impossible setting (dotted from the RunConfig).
     """
+    changes = dict(changes or {})
+    preset = changes.pop("preset", preset)  # the train flag --preset: a setting like the others
     if preset not in PRESETS:
         raise UsageError(f"{preset!r} is not one of {', '.join(PRESETS)}", "preset")
-    changes = dict(changes or {})
-    cfg = apply(
-        RunConfig(song=song, task=PRESETS[preset](task or TaskOptions()), ppo=ppo or PPOOptions(), **run), changes
-    )
+    named = cast(PresetName, preset)
+    base = RunConfig(song=song, preset=named, task=task or TaskOptions(), ppo=ppo or PPOOptions(), **run)
+    cfg = apply(base, {**PRESETS[preset].values, **changes})
     if "backend" not in changes:
         cfg.backend = default_backend(cfg.device)
     guidance = cfg.task.guidance

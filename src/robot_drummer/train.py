@@ -118,10 +118,10 @@ def _train(
     import torch
     from tqdm import tqdm
 
-    from robot_drummer.tasks.drumming.drumming_env_cfg import plan_for_env, song_layout
+    from robot_drummer.mdp.episode import plan_for_env, song_layout
+    from robot_drummer.mdp.layout import plan_layout
     from robot_drummer.tasks.drumming.rl.behaviour_clone import behaviour_clone
     from robot_drummer.tasks.drumming.rl.runner import NonFiniteError
-    from robot_drummer.tasks.drumming.song_layout import plan_layout
 
     chains = [chain] if isinstance(chain, ContactChain) else list(chain)
     if len(chains) != len(cfg.songs):
@@ -254,8 +254,8 @@ def make_train_env(chains: Sequence[ContactChain], cfg: RunConfig, plan=None):
     ``plan``: the planner data the task options read (:func:`plan_for_env`; computed here when not given).
     """
     if cfg.backend == "native":
-        from robot_drummer.native.train_env import NativeTrainEnv
-        from robot_drummer.tasks.drumming.drumming_env_cfg import plan_for_env
+        from robot_drummer.mdp.episode import plan_for_env
+        from robot_drummer.native.env import NativeTrainEnv
 
         plan = plan if plan is not None else plan_for_env(chains, cfg.task)  # as make_env: None when none is read
         return NativeTrainEnv(chains, cfg.task, plan=plan, seed=cfg.seed)

@@ -80,8 +80,8 @@ def test_latency_delays_a_residual_runs_whole_action_not_only_its_correction():
     """With one step of latency the motors get the previous step's planner action plus correction."""
     import torch
 
+    from robot_drummer.mdp.episode import plan_for_env
     from robot_drummer.native.env import NativePlayEnv
-    from robot_drummer.tasks.drumming.drumming_env_cfg import plan_for_env
 
     chain = load_song("builtin:rock-beat").chain
     task = TaskOptions(guidance="residual")

@@ -4,8 +4,7 @@ import numpy as np
 import torch
 
 from robot_drummer.music.song import load_song
-from robot_drummer.native.observations import sim_term
-from robot_drummer.native.train_env import NativeTrainEnv
+from robot_drummer.native.env import NativeTrainEnv
 from robot_drummer.options.perturb import NUM_WORLDS, RANDOMIZATION_SPAN, Perturbation, draw_worlds, randomized_world
 from robot_drummer.options.task import TaskOptions
 from robot_drummer.sim.names import KIT, scoped
@@ -65,7 +64,11 @@ def test_a_world_with_latency_sends_the_previous_action_and_noise_reaches_only_w
         q_d = env.sim._ctrl[:, 0, env.sim.act]
         np.testing.assert_allclose(q_d, np.broadcast_to(0.2 * env.scale + env.offset.numpy(), q_d.shape), atol=1e-6)
         values = env.term_values()
-        assert not torch.allclose(values["joint_pos"], sim_term("joint_pos", env.sim).float(), atol=1e-3)
+        assert not torch.allclose(
+            values["joint_pos"],
+            (torch.from_numpy(env.sim.joint_pos) - torch.from_numpy(env.sim.q_rest)).float(),
+            atol=1e-3,
+        )
         torch.testing.assert_close(values["contact_goals"], env.song.command.float())
     finally:
         env.close()

@@ -14,13 +14,13 @@ music state and planner state initialization included, is compared too.
 import numpy as np
 import torch
 
+from robot_drummer.mdp.episode import plan_for_env
 from robot_drummer.music.song import load_song
-from robot_drummer.native.train_env import NativeTrainEnv
+from robot_drummer.native.env import NativeTrainEnv
 from robot_drummer.options.task import RewardWeights, TaskOptions
 from robot_drummer.planner.plan import Planner
 from robot_drummer.runs import make_env
 from robot_drummer.sim.names import HIT_SENSOR
-from robot_drummer.tasks.drumming.drumming_env_cfg import plan_for_env
 from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND
 
 OBS_TOL = 1e-3  # float32 Warp vs float64 MuJoCo through contacts (tests/native/test_equivalence.py)

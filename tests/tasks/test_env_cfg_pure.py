@@ -21,21 +21,17 @@ import torch
 from mjlab.envs.mdp.actions import JointPositionActionCfg
 
 import robot_drummer.planner
+from robot_drummer.mdp.episode import needs_plan, plan_for_env
+from robot_drummer.mdp.layout import LayoutPlan
+from robot_drummer.mdp.terms import lookahead_steps, observation_terms
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUM_INDEX
 from robot_drummer.native.env import NativePlayEnv
 from robot_drummer.options.task import TaskOptions
 from robot_drummer.planner.plan import Planner
 from robot_drummer.sim.robot import ACTUATED_JOINTS
-from robot_drummer.tasks.drumming.drumming_env_cfg import (
-    lookahead_steps,
-    make_drumming_env_cfg,
-    needs_plan,
-    observation_terms,
-    plan_for_env,
-)
+from robot_drummer.tasks.drumming.drumming_env_cfg import make_drumming_env_cfg
 from robot_drummer.tasks.drumming.mdp import ACTION_NAME, SONG_COMMAND, ResidualJointPositionActionCfg, SongCommandCfg
-from robot_drummer.tasks.drumming.song_layout import LayoutPlan
 
 GUIDANCES = typing.get_args(typing.get_type_hints(TaskOptions)["guidance"])
 

@@ -4,6 +4,8 @@ import numpy as np
 import pytest
 import torch
 
+from robot_drummer.mdp.episode import song_layout
+from robot_drummer.mdp.layout import plan_layout
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUM_INDEX
 from robot_drummer.options.task import TaskOptions
@@ -12,9 +14,7 @@ from robot_drummer.planner.plan import Planner
 from robot_drummer.planner.scene import Scene, replay
 from robot_drummer.runs import make_env
 from robot_drummer.sim.robot import ACTUATED_JOINTS, rest_pose
-from robot_drummer.tasks.drumming.drumming_env_cfg import song_layout
 from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND
-from robot_drummer.tasks.drumming.song_layout import plan_layout
 
 NUM_ENVS = 12
 STEPS = 30

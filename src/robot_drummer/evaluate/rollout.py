@@ -29,10 +29,12 @@ from tensordict import TensorDict
 
 from robot_drummer.errors import UsageError
 from robot_drummer.functional.velocity import PEDAL_CURVE, force_to_velocity
+from robot_drummer.mdp.episode import plan_for_env
+from robot_drummer.mdp.layout import LayoutPlan
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.feet import FeetPart
 from robot_drummer.music.kit import DRUMS, PEDAL_FOOT, PEDALS
-from robot_drummer.options.evaluate import BACKENDS, BASELINES, Backend, default_backend
+from robot_drummer.options.evaluate import BASELINES, Backend, check_backend, default_backend
 from robot_drummer.options.perturb import Perturbation
 from robot_drummer.options.task import TaskOptions
 from robot_drummer.planner.feet import FeetPlan, plan_feet
@@ -43,9 +45,7 @@ from robot_drummer.sim.pedals import hihat_closed
 from robot_drummer.sim.pedals import joint_name as pedal_joint_name
 from robot_drummer.sim.robot import LEG_JOINTS
 from robot_drummer.tasks.drumming.baselines import ACTION_DIM, baseline_policy
-from robot_drummer.tasks.drumming.drumming_env_cfg import plan_for_env
 from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND
-from robot_drummer.tasks.drumming.song_layout import LayoutPlan
 
 STICK_NAMES = ("left", "right")
 # Who plays each pedal of the full kit.
@@ -348,10 +348,7 @@ def make_play_env(
     """The play env of a song on a backend; ``progress``: a bar while the planner's plan (residual
     guidance) is computed, which can take minutes on a long song with a cold cache. ``perturbation``:
     a perturbed world (the native backend's), seeded by ``seed``."""
-    if backend not in BACKENDS:
-        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
-    if backend == "native" and device != "cpu":
-        raise UsageError("native: runs on the CPU (use mjlab on a GPU)", "backend")
+    check_backend(backend, device)
     if backend != "native" and perturbation is not None and not perturbation.is_nominal():
         raise UsageError("perturbed worlds are simulated on the native backend", "perturb")
     plan = plan_for_env(chain, task, play=True, progress=progress)  # None unless the env needs one

@@ -43,6 +43,12 @@ def residual_action(planner_action: torch.Tensor, policy_action: torch.Tensor, r
     return planner_action + residual_scale * policy_action.clamp(-1.0, 1.0)
 
 
+def plan_action(plan: torch.Tensor, plan_start: int, step: torch.Tensor) -> torch.Tensor:
+    """The planner's action of song steps ``step [B]`` from its table ``plan [S, J]`` of steps
+    ``plan_start …`` (held at its first and last rows outside it) → ``[B, J]``."""
+    return plan[(step - plan_start).clamp(0, plan.shape[0] - 1)]
+
+
 # ----------------------------------------------------------- observations
 def joint_pos_rel(joint_pos: torch.Tensor, default_joint_pos: torch.Tensor) -> torch.Tensor:
     """Joint positions relative to the episode's initial (rest) pose. ``[B, J]``."""
@@ -166,6 +172,16 @@ def velocity_error(
     played = force_to_velocity(force, drums) / 127.0
     correct = hits.any(dim=1) & targets
     return torch.where(correct, (played - target_velocity).abs(), torch.zeros_like(played)).sum(-1).float()
+
+
+def action_rate(action: torch.Tensor, prev_action: torch.Tensor) -> torch.Tensor:
+    """Σ (a_t − a_{t−1})² of the raw actions. ``[B, J]`` → ``[B]``."""
+    return torch.sum(torch.square(action - prev_action), dim=1)
+
+
+def squared_sum(x: torch.Tensor) -> torch.Tensor:
+    """Σ x² over the last axis (the joint-acceleration regularizer). ``[B, J]`` → ``[B]``."""
+    return torch.sum(torch.square(x), dim=-1)
 
 
 def strike_counts(hits: torch.Tensor, targets: torch.Tensor, inside: torch.Tensor) -> torch.Tensor:

@@ -1,63 +1,272 @@
-"""The play env of a song in plain MuJoCo: full-song rollouts at C speed on a CPU.
+"""The drumming env on plain MuJoCo: training (``train --backend native``) and play, one class.
 
-:class:`NativePlayEnv` steps R rollouts of the *same* env that
-``make_drumming_env_cfg(chain, task, play=True)`` configures for mjlab — the
-physics is :class:`~robot_drummer.native.sim.NativeSim` (the scene compiled
-from the same MjSpec, stepped by ``mujoco.rollout`` on a persistent thread
-pool), the observation terms are the config's in its order
-(:func:`~robot_drummer.tasks.drumming.drumming_env_cfg.observation_terms`,
-computed by :func:`~robot_drummer.native.observations.observe`), every setting
-is read from the same task options (no config is built), the residual plan is
-the same :func:`~robot_drummer.tasks.drumming.drumming_env_cfg.plan_for_env`
-data, and every number is computed by the pure functions of
-:mod:`robot_drummer.functional` that the mjlab terms call. What differs is
-only the engine: MuJoCo C (float64) instead of MuJoCo Warp (float32) with
-~700 kernel launches per env step.
+:class:`NativeTrainEnv` is the MDP ``make_drumming_env_cfg(chains, task, play, plan)`` configures
+for mjlab, step for step, on :class:`~robot_drummer.native.sim.NativeSim` (the scene compiled from
+the same MjSpec, stepped by ``mujoco.rollout`` on a persistent thread pool):
 
-Per env step: the action becomes PD targets (q_d = β·a + q0, or the residual
-on the planner's action), ``decimation`` physics steps run with the contact
-sensors read after each one (hit onsets per substep, as the mjlab sensor),
-the song step advances, and the observation is computed from the state after
-the step (site positions by ``mj_kinematics``, as mjlab's ``forward()``).
+* the song state is the same :class:`~robot_drummer.mdp.song.SongTimeline`, set up from the same
+  :func:`~robot_drummer.mdp.episode.song_cfg`: temporal decomposition, music state
+  initialization, planner state initialization, per-song training score;
+* actions: q_d = β·a + q0, or the residual on the planner's action, through one latency buffer
+  (each world's action latency);
+* rewards and observations: the rows of the term table (:mod:`robot_drummer.mdp.terms`), computed
+  on this env's :class:`~robot_drummer.native.view.NativeView` by the same functions the mjlab terms
+  call; rewards from the quantities mjlab's reward manager reads (the stick tips and ``qacc`` before
+  the last substep: mjlab computes rewards before its end-of-step ``forward()``), observations of
+  the state after the step; a reward of weight 0 is not computed;
+* training: termination when the segment and its tail are played, done envs reset in the step (rest
+  pose or the planner's state, a new start), as mjlab's auto-reset; with ``task.randomize`` > 0 each
+  episode in a world of the pool :func:`~robot_drummer.options.perturb.draw_worlds` draws (mjlab's
+  event draws the same): its motors, damping, kit and sticks in its own model, its action latency and
+  observation noise here.
+
+``play=True`` (:class:`NativePlayEnv`): R rollouts of one whole song from rest in one world (a
+perturbation of the nominal one, or the nominal one), no rewards and no resets: what ``evaluate``,
+``play``, ``view`` and ``export`` step. The interface of training is rsl_rl's
+:class:`~rsl_rl.env.VecEnv` (the same runner, PPO config, logger, checkpoints and validation train
+either backend). It runs on the CPU; the engine is MuJoCo C (float64) where mjlab's is MuJoCo Warp.
 """
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
 import mujoco
 import numpy as np
 import torch
+from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
 from robot_drummer.functional import mdp as F
+from robot_drummer.functional.hits import HitState
+from robot_drummer.mdp.episode import checked_plan, max_episode_steps, plan_for_env, song_cfg
+from robot_drummer.mdp.layout import LayoutPlan
+from robot_drummer.mdp.song import SongTimeline
+from robot_drummer.mdp.terms import TERMS, TermTable
 from robot_drummer.music.chain import ContactChain
-from robot_drummer.music.segments import segment_chain
-from robot_drummer.native.observations import add_sensor_noise, check_terms, observation, term_values
 from robot_drummer.native.sim import NativeSim
-from robot_drummer.options.perturb import Perturbation
-from robot_drummer.options.task import TaskOptions, check_rate
+from robot_drummer.native.view import NativeView
+from robot_drummer.options.perturb import Perturbation, draw_worlds
+from robot_drummer.options.task import TaskOptions
 from robot_drummer.planner.feet import FeetPlan
-from robot_drummer.sim.robot import ACTUATED_JOINTS
-from robot_drummer.tasks.drumming.drumming_env_cfg import lookahead_steps, observation_terms, plan_for_env
-from robot_drummer.tasks.drumming.song_layout import LayoutPlan
+from robot_drummer.sim.names import ACTUATED_JOINTS
 
 
-class NativePlayEnv:
-    """R rollouts of a whole song in plain MuJoCo (see module docstring).
+@dataclass
+class NativeEnvCfg:
+    """The env config rsl_rl's loggers store (W&B and Neptune call ``to_dict()``)."""
 
-    ``backend`` = "native" (the :class:`~robot_drummer.evaluate.rollout.PlayEnv` interface).
+    task: TaskOptions
+    backend: str = "native"
+
+    def to_dict(self) -> dict:
+        return {"backend": self.backend, "task": self.task.to_dict()}
+
+
+class NativeTrainEnv(VecEnv):
+    """``task.num_envs`` envs of ``chains`` in plain MuJoCo (see module docstring).
 
     Args:
-        chain: the song.
-        task: the run's task options (observation variant, guidance, robot, kit, …).
-        num_rollouts: R, stepped in parallel.
-        nthread: threads of the MuJoCo rollout pool (default: all cores, at most R).
-        plan: with residual guidance, the planner's plan (``plan_for_env(chain, task, play=True)``;
-            computed here when not given).
-        progress: a progress bar while that plan is computed (minutes on a long song, cold cache).
-        perturbation: a perturbed world (:mod:`robot_drummer.options.perturb`), seeded by ``seed``.
+        chains: the song(s) (several: one env over every song's segments; play: one song).
+        task: the run's task options.
+        plan: the planner data the options read (:func:`~robot_drummer.mdp.episode.plan_for_env`); None
+            when they read none (play: computed here when residual guidance needs it).
+        seed: seeds torch's and NumPy's generators (music state initialization), as mjlab's env does,
+            the randomized worlds and the observation noise.
+        nthread: threads of the MuJoCo rollout pool (default: all cores, at most the envs).
+        play: whole-song rollouts from rest, no rewards, no resets (:class:`NativePlayEnv`).
+        num_envs: the envs (default ``task.num_envs``; play: the rollouts).
+        perturbation: play: the world (default: the nominal one), seeded by ``seed``.
+        progress: play: a progress bar while the plan is computed (minutes on a long song, cold cache).
+        table: the term table (:data:`~robot_drummer.mdp.terms.TERMS`, the mjlab config's too).
     """
 
     backend = "native"
+
+    def __init__(
+        self,
+        chains: ContactChain | Sequence[ContactChain],
+        task: TaskOptions,
+        plan: LayoutPlan | None = None,
+        seed: int | None = None,
+        nthread: int | None = None,
+        play: bool = False,
+        num_envs: int | None = None,
+        perturbation: Perturbation | None = None,
+        progress: bool = False,
+        table: TermTable = TERMS,
+    ):
+        task.validate()
+        chains = [chains] if isinstance(chains, ContactChain) else list(chains)
+        if play and plan is None:
+            plan = plan_for_env(chains, task, play=True, progress=progress)
+        plan = checked_plan(task, plan, play)
+        if seed is not None and not play:
+            torch.manual_seed(seed)
+            np.random.seed(seed)
+        song, segments = song_cfg(chains, task, play, plan)
+        n = self.num_envs = task.num_envs if num_envs is None else num_envs
+        if n < 1:
+            raise ValueError("an env needs at least one rollout")
+        self.task, self.play, self.table, self.device = task, play, table, torch.device("cpu")
+        self.song = SongTimeline()  # the song state (mjlab: the song command)
+        self.song.setup_song(song, n, self.device)
+        self._rng = np.random.default_rng(seed)  # the worlds and which env plays in which
+        self._noise = torch.Generator().manual_seed(0 if seed is None else seed)
+        if play:
+            self.worlds = [perturbation or Perturbation()]
+            self.sim = NativeSim(task, n, nthread, perturbation=self.worlds[0], seed=seed or 0)
+        else:
+            self.worlds = draw_worlds(task.randomize, self._rng, task.randomize_latency) if task.randomize else []
+            self.worlds = self.worlds or [Perturbation()]
+            self.sim = NativeSim(task, n, nthread, reward_sensors=True, seed=seed or 0, worlds=self.worlds[1:])
+        self.model, self.nthread, self.decimation = self.sim.model, self.sim.nthread, task.decimation
+        self.latency = torch.tensor([w.action_latency for w in self.worlds])
+        self.noise_std = torch.tensor([w.observation_noise for w in self.worlds], dtype=torch.float32)
+        self.num_actions = len(ACTUATED_JOINTS)
+        # As mjlab: ceil(episode_length_s / step_dt), episode_length_s = steps / fps.
+        self.max_episode_length_s = max_episode_steps(segments, task) / task.fps
+        self.max_episode_length = math.ceil(self.max_episode_length_s / (task.physics_dt * task.decimation))
+        self.episode_length_buf = torch.zeros(n, dtype=torch.long)
+        self.common_step_counter = 0
+        self.cfg = NativeEnvCfg(task)
+        self.terms = [table.observation(name) for name in table.observation_terms(task)]
+        self.rewards = [(row, w, p) for row, w, p in table.rewards_of(task) if w != 0.0 and not play]
+        self.episode_sums = {row.name: torch.zeros(n) for row, _, _ in table.rewards_of(task)}
+
+        self.scale = task.action_scale
+        self.offset = torch.tensor([task.drummer.default_pose[j] for j in ACTUATED_JOINTS], dtype=torch.float64)
+        self.residual = plan is not None and task.guidance == "residual"
+        if self.residual:
+            assert plan is not None
+            self.plan = torch.tensor(np.asarray(plan.actions()), dtype=torch.float32)
+            self.plan_start = plan.start_step
+            self.residual_scale = task.residual_scale
+        self.action = torch.zeros(n, self.num_actions)
+        self.prev_action = torch.zeros(n, self.num_actions)
+        # The actions sent to the motors in the last steps (row k: k steps ago), for the action latency.
+        self.sent = torch.zeros(int(self.latency.max()) + 1, n, self.num_actions)
+        self.feet_plan: FeetPlan | None = None  # play on the full kit: the legs' targets (else: the leg pose)
+        self.extras: dict = {"log": {}}
+        self.step_rewards: dict[str, torch.Tensor] = {}
+        self.reset()
+
+    @property
+    def unwrapped(self) -> NativeTrainEnv:
+        return self
+
+    # ---------------------------------------------------------------- resets
+    def reset(self) -> tuple[TensorDict, dict]:
+        """Every env at the start of a new episode (play: the song's, from rest); (observation, extras)."""
+        self.extras = {"log": {}}
+        ids = torch.arange(self.num_envs)
+        self.reset_envs(ids)
+        self.song.advance(ids)
+        return self.get_observations(), self.extras
+
+    def reset_envs(self, ids: torch.Tensor, starts: torch.Tensor | None = None) -> None:
+        """New episodes of the envs ``ids`` (starting at song steps ``starts``, default: sampled)."""
+        log = self.extras["log"]
+        for name, sums in self.episode_sums.items():
+            log[f"Episode_Reward/{name}"] = sums[ids].mean() / self.max_episode_length_s
+            sums[ids] = 0.0
+        self.action[ids] = 0.0
+        self.prev_action[ids] = 0.0
+        song = self.song
+        start = song.sample_starts(ids) if starts is None else starts
+        song.begin_episodes(ids, start)
+        state = song.start_state(start)
+        idx = ids.numpy()
+        if state is None:
+            self.sim.reset(idx)
+        else:
+            self.sim.reset(idx, state[0].double().numpy(), state[1].double().numpy())
+        if len(self.worlds) > 1:
+            self.sim.set_worlds(idx, self._rng.integers(0, len(self.worlds), len(idx)))
+        if self.play:  # until the first action arrives the motors get a = 0 (the default pose)
+            self.sent[:, ids] = 0.0
+        else:  # … hold the start pose
+            self.sent[:, ids] = ((torch.from_numpy(self.sim.joint_pos[idx]) - self.offset) / self.scale).float()
+        self.episode_length_buf[ids] = 0
+
+    # ----------------------------------------------------------------- step
+    def planner_action(self, offset: int = 0) -> torch.Tensor:
+        """The planner's action for song step t + offset (residual guidance). Shape: [N, 15]."""
+        return F.plan_action(self.plan, self.plan_start, self.song.step + offset)
+
+    def _simulate(self, actions: torch.Tensor) -> HitState:
+        """Simulate one env step with the policy's ``actions [N, 15]``; the step's hits."""
+        a = actions.detach().to("cpu", torch.float32)
+        self.prev_action, self.action = self.action, a.clone()
+        if self.residual:
+            a = F.residual_action(self.planner_action(), a, self.residual_scale)
+        legs = None if self.feet_plan is None else self.feet_plan.targets_at(self.song.step.numpy())
+        hits = self.sim.step(F.joint_targets(self.delayed(a).double(), self.scale, self.offset).numpy(), legs)
+        self.episode_length_buf += 1
+        self.common_step_counter += 1
+        return hits
+
+    def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
+        self.extras = {"log": {}}
+        hits = self._simulate(actions)
+        view = NativeView(self, hits, stale=True)
+        done = self.song.done.clone()
+        # Weighted terms of this step (a term of weight 0 is not computed, as mjlab's reward manager).
+        # NaN/Inf zeroed as mjlab's reward manager does (the runner's guard checks the physics state).
+        self.step_rewards = {
+            row.name: torch.nan_to_num(w * row.fn(view, **p).float(), nan=0.0, posinf=0.0, neginf=0.0)
+            for row, w, p in self.rewards
+        }
+        reward = torch.zeros(self.num_envs)
+        for name, value in self.step_rewards.items():
+            reward += value
+            self.episode_sums[name] += value
+        self.song.record_hits(view.drum_hits)
+        ids = done.nonzero().flatten()
+        if len(ids) and not self.play:
+            self.reset_envs(ids)
+            self.extras["log"]["Episode_Termination/segment_done"] = len(ids)  # as mjlab's termination manager
+        self.song.advance()
+        return self.get_observations(), reward, done.long(), self.extras
+
+    def delayed(self, a: torch.Tensor) -> torch.Tensor:
+        """What reaches the motors this step: the action of ``latency`` steps ago in each env's world."""
+        if len(self.sent) == 1:
+            return a
+        self.sent = torch.roll(self.sent, 1, dims=0)
+        self.sent[0] = a
+        lat = self.latency[torch.from_numpy(self.sim.world)]
+        return self.sent[lat, torch.arange(self.num_envs)]
+
+    # ---------------------------------------------------------- observation
+    def get_observations(self) -> TensorDict:
+        """``{"actor", "critic"}`` observations ``[N, D]`` (float32): the terms' values in order."""
+        obs = torch.cat(list(self.term_values().values()), dim=-1)
+        return TensorDict({"actor": obs, "critic": obs}, batch_size=[obs.shape[0]])
+
+    def term_values(self) -> dict[str, torch.Tensor]:
+        """Each observation term's value (the actor's and the critic's: one group), with each world's
+        noise on what the robot senses (never on the song, the action or the plan)."""
+        view = NativeView(self, None, stale=False)
+        values = {row.name: row.fn(view, **row.params(self.task)).float() for row in self.terms}
+        if self.noise_std.any():
+            sigma = self.noise_std[torch.from_numpy(self.sim.world)][:, None]
+            for row in self.terms:
+                if row.sensed:
+                    values[row.name] = values[row.name] + sigma * torch.randn(
+                        values[row.name].shape, generator=self._noise
+                    )
+        return values
+
+    def close(self) -> None:
+        self.sim.close()
+
+
+class NativePlayEnv(NativeTrainEnv):
+    """R rollouts of one whole song (``NativeTrainEnv(..., play=True)``): the
+    :class:`~robot_drummer.evaluate.rollout.PlayEnv` interface, whose ``step`` returns the observation."""
 
     def __init__(
         self,
@@ -70,57 +279,38 @@ class NativePlayEnv:
         perturbation: Perturbation | None = None,
         seed: int = 0,
     ):
-        if num_rollouts < 1:
-            raise ValueError("num_rollouts must be >= 1")
-        task.validate()
-        check_rate([chain], task)
-        self.chain, self.task, self.num_envs = chain, task, num_rollouts
-        # Every setting is read from the options, as make_drumming_env_cfg(chain, task, play=True) reads them.
-        self.decimation = task.decimation
-        self.terms = list(observation_terms(task))
-        check_terms(self.terms)
-        self.perturbation = perturbation or Perturbation()
-        self.sim = NativeSim(task, num_rollouts, nthread, perturbation=self.perturbation, seed=seed)
-        self._noise = torch.Generator().manual_seed(seed)  # observation noise
-        self._queue: list[torch.Tensor] = []  # actions on their way to the motors (action latency)
-        self.model, self.nthread = self.sim.model, self.sim.nthread
+        super().__init__(
+            chain,
+            task,
+            plan=plan,
+            seed=seed,
+            nthread=nthread,
+            play=True,
+            num_envs=num_rollouts,
+            perturbation=perturbation,
+            progress=progress,
+        )
+        self.perturbation = self.worlds[0]
+        # The play episode: one segment = the whole song, from its lead-in to its tail.
+        self.start_step = int(self.song.contact_steps[self.song.seg_first[0]]) - task.lead_in_steps
+        self.end_step = int(self.song.seg_end_step[0]) + task.tail_steps
 
-        # Actions: q_d = β·a + q0 (ACTUATED_JOINTS order), optionally a residual on the planner.
-        self.scale = task.action_scale
-        self.offset = torch.tensor([task.drummer.default_pose[j] for j in ACTUATED_JOINTS], dtype=torch.float64)
-        self.residual = task.guidance == "residual"
-        if self.residual:
-            if plan is None:
-                plan = plan_for_env(chain, task, play=True, progress=progress)
-            assert plan is not None  # residual guidance always needs one
-            self.plan = torch.tensor(np.asarray(plan.actions()), dtype=torch.float32)
-            self.plan_start = plan.start_step
-            self.residual_scale = task.residual_scale
+    def reset(self) -> TensorDict:  # ty: ignore[invalid-method-override]
+        """All rollouts at the start of the song, in the rest pose; the first observation."""
+        obs, _ = super().reset()
+        return obs
 
-        # The play episode: one segment = the whole song, from lead-in to tail.
-        seg = segment_chain(chain, num_segments=1)[0]
-        self.start_step = int(chain.steps[seg.first_contact]) - task.lead_in_steps
-        self.end_step = seg.last_step + task.tail_steps
-        self.last_song_step = seg.last_step
-        self.lookahead = lookahead_steps(task)
-        self.pad = task.lead_in_steps + 1
-        pad_after = self.lookahead + task.tail_steps + task.tolerance_steps + 2
-        self.targets_padded = F.pad_targets(torch.tensor(chain.targets, dtype=torch.float32), self.pad, pad_after)
-        # Contact goals of every step of the episode, by the same pure function the
-        # mjlab command calls per step: a row lookup per env step instead.
-        steps = torch.arange(self.start_step, self.end_step + 2)
-        last = torch.full_like(steps, self.last_song_step)
-        self.goal_table = F.goal_window(self.targets_padded, self.pad, steps, self.lookahead, last).flatten(1)
-        velocities = torch.tensor(chain.dense_velocities / 127.0, dtype=torch.float32)
-        self.velocity_table = F.goal_window(
-            F.pad_targets(velocities, self.pad, pad_after), self.pad, steps, self.lookahead, last
-        ).flatten(1)
+    def step(self, action: torch.Tensor) -> TensorDict:  # ty: ignore[invalid-method-override]
+        """Step every rollout by one env step with ``action [R, 15]``; the next observation (its hits:
+        :meth:`step_hits`)."""
+        obs, _, _, _ = super().step(action)
+        return obs
 
-        self.song_step = np.zeros(num_rollouts, dtype=np.int64)
-        self.last_action = torch.zeros(num_rollouts, len(ACTUATED_JOINTS))
-        self.feet_plan: FeetPlan | None = None  # the full kit's leg targets (else: the leg pose)
+    @property
+    def song_step(self) -> np.ndarray:
+        """``[R]`` the song step each rollout is about to play."""
+        return self.song.step.numpy()
 
-    # ---------------------------------------------------------------- state
     @property
     def mj_model(self) -> mujoco.MjModel:
         return self.model
@@ -159,57 +349,3 @@ class NativePlayEnv:
     def set_state(self, qpos: np.ndarray, qvel: np.ndarray, engaged: np.ndarray | None = None) -> None:
         """Put every rollout in the given ``[R, nq]``/``[R, nv]`` state (and hit engagement ``[R, 2, 6]``)."""
         self.sim.set_state(np.arange(self.num_envs), qpos, qvel, engaged)
-
-    def reset(self) -> TensorDict:
-        """All rollouts at the start of the song, in the rest pose; returns the first observation."""
-        self.sim.reset(np.arange(self.num_envs))
-        self.song_step[:] = self.start_step
-        self.last_action.zero_()
-        self._queue = [torch.zeros_like(self.last_action) for _ in range(self.perturbation.action_latency)]
-        return self.observe()
-
-    # ----------------------------------------------------------------- step
-    def planner_action(self, offset: int = 0) -> torch.Tensor:
-        """The planner's action for song step t + offset (residual guidance). Shape: [R, 15]."""
-        i = torch.from_numpy(self.song_step + offset - self.plan_start).clamp(0, self.plan.shape[0] - 1)
-        return self.plan[i]
-
-    def step(self, action: torch.Tensor) -> TensorDict:
-        """Step every rollout by one env step with ``action [R, 15]``; returns the next observation.
-
-        The step's hits: :meth:`step_hits`.
-        """
-        self.apply(action)
-        return self.observe()
-
-    def apply(self, action: torch.Tensor) -> None:
-        """Simulate one env step with ``action [R, 15]`` (no observation); its hits: :meth:`step_hits`."""
-        a = action.detach().to("cpu", torch.float32)
-        self.last_action = a.clone()
-        if self.residual:
-            a = F.residual_action(self.planner_action(), a, self.residual_scale)
-        if self._queue:  # action latency: the motors get the (whole) action of `action_latency` steps ago
-            self._queue.append(a)
-            a = self._queue.pop(0)
-        legs = None if self.feet_plan is None else self.feet_plan.targets_at(self.song_step)
-        self.sim.step(F.joint_targets(a.double(), self.scale, self.offset).numpy(), legs)
-        self.song_step += 1
-
-    def observe(self) -> TensorDict:
-        """The actor observation ``[R, D]`` of the current state, as the env config orders its terms."""
-        step = torch.from_numpy(self.song_step)
-        start, end = torch.full_like(step, self.start_step), torch.full_like(step, self.end_step)
-        env_terms = {
-            "last_action": lambda: self.last_action,
-            "contact_goals": lambda: self.goal_table[(step - self.start_step).clamp(0, len(self.goal_table) - 1)],
-            "velocity_goals": lambda: self.velocity_table[(step - self.start_step).clamp(0, len(self.goal_table) - 1)],
-            "phase": lambda: F.segment_phase(step, start, end)[:, None],
-            "planner_targets": lambda: torch.cat([self.planner_action(0), self.planner_action(1)], dim=-1),
-        }
-        values = term_values(self.terms, self.sim, env_terms)
-        if sigma := self.perturbation.observation_noise:
-            add_sensor_noise(values, sigma, self._noise)
-        return observation(values)
-
-    def close(self) -> None:
-        self.sim.close()

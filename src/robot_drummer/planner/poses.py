@@ -30,8 +30,18 @@ from robot_drummer.planner.params import PlannerParams
 from robot_drummer.planner.variants import planner_workers, run_jobs
 from robot_drummer.sim.ik import solve_tip_ik
 from robot_drummer.sim.kit import head_normal
-from robot_drummer.sim.names import KIT, ROBOT, STICKS, TIP_GEOMS, TIP_SITES, head_geom_name, scoped
-from robot_drummer.sim.robot import ACTUATED_JOINTS, ARM_JOINTS, rest_pose
+from robot_drummer.sim.names import (
+    ACTUATED_JOINTS,
+    ARM_JOINTS,
+    KIT,
+    ROBOT,
+    STICKS,
+    TIP_GEOMS,
+    TIP_SITES,
+    head_geom_name,
+    scoped,
+)
+from robot_drummer.sim.robot import rest_pose
 from robot_drummer.sim.scene import actuated_joint_indices, compile_scene
 
 WAIST = "waist_yaw_joint"

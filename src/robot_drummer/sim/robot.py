@@ -27,26 +27,12 @@ from mjlab.asset_zoo.robots.unitree_g1 import g1_constants as g1
 from mjlab.entity import EntityArticulationInfoCfg, EntityCfg
 
 from robot_drummer.scene_cfg import DrummerCfg, PDGains, StickCfg
-from robot_drummer.sim.names import STICKS, TIP_GEOMS, TIP_SITES
+from robot_drummer.sim.names import ACTUATED_JOINTS, LEG_JOINTS, STICKS, TIP_GEOMS, TIP_SITES
 
 # Bits: stick tips collide only with drum heads (contype 2 vs conaffinity 2).
 TIP_CONTYPE = 2
 DRUM_CONAFFINITY = 2
 
-WAIST = ("waist_yaw_joint",)
-ARM_JOINTS = (
-    "shoulder_pitch_joint",
-    "shoulder_roll_joint",
-    "shoulder_yaw_joint",
-    "elbow_joint",
-    "wrist_roll_joint",
-    "wrist_pitch_joint",
-    "wrist_yaw_joint",
-)
-ACTUATED_JOINTS: tuple[str, ...] = WAIST + tuple(f"{s}_{j}" for s in STICKS for j in ARM_JOINTS)
-# The full kit's legs (sim/pedals.py): the joints that pedalling needs, per leg, left then right.
-LEG_JOINT_NAMES = ("hip_pitch_joint", "knee_joint", "ankle_pitch_joint")
-LEG_JOINTS: tuple[str, ...] = tuple(f"{s}_{j}" for s in STICKS for j in LEG_JOINT_NAMES)
 # Feet touch only the pedals' footboards (contype 4 vs conaffinity 4).
 FOOT_CONTYPE = 4
 PEDAL_CONAFFINITY = 4

@@ -6,7 +6,7 @@ correction added to the planner drummer's action for the current song step:
     a_applied = a_planner(t) + residual_scale · clip(a_policy, −1, 1)
 
 and then goes through the usual q_d = β·a + q0. The policy also observes the
-planner's actions for steps t and t+1. The action-rate penalty and the
+planner's actions for steps t and t+1 (the term table's ``planner_targets``). The action-rate penalty and the
 ``last_action`` observation see the policy's own (residual) output.
 """
 
@@ -22,12 +22,10 @@ from mjlab.envs.mdp.actions.actions import JointPositionAction
 
 from robot_drummer.functional import mdp as F
 from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND
-from robot_drummer.tasks.drumming.mdp.observations import song_command
+from robot_drummer.tasks.drumming.mdp.view import song_command
 
 if TYPE_CHECKING:
     from mjlab.envs import ManagerBasedRlEnv
-
-ACTION_NAME = "joint_pos"  # the action term's name in the env config
 
 
 class ResidualJointPositionAction(JointPositionAction):
@@ -40,8 +38,7 @@ class ResidualJointPositionAction(JointPositionAction):
 
     def planner_action(self, offset: int = 0) -> torch.Tensor:
         """The planner's action for song step t + offset. Shape: [B, 15]."""
-        i = (self._song.step + offset - self._plan_start).clamp(0, self._plan.shape[0] - 1)
-        return self._plan[i]
+        return F.plan_action(self._plan, self._plan_start, self._song.step + offset)
 
     def process_actions(self, actions: torch.Tensor):
         super().process_actions(F.residual_action(self.planner_action(), actions, self._residual_scale))
@@ -59,10 +56,3 @@ class ResidualJointPositionActionCfg(JointPositionActionCfg):
 
     def build(self, env) -> ResidualJointPositionAction:
         return ResidualJointPositionAction(self, env)
-
-
-def planner_targets(env: ManagerBasedRlEnv, action_name: str = ACTION_NAME) -> torch.Tensor:
-    """The planner's actions for steps t and t+1. Shape: [B, 30]."""
-    term = env.action_manager.get_term(action_name)
-    assert isinstance(term, ResidualJointPositionAction)
-    return torch.cat([term.planner_action(0), term.planner_action(1)], dim=-1)

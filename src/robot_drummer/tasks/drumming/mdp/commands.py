@@ -15,24 +15,23 @@ planner's own actions, which are timed along that performance, fit it.
 observations read the targets of that step; the command advances it by one
 after every env step (mjlab computes commands after rewards), except in an
 env whose episode began in that step (an auto-reset): it plays its first step
-next. The episode logic is :class:`~robot_drummer.tasks.drumming.song_timeline.SongTimeline`'s,
+next. The episode logic is :class:`~robot_drummer.mdp.song.SongTimeline`'s,
 which the native training env shares.
 
 A multi-song env plays the songs laid end to end on one timeline
-(:mod:`~robot_drummer.tasks.drumming.song_layout`); ``segment_song`` says which
+(:mod:`~robot_drummer.mdp.layout`); ``segment_song`` says which
 song each segment belongs to, and the training score is counted per song.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
-import numpy as np
 import torch
 from mjlab.managers.command_manager import CommandTerm, CommandTermCfg
 
+from robot_drummer.mdp.song import SongCfg, SongTimeline
 from robot_drummer.sim.names import ROBOT
-from robot_drummer.tasks.drumming.song_timeline import SongTimeline
 
 SONG_COMMAND = "song"  # the command's name in the env config
 
@@ -66,31 +65,11 @@ class SongCommand(SongTimeline, CommandTerm):
 
 
 @dataclass(kw_only=True)
-class SongCommandCfg(CommandTermCfg):
-    """Config of the song command (the chain and segments are stored as plain data)."""
+class SongCommandCfg(SongCfg, CommandTermCfg):
+    """Config of the song command: the shared :class:`SongCfg` plus mjlab's command fields."""
 
-    chain: dict = field(default_factory=dict)  # ContactChain.to_dict()
-    segments: list[dict] = field(default_factory=list)  # Segment fields
-    lookahead_steps: int = 25  # L: 0.5 s at 50 Hz
-    lead_in_steps: int = 10
-    tail_steps: int = 10
-    music_state_init: bool = True
-    tolerance_steps: int = 0
-    history_steps: int = 8
-    # Multi-song envs (empty: one song, the whole chain): song of each segment, and each
-    # song's name, first timeline step and length in steps.
-    segment_song: list[int] = field(default_factory=list)
-    song_names: list[str] = field(default_factory=list)
-    song_first_step: list[int] = field(default_factory=list)
-    song_num_steps: list[int] = field(default_factory=list)
     resampling_time_range: tuple[float, float] = (1.0e9, 1.0e9)  # never: episodes end by termination
-    # Planner state initialization (None: the default pose): joint positions and velocities
-    # [S, J] of timeline steps start_states_step … for the joints joint_names of entity_name.
-    start_qpos: np.ndarray | None = None
-    start_qvel: np.ndarray | None = None
-    start_states_step: int = 0
-    entity_name: str = ROBOT
-    joint_names: tuple[str, ...] = ()
+    entity_name: str = ROBOT  # whose joints planner state initialization sets
 
     def build(self, env) -> SongCommand:
         return SongCommand(self, env)

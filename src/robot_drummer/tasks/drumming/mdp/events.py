@@ -5,12 +5,13 @@ directions seeded by ``seed + w``): their model fields are computed once on mjla
 the same :func:`~robot_drummer.sim.perturb.perturb_model` (:func:`~robot_drummer.sim.perturb.world_fields`),
 and at each reset an env's rows of MuJoCo Warp's per-env model are overwritten with its world's; mjlab then
 recomputes the derived constants (``set_const``). The observation noise of an env's world is applied by
-:func:`with_world_noise`. Action latency is not simulated here (``randomize_latency`` is native only).
+:class:`~robot_drummer.tasks.drumming.mdp.view.table_observation` (its ``noisy`` param).
+Action latency is not simulated here (``randomize_latency`` is native only).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import torch
@@ -61,9 +62,3 @@ def world_term(env: ManagerBasedRlEnv) -> randomize_world:
     term = env.event_manager.get_term_cfg(RANDOMIZE_EVENT).func
     assert isinstance(term, randomize_world)
     return term
-
-
-def with_world_noise(env: ManagerBasedRlEnv, of: Callable[..., torch.Tensor], **params) -> torch.Tensor:
-    """Observation term ``of(env, **params)`` with Gaussian noise of each env's world's std added."""
-    x = of(env, **params)
-    return x + world_term(env).noise_std[:, None] * torch.randn_like(x)

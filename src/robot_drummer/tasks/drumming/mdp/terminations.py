@@ -8,8 +8,7 @@ import torch
 
 from robot_drummer.sim.names import HIT_SENSOR
 from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND
-from robot_drummer.tasks.drumming.mdp.observations import song_command
-from robot_drummer.tasks.drumming.mdp.rewards import drum_hits
+from robot_drummer.tasks.drumming.mdp.view import hit_sensor, song_command
 
 if TYPE_CHECKING:
     from mjlab.envs import ManagerBasedRlEnv
@@ -28,4 +27,4 @@ def record_hits(
 ) -> None:
     """Step event: push this step's hits into the song's history and score counts."""
     del env_ids
-    song_command(env, command_name).record_hits(drum_hits(env, sensor_name))
+    song_command(env, command_name).record_hits(hit_sensor(env, sensor_name).data.drum_hits)

@@ -42,9 +42,9 @@ import torch
 from mjlab.rl import MjlabOnPolicyRunner
 from rsl_rl.utils.logger import Logger
 
+from robot_drummer.mdp.song import SongTimeline
 from robot_drummer.metrics import PRF, prf_from_counts
 from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND
-from robot_drummer.tasks.drumming.song_timeline import SongTimeline
 
 IterationCallback = Callable[[int, PRF, Logger], None]
 

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 from mjlab.envs import ManagerBasedRlEnvCfg
 
+from robot_drummer.mdp.episode import plan_for_env
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.song import load_song
 from robot_drummer.music.songs import DEFAULT_SONG
 from robot_drummer.options.task import PAPER_NUM_ENVS, TaskOptions
-from robot_drummer.tasks.drumming.drumming_env_cfg import make_drumming_env_cfg, plan_for_env
+from robot_drummer.tasks.drumming.drumming_env_cfg import make_drumming_env_cfg
 
 
 def unitree_g1_drumming_env_cfg(

@@ -8,9 +8,10 @@ episode starts ``lead_in_steps`` before a random contact step of its segment,
 or the segment's first one without it), planner state initialization (the
 robot starts in the planner's state at that step) and the per-song training
 score. mjlab's song command (:class:`~robot_drummer.tasks.drumming.mdp.commands.SongCommand`)
-and the native training env (:class:`~robot_drummer.native.train_env.NativeTrainEnv`)
-are both a SongTimeline, set up from the same :class:`SongCommandCfg` fields, so
-both backends sample, advance and score episodes by this one code.
+and the native env (:class:`~robot_drummer.native.env.NativeTrainEnv`, training and play)
+are both a SongTimeline, set up from the same :class:`SongCfg` (built by
+:func:`robot_drummer.mdp.episode.song_cfg`), so both backends sample, advance and
+score episodes by this one code.
 
 Advancing: every env step ends with :meth:`advance`, which moves each env one
 song step on — except the envs whose episode began in this step (an auto-reset),
@@ -19,6 +20,8 @@ which start playing their first step next. This module imports no simulator.
 
 from __future__ import annotations
 
+import dataclasses
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -30,10 +33,43 @@ from robot_drummer.music.kit import NUM_DRUMS
 from robot_drummer.music.segments import Segment
 
 
+@dataclass(kw_only=True)
+class SongCfg:
+    """The song state's configuration, as plain data (the chain and segments too).
+
+    mjlab's song command config is this plus mjlab's own fields; the native env reads it as it is.
+    """
+
+    chain: dict = field(default_factory=dict)  # ContactChain.to_dict()
+    segments: list[dict] = field(default_factory=list)  # Segment fields
+    lookahead_steps: int = 25  # L: 0.5 s at 50 Hz
+    lead_in_steps: int = 10
+    tail_steps: int = 10
+    music_state_init: bool = True
+    tolerance_steps: int = 0
+    history_steps: int = 8
+    # Multi-song envs (empty: one song, the whole chain): song of each segment, and each
+    # song's name, first timeline step and length in steps.
+    segment_song: list[int] = field(default_factory=list)
+    song_names: list[str] = field(default_factory=list)
+    song_first_step: list[int] = field(default_factory=list)
+    song_num_steps: list[int] = field(default_factory=list)
+    # Planner state initialization (None: the default pose): joint positions and velocities
+    # [S, J] of timeline steps start_states_step … for the joints joint_names.
+    start_qpos: np.ndarray | None = None
+    start_qvel: np.ndarray | None = None
+    start_states_step: int = 0
+    joint_names: tuple[str, ...] = ()
+
+    def fields(self) -> dict[str, Any]:
+        """The fields by name (no copies: the arrays are shared)."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(SongCfg)}
+
+
 class SongTimeline:
     """The song state of ``num_envs`` envs (a mixin: :meth:`setup_song` initializes it).
 
-    ``cfg`` is a :class:`~robot_drummer.tasks.drumming.mdp.commands.SongCommandCfg` (its fields are read).
+    ``cfg`` is a :class:`SongCfg` (or mjlab's song command config, which has its fields).
     """
 
     def setup_song(self, cfg: Any, num_envs: int, device: str | torch.device) -> None:
