@@ -76,7 +76,14 @@ def test_bad_input_is_one_stderr_line_and_exit_2_for_every_simulator_command(tmp
         (["train", "--song", "builtin:rock-beat", "--device", "cuda", "--backend", "native"], "runs on the CPU"),
         (["train", "--song", "builtin:rock-beat", "--backend", "warp"], "invalid choice"),
         (["train", "--song", "builtin:rock-beat", "--randomize", "-1"], "--randomize must be >= 0"),
-        (["train", "--song", "builtin:rock-beat", "--planner-edge-margin", "-1"], "--planner-edge-margin must be >= 0"),
+        (["train", "--song", "builtin:rock-beat", "--guide-edge-margin", "-1"], "--guide-edge-margin must be >= 0"),
+        # One default per flag: the guide's planner is train's --guide-*, --planner-* the standalone planner's.
+        (["train", "--song", "builtin:rock-beat", "--planner-timing", "best"], "is --guide-timing on train"),
+        # One backend check, one message, whichever command asks.
+        (
+            ["evaluate", "--policy", "zero", "--song", "builtin:rock-beat", "--device", "cuda", "--backend", "native"],
+            "--backend the native backend runs on the CPU, not cuda (use the mjlab backend)",
+        ),
         (
             ["train", "--song", "builtin:rock-beat", "--observe-velocity", "--observation", "phase"],
             "--observe-velocity target velocities are shown with the contact goals",

@@ -62,7 +62,9 @@ def test_every_train_flag_is_a_field_or_a_command_parameter():
             assert action.type is s.kind and action.choices == s.choices
             shown = " ".join(map(str, s.default)) if s.many else s.default
             text = (
-                f"(default {shown:g})"
+                f"(default {s.shown})"  # a default something else decides (the device: the backend)
+                if s.shown is not None
+                else f"(default {shown:g})"
                 if isinstance(shown, float)
                 else f"(default {'unset' if shown is None else shown})"
             )
@@ -74,8 +76,6 @@ def test_every_train_flag_is_a_field_or_a_command_parameter():
 
 # Flags of other commands named like a task/PPO setting, and why they are not that setting.
 NOT_THE_SETTING = {
-    ("evaluate", "--planner-timing"): "the planner baseline's timing (options.evaluate.BASELINE_PLANNER_TIMING)",
-    ("play", "--planner-timing"): "the planner baseline's timing (options.evaluate.BASELINE_PLANNER_TIMING)",
     ("bench", "--num-envs"): "the env counts to time (several), not one run's",
     ("evaluate", "--kit"): "the kit a baseline policy plays and its song is read on (a run plays its own)",
     ("play", "--kit"): "the kit a baseline policy plays and its song is read on (a run plays its own)",
@@ -95,7 +95,7 @@ def test_no_command_spells_a_setting_by_hand():
                     assert action.choices == task_flags[flag].choices and (action.type or str) is task_flags[flag].kind
                     found.add((name, flag))
     assert found == set(NOT_THE_SETTING)
-    assert task_flags["--planner-timing"].choices == TIMINGS
+    assert task_flags["--guide-timing"].choices == TIMINGS
 
 
 def _other_value(s):
@@ -136,7 +136,7 @@ def test_without_flags_the_run_is_the_dataclass_defaults():
     args = _subparser("train").parse_args(["--song", "builtin:rock-beat"])
     assert given(args, TRAIN_SETTINGS) == {}
     cfg = new_run_config("builtin:rock-beat", changes={})
-    assert cfg.task == PRESETS["paper"](TaskOptions()) and cfg.ppo == PPOOptions()
+    assert cfg.task == PRESETS["paper"](TaskOptions()) == TaskOptions() and cfg.ppo == PPOOptions()
     assert (cfg.seed, cfg.eval_every, cfg.bc_steps) == (RunConfig(song="x").seed, RunConfig(song="x").eval_every, 48)
 
 
@@ -205,17 +205,26 @@ def test_a_nested_field_names_its_settings_and_gives_their_defaults():
     assert [(s.path, s.default) for s in settings(Chosen)] == [("inner.depth", 7)]
 
 
-def test_the_planner_is_one_field_with_its_timing_edge_margin_and_dynamics_flags():
+def test_the_guide_is_one_field_with_its_timing_edge_margin_and_dynamics_flags():
+    """train's --guide-* set the planner that guides RL (TaskOptions.planner, its own defaults); evaluate's and
+    play's --planner-* the standalone planner (PlannerParams' defaults): one default per flag."""
     planner = [s for s in RUN_SETTINGS if s.path.startswith("task.planner.")]
     assert [(s.path, s.flag, s.default) for s in planner] == [
-        ("task.planner.timing", "planner-timing", GUIDE_PLANNER_TIMING),
-        ("task.planner.edge_margin", "planner-edge-margin", GUIDE_EDGE_MARGIN),
-        ("task.planner.dynamics", "planner-dynamics", True),
+        ("task.planner.timing", "guide-timing", GUIDE_PLANNER_TIMING),
+        ("task.planner.edge_margin", "guide-edge-margin", GUIDE_EDGE_MARGIN),
+        ("task.planner.dynamics", "guide-dynamics", True),
     ]
-    for setting in planner:  # the help is the field's own
+    for setting in planner:  # the help is the field's own, after the guide's
         field = next(f for f in dataclasses.fields(PlannerParams) if f.name == setting.path.rsplit(".", 1)[1])
-        assert setting.help and setting.help == field.metadata["help"]
+        assert setting.help.startswith("the guide") and setting.help.endswith(field.metadata["help"])
     # The baseline's flag: the same field's help and choices, the standalone planner's default.
-    flag = next(a for a in _subparser("evaluate")._actions if "--planner-timing" in a.option_strings)
-    assert flag.default == PlannerParams().timing != GUIDE_PLANNER_TIMING
-    assert planner[0].help in flag.help and f"(default {PlannerParams().timing})" in flag.help
+    for command in ("evaluate", "play"):
+        flag = next(a for a in _subparser(command)._actions if "--planner-timing" in a.option_strings)
+        assert flag.default == PlannerParams().timing != GUIDE_PLANNER_TIMING
+        field_help = next(f for f in dataclasses.fields(PlannerParams) if f.name == "timing").metadata["help"]
+        assert field_help in flag.help and f"(default {PlannerParams().timing})" in flag.help
+    for command in ("train", "evaluate", "play"):  # each flag is one command's or has one default
+        flags = {f for a in _subparser(command)._actions for f in a.option_strings}
+        assert ("--guide-timing" in flags) == (command == "train") and ("--planner-timing" in flags) != (
+            command == "train"
+        )

@@ -87,7 +87,7 @@ def test_a_format_5_run_keeps_its_planner_timing():
     old = {"format_version": 5, "song": "builtin:rock-beat", "songs": ["builtin:rock-beat"],
            "task": {"guidance": "residual", "planner_timing": "best"}, "ppo": {"hidden_dims": [8]}}  # fmt: skip
     new = upgrade_run_json(old)
-    assert new["format_version"] == FORMAT_VERSION == 10
+    assert new["format_version"] == FORMAT_VERSION == 11
     assert new["task"]["planner"] == {"timing": "best", "edge_margin": 0, "dynamics": False}
     assert "planner_timing" not in new["task"]
     assert old["task"]["planner_timing"] == "best"  # the input is not changed

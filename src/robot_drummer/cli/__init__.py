@@ -12,6 +12,7 @@ import argparse
 import os
 import sys
 import warnings
+from collections.abc import Sequence
 
 from robot_drummer import __version__
 from robot_drummer.cli.bench import Bench
@@ -40,22 +41,26 @@ COMMANDS: tuple[type[Command], ...] = (
 )
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The whole CLI parser (every command's flags; building it imports no simulator)."""
+def build_parser(argv: Sequence[str] = ()) -> argparse.ArgumentParser:
+    """The whole CLI parser (every command's flags; building it imports no simulator).
+
+    ``argv``: the arguments it will parse, read first for what changes the flags' shown defaults
+    (``train --preset fast --help`` shows the preset's values)."""
     p = Parser(prog="robot-drummer", description="A simulated humanoid learns to play drum tracks from MIDI.")
     p.add_argument("--version", action="version", version=f"robot-drummer {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=Parser)
     for cmd in COMMANDS:
         c = sub.add_parser(cmd.name, help=cmd.help, description=cmd.help)
-        cmd.add_arguments(c)
+        cmd.add_arguments(c, argv)
         c.set_defaults(command_class=cmd)
     return p
 
 
 def prepare(argv: list[str] | None) -> Command:
     """Parse and check the arguments: the command, ready to run (SystemExit for --help and parse errors)."""
-    args = build_parser().parse_args(argv)
-    args.argv = list(sys.argv[1:] if argv is None else argv)  # recorded as the run's command (run.json)
+    given = list(sys.argv[1:] if argv is None else argv)
+    args = build_parser(given).parse_args(given)
+    args.argv = given  # recorded as the run's command (run.json)
     cmd = args.command_class(args)
     cmd.check()
     return cmd

@@ -3,11 +3,25 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
+from collections.abc import Sequence
 
-from robot_drummer.cli.common import DEVICES, Command, check_device
+from robot_drummer.cli.common import (
+    BACKEND,
+    DEVICE,
+    Command,
+    add_options,
+    add_settings,
+    check_backend_argument,
+    check_device,
+    given_backends,
+)
 from robot_drummer.errors import UsageError
-from robot_drummer.options.evaluate import BACKENDS, check_backend, default_backend
+from robot_drummer.options.evaluate import default_backend
+
+# --backend: the run's field (RunConfig.backend), several at once: each is benchmarked.
+BACKENDS_TO_TIME = tuple(dataclasses.replace(s, many=True, help=f"{s.help}; several: each") for s in BACKEND)
 
 
 class Bench(Command):
@@ -16,16 +30,11 @@ class Bench(Command):
     simulator = True
 
     @classmethod
-    def add_arguments(cls, p: argparse.ArgumentParser) -> None:
-        p.add_argument("--device", choices=DEVICES, default="cpu")
+    def add_arguments(cls, p: argparse.ArgumentParser, argv: Sequence[str] = ()) -> None:
+        add_options(p, DEVICE[:1])  # --device (one GPU: no --gpu-ids)
         p.add_argument("--num-envs", type=int, nargs="+", default=[64, 256, 1024])
         p.add_argument("--steps", type=int, default=50, help="timed env steps per size (default 50)")
-        p.add_argument(
-            "--backend",
-            choices=BACKENDS,
-            nargs="+",
-            help="training env(s) to benchmark (default: native on the CPU, mjlab on CUDA)",
-        )
+        add_settings(p, BACKENDS_TO_TIME)  # the training env(s) to benchmark
         p.add_argument(
             "--ppo-iterations",
             type=int,
@@ -46,9 +55,8 @@ class Bench(Command):
             raise UsageError("--num-envs, --num-rollouts and --steps must be >= 1")
         if args.ppo_iterations < 0:
             raise UsageError("must be >= 0", "ppo_iterations")
-        for backend in args.backend or ():
-            check_backend(backend, args.device)
-        if args.rollout and args.backend:
+        check_backend_argument(args)
+        if args.rollout and given_backends(args):
             raise UsageError("--rollout benchmarks the native play env; --backend picks the training envs", "backend")
         if args.rollout and args.device != "cpu":
             raise UsageError("--rollout benchmarks the native CPU backend (use --device cpu)")
@@ -85,7 +93,7 @@ class Bench(Command):
 
         args = self.args
         dev = device(args)
-        backends = args.backend or [default_backend(dev)]
+        backends = given_backends(args) or [default_backend(dev)]
         rows = []
         for backend in backends:
             for n in args.num_envs:

@@ -11,30 +11,50 @@ import ctypes
 import ctypes.util
 import sys
 import typing
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+from robot_drummer.cli.options import (
+    CheckpointOptions,
+    DeviceOptions,
+    ProgressOptions,
+    RolloutOptions,
+    RunDirOptions,
+    SongOptions,
+)
 from robot_drummer.errors import UsageError
-from robot_drummer.options.evaluate import Backend, default_backend
-from robot_drummer.options.fields import Setting, settings
+from robot_drummer.options.evaluate import Backend, check_backend, default_backend
+from robot_drummer.options.fields import Setting, pick, settings
 from robot_drummer.options.task import TaskOptions
 from robot_drummer.runs import RunConfig
 
 EXIT_USAGE = UsageError.exit_status
-DEVICES = ("cpu", "cuda")
-CHECKPOINT_HELP = (
-    "best, latest, iteration N, model_N.pt or a path (default: model_best.pt if training kept one"
-    " (train --eval-every), else the latest)"
-)
 # Every setting of a run (task, rewards, PPO, run), as train spells it: path → "--flag".
 RUN_SETTINGS: tuple[Setting, ...] = settings(RunConfig)
 FLAGS: dict[str, str] = {s.path: f"--{s.flag}" for s in RUN_SETTINGS}
+GENERATED = "setting"  # the attribute of an argparse action made by add_settings: its Setting
+# Flags train spelled otherwise before each flag had one default: the old spelling → the new.
+RENAMED = {
+    "--planner-timing": "--guide-timing",
+    "--planner-edge-margin": "--guide-edge-margin",
+    "--no-planner-dynamics": "--no-guide-dynamics",
+}
 
 
 class Parser(argparse.ArgumentParser):
     def error(self, message: str):  # one line, not usage + message
+        if message.startswith("unrecognized arguments:") and (old := _renamed(message)):
+            message = (
+                f"{old}: the guide's planner is {RENAMED[old]} on train (--planner-timing and"
+                " --no-planner-dynamics are the standalone planner's, on evaluate and play)"
+            )
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
+
+
+def _renamed(message: str) -> str | None:
+    words = {w.split("=", 1)[0] for w in message.split()}
+    return next((old for old in RENAMED if old in words), None)
 
 
 class Command:
@@ -51,7 +71,8 @@ class Command:
         self.args = args
 
     @classmethod
-    def add_arguments(cls, p: argparse.ArgumentParser) -> None:
+    def add_arguments(cls, p: argparse.ArgumentParser, argv: Sequence[str] = ()) -> None:
+        """The command's flags (``argv``: what will be parsed, for a default that depends on it)."""
         raise NotImplementedError
 
     def check(self) -> None:
@@ -73,38 +94,53 @@ def flag_of(setting: str) -> str:
     return "--" + setting.rsplit(".", 1)[-1].replace("_", "-")
 
 
-def _shown(value: Any) -> str:
+def shown_value(value: Any) -> str:
+    """A value as --help shows it (a tuple: its values; a float: %g; None: unset)."""
     if isinstance(value, tuple):
-        return " ".join(_shown(v) for v in value)
+        return " ".join(shown_value(v) for v in value)
     if isinstance(value, float):
         return f"{value:g}"
     return "unset" if value is None else str(value)
 
 
-def add_settings(p: argparse.ArgumentParser, chosen: Iterable[Setting], title: str) -> None:
+def add_settings(
+    p: argparse.ArgumentParser, chosen: Iterable[Setting], title: str | None = None, defaults: bool = False
+) -> None:
     """One flag per setting: type, choices, help and the shown default all read from the field.
 
-    The parsed value is only present when the user gave the flag (``given``): the option
-    object is built from the dataclass defaults plus what was given, never from a copy of a default.
+    The one place a flag of an option field is made (every command's: tests/test_cli_knobs.py).
+    Without ``defaults`` the parsed value is only present when the user gave the flag (``given``):
+    the option object is built from the dataclass defaults plus what was given, never from a copy
+    of a default. With ``defaults`` (a command's own options: ``--device``, ``--no-progress``, …)
+    the field's default is the parsed value when the flag is absent. A bool setting's flag is
+    spelled from its dataclass default (``--no-x`` when on) whatever default ``--help`` shows.
+    ``title``: the flags' group in ``--help`` (None: the command's own options).
     """
-    group = p.add_argument_group(title)
+    group = p.add_argument_group(title) if title else p
     for s in chosen:
         text = s.help.replace("%", "%%")
-        kw: dict[str, Any] = {"dest": s.path, "default": argparse.SUPPRESS}
+        kw: dict[str, Any] = {"dest": s.path, "default": s.default if defaults else argparse.SUPPRESS}
         if s.kind is bool:
-            name = f"--no-{s.flag}" if s.default else f"--{s.flag}"
-            kw.update(action="store_false" if s.default else "store_true")
-            kw["help"] = f"turn off: {text}" if s.default else text
+            on = bool(s.default)
+            name = f"--no-{s.flag}" if on else f"--{s.flag}"
+            kw.update(action="store_false" if on else "store_true")
+            kw["help"] = f"turn off: {text}" if on else text
         else:
             name = f"--{s.flag}"
-            kw.update(type=s.kind, help=f"{text} (default {_shown(s.default)})")
+            shown = shown_value(s.default) if s.shown is None else s.shown
+            kw.update(type=s.kind, help=f"{text} (default {shown.replace('%', '%%')})")
             if s.choices is not None:
                 kw["choices"] = s.choices
             else:
-                kw["metavar"] = s.flag.upper().replace("-", "_")
+                kw["metavar"] = s.metavar or s.flag.upper().replace("-", "_")
             if s.many:
                 kw["nargs"] = "+"
-        group.add_argument(name, **kw)
+        setattr(group.add_argument(name, **kw), GENERATED, s)  # the field the flag is (tests read it back)
+
+
+def add_options(p: argparse.ArgumentParser, chosen: Iterable[Setting]) -> None:
+    """A command's own options (shared ones: :data:`DEVICE`, :data:`PROGRESS`, …), parsed with their defaults."""
+    add_settings(p, chosen, defaults=True)
 
 
 def given(args: argparse.Namespace, chosen: Iterable[Setting]) -> dict[str, Any]:
@@ -113,22 +149,23 @@ def given(args: argparse.Namespace, chosen: Iterable[Setting]) -> dict[str, Any]
     return {s.path: tuple(values[s.path]) if s.many else values[s.path] for s in chosen if s.path in values}
 
 
-def setting_help(path: str) -> str:
-    """The help of one run setting (for the flags other commands share with train)."""
-    return next(s.help for s in RUN_SETTINGS if s.path == path)
-
-
-# ---------------------------------------------------------------------------- songs
-KIT = next(s for s in RUN_SETTINGS if s.path == "task.drum_kit")
+# ---------------------------------------------------------------------------- shared options
+# The flags several commands have, each one field (cli/options.py, or the run's own): pick what a command has.
+DEVICE = settings(DeviceOptions)  # --device, --gpu-ids
+PROGRESS = settings(ProgressOptions)  # --no-progress
+ROLLOUT = settings(RolloutOptions)  # --seed, --stochastic (of rollouts: train's --seed is the run's)
+CHECKPOINT = settings(CheckpointOptions)  # --checkpoint
+RUN_DIR = settings(RunDirOptions)  # --run-dir, --resume
+BACKEND = pick(RUN_SETTINGS, "backend")  # --backend: RunConfig.backend, unset → the device's default
+# --mapping, --merge-articulations (RunConfig's); --kit: TaskOptions.drum_kit, read as ``kit`` (a baseline's)
+SONG = (*settings(SongOptions), *pick(RUN_SETTINGS, "merge_articulations"))
+KIT = pick(RUN_SETTINGS, "task.drum_kit")[0].at("kit")
 
 
 def add_song_loading(p: argparse.ArgumentParser, kit: bool = True) -> None:
     """--mapping, --merge-articulations and --kit: how MIDI notes become drums (``kit`` False: a command whose
     flags already have ``--kit``, the run setting ``task.drum_kit``)."""
-    p.add_argument("--mapping", metavar="F", help="TOML file overriding the note → drum mapping")
-    p.add_argument("--merge-articulations", action="store_true", help=setting_help("merge_articulations"))
-    if kit:
-        p.add_argument("--kit", choices=KIT.choices, default=KIT.default, help=f"{KIT.help} (default {KIT.default})")
+    add_options(p, SONG + ((KIT,) if kit else ()))
 
 
 def user_mapping(args: argparse.Namespace) -> dict[int, str] | None:
@@ -198,12 +235,20 @@ def device(args: argparse.Namespace) -> str:
 
 def backend(args: argparse.Namespace, dev: str) -> Backend:
     """--backend, or the device's default (native on a CPU, mjlab on a GPU)."""
-    return typing.cast(Backend, args.backend) if args.backend else default_backend(dev)
+    named = given_backends(args)
+    return typing.cast(Backend, named[0]) if named else default_backend(dev)
 
 
-def check_backend(args: argparse.Namespace) -> None:
-    if args.backend == "native" and args.device != "cpu":
-        raise UsageError("native: runs on the CPU; use --backend mjlab with --device cuda", "backend")
+def check_backend_argument(args: argparse.Namespace) -> None:
+    """--backend (if given) against --device: :func:`~robot_drummer.options.evaluate.check_backend`."""
+    for name in given_backends(args):
+        check_backend(name, args.device)
+
+
+def given_backends(args: argparse.Namespace) -> list[str]:
+    """The backend(s) --backend names (none given: [])."""
+    value = vars(args).get("backend")
+    return [] if value is None else [value] if isinstance(value, str) else list(value)
 
 
 # ---------------------------------------------------------------------------- runs

@@ -5,46 +5,42 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 from robot_drummer import __version__
 from robot_drummer.atomic import write_json
 from robot_drummer.cli.common import (
-    CHECKPOINT_HELP,
-    DEVICES,
+    BACKEND,
+    CHECKPOINT,
+    DEVICE,
+    PROGRESS,
+    ROLLOUT,
     Command,
+    add_options,
+    add_settings,
     add_song_loading,
     backend,
-    check_backend,
+    check_backend_argument,
     check_device,
     check_policy_or_run,
     check_run,
     check_song_matches,
     device,
+    given,
+    given_backends,
     load_song_argument,
     out_dir_ok,
 )
 from robot_drummer.errors import UsageError
 from robot_drummer.generalist import shipped_run
 from robot_drummer.music.arguments import song_label
-from robot_drummer.options.evaluate import (
-    BACKENDS,
-    BASELINE_PLANNER_TIMING,
-    GENERALIST,
-    POLICIES,
-    Backend,
-    baseline_task,
-)
+from robot_drummer.options.evaluate import GENERALIST, POLICIES, Backend, BaselineOptions, baseline_task
 from robot_drummer.options.fields import settings
 from robot_drummer.options.perturb import SUITES, Perturbation, suite
-from robot_drummer.planner.params import PlannerParams
 
-BACKEND_HELP = (
-    "simulator of the rollouts: native (plain MuJoCo, default on --device cpu) or mjlab (MuJoCo Warp, default on cuda)"
-)
-# The planner baseline's timing: PlannerParams.timing's help and choices, the baseline's default.
-PLANNER_TIMING = next(s for s in settings(PlannerParams) if s.path == "timing")
-PLANNER_DYNAMICS = next(s for s in settings(PlannerParams) if s.path == "dynamics")
+# --planner-timing, --no-planner-dynamics: the standalone planner's (PlannerParams' defaults).
+BASELINE = settings(BaselineOptions, "baseline.", "{}")
 
 
 def add_playback(p: argparse.ArgumentParser) -> None:
@@ -56,30 +52,23 @@ def add_playback(p: argparse.ArgumentParser) -> None:
         " package ships (plays any song at once)",
     )
     add_song_loading(p)
-    p.add_argument("--stochastic", action="store_true", help="sample actions instead of the mean action")
-    p.add_argument("--device", choices=DEVICES, default="cpu")
-    p.add_argument("--gpu-ids", type=int, nargs="+")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--backend", choices=BACKENDS, help=BACKEND_HELP)
-    p.add_argument(
-        "--planner-timing",
-        choices=PLANNER_TIMING.choices,
-        default=BASELINE_PLANNER_TIMING,
-        help=f"with --policy planner: {PLANNER_TIMING.help} (default {BASELINE_PLANNER_TIMING})",
-    )
-    p.add_argument(
-        "--no-planner-dynamics",
-        dest="planner_dynamics",
-        action="store_false",
-        help=f"with --policy planner: turn off: {PLANNER_DYNAMICS.help}",
-    )
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_options(p, ROLLOUT + DEVICE)
+    add_settings(p, BACKEND)  # unset: the device's backend
+    add_options(p, BASELINE + PROGRESS + CHECKPOINT)
+
+
+def _baseline(args: argparse.Namespace):
+    """The task a baseline --policy plays: the planner's flags and --kit on the default task."""
+    from robot_drummer.options.fields import apply
+
+    opts = apply(BaselineOptions(), {k.removeprefix("baseline."): v for k, v in given(args, BASELINE).items()})
+    return baseline_task(opts.planner.timing, opts.planner.dynamics, args.kit)
 
 
 def _check_playback(args: argparse.Namespace, runs: bool = False) -> None:
     """Device, backend and kit (``runs``: a trained run plays, on the kit it was trained on; so does the generalist)."""
+    check_backend_argument(args)  # before the device: native + cuda is refused on any machine
     check_device(args)
-    check_backend(args)
     if args.kit == "full" and (runs or args.policy == GENERALIST):
         raise UsageError(
             "full: trained policies play the paper's kit; the full kit plays with --policy planner, zero or random",
@@ -93,7 +82,7 @@ class Evaluate(Command):
     simulator = True
 
     @classmethod
-    def add_arguments(cls, p: argparse.ArgumentParser) -> None:
+    def add_arguments(cls, p: argparse.ArgumentParser, argv: Sequence[str] = ()) -> None:
         p.add_argument("runs", nargs="*", metavar="RUN_DIR", help="trained run directories (several = several seeds)")
         p.add_argument(
             "--song",
@@ -102,7 +91,6 @@ class Evaluate(Command):
         )
         add_playback(p)
         p.add_argument("--rollouts", type=int, default=20, help="parallel rollouts per run (default 20)")
-        p.add_argument("--checkpoint", metavar="CKPT", help="of each run: " + CHECKPOINT_HELP)
         p.add_argument("--window", type=float, default=0.05, help="onset-F1 tolerance in seconds (default 0.05)")
         p.add_argument("--json", metavar="OUT", help="write the JSON report here")
         p.add_argument(
@@ -123,7 +111,7 @@ class Evaluate(Command):
         if args.json and not Path(args.json).parent.is_dir():
             raise UsageError(f"{args.json}: folder {Path(args.json).parent} does not exist", "json")
         _check_playback(args, bool(args.runs))
-        if args.perturb and (args.backend == "mjlab" or args.device != "cpu"):
+        if args.perturb and ("mjlab" in given_backends(args) or args.device != "cpu"):
             raise UsageError("perturbed worlds are simulated on the native backend (--device cpu)", "perturb")
         # A list, not a dict: the same run given twice is scored twice (as two seeds would be).
         runs = [str(shipped_run())] if args.policy == GENERALIST else args.runs
@@ -196,7 +184,7 @@ class Evaluate(Command):
         progress = not args.no_progress
         if args.policy and args.policy != GENERALIST:
             assert self.song is not None
-            task = baseline_task(args.planner_timing, args.planner_dynamics, args.kit)
+            task = _baseline(args)
             ro = rollout(
                 self.song.chain,
                 task,
@@ -350,11 +338,10 @@ class Play(Command):
     simulator = True
 
     @classmethod
-    def add_arguments(cls, p: argparse.ArgumentParser) -> None:
+    def add_arguments(cls, p: argparse.ArgumentParser, argv: Sequence[str] = ()) -> None:
         p.add_argument("run", nargs="?", metavar="RUN_DIR")
         p.add_argument("--song", help="MIDI file or builtin:NAME")
         add_playback(p)
-        p.add_argument("--checkpoint", metavar="CKPT", help="with RUN_DIR: " + CHECKPOINT_HELP)
         p.add_argument("--out", metavar="DIR", help="output folder (default RUN_DIR/play, or outputs/<song>-<policy>)")
         p.add_argument("--video", action="store_true", help="performance.mp4 with sound")
         p.add_argument("--audio", action="store_true", help="performance.wav")
@@ -395,11 +382,7 @@ class Play(Command):
             ro = rollout(chain, cfg.task, policy, 1, dev, args.seed, sim, progress=progress)
             out = Path(args.out) if args.out else Path("outputs") / f"{self.song.name}-{GENERALIST}"
         elif args.policy:
-            chain, task, song_spec = (
-                self.song.chain,
-                baseline_task(args.planner_timing, args.planner_dynamics, args.kit),
-                args.song,
-            )
+            chain, task, song_spec = self.song.chain, _baseline(args), args.song
             ro = rollout(chain, task, args.policy, 1, dev, args.seed, sim, progress=progress, feet=self.song.feet)
             out = Path(args.out) if args.out else Path("outputs") / f"{self.song.name}-{args.policy}"
         else:

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Sequence
 from pathlib import Path
 
-from robot_drummer.cli.common import DEVICES, Command, check_device, fail
+from robot_drummer.cli.common import DEVICE, PROGRESS, Command, add_options, check_device, fail
 from robot_drummer.errors import UsageError
 
 LAUNCHERS = ("local", "ray")
@@ -17,7 +18,7 @@ class Experiment(Command):
     simulator = True
 
     @classmethod
-    def add_arguments(cls, p: argparse.ArgumentParser) -> None:
+    def add_arguments(cls, p: argparse.ArgumentParser, argv: Sequence[str] = ()) -> None:
         from robot_drummer.experiments.spec import BUDGETS
 
         p.add_argument("spec", metavar="SPEC.toml")
@@ -27,8 +28,7 @@ class Experiment(Command):
         p.add_argument("--launcher", choices=LAUNCHERS, default="local", help="where jobs run (default local)")
         p.add_argument("--address", help="with --launcher ray: the Ray cluster's address (host:port, or auto)")
         p.add_argument("--jobs", type=int, help="local: jobs at a time (default: one per 2 cores; 1 on a GPU)")
-        p.add_argument("--device", choices=DEVICES, default="cpu")
-        p.add_argument("--no-progress", action="store_true")
+        add_options(p, DEVICE[:1] + PROGRESS)  # --device (of every job), --no-progress
 
     def check(self) -> None:
         from robot_drummer.experiments.grid import check_experiment_dir, default_out
@@ -110,7 +110,7 @@ class Report(Command):
     help = "tables (Markdown, CSV) and plots (PNG) of an experiment directory"
 
     @classmethod
-    def add_arguments(cls, p: argparse.ArgumentParser) -> None:
+    def add_arguments(cls, p: argparse.ArgumentParser, argv: Sequence[str] = ()) -> None:
         p.add_argument("experiment", metavar="EXPERIMENT_DIR")
 
     def check(self) -> None:

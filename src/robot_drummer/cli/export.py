@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Sequence
 from pathlib import Path
 
 from robot_drummer.cli.common import (
-    CHECKPOINT_HELP,
+    CHECKPOINT,
+    PROGRESS,
+    ROLLOUT,
     Command,
+    add_options,
     add_song_loading,
     check_policy_or_run,
     check_run,
@@ -37,7 +41,7 @@ class Export(Command):
     simulator = True
 
     @classmethod
-    def add_arguments(cls, p: argparse.ArgumentParser) -> None:
+    def add_arguments(cls, p: argparse.ArgumentParser, argv: Sequence[str] = ()) -> None:
         p.add_argument("run", nargs="?", metavar="RUN_DIR")
         p.add_argument(
             "--policy", choices=(GENERALIST,), help="instead of RUN_DIR: the generalist network the package ships"
@@ -48,8 +52,7 @@ class Export(Command):
             help="ONNX file to write (default RUN_DIR/policy.onnx, with --policy generalist ./generalist.onnx;"
             " metadata OUT.json)",
         )
-        p.add_argument("--checkpoint", metavar="CKPT", help=CHECKPOINT_HELP)
-        p.add_argument("--no-progress", action="store_true", help="no progress bar (a residual run's plan)")
+        add_options(p, CHECKPOINT + PROGRESS)  # progress: a residual run's plan
 
     def check(self) -> None:
         args = self.args
@@ -80,12 +83,12 @@ class View(Command):
     simulator = True
 
     @classmethod
-    def add_arguments(cls, p: argparse.ArgumentParser) -> None:
+    def add_arguments(cls, p: argparse.ArgumentParser, argv: Sequence[str] = ()) -> None:
         p.add_argument("run", nargs="?", metavar="RUN_DIR")
         p.add_argument("--policy", choices=BASELINES, help="policy without a run (needs --song)")
         p.add_argument("--song", help="MIDI file or builtin:NAME")
         add_song_loading(p)
-        p.add_argument("--checkpoint", metavar="CKPT", help=CHECKPOINT_HELP)
+        add_options(p, CHECKPOINT)
         p.add_argument(
             "--viewer",
             choices=VIEWERS,
@@ -96,7 +99,7 @@ class View(Command):
         p.add_argument("--port", type=int, default=8080, help="web: port (default 8080; 0 = any free port)")
         p.add_argument("--speed", choices=tuple(VIEW_SPEEDS), default="1", help="initial playback speed (default 1)")
         p.add_argument("--max-steps", type=int, metavar="N", help="stop after N env steps (50 per second of song)")
-        p.add_argument("--seed", type=int, default=0)
+        add_options(p, ROLLOUT[:1])  # --seed
 
     def check(self) -> None:
         args = self.args

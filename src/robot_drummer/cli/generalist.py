@@ -6,9 +6,10 @@ import argparse
 import json
 import shlex
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
-from robot_drummer.cli.common import Command, add_settings, flag_of, given
+from robot_drummer.cli.common import PROGRESS, RUN_DIR, Command, add_options, add_settings, flag_of, given
 from robot_drummer.errors import UsageError
 from robot_drummer.generalist import STATE_FILE
 from robot_drummer.music.gmd import GmdError, GmdFile, read_info, select
@@ -24,10 +25,9 @@ class Generalist(Command):
     simulator = True
 
     @classmethod
-    def add_arguments(cls, p: argparse.ArgumentParser) -> None:
+    def add_arguments(cls, p: argparse.ArgumentParser, argv: Sequence[str] = ()) -> None:
         p.add_argument("--gmd", metavar="DIR", help="the Groove MIDI Dataset (the folder of info.csv)")
-        p.add_argument("--run-dir", help="where to write the run (default runs/generalist-<time>)")
-        p.add_argument("--resume", metavar="RUN_DIR", help="continue a killed run from its last finished round")
+        add_options(p, RUN_DIR)  # --resume RUN_DIR: a killed run, from its last finished round
         p.add_argument(
             "--validation-songs",
             type=int,
@@ -39,7 +39,7 @@ class Generalist(Command):
             metavar="RUN_DIR",
             help="copy a finished run into the package as the checkpoint --policy generalist plays (for maintainers)",
         )
-        p.add_argument("--no-progress", action="store_true", help="no progress bars")
+        add_options(p, PROGRESS)
         add_settings(p, GENERALIST_SETTINGS, "generalist options (GeneralistOptions)")
 
     def check(self) -> None:

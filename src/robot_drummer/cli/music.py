@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import functools
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from robot_drummer.cli.common import Command, add_song_loading, fail, user_mapping
@@ -17,7 +17,7 @@ class Songs(Command):
     help = "list the built-in songs (or export them as MIDI)"
 
     @classmethod
-    def add_arguments(cls, p: argparse.ArgumentParser) -> None:
+    def add_arguments(cls, p: argparse.ArgumentParser, argv: Sequence[str] = ()) -> None:
         p.add_argument("--export", metavar="DIR", help="write the built-in songs as .mid files into DIR")
 
     def check(self) -> None:
@@ -54,7 +54,7 @@ class Analyze(Command):
     help = "drum-track features of MIDI files (the paper's Table I)"
 
     @classmethod
-    def add_arguments(cls, p: argparse.ArgumentParser) -> None:
+    def add_arguments(cls, p: argparse.ArgumentParser, argv: Sequence[str] = ()) -> None:
         p.add_argument(
             "paths",
             nargs="+",

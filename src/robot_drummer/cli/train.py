@@ -3,24 +3,31 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import shlex
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 from robot_drummer.cli.common import (
-    DEVICES,
+    DEVICE,
+    PROGRESS,
+    RUN_DIR,
     RUN_SETTINGS,
     Command,
+    add_options,
     add_settings,
     add_song_loading,
+    check_backend_argument,
     check_device,
     device,
     flag_of,
     given,
     load_song_argument,
+    shown_value,
 )
 from robot_drummer.errors import UsageError
-from robot_drummer.options.evaluate import check_backend
+from robot_drummer.options.fields import Setting
 from robot_drummer.options.presets import DEFAULT_PRESET, PRESETS, preset_help
 from robot_drummer.options.task import REWARD_TERMS
 
@@ -41,13 +48,41 @@ OTHER_SETTINGS = tuple(s for s in RUN_SETTINGS if "." not in s.path and s.path !
 TRAIN_SETTINGS = (*TASK_SETTINGS, *REWARD_SETTINGS, *PPO_SETTINGS, *OTHER_SETTINGS)
 
 
+def preset_in(argv: Sequence[str]) -> str:
+    """The preset ``argv`` names (``--preset NAME`` or ``--preset=NAME``; none or an unknown one: the default),
+    read before parsing so that ``--help`` can show its values as the flags' defaults."""
+    argv = list(argv)
+    found = DEFAULT_PRESET
+    for i, arg in enumerate(argv):
+        if arg == "--preset" and i + 1 < len(argv):
+            found = argv[i + 1]
+        elif arg.startswith("--preset="):
+            found = arg.split("=", 1)[1]
+    return found if found in PRESETS else DEFAULT_PRESET
+
+
+def with_preset(chosen: tuple[Setting, ...], name: str) -> tuple[Setting, ...]:
+    """``chosen`` with preset ``name``'s values as their defaults (what a run gets without the flag)."""
+    values = PRESETS[name].values
+    return tuple(
+        s.with_default(values[s.path], f"{shown_value(values[s.path])}: preset {name}") if s.path in values else s
+        for s in chosen
+    )
+
+
+def _preset_setting(s: Setting) -> Setting:
+    help = f"{s.help}: {preset_help(flag_of)}; train --preset NAME --help shows its values as the defaults"
+    return dataclasses.replace(s, help=help) if s.path == "preset" else s
+
+
 class Train(Command):
     name = "train"
     help = "train a drumming policy with PPO on a song"
     simulator = True
 
     @classmethod
-    def add_arguments(cls, p: argparse.ArgumentParser) -> None:
+    def add_arguments(cls, p: argparse.ArgumentParser, argv: Sequence[str] = ()) -> None:
+        preset = preset_in(argv)
         p.add_argument(
             "--song",
             action="append",
@@ -64,26 +99,20 @@ class Train(Command):
             help="wall-clock budget: stop (with a checkpoint) before an iteration that would end past it,"
             " counted from the start of training (env build, planner set-up and warm start included)",
         )
-        p.add_argument("--device", choices=DEVICES, default="cpu")
-        p.add_argument("--gpu-ids", type=int, nargs="+", help="GPU index (one; several → use mjlab's launcher)")
-        p.add_argument("--run-dir", help="where to write the run (default runs/<song>-<time>)")
-        p.add_argument(
-            "--resume", metavar="RUN_DIR", help="continue a run from its last checkpoint for --iterations more"
-        )
-        p.add_argument(
-            "--preset", choices=tuple(PRESETS), default=DEFAULT_PRESET, help=f"reward preset: {preset_help()}"
-        )
+        add_options(p, DEVICE)
+        add_options(p, RUN_DIR)  # --resume RUN_DIR: from its last checkpoint, for --iterations more
         p.add_argument(
             "--disable-reward",
             nargs="+",
             metavar="TERM",
             help="switch reward terms off (weight 0): " + " ".join(REWARD_NAMES),
         )
-        p.add_argument("--no-progress", action="store_true", help="no progress bar")
-        add_settings(p, TASK_SETTINGS, "task options (TaskOptions)")
-        add_settings(p, REWARD_SETTINGS, "reward weights (RewardWeights; the preset sets tolerance and restrike)")
-        add_settings(p, PPO_SETTINGS, "PPO options (PPOOptions)")
-        add_settings(p, OTHER_SETTINGS, "run options (RunConfig)")
+        add_options(p, PROGRESS)
+        defaults = f"defaults: the dataclass's, preset {preset}'s values set"
+        add_settings(p, with_preset(TASK_SETTINGS, preset), f"task options (TaskOptions; {defaults})")
+        add_settings(p, with_preset(REWARD_SETTINGS, preset), f"reward weights (RewardWeights; {defaults})")
+        add_settings(p, with_preset(PPO_SETTINGS, preset), f"PPO options (PPOOptions; {defaults})")
+        add_settings(p, tuple(map(_preset_setting, OTHER_SETTINGS)), "run options (RunConfig)")
 
     def check(self) -> None:
         args = self.args
@@ -91,8 +120,7 @@ class Train(Command):
             raise UsageError("must be >= 1", "iterations")
         if args.max_minutes is not None and not args.max_minutes > 0:
             raise UsageError("must be > 0", "max_minutes")
-        if (backend := given(args, TRAIN_SETTINGS).get("backend")) is not None:
-            check_backend(backend, args.device)  # before the device: native + cuda is refused on any machine
+        check_backend_argument(args)  # before the device: native + cuda is refused on any machine
         check_device(args)
         if args.resume:
             _refuse_settings_with_resume(args)
@@ -131,8 +159,7 @@ class Train(Command):
             raise UsageError(problem)
         cfg = new_run_config(
             specs[0],
-            preset=args.preset,
-            changes=changes,
+            changes=changes,  # with "preset" if --preset was given
             merge_articulations=args.merge_articulations,
             device=args.device,
             songs=specs,
@@ -183,11 +210,14 @@ def _refuse_settings_with_resume(args: argparse.Namespace) -> None:
     """A resumed run keeps the settings in its run.json: a setting flag given with --resume would be ignored."""
     flags = [flag_of(path) for path in given(args, TRAIN_SETTINGS)]
     flags += [f"--{name.replace('_', '-')}" for name in SONG_ARGUMENTS if getattr(args, name)]
-    if args.preset != DEFAULT_PRESET:
-        flags.append("--preset")
+    flags.sort(key=lambda flag: _position(args.argv, flag))  # as the user typed them
     if flags:
         problem = "--resume continues the run with its own settings (run.json); give no setting flags"
         raise UsageError(f"{problem} (got {' '.join(flags)})")
+
+
+def _position(argv: list[str], flag: str) -> int:
+    return next((i for i, arg in enumerate(argv) if arg == flag or arg.startswith(f"{flag}=")), len(argv))
 
 
 def _validation(cfg, chains: list, run_dir: Path):

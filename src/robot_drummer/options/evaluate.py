@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 from typing import Literal, get_args
 
 from robot_drummer.errors import UsageError
+from robot_drummer.options.fields import knob
 from robot_drummer.options.task import Kit, TaskOptions
 from robot_drummer.planner.params import PlannerParams, PlannerTiming
 
@@ -19,6 +21,16 @@ POLICIES: tuple[str, ...] = (*BASELINES, GENERALIST)
 # The planner baseline is PlannerParams' defaults: it replays both downstroke timings in simulation
 # and keeps the better (TaskOptions.planner is the planner that guides RL, open-loop).
 BASELINE_PLANNER_TIMING: PlannerTiming = PlannerParams().timing
+
+
+@dataclass
+class BaselineOptions:
+    """The standalone planner baseline (``evaluate``/``play --policy planner``): ``--planner-timing``,
+    ``--no-planner-dynamics``, at PlannerParams' own defaults (the guide of RL is ``train --guide-*``)."""
+
+    planner: PlannerParams = knob(
+        help="with --policy planner", default_factory=PlannerParams, only=("timing", "dynamics")
+    )
 
 
 def baseline_task(
@@ -35,7 +47,8 @@ def default_backend(device: str) -> Backend:
 
 
 def check_backend(backend: str, device: str) -> None:
-    """UsageError (setting ``backend``) unless ``backend`` is one of BACKENDS that runs on ``device``."""
+    """UsageError (setting ``backend``) unless ``backend`` is one of BACKENDS that runs on ``device``
+    (``cpu``, ``cuda`` or ``cuda:N``): the one check of a backend (the CLI, run configs, rollouts)."""
     if backend not in BACKENDS:
         raise UsageError(f"{backend!r} is not one of {', '.join(BACKENDS)}", "backend")
     if backend == "native" and device != "cpu":

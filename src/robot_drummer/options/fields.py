@@ -1,4 +1,4 @@
-"""Settings read from dataclass fields: the one description of every knob.
+"""Settings read from dataclass fields: the one description of every knob, and of every flag.
 
 An option dataclass declares each knob once, with :func:`knob`::
 
@@ -7,10 +7,26 @@ An option dataclass declares each knob once, with :func:`knob`::
 :func:`settings` walks a dataclass (nested dataclass fields included, e.g.
 ``TaskOptions.rewards``) and returns one :class:`Setting` per knob: its dotted
 path, flag name, type, choices (from a ``Literal``), default and help. The
-command line builds its flags from them, experiment specs check their tables
-against them (:func:`table_changes`), and :func:`apply` writes changes back
-into a (possibly frozen) dataclass. Fields of other types (dicts, tuples of
-dataclasses) are no settings: they keep their defaults unless code sets them.
+command line builds its flags from them (``cli.common.add_settings``), experiment
+specs check their tables against them (:func:`table_changes`), and :func:`apply`
+writes changes back into a (possibly frozen) dataclass. Fields of other types
+(dicts, tuples of dataclasses) are no settings: they keep their defaults unless code sets them.
+
+Why this generator and not tyro (in the lock file, mjlab's CLI): every flag of every
+command comes from here — the run's options (TaskOptions, RewardWeights, PPOOptions,
+RunConfig) and the flags commands share (``cli/options.py``: ``--device``,
+``--no-progress``, ``--backend``, ``--seed``, …). It is ~200 lines the project owns on
+plain argparse, and the CLI's contract rests on exactly that: a bad input is one line
+on stderr and exit status 2 with no traceback (``cli.common.Parser``), ``--help`` and
+every check answer in well under a second because nothing here (nor argparse) imports
+a simulator, a flag's value is present only when the user gave it (so a preset, the
+guidance or the device can decide what was not given, and ``--resume`` can refuse
+setting flags), library errors name a field that the CLI spells as its flag, and
+experiment specs check their keys with the same :class:`Setting`. tyro would give
+the flags too, but builds a parser from type hints with its own error format, its own
+spelling of booleans and nested fields (``--task.rewards.restrike``, not
+``--restrike-weight``: every flag of the documented CLI would change), and no notion
+of "given"; re-creating this contract on top of it would cost more than this module.
 """
 
 from __future__ import annotations
@@ -29,6 +45,8 @@ FLAG = "flag"  # the flag's name when it is not the field's (lookahead_s → loo
 FLAG_FORMAT = "flag_format"  # a nested dataclass field: how its fields' flags are spelled ("{}-weight")
 EXPOSE = "expose"  # False: not a setting (derived, or data no flag can spell)
 ONLY = "only"  # a nested dataclass field: the names of its fields that are settings (default: all)
+SHOWN = "shown"  # --help's text for a default decided elsewhere ("native on --device cpu, mjlab on cuda")
+METAVAR = "metavar"  # --help's name of the value (default: the flag in capitals)
 
 SCALARS = (bool, int, float, str)
 T = TypeVar("T")
@@ -43,16 +61,25 @@ def knob(
     flag_format: str | None = None,
     expose: bool = True,
     only: tuple[str, ...] | None = None,
+    shown: str | None = None,
+    metavar: str | None = None,
 ) -> Any:
     """A dataclass field with the metadata of its setting (help, flag name, whether it is one).
 
     A nested dataclass field's settings take their defaults from its default value (so
     ``TaskOptions.planner`` can default to a timing other than ``PlannerParams``'); ``only``
-    names the nested fields that are settings (the others are data: in ``run.json``, no flag).
+    names the nested fields that are settings (the others are data: in ``run.json``, no flag);
+    its ``help`` (if any) heads each of their helps. ``shown``: what ``--help`` says the default
+    is, when something else decides it (the device decides the backend); ``metavar``: the
+    value's name in ``--help``.
     """
     meta: dict[str, Any] = {HELP: help, EXPOSE: expose}
     if only is not None:
         meta[ONLY] = only
+    if shown is not None:
+        meta[SHOWN] = shown
+    if metavar is not None:
+        meta[METAVAR] = metavar
     if flag is not None:
         meta[FLAG] = flag
     if flag_format is not None:
@@ -74,6 +101,16 @@ class Setting:
     choices: tuple[Any, ...] | None = None
     many: bool = False  # tuple[kind, ...]
     optional: bool = False  # kind | None
+    shown: str | None = None  # --help's text of the default (None: the default itself)
+    metavar: str | None = None
+
+    def at(self, path: str) -> Setting:
+        """The same knob read into another name (a command's ``kit`` is a baseline task's ``drum_kit``)."""
+        return dataclasses.replace(self, path=path)
+
+    def with_default(self, default: Any, shown: str | None = None) -> Setting:
+        """The same knob with another default (a preset's value), ``shown`` as ``--help`` says it."""
+        return dataclasses.replace(self, default=default, shown=shown)
 
     def check(self, value: Any) -> Any:
         """A value from a spec or a JSON file, checked against the type (UsageError naming the setting)."""
@@ -131,6 +168,8 @@ def _default(f: dataclasses.Field) -> Any:
 def settings(cls: type, prefix: str = "", flag_format: str = "{}") -> tuple[Setting, ...]:
     """Every setting of dataclass ``cls`` (nested dataclass fields walked), in field order.
 
+    ``prefix`` heads every path, ``flag_format`` spells every flag (``"planner-{}"``: ``--planner-timing``).
+
     Raises TypeError when two settings would have the same flag (a nested field's flag, e.g.
     ``planner-timing`` of a ``planner`` field's ``timing``, against a field of that name):
     give one of them a ``flag`` of its own.
@@ -144,8 +183,17 @@ def settings(cls: type, prefix: str = "", flag_format: str = "{}") -> tuple[Sett
     return found
 
 
-def _settings(cls: type, prefix: str, flag_format: str, base: Any, only: tuple[str, ...] | None) -> tuple[Setting, ...]:
-    """``base``: the default value of the field that holds ``cls`` (None: ``cls``' own field defaults)."""
+def pick(found: tuple[Setting, ...], *paths: str) -> tuple[Setting, ...]:
+    """The settings of ``found`` at ``paths``, in that order (KeyError for a path that is none)."""
+    by_path = {s.path: s for s in found}
+    return tuple(by_path[p] for p in paths)
+
+
+def _settings(
+    cls: type, prefix: str, flag_format: str, base: Any, only: tuple[str, ...] | None, head: str = ""
+) -> tuple[Setting, ...]:
+    """``base``: the default value of the field that holds ``cls`` (None: ``cls``' own field defaults);
+    ``head``: the help of that field, which heads its settings' helps."""
     hints = typing.get_type_hints(cls)
     out: list[Setting] = []
     for f in dataclasses.fields(typing.cast(Any, cls)):
@@ -158,13 +206,19 @@ def _settings(cls: type, prefix: str, flag_format: str, base: Any, only: tuple[s
             inner = f.metadata.get(FLAG_FORMAT, f"{f.name.replace('_', '-')}-{{}}")
             nested = None if default is MISSING else default
             hint_cls = typing.cast(type, hint)
-            out.extend(_settings(hint_cls, f"{path}.", flag_format.format(inner), nested, f.metadata.get(ONLY)))
+            inner_head = ": ".join(filter(None, (head, f.metadata.get(HELP, ""))))
+            out.extend(
+                _settings(hint_cls, f"{path}.", flag_format.format(inner), nested, f.metadata.get(ONLY), inner_head)
+            )
             continue
         kind = _describe(hint)
         if kind is None:
             continue
         flag = flag_format.format(f.metadata.get(FLAG, f.name.replace("_", "-")))
-        out.append(Setting(path, flag, kind[0], default, f.metadata.get(HELP, ""), *kind[1:]))
+        text = ": ".join(filter(None, (head, f.metadata.get(HELP, ""))))
+        out.append(
+            Setting(path, flag, kind[0], default, text, *kind[1:], f.metadata.get(SHOWN), f.metadata.get(METAVAR))
+        )
     return tuple(out)
 
 

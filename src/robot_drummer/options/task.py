@@ -103,7 +103,7 @@ class TaskOptions:
         "goals", "what the policy sees of the song: contact goals, a phase variable, or neither (ablations)"
     )
     rewards: RewardWeights = knob(default_factory=RewardWeights, flag_format="{}-weight")
-    tolerance_steps: int = knob(0, "credit strikes within ±N control steps (paper preset: 0)", flag="tolerance")
+    tolerance_steps: int = knob(0, "credit strikes within ±N control steps (the paper: 0)", flag="tolerance")
     restrike_window: int = knob(3, "a re-strike: the same drum again within this many control steps")
     action_scale: float = knob(0.5, "β in q_d = β·a + q0")
     force_threshold: float = knob(5.0, "minimum normal force of a hit in N")
@@ -130,10 +130,15 @@ class TaskOptions:
         False, "with --randomize: also draw each world's action latency (0 to round(S) control steps; native backend)"
     )
     # The planner drummer that guides RL (and starts episodes): every field is in run.json, only
-    # its timing, edge margin and dynamics are flags (--planner-timing, --planner-edge-margin,
-    # --no-planner-dynamics); the others are
-    # data a spec or code sets.
-    planner: PlannerParams = knob(default_factory=_guide_planner, only=("timing", "edge_margin", "dynamics"))
+    # its timing, edge margin and dynamics are flags (--guide-timing, --guide-edge-margin,
+    # --no-guide-dynamics: the guide's, not the standalone planner's --planner-timing of evaluate
+    # and play, whose defaults are PlannerParams' own); the others are data a spec or code sets.
+    planner: PlannerParams = knob(
+        help="the guide (the planner drummer of --guidance residual|warm-start and --planner-state-init)",
+        default_factory=_guide_planner,
+        flag_format="guide-{}",
+        only=("timing", "edge_margin", "dynamics"),
+    )
     drum_kit: Kit = knob(
         "paper",
         "paper: the six stick drums, kicks dropped (the paper); full: + kick drum and hi-hat pedal played by the"
