@@ -84,7 +84,7 @@ def main() -> int:
         "--planner-timing",
         choices=TIMING.choices,
         default=TIMING.default,
-        help=f"train --planner-timing: {TIMING.help} (default {TIMING.default})",
+        help=f"train --guide-timing: {TIMING.help} (default {TIMING.default})",
     )
     ap.add_argument("--planner-state-init", action="store_true", help="train --planner-state-init (with --train)")
     ap.add_argument("--init-std", type=float, help="train --init-std (with --train)")
@@ -218,7 +218,7 @@ def _train_and_score(spec: str, name: str, mode: str, args) -> dict:
     table += f"-cw{args.critic_warmup}" if args.critic_warmup else ""
     run_dir = Path(args.out) / "runs" / f"{name}-{mode}{table}"
     cmd = [sys.executable, "-m", "robot_drummer.cli", "train", "--song", spec, "--guidance", mode]
-    cmd += ["--planner-timing", args.planner_timing] + (["--planner-state-init"] if args.planner_state_init else [])
+    cmd += ["--guide-timing", args.planner_timing] + (["--planner-state-init"] if args.planner_state_init else [])
     cmd += ["--init-std", str(args.init_std)] if args.init_std is not None else []
     cmd += ["--critic-warmup", str(args.critic_warmup)] if args.critic_warmup else []
     cmd += ["--num-envs", str(args.num_envs), "--iterations", "1000000", "--max-minutes", str(args.train)]

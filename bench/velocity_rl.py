@@ -4,7 +4,7 @@
     python bench/velocity_rl.py builtin:ghost-notes --minutes 2 --out /tmp/vrl  # a quick look
 
 For each song it trains one residual run (``robot-drummer train --guidance residual
---observe-velocity --velocity-weight W --planner-timing closed-loop --max-minutes M``: the guide is
+--observe-velocity --velocity-weight W --guide-timing closed-loop --max-minutes M``: the guide is
 the velocity-aware closed-loop planner, the policy sees the target velocities and is rewarded for
 matching them), then scores, on one full-song rollout of the native backend:
 
@@ -36,7 +36,7 @@ def train(spec: str, run_dir: Path, args: argparse.Namespace) -> bool:
     if run_dir.exists():
         cmd = ["train", "--resume", str(run_dir)]
     else:
-        cmd = ["train", "--song", spec, "--guidance", "residual", "--observe-velocity", "--planner-timing"]
+        cmd = ["train", "--song", spec, "--guidance", "residual", "--observe-velocity", "--guide-timing"]
         cmd += ["closed-loop", "--velocity-weight", str(args.velocity_weight), "--num-envs", str(args.num_envs)]
         cmd += ["--eval-every", str(args.eval_every), "--run-dir", str(run_dir)]
     cmd += ["--iterations", "1000000", "--max-minutes", str(args.minutes), "--no-progress"]

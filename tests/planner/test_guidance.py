@@ -90,7 +90,7 @@ def test_planner_state_init_run_and_zero_initial_residual(song, tmp_path, capsys
 
     run = tmp_path / "psi"
     argv = ["train", "--song", str(song), "--num-envs", "4", "--iterations", "1", "--guidance", "residual"]
-    argv += ["--planner-timing", "best", "--planner-state-init", "--run-dir", str(run), "--no-progress"]
+    argv += ["--guide-timing", "best", "--planner-state-init", "--run-dir", str(run), "--no-progress"]
     assert main(argv) == 0, capsys.readouterr().out
     cfg, chain = runs.load_run(run)
     assert cfg.task.planner_state_init and cfg.task.planner.timing == "best" and cfg.ppo.zero_init_mean
