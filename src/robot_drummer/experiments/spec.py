@@ -21,7 +21,9 @@ A spec file (``experiments/*.toml``)::
     [variants.residual]
     task = { guidance = "residual" }
 
-Variant keys: ``label``, ``preset`` (``train --preset``), ``multi_song`` (one policy
+Variant keys: ``label``, ``preset`` (``train --preset``: a named set of values on the
+dataclass defaults, :mod:`robot_drummer.options.presets`; the variant's own ``task`` and
+``ppo`` settings win over them, and ``run.json`` records its name), ``multi_song`` (one policy
 for all the spec's songs instead of one per song), and the tables of the run's
 option dataclasses: ``task`` (:class:`~robot_drummer.options.task.TaskOptions`
 fields, its ``rewards`` a table of :class:`~robot_drummer.options.task.RewardWeights`
