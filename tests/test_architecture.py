@@ -254,6 +254,8 @@ FIRST_IMPORTS = [
     "robot_drummer.tasks.drumming.drumming_env_cfg",
     "robot_drummer.runs",
     "robot_drummer.planner.plan",
+    "robot_drummer.native.env",
+    "robot_drummer.mdp.terms",
 ]
 
 

@@ -16,6 +16,24 @@ if TYPE_CHECKING:
     import numpy as np
 
 
+STICKS = ("left", "right")
+# The drummer's actuated joints, the policy's action order: the waist, then each arm, left then right.
+WAIST = ("waist_yaw_joint",)
+ARM_JOINTS = (
+    "shoulder_pitch_joint",
+    "shoulder_roll_joint",
+    "shoulder_yaw_joint",
+    "elbow_joint",
+    "wrist_roll_joint",
+    "wrist_pitch_joint",
+    "wrist_yaw_joint",
+)
+ACTUATED_JOINTS: tuple[str, ...] = WAIST + tuple(f"{s}_{j}" for s in STICKS for j in ARM_JOINTS)
+# The full kit's legs (sim/pedals.py): the joints that pedalling needs, per leg, left then right.
+LEG_JOINT_NAMES = ("hip_pitch_joint", "knee_joint", "ankle_pitch_joint")
+LEG_JOINTS: tuple[str, ...] = tuple(f"{s}_{j}" for s in STICKS for j in LEG_JOINT_NAMES)
+
+
 @dataclass(frozen=True)
 class PDGains:
     """Kp (N·m/rad) and Kd (N·m·s/rad) per joint group, the paper's table."""

@@ -157,8 +157,8 @@ def test_native_env_reads_what_the_config_says(changes):
             assert env.plan_start == action.plan_start_step and env.residual_scale == action.residual_scale
         song = cfg.commands[SONG_COMMAND]
         assert isinstance(song, SongCommandCfg)
-        assert env.lookahead == song.lookahead_steps == lookahead_steps(task)
-        assert env.pad == song.lead_in_steps + 1
+        assert env.song.lookahead == song.lookahead_steps == lookahead_steps(task)
+        assert env.song.pad == song.lead_in_steps + 1
         assert env.start_step == int(chain.steps[0]) - song.lead_in_steps
         assert env.end_step == int(chain.steps[-1]) + song.tail_steps
     finally:

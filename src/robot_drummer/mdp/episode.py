@@ -15,7 +15,7 @@ from robot_drummer.mdp.terms import lookahead_steps
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.segments import Segment, segment_chain
 from robot_drummer.options.task import TaskOptions, check_rate
-from robot_drummer.sim.names import ACTUATED_JOINTS
+from robot_drummer.scene_cfg import ACTUATED_JOINTS
 
 
 def history_steps(opts: TaskOptions) -> int:

@@ -23,7 +23,7 @@ import torch
 from robot_drummer.functional import mdp as F
 from robot_drummer.music.kit import NUM_DRUMS
 from robot_drummer.options.task import REWARD_TERMS, TaskOptions
-from robot_drummer.sim.names import ACTUATED_JOINTS
+from robot_drummer.scene_cfg import ACTUATED_JOINTS
 
 if TYPE_CHECKING:
     from robot_drummer.mdp.song import SongTimeline

@@ -7,6 +7,14 @@ to find an element by string suffix.
 
 from __future__ import annotations
 
+# The joints and sticks are data of the drummer (scene_cfg), re-exported for the scene's users.
+from robot_drummer.scene_cfg import ACTUATED_JOINTS as ACTUATED_JOINTS
+from robot_drummer.scene_cfg import ARM_JOINTS as ARM_JOINTS
+from robot_drummer.scene_cfg import LEG_JOINT_NAMES as LEG_JOINT_NAMES
+from robot_drummer.scene_cfg import LEG_JOINTS as LEG_JOINTS
+from robot_drummer.scene_cfg import STICKS as STICKS
+from robot_drummer.scene_cfg import WAIST as WAIST
+
 ROBOT = "robot"  # the drummer entity
 KIT = "kit"  # the drum-kit entity
 HIT_SENSOR = "drum_hits"  # the per-substep hit sensor
@@ -15,7 +23,6 @@ PEDAL_SENSOR = "pedal_hits"  # the full kit's: kicks and hi-hat chicks
 # the origin of the robot-frame observations.
 ROOT_BODY = "mocap_base"
 
-STICKS = ("left", "right")
 TIP_GEOMS = ("left_stick_tip", "right_stick_tip")
 TIP_SITES = ("left_stick_tip_site", "right_stick_tip_site")
 
@@ -33,20 +40,3 @@ def head_geom_name(drum: str) -> str:
 def skin_geom_name(drum: str) -> str:
     """Visual geom of the head (what the camera sees and the video flashes)."""
     return f"{drum}_skin"
-
-
-# The drummer's actuated joints (the policy's action order): the waist, then each arm, left then right.
-WAIST = ("waist_yaw_joint",)
-ARM_JOINTS = (
-    "shoulder_pitch_joint",
-    "shoulder_roll_joint",
-    "shoulder_yaw_joint",
-    "elbow_joint",
-    "wrist_roll_joint",
-    "wrist_pitch_joint",
-    "wrist_yaw_joint",
-)
-ACTUATED_JOINTS: tuple[str, ...] = WAIST + tuple(f"{s}_{j}" for s in STICKS for j in ARM_JOINTS)
-# The full kit's legs (sim/pedals.py): the joints that pedalling needs, per leg, left then right.
-LEG_JOINT_NAMES = ("hip_pitch_joint", "knee_joint", "ankle_pitch_joint")
-LEG_JOINTS: tuple[str, ...] = tuple(f"{s}_{j}" for s in STICKS for j in LEG_JOINT_NAMES)
