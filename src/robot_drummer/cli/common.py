@@ -113,8 +113,8 @@ def add_settings(
     the option object is built from the dataclass defaults plus what was given, never from a copy
     of a default. With ``defaults`` (a command's own options: ``--device``, ``--no-progress``, …)
     the field's default is the parsed value when the flag is absent. A bool setting's flag is
-    spelled from its dataclass default (``--no-x`` when on) whatever default ``--help`` shows.
-    ``title``: the flags' group in ``--help`` (None: the command's own options).
+    spelled from its default (``--no-x`` when on). ``title``: the flags' group in ``--help``
+    (None: the command's own options).
     """
     group = p.add_argument_group(title) if title else p
     for s in chosen:
@@ -146,7 +146,11 @@ def add_options(p: argparse.ArgumentParser, chosen: Iterable[Setting]) -> None:
 def given(args: argparse.Namespace, chosen: Iterable[Setting]) -> dict[str, Any]:
     """The settings the user gave on the command line: ``{"task.lookahead_s": 0.3, …}``."""
     values = vars(args)
-    return {s.path: tuple(values[s.path]) if s.many else values[s.path] for s in chosen if s.path in values}
+    return {s.path: _value(s, values[s.path]) for s in chosen if s.path in values}
+
+
+def _value(s: Setting, value: Any) -> Any:
+    return tuple(value) if s.many and value is not None else value
 
 
 # ---------------------------------------------------------------------------- shared options
