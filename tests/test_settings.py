@@ -194,6 +194,43 @@ def test_the_budget_owns_num_envs_and_save_interval(tmp_path):
     assert (TaskOptions().num_envs, PPOOptions().save_interval) != (8, 1)
 
 
+# The settings the term table (robot_drummer.mdp.terms: what both backends build their MDP from) reads: each
+# reward weight, and the options its rows' params and the observation's terms are read from.
+TERM_SETTINGS = (
+    *(s.path for s in OPTION_SETTINGS if s.path.startswith("task.rewards.")),
+    "task.tolerance_steps",
+    "task.restrike_window",
+    "task.lookahead_s",
+    "task.observation",
+    "task.observe_velocity",
+    "task.guidance",
+)
+
+
+def _mdp(task: TaskOptions):
+    from robot_drummer.mdp.terms import TERMS
+
+    rewards = {t.name: (weight, params) for t, weight, params in TERMS.rewards_of(task)}
+    sizes = {t.name: t.size(task) for t in TERMS.observations}
+    return rewards, TERMS.observation_terms(task), sizes
+
+
+@pytest.mark.parametrize("path", TERM_SETTINGS)
+def test_the_cli_setting_reaches_the_env_config(path, tmp_path):
+    """The run's task, as train builds it from the flag, changes the term table's rewards or observation."""
+    from robot_drummer.options.task import REWARD_TERMS
+
+    s = next(s for s in OPTION_SETTINGS if s.path == path)
+    value = _other(s)
+    base, cfg = _cli_config(tmp_path), _cli_config(tmp_path, *_argv(s, value))
+    assert _mdp(cfg.task) != _mdp(base.task)
+    if path.startswith("task.rewards."):  # the weight of its term, exactly, and nothing else
+        (term,) = (t for t, f in REWARD_TERMS.items() if f == path.rsplit(".", 1)[1])
+        rewards, old = _mdp(cfg.task)[0], _mdp(base.task)[0]
+        assert rewards[term][0] == value
+        assert {n for n in rewards if rewards[n] != old[n]} == {term}
+
+
 # ---------------------------------------------------------------------------- presets
 def test_paper_is_the_dataclass_defaults():
     assert PRESETS["paper"].values == {} and DEFAULT_PRESET == "paper"
