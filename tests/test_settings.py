@@ -1,6 +1,8 @@
 """Settings do what they say: every task, reward and PPO field with a flag is changed from the CLI and from
 an experiment spec, and the run's options (what train passes to training, and its run.json) change by that
-field alone; presets are named values on top of the dataclass defaults, shown in ``--help``.
+field alone, and so does the term table both backends build their MDP from (rewards, observation); presets
+are named values on top of the dataclass defaults, shown in ``--help``; every flag of an option field is
+generated, and a flag several commands share is one field.
 
 The CLI side goes through :func:`robot_drummer.cli.prepare` (parse and check: the RunConfig train would
 train with, no training); the spec side through :func:`~robot_drummer.experiments.spec.load_spec` and a job's

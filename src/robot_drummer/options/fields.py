@@ -1,4 +1,4 @@
-"""Settings read from dataclass fields: the one description of every knob, and of every flag.
+"""Settings read from dataclass fields: the one description of every knob and of its flag.
 
 An option dataclass declares each knob once, with :func:`knob`::
 
@@ -12,10 +12,12 @@ specs check their tables against them (:func:`table_changes`), and :func:`apply`
 writes changes back into a (possibly frozen) dataclass. Fields of other types
 (dicts, tuples of dataclasses) are no settings: they keep their defaults unless code sets them.
 
-Why this generator and not tyro (in the lock file, mjlab's CLI): every flag of every
-command comes from here — the run's options (TaskOptions, RewardWeights, PPOOptions,
-RunConfig) and the flags commands share (``cli/options.py``: ``--device``,
-``--no-progress``, ``--backend``, ``--seed``, …). It is ~200 lines the project owns on
+Why this generator and not tyro (in the lock file, mjlab's CLI): every flag that sets an
+option field, of every command, comes from here — the run's options (TaskOptions,
+RewardWeights, PPOOptions, RunConfig), the generalist's and the standalone planner's, and
+the flags commands share (``cli/options.py``: ``--device``, ``--no-progress``, ``--seed``,
+…; ``--backend`` is RunConfig's); only flags that are no option of anything (a song, a run
+directory, ``--iterations``) are written by their command. It is ~250 lines the project owns on
 plain argparse, and the CLI's contract rests on exactly that: a bad input is one line
 on stderr and exit status 2 with no traceback (``cli.common.Parser``), ``--help`` and
 every check answer in well under a second because nothing here (nor argparse) imports
@@ -25,8 +27,10 @@ setting flags), library errors name a field that the CLI spells as its flag, and
 experiment specs check their keys with the same :class:`Setting`. tyro would give
 the flags too, but builds a parser from type hints with its own error format, its own
 spelling of booleans and nested fields (``--task.rewards.restrike``, not
-``--restrike-weight``: every flag of the documented CLI would change), and no notion
-of "given"; re-creating this contract on top of it would cost more than this module.
+``--restrike-weight``: every flag of the documented CLI would change), no notion of
+"given", and an import (tyro 1.0.17: 0.2–0.4 s on the 2-core CPU, as long as importing the
+whole CLI) on top of every ``--help``; re-creating this contract on top of it would cost
+more than this module.
 """
 
 from __future__ import annotations
