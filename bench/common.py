@@ -78,3 +78,38 @@ def load_songs(arguments: list[str]):
             print(f"skipped: {exc}", file=sys.stderr)
             continue
         yield song
+
+
+def train_job(song: str, run_dir: Path, changes: dict, minutes: float) -> bool:
+    """Train a run of ``song`` for ``minutes`` of wall clock (``train --max-minutes``) in ``run_dir``
+    with the experiments' job launcher (:func:`robot_drummer.experiments.jobs.train_run`): a new run
+    with the dotted settings ``changes`` (``{"task.guidance": "residual", "eval_every": 25}``, the
+    default preset under them, as ``robot-drummer train``), or the run already there resumed from its
+    latest checkpoint for the new budget. Keeps the run's best full-song actor when its ``eval_every``
+    says so (``train --eval-every``). False, with one line on stderr, when training failed."""
+    import contextlib
+    import io
+    import shlex
+
+    from robot_drummer.evaluate.validation import FullSongValidation
+    from robot_drummer.experiments.jobs import new_run_chains, prepare_run_dir, train_run
+    from robot_drummer.experiments.launch import init_worker
+    from robot_drummer.runs import new_run_config
+
+    def start():
+        command = shlex.join([Path(sys.executable).name, *sys.argv])
+        cfg = new_run_config(song, changes=changes, command=command)
+        return cfg, new_run_chains(cfg, [song])
+
+    def validation(cfg, chains):
+        return FullSongValidation(chains, cfg.task, run_dir, cfg.device) if cfg.eval_every > 0 else None
+
+    init_worker()  # warp quiet, as the CLI starts it
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):  # train's own lines (warm start, validation)
+            train_run(run_dir, start, 1_000_000, prepare_run_dir(run_dir), minutes, validation)
+    except Exception as exc:  # one run's failure is reported; the benchmark goes on with the next
+        message = (str(exc).splitlines() or [""])[0]
+        print(f"{run_dir.name}: training failed: {type(exc).__name__}: {message}", file=sys.stderr)
+        return False
+    return True

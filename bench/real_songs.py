@@ -20,8 +20,9 @@ real_songs.png into --out. Scores are against the unmodified contact chain of
 `robot-drummer analyze`.
 
 With ``--train MIN`` each song is then trained with each ``--guidance`` mode
-(default residual and warm-start) by ``robot-drummer train --max-minutes MIN``
-(the budget counts train's own wall clock: env build, planner set-up and
+(default residual and warm-start) as ``robot-drummer train --max-minutes MIN`` would, by the
+experiments' job launcher (:mod:`robot_drummer.experiments.jobs`; a run directory that exists is
+resumed; the budget counts train's own wall clock: env build, planner set-up and
 behaviour cloning included, not evaluation) and the trained policy is scored
 the same way — the run's best full-song actor (``train --eval-every``, counted in
 the budget; ``best_after``: how many iterations behind it) and, as
@@ -35,12 +36,11 @@ import argparse
 import csv
 import dataclasses
 import os
-import subprocess
 import sys
 import time
 from pathlib import Path
 
-from common import load_songs, save_song_rows
+from common import load_songs, save_song_rows, train_job
 
 # Light modules (no simulator): the choices and defaults below are the dataclasses'.
 from robot_drummer.options.evaluate import BACKENDS, default_backend
@@ -207,7 +207,8 @@ def _scores(s: dict) -> dict:
 
 
 def _train_and_score(spec: str, name: str, mode: str, args) -> dict:
-    """Train one guided mode for the budget (a `robot-drummer train` process), then score its policy."""
+    """Train one guided mode for the budget (the experiments' job launcher, as ``robot-drummer train``
+    would), then score its policy."""
     from robot_drummer.evaluate.report import score_rollouts
     from robot_drummer.evaluate.rollout import load_run_policy, rollout
     from robot_drummer.runs import read_best
@@ -217,18 +218,13 @@ def _train_and_score(spec: str, name: str, mode: str, args) -> dict:
     table += f"-std{args.init_std:g}" if args.init_std is not None else ""
     table += f"-cw{args.critic_warmup}" if args.critic_warmup else ""
     run_dir = Path(args.out) / "runs" / f"{name}-{mode}{table}"
-    cmd = [sys.executable, "-m", "robot_drummer.cli", "train", "--song", spec, "--guidance", mode]
-    cmd += ["--guide-timing", args.planner_timing] + (["--planner-state-init"] if args.planner_state_init else [])
-    cmd += ["--init-std", str(args.init_std)] if args.init_std is not None else []
-    cmd += ["--critic-warmup", str(args.critic_warmup)] if args.critic_warmup else []
-    cmd += ["--num-envs", str(args.num_envs), "--iterations", "1000000", "--max-minutes", str(args.train)]
-    cmd += ["--eval-every", str(args.eval_every), "--run-dir", str(run_dir), "--no-progress"]
-    if run_dir.exists():  # a re-run continues where the last one stopped, within a new budget
-        cmd = [sys.executable, "-m", "robot_drummer.cli", "train", "--resume", str(run_dir)]
-        cmd += ["--iterations", "1000000", "--max-minutes", str(args.train), "--no-progress"]
-    done = subprocess.run(cmd, capture_output=True, text=True)
-    if done.returncode != 0:
-        print(f"{name} {mode}: training failed: {done.stderr.strip().splitlines()[-1:]}", file=sys.stderr)
+    changes = {"task.guidance": mode, "task.planner.timing": args.planner_timing, "task.num_envs": args.num_envs}
+    changes |= {"task.planner_state_init": True} if args.planner_state_init else {}
+    changes |= {"ppo.init_std": args.init_std} if args.init_std is not None else {}
+    changes |= {"ppo.critic_warmup": args.critic_warmup} if args.critic_warmup else {}
+    changes["eval_every"] = args.eval_every
+    # A re-run continues where the last one stopped, within a new budget.
+    if not train_job(spec, run_dir, changes, args.train):
         return {k: float("nan") for k in SCORE_KEYS} | {"iterations": 0, "wall_s": float("nan")}
     with open(run_dir / "progress.csv") as fh:
         last = list(csv.DictReader(fh))[-1]

@@ -82,10 +82,10 @@ def play(chain, task, tables: np.ndarray) -> tuple[dict[str, np.ndarray], np.nda
 
     from robot_drummer.metrics import timestep_prf
     from robot_drummer.music.kit import NUM_DRUMS
-    from robot_drummer.native.env import NativeTrainEnv
+    from robot_drummer.runs import make_env
 
     v = len(tables)
-    env = NativeTrainEnv(chain, task.replace(num_envs=v))
+    env = make_env(chain, task, backend="native", num_envs=v)
     returns = {name: np.zeros(v) for name, w in env.weights.items() if w != 0.0}
     hits = np.zeros((v, chain.num_steps, NUM_DRUMS), dtype=bool)
     try:

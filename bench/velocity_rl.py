@@ -3,8 +3,9 @@
     python bench/velocity_rl.py SONG.mid [SONG.mid …] --minutes 30            # the done-when study
     python bench/velocity_rl.py builtin:ghost-notes --minutes 2 --out /tmp/vrl  # a quick look
 
-For each song it trains one residual run (``robot-drummer train --guidance residual
---observe-velocity --velocity-weight W --guide-timing closed-loop --max-minutes M``: the guide is
+For each song it trains one residual run (as ``robot-drummer train --guidance residual
+--observe-velocity --velocity-weight W --guide-timing closed-loop --max-minutes M`` would, by the
+experiments' job launcher, :mod:`robot_drummer.experiments.jobs`: the guide is
 the velocity-aware closed-loop planner, the policy sees the target velocities and is rewarded for
 matching them), then scores, on one full-song rollout of the native backend:
 
@@ -21,11 +22,10 @@ from __future__ import annotations
 
 import argparse
 import os
-import subprocess
 import sys
 from pathlib import Path
 
-from common import save_song_rows
+from common import save_song_rows, train_job
 
 os.environ.setdefault("MJLAB_WARP_QUIET", "1")
 KEYS = ("f1", "onset_f1", "velocity_mae", "velocity_pearson", "velocity_onset_f1")
@@ -33,17 +33,9 @@ KEYS = ("f1", "onset_f1", "velocity_mae", "velocity_pearson", "velocity_onset_f1
 
 def train(spec: str, run_dir: Path, args: argparse.Namespace) -> bool:
     """One residual run with the velocity reward (resumed within a new budget if it exists)."""
-    if run_dir.exists():
-        cmd = ["train", "--resume", str(run_dir)]
-    else:
-        cmd = ["train", "--song", spec, "--guidance", "residual", "--observe-velocity", "--guide-timing"]
-        cmd += ["closed-loop", "--velocity-weight", str(args.velocity_weight), "--num-envs", str(args.num_envs)]
-        cmd += ["--eval-every", str(args.eval_every), "--run-dir", str(run_dir)]
-    cmd += ["--iterations", "1000000", "--max-minutes", str(args.minutes), "--no-progress"]
-    done = subprocess.run([sys.executable, "-m", "robot_drummer.cli", *cmd], capture_output=True, text=True)
-    if done.returncode != 0:
-        print(f"{spec}: training failed: {done.stderr.strip().splitlines()[-1:]}", file=sys.stderr)
-    return done.returncode == 0
+    changes = {"task.guidance": "residual", "task.observe_velocity": True, "task.planner.timing": "closed-loop"}
+    changes |= {"task.rewards.velocity": args.velocity_weight, "task.num_envs": args.num_envs}
+    return train_job(spec, run_dir, changes | {"eval_every": args.eval_every}, args.minutes)
 
 
 def score(run_dir: Path) -> list[dict]:

@@ -121,14 +121,13 @@ def bench_rollout(num_rollouts: int, steps: int = 300, song: str = "builtin:rock
     import torch
 
     from robot_drummer.music.song import load_song
-    from robot_drummer.native.env import NativePlayEnv
     from robot_drummer.options.ppo import PPOOptions
     from robot_drummer.options.task import TaskOptions
-    from robot_drummer.runs import make_actor
+    from robot_drummer.runs import make_actor, make_env
     from robot_drummer.tasks.drumming.baselines import ACTION_DIM
 
     chain = load_song(song).chain
-    env = NativePlayEnv(chain, TaskOptions(), num_rollouts)
+    env = make_env(chain, TaskOptions(), play=True, backend="native", num_envs=num_rollouts)
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # as evaluate does on the native backend
     try:

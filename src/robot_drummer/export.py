@@ -28,7 +28,7 @@ import os
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -108,7 +108,7 @@ def export_policy(
         raise ExportError(f"{run_dir}: not a Robot Drummer run directory (no run.json/chain.npz)")
     import torch
 
-    from robot_drummer.runs import load_actor, load_run
+    from robot_drummer.runs import load_actor, load_run, make_env
 
     try:
         cfg, chain = load_run(run_dir)
@@ -125,7 +125,9 @@ def export_policy(
     plan = plan_for_env(
         chain, cfg.task, play=True, progress=progress
     )  # residual runs: the table the policy corrects (else None)
-    env = NativePlayEnv(chain, cfg.task, 1, nthread=1, plan=plan)
+    env = cast(
+        "NativePlayEnv", make_env(chain, cfg.task, play=True, plan=plan, backend="native", num_envs=1, nthread=1)
+    )
     try:
         obs0 = env.reset()["actor"][0]
         model = env.model

@@ -15,7 +15,7 @@ A run directory holds everything needed to rebuild the exact environment:
 (:data:`FORMAT_VERSION` is bumped here whenever the layout changes);
 :func:`new_run_config` builds a new run's :class:`RunConfig` from a preset and the
 settings the user changed. Reading run directories imports no simulator (the CLI
-checks them first); :func:`make_env` (the mjlab env of a chain), :func:`load_actor`
+checks them first); :func:`make_env` (the training or play env of a chain on a backend), :func:`load_actor`
 (the inference policy of a checkpoint) and :func:`quiet` (silences mjlab/warp
 start-up chatter) import it when called.
 """
@@ -43,6 +43,7 @@ from robot_drummer.options.task import TaskOptions
 if TYPE_CHECKING:
     from robot_drummer.mdp.layout import LayoutPlan
     from robot_drummer.music.chain import ContactChain
+    from robot_drummer.options.perturb import Perturbation
 
 RUN_FILE = "run.json"
 CHAIN_FILE = "chain.npz"
@@ -293,24 +294,63 @@ def quiet(enabled: bool = True) -> Generator[None, None, None]:
 def make_env(
     chain: ContactChain | Sequence[ContactChain],
     task: TaskOptions,
-    device: str,
+    device: str = "cpu",
     play: bool = False,
     seed: int | None = None,
     plan: LayoutPlan | None = None,
+    *,
+    backend: Backend = "mjlab",
+    num_envs: int | None = None,
+    nthread: int | None = None,
+    perturbation: Perturbation | None = None,
+    progress: bool = False,
 ):
-    """The mjlab env (wrapped for rsl_rl) of a chain (several: a multi-song training env).
+    """The env of a chain (several: a multi-song training env) on a backend, from a run's options:
+    the one place that builds a training or play env.
 
-    ``plan``: the planner data the env needs (:func:`plan_for_env`); computed here when the
-    options need one and none is given.
+    * ``mjlab`` (MuJoCo Warp on ``device``): the mjlab env of ``make_drumming_env_cfg`` wrapped for
+      rsl_rl (``RslRlVecEnvWrapper``; :class:`~robot_drummer.evaluate.rollout.MjlabPlayEnv` plays it);
+    * ``native`` (plain MuJoCo on a pool of ``nthread`` threads, default all cores):
+      :class:`~robot_drummer.native.env.NativeTrainEnv`, with ``play``
+      :class:`~robot_drummer.native.env.NativePlayEnv`.
+
+    ``play``: whole-song rollouts of one chain from rest (no rewards, no resets). ``num_envs``: the
+    envs (play: the rollouts; default ``task.num_envs``). ``seed``: of the envs (play on native:
+    default 0). ``plan``: the planner data the env needs (:func:`~robot_drummer.mdp.episode.plan_for_env`);
+    computed here (``progress``: with a bar; minutes on a long song with a cold cache) when the options
+    need one and none is given. ``perturbation``: play on native: the world (default: the nominal one).
     """
+    from robot_drummer.mdp.episode import plan_for_env
+
+    if perturbation is not None and not (play and backend == "native"):
+        raise ValueError("a perturbation is a native play env's world")
+    if plan is None:
+        plan = plan_for_env(chain, task, play=play, progress=progress)
+    if backend == "native":
+        from robot_drummer.music.chain import ContactChain
+        from robot_drummer.native.env import NativePlayEnv, NativeTrainEnv
+
+        if not play:
+            return NativeTrainEnv(chain, task, plan=plan, seed=seed, nthread=nthread, num_envs=num_envs)
+        if not isinstance(chain, ContactChain):
+            raise ValueError("a play env plays one chain")
+        return NativePlayEnv(
+            chain,
+            task,
+            task.num_envs if num_envs is None else num_envs,
+            nthread=nthread,
+            plan=plan,
+            progress=progress,
+            perturbation=perturbation,
+            seed=0 if seed is None else seed,
+        )
     from mjlab.envs import ManagerBasedRlEnv
     from mjlab.rl import RslRlVecEnvWrapper
 
-    from robot_drummer.mdp.episode import plan_for_env
     from robot_drummer.tasks.drumming.drumming_env_cfg import make_drumming_env_cfg
 
-    if plan is None:
-        plan = plan_for_env(chain, task, play=play)
+    if num_envs is not None:
+        task = task.replace(num_envs=num_envs)
     cfg = make_drumming_env_cfg(chain, task, play=play, plan=plan, seed=seed or 0)
     cfg.seed = seed
     with quiet():

@@ -249,17 +249,10 @@ def _train(
 
 
 def make_train_env(chains: Sequence[ContactChain], cfg: RunConfig, plan=None):
-    """The training env of a run on its backend (``cfg.backend``), as rsl_rl's runner steps it.
-
-    ``plan``: the planner data the task options read (:func:`plan_for_env`; computed here when not given).
-    """
-    if cfg.backend == "native":
-        from robot_drummer.mdp.episode import plan_for_env
-        from robot_drummer.native.env import NativeTrainEnv
-
-        plan = plan if plan is not None else plan_for_env(chains, cfg.task)  # as make_env: None when none is read
-        return NativeTrainEnv(chains, cfg.task, plan=plan, seed=cfg.seed)
-    return make_env(chains, cfg.task, cfg.device, seed=cfg.seed, plan=plan)
+    """The training env of a run on its backend (``cfg.backend``), as rsl_rl's runner steps it
+    (:func:`~robot_drummer.runs.make_env`). ``plan``: the planner data the task options read
+    (:func:`~robot_drummer.mdp.episode.plan_for_env`; computed when not given)."""
+    return make_env(chains, cfg.task, cfg.device, seed=cfg.seed, plan=plan, backend=cfg.backend)
 
 
 def _cell(x: float | None) -> float | str:

@@ -41,7 +41,7 @@ import torch
 from mjlab.viewer import ViewerConfig
 from mjlab.viewer.base import BaseViewer, EnvProtocol
 
-from robot_drummer.evaluate.rollout import PEDAL_LIMBS
+from robot_drummer.evaluate.rollout import PEDAL_LIMBS, STICK_NAMES, HitRows
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.feet import FeetPart
 from robot_drummer.music.kit import DRUMS, PEDALS
@@ -51,6 +51,7 @@ from robot_drummer.options.evaluate import check_viewer
 from robot_drummer.options.task import TaskOptions
 from robot_drummer.planner.feet import plan_feet
 from robot_drummer.render.video import FLASH_S, place_camera
+from robot_drummer.runs import make_env
 from robot_drummer.scene_cfg import CameraCfg, scene_camera
 from robot_drummer.sim.names import KIT, scoped, skin_geom_name
 from robot_drummer.tasks.drumming.baselines import baseline_policy
@@ -72,11 +73,21 @@ def camera_pose(camera: CameraCfg) -> tuple[np.ndarray, np.ndarray]:
 
 @dataclass
 class Hit:
+    """A hit of the live rollout: a row of the hit log (:meth:`HitRows.row`, as ``play`` writes hits.json)."""
+
     time_s: float
     step: int
     drum: str
     stick: str
-    correct: bool
+    force_n: float
+    velocity: int | None
+    target_velocity: int | None
+    result: str
+    articulation: str | None = None  # a hi-hat hit's on the full kit
+
+    @property
+    def correct(self) -> bool:
+        return self.result == "correct"
 
 
 @dataclass
@@ -106,13 +117,18 @@ class Playback:
     feet: FeetPart | None = None  # the full kit's (task.drum_kit "full"): what the feet play
 
     def __post_init__(self) -> None:
-        self.play = NativePlayEnv(self.chain, self.task, 1, nthread=1, progress=True)  # a residual run's plan
+        # The play env (a residual run's plan computed with a bar).
+        self.play = cast(
+            "NativePlayEnv",
+            make_env(self.chain, self.task, play=True, backend="native", num_envs=1, nthread=1, progress=True),
+        )
         self.num_envs = 1
         self.device = "cpu"
         self.step_dt = 1.0 / self.task.fps
         self.cfg = PlaybackCfg(viewer_config(self.task.full_kit))  # BaseViewer reads the camera from env.cfg.viewer
         whole = self.chain if self.feet is None else whole_kit_chain(self.chain, self.feet.chain)
         self.names, self.targets = whole.drum_names, whole.targets > 0
+        self.rows = HitRows.of(whole)
         self._gen = torch.Generator().manual_seed(self.seed)
         self.policy: Callable
         if callable(self.policy_spec):
@@ -144,39 +160,25 @@ class Playback:
             return self.obs, None, None, None
         step = int(self.play.song_step[0])
         self.obs = self.play.step(actions)
-        hits, _, onset = self.play.step_hits()
+        hits, force, onset = self.play.step_hits()
+        pedals = self.play.step_feet()  # the full kit's
+        closed = None if pedals is None else bool(pedals[3][0])
         for s, d in zip(*np.nonzero(hits[0]), strict=False):
-            inside = 0 <= step < self.chain.num_steps
-            hit = Hit(
-                time_s=(step + onset[0, s, d] / self.play.decimation) / self.chain.fps,
-                step=step,
-                drum=DRUMS[d],
-                stick=("left", "right")[s],
-                correct=bool(inside and self.targets[step, d]),
-            )
-            self.hits.append(hit)
-            self.episode_hits.append(hit)
-        if (pedals := self.play.step_feet()) is not None:
-            self._pedal_hits(step, pedals[0][0], pedals[2][0])
+            self._add(step, d, STICK_NAMES[s], force[0, s, d], onset[0, s, d], closed)
+        if pedals is not None:
+            for d in np.flatnonzero(pedals[0][0]):  # the columns after the stick drums'
+                self._add(step, len(DRUMS) + d, PEDAL_LIMBS[PEDALS[d]], pedals[1][0, d], pedals[2][0, d])
         self.total_steps += 1
         if self.play.song_step[0] > self.play.end_step:  # the song is over: play it again
             self.restarts += 1
             self.reset()
         return self.obs, None, None, None
 
-    def _pedal_hits(self, step: int, hits: np.ndarray, onset: np.ndarray) -> None:
-        """The full kit's pedal strikes of this step (``hits``, ``onset`` ``[2]``, PEDALS order)."""
-        inside = 0 <= step < self.chain.num_steps
-        for d in np.flatnonzero(hits):
-            hit = Hit(
-                time_s=(step + onset[d] / self.play.decimation) / self.chain.fps,
-                step=step,
-                drum=PEDALS[d],
-                stick=PEDAL_LIMBS[PEDALS[d]],
-                correct=bool(inside and self.targets[step, len(DRUMS) + d]),
-            )
-            self.hits.append(hit)
-            self.episode_hits.append(hit)
+    def _add(self, step: int, column: int, player: str, force: float, substep: int, closed: bool | None = None) -> None:
+        """Record a hit of the whole kit's ``column`` (its onset at physics substep ``substep`` of the step)."""
+        hit = Hit(**self.rows.row(step, column, player, force, substep / self.play.decimation, closed))
+        self.hits.append(hit)
+        self.episode_hits.append(hit)
 
     def close(self) -> None:
         self.play.close()

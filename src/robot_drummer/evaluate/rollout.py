@@ -153,89 +153,101 @@ class Rollouts:
         return targets, np.concatenate([self.executed(r), self.executed_pedals(r)], axis=1)
 
     def hit_log(self, r: int) -> list[dict]:
-        """Every executed hit and every missed target of rollout r, in time order: its time, step,
-        drum, stick, peak force, MIDI velocity (:mod:`robot_drummer.functional.velocity`; None for a
-        miss), the target's MIDI velocity (None for a wrong hit) and result."""
-        fps = self.chain.fps
-        targets, wanted = self.chain.targets, self.chain.dense_velocities
-        log = []
-        hit_cells = set()
+        """Every executed hit and every missed target of rollout r, in time order (rows of :class:`HitRows`)."""
+        rows = HitRows.of(self.chain)
+        log, hit_cells = [], set()
         for k, s in enumerate(self.steps):
+            closed = None if self.pedals is None else bool(self.pedals.hihat_closed[r, k])  # the full kit's
             for stick in range(2):
                 for d in np.flatnonzero(self.hits[r, k, stick]):
-                    inside = 0 <= s < self.chain.num_steps
-                    correct = bool(inside and targets[s, d] > 0)
                     hit_cells.add((int(s), int(d)))
-                    force = float(self.force[r, k, stick, d])
-                    log.append(
-                        {
-                            "time_s": round(float((s + self.substep[r, k, stick, d] / self.decimation) / fps), 4),
-                            "step": int(s),
-                            "drum": DRUMS[d],
-                            "stick": STICK_NAMES[stick],
-                            "force_n": round(force, 2),
-                            "velocity": int(force_to_velocity(force, int(d))),
-                            "target_velocity": int(wanted[s, d]) if correct else None,
-                            "result": "correct" if correct else "wrong",
-                            **self._articulation(r, k, int(d)),
-                        }
-                    )
-        log += missed_entries(targets, wanted, hit_cells, DRUMS, fps)
+                    onset = self.substep[r, k, stick, d] / self.decimation
+                    log.append(rows.row(s, d, STICK_NAMES[stick], self.force[r, k, stick, d], onset, closed))
+        log += rows.missed(hit_cells)
         if self.pedals is not None:
             log += self._pedal_log(r)
         log.sort(key=lambda e: (e["time_s"], e["drum"]))
         return log
 
-    def _articulation(self, r: int, k: int, d: int) -> dict:
-        """A hi-hat hit's ``articulation`` on the full kit: "closed" or "open", the pedal's state (recorded step k)."""
-        if self.pedals is None or DRUMS[d] != "hihat":
-            return {}
-        return {"articulation": "closed" if self.pedals.hihat_closed[r, k] else "open"}
-
     def _pedal_log(self, r: int) -> list[dict]:
         """The hit log's entries of the pedals (drum: kick / hihat_pedal; stick: the foot)."""
         assert self.pedals is not None
-        p, fps, t = self.pedals, self.chain.fps, self.chain.num_steps
-        targets, wanted = p.feet.chain.targets, p.feet.chain.dense_velocities
-        played = self.pedal_velocities(r)
+        p = self.pedals
+        rows = HitRows.of(p.feet.chain)
         log, hit_cells = [], set()
         for k, s in enumerate(self.steps):
             for d in np.flatnonzero(p.hits[r, k]):
-                correct = bool(0 <= s < t and targets[s, d] > 0)
                 hit_cells.add((int(s), int(d)))
                 log.append(
-                    {
-                        "time_s": round(float((s + p.substep[r, k, d] / self.decimation) / fps), 4),
-                        "step": int(s),
-                        "drum": PEDALS[d],
-                        "stick": PEDAL_LIMBS[PEDALS[d]],
-                        "force_n": round(float(p.force[r, k, d]), 2),
-                        "velocity": int(played[s, d]) if 0 <= s < t else None,
-                        "target_velocity": int(wanted[s, d]) if correct else None,
-                        "result": "correct" if correct else "wrong",
-                    }
+                    rows.row(s, d, PEDAL_LIMBS[PEDALS[d]], p.force[r, k, d], p.substep[r, k, d] / self.decimation)
                 )
-        return log + missed_entries(targets, wanted, hit_cells, PEDALS, fps)
+        return log + rows.missed(hit_cells)
 
 
-def missed_entries(
-    targets: np.ndarray, wanted: np.ndarray, hit_cells: set, names: tuple[str, ...], fps: float
-) -> list[dict]:
-    """The hit log's "missed" entries: each target cell (step, column) of ``targets [T, D]`` not in ``hit_cells``."""
-    return [
-        {
-            "time_s": round(float(s / fps), 4),
-            "step": int(s),
-            "drum": names[d],
-            "stick": None,
-            "force_n": 0.0,
-            "velocity": None,
-            "target_velocity": int(wanted[s, d]),
-            "result": "missed",
+@dataclass(frozen=True)
+class HitRows:
+    """Builds the rows of the hit log (``hits.json``; the live viewer's hits) against a chain's targets.
+
+    The chain's columns are its ``drum_names``: the stick drums (DRUMS), the pedals (PEDALS) or both
+    (the whole kit, :func:`~robot_drummer.music.song.whole_kit_chain`).
+    """
+
+    names: tuple[str, ...]
+    targets: np.ndarray  # [T, D] bool
+    wanted: np.ndarray  # [T, D] the targets' MIDI velocities
+    fps: float
+
+    @classmethod
+    def of(cls, chain: ContactChain) -> HitRows:
+        return cls(chain.drum_names, chain.targets > 0, chain.dense_velocities, chain.fps)
+
+    def row(
+        self,
+        step: int,
+        column: int,
+        player: str | None,
+        force: float = 0.0,
+        onset: float = 0.0,
+        hihat_closed: bool | None = None,
+    ) -> dict:
+        """The row of a strike of column ``column`` in song step ``step`` (it may lie outside the song) by
+        ``player`` (a stick: "left", "right"; a foot: "left foot", "right foot"; None: a missed target)
+        with peak force ``force`` (N), ``onset`` the fraction of the step before its onset substep.
+
+        The row: time (s), step, drum, stick (the player), peak force, MIDI velocity
+        (:mod:`robot_drummer.functional.velocity`; None for a miss and for a pedal's strike outside the
+        song), the target's MIDI velocity (None for a wrong hit) and result (correct, wrong, missed);
+        with ``hihat_closed`` (the full kit's pedal state), a hi-hat hit's ``articulation`` (closed, open).
+        """
+        name = self.names[column]
+        inside = 0 <= step < len(self.targets)
+        target = inside and bool(self.targets[step, column])
+        velocity = None
+        if player is not None and name in PEDALS:
+            velocity = int(force_to_velocity(force, PEDALS.index(name), PEDAL_CURVE)) if inside else None
+        elif player is not None:
+            velocity = int(force_to_velocity(force, DRUMS.index(name)))
+        row = {
+            "time_s": round(float((step + onset) / self.fps), 4),
+            "step": int(step),
+            "drum": name,
+            "stick": player,
+            "force_n": round(float(force), 2),
+            "velocity": velocity,
+            "target_velocity": int(self.wanted[step, column]) if target else None,
+            "result": "missed" if player is None else "correct" if target else "wrong",
         }
-        for s, d in zip(*np.nonzero(targets), strict=True)
-        if (int(s), int(d)) not in hit_cells
-    ]
+        if hihat_closed is not None and name == "hihat" and player is not None:
+            row["articulation"] = "closed" if hihat_closed else "open"
+        return row
+
+    def missed(self, hit_cells: set[tuple[int, int]]) -> list[dict]:
+        """The rows of the target cells (step, column) not in ``hit_cells``."""
+        return [
+            self.row(s, d, None)
+            for s, d in zip(*np.nonzero(self.targets), strict=True)
+            if (int(s), int(d)) not in hit_cells
+        ]
 
 
 class PlayEnv(Protocol):
@@ -277,8 +289,7 @@ class MjlabPlayEnv:
         seed: int = 0,
         plan: LayoutPlan | None = None,
     ):
-        task = task.replace(num_envs=num_rollouts)
-        self.wrapped = make_env(chain, task, device, play=True, seed=seed, plan=plan)
+        self.wrapped = make_env(chain, task, device, play=True, seed=seed, plan=plan, num_envs=num_rollouts)
         self.env = self.wrapped.unwrapped
         self.num_envs = num_rollouts
         self.mj_model = self.env.sim.mj_model
@@ -352,11 +363,11 @@ def make_play_env(
     if backend != "native" and perturbation is not None and not perturbation.is_nominal():
         raise UsageError("perturbed worlds are simulated on the native backend", "perturb")
     plan = plan_for_env(chain, task, play=True, progress=progress)  # None unless the env needs one
-    if backend == "native":
-        from robot_drummer.native.env import NativePlayEnv
-
-        return NativePlayEnv(chain, task, num_rollouts, plan=plan, perturbation=perturbation, seed=seed)
-    return MjlabPlayEnv(chain, task, num_rollouts, device, seed, plan=plan)
+    if backend != "native":
+        return MjlabPlayEnv(chain, task, num_rollouts, device, seed, plan=plan)
+    return make_env(
+        chain, task, play=True, seed=seed, plan=plan, backend="native", num_envs=num_rollouts, perturbation=perturbation
+    )
 
 
 def rollout(

@@ -14,6 +14,9 @@ iterations it still lacks (or, killed before its first checkpoint, starts
 again), and a job that trained but was not evaluated is only evaluated. Every
 file is written atomically. :func:`run_job_safely` turns any failure into a
 ``failed`` record, so one bad job never stops a grid.
+
+Its training step is :func:`prepare_run_dir` then :func:`train_run` (resume the run from its latest
+checkpoint, or start it afresh): the bench scripts that train runs call the same two.
 """
 
 from __future__ import annotations
@@ -23,11 +26,18 @@ import os
 import shutil
 import time
 import traceback
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from robot_drummer.atomic import write_json
 from robot_drummer.experiments.machine import MachineShare
 from robot_drummer.experiments.spec import Job, Spec
+
+if TYPE_CHECKING:
+    from robot_drummer.music.chain import ContactChain
+    from robot_drummer.runs import RunConfig
+    from robot_drummer.train import Validation
 
 EXPERIMENT_FILE = "experiment.json"
 JOBS_DIR = "jobs"
@@ -66,12 +76,57 @@ def completed_iterations(run_dir: Path) -> int:
     return int(m.group(1)) + 1 if m else 0
 
 
+def prepare_run_dir(run_dir: Path) -> int:
+    """Make ``run_dir`` ready to train: returns the iterations its run has checkpointed (0: none); a
+    directory without a checkpoint (killed before its first: nothing worth keeping) is emptied."""
+    from robot_drummer.runs import RUN_FILE
+
+    run_dir = Path(run_dir)
+    done_its = completed_iterations(run_dir) if (run_dir / RUN_FILE).is_file() else 0
+    if done_its == 0 and run_dir.exists():
+        shutil.rmtree(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    return done_its
+
+
+def new_run_chains(cfg: RunConfig, songs: Sequence[str]) -> list[ContactChain]:
+    """The chains of a new run's songs, read at its control rate; the first song's mapping goes into ``cfg``."""
+    from robot_drummer.music.song import load_song
+
+    loaded = [load_song(s, fps=cfg.task.fps) for s in songs]  # at the run's (the variant's) control rate
+    cfg.mapping = loaded[0].mapping.as_json()
+    return [s.chain for s in loaded]
+
+
+def train_run(
+    run_dir: Path,
+    start: Callable[[], tuple[RunConfig, list[ContactChain]]],
+    iterations: int,
+    done_iterations: int,
+    max_minutes: float | None = None,
+    validation: Callable[[RunConfig, list[ContactChain]], Validation | None] | None = None,
+    progress: bool = False,
+) -> dict:
+    """Train the run in ``run_dir`` (made ready by :func:`prepare_run_dir`, which says its
+    ``done_iterations``) for ``iterations`` more: resumed from its latest checkpoint when it has one,
+    else a new run from ``start()`` (its RunConfig and chains). ``max_minutes``: train's wall-clock
+    budget; ``validation``: the run's full-song validation, from its config and chains (as ``train
+    --eval-every``). Returns train's last statistics."""
+    from robot_drummer.runs import load_run_chains
+    from robot_drummer.train import train
+
+    resume = done_iterations > 0
+    cfg, chains = load_run_chains(run_dir) if resume else start()
+    check = validation(cfg, chains) if validation is not None else None
+    return train(
+        cfg, chains, run_dir, iterations, resume=resume, progress=progress, max_minutes=max_minutes, validation=check
+    )
+
+
 def run_job(spec: Spec, budget: str, job: Job, exp_dir: Path, device: str = "cpu", progress: bool = False) -> dict:
     """Bring one job to ``done`` (see the module docstring); returns its job.json record."""
     from robot_drummer.evaluate.report import score_run
-    from robot_drummer.music.song import load_song
-    from robot_drummer.runs import RUN_FILE, load_run_chains
-    from robot_drummer.train import PROGRESS_FILE, train
+    from robot_drummer.train import PROGRESS_FILE
 
     d = job_dir(exp_dir, job)
     rec_path = d / JOB_FILE
@@ -82,14 +137,10 @@ def run_job(spec: Spec, budget: str, job: Job, exp_dir: Path, device: str = "cpu
     attempts = rec.get("attempts", [])
     for a in attempts:  # an attempt without an end was killed: its machine share is unknown
         a.setdefault("interrupted", True)
-    done_its = completed_iterations(d) if (d / RUN_FILE).is_file() else 0
-    resume = done_its > 0
-    if not resume and d.exists():  # killed before its first checkpoint: nothing worth keeping
-        shutil.rmtree(d)
-    d.mkdir(parents=True, exist_ok=True)
+    done_its = prepare_run_dir(d)
     attempt = {
         "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-        "resumed_from_iteration": done_its if resume else None,
+        "resumed_from_iteration": done_its if done_its > 0 else None,
         "pid": os.getpid(),  # the process that ran it (a Ray worker's, with --launcher ray)
     }
     rec = {**job.to_json(), "budget": budget, "device": device, "status": "running", "attempts": [*attempts, attempt]}
@@ -97,15 +148,13 @@ def run_job(spec: Spec, budget: str, job: Job, exp_dir: Path, device: str = "cpu
     share = MachineShare()
     todo = b.iterations - done_its
     if todo > 0:
-        if resume:
-            cfg, chains = load_run_chains(d)
-        else:
+
+        def start() -> tuple[RunConfig, list[ContactChain]]:
             cfg = spec.run_config(job, budget, device)
-            songs = [load_song(s, fps=cfg.task.fps) for s in job.songs]  # at the variant's control rate
-            cfg.mapping = songs[0].mapping.as_json()
-            chains = [s.chain for s in songs]
+            return cfg, new_run_chains(cfg, job.songs)
+
         t0 = time.monotonic()
-        train(cfg, chains, d, todo, resume=resume, progress=progress)
+        train_run(d, start, todo, done_its, progress=progress)
         attempt["train_s"] = round(time.monotonic() - t0, 2)
     attempt["iterations"] = max(todo, 0)
     t0 = time.monotonic()

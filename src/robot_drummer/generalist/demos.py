@@ -17,6 +17,7 @@ import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import torch
@@ -28,6 +29,7 @@ from robot_drummer.music.chain import ContactChain
 from robot_drummer.native.env import NativePlayEnv
 from robot_drummer.options.task import TaskOptions
 from robot_drummer.planner.plan import Planner
+from robot_drummer.runs import make_env
 
 Actor = Callable[[TensorDict], torch.Tensor]
 
@@ -94,7 +96,7 @@ def record(
     chain: ContactChain, task: TaskOptions, actor: Actor | None, rollouts: int, noise_std: float, seed: int
 ) -> Demo:
     """Play ``chain`` ``rollouts`` times (the planner when ``actor`` is None), every visit labelled by the planner."""
-    env = NativePlayEnv(chain, task, rollouts, seed=seed)
+    env = cast(NativePlayEnv, make_env(chain, task, play=True, seed=seed, backend="native", num_envs=rollouts))
     try:
         teacher = Teacher(chain, task, env)
         noise = torch.full((rollouts, 1), noise_std)
