@@ -108,7 +108,9 @@ class Train(Command):
             help="switch reward terms off (weight 0): " + " ".join(REWARD_NAMES),
         )
         add_options(p, PROGRESS)
-        defaults = f"defaults: the dataclass's, preset {preset}'s values set"
+        named = PRESETS[preset]
+        where = f", or preset {preset}'s where it says so" if named.values else ""
+        defaults = f"defaults: the dataclass's{where}"
         add_settings(p, with_preset(TASK_SETTINGS, preset), f"task options (TaskOptions; {defaults})")
         add_settings(p, with_preset(REWARD_SETTINGS, preset), f"reward weights (RewardWeights; {defaults})")
         add_settings(p, with_preset(PPO_SETTINGS, preset), f"PPO options (PPOOptions; {defaults})")
