@@ -18,6 +18,7 @@ from robot_drummer.music.gmd import GmdError, read_info, select
 from robot_drummer.music.song import load_song
 from robot_drummer.native.env import NativePlayEnv
 from robot_drummer.options.generalist import GeneralistOptions
+from tests.floors import at_least
 from tests.helpers import excerpt, fake_gmd
 
 
@@ -50,7 +51,8 @@ def test_the_demonstration_is_the_planners_rollout_step_by_step(song):
     obs, actions, f1 = _planner_by_hand(song, task)
     np.testing.assert_array_equal(demo.labels, actions)
     np.testing.assert_allclose(demo.obs, obs, atol=1e-6)
-    assert demo.f1[0] == pytest.approx(f1) and f1 > 0.9
+    assert demo.f1[0] == pytest.approx(f1)
+    at_least("generalist/demo-rock-beat-3s/planner-f1", f1)
 
 
 def test_dagger_relabels_the_states_the_network_visits_with_the_planners_action_there(song):
@@ -114,10 +116,6 @@ def log_obs_dim(run: Path) -> int:
         return int(z["obs"].shape[1])
 
 
-# What the shipped checkpoint scores on the built-in rock beat (BENCHMARKS.md, "Generalist drummer"), less a margin.
-SHIPPED_ROCK_BEAT_F1 = 0.95
-
-
 def test_the_shipped_generalist_plays_a_song_it_never_saw_without_a_planner(tmp_path, planner_caches, capsys):
     from robot_drummer.cli import main
     from robot_drummer.generalist import shipped_run
@@ -131,7 +129,8 @@ def test_the_shipped_generalist_plays_a_song_it_never_saw_without_a_planner(tmp_
     assert main([*argv, "--no-progress"]) == 0
     assert "not a song" not in capsys.readouterr().err  # no warning: it plays any song
     rep = json.loads(out.read_text())
-    assert list(rep["runs"]) == ["policy:generalist"] and rep["f1"]["mean"] >= SHIPPED_ROCK_BEAT_F1
+    assert list(rep["runs"]) == ["policy:generalist"]
+    at_least("generalist/shipped/rock-beat/f1", rep["f1"]["mean"])
     assert sorted(p.name for p in (cache / "planner").iterdir()) == [planner_caches.poses_file.name]  # no set-up
     play = tmp_path / "play"
     argv = ["play", "--policy", "generalist", "--song", "builtin:rock-beat", "--midi", "--out", str(play)]

@@ -9,6 +9,7 @@ from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUM_INDEX, NUM_DRUMS
 from robot_drummer.options.task import TaskOptions
 from robot_drummer.planner.params import PlannerParams
+from tests.floors import at_least
 
 SN, HH = DRUM_INDEX["snare"], DRUM_INDEX["hihat"]
 
@@ -42,7 +43,7 @@ def test_accents_are_louder_than_ghost_notes(both):
     (target, played, planner, _), _ = both
     loud, soft = played[target >= 100], played[target < 100]
     assert loud.min() > soft.max(), (loud, soft)
-    assert spearmanr(target, played).statistic > 0.8
+    at_least("planner/accents/velocity-spearman", spearmanr(target, played).statistic)
     assert planner["rushed"] == 0  # 12 steps between a stick's strikes: time for the top lift
 
 

@@ -19,6 +19,7 @@ from robot_drummer.planner.params import PlannerParams
 from robot_drummer.planner.poses import HOME, WAIST, build_poses, strike_point, via_points
 from robot_drummer.scene_cfg import KitCfg
 from robot_drummer.sim.robot import ACTUATED_JOINTS
+from tests.floors import at_least
 from tests.helpers import excerpt
 
 HEADS = KitCfg().heads()
@@ -129,7 +130,7 @@ def scores():
 
 def test_planner_beats_the_baselines_by_a_margin(scores):
     assert scores["zero"] == 0.0
-    assert scores["planner"] > scores["random"] + 0.4, scores
+    at_least("planner/rock-beat/f1-over-random", scores["planner"] - scores["random"])
 
 
 def test_planner_setup_is_cached_on_disk(tmp_path, monkeypatch, solved_poses_file):
@@ -174,20 +175,22 @@ def test_poses_are_solved_alike_in_one_process_or_two(solved_poses_file):
 
 
 def test_closed_loop_prediction_is_what_the_env_plays():
-    """The planner's own plain-MuJoCo performance is the env's: the F1 it predicts is the F1 evaluate measures."""
+    """The planner's own plain-MuJoCo performance is the native env's: the F1 it predicts is the F1 evaluate
+    measures, to the bit (the first 4 s of tom-fills, the default planner). That mjlab's env plays as the
+    native one is the lockstep test's (tests/native/test_equivalence.py, step by step) and, over a whole
+    song, test_trained_run_scores_alike_on_native_and_mjlab's (tests/native/test_run_backends.py)."""
     from robot_drummer.planner.plan import Planner
 
-    chain = load_song("builtin:tom-fills").chain
+    chain = excerpt(load_song("builtin:tom-fills").chain, 4.0)
     task = TaskOptions(planner=PlannerParams(timing="best"))
-    plan = Planner(chain, task.planner_cfg())
+    plan = Planner(chain, task.planner_cfg())  # the rollout's window: the play env reads this table from the cache
     assert plan.timing is not None and plan.timing.predictions > len(chain)
-    assert plan.simulated_f1["closed-loop"] > 0.5
+    assert set(plan.simulated_f1) == {"open-loop", "closed-loop"}
     predicted = plan.simulated_f1[plan.mode]
-    assert predicted == max(plan.simulated_f1.values())  # "best" keeps the better table
+    assert plan.mode == "closed-loop" and predicted == max(plan.simulated_f1.values())  # "best" keeps the better
+    at_least("planner/tom-fills-4s/closed-loop-f1", plan.simulated_f1["closed-loop"])
     native = score_rollouts(rollout(chain, task, "planner", num_rollouts=1, backend="native"))["f1"]["mean"]
-    mjlab = score_rollouts(rollout(chain, task, "planner", num_rollouts=1, backend="mjlab"))["f1"]["mean"]
     assert native == pytest.approx(predicted, abs=1e-9)
-    assert abs(mjlab - predicted) <= 0.02, (mjlab, predicted)
 
 
 def test_planner_table_is_cached_by_chain_config_and_code(planner_caches, monkeypatch):
@@ -339,5 +342,5 @@ def test_strikes_keep_a_substep_from_the_edges_of_their_step():
         ro = rollout(chain, task, "planner", num_rollouts=1, backend="native")
         played = ro.substep[0][ro.hits[0]]
         edges[margin] = float(np.isin(played, (0, 3)).mean())
-        assert score_rollouts(ro)["f1"]["mean"] >= 0.9, margin
-    assert edges[1] < edges[0] - 0.3, edges
+        at_least(f"planner/edge-margin-{margin}/f1", score_rollouts(ro)["f1"]["mean"])
+    at_least("planner/edge-margin/edge-share-drop", edges[0] - edges[1])

@@ -18,6 +18,7 @@ from robot_drummer.planner.repair import repair_commands
 from robot_drummer.planner.scene import Scene
 from robot_drummer.planner.scene import replay_f1 as scene_replay_f1
 from robot_drummer.sim.robot import ACTUATED_JOINTS
+from tests.floors import at_least
 
 
 def _with(cfg, **params):
@@ -63,7 +64,7 @@ def test_repair_fixes_wrong_strikes(five_four):
     # fresh replay of its table plays: the restore is exact.
     assert report.f1_after == pytest.approx(after)
     assert report.kept > 0 and report.examined >= report.kept
-    assert after > before + 0.02  # measured 0.810 → 0.840 (BENCHMARKS.md, "Planner: higher lifts")
+    at_least("repair/five-four/gain", after - before)
 
 
 def test_repair_only_retimes_rows_the_table_has(five_four):
@@ -103,8 +104,7 @@ def test_planner_repairs_its_closed_loop_table(five_four):
 
 def test_planner_keeps_the_waist_feedback_that_plays_best(planner_caches):
     """fill-groove: the arms' strikes round the kit swing the shared waist; with the feedback variant tried
-    too the planner keeps it (measured 0.964 vs 0.894 without, velocity-blind), and the cached table says
-    which it kept."""
+    too the planner keeps it (the F1 it gains: tests/floors.json), and the cached table says which it kept."""
     planner_caches.fresh()
     chain = load_song("builtin:fill-groove").chain
     cfg = TaskOptions(planner=PlannerParams(timing="closed-loop", dynamics=False)).planner_cfg()
@@ -113,7 +113,7 @@ def test_planner_keeps_the_waist_feedback_that_plays_best(planner_caches):
     both = Planner(chain, cfg)
     f_only, f_both = (replay_f1(cfg, p.commands, chain.targets, p.start_step) for p in (only, both))
     assert only.waist_damping == 0.0 and both.waist_damping == 0.05
-    assert f_both > f_only + 0.05, (f_only, f_both)
+    at_least("planner/fill-groove/waist-feedback-gain", f_both - f_only)
     assert both.repair is not None and both.repair.f1_after == pytest.approx(f_both)
     again = Planner(chain, cfg)  # from the cache
     assert again.waist_damping == 0.05
@@ -132,8 +132,8 @@ def _ride_groove(bars: int = 4, bpm: float = 124.0) -> ContactChain:
 
 def test_planner_keeps_the_stick_assignment_that_plays_best(planner_caches):
     """Ride eighths with snare backbeats: the body-side costs give the backbeat's ride to the left stick
-    and the snare to the right, which then has no time back round the ride's rim (measured 0.861); the
-    assignment that lets the sticks cross keeps the right stick on the ride (0.975), and the planner,
+    and the snare to the right, which then has no time back round the ride's rim; the assignment that lets
+    the sticks cross keeps the right stick on the ride (the F1 it gains: tests/floors.json), and the planner,
     trying both, keeps it — and says so from the cache too."""
     planner_caches.fresh()
     chain = _ride_groove()
@@ -143,7 +143,7 @@ def test_planner_keeps_the_stick_assignment_that_plays_best(planner_caches):
     both = Planner(chain, cfg)
     f_only, f_both = (replay_f1(cfg, p.commands, chain.targets, p.start_step) for p in (only, both))
     assert only.assignment_variant == 0 and both.assignment_variant == 1
-    assert f_both > f_only + 0.05, (f_only, f_both)
+    at_least("planner/ride-groove/assignment-gain", f_both - f_only)
     assert both.repair is not None and both.repair.f1_after == pytest.approx(f_both)
     ride, snare = DRUM_INDEX["cymbal2"], DRUM_INDEX["snare"]
     assert {s.stick for s in both.assignment.strikes if s.drum == snare} == {LEFT}

@@ -1,7 +1,7 @@
 """Stroke speed, stroke-time-aware stick assignment and planner floors on hard songs.
 
-The floors sit below the measured scores (``python bench/real_songs.py``, BENCHMARKS.md) so
-that they catch a planner that plays clearly worse, not noise of a few strikes.
+The floors are recorded measurements less a stated margin (``tests/floors.json``, read by ``tests/floors.py``), so
+that they catch a planner that plays worse by more than a strike or two.
 """
 
 import numpy as np
@@ -18,6 +18,7 @@ from robot_drummer.planner.params import PlannerParams
 from robot_drummer.planner.poses import build_poses
 from robot_drummer.planner.timing import min_gaps
 from robot_drummer.scene_cfg import KitCfg
+from tests.floors import at_least, at_most
 from tests.helpers import excerpt
 
 HEADS = KitCfg().heads()
@@ -122,40 +123,33 @@ def test_strikes_with_time_are_never_skipped():
     assert not a.skipped
 
 
-@pytest.mark.parametrize(
-    "song,floor,timing_ms",
-    [
-        ("builtin:hihat-140", 0.95, 5.0),
-        ("builtin:tom-fills", 0.80, 10.0),
-        ("builtin:five-four", 0.75, 10.0),
-        # 16th-note hi-hat strokes a few steps apart: 0.940 with the 2-cm lift for short gaps, 0.988 with
-        # 4 cm (PlannerParams.lift_for_gap; BENCHMARKS.md "Planner: higher lifts").
-        ("builtin:funk-16ths", 0.97, 5.0),
-    ],
-)
-def test_planner_floor_on_hard_builtins(song, floor, timing_ms):
+@pytest.mark.parametrize("song", ["hihat-140", "tom-fills", "five-four", "funk-16ths"])
+def test_planner_floor_on_hard_builtins(song):
     """The velocity-blind planner (its strokes time themselves to the MIDI onsets; with dynamics a
-    louder stroke may land later in its step: BENCHMARKS.md, "Planner dynamics")."""
+    louder stroke may land later in its step: BENCHMARKS.md, "Planner dynamics") on whole built-in songs:
+    F1 and the mean timing error against the MIDI onsets, within their margins of the recorded ones."""
     task = TaskOptions(planner=PlannerParams(timing="best", dynamics=False))
-    s = score_rollouts(rollout(load_song(song).chain, task, "planner", 1, backend="native"))
-    assert s["f1"]["mean"] >= floor, s["f1"]
-    assert abs(s["timing"]["mean_s"]) * 1000 <= timing_ms, s["timing"]  # against the MIDI onsets
+    s = score_rollouts(rollout(load_song(f"builtin:{song}").chain, task, "planner", 1, backend="native"))
+    at_least(f"planner/{song}/f1", s["f1"]["mean"])
+    at_most(f"planner/{song}/timing-ms", abs(s["timing"]["mean_s"]) * 1000)
 
 
 def test_planner_floor_on_a_real_file(shared_midi):
-    """GMD soul, its first 10 s (measured F1 0.922, onset F1 0.922; the whole file: bench/real_songs.py)."""
+    """GMD soul, its first 10 s (the whole file: bench/real_songs.py)."""
     chain = excerpt(load_song(shared_midi / "gmd_soul-groove10_102_beat_4-4.mid").chain, 10.0)
     s = score_rollouts(
         rollout(chain, TaskOptions(planner=PlannerParams(timing="best")), "planner", 1, backend="native")
     )
-    assert s["f1"]["mean"] >= 0.80 and s["onset_f1"]["mean"] >= 0.88, s
+    at_least("planner/gmd-soul-10s/f1", s["f1"]["mean"])
+    at_least("planner/gmd-soul-10s/onset-f1", s["onset_f1"]["mean"])
 
 
 def test_planner_skips_what_it_has_no_time_for_on_a_dense_real_groove(shared_midi):
-    """GMD funk, its first 5 s: hi-hat, ride and snare one or two steps apart (measured F1 0.824, precision
-    1.000 with skipping; 0.617 and 0.853 with an infinite skip cost)."""
+    """GMD funk, its first 5 s: hi-hat, ride and snare one or two steps apart; skipping what no stick has time
+    for keeps the precision (F1 0.617 and precision 0.853 with an infinite skip cost, velocity-blind)."""
     chain = excerpt(load_song(shared_midi / "gmd_drummer1_funk-groove1_138_beat_4-4.mid").chain, 5.0)
     s = score_rollouts(
         rollout(chain, TaskOptions(planner=PlannerParams(timing="best")), "planner", 1, backend="native")
     )
-    assert s["f1"]["mean"] >= 0.70 and s["precision"]["mean"] >= 0.9, s
+    at_least("planner/gmd-funk-5s/f1", s["f1"]["mean"])
+    at_least("planner/gmd-funk-5s/precision", s["precision"]["mean"])
