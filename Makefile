@@ -1,13 +1,14 @@
 # Fresh-machine set-up and the two user commands (see README).
 #   make demo   run the main job on a built-in song
 #   make test   run the whole test suite
+#   make test-fast  the tests not marked slow (the edit–run loop; make test before pushing)
 #   make check  lint + format check (ruff), type check (ty), import contracts (import-linter)
 PYTHON ?= python3.11
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-$(shell cat requirements.lock pyproject.toml | cksum | cut -d' ' -f1)
 
-.PHONY: demo test check bench system-deps venv clean
+.PHONY: demo test test-fast check bench system-deps venv clean
 
 venv: $(STAMP)
 
@@ -32,6 +33,11 @@ TEST_WORKERS ?= 2
 test: $(STAMP)
 	@# pytest exits 5 when it collected nothing: treat that as a failure.
 	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile; rc=$$?; [ $$rc -ne 5 ] || echo "error: no tests were collected" >&2; exit $$rc
+
+# The tests not marked slow (pyproject.toml's pytest markers: training, long planner set-ups, fresh
+# interpreters of mjlab, subprocess CLIs, video) for the edit–run loop; whole files per worker as above.
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile -m "not slow"; rc=$$?; [ $$rc -ne 5 ] || echo "error: no tests were collected" >&2; exit $$rc
 
 # Every step runs even when an earlier one fails; the target fails if any did.
 check: $(STAMP)

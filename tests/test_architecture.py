@@ -280,6 +280,7 @@ def first_import_results() -> dict[str, subprocess.CompletedProcess[str]]:
     return results
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("module", FIRST_IMPORTS)
 def test_task_registers_whichever_module_comes_first(module, first_import_results):
     result = first_import_results[module]

@@ -2,12 +2,15 @@
 
 import json
 
+import pytest
+
 from robot_drummer.evaluate.report import score_rollouts
 from robot_drummer.evaluate.rollout import rollout
 from robot_drummer.music.song import load_song
 from tests.helpers import bench_main
 
 
+@pytest.mark.slow
 def test_gmd_benchmark_scores_the_velocity_blind_planner_and_the_dynamics(tmp_path, monkeypatch):
     from robot_drummer.options.evaluate import baseline_task
 
@@ -25,6 +28,7 @@ def test_gmd_benchmark_scores_the_velocity_blind_planner_and_the_dynamics(tmp_pa
     assert bench_main("gmd", ["--songs", "builtin:rock-beat", "--planner-set", "nope=1"], monkeypatch) == 2
 
 
+@pytest.mark.slow
 def test_velocity_calibration_sweeps_strokes_and_measures_the_planners_range(tmp_path, monkeypatch, capsys):
     out = tmp_path / "cal"
     assert bench_main("velocity_calibration", ["--songs", "builtin:rock-beat", "--out", str(out)], monkeypatch) == 0

@@ -5,9 +5,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from robot_drummer.cli import main
 
 
+@pytest.mark.slow
 def test_bench_json(capsys):
     """The CPU default is the native backend; each row: env-only and PPO training env-steps/s beside the raw rate."""
     rc = main(["bench", "--num-envs", "2", "--steps", "2", "--ppo-iterations", "1", "--json"])
@@ -37,6 +40,7 @@ def test_bench_env_only_on_mjlab(capsys):
     assert lines[1].split("|")[3].strip() == "-"  # no PPO column
 
 
+@pytest.mark.slow
 def test_mjlab_list_envs_shows_the_task():
     exe = Path(sys.executable).parent / "list-envs"
     p = subprocess.run([str(exe)], capture_output=True, text=True, timeout=300)
@@ -45,6 +49,7 @@ def test_mjlab_list_envs_shows_the_task():
     assert "Failed to load task package" not in p.stderr
 
 
+@pytest.mark.slow
 def test_bench_rollout_json_reports_native_rate_and_raw_rate(capsys):
     rc = main(["bench", "--rollout", "--num-rollouts", "1", "3", "--json"])
     out = capsys.readouterr().out

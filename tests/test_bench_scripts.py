@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from robot_drummer.evaluate.report import score_rollouts
 from robot_drummer.evaluate.rollout import rollout
@@ -44,6 +45,7 @@ def test_bench_scripts_import_only_names_that_exist():
     assert not missing
 
 
+@pytest.mark.slow
 def test_real_songs_benchmark_scores_the_planner_and_a_budgeted_guided_run(tmp_path, monkeypatch):
     """One song: the planner's row is the evaluator's score; --train MIN adds a row per guided mode, trained for
     that wall-clock budget and scored the same way."""
@@ -80,6 +82,7 @@ def test_real_songs_benchmark_scores_the_planner_and_a_budgeted_guided_run(tmp_p
     assert residual["f1_latest"] == round(last, 3) <= residual["f1"]
 
 
+@pytest.mark.slow
 def test_restrike_benchmark_counts_strikes_landed_in_their_step(tmp_path, monkeypatch):
     """The right stick re-strikes the snare every 10 steps: every strike lands in its step, nothing else is hit."""
     out = tmp_path / "rr"
@@ -103,6 +106,7 @@ def test_restrike_benchmark_counts_strikes_landed_in_their_step(tmp_path, monkey
     assert (left["gap10"], left["other10"]) == (landed, int(hits.sum()) - landed)
 
 
+@pytest.mark.slow
 def test_guide_in_env_benchmark_scores_both_tables_with_and_without_state_init(tmp_path, monkeypatch, capsys):
     """Four rows per song (open-/closed-loop table × planner state init): the table's F1 in the training env."""
     out = tmp_path / "g"
@@ -155,6 +159,7 @@ def test_planner_errors_classifies_misses_and_wrong_hits():
     assert c["per_drum"]["snare"] == {"missed": 1, "wrong": 1} and "tom1" not in c["per_drum"]
 
 
+@pytest.mark.slow
 def test_reward_alignment_scores_the_planner_as_evaluate_does_and_its_perturbations_lower(tmp_path, monkeypatch):
     """The unperturbed variant, played in the training env over the whole song, is the evaluator's planner
     performance (same F1; the correct-strike return counts its true positives); dropping strokes lowers F1."""
@@ -174,6 +179,7 @@ def test_reward_alignment_scores_the_planner_as_evaluate_does_and_its_perturbati
     assert -1.0 <= by["spearman vs F1"]["return"] <= 1.0 and (out / "reward_alignment.png").is_file()
 
 
+@pytest.mark.slow
 def test_robustness_benchmark_plays_every_world_and_averages_over_the_seeds(tmp_path, monkeypatch, capsys):
     """One row per world, player and seed; the planner replays its table: perfect nominally, 0 one step late."""
     from robot_drummer.options.perturb import SUITES
@@ -211,6 +217,7 @@ def test_learning_curves_reads_when_each_threshold_was_first_reached(tmp_path, m
     assert bench_main("learning_curves", [str(tmp_path)], monkeypatch) == 2  # not a run
 
 
+@pytest.mark.slow
 def test_gmd_benchmark_scores_each_policy_per_file_and_bucket_as_evaluate_does(tmp_path, monkeypatch, capsys):
     from robot_drummer.options.evaluate import baseline_task
     from tests.helpers import fake_gmd
@@ -241,6 +248,7 @@ def test_gmd_benchmark_scores_each_policy_per_file_and_bucket_as_evaluate_does(t
     assert "no Groove MIDI Dataset" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_guide_noise_plays_the_planner_alone_at_std_0_and_noisier_below_it(tmp_path, monkeypatch):
     out = tmp_path / "gn"
     argv = ["builtin:funk-16ths", "--std", "0", "0.3", "--edge-margin", "0", "--rollouts", "2", "--out", str(out)]
@@ -252,6 +260,7 @@ def test_guide_noise_plays_the_planner_alone_at_std_0_and_noisier_below_it(tmp_p
     assert alone["f1"] == round(planner["f1"]["mean"], 3) > noisy["f1"]
 
 
+@pytest.mark.slow
 def test_generalist_fit_refits_a_runs_demonstrations_and_scores_the_validation_files(tmp_path, monkeypatch):
     from robot_drummer.generalist.learn import Trainer
     from robot_drummer.music.gmd import read_info, select

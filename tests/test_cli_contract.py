@@ -23,6 +23,7 @@ def _run(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
     return subprocess.run([CLI, *args], capture_output=True, text=True, timeout=timeout, stdin=subprocess.DEVNULL)
 
 
+@pytest.mark.slow
 def test_the_script_prints_one_error_line_and_a_quiet_cpu_run():
     bad = _run("train", "--song", "builtin:rock-beat", "--num-envs", "-3")
     assert bad.returncode == 2 and bad.stdout == "", bad.stderr

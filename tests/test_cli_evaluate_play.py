@@ -31,6 +31,7 @@ def run_dir(song, tmp_path_factory):
     return run
 
 
+@pytest.mark.slow
 def test_evaluate_run_prints_table_and_writes_report(run_dir, tmp_path, capsys):
     out = tmp_path / "report.json"
     rc = main(["evaluate", str(run_dir), "--rollouts", "2", "--json", str(out)])
@@ -47,6 +48,7 @@ def test_evaluate_run_prints_table_and_writes_report(run_dir, tmp_path, capsys):
     assert f"{rep['f1']['mean']:.3f} ± {rep['f1']['std']:.3f}" in text  # the table prints the JSON's numbers
 
 
+@pytest.mark.slow
 def test_evaluate_two_runs_gives_std_over_runs(run_dir, capsys):
     rc = main(["evaluate", str(run_dir), str(run_dir), "--rollouts", "1"])
     assert rc == 0 and "mean ± std over runs" in capsys.readouterr().out
@@ -62,6 +64,7 @@ def test_evaluate_zero_policy(song, tmp_path, capsys):
     check_eval_report(rep, "policy:zero", NUM_TARGETS)
 
 
+@pytest.mark.slow
 def test_evaluate_planner_reports_what_it_left_out(tmp_path, capsys):
     """A hi-hat every 40 ms for one stick's reach: the planner says how many strikes it left out."""
     roll = make_midi(tmp_path / "roll.mid", [[(42, 0.5 + 0.04 * i, 90) for i in range(20)]])
@@ -100,6 +103,7 @@ def test_a_bad_planner_workers_setting_is_one_line(tmp_path, capsys, monkeypatch
     assert err == ["robot-drummer: error: ROBOT_DRUMMER_PLANNER_WORKERS must be a positive integer, got '0'"], err
 
 
+@pytest.mark.slow
 def test_play_run_writes_everything(run_dir, song, tmp_path, capsys):
     out = tmp_path / "play"
     rc = main(["play", str(run_dir), "--out", str(out), "--video", "--audio", "--midi", "--plot", "--no-progress"])

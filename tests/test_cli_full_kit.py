@@ -8,6 +8,7 @@ import pytest
 from robot_drummer.cli import main
 
 
+@pytest.mark.slow
 def test_play_full_kit_writes_kick_chick_and_open_hihat(tmp_path, capsys):
     out = tmp_path / "play"
     rc = main(["play", "--policy", "planner", "--kit", "full", "--song", "builtin:open-hihat", "--out", str(out),
@@ -23,6 +24,7 @@ def test_play_full_kit_writes_kick_chick_and_open_hihat(tmp_path, capsys):
     assert (out / "drumroll.png").stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_evaluate_full_kit_prints_the_limbs_table_and_json(tmp_path, capsys):
     out = tmp_path / "r.json"
     rc = main(["evaluate", "--policy", "planner", "--kit", "full", "--song", "builtin:five-four", "--rollouts", "1",

@@ -40,6 +40,7 @@ def _recorded_observations(run_dir) -> tuple[torch.Tensor, np.ndarray]:
     return torch.cat(seen), ro.steps
 
 
+@pytest.mark.slow
 def test_export_matches_the_torch_actor_on_a_rollout(run, tmp_path, capsys):
     out = tmp_path / "drummer.onnx"
     assert main(["export", str(run), "--onnx", str(out), "--checkpoint", "1"]) == 0, capsys.readouterr().err
@@ -99,6 +100,7 @@ def test_export_matches_the_torch_actor_on_a_rollout(run, tmp_path, capsys):
     assert "residual" not in meta
 
 
+@pytest.mark.slow
 def test_export_of_a_residual_run_says_the_output_is_a_correction(run, tmp_path, capsys):
     from robot_drummer.atomic import write_json
     from robot_drummer.runs import make_actor, new_run_config
@@ -161,6 +163,7 @@ def test_export_bad_input_one_line_exit_2_no_files(run, tmp_path, capsys):
     assert sorted(p.name for p in empty_run.iterdir()) == ["chain.npz", "run.json"]
 
 
+@pytest.mark.slow
 def test_the_deployment_doc_example_runs(run, tmp_path, capsys):
     """docs/deployment.md's stand-alone snippet (numpy + onnxruntime only) runs on a fresh export."""
     assert main(["export", str(run), "--onnx", str(tmp_path / "policy.onnx")]) == 0

@@ -32,6 +32,7 @@ def _tensorboard_steps(run: Path, tag: str) -> list[int]:
     return [e.step for e in acc.Scalars(tag)]
 
 
+@pytest.mark.slow
 def test_sigkill_mid_run_then_resume_gives_one_row_per_iteration(tmp_path):
     run = tmp_path / "run"
     log = open(tmp_path / "train.log", "w")
@@ -78,6 +79,7 @@ def _check_stopped(run: Path, capsys, rc: int, fragments: list[str], good: str) 
     assert not list(run.glob("*.tmp"))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("backend", ["native", "mjlab"])
 def test_non_finite_observation_stops_training_naming_iteration_and_term(tmp_path, capsys, monkeypatch, backend):
     # The env takes 24 steps per iteration: NaN tip positions from the first step of iteration 2 on.
@@ -106,6 +108,7 @@ def test_non_finite_observation_stops_training_naming_iteration_and_term(tmp_pat
     assert [int(r["iteration"]) for r in _rows(run)] == [0, 1]
 
 
+@pytest.mark.slow
 def test_non_finite_parameters_are_never_saved(tmp_path, capsys, monkeypatch):
     from rsl_rl.algorithms import PPO
 

@@ -55,6 +55,7 @@ def test_layout_keeps_songs_apart():
     assert SongLayout.of(chains[0], 99).chain is chains[0]  # one song: the song itself
 
 
+@pytest.mark.slow
 def test_multi_song_run_stores_every_song_and_logs_per_song_f1(multi_run):
     meta = json.loads((multi_run / "run.json").read_text())
     assert meta["songs"] == list(SONGS) and meta["song"] == SONGS[0] and meta["format_version"] == FORMAT_VERSION
@@ -78,12 +79,14 @@ def test_multi_song_run_stores_every_song_and_logs_per_song_f1(multi_run):
         assert vals == pytest.approx([float(r[f"train_f1[{name}]"]) for r in rows]), name
 
 
+@pytest.mark.slow
 def test_resume_multi_song_run(multi_run, capsys):
     assert main(["train", "--resume", str(multi_run), "--iterations", "1", "--no-progress"]) == 0
     rows = list(csv.DictReader(open(multi_run / "progress.csv")))
     assert [int(r["iteration"]) for r in rows] == [0, 1, 2]
 
 
+@pytest.mark.slow
 def test_evaluate_multi_song_run_scores_each_song(multi_run, tmp_path, capsys):
     out = tmp_path / "eval.json"
     assert main(["evaluate", str(multi_run), "--rollouts", "2", "--json", str(out), "--no-progress"]) == 0
@@ -98,6 +101,7 @@ def test_evaluate_multi_song_run_scores_each_song(multi_run, tmp_path, capsys):
     assert "funk-16ths" in printed and "five-four" in printed
 
 
+@pytest.mark.slow
 def test_evaluate_on_another_song_warns(multi_run, tmp_path, capsys):
     out = tmp_path / "other.json"
     rc = main(

@@ -11,6 +11,7 @@ from robot_drummer.music.chain import ContactChain
 from robot_drummer.runs import latest_checkpoint
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("backend", ["native", "mjlab"])
 def test_train_stopped_by_its_budget_then_resumed(tmp_path, capsys, backend):
     """A run stopped by --max-minutes is a complete run directory, saved although its save interval is not due;
@@ -79,6 +80,7 @@ def test_resolve_checkpoint_prefers_the_best_then_the_latest(tmp_path):
         resolve_checkpoint(tmp_path / "empty")
 
 
+@pytest.mark.slow
 def test_validation_keeps_the_best_full_song_actor(tmp_path, capsys):
     """--eval-every: the residual's actor before PPO plays exactly the planner; model_best.pt is what evaluate plays."""
     from robot_drummer.evaluate.report import score_rollouts
@@ -113,6 +115,7 @@ def test_validation_keeps_the_best_full_song_actor(tmp_path, capsys):
     assert rc == 0 and f"checkpoint played: {run}: model_1.pt" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_checkpoint_usage_errors(tmp_path_factory, capsys):
     from tests.trained_run import tiny_run  # train() with eval_every=0 and no validation: no best kept
 
@@ -129,6 +132,7 @@ def test_checkpoint_usage_errors(tmp_path_factory, capsys):
         assert rc == 2 and len(err.strip().splitlines()) == 1 and fragment in err, (argv, err)
 
 
+@pytest.mark.slow
 def test_critic_warmup_freezes_the_actor_for_its_iterations(tmp_path):
     """PPOOptions.critic_warmup = 2: iterations 0 and 1 change only the critic, iteration 2 the actor too."""
     from robot_drummer.music.song import load_song

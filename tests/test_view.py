@@ -25,6 +25,7 @@ def chain():
     return load_song("builtin:rock-beat").chain
 
 
+@pytest.mark.slow
 def test_web_viewer_headless_steps_live_and_flashes_heads(chain):
     playback = Playback(chain, TaskOptions(), "planner")
     urls: list[str] = []
@@ -80,6 +81,7 @@ def test_viewer_controls_pause_step_restart_speed(chain):
         playback.close()
 
 
+@pytest.mark.slow
 def test_view_command_web_headless(tmp_path_factory, capsys):
     argv = ["--viewer", "web", "--port", "0", "--speed", "8", "--max-steps", "50"]
     assert main(["view", "--policy", "planner", "--song", "builtin:rock-beat", *argv]) == 0
@@ -110,6 +112,7 @@ def test_view_bad_input_one_line_exit_2(tmp_path, capsys, monkeypatch):
         assert len(err.strip().splitlines()) == 1 and fragment in err, (argv, err)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(shutil.which("xvfb-run") is None, reason="needs xvfb-run (Debian package xvfb) for a display")
 def test_native_viewer_in_a_virtual_display():
     """The MuJoCo window front end under Xvfb: steps, draws, stops and exits cleanly (no deadlock, no crash)."""
@@ -126,6 +129,7 @@ def test_native_viewer_in_a_virtual_display():
     assert "MuJoCo window" in p.stdout and re.search(r"after \d+ env steps", p.stdout), p.stdout
 
 
+@pytest.mark.slow
 def test_playback_of_the_full_kit_plays_the_feet():
     song = load_song("builtin:rock-beat", kit="full")
     playback = Playback(song.chain, TaskOptions(drum_kit="full"), "planner", feet=song.feet)

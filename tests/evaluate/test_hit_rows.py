@@ -6,6 +6,7 @@ import json
 from dataclasses import asdict
 
 import numpy as np
+import pytest
 
 from robot_drummer.evaluate.rollout import HitRows, rollout
 from robot_drummer.music.chain import ContactChain
@@ -37,6 +38,7 @@ def test_rows_of_a_hit_a_wrong_hit_and_a_miss():
     assert rows.missed({(2, 0)}) == []
 
 
+@pytest.mark.slow
 def test_the_viewer_records_the_hits_the_rollout_logs():
     from robot_drummer.viewer import Playback
 

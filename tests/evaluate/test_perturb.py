@@ -3,6 +3,7 @@
 import json
 
 import numpy as np
+import pytest
 
 from robot_drummer.cli import main
 from robot_drummer.evaluate.rollout import rollout
@@ -40,6 +41,7 @@ def test_perturb_model_scales_motors_damping_sticks_and_moves_every_drum_by_the_
     np.testing.assert_array_equal(same.body_pos, nominal.body_pos)
 
 
+@pytest.mark.slow
 def test_one_step_of_latency_plays_the_planners_performance_one_step_late():
     chain = load_song("builtin:rock-beat").chain
     task = baseline_task()
@@ -51,6 +53,7 @@ def test_one_step_of_latency_plays_the_planners_performance_one_step_late():
     np.testing.assert_array_equal(hits["late"][1:], hits["nominal"][:-1])
 
 
+@pytest.mark.slow
 def test_evaluate_perturb_prints_and_records_every_world_of_the_suite(tmp_path, capsys):
     out = tmp_path / "p.json"
     argv = ["evaluate", "--policy", "zero", "--song", "builtin:rock-beat", "--rollouts", "1", "--perturb"]
@@ -66,6 +69,7 @@ def test_evaluate_perturb_prints_and_records_every_world_of_the_suite(tmp_path, 
     assert all(name in printed for name in names) and all(r["f1"] == 0.0 for r in rep["rows"])  # zero: no hits
 
 
+@pytest.mark.slow
 def test_a_perturbed_world_is_reproducible_by_its_seed():
     p = Perturbation(kit_shift_m=0.015)
     a, b, c = _model(), _model(), _model()
@@ -76,6 +80,7 @@ def test_a_perturbed_world_is_reproducible_by_its_seed():
     assert not np.array_equal(a.body_pos, c.body_pos)
 
 
+@pytest.mark.slow
 def test_latency_delays_a_residual_runs_whole_action_not_only_its_correction():
     """With one step of latency the motors get the previous step's planner action plus correction."""
     import torch

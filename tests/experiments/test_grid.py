@@ -66,6 +66,7 @@ def _rows(path: Path) -> list[dict]:
         return list(csv.DictReader(fh))
 
 
+@pytest.mark.slow
 def test_smoke_grid_killed_resumed_failed_retried_and_reported(tmp_path, monkeypatch, capsys):
     spec = tmp_path / "grid.toml"
     spec.write_text(SPEC)
@@ -169,6 +170,7 @@ def test_smoke_grid_killed_resumed_failed_retried_and_reported(tmp_path, monkeyp
         assert float(rho["full", title]) == pytest.approx(want, abs=1e-12), (key, rho["full", title], want)
 
 
+@pytest.mark.slow
 def test_local_pool_runs_jobs_in_worker_processes(tmp_path, capsys):
     songs = SONGS[:2]
     spec = tmp_path / "pool.toml"

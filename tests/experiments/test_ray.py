@@ -49,6 +49,7 @@ def cluster(tmp_path):
         subprocess.run(["rm", "-rf", str(temp)], check=False)
 
 
+@pytest.mark.slow
 def test_two_job_grid_on_a_local_ray_cluster(cluster, tmp_path):
     spec = tmp_path / "grid.toml"
     spec.write_text(SPEC)

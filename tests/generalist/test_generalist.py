@@ -45,6 +45,7 @@ def _planner_by_hand(chain, task):
     return np.stack(seen), np.stack(actions), timestep_prf(chain.targets, hits).f1
 
 
+@pytest.mark.slow
 def test_the_demonstration_is_the_planners_rollout_step_by_step(song):
     task = generalist_task()
     demo = record(song, task, None, rollouts=1, noise_std=0.3, seed=0)  # rollout 0 never has noise
@@ -55,6 +56,7 @@ def test_the_demonstration_is_the_planners_rollout_step_by_step(song):
     at_least("generalist/demo-rock-beat-3s/planner-f1", f1)
 
 
+@pytest.mark.slow
 def test_dagger_relabels_the_states_the_network_visits_with_the_planners_action_there(song):
     task = generalist_task()
     still = record(song, task, lambda o: torch.zeros(o.batch_size[0], 15), rollouts=2, noise_std=0.2, seed=1)
@@ -81,6 +83,7 @@ def test_info_csv_is_read_and_filtered(tmp_path):
         read_info(tmp_path / "missing")
 
 
+@pytest.mark.slow
 def test_a_generalist_run_trains_resumes_and_plays_like_any_run(tmp_path, planner_caches):
     from robot_drummer.runs import load_actor, load_run
 
@@ -116,6 +119,7 @@ def log_obs_dim(run: Path) -> int:
         return int(z["obs"].shape[1])
 
 
+@pytest.mark.slow
 def test_the_shipped_generalist_plays_a_song_it_never_saw_without_a_planner(tmp_path, planner_caches, capsys):
     from robot_drummer.cli import main
     from robot_drummer.generalist import shipped_run

@@ -13,6 +13,7 @@ Over a whole song the backends are compared once, on a trained residual run
 """
 
 import numpy as np
+import pytest
 import torch
 
 from robot_drummer.evaluate.rollout import MjlabPlayEnv
@@ -60,6 +61,7 @@ def lockstep(chain, task, steps, planner_every=2, seed=0):
         nat.close()
 
 
+@pytest.mark.slow
 def test_lockstep_native_env_steps_as_the_mjlab_env():
     """Default observations and actions on rock-beat; the phase observation and the residual action on fill-groove.
 

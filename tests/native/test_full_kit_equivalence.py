@@ -1,6 +1,7 @@
 """Both backends play the full kit alike: the planner's sticks and feet on MuJoCo Warp (mjlab) and MuJoCo C."""
 
 import numpy as np
+import pytest
 
 from robot_drummer.evaluate.rollout import rollout
 from robot_drummer.music.song import load_song
@@ -12,6 +13,7 @@ NOTES = [(36, 0.2, 100), (42, 0.2, 90), (38, 0.5, 100), (42, 0.5, 80), (44, 0.8,
          (36, 1.1, 90), (42, 1.4, 90), (38, 1.4, 100)]  # fmt: skip
 
 
+@pytest.mark.slow
 def test_mjlab_and_native_play_the_same_kicks_chicks_and_hihat_states(tmp_path):
     song = load_song(make_midi(tmp_path / "s.mid", [NOTES]), kit="full")
     task = baseline_task(kit="full")

@@ -1,6 +1,7 @@
 """Domain randomization in training (``train --randomize``): each episode in a world of its own."""
 
 import numpy as np
+import pytest
 import torch
 
 from robot_drummer.music.song import load_song
@@ -29,6 +30,7 @@ def test_a_randomized_world_stays_within_its_span_and_scale_zero_is_nominal():
         assert v.min() >= 0 and v.max() <= RANDOMIZATION_SPAN[field] and v.max() > 0.8 * RANDOMIZATION_SPAN[field]
 
 
+@pytest.mark.slow
 def test_each_world_has_its_own_model_the_nominal_one_untouched_and_the_same_seed_the_same_worlds():
     env, same, nominal = _env(), _env(), _env(randomize=0.0, latency=False)
     try:
@@ -52,6 +54,7 @@ def test_each_world_has_its_own_model_the_nominal_one_untouched_and_the_same_see
             e.close()
 
 
+@pytest.mark.slow
 def test_a_world_with_latency_sends_the_previous_action_and_noise_reaches_only_what_the_robot_senses():
     env = _env()
     try:

@@ -18,6 +18,7 @@ def residual_run(tmp_path_factory):
     return run
 
 
+@pytest.mark.slow
 def test_trained_run_scores_alike_on_native_and_mjlab(residual_run, tmp_path, capsys):
     scores = {}
     for backend in ("native", "mjlab"):
@@ -44,6 +45,7 @@ def test_trained_run_scores_alike_on_native_and_mjlab(residual_run, tmp_path, ca
     assert abs(scores["native"] - scores["mjlab"]) <= 0.02, scores
 
 
+@pytest.mark.slow
 def test_native_is_the_cpu_default_and_refuses_cuda(residual_run, capsys):
     assert main(["evaluate", str(residual_run), "--rollouts", "1", "--no-progress"]) == 0
     assert "native backend" in capsys.readouterr().out
@@ -80,6 +82,7 @@ def test_hit_control_step_equals_the_substep_loop():
     assert t.hits.all() and (t.onset == 0).all()
 
 
+@pytest.mark.slow
 def test_run_directory_of_the_first_format_still_evaluates(residual_run, tmp_path, capsys):
     """The first run.json format had no format_version field: the loader upgrades such files."""
     import shutil

@@ -12,6 +12,7 @@ music state and planner state initialization included, is compared too.
 """
 
 import numpy as np
+import pytest
 import torch
 
 from robot_drummer.mdp.episode import plan_for_env
@@ -94,6 +95,7 @@ def check(rows) -> None:
     assert sum(hits) >= len(hits) - 1, f"hits differ in {len(hits) - sum(hits)} steps"
 
 
+@pytest.mark.slow
 def test_lockstep_random_and_planner_actions_with_resets_and_music_state_init():
     """Also the dynamics terms: target velocities in the observation, the velocity reward on."""
     chain = load_song("builtin:rock-beat").chain
@@ -112,6 +114,7 @@ def test_lockstep_random_and_planner_actions_with_resets_and_music_state_init():
     assert sum(r[5] for r in rows) >= 20, "the planner's strokes should hit drums"
 
 
+@pytest.mark.slow
 def test_lockstep_residual_guidance_with_planner_state_init_and_the_phase_observation():
     chain = load_song("builtin:rock-beat").chain
     task = TaskOptions(
@@ -129,6 +132,7 @@ def test_lockstep_residual_guidance_with_planner_state_init_and_the_phase_observ
     assert sum(r[5] for r in rows) >= 10
 
 
+@pytest.mark.slow
 def test_reset_starts_at_the_sampled_step_in_both_backends():
     """An auto-reset env plays its first step (start) next, with the planner's state of that step."""
     chain = load_song("builtin:rock-beat").chain
@@ -177,6 +181,7 @@ def test_a_diverged_env_comes_out_with_a_nan_joint_state_the_guard_sees(tmp_path
         sim.close()
 
 
+@pytest.mark.slow
 def test_an_auto_reset_mjlab_env_also_plays_its_start_step_next():
     chain = load_song("builtin:rock-beat").chain
     task = TaskOptions(num_envs=2, num_segments=4, tail_steps=0, music_state_init=False)

@@ -39,6 +39,7 @@ def both():
     return _played(True), _played(False)
 
 
+@pytest.mark.slow
 def test_accents_are_louder_than_ghost_notes(both):
     (target, played, planner, _), _ = both
     loud, soft = played[target >= 100], played[target < 100]
@@ -47,6 +48,7 @@ def test_accents_are_louder_than_ghost_notes(both):
     assert planner["rushed"] == 0  # 12 steps between a stick's strikes: time for the top lift
 
 
+@pytest.mark.slow
 def test_the_velocity_blind_planner_plays_one_intensity(both):
     _, (target, played, _, _) = both
     loud, soft = played[target >= 100], played[target < 100]
@@ -54,6 +56,7 @@ def test_the_velocity_blind_planner_plays_one_intensity(both):
     assert soft.max() >= loud.min(), (loud, soft)
 
 
+@pytest.mark.slow
 def test_hit_log_carries_target_and_played_velocity(both):
     (target, played, _, dense), _ = both
     chain = _accents()

@@ -26,6 +26,7 @@ def test_feet_plan_lands_every_kick_and_keeps_the_hihat_closed_for_closed_notes(
     assert p.kick_press[0] < p.kick_press[1] and p.chick_press[0] < p.chick_press[1]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("spec", ["builtin:open-hihat", "builtin:five-four"])
 def test_full_kit_planner_plays_feet_as_planned_in_the_native_env(spec):
     song = load_song(spec, kit="full")
@@ -48,6 +49,7 @@ def test_full_kit_planner_plays_feet_as_planned_in_the_native_env(spec):
         assert {h["stick"] for h in log if h["drum"] == "kick"} == {"right foot"}
 
 
+@pytest.mark.slow
 def test_paper_kit_rollouts_have_no_pedals():
     song = load_song("builtin:rock-beat")
     ro = rollout(song.chain, baseline_task(), "zero", 1)

@@ -18,6 +18,7 @@ def song(tmp_path_factory):
     return make_midi(tmp_path_factory.mktemp("song") / "short.mid", [NOTES])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("guidance", ["residual", "warm-start"])
 def test_guided_training_runs_and_is_playable(guidance, song, tmp_path, capsys):
     run = tmp_path / guidance
@@ -81,6 +82,7 @@ def test_play_planner_policy(song, tmp_path, capsys):
     assert tp + fn == NUM_TARGETS
 
 
+@pytest.mark.slow
 def test_planner_state_init_run_and_zero_initial_residual(song, tmp_path, capsys):
     """train --planner-state-init is recorded in run.json; the residual actor's first actions are 0."""
     import torch

@@ -128,6 +128,7 @@ def scores():
     return out
 
 
+@pytest.mark.slow
 def test_planner_beats_the_baselines_by_a_margin(scores):
     assert scores["zero"] == 0.0
     at_least("planner/rock-beat/f1-over-random", scores["planner"] - scores["random"])
@@ -162,6 +163,7 @@ def test_planner_setup_is_cached_on_disk(tmp_path, monkeypatch, solved_poses_fil
     assert poses_path(timing) == poses_path(cfg)
 
 
+@pytest.mark.slow
 def test_poses_are_solved_alike_in_one_process_or_two(solved_poses_file):
     """The sticks' poses are solved side by side in forked workers (the test process's, with the cores
     this machine has) or one after the other here: the same arrays."""
@@ -174,6 +176,7 @@ def test_poses_are_solved_alike_in_one_process_or_two(solved_poses_file):
         np.testing.assert_array_equal(getattr(serial, k), getattr(cached, k), err_msg=k)
 
 
+@pytest.mark.slow
 def test_closed_loop_prediction_is_what_the_env_plays():
     """The planner's own plain-MuJoCo performance is the native env's: the F1 it predicts is the F1 evaluate
     measures, to the bit (the first 4 s of tom-fills, the default planner). That mjlab's env plays as the
@@ -193,6 +196,7 @@ def test_closed_loop_prediction_is_what_the_env_plays():
     assert native == pytest.approx(predicted, abs=1e-9)
 
 
+@pytest.mark.slow
 def test_planner_table_is_cached_by_chain_config_and_code(planner_caches, monkeypatch):
     from robot_drummer.planner import plan as PL
     from robot_drummer.planner.cache import table_path
@@ -241,6 +245,7 @@ def test_source_digest_covers_every_module_the_planner_imports():
     assert not outside
 
 
+@pytest.mark.slow
 def test_plan_song_is_pure(planner_caches):
     """The same inputs give an equal PlanResult, with or without the cache, in one process or two."""
     from robot_drummer.planner.plan import PlanResult, plan_song
@@ -324,6 +329,7 @@ def test_no_planner_function_is_longer_than_80_lines():
     assert not too_long, too_long
 
 
+@pytest.mark.slow
 def test_strikes_keep_a_substep_from_the_edges_of_their_step():
     """``edge_margin``: a depth landing inside its step is preferred to one at the step's edge substeps.
 

@@ -55,6 +55,7 @@ def five_four():
     return chain, cfg, plan, fixed, report
 
 
+@pytest.mark.slow
 def test_repair_fixes_wrong_strikes(five_four):
     chain, cfg, plan, fixed, report = five_four
     before = replay_f1(cfg, plan.commands, chain.targets, plan.start_step)
@@ -67,6 +68,7 @@ def test_repair_fixes_wrong_strikes(five_four):
     at_least("repair/five-four/gain", after - before)
 
 
+@pytest.mark.slow
 def test_repair_only_retimes_rows_the_table_has(five_four):
     """Every edited arm command is one of that arm's commands in the closed-loop table (shifted in time)."""
     _, _, plan, fixed, _ = five_four
@@ -84,6 +86,7 @@ def test_a_table_that_plays_every_strike_is_left_alone():
     assert report.examined == 0 and np.array_equal(fixed, plan.commands)
 
 
+@pytest.mark.slow
 def test_edits_that_lose_the_song_are_dropped(five_four, monkeypatch):
     """If the edited table scored below the original over the whole song, the original is returned."""
     chain, cfg, plan, _, _ = five_four
@@ -92,6 +95,7 @@ def test_edits_that_lose_the_song_are_dropped(five_four, monkeypatch):
     assert np.array_equal(fixed, plan.commands) and report.kept == 0
 
 
+@pytest.mark.slow
 def test_planner_repairs_its_closed_loop_table(five_four):
     chain, cfg, unrepaired, fixed, _ = five_four
     plan = Planner(chain, _with(cfg, repair=True))
@@ -102,6 +106,7 @@ def test_planner_repairs_its_closed_loop_table(five_four):
     )
 
 
+@pytest.mark.slow
 def test_planner_keeps_the_waist_feedback_that_plays_best(planner_caches):
     """fill-groove: the arms' strikes round the kit swing the shared waist; with the feedback variant tried
     too the planner keeps it (the F1 it gains: tests/floors.json), and the cached table says which it kept."""
@@ -130,6 +135,7 @@ def _ride_groove(bars: int = 4, bpm: float = 124.0) -> ContactChain:
     return ContactChain.from_hits(np.array(times), np.array(drums), fps=50.0, duration_s=times[-1] + 1.0)
 
 
+@pytest.mark.slow
 def test_planner_keeps_the_stick_assignment_that_plays_best(planner_caches):
     """Ride eighths with snare backbeats: the body-side costs give the backbeat's ride to the left stick
     and the snare to the right, which then has no time back round the ride's rim; the assignment that lets

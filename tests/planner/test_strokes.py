@@ -27,6 +27,7 @@ REST_TIPS = np.stack([HEADS["hihat"][0], HEADS["snare"][0]]) + [0, 0, 0.05]
 HH, SN, C1, RIDE = (DRUM_INDEX[d] for d in ("hihat", "snare", "cymbal1", "cymbal2"))
 
 
+@pytest.mark.slow
 def test_one_stick_restrikes_the_hihat_every_four_control_steps():
     """80 ms between strokes of one stick (the first planner needed ≥ 7 steps: 16ths at 140 BPM are 5.4)."""
     n, gap = 12, 4
@@ -123,6 +124,7 @@ def test_strikes_with_time_are_never_skipped():
     assert not a.skipped
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("song", ["hihat-140", "tom-fills", "five-four", "funk-16ths"])
 def test_planner_floor_on_hard_builtins(song):
     """The velocity-blind planner (its strokes time themselves to the MIDI onsets; with dynamics a
@@ -134,6 +136,7 @@ def test_planner_floor_on_hard_builtins(song):
     at_most(f"planner/{song}/timing-ms", abs(s["timing"]["mean_s"]) * 1000)
 
 
+@pytest.mark.slow
 def test_planner_floor_on_a_real_file(shared_midi):
     """GMD soul, its first 10 s (the whole file: bench/real_songs.py)."""
     chain = excerpt(load_song(shared_midi / "gmd_soul-groove10_102_beat_4-4.mid").chain, 10.0)
@@ -144,6 +147,7 @@ def test_planner_floor_on_a_real_file(shared_midi):
     at_least("planner/gmd-soul-10s/onset-f1", s["onset_f1"]["mean"])
 
 
+@pytest.mark.slow
 def test_planner_skips_what_it_has_no_time_for_on_a_dense_real_groove(shared_midi):
     """GMD funk, its first 5 s: hi-hat, ride and snare one or two steps apart; skipping what no stick has time
     for keeps the precision (F1 0.617 and precision 0.853 with an infinite skip cost, velocity-blind)."""

@@ -4,12 +4,14 @@ import json
 
 import numpy as np
 import pretty_midi
+import pytest
 from scipy.io import wavfile
 
 from robot_drummer.functional.velocity import force_to_velocity
 from robot_drummer.music.kit import DRUM_INDEX, DRUM_TO_GM_NOTE
 from robot_drummer.render.audio import SAMPLE_RATE, performance_audio, shift, write_wav
 from robot_drummer.render.midi_out import hits_to_midi, write_performance_midi
+from tests.floors import at_least
 
 HITS = [
     {"time_s": 0.25, "drum": "snare", "stick": "right", "force_n": 80.0, "result": "correct"},
@@ -76,6 +78,7 @@ def _window_rms(wave: np.ndarray, fs: int, t: float, length_s: float = 0.05) -> 
     return float(np.sqrt(np.mean(wave[a : a + int(length_s * fs)] ** 2)))
 
 
+@pytest.mark.slow
 def test_played_ghost_notes_are_quieter_in_the_wav_than_the_backbeats(tmp_path, capsys):
     """``play --audio`` of the ghost-note groove: the WAV's loudness in each snare hit's window follows
     the targets' order (rank correlation; backbeats share their window with a hi-hat, ghost notes do
@@ -99,6 +102,7 @@ def test_played_ghost_notes_are_quieter_in_the_wav_than_the_backbeats(tmp_path, 
         rho[name] = spearmanr(target, loud).statistic
         ghost = np.mean([x for x, v in zip(loud, target, strict=True) if v < 64])
         ratio[name] = np.mean([x for x, v in zip(loud, target, strict=True) if v >= 64]) / ghost
-    assert rho["dynamics"] > 0.6 and ratio["dynamics"] > 3.0, (rho, ratio)
+    at_least("play/ghost-notes/wav-loudness-spearman", rho["dynamics"])
+    at_least("play/ghost-notes/backbeat-over-ghost-loudness", ratio["dynamics"])
     assert rho["blind"] < 0.0 and ratio["blind"] < 1.0, (rho, ratio)
     assert "velocity MAE" in capsys.readouterr().out

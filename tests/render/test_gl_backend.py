@@ -9,6 +9,7 @@ import sys
 import pytest
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="EGL is the default on Linux only")
 def test_the_planner_importing_mujoco_first_still_gets_headless_egl():
     """play --video renders headless: the planner imports MuJoCo before mjlab (which also defaults to EGL) is

@@ -53,6 +53,7 @@ def _press(sim, pedal, amp, steps):
     return np.array([sim.advance(q) for _ in range(steps)])
 
 
+@pytest.mark.slow
 def test_a_kick_press_is_one_beater_hit_and_louder_when_harder(cfg):
     peaks = []
     for amp in (0.3, 0.5):
@@ -64,6 +65,7 @@ def test_a_kick_press_is_one_beater_hit_and_louder_when_harder(cfg):
     assert peaks[1] > 2 * peaks[0]
 
 
+@pytest.mark.slow
 def test_hihat_gentle_hold_closes_without_a_chick_and_a_hard_press_chicks(cfg):
     sim = FootSim(cfg)
     onsets = _press(sim, "hihat_pedal", FeetParams().hihat_hold, 12)

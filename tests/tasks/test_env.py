@@ -40,6 +40,7 @@ def _strike_action(target_offset_z: float) -> torch.Tensor:
     return torch.tensor((ik.qpos - q0) / TaskOptions().action_scale, dtype=torch.float32)
 
 
+@pytest.mark.slow
 def test_one_swing_into_the_snare_is_one_hit_and_resting_adds_none(env):
     env.reset()
     a = _strike_action(-0.03).expand(2, -1)  # aim 3 cm below the head: press and stay
@@ -79,6 +80,7 @@ def test_hit_state_machine_sees_one_substep_tap_and_ignores_wobble():
     assert onsets == [False, True, False, False, True, False, False, False, False, False]
 
 
+@pytest.mark.slow
 def test_song_command_segments_and_lookahead(env):
     env.reset()
     song = env.command_manager.get_term("song")

@@ -15,6 +15,7 @@ from robot_drummer.planner.scene import Scene, replay
 from robot_drummer.runs import make_env
 from robot_drummer.sim.robot import ACTUATED_JOINTS, rest_pose
 from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND
+from tests.floors import at_least
 
 NUM_ENVS = 12
 STEPS = 30
@@ -56,6 +57,7 @@ def played():
     return {psi: _play_plan(task.replace(planner_state_init=psi)) for psi in (False, True)}
 
 
+@pytest.mark.slow
 def test_episodes_start_in_the_planners_state(played):
     plan, start, qpos, qvel, _ = played[True]
     want_q, want_v = plan.states()
@@ -81,6 +83,7 @@ def test_states_are_the_planners_own_replay():
     np.testing.assert_array_equal(q2, qpos)  # plain MuJoCo is deterministic
 
 
+@pytest.mark.slow
 def test_from_the_planners_state_the_table_strikes_as_the_planner_does(played):
     """Mid-song episodes, playing the planner's table, hit what the planner's own performance hits."""
     _, start, _, _, hits = played[True]
@@ -99,6 +102,6 @@ def test_from_the_planners_state_the_table_strikes_as_the_planner_does(played):
 
     with_psi = agreement(start, hits)
     without = agreement(*(played[False][i] for i in (1, 4)))
-    # Measured 2026-12-16 with main 426df00's planner: 0.957 with, 0.826 without.
-    assert with_psi >= 0.9, (with_psi, without)
+    at_least("planner-state-init/hit-agreement", with_psi)
+    at_least("planner-state-init/hit-agreement-gain", with_psi - without)
     assert with_psi > without + 0.05, (with_psi, without)

@@ -17,6 +17,7 @@ from robot_drummer.tasks.drumming.drumming_env_cfg import make_drumming_env_cfg
 CHAIN = load_song("builtin:rock-beat").chain
 
 
+@pytest.mark.slow
 def test_each_env_simulates_its_worlds_motors_kit_and_sticks_and_senses_its_noise():
     task = TaskOptions(num_envs=6, randomize=1.0)
     env = make_env(CHAIN, task, "cpu", seed=2).unwrapped
