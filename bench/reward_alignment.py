@@ -86,7 +86,7 @@ def play(chain, task, tables: np.ndarray) -> tuple[dict[str, np.ndarray], np.nda
 
     v = len(tables)
     env = make_env(chain, task, backend="native", num_envs=v)
-    returns = {name: np.zeros(v) for name, w in env.weights.items() if w != 0.0}
+    returns = {row.name: np.zeros(v) for row, _, _ in env.rewards}  # the terms of weight ≠ 0
     hits = np.zeros((v, chain.num_steps, NUM_DRUMS), dtype=bool)
     try:
         with torch.inference_mode():

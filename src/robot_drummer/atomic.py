@@ -26,6 +26,14 @@ def write_text(path: str | Path, text: str) -> Path:
     return path
 
 
+def write_bytes(path: str | Path, data: bytes) -> Path:
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
+    return path
+
+
 def save_figure(fig, path: str | Path) -> Path:
     """Save a matplotlib figure (format from the suffix) atomically, and close it."""
     import matplotlib.pyplot as plt

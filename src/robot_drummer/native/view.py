@@ -14,7 +14,6 @@ from typing import TYPE_CHECKING
 
 import torch
 
-from robot_drummer.functional import mdp as F
 from robot_drummer.functional.hits import HitState
 
 if TYPE_CHECKING:
@@ -87,4 +86,4 @@ class NativeView:
         return self.env.prev_action
 
     def planner_action(self, offset: int) -> torch.Tensor:
-        return F.plan_action(self.env.plan, self.env.plan_start, self.env.song.step + offset)
+        return self.env.planner_action(offset)

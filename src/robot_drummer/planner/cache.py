@@ -19,6 +19,7 @@ import numpy as np
 
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.planner.cfg import PlannerCfg
+from robot_drummer.sim.cache import cache_root
 
 # Bump when the poses or leads of a configuration would come out differently for reasons the
 # source digest cannot see (e.g. a changed mesh): cached set-ups of older versions are ignored.
@@ -26,10 +27,8 @@ PLANNER_VERSION = 5
 
 
 def cache_dir() -> Path:
-    """Where planner set-ups are cached: ``$ROBOT_DRUMMER_CACHE`` or ``~/.cache/robot_drummer``."""
-    env = os.environ.get("ROBOT_DRUMMER_CACHE")
-    base = Path(env) if env else Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "robot_drummer"
-    return base / "planner"
+    """Where planner set-ups are cached: ``planner/`` in :func:`~robot_drummer.sim.cache.cache_root`."""
+    return cache_root() / "planner"
 
 
 def digest_files() -> list[Path]:

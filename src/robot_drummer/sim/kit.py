@@ -16,15 +16,19 @@ Toms are tilted towards the player, cymbals slightly.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import mujoco
 import numpy as np
-from mjlab.entity import EntityCfg
 
 from robot_drummer.scene_cfg import KitCfg
 from robot_drummer.sim.names import head_geom_name, skin_geom_name
 from robot_drummer.sim.pedals import add_pedals
 from robot_drummer.sim.robot import DRUM_CONAFFINITY
 from robot_drummer.sim.visual import BRONZE, HEAD, add_cymbal, add_shell, add_stand
+
+if TYPE_CHECKING:
+    from mjlab.entity import EntityCfg
 
 # The shells' wraps (the drum roll's colours); heads are coated white, cymbals bronze (sim/visual.py).
 COLORS: dict[str, tuple[float, float, float, float]] = {
@@ -97,5 +101,8 @@ def kit_spec(cfg: KitCfg | None = None, pedals: bool = False) -> mujoco.MjSpec:
 
 
 def kit_entity_cfg(cfg: KitCfg | None = None, pedals: bool = False) -> EntityCfg:
+    """mjlab EntityCfg of the kit (``pedals``: + the bass drum and the pedals)."""
+    from mjlab.entity import EntityCfg
+
     cfg = cfg or KitCfg()
     return EntityCfg(spec_fn=lambda: kit_spec(cfg, pedals))

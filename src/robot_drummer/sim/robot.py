@@ -19,14 +19,18 @@ arms (the paper's remedy for sagging arms).
 from __future__ import annotations
 
 import re
+from types import ModuleType
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
-from mjlab.actuator import BuiltinPositionActuatorCfg
-from mjlab.asset_zoo.robots.unitree_g1 import g1_constants as g1
-from mjlab.entity import EntityArticulationInfoCfg, EntityCfg
 
 from robot_drummer.scene_cfg import DrummerCfg, PDGains, StickCfg
+from robot_drummer.sim.cache import cached_json
+
+if TYPE_CHECKING:
+    from mjlab.actuator import BuiltinPositionActuatorCfg
+    from mjlab.entity import EntityCfg
 from robot_drummer.sim.names import ACTUATED_JOINTS, LEG_JOINTS, STICKS, TIP_GEOMS, TIP_SITES
 
 # Bits: stick tips collide only with drum heads (contype 2 vs conaffinity 2).
@@ -98,9 +102,18 @@ def _add_foot(spec: mujoco.MjSpec, side: str) -> None:
     )
 
 
+def mjlab_g1() -> ModuleType:
+    """mjlab's G1 (its MJCF and motor configs), imported when a scene is first built: a process that
+    finds its scene in the cache (:func:`robot_drummer.sim.scene.compile_scene`) never loads mjlab."""
+    import mjlab  # noqa: F401 -- first: mjlab's __init__ loads this project's task entry point
+    from mjlab.asset_zoo.robots.unitree_g1 import g1_constants
+
+    return g1_constants
+
+
 def drummer_spec(stick: StickCfg = StickCfg(), legs: bool = False) -> mujoco.MjSpec:
     """MjSpec of the fixed-base, 15-joint G1 with sticks (``legs``: + LEG_JOINTS and the balls of the feet)."""
-    spec = g1.get_spec()
+    spec = mjlab_g1().get_spec()
     keep = set(ACTUATED_JOINTS) | (set(LEG_JOINTS) if legs else set())
     for j in list(spec.joints):
         if j.name not in keep:
@@ -123,8 +136,10 @@ def drummer_spec(stick: StickCfg = StickCfg(), legs: bool = False) -> mujoco.MjS
 def actuator_cfgs(gains: PDGains = PDGains(), legs: bool = False) -> tuple[BuiltinPositionActuatorCfg, ...]:
     """One PD actuator config per joint, with the G1 motor's effort limit and armature; the legs' (``legs``)
     with the G1 config's own PD gains (the paper has none for them)."""
+    from mjlab.actuator import BuiltinPositionActuatorCfg
+
     motor_of: dict[str, BuiltinPositionActuatorCfg] = {}
-    for act in g1.G1_ARTICULATION.actuators:
+    for act in mjlab_g1().G1_ARTICULATION.actuators:
         if not isinstance(act, BuiltinPositionActuatorCfg):  # mjlab types the tuple as the base ActuatorCfg
             raise TypeError(f"G1 actuator {act.target_names_expr} is a {type(act).__name__}, not a position actuator")
         for expr in act.target_names_expr:
@@ -151,6 +166,8 @@ def drummer_entity_cfg(cfg: DrummerCfg | None = None, legs: bool = False) -> Ent
     The initial state is the gravity rest pose of ``default_pose``; actions are
     offsets from ``default_pose`` itself (q_d = β·a + q0), set in the env config.
     """
+    from mjlab.entity import EntityArticulationInfoCfg, EntityCfg
+
     cfg = cfg or DrummerCfg()
     stick = cfg.stick
     return EntityCfg(
@@ -169,9 +186,11 @@ def drummer_entity_cfg(cfg: DrummerCfg | None = None, legs: bool = False) -> Ent
 
 def leg_gains(name: str) -> tuple[float, float]:
     """(Kp, Kd) of a leg joint: the G1 config's (mjlab's asset zoo)."""
+    from mjlab.actuator import BuiltinPositionActuatorCfg
+
     motor = next(
         a
-        for a in g1.G1_ARTICULATION.actuators
+        for a in mjlab_g1().G1_ARTICULATION.actuators
         if isinstance(a, BuiltinPositionActuatorCfg) and any(re.fullmatch(e, name) for e in a.target_names_expr)
     )
     return motor.stiffness, motor.damping
@@ -183,9 +202,14 @@ def rest_pose(cfg: DrummerCfg | None = None, iterations: int = 100, legs: bool =
     With the paper's gains the arms sag visibly under gravity (≈0.12 rad at the
     wrists), so episodes start in this equilibrium rather than in the commanded
     pose — otherwise every reset would drop the sticks onto the drums. Solved by
-    the fixed point q = q0 − τ_gravity(q) / Kp on the plain MuJoCo model.
+    the fixed point q = q0 − τ_gravity(q) / Kp on the plain MuJoCo model. Cached on disk
+    (:mod:`robot_drummer.sim.cache`).
     """
     cfg = cfg or DrummerCfg()
+    return cached_json("rest_pose", (cfg, iterations, legs), lambda: _solve_rest_pose(cfg, iterations, legs))
+
+
+def _solve_rest_pose(cfg: DrummerCfg, iterations: int, legs: bool) -> dict[str, float]:
     model = drummer_spec(cfg.stick, legs).compile()
     data = mujoco.MjData(model)
     joints = ACTUATED_JOINTS + (LEG_JOINTS if legs else ())

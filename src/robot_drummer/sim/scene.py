@@ -8,17 +8,20 @@ simulate the same compiled model.
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
-from mjlab.scene import Scene, SceneCfg
-from mjlab.sim import MujocoCfg
 
 from robot_drummer.scene_cfg import DrummerCfg, KitCfg
-from robot_drummer.sim.hits import DrumHitSensorCfg, PedalHitSensorCfg
+from robot_drummer.sim.cache import cached_model, source_file
 from robot_drummer.sim.kit import kit_entity_cfg
 from robot_drummer.sim.names import KIT, ROBOT, scoped
 from robot_drummer.sim.robot import ACTUATED_JOINTS, drummer_entity_cfg
+
+if TYPE_CHECKING:
+    from mjlab.scene import SceneCfg
+    from mjlab.sim import MujocoCfg
 
 # Solver effort per physics step: contacts here are point-on-plane presses
 # with condim 1, which converge in a handful of iterations.
@@ -36,6 +39,11 @@ def drumming_scene_cfg(
 ) -> SceneCfg:
     """mjlab SceneCfg of ``num_envs`` drummers, each with a kit and a hit sensor (``full_kit``: the legs
     actuated, the pedals and their hit sensor, :mod:`robot_drummer.sim.pedals`)."""
+    import mjlab  # noqa: F401 -- first: mjlab's __init__ loads this project's task entry point
+    from mjlab.scene import SceneCfg
+
+    from robot_drummer.sim.sensors import DrumHitSensorCfg, PedalHitSensorCfg
+
     sensors: tuple = (DrumHitSensorCfg(force_threshold=force_threshold, decimation=decimation),)
     if full_kit:
         sensors += (PedalHitSensorCfg(force_threshold=force_threshold, decimation=decimation),)
@@ -50,6 +58,8 @@ def drumming_scene_cfg(
 
 def mujoco_cfg(physics_dt: float) -> MujocoCfg:
     """Physics options of the scene (applied by mjlab, and by :func:`compile_scene`)."""
+    from mjlab.sim import MujocoCfg
+
     return MujocoCfg(timestep=physics_dt, iterations=SOLVER_ITERATIONS, ls_iterations=LINESEARCH_ITERATIONS)
 
 
@@ -65,12 +75,21 @@ def compile_scene(
     """The plain-MuJoCo model of one drummer's scene, with the env's physics options.
 
     ``spec_fn`` edits the scene's MjSpec before it compiles (the native backend adds read-only sensors).
+    mjlab compiles it (its entities and sensors); the model is cached on disk
+    (:mod:`robot_drummer.sim.cache`), so a process that finds it there loads no mjlab.
     """
-    cfg = drumming_scene_cfg(drummer, kit, force_threshold, decimation, full_kit=full_kit)
-    cfg.spec_fn = spec_fn
-    model = Scene(cfg, "cpu").compile()
-    mujoco_cfg(physics_dt).apply(model)
-    return model
+    key = (drummer, kit, physics_dt, force_threshold, decimation, spec_fn, full_kit)
+
+    def build() -> mujoco.MjModel:
+        from mjlab.scene import Scene
+
+        cfg = drumming_scene_cfg(drummer, kit, force_threshold, decimation, full_kit=full_kit)
+        cfg.spec_fn = spec_fn
+        model = Scene(cfg, "cpu").compile()
+        mujoco_cfg(physics_dt).apply(model)
+        return model
+
+    return cached_model(key, build, source_file(spec_fn))
 
 
 def actuated_joint_indices(

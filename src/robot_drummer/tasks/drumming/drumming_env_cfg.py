@@ -177,7 +177,7 @@ def make_drumming_env_cfg(
         sim=SimulationCfg(
             nconmax=24 if opts.full_kit else 16, njmax=96 if opts.full_kit else 64, mujoco=mujoco_cfg(opts.physics_dt)
         ),
-        viewer=viewer_config(),
+        viewer=viewer_config(opts.full_kit),
         episode_length_s=max_episode_steps(segments, opts) / hz,
         scale_rewards_by_dt=False,
         is_finite_horizon=True,

@@ -15,8 +15,8 @@ import torch
 from mjlab.managers.scene_entity_config import SceneEntityCfg
 
 from robot_drummer.music.kit import DRUMS
-from robot_drummer.sim.hits import DrumHitSensor
 from robot_drummer.sim.names import ACTUATED_JOINTS, HIT_SENSOR, KIT, ROBOT, TIP_SITES
+from robot_drummer.sim.sensors import DrumHitSensor
 from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND, SongCommand
 
 if TYPE_CHECKING:
