@@ -296,12 +296,12 @@ class NativePlayEnv(NativeTrainEnv):
         self.start_step = int(self.song.contact_steps[self.song.seg_first[0]]) - task.lead_in_steps
         self.end_step = int(self.song.seg_end_step[0]) + task.tail_steps
 
-    def reset(self) -> TensorDict:  # ty: ignore[invalid-method-override]
+    def reset(self) -> TensorDict:  # ty: ignore[incompatible-method-override]
         """All rollouts at the start of the song, in the rest pose; the first observation."""
         obs, _ = super().reset()
         return obs
 
-    def step(self, action: torch.Tensor) -> TensorDict:  # ty: ignore[invalid-method-override]
+    def step(self, action: torch.Tensor) -> TensorDict:  # ty: ignore[incompatible-method-override]
         """Step every rollout by one env step with ``action [R, 15]``; the next observation (its hits:
         :meth:`step_hits`)."""
         obs, _, _, _ = super().step(action)

@@ -3,7 +3,7 @@
 The closed-loop variants (each distinct stick assignment × each waist feedback) and the open-loop
 replay are independent deterministic simulations, so they run in forked worker processes where the
 machine has the cores: a forked worker starts at once and shares the compiled scene (a spawned one
-would import mjlab again, ≈ 8 s). The result is the same in any order and with any worker count.
+would import the stack again). The result is the same in any order and with any worker count.
 Workers report their progress in batches through the result queue; the parent draws one bar with
 the total of every job's steps, so it can show an ETA.
 """
