@@ -21,6 +21,9 @@ def test_play_full_kit_writes_kick_chick_and_open_hihat(tmp_path, capsys):
     assert {36, 42, 46, 38} <= pitches  # kick, closed and open hi-hat, snare
     hits = json.loads((out / "hits.json").read_text())["hits"]
     assert sum(h["drum"] == "kick" for h in hits) == 12
+    assert {h["stick"] for h in hits if h["drum"] == "kick"} == {"right foot"}
+    correct_hihat = [h["articulation"] for h in hits if h["drum"] == "hihat" and h["result"] == "correct"]
+    assert set(correct_hihat) == {"open", "closed"}
     assert (out / "drumroll.png").stat().st_size > 0
 
 
@@ -33,8 +36,9 @@ def test_evaluate_full_kit_prints_the_limbs_table_and_json(tmp_path, capsys):
     assert rc == 0 and "Full kit" in text and "right foot F1" in text
     rep = json.loads(out.read_text())
     scores = next(iter(rep["runs"].values()))
-    assert scores["kit"] == "full" and scores["per_limb"]["left foot"]["f1"]["mean"] == 1.0
-    assert scores["per_drum"]["hihat_pedal"]["targets"] == 8
+    assert scores["kit"] == "full" and set(scores["per_limb"]) == {"sticks", "right foot", "left foot"}
+    assert scores["per_limb"]["right foot"]["f1"]["mean"] == scores["per_limb"]["left foot"]["f1"]["mean"] == 1.0
+    assert scores["per_drum"]["hihat_pedal"]["targets"] == 8 and "kick" in scores["per_drum"]
 
 
 @pytest.mark.parametrize(

@@ -25,5 +25,6 @@ def test_mjlab_and_native_play_the_same_kicks_chicks_and_hihat_states(tmp_path):
     assert np.array_equal(native.pedals.hihat_closed[:, :-1], mjlab.pedals.hihat_closed[:, :-1])
     assert np.allclose(native.pedals.force, mjlab.pedals.force, atol=0.05)  # float32 vs float64 contact forces
     targets, played = native.whole_kit(0)
+    assert targets.shape[1] == played.shape[1] == 8  # six heads, the kick and the hi-hat pedal
     assert (targets & played)[:, 6:].sum() == 3  # both kicks and the chick
     assert native.hihat_closed(0)[np.flatnonzero(song.feet.hihat_open)].tolist() == [False]

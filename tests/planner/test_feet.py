@@ -26,27 +26,9 @@ def test_feet_plan_lands_every_kick_and_keeps_the_hihat_closed_for_closed_notes(
     assert p.kick_press[0] < p.kick_press[1] and p.chick_press[0] < p.chick_press[1]
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("spec", ["builtin:open-hihat", "builtin:five-four"])
-def test_full_kit_planner_plays_feet_as_planned_in_the_native_env(spec):
-    song = load_song(spec, kit="full")
-    ro = rollout(song.chain, baseline_task(kit="full"), "planner", 1, feet=song.feet)
-    sc = score_rollouts(ro)
-    assert sc["kit"] == "full" and set(sc["per_limb"]) == {"sticks", "right foot", "left foot"}
-    assert sc["per_limb"]["right foot"]["f1"]["mean"] == 1.0
-    assert sc["per_limb"]["left foot"]["f1"]["mean"] == 1.0
-    assert set(sc["per_drum"]) >= {"kick", "hihat_pedal"}
-    targets, executed = ro.whole_kit(0)
-    assert targets.shape[1] == executed.shape[1] == 8
-    if spec == "builtin:open-hihat":
-        assert song.feet.hihat_open.sum() == 8
-        assert sc["articulation_accuracy"]["mean"] == 1.0
-        log = ro.hit_log(0)
-        assert {h["articulation"] for h in log if h["drum"] == "hihat" and h["result"] == "correct"} == {
-            "open",
-            "closed",
-        }
-        assert {h["stick"] for h in log if h["drum"] == "kick"} == {"right foot"}
+# The planner's feet played in the native env, per limb and articulation: tests/test_cli_full_kit.py (play
+# builtin:open-hihat, evaluate builtin:five-four through the CLI: the same rollouts) and, against mjlab,
+# tests/native/test_full_kit_equivalence.py.
 
 
 @pytest.mark.slow
