@@ -179,13 +179,15 @@ def test_poses_are_solved_alike_in_one_process_or_two(solved_poses_file):
 @pytest.mark.slow
 def test_closed_loop_prediction_is_what_the_env_plays():
     """The planner's own plain-MuJoCo performance is the native env's: the F1 it predicts is the F1 evaluate
-    measures, to the bit (the first 4 s of tom-fills, the default planner). That mjlab's env plays as the
-    native one is the lockstep test's (tests/native/test_equivalence.py, step by step) and, over a whole
-    song, test_trained_run_scores_alike_on_native_and_mjlab's (tests/native/test_run_backends.py)."""
+    measures, to the bit (the first 4 s of tom-fills; of the default planner's variants the one it keeps there,
+    trying which is tests/planner/test_repair.py's). That mjlab's env plays as the native one is the lockstep
+    test's (tests/native/test_equivalence.py, step by step) and, over a whole song,
+    test_trained_run_scores_alike_on_native_and_mjlab's (tests/native/test_run_backends.py)."""
+    from robot_drummer.planner.assign import AssignCosts
     from robot_drummer.planner.plan import Planner
 
     chain = excerpt(load_song("builtin:tom-fills").chain, 4.0)
-    task = TaskOptions(planner=PlannerParams(timing="best"))
+    task = TaskOptions(planner=PlannerParams(timing="best", assignments=(AssignCosts(),), waist_damping=(0.0,)))
     plan = Planner(chain, task.planner_cfg())  # the rollout's window: the play env reads this table from the cache
     assert plan.timing is not None and plan.timing.predictions > len(chain)
     assert set(plan.simulated_f1) == {"open-loop", "closed-loop"}
