@@ -154,7 +154,7 @@ def first(cell: str) -> str:
 REAL_FILE = ("gmd_", "slakh_")  # the four files of ../shared/midi; the other rows are built-in songs
 
 # Quoted from the paper (its table or section named), not measured here.
-PAPER_SPECIALISTS = "Table I: PPO specialists 0.878–0.985 on 8 rock and metal songs"
+PAPER_SPECIALISTS = "Table I: PPO specialists 0.878–0.985 on 8 rock and metal songs (not distributed)"
 PAPER_KIT = "six drums played by the sticks, no kick; one intensity"
 PAPER_GENERALIST = 'a six-song PPO policy is "substantially worse on each song than specialist policies"'
 PAPER_TIME = "2–3 h per song on an RTX 4090 with 8,192 envs (8–9 h without temporal decomposition)"
