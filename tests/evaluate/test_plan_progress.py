@@ -30,10 +30,10 @@ def planned(monkeypatch):
         raise PlannedError
 
     import robot_drummer.evaluate.rollout as rollout_module
+    import robot_drummer.mdp.episode as episode
     import robot_drummer.native.env as native_env
-    import robot_drummer.tasks.drumming.drumming_env_cfg as env_cfg
 
-    for module in (rollout_module, native_env, env_cfg):
+    for module in (rollout_module, native_env, episode):  # episode: the home the others import it from
         monkeypatch.setattr(module, "plan_for_env", plan_for_env)
     return calls
 

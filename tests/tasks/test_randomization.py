@@ -40,12 +40,17 @@ def test_each_env_simulates_its_worlds_motors_kit_and_sticks_and_senses_its_nois
             np.testing.assert_allclose(shift, worlds[w].kit_shift_m, atol=1e-6)
             np.testing.assert_allclose(np.linalg.norm(simulated[i] - d.xpos[snare]), worlds[w].kit_shift_m, atol=1e-6)
         assert len(set(term.world.tolist())) > 1
+        # The sensed observation rows carry the world's noise (the table's noisy param), the others none.
+        obs = env.observation_manager
+        joints = obs.get_term_cfg("actor", "joint_pos")
+        goals = obs.get_term_cfg("actor", "contact_goals")
+        assert joints.params["noisy"] and "noisy" not in goals.params
+        clean = joints.func(env, **(joints.params | {"noisy": False}))
         term.noise_std[:] = 0.1
-        clean = mdp.joint_pos_rel(env, mdp.ROBOT_CFG)
-        noisy = mdp.with_world_noise(env, mdp.joint_pos_rel, asset_cfg=mdp.ROBOT_CFG)
-        assert (noisy - clean).abs().max() > 0.01
+        assert (joints.func(env, **joints.params) - clean).abs().max() > 0.01
+        torch.testing.assert_close(goals.func(env, **goals.params), goals.func(env, **goals.params))
         term.noise_std[:] = 0.0
-        torch.testing.assert_close(mdp.with_world_noise(env, mdp.joint_pos_rel, asset_cfg=mdp.ROBOT_CFG), clean)
+        torch.testing.assert_close(joints.func(env, **joints.params), clean)
     finally:
         env.close()
 

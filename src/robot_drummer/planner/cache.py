@@ -34,9 +34,9 @@ def cache_dir() -> Path:
 def digest_files() -> list[Path]:
     """The source files a planner table depends on: planner/, sim/, and the modules outside them that
     they import (hit detection and a hit's velocity, the kit and scene settings, the F1 that picks
-    variants, the chain, the error class their checks raise)."""
+    variants, the chain, the error class their checks raise, the scene cache's file writes)."""
     root = Path(__file__).resolve().parents[1]
-    outside = ("errors.py", "functional/hits.py", "functional/velocity.py", "metrics.py", "scene_cfg.py")
+    outside = ("atomic.py", "errors.py", "functional/hits.py", "functional/velocity.py", "metrics.py", "scene_cfg.py")
     outside += ("music/chain.py", "music/kit.py", "music/feet.py")
     return sorted([*(root / "planner").glob("*.py"), *(root / "sim").glob("*.py"), *(root / f for f in outside)])
 
