@@ -151,3 +151,18 @@ def bench_main(name: str, argv: list[str], monkeypatch) -> int:
     monkeypatch.syspath_prepend(str(root / "bench"))
     monkeypatch.setattr(sys, "argv", [f"bench/{name}.py", *argv])
     return importlib.import_module(name).main()
+
+
+def other_value(s):
+    """A valid value of the generated setting ``s`` (``options.fields``) other than its default."""
+    if s.kind is bool:
+        return not s.default
+    if s.choices is not None:
+        return next(c for c in s.choices if c != s.default)
+    if s.many:
+        return tuple(v + 1 for v in s.default)
+    if s.default is None:
+        return 2
+    if s.kind is int:
+        return s.default + 1
+    return s.default / 2 if s.default else 0.25

@@ -27,6 +27,7 @@ from robot_drummer.options.presets import PRESETS
 from robot_drummer.options.task import GUIDE_EDGE_MARGIN, GUIDE_PLANNER_TIMING, RewardWeights, TaskOptions
 from robot_drummer.planner.params import TIMINGS, PlannerParams
 from robot_drummer.runs import RunConfig, new_run_config
+from tests.helpers import other_value
 
 # train's own parameters: what to train on and how to run, not settings of the run's options.
 TRAIN_PARAMETERS = {
@@ -98,18 +99,6 @@ def test_no_command_spells_a_setting_by_hand():
     assert task_flags["--guide-timing"].choices == TIMINGS
 
 
-def _other_value(s):
-    if s.kind is bool:
-        return not s.default
-    if s.choices is not None:
-        return next(c for c in s.choices if c != s.default)
-    if s.many:
-        return tuple(v + 1 for v in s.default)
-    if s.default is None:
-        return 2
-    return s.default + 1 if s.kind is int else s.default / 2
-
-
 def _argv(s, value) -> list[str]:
     if s.kind is bool:
         return [f"--no-{s.flag}" if s.default else f"--{s.flag}"]
@@ -120,7 +109,7 @@ def _argv(s, value) -> list[str]:
 
 @pytest.mark.parametrize("s", TRAIN_SETTINGS, ids=lambda s: s.path)
 def test_each_flag_sets_its_field(s):
-    value = _other_value(s)
+    value = other_value(s)
     args = _subparser("train").parse_args(["--song", "builtin:rock-beat", *_argv(s, value)])
     changes = given(args, TRAIN_SETTINGS)
     assert changes == {s.path: value}

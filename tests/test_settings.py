@@ -30,6 +30,7 @@ from robot_drummer.options.presets import DEFAULT_PRESET, PRESETS
 from robot_drummer.options.task import RewardWeights, TaskOptions
 from robot_drummer.planner.params import PlannerParams
 from robot_drummer.runs import RunConfig, new_run_config
+from tests.helpers import other_value
 
 SONG = "builtin:rock-beat"
 # Fields of TaskOptions, RewardWeights and PPOOptions with no flag, by design (knob(expose=False), or data
@@ -70,21 +71,6 @@ def test_every_field_has_a_flag_or_is_listed_without_one():
     planner_data = {p for p in fields if p.startswith("task.planner.") and p.rsplit(".", 1)[1] not in PLANNER_FLAGS}
     assert fields - flagged == set(NO_FLAG) | planner_data
     assert flagged <= fields  # and no flag of a field that is gone
-
-
-def _other(s) -> Any:
-    """A valid value of setting ``s`` other than its default."""
-    if s.kind is bool:
-        return not s.default
-    if s.choices is not None:
-        return next(c for c in s.choices if c != s.default)
-    if s.many:
-        return tuple(v + 1 for v in s.default)
-    if s.default is None:
-        return 2
-    if s.kind is int:
-        return s.default + 1
-    return s.default / 2 if s.default else 0.25
 
 
 def _argv(s, value) -> list[str]:
@@ -128,7 +114,7 @@ def _json(value: Any) -> Any:
 
 @pytest.mark.parametrize("s", OPTION_SETTINGS, ids=lambda s: s.path)
 def test_the_cli_changes_the_field_and_nothing_else(s, tmp_path):
-    value = _other(s)
+    value = other_value(s)
     base = _cli_config(tmp_path)
     if s.path in REFUSED:
         with pytest.raises(UsageError, match=REFUSED[s.path]) as err:
@@ -177,7 +163,7 @@ SPEC_SETTINGS = tuple(s for s in OPTION_SETTINGS if s.path not in BUDGET_OWNED)
 
 @pytest.mark.parametrize("s", SPEC_SETTINGS, ids=lambda s: s.path)
 def test_a_spec_changes_the_field_and_nothing_else(s, tmp_path):
-    value = _other(s)
+    value = other_value(s)
     if s.path in REFUSED:
         with pytest.raises(UsageError, match=REFUSED[s.path]) as err:
             _spec_configs(tmp_path, _table(s.path, value))
@@ -223,7 +209,7 @@ def test_the_cli_setting_reaches_the_env_config(path, tmp_path):
     from robot_drummer.options.task import REWARD_TERMS
 
     s = next(s for s in OPTION_SETTINGS if s.path == path)
-    value = _other(s)
+    value = other_value(s)
     base, cfg = _cli_config(tmp_path), _cli_config(tmp_path, *_argv(s, value))
     assert _mdp(cfg.task) != _mdp(base.task)
     if path.startswith("task.rewards."):  # the weight of its term, exactly, and nothing else
