@@ -4,9 +4,15 @@ from __future__ import annotations
 
 import os
 import shutil
+import sys
 from pathlib import Path
 
 import pytest
+
+# The offscreen GL backend robot_drummer's own import chooses (headless EGL), set before any test module
+# imports MuJoCo itself: MuJoCo reads MUJOCO_GL once, at its first import in the process.
+if sys.platform.startswith("linux"):
+    os.environ.setdefault("MUJOCO_GL", "egl")
 
 from tests.helpers import SHARED_MIDI
 

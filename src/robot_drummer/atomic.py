@@ -7,16 +7,22 @@ from __future__ import annotations
 
 import json
 import os
+import tempfile
 from pathlib import Path
 
 
 def write_bytes(path: str | Path, data: bytes) -> Path:
-    """``data`` into ``path`` through a temporary file of this process (concurrent writers of one cache
-    entry each replace it whole)."""
+    """``data`` into ``path`` through a temporary file of its own (concurrent writers of one cache entry
+    each replace it whole); a failed write leaves no temporary file."""
     path = Path(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
     return path
 
 

@@ -46,12 +46,18 @@ def test_the_rest_pose_is_cached_by_its_configuration(tmp_path, monkeypatch):
     assert len(list((tmp_path / "scene").glob("rest_pose-*.json"))) == 2
 
 
+def _edit(spec: mujoco.MjSpec) -> None:
+    """A spec edit (module-level: the cache keys it by name and by its file)."""
+
+
 def test_the_key_covers_the_code_and_the_spec_edit(tmp_path, monkeypatch):
     monkeypatch.setenv("ROBOT_DRUMMER_CACHE", str(tmp_path))
     key = (DrummerCfg(), KitCfg(), 0.005)
     assert cache.entry_path("model", key, ".mjb") == cache.entry_path("model", key, ".mjb")
     assert cache.entry_path("model", key, ".mjb") != cache.entry_path("model", key, ".mjb", (__file__,))
-    assert cache.entry_path("model", key, ".mjb") != cache.entry_path("model", (*key, print), ".mjb")
+    assert cache.entry_path("model", key, ".mjb") != cache.entry_path("model", (*key, _edit), ".mjb")
+    with pytest.raises(ValueError, match="module-level function"):  # a lambda has no name to key it by
+        cache.entry_path("model", (*key, lambda spec: None), ".mjb")
 
 
 @pytest.mark.slow

@@ -292,6 +292,8 @@ class NativePlayEnv(NativeTrainEnv):
             progress=progress,
         )
         self.perturbation = self.worlds[0]
+        # The observation noise of the rollouts starts at the caller's reset (the constructor's drew some).
+        self._noise = torch.Generator().manual_seed(seed)
         # The play episode: one segment = the whole song, from its lead-in to its tail.
         self.start_step = int(self.song.contact_steps[self.song.seg_first[0]]) - task.lead_in_steps
         self.end_step = int(self.song.seg_end_step[0]) + task.tail_steps

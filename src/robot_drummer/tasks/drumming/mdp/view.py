@@ -16,7 +16,6 @@ from mjlab.managers.scene_entity_config import SceneEntityCfg
 
 from robot_drummer.music.kit import DRUMS
 from robot_drummer.sim.names import ACTUATED_JOINTS, HIT_SENSOR, KIT, ROBOT, TIP_SITES
-from robot_drummer.sim.sensors import DrumHitSensor
 from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND, SongCommand
 
 if TYPE_CHECKING:
@@ -24,6 +23,7 @@ if TYPE_CHECKING:
     from mjlab.managers.manager_base import ManagerTermBaseCfg
 
     from robot_drummer.mdp.terms import ObservationTerm, RewardTerm
+    from robot_drummer.sim.sensors import DrumHitSensor
 
 ACTION_NAME = "joint_pos"  # the action term's name in the env config
 
@@ -35,6 +35,10 @@ def song_command(env: ManagerBasedRlEnv, command_name: str = SONG_COMMAND) -> So
 
 
 def hit_sensor(env: ManagerBasedRlEnv, sensor_name: str = HIT_SENSOR) -> DrumHitSensor:
+    # Imported here: the task's entry point imports this module, and sim.sensors may be the module
+    # whose import of mjlab loads that entry point.
+    from robot_drummer.sim.sensors import DrumHitSensor
+
     sensor = env.scene[sensor_name]
     assert isinstance(sensor, DrumHitSensor)
     return sensor
