@@ -133,7 +133,8 @@ class NativeTrainEnv(VecEnv):
         self.common_step_counter = 0
         self.cfg = NativeEnvCfg(task)
         self.terms = list(table.observation_terms(task))  # the observation's terms, in order
-        self.observation_rows = [table.observation(name) for name in self.terms]
+        rows = [table.observation(name) for name in self.terms]
+        self.observation_rows = [(row, row.params(task)) for row in rows]  # params: read once, not per step
         self.rewards = [(row, w, p) for row, w, p in table.rewards_of(task) if w != 0.0 and not play]
         self.episode_sums = {row.name: torch.zeros(n) for row, _, _ in table.rewards_of(task)}
 
@@ -251,10 +252,10 @@ class NativeTrainEnv(VecEnv):
         """Each observation term's value (the actor's and the critic's: one group), with each world's
         noise on what the robot senses (never on the song, the action or the plan)."""
         view = NativeView(self, None, stale=False)
-        values = {row.name: row.fn(view, **row.params(self.task)).float() for row in self.observation_rows}
+        values = {row.name: row.fn(view, **params).float() for row, params in self.observation_rows}
         if self.noise_std.any():
             sigma = self.noise_std[torch.from_numpy(self.sim.world)][:, None]
-            for row in self.observation_rows:
+            for row, _ in self.observation_rows:
                 if row.sensed:
                     values[row.name] = values[row.name] + sigma * torch.randn(
                         values[row.name].shape, generator=self._noise

@@ -10,6 +10,7 @@ and ``qacc`` are those of the last substep's start (float32, as the reward terms
 
 from __future__ import annotations
 
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import torch
@@ -36,7 +37,7 @@ class NativeView:
     def song(self) -> SongTimeline:
         return self.env.song
 
-    @property
+    @cached_property  # read by several reward rows and the score of one step: computed once
     def drum_hits(self) -> torch.Tensor:
         return torch.from_numpy(self._hits().hits.any(axis=1))
 
