@@ -28,7 +28,7 @@ def _tensorboard_steps(run: Path, tag: str) -> list[int]:
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
     acc = EventAccumulator(str(run))
-    acc.Reload()  # applies the purge a resumed writer asks for
+    acc.Reload()
     return [e.step for e in acc.Scalars(tag)]
 
 
@@ -60,6 +60,7 @@ def test_sigkill_mid_run_then_resume_gives_one_row_per_iteration(tmp_path):
     assert latest_checkpoint(run).name == f"model_{k + 2}.pt"
     assert not list(run.glob(".*.tmp"))
     assert _tensorboard_steps(run, "Drumming/train_f1") == list(range(k + 3))
+    assert len(list(run.glob("*tfevents*"))) == 2  # the merged history and the resumed writer's file
     # The killed run logged mean rewards up to the checkpoint: TensorBoard keeps exactly those, drops what the
     # killed run logged after the checkpoint, and the resumed run adds none while its episode buffer refills.
     rewarded = [int(r["iteration"]) for r in before[: k + 1] if r["mean_reward"] != ""]
@@ -136,3 +137,29 @@ def test_the_guard_sees_nan_and_inf(bad):
     assert non_finite(x) is None
     x[1, 2] = bad
     assert non_finite(x) == f"{'NaN' if bad != bad else 'Inf'} in 1 of 12 values"
+
+
+def test_truncate_events_keeps_the_steps_up_to_the_checkpoint_whatever_the_file_names(tmp_path):
+    """A resumed writer's file may sort before the killed run's (same second, lower pid): the merge still cuts."""
+    from torch.utils.tensorboard import SummaryWriter
+
+    from robot_drummer.train import truncate_events
+
+    killed = SummaryWriter(log_dir=str(tmp_path), filename_suffix="")
+    for step in range(4):
+        killed.add_scalar("x", float(step), step)
+    killed.close()
+    (old,) = tmp_path.glob("*tfevents*")
+    old.rename(tmp_path / "events.out.tfevents.9999999999.host.1.0")  # sorts after any writer opened now
+    truncate_events(tmp_path, 1)
+    resumed = SummaryWriter(log_dir=str(tmp_path))
+    for step in (2, 3):
+        resumed.add_scalar("x", 10.0 + step, step)
+    resumed.close()
+    truncate_events(tmp_path, 2)  # a second resume merges the history and the first resumed writer's file
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    acc = EventAccumulator(str(tmp_path))
+    acc.Reload()
+    assert [(e.step, e.value) for e in acc.Scalars("x")] == [(0, 0.0), (1, 1.0), (2, 12.0)]
+    assert len(list(tmp_path.glob("*tfevents*"))) == 1

@@ -5,8 +5,8 @@ The run directory layout is described in :mod:`robot_drummer.runs`.
 checkpoint and continues for K more iterations. The logs continue from the
 checkpoint's iteration: progress.csv keeps its rows up to the checkpoint's
 (the rows an interrupted run wrote after it are dropped; the file is rewritten
-atomically), ``wall_s`` goes on from the checkpoint row's value, TensorBoard
-purges the later steps (see :class:`~robot_drummer.tasks.drumming.rl.runner.DrummingLogger`),
+atomically), ``wall_s`` goes on from the checkpoint row's value, the TensorBoard
+event files are merged into one without the later steps (:func:`truncate_events`),
 and ``mean_reward`` is written empty until rsl_rl's episode buffer (100
 episodes) has refilled, rather than as the mean of the first few episodes.
 
@@ -25,6 +25,7 @@ the iteration, what went non-finite, the last good checkpoint).
 from __future__ import annotations
 
 import csv
+import io
 import math
 import os
 import time
@@ -32,7 +33,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Protocol
 
-from robot_drummer.atomic import write_json
+from robot_drummer.atomic import write_bytes, write_json
 from robot_drummer.metrics import PRF
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.options.task import check_rate
@@ -74,6 +75,41 @@ def truncate_progress(csv_path: Path, last_iteration: int) -> float:
         return float(last["wall_s"]) if last else 0.0
     except (KeyError, TypeError, ValueError):
         return 0.0
+
+
+EVENT_HISTORY = "events.out.tfevents.0000000000.history"  # sorts before every writer's file (TensorBoard reads by name)
+
+
+def truncate_events(run_dir: Path, last_iteration: int) -> None:
+    """Merge the run's TensorBoard event files into one holding the steps <= ``last_iteration`` (atomically).
+
+    A writer's file is named by its start second and pid, so a resumed writer's file may sort before the
+    killed run's, and TensorBoard's purge-on-restart then keeps the killed run's later steps: instead the
+    history is rewritten, under a name that sorts first, and the resumed writer only appends.
+    """
+    from tensorboard.backend.event_processing.event_file_loader import RawEventFileLoader
+    from tensorboard.compat.proto import event_pb2
+    from tensorboard.summary.writer.record_writer import RecordWriter
+
+    files = sorted(p for p in run_dir.iterdir() if "tfevents" in p.name and not p.name.startswith("."))
+    if not files:
+        return
+    header, kept = None, {}
+    for path in files:  # a step logged twice (an interrupted merge) keeps its last copy
+        for record in RawEventFileLoader(str(path)).Load():  # records as written (no conversion to tensors)
+            event = event_pb2.Event.FromString(record)  # ty: ignore[missing-attribute]  (generated protobuf)
+            if event.HasField("file_version"):
+                header = header or event
+            elif event.HasField("summary") and event.step <= last_iteration:
+                kept[(event.step, tuple(v.tag for v in event.summary.value))] = event
+    buffer = io.BytesIO()
+    writer = RecordWriter(buffer)
+    for event in ([header] if header else []) + sorted(kept.values(), key=lambda e: (e.step, e.wall_time)):
+        writer.write(event.SerializeToString())
+    history = write_bytes(run_dir / EVENT_HISTORY, buffer.getvalue())
+    for path in files:
+        if path != history:
+            path.unlink()
 
 
 def train(
@@ -146,8 +182,9 @@ def _train(
         with quiet():
             runner.load(str(ckpt), map_location=cfg.device)
         wall_before = truncate_progress(csv_path, runner.current_learning_iteration)
+        truncate_events(run_dir, runner.current_learning_iteration)
         runner.current_learning_iteration += 1
-        runner.logger.resume_at(runner.current_learning_iteration)
+        runner.logger.resume()
     if cfg.task.guidance == "warm-start" and not resume:
         # One planner per song, on the env's song timeline (the song command's steps).
         if plan is None:

@@ -77,7 +77,7 @@ def test_a_native_env_with_a_warm_cache_loads_no_mjlab(tmp_path, monkeypatch):
     def run() -> list[str]:
         out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=600)
         assert out.returncode == 0, out.stderr
-        return out.stdout.split()
+        return out.stdout.splitlines()[-1].split()  # the last line: pyfluidsynth prints on import under CI=1
 
     cold, warm = run(), run()
     assert cold[0] == "True" and warm[0] == "False"  # the first built the scene with mjlab, the second read it

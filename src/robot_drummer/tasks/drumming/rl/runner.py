@@ -9,9 +9,8 @@ that ``evaluate`` uses — and then calls the registered iteration callbacks.
 A multi-song run also logs each song's score (``Drumming/train_f1/<song>`` …;
 the callbacks find them in :attr:`DrummingLogger.song_scores`).
 
-Resume (:meth:`DrummingLogger.resume_at`): TensorBoard's writer is opened with
-``purge_step`` = the first iteration after the checkpoint, so TensorBoard drops
-what an interrupted run logged after its checkpoint; until rsl_rl's episode
+Resume (:meth:`DrummingLogger.resume`; ``train`` has already cut the
+TensorBoard history at the checkpoint, :func:`robot_drummer.train.truncate_events`): until rsl_rl's episode
 buffer (the last 100 episodes) has refilled, ``Train/mean_reward`` and
 ``Train/mean_episode_length`` are not logged (a mean of the first few short
 episodes after a restart would mislead).
@@ -36,7 +35,7 @@ import math
 import os
 from collections import deque
 from collections.abc import Callable
-from typing import Any, cast
+from typing import Any
 
 import torch
 from mjlab.rl import MjlabOnPolicyRunner
@@ -90,13 +89,11 @@ class DrummingLogger(Logger):
         self.song = song
         self.callbacks: list[IterationCallback] = []
         self.last_logged: int | None = None  # the last iteration logged
-        self.purge_step: int | None = None  # resume: TensorBoard forgets steps >= this of earlier writers
         self.refilling = False  # resume: episode statistics withheld until the buffer is full again
         self.song_scores: dict[str, PRF] = {}  # the last iteration's score per song (name → P/R/F1)
 
-    def resume_at(self, iteration: int) -> None:
-        """The run continues at ``iteration`` (the checkpoint's + 1): purge later steps, withhold episode stats."""
-        self.purge_step = iteration
+    def resume(self) -> None:
+        """The run continues after a checkpoint: episode statistics are withheld until the buffer refills."""
         self.refilling = True
 
     @property
@@ -105,21 +102,6 @@ class DrummingLogger(Logger):
         if self.refilling and len(self.rewbuffer) >= (self.rewbuffer.maxlen or 0):
             self.refilling = False
         return not self.refilling and len(self.rewbuffer) > 0
-
-    def init_logging_writer(self) -> None:
-        if (
-            self.purge_step is None
-            or self.log_dir is None
-            or self.disable_logs
-            or self.cfg.get("logger", "tensorboard") != "tensorboard"
-        ):
-            super().init_logging_writer()
-            return
-        from torch.utils.tensorboard import SummaryWriter
-
-        self.logger_type = "tensorboard"
-        # rsl_rl types the writer as its LogWriter; its own tensorboard branch assigns a SummaryWriter as well.
-        self.writer = cast(Any, SummaryWriter(log_dir=self.log_dir, flush_secs=10, purge_step=self.purge_step))
 
     def log(
         self,
