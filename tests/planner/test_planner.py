@@ -229,6 +229,31 @@ def test_planner_table_is_cached_by_chain_config_and_code(planner_caches, monkey
         PL.Planner(chain, cfg, workers=1)
 
 
+def test_every_planner_parameter_keys_the_table_cache():
+    """Each PlannerParams field (a new one too: this walks the dataclass) changes the table's cache key."""
+    from robot_drummer.planner.cache import table_path
+    from robot_drummer.planner.params import AssignCosts
+
+    chain = load_song("builtin:rock-beat").chain
+    cfg = TaskOptions(planner=PlannerParams()).planner_cfg()
+    window = (0, chain.num_steps)
+    base = table_path(chain, cfg, window, "code")
+    for f in dataclasses.fields(PlannerParams):
+        value = getattr(cfg.params, f.name)
+        if f.name == "assignments":
+            other = (*value, AssignCosts(side=0.5))
+        elif f.name == "timing":
+            other = "closed-loop" if value != "closed-loop" else "best"
+        elif isinstance(value, bool):
+            other = not value
+        elif isinstance(value, tuple):
+            other = tuple(v * 0.5 for v in value)
+        else:
+            other = value + 1
+        changed = dataclasses.replace(cfg, params=dataclasses.replace(cfg.params, **{f.name: other}))
+        assert table_path(chain, changed, window, "code") != base, f.name
+
+
 def test_source_digest_covers_every_module_the_planner_imports():
     """A cached table is keyed by the source it came from: every robot_drummer module that planner/ and
     sim/ import (transitively) is in the digest, so moving planner code to another module keeps it keyed."""

@@ -112,7 +112,8 @@ def test_planner_keeps_the_waist_feedback_that_plays_best(planner_caches):
     too the planner keeps it (the F1 it gains: tests/floors.json), and the cached table says which it kept."""
     planner_caches.fresh()
     chain = load_song("builtin:fill-groove").chain
-    cfg = TaskOptions(planner=PlannerParams(timing="closed-loop", dynamics=False)).planner_cfg()
+    # Every variant repaired (the default repairs the best two closed loops: here the feedback's is third).
+    cfg = TaskOptions(planner=PlannerParams(timing="closed-loop", dynamics=False, repair_variants=4)).planner_cfg()
     assert cfg.params.waist_damping == (0.0, 0.05)
     only = Planner(chain, _with(cfg, waist_damping=(0.0,)))
     both = Planner(chain, cfg)

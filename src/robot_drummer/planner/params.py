@@ -72,6 +72,9 @@ class PlannerParams:
     # Repair the closed-loop table (planner.repair). Measured on an older planner:
     # BENCHMARKS.md, "Defaults chosen by superseded measurements".
     repair: bool = True
+    # The closed-loop variants repaired, best first by their closed loop's replay F1: a repair gains a few
+    # strikes, rarely enough to overtake a better variant. Measured: BENCHMARKS.md, "Planner set-up speed".
+    repair_variants: int = 2
     # Waist velocity feedbacks (s) tried by the closed loop, the best replay kept (the feedback helps some songs,
     # hurts others). Measured on an older planner: BENCHMARKS.md, "Defaults chosen by superseded measurements".
     waist_damping: tuple[float, ...] = (0.0, 0.05)
@@ -107,6 +110,10 @@ class PlannerParams:
 
     # --- closed-loop timing (planner.timing) -------------------------------------------------------
     horizon: int = 12  # control steps ahead of a strike at which predictions start (> the slowest lead)
+    # Control steps before a downstroke could first land in its target step (a stroke predicted early a
+    # few steps ago, started a step later, lands about a step later) that predictions resume: the
+    # stroke's duration changes as the arm settles. Measured: BENCHMARKS.md, "Planner set-up speed".
+    wait_margin: int = 2
     late_margin: int = 3  # control steps past the target a prediction keeps looking for the strike
     bounce_steps: int = 2  # control steps after a predicted strike watched for bounces (a rebound's time)
     # Via points are passed once the tip is this close (m), or given up after via_steps. Chosen by the mean
@@ -168,6 +175,9 @@ class PlannerParams:
             raise UsageError(f"must be one of {', '.join(TIMINGS)}, got {self.timing!r}", setting="timing")
         if not 0 <= self.press < len(self.presses):
             raise UsageError(f"must index presses (0 … {len(self.presses) - 1}), got {self.press}", setting="press")
+        if self.repair_variants < 1:
+            raise UsageError(f"must be >= 1 (repair off: repair=False), got {self.repair_variants}",
+                             setting="repair_variants")  # fmt: skip
         if self.edge_margin < 0:
             raise UsageError(f"must be >= 0, got {self.edge_margin}", setting="edge_margin")
         if len(self.lifts) != 3:

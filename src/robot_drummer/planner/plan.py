@@ -154,7 +154,7 @@ def _open_loop_stick(poses, params, strikes, s, window, cmd, want, soon) -> None
 
 @dataclass(frozen=True)
 class _Variant:
-    """One closed-loop job: a stick assignment's strikes with one waist feedback, then its repair."""
+    """One closed-loop job: a stick assignment's strikes with one waist feedback."""
 
     ctx: _Context
     assignment: Assignment
@@ -166,14 +166,20 @@ class _Variant:
         loop = ClosedLoop(c.scene, c.poses, p, (a.for_stick(LEFT), a.for_stick(RIGHT)), *c.window, self.waist_damping)
         table, played = loop.run(progress)
         targets = c.chain.targets
-        f1 = table_f1(played_rows(played, targets, c.window[0]), targets)
-        repair = None
-        if p.repair:
-            table, repair = repair_commands(c.scene, p, table, targets, c.window[0], f1_before=f1, progress=progress)
-            f1 = repair.f1_after
-        else:
-            progress(len(table))  # the bar counted a repair pass per variant
-        return f1, table, loop.report, repair
+        return table_f1(played_rows(played, targets, c.window[0]), targets), table, loop.report
+
+
+@dataclass(frozen=True)
+class _Repair:
+    """One repair job: a closed-loop variant's table, repaired (:mod:`robot_drummer.planner.repair`)."""
+
+    ctx: _Context
+    table: np.ndarray
+    f1: float  # the table's replay F1 (its closed loop played it)
+
+    def __call__(self, progress: Callable[[int], None]):
+        c = self.ctx
+        return repair_commands(c.scene, c.cfg.params, self.table, c.chain.targets, c.window[0], self.f1, progress)
 
 
 @dataclass(frozen=True)
@@ -283,12 +289,23 @@ def _closed_loop(chain, cfg, poses, window, progress, workers) -> _Found:
     jobs: list = [_Variant(ctx, a, d) for _, a, d in variants]
     if p.timing == "best":
         jobs.append(_OpenLoopReplay(ctx, open_loop_table(poses, p, base, window)))
-    bar = tqdm(total=n * (2 * len(variants) + (p.timing == "best")), desc="planner set-up", unit="step",
+    repaired = min(len(variants), p.repair_variants) if p.repair else 0
+    bar = tqdm(total=n * (len(variants) + repaired + (p.timing == "best")), desc="planner set-up", unit="step",
                disable=None if progress else True, leave=False)  # fmt: skip
     with bar:
         results = run_jobs(jobs, workers, bar.update)
+        loops = results[: len(variants)]
+        # The best closed loops (ties: the first: default assignment, no feedback) are repaired; the
+        # others' repairs could not win (docs/planner.md: the measurement).
+        ranked = sorted(range(len(variants)), key=lambda i: -loops[i][0])[:repaired]
+        repairs = run_jobs([_Repair(ctx, loops[i][1], loops[i][0]) for i in ranked], workers, bar.update)
     best = None
-    for (k, a, damping), (f1, table, timing, repair) in zip(variants, results, strict=False):
+    for i, (k, a, damping) in enumerate(variants):
+        f1, table, timing = loops[i]
+        repair = None
+        if i in ranked:
+            table, repair = repairs[ranked.index(i)]
+            f1 = repair.f1_after
         if best is None or f1 > best[0]:  # ties: the first (default assignment, no feedback)
             best = (f1, table, k, damping, timing, repair, a)
     assert best is not None

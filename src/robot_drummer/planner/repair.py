@@ -133,6 +133,8 @@ class Repair:
                 e = self.candidate_errors(cand, lo, i, best_err)
                 if e < best_err:
                     best, best_err = cand, e
+                if best_err == 0:  # no edit can play the window better
+                    return best
         return best
 
     def run(self, progress=None) -> np.ndarray:

@@ -106,6 +106,7 @@ class Stick:
     depth: int = 0  # index into PlannerParams.presses of the downstroke
     at: int = 0  # drum last struck (or rested over)
     via: int = 0  # via points towards the next drum passed so far
+    quiet_until: int = -NEVER  # until this step a downstroke towards the next strike is predicted early
 
     @property
     def done(self) -> bool:
@@ -126,6 +127,7 @@ class Stick:
             self.nxt += 1
             self.down = False
             self.via, self.via_since = 0, t
+            self.quiet_until = -NEVER
 
 
 @dataclass
@@ -265,6 +267,39 @@ class ClosedLoop:
             cmd = self.limit(cmd, raw, down)
         return None if landed is None else (landed, extra, loud)
 
+    def predict_depths(self, t: int, st: Stick, last: np.ndarray | None, exact_only: bool) -> dict | None:
+        """``{depth: prediction}`` of st's downstroke started now (see :meth:`predict`), or None where
+        :meth:`choose` would wait anyway: a stroke is certainly early, or cannot strike yet.
+
+        Shallowest (slowest) depth first: when one lands before the target step and none has landed in
+        it, the deeper, faster strokes land earlier still and the stick waits (far from a strike this
+        costs one or two predictions, not five). A stick still engaged on its next drum (just after a
+        strike on it) cannot strike it again by pressing down, so beyond its calibrated lead it waits
+        unpredicted. Once
+        one depth lands in the target step, the others only matter if they land in it too, and are
+        given up as soon as they cannot (an early landing is not followed through its bounces).
+        """
+        p, nx = self.params, st.next
+        if nx.step - t > self.lead(st) and self.sim.engaged[st.index, nx.drum]:
+            return None
+        landed: dict[int, tuple[float, int, float] | None] = {}
+        for d in sorted(range(len(p.presses)), key=p.presses.__getitem__):
+            settled = any(v is not None and int(v[0]) == nx.step for v in landed.values())
+            v = self.predict(t, st, d, last, exact_only=settled and not p.dynamics)
+            if v is not None and int(v[0]) < nx.step and not settled:
+                # A stroke started a step later lands about a step later: the next predictions are
+                # worth making only once one could land in the target step (``wait_margin`` early).
+                st.quiet_until = int(np.floor(nx.step - (v[0] - t))) - p.wait_margin
+                return None
+            # An exact-only caller (a stroke under way) counts only landings in the target step.
+            landed[d] = v if not exact_only or (v is not None and int(v[0]) == nx.step) else None
+        return landed
+
+    def lead(self, st: Stick) -> int:
+        """The calibrated open-loop lead of st's next strike (control steps)."""
+        nx = st.next
+        return int(self.poses.lead[st.index, nx.drum, self.params.lift_for_gap(nx.step - st.prev, nx.velocity)])
+
     def choose(self, t: int, st: Stick, last: np.ndarray | None, exact_only: bool = False) -> int | None:
         """The depth to start st's downstroke with now, or None to wait a step.
 
@@ -276,18 +311,12 @@ class ClosedLoop:
         the earliest; if all are early, wait. Without any
         predicted strike on the target (from here the stroke would miss it or meet another drum
         first), fall back on the calibrated open-loop lead.
-        The open-loop depth is predicted first: once one depth lands in the target step, the
-        others only matter if they land in it too, and are given up as soon as they cannot (an
-        early landing is not followed through its bounces: only its being early counts).
+        The depths are predicted by :meth:`predict_depths`.
         """
         p, nx = self.params, st.next
-        order = [p.press] + [d for d in range(len(p.presses)) if d != p.press]
-        landed: dict[int, tuple[float, int, float] | None] = {}
-        for d in order:
-            # Once one depth lands in the target step, the choice is among the depths that land in
-            # it: the others need not be followed further (with dynamics, early ones still count).
-            settled = any(v is not None and int(v[0]) == nx.step for v in landed.values())
-            landed[d] = self.predict(t, st, d, last, exact_only=exact_only or (settled and not p.dynamics))
+        landed = self.predict_depths(t, st, last, exact_only)
+        if landed is None:
+            return None
         hit = {d: v for d, v in sorted(landed.items()) if v is not None}
         onset = nx.onset * self.scene.cfg.fps if np.isfinite(nx.onset) else float(nx.step)
         exact = {d: v for d, v in hit.items() if int(v[0]) == nx.step}
@@ -325,8 +354,7 @@ class ClosedLoop:
             return min(hit, key=lambda d: (hit[d][0], hit[d][1]))
         if hit:
             return None
-        lead = int(self.poses.lead[st.index, nx.drum, p.lift_for_gap(nx.step - st.prev, nx.velocity)])
-        return p.press if nx.step - t <= lead else None
+        return p.press if nx.step - t <= self.lead(st) else None
 
     # --- the travel guard --------------------------------------------------------------------------
 
@@ -355,10 +383,13 @@ class ClosedLoop:
         coming down from a cymbal) holds the arm's last command instead: on an older planner, better than
         aiming at the highest lift or trying that lift first
         (BENCHMARKS.md, "Defaults chosen by superseded measurements")."""
+        arm = ARMS[st.index]
+        if np.array_equal(cmd[arm], last[arm]):  # the arm holds its command already: nothing to guard
+            return cmd
         if not self.strikes_early(t, st, last, cmd):
             return cmd
         trial = cmd.copy()
-        trial[ARMS[st.index]] = last[ARMS[st.index]]
+        trial[arm] = last[arm]
         return trial if not self.strikes_early(t, st, last, trial) else cmd
 
     # --- one control step, and the whole song --------------------------------------------------------
@@ -380,7 +411,8 @@ class ClosedLoop:
             return
         self.update_via(st, t)
         # Until the via points are passed a downstroke would meet another head on its way.
-        if nx.step - t <= self.params.horizon and (self.vias_left(st) <= 0 or nx.step <= t):
+        near = nx.step - t <= self.params.horizon and t > st.quiet_until
+        if near and (self.vias_left(st) <= 0 or nx.step <= t):
             d = self.choose(t, st, last)
             if d is not None:
                 st.down, st.depth = True, d
