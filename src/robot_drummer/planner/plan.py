@@ -166,7 +166,7 @@ class _Variant:
         loop = ClosedLoop(c.scene, c.poses, p, (a.for_stick(LEFT), a.for_stick(RIGHT)), *c.window, self.waist_damping)
         table, played = loop.run(progress)
         targets = c.chain.targets
-        return table_f1(played_rows(played, targets, c.window[0]), targets), table, loop.report
+        return table_f1(played_rows(played, targets, c.window[0]), targets), table, loop.report, played
 
 
 @dataclass(frozen=True)
@@ -301,7 +301,7 @@ def _closed_loop(chain, cfg, poses, window, progress, workers) -> _Found:
         repairs = run_jobs([_Repair(ctx, loops[i][1], loops[i][0]) for i in ranked], workers, bar.update)
     best = None
     for i, (k, a, damping) in enumerate(variants):
-        f1, table, timing = loops[i]
+        f1, table, timing, _ = loops[i]
         repair = None
         if i in ranked:
             table, repair = repairs[ranked.index(i)]

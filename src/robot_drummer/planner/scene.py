@@ -112,25 +112,33 @@ class Sim:
         if not contact:
             self.engaged = np.zeros((2, NUM_DRUMS), dtype=bool)
             return NO_HITS, NO_ONSETS
-        touching = sd[:, sc.found] > 0  # [K, 2, 6]
-        if not touching.any():  # the common case between strikes: nothing engaged, no onset
+        touching = (sd[:, sc.found] > 0).reshape(dec, -1)  # [K, 12]: (stick, drum) channels
+        channels = np.flatnonzero(touching.any(axis=0))
+        if not len(channels):  # the common case between strikes: nothing engaged, no onset
             self.engaged = np.zeros((2, NUM_DRUMS), dtype=bool)
             return NO_HITS, NO_ONSETS
-        force = np.abs(sd[:, sc.force])
-        pushing = force > sc.cfg.force_threshold
-        engaged = self.engaged
-        hits = np.zeros((2, NUM_DRUMS), dtype=bool)
-        onset = np.full((2, NUM_DRUMS), -1, dtype=np.int64)
-        peak = np.zeros((2, NUM_DRUMS))
-        for k in range(dec):
-            new = ~engaged & touching[k] & pushing[k]
-            onset[new & ~hits] = k
-            hits |= new
-            engaged = (engaged | new) & touching[k]
-            peak = np.maximum(peak, np.where(engaged, force[k], 0.0))
-        self.engaged = engaged
-        self.peak = peak
-        return hits, onset
+        return self._onsets(channels, touching, np.abs(sd[:, sc.force]).reshape(dec, -1))
+
+    def _onsets(self, channels: np.ndarray, touching: np.ndarray, force: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The onset state machine over the substeps, on the channels touched in them (one or two: a
+        plain loop; an untouched channel disengages at the first substep and has no onset)."""
+        threshold, was = self.scene.cfg.force_threshold, self.engaged.reshape(-1)
+        engaged = np.zeros(2 * NUM_DRUMS, dtype=bool)
+        onset = np.full(2 * NUM_DRUMS, -1, dtype=np.int64)
+        peak = np.zeros(2 * NUM_DRUMS)
+        for c in channels.tolist():
+            e, first, top = bool(was[c]), -1, 0.0
+            for k, (touch, f) in enumerate(zip(touching[:, c].tolist(), force[:, c].tolist(), strict=True)):
+                new = not e and touch and f > threshold
+                if new and first < 0:
+                    first = k
+                e = (e or new) and touch
+                if e and f > top:
+                    top = f
+            engaged[c], onset[c], peak[c] = e, first, top
+        self.engaged = engaged.reshape(2, NUM_DRUMS)
+        self.peak = peak.reshape(2, NUM_DRUMS)
+        return onset.reshape(2, NUM_DRUMS) >= 0, onset.reshape(2, NUM_DRUMS)
 
 
 def replay(

@@ -285,14 +285,13 @@ class ClosedLoop:
         landed: dict[int, tuple[float, int, float] | None] = {}
         for d in sorted(range(len(p.presses)), key=p.presses.__getitem__):
             settled = any(v is not None and int(v[0]) == nx.step for v in landed.values())
-            v = self.predict(t, st, d, last, exact_only=settled and not p.dynamics)
+            v = self.predict(t, st, d, last, exact_only=exact_only or (settled and not p.dynamics))
             if v is not None and int(v[0]) < nx.step and not settled:
                 # A stroke started a step later lands about a step later: the next predictions are
                 # worth making only once one could land in the target step (``wait_margin`` early).
                 st.quiet_until = int(np.floor(nx.step - (v[0] - t))) - p.wait_margin
                 return None
-            # An exact-only caller (a stroke under way) counts only landings in the target step.
-            landed[d] = v if not exact_only or (v is not None and int(v[0]) == nx.step) else None
+            landed[d] = v
         return landed
 
     def lead(self, st: Stick) -> int:
