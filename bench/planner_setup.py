@@ -7,7 +7,8 @@ Each song is planned with an empty cache (a fresh temporary ``ROBOT_DRUMMER_CACH
 time includes solving the poses (per robot and kit; ``--poses-cached`` solves them once up front
 and times the song's own set-up only) and every closed-loop variant, repair pass and replay.
 Prints, per song, its duration T, the wall and CPU seconds (this process and its workers), the
-ratio wall / T, and the simulated F1 of the table kept. Timings mean something only on an
+ratio wall / T, and the simulated F1 of the table kept; first, the machine's raw ``mj_step`` rate on
+the planner's scene (one thread). Timings mean something only on an
 otherwise idle machine: the load average at the start and end of each song is recorded.
 """
 
@@ -33,6 +34,20 @@ def _cpu() -> float:
     return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
 
 
+def raw_step_rate(cfg, steps: int = 4000) -> float:
+    """Physics steps per second of bare ``mj_step`` on the planner's scene, one thread, from the rest pose:
+    the machine's own speed, beside which the set-up times read."""
+    import mujoco
+
+    from robot_drummer.planner.scene import Scene
+
+    sim = Scene(cfg).start()
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        mujoco.mj_step(sim.scene.model, sim.data)
+    return steps / (time.perf_counter() - t0)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("songs", nargs="+", help="MIDI files, folders or builtin:NAME")
@@ -50,6 +65,8 @@ def main() -> int:
     from robot_drummer.planner.poses import build_poses
 
     cfg = TaskOptions(planner=PlannerParams(timing=args.timing)).planner_cfg()
+    raw = raw_step_rate(cfg)
+    print(f"raw mj_step rate of the planner's scene: {raw:.0f} physics steps/s (one thread)", flush=True)
     poses_dir = tempfile.mkdtemp(prefix="planner-setup-poses-")
     if args.poses_cached:
         os.environ["ROBOT_DRUMMER_CACHE"] = poses_dir
@@ -86,6 +103,7 @@ def main() -> int:
         "python bench/planner_setup.py " + " ".join(sys.argv[1:]),
         workers=args.workers,
         poses_cached=args.poses_cached,
+        raw_mj_steps_per_s=round(raw),
         params=PlannerParams(timing=args.timing).to_dict(),
     )
     print("\n| song | T (s) | set-up (s) | CPU (s) | set-up / T | table | load |")

@@ -280,3 +280,25 @@ def test_generalist_fit_refits_a_runs_demonstrations_and_scores_the_validation_f
         ("32", 1, True),
     ]
     assert all(0.0 <= r["validation_f1"] <= 1.0 and len(r["per_file"]) == 1 for r in rows)
+
+
+def test_compare_applies_the_tolerance_rule(tmp_path, monkeypatch, capsys):
+    """bench/compare.py: a lower mean F1 or a song down more than 0.02 breaks the rule (exit 1); one strike
+    less on one song with the mean kept does not."""
+
+    def write(folder: str, f1s: list[float], r: float = 0.5) -> str:
+        rows = [{"song": f"s{i}", "policy": "planner", "f1": f, "onset_f1": f, "velocity_pearson": r,
+                 "velocity_onset_f1": r} for i, f in enumerate(f1s)]  # fmt: skip
+        (tmp_path / folder).mkdir()
+        (tmp_path / folder / "real_songs.json").write_text(json.dumps({"meta": {}, "rows": rows}))
+        return str(tmp_path / folder)
+
+    before = write("before", [0.90, 0.80, 0.95])
+    assert bench_main("compare", [before, write("same_mean", [0.89, 0.82, 0.95])], monkeypatch) == 0
+    assert "the tolerance rule holds" in capsys.readouterr().out
+    assert bench_main("compare", [before, write("lower_mean", [0.90, 0.79, 0.95])], monkeypatch) == 1
+    assert "mean f1" in capsys.readouterr().out
+    assert bench_main("compare", [before, write("one_song_down", [0.87, 0.85, 0.95])], monkeypatch) == 1
+    assert "s0 lost 0.030" in capsys.readouterr().out
+    assert bench_main("compare", [before, write("velocity_down", [0.90, 0.80, 0.95], r=0.4)], monkeypatch) == 1
+    assert bench_main("compare", [before, str(tmp_path / "nowhere")], monkeypatch) == 2
