@@ -80,7 +80,7 @@ class Sim:
     def __post_init__(self) -> None:
         self.peak = NO_FORCE
         # Views into the data's buffers, taken once (each attribute access builds a new array).
-        self._ctrl, self._sensordata = self.data.ctrl, self.data.sensordata
+        self._ctrl, self._sensordata, self.qvel = self.data.ctrl, self.data.sensordata, self.data.qvel
         self._sd = np.empty((self.scene.cfg.decimation, self.scene.model.nsensordata))
 
     def copy_into(self, other: Sim) -> Sim:

@@ -202,7 +202,7 @@ class ClosedLoop:
 
     def damped(self, sim: Sim, cmd: np.ndarray, down: Sequence[bool]) -> np.ndarray:
         """``cmd`` with the travelling arms' velocity feedback (travel_damping) and the waist's."""
-        return cmd - self.gain[down[0], down[1]] * sim.data.qvel[self.scene.dadr]
+        return cmd - self.gain[down[0], down[1]] * sim.qvel[self.scene.dadr]
 
     def release(self, st: Stick) -> np.ndarray:
         """Stick st's arm target after its next strike: towards the strike after it."""
@@ -226,14 +226,16 @@ class ClosedLoop:
 
     # --- predictions -------------------------------------------------------------------------------
 
-    def predict(self, t: int, st: Stick, depth: int, last: np.ndarray | None, exact_only: bool = False):
+    def predict(self, t: int, st: Stick, depth: int, last: np.ndarray | None, exact_only: bool = False,
+                late: bool = True):  # fmt: skip
         """St's downstroke to ``presses[depth]`` started at step t: ``(landed, extra, velocity)`` — when
         it strikes its next drum (control steps, substep resolution), how many other onsets of that
         stick come with it (other heads on the way, bounces in the ``bounce_steps`` after) and the
         strike's MIDI velocity (:mod:`robot_drummer.functional.velocity`); None if it does not strike
         the drum within ``late_margin``; an early landing returns at once, ``extra`` -1 (the caller
         only needs to know it is early, and how loud). ``exact_only``: the caller only needs landings
-        in the target step, so a stroke is given up (None) as soon as it cannot land there."""
+        in the target step, so a stroke is given up (None) as soon as it cannot land there; ``late``
+        False: the same for late landings only (an early one is still returned)."""
         p, s, nx = self.params, st.index, st.next
         self.report.predictions += 1
         sim = self.sim.copy_into(self.scratch)
@@ -260,7 +262,7 @@ class ClosedLoop:
                 down[s] = False
             else:
                 extra += int(mine.sum())
-                if exact_only and landed is None and t + k >= nx.step:
+                if (exact_only or not late) and landed is None and t + k >= nx.step:
                     return None
             if landed is not None and t + k >= end:
                 break
@@ -285,7 +287,8 @@ class ClosedLoop:
         landed: dict[int, tuple[float, int, float] | None] = {}
         for d in sorted(range(len(p.presses)), key=p.presses.__getitem__):
             settled = any(v is not None and int(v[0]) == nx.step for v in landed.values())
-            v = self.predict(t, st, d, last, exact_only=exact_only or (settled and not p.dynamics))
+            # Settled, a late landing cannot be chosen (with dynamics an early one still can be waited on).
+            v = self.predict(t, st, d, last, exact_only=exact_only or (settled and not p.dynamics), late=not settled)
             if v is not None and int(v[0]) < nx.step and not settled:
                 # A stroke started a step later lands about a step later: the next predictions are
                 # worth making only once one could land in the target step (``wait_margin`` early).
