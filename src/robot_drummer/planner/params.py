@@ -111,8 +111,9 @@ class PlannerParams:
     # --- closed-loop timing (planner.timing) -------------------------------------------------------
     horizon: int = 12  # control steps ahead of a strike at which predictions start (> the slowest lead)
     # Control steps before a downstroke could first land in its target step (a stroke predicted early a
-    # few steps ago, started a step later, lands about a step later) that predictions resume: the
-    # stroke's duration changes as the arm settles. Measured: BENCHMARKS.md, "Planner set-up speed".
+    # few steps ago, started a step later, lands about a step later) that predictions resume: a margin
+    # for the stroke's duration changing as the arm settles (not tuned; its cost and the tables it gives
+    # are in BENCHMARKS.md, "Planner set-up speed").
     wait_margin: int = 2
     late_margin: int = 3  # control steps past the target a prediction keeps looking for the strike
     bounce_steps: int = 2  # control steps after a predicted strike watched for bounces (a rebound's time)
