@@ -48,7 +48,9 @@ def song_paths(args: argparse.Namespace) -> list[str]:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("songs_from", nargs="*", metavar="SONG", help="MIDI files or builtin:NAME (default: GMD train beats)")
+    ap.add_argument(
+        "songs_from", nargs="*", metavar="SONG", help="MIDI files or builtin:NAME (default: GMD train beats)"
+    )
     ap.add_argument("--songs", type=int, default=100, help="GMD train beats of 5–40 s to plan (default 100)")
     ap.add_argument("--repeat", type=int, default=1, help="plan the song list this many times")
     ap.add_argument("--gmd", default=str(SHARED_GMD))

@@ -98,7 +98,9 @@ def main() -> int:
         print("error: no song could be read", file=sys.stderr)
         return 2
     stages = sorted({k for r in rows for k in r["steps"]}, key=lambda k: -sum(r["steps"].get(k, 0) for r in rows))
-    print("\n| song | song steps | profiled wall (s) | " + " | ".join(f"{s}: steps/song step (s)" for s in stages) + " |")
+    print(
+        "\n| song | song steps | profiled wall (s) | " + " | ".join(f"{s}: steps/song step (s)" for s in stages) + " |"
+    )
     print("|---|---|---|" + "---|" * len(stages))
     for r in rows:
         cells = [f"{r['steps'].get(s, 0) / r['song_steps']:.1f} ({r['seconds'].get(s, 0):.0f})" for s in stages]

@@ -53,6 +53,7 @@ def main() -> int:
     ap.add_argument("songs", nargs="+", help="MIDI files, folders or builtin:NAME")
     ap.add_argument("--timing", choices=TIMINGS, default=PlannerParams().timing)
     ap.add_argument("--workers", type=int, help="set-up processes (default: the cores)")
+    ap.add_argument("--fast", action="store_true", help="PlannerParams(fast=True): the approximate shortcuts")
     ap.add_argument("--poses-cached", action="store_true", help="solve the poses once first; time the songs only")
     ap.add_argument("--json", metavar="PATH", help="write {meta, rows} here")
     args = ap.parse_args()
@@ -64,7 +65,8 @@ def main() -> int:
     from robot_drummer.planner.plan import plan_song
     from robot_drummer.planner.poses import build_poses
 
-    cfg = TaskOptions(planner=PlannerParams(timing=args.timing)).planner_cfg()
+    params = PlannerParams(timing=args.timing, fast=args.fast)
+    cfg = TaskOptions(planner=params).planner_cfg()
     raw = raw_step_rate(cfg)
     print(f"raw mj_step rate of the planner's scene: {raw:.0f} physics steps/s (one thread)", flush=True)
     poses_dir = tempfile.mkdtemp(prefix="planner-setup-poses-")
@@ -104,7 +106,7 @@ def main() -> int:
         workers=args.workers,
         poses_cached=args.poses_cached,
         raw_mj_steps_per_s=round(raw),
-        params=PlannerParams(timing=args.timing).to_dict(),
+        params=params.to_dict(),
     )
     print("\n| song | T (s) | set-up (s) | CPU (s) | set-up / T | table | load |")
     print("|---|---|---|---|---|---|---|")

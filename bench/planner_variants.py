@@ -3,12 +3,13 @@
     python bench/planner_variants.py ../shared/gmd/drummer1/session1/… --json out.json
 
 For each song, every distinct stick assignment × waist feedback of the default planner is played by
-the closed loop and then repaired (as ``PlannerParams(repair_variants=…)`` set to all of them would),
+the closed loop and then repaired (as the exact set-up does),
 and the script reports, for k = 1, 2, …, the F1 the planner keeps when only the best k closed loops
 (by their unrepaired replay F1) are repaired, against repairing all: ``loss_k`` = that F1 minus the
 best of all; and ``prune_f``: the same when only the two variants best over the song's first
-fraction f play on (a cheaper set-up would stop the others there). ``PlannerParams.repair_variants`` is the smallest k that loses nothing on the songs it
-was measured on. Deterministic: the numbers do not depend on the machine or the worker count.
+fraction f play on (a cheaper set-up would stop the others there). ``planner.params.FAST_REPAIRED`` (the
+variants ``PlannerParams.fast`` repairs) is the smallest k that loses nothing on the songs it was measured
+on. Deterministic: the numbers do not depend on the machine or the worker count.
 """
 
 from __future__ import annotations
@@ -47,7 +48,12 @@ def variant_scores(chain, cfg, workers: int | None) -> list[dict]:
     repairs = run_jobs([plan._Repair(ctx, table, f1) for f1, table, _, _ in loops], n, lambda k: None)
     rows = []
     for (k, _, d), (f1, _, _, played), (_, rep) in zip(variants, loops, repairs, strict=True):
-        row = {"assignment": k, "waist_damping": d, "closed_loop_f1": round(f1, 4), "repaired_f1": round(rep.f1_after, 4)}
+        row = {
+            "assignment": k,
+            "waist_damping": d,
+            "closed_loop_f1": round(f1, 4),
+            "repaired_f1": round(rep.f1_after, 4),
+        }
         for frac in PREFIXES:  # the closed loop's F1 over the first part of the song (a cheaper ranking)
             cut = window[0] + int(frac * (window[1] - window[0] + 1))
             rows_played = played_rows(played, chain.targets, window[0])

@@ -108,17 +108,17 @@ def test_planner_repairs_its_closed_loop_table(five_four):
 
 @pytest.mark.slow
 def test_planner_keeps_the_waist_feedback_that_plays_best(planner_caches):
-    """tom-fills: the arms' strokes round the toms swing the shared waist; with the feedback variant tried
+    """fill-groove: the arms' strikes round the kit swing the shared waist; with the feedback variant tried
     too the planner keeps it (the F1 it gains: tests/floors.json), and the cached table says which it kept."""
     planner_caches.fresh()
-    chain = load_song("builtin:tom-fills").chain
-    cfg = TaskOptions(planner=PlannerParams(timing="closed-loop")).planner_cfg()
+    chain = load_song("builtin:fill-groove").chain
+    cfg = TaskOptions(planner=PlannerParams(timing="closed-loop", dynamics=False)).planner_cfg()
     assert cfg.params.waist_damping == (0.0, 0.05)
     only = Planner(chain, _with(cfg, waist_damping=(0.0,)))
     both = Planner(chain, cfg)
     f_only, f_both = (replay_f1(cfg, p.commands, chain.targets, p.start_step) for p in (only, both))
     assert only.waist_damping == 0.0 and both.waist_damping == 0.05
-    at_least("planner/tom-fills/waist-feedback-gain", f_both - f_only)
+    at_least("planner/fill-groove/waist-feedback-gain", f_both - f_only)
     assert both.repair is not None and both.repair.f1_after == pytest.approx(f_both)
     again = Planner(chain, cfg)  # from the cache
     assert again.waist_damping == 0.05

@@ -72,9 +72,18 @@ class PlannerParams:
     # Repair the closed-loop table (planner.repair). Measured on an older planner:
     # BENCHMARKS.md, "Defaults chosen by superseded measurements".
     repair: bool = True
-    # The closed-loop variants repaired, best first by their closed loop's replay F1: a repair gains a few
-    # strikes, rarely enough to overtake a better variant. Measured: BENCHMARKS.md, "Planner set-up speed".
-    repair_variants: int = 2
+    # The set-up's approximate shortcuts (planner.timing, planner.plan): depths predicted slowest first and
+    # given up once one lands early; no predictions while a stroke would land early (``wait_margin``) or
+    # while the stick rests on its next drum; only the best ``FAST_REPAIRED`` closed loops repaired. About
+    # 2× faster again, but the tables change, and on the benchmark the mean F1 fell a little while the
+    # velocity scores rose: BENCHMARKS.md, "Planner set-up speed" (off: the exact set-up).
+    fast: bool = field(
+        default=False,
+        metadata={
+            "help": "the planner's approximate set-up shortcuts (about 2x faster; other tables: a little lower"
+            " mean F1, better velocities on the benchmark)"
+        },
+    )
     # Waist velocity feedbacks (s) tried by the closed loop, the best replay kept (the feedback helps some songs,
     # hurts others). Measured on an older planner: BENCHMARKS.md, "Defaults chosen by superseded measurements".
     waist_damping: tuple[float, ...] = (0.0, 0.05)
@@ -110,8 +119,8 @@ class PlannerParams:
 
     # --- closed-loop timing (planner.timing) -------------------------------------------------------
     horizon: int = 12  # control steps ahead of a strike at which predictions start (> the slowest lead)
-    # Control steps before a downstroke could first land in its target step (a stroke predicted early a
-    # few steps ago, started a step later, lands about a step later) that predictions resume: a margin
+    # With ``fast``: control steps before a downstroke could first land in its target step (a stroke predicted
+    # early a few steps ago, started a step later, lands about a step later) that predictions resume: a margin
     # for the stroke's duration changing as the arm settles (not tuned; its cost and the tables it gives
     # are in BENCHMARKS.md, "Planner set-up speed").
     wait_margin: int = 2
@@ -176,9 +185,6 @@ class PlannerParams:
             raise UsageError(f"must be one of {', '.join(TIMINGS)}, got {self.timing!r}", setting="timing")
         if not 0 <= self.press < len(self.presses):
             raise UsageError(f"must index presses (0 … {len(self.presses) - 1}), got {self.press}", setting="press")
-        if self.repair_variants < 1:
-            raise UsageError(f"must be >= 1 (repair off: repair=False), got {self.repair_variants}",
-                             setting="repair_variants")  # fmt: skip
         if self.edge_margin < 0:
             raise UsageError(f"must be >= 0, got {self.edge_margin}", setting="edge_margin")
         if len(self.lifts) != 3:
@@ -233,6 +239,8 @@ class PlannerParams:
         """A stable string of every value (cache keys): repr of the sorted dict, ``inf`` spelled out."""
         return repr(sorted(_stable(self.to_dict()).items()))
 
+
+FAST_REPAIRED = 2  # closed loops repaired with ``fast`` (17 GMD train beats: none lost F1 against all four)
 
 POSE_PARAMS = (
     "lifts",

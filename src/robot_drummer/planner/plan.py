@@ -24,7 +24,7 @@ from robot_drummer.music.chain import ContactChain
 from robot_drummer.planner.assign import LEFT, RIGHT, Assignment, assign_sticks, reach_f1
 from robot_drummer.planner.cache import load_npz, save_npz, source_digest, table_path
 from robot_drummer.planner.cfg import PlannerCfg
-from robot_drummer.planner.params import TIMINGS, AssignCosts, PlannerParams
+from robot_drummer.planner.params import FAST_REPAIRED, TIMINGS, AssignCosts, PlannerParams
 from robot_drummer.planner.poses import HOME, Poses, build_poses
 from robot_drummer.planner.repair import RepairReport, repair_commands
 from robot_drummer.planner.scene import Scene, played_rows, replay, table_f1
@@ -289,14 +289,14 @@ def _closed_loop(chain, cfg, poses, window, progress, workers) -> _Found:
     jobs: list = [_Variant(ctx, a, d) for _, a, d in variants]
     if p.timing == "best":
         jobs.append(_OpenLoopReplay(ctx, open_loop_table(poses, p, base, window)))
-    repaired = min(len(variants), p.repair_variants) if p.repair else 0
+    repaired = (min(len(variants), FAST_REPAIRED) if p.fast else len(variants)) if p.repair else 0
     bar = tqdm(total=n * (len(variants) + repaired + (p.timing == "best")), desc="planner set-up", unit="step",
                disable=None if progress else True, leave=False)  # fmt: skip
     with bar:
         results = run_jobs(jobs, workers, bar.update)
         loops = results[: len(variants)]
-        # The best closed loops (ties: the first: default assignment, no feedback) are repaired; the
-        # others' repairs could not win (docs/planner.md: the measurement).
+        # The best closed loops are repaired (ties: the first: default assignment, no feedback): every one,
+        # or with ``fast`` the best FAST_REPAIRED (docs/planner.md: the measurement).
         ranked = sorted(range(len(variants)), key=lambda i: -loops[i][0])[:repaired]
         repairs = run_jobs([_Repair(ctx, loops[i][1], loops[i][0]) for i in ranked], workers, bar.update)
     best = None

@@ -273,7 +273,8 @@ class ClosedLoop:
         """``{depth: prediction}`` of st's downstroke started now (see :meth:`predict`), or None where
         :meth:`choose` would wait anyway: a stroke is certainly early, or cannot strike yet.
 
-        Shallowest (slowest) depth first: when one lands before the target step and none has landed in
+        With ``PlannerParams.fast`` (else every depth is predicted, the exact set-up): shallowest (slowest)
+        depth first: when one lands before the target step and none has landed in
         it, the deeper, faster strokes land earlier still and the stick waits (far from a strike this
         costs one or two predictions, not five). A stick still engaged on its next drum (just after a
         strike on it) cannot strike it again by pressing down, so beyond its calibrated lead it waits
@@ -282,14 +283,14 @@ class ClosedLoop:
         given up as soon as they cannot (an early landing is not followed through its bounces).
         """
         p, nx = self.params, st.next
-        if nx.step - t > self.lead(st) and self.sim.engaged[st.index, nx.drum]:
+        if p.fast and nx.step - t > self.lead(st) and self.sim.engaged[st.index, nx.drum]:
             return None
         landed: dict[int, tuple[float, int, float] | None] = {}
         for d in sorted(range(len(p.presses)), key=p.presses.__getitem__):
             settled = any(v is not None and int(v[0]) == nx.step for v in landed.values())
             # Settled, a late landing cannot be chosen (with dynamics an early one still can be waited on).
             v = self.predict(t, st, d, last, exact_only=exact_only or (settled and not p.dynamics), late=not settled)
-            if v is not None and int(v[0]) < nx.step and not settled:
+            if p.fast and v is not None and int(v[0]) < nx.step and not settled:
                 # A stroke started a step later lands about a step later: the next predictions are
                 # worth making only once one could land in the target step (``wait_margin`` early).
                 st.quiet_until = int(np.floor(nx.step - (v[0] - t))) - p.wait_margin
