@@ -319,18 +319,21 @@ def rows(doc: str) -> list[Row]:
         )
     )
 
-    # Planner set-up: "Planner drummer on real songs", columns "set-up / T" and "set-up (s)".
-    title, body = sec("Planner drummer on real songs")
-    rs = table(body, title, after="| song | ceiling")
-    ratio = sorted((plain(r[rs.col("set-up / T")]) for r in rs.rows), key=num)
-    full_song = rs.cell("full-song (3½ min)", "set-up (s)")
+    # Planner set-up: "Planner set-up speed", the timing table's ratio columns and the 3½-min song's row.
+    title, body = sec("Planner set-up speed")
+    st = table(body, title, after="**Set-up time")
+    exact, fast = st.values("exact / T"), st.values("fast / T")
+    full = st.row("full-song")
     out.append(
         Row(
-            f"Planner set-up (plan and replay a song, {len(ratio)} songs, velocity-blind planner)",
-            f"{ratio[0]}–{ratio[-1]} × the song's duration (the 3½-min song: {full_song} s)",
+            f"Planner set-up on 2 cores ({len(exact)} songs: 12 GMD validation beats, the 3½-min built-in, a"
+            " 4-min Slakh song; poses cached, empty table cache)",
+            f"exact: {min(exact):.2f}–{max(exact):.2f} × the song's duration (the 3½-min song:"
+            f" {plain(full[st.col('exact (s)')])} s, before {plain(full[st.col('before (s)')])} s);"
+            f" `PlannerParams.fast`: {min(fast):.2f}–{max(fast):.2f} ×",
             "no planner: a PPO run per song",
             title,
-            'column "set-up / T"',
+            'columns "exact / T" and "fast / T"',
         )
     )
 

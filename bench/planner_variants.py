@@ -45,9 +45,9 @@ def variant_scores(chain, cfg, workers: int | None) -> list[dict]:
     variants = [(k, a, d) for k, a in assignments for d in (p.waist_damping or (0.0,))]
     n = planner_workers(workers)
     loops = run_jobs([plan._Variant(ctx, a, d) for _, a, d in variants], n, lambda k: None)
-    repairs = run_jobs([plan._Repair(ctx, table, f1) for f1, table, _, _ in loops], n, lambda k: None)
+    repairs = run_jobs([plan._Repair(ctx, table, f1) for f1, table, *_ in loops], n, lambda k: None)
     rows = []
-    for (k, _, d), (f1, _, _, played), (_, rep) in zip(variants, loops, repairs, strict=True):
+    for (k, _, d), (f1, _, _, played, _), (_, rep) in zip(variants, loops, repairs, strict=True):
         row = {
             "assignment": k,
             "waist_damping": d,

@@ -159,6 +159,7 @@ class _Variant:
     ctx: _Context
     assignment: Assignment
     waist_damping: float
+    repair: bool = False  # repair the table too, in the same job (when every variant is repaired)
 
     def __call__(self, progress: Callable[[int], None]):
         c, p = self.ctx, self.ctx.cfg.params
@@ -166,7 +167,9 @@ class _Variant:
         loop = ClosedLoop(c.scene, c.poses, p, (a.for_stick(LEFT), a.for_stick(RIGHT)), *c.window, self.waist_damping)
         table, played = loop.run(progress)
         targets = c.chain.targets
-        return table_f1(played_rows(played, targets, c.window[0]), targets), table, loop.report, played
+        f1 = table_f1(played_rows(played, targets, c.window[0]), targets)
+        repaired = _Repair(c, table, f1)(progress) if self.repair else None
+        return f1, table, loop.report, played, repaired
 
 
 @dataclass(frozen=True)
@@ -286,10 +289,11 @@ def _closed_loop(chain, cfg, poses, window, progress, workers) -> _Found:
     base = all_assignments[0]
     ctx = _Context(cfg, poses, Scene(cfg), chain, window)
     variants = [(k, a, d) for k, a in assignments for d in (p.waist_damping or (0.0,))]
-    jobs: list = [_Variant(ctx, a, d) for _, a, d in variants]
+    repaired = (min(len(variants), FAST_REPAIRED) if p.fast else len(variants)) if p.repair else 0
+    every = p.repair and repaired == len(variants)  # each variant's job repairs its own table: one batch
+    jobs: list = [_Variant(ctx, a, d, repair=every) for _, a, d in variants]
     if p.timing == "best":
         jobs.append(_OpenLoopReplay(ctx, open_loop_table(poses, p, base, window)))
-    repaired = (min(len(variants), FAST_REPAIRED) if p.fast else len(variants)) if p.repair else 0
     bar = tqdm(total=n * (len(variants) + repaired + (p.timing == "best")), desc="planner set-up", unit="step",
                disable=None if progress else True, leave=False)  # fmt: skip
     with bar:
@@ -298,10 +302,13 @@ def _closed_loop(chain, cfg, poses, window, progress, workers) -> _Found:
         # The best closed loops are repaired (ties: the first: default assignment, no feedback): every one,
         # or with ``fast`` the best FAST_REPAIRED (docs/planner.md: the measurement).
         ranked = sorted(range(len(variants)), key=lambda i: -loops[i][0])[:repaired]
-        repairs = run_jobs([_Repair(ctx, loops[i][1], loops[i][0]) for i in ranked], workers, bar.update)
+        if every:
+            repairs = [loops[i][4] for i in ranked]
+        else:
+            repairs = run_jobs([_Repair(ctx, loops[i][1], loops[i][0]) for i in ranked], workers, bar.update)
     best = None
     for i, (k, a, damping) in enumerate(variants):
-        f1, table, timing, _ = loops[i]
+        f1, table, timing = loops[i][:3]
         repair = None
         if i in ranked:
             table, repair = repairs[ranked.index(i)]
