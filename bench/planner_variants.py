@@ -36,7 +36,7 @@ def variant_scores(chain, cfg, workers: int | None) -> list[dict]:
 
     p, poses = cfg.params, build_poses(cfg)
     window = plan.default_window(chain, cfg)
-    ctx = plan._Context(cfg, poses, Scene(cfg), chain, window)
+    ctx = plan.SetupContext(cfg, poses, Scene(cfg), chain, window)
     assignments: list = []
     for k in range(max(1, len(p.assignments))):
         a = plan.assign(chain, cfg, poses, k)
@@ -44,8 +44,8 @@ def variant_scores(chain, cfg, workers: int | None) -> list[dict]:
             assignments.append((k, a))
     variants = [(k, a, d) for k, a in assignments for d in (p.waist_damping or (0.0,))]
     n = planner_workers(workers)
-    loops = run_jobs([plan._Variant(ctx, a, d) for _, a, d in variants], n, lambda k: None)
-    repairs = run_jobs([plan._Repair(ctx, table, f1) for f1, table, *_ in loops], n, lambda k: None)
+    loops = run_jobs([plan.VariantJob(ctx, a, d) for _, a, d in variants], n, lambda k: None)
+    repairs = run_jobs([plan.RepairJob(ctx, table, f1) for f1, table, *_ in loops], n, lambda k: None)
     rows = []
     for (k, _, d), (f1, _, _, played, _), (_, rep) in zip(variants, loops, repairs, strict=True):
         row = {

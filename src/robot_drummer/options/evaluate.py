@@ -29,7 +29,7 @@ class BaselineOptions:
     ``--no-planner-dynamics``, at PlannerParams' own defaults (the guide of RL is ``train --guide-*``)."""
 
     planner: PlannerParams = knob(
-        help="with --policy planner", default_factory=PlannerParams, only=("timing", "dynamics", "fast")
+        help="with --policy planner", default_factory=PlannerParams, only=("timing", "dynamics")
     )
 
 

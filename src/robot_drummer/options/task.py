@@ -137,7 +137,7 @@ class TaskOptions:
         help="the guide (the planner drummer of --guidance residual|warm-start and --planner-state-init)",
         default_factory=_guide_planner,
         flag_format="guide-{}",
-        only=("timing", "edge_margin", "dynamics", "fast"),
+        only=("timing", "edge_margin", "dynamics"),
     )
     drum_kit: Kit = knob(
         "paper",

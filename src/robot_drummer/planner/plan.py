@@ -70,7 +70,7 @@ def _same(a: object, b: object) -> bool:
 
 
 @dataclass(frozen=True)
-class _Context:
+class SetupContext:
     """What every set-up job of one song shares (inherited by forked workers, never pickled)."""
 
     cfg: PlannerCfg
@@ -153,10 +153,10 @@ def _open_loop_stick(poses, params, strikes, s, window, cmd, want, soon) -> None
 
 
 @dataclass(frozen=True)
-class _Variant:
+class VariantJob:
     """One closed-loop job: a stick assignment's strikes with one waist feedback."""
 
-    ctx: _Context
+    ctx: SetupContext
     assignment: Assignment
     waist_damping: float
     repair: bool = False  # repair the table too, in the same job (when every variant is repaired)
@@ -168,15 +168,15 @@ class _Variant:
         table, played = loop.run(progress)
         targets = c.chain.targets
         f1 = table_f1(played_rows(played, targets, c.window[0]), targets)
-        repaired = _Repair(c, table, f1)(progress) if self.repair else None
+        repaired = RepairJob(c, table, f1)(progress) if self.repair else None
         return f1, table, loop.report, played, repaired
 
 
 @dataclass(frozen=True)
-class _Repair:
+class RepairJob:
     """One repair job: a closed-loop variant's table, repaired (:mod:`robot_drummer.planner.repair`)."""
 
-    ctx: _Context
+    ctx: SetupContext
     table: np.ndarray
     f1: float  # the table's replay F1 (its closed loop played it)
 
@@ -189,7 +189,7 @@ class _Repair:
 class _OpenLoopReplay:
     """The open-loop table's replay F1 (timing "best" compares it with the closed loop's)."""
 
-    ctx: _Context
+    ctx: SetupContext
     table: np.ndarray
 
     def __call__(self, progress: Callable[[int], None]) -> float:
@@ -287,11 +287,11 @@ def _closed_loop(chain, cfg, poses, window, progress, workers) -> _Found:
         if all(a.strikes != b.strikes for _, b in assignments):  # the same strikes play the same
             assignments.append((k, a))
     base = all_assignments[0]
-    ctx = _Context(cfg, poses, Scene(cfg), chain, window)
+    ctx = SetupContext(cfg, poses, Scene(cfg), chain, window)
     variants = [(k, a, d) for k, a in assignments for d in (p.waist_damping or (0.0,))]
     repaired = (min(len(variants), FAST_REPAIRED) if p.fast else len(variants)) if p.repair else 0
     every = p.repair and repaired == len(variants)  # each variant's job repairs its own table: one batch
-    jobs: list = [_Variant(ctx, a, d, repair=every) for _, a, d in variants]
+    jobs: list = [VariantJob(ctx, a, d, repair=every) for _, a, d in variants]
     if p.timing == "best":
         jobs.append(_OpenLoopReplay(ctx, open_loop_table(poses, p, base, window)))
     bar = tqdm(total=n * (len(variants) + repaired + (p.timing == "best")), desc="planner set-up", unit="step",
@@ -305,7 +305,7 @@ def _closed_loop(chain, cfg, poses, window, progress, workers) -> _Found:
         if every:
             repairs = [loops[i][4] for i in ranked]
         else:
-            repairs = run_jobs([_Repair(ctx, loops[i][1], loops[i][0]) for i in ranked], workers, bar.update)
+            repairs = run_jobs([RepairJob(ctx, loops[i][1], loops[i][0]) for i in ranked], workers, bar.update)
     best = None
     for i, (k, a, damping) in enumerate(variants):
         f1, table, timing = loops[i][:3]
