@@ -39,6 +39,13 @@ def machine_meta(command: str, **extra) -> dict:
     }
 
 
+def write_json(path: str | Path, name: str, **payload) -> None:
+    """``{meta, **payload}`` into ``path`` (``--json PATH`` of ``bench/<name>.py``; meta: this command line's)."""
+    meta = machine_meta(f"python bench/{name}.py " + " ".join(sys.argv[1:]), **payload.pop("meta_extra", {}))
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    Path(path).write_text(json.dumps({"meta": meta, **payload}, indent=2))
+
+
 def write_results(out: Path, name: str, meta: dict, rows: list[dict]) -> None:
     """``out/name.json`` ({meta, rows}) and ``out/name.csv`` (the rows)."""
     out.mkdir(parents=True, exist_ok=True)

@@ -22,7 +22,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from common import ROOT, machine_meta
+from common import ROOT, write_json
 
 os.environ.setdefault("MJLAB_WARP_QUIET", "1")
 SHARED_GMD = ROOT.parent / "shared" / "gmd"
@@ -95,9 +95,7 @@ def main() -> int:
     }
     print(json.dumps(summary))
     if args.json:
-        meta = machine_meta("python bench/planner_memory.py " + " ".join(sys.argv[1:]), workers=args.workers)
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps({"meta": meta, "summary": summary, "rows": rows}, indent=2))
+        write_json(args.json, "planner_memory", summary=summary, rows=rows, meta_extra={"workers": args.workers})
     return 0
 
 

@@ -23,7 +23,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from common import load_songs, machine_meta
+from common import load_songs, write_json
 
 os.environ.setdefault("MJLAB_WARP_QUIET", "1")
 
@@ -106,9 +106,7 @@ def main() -> int:
         cells = [f"{r['steps'].get(s, 0) / r['song_steps']:.1f} ({r['seconds'].get(s, 0):.0f})" for s in stages]
         print(f"| {r['song']} | {r['song_steps']} | {r['wall_s']} | " + " | ".join(cells) + " |")
     if args.json:
-        meta = machine_meta("python bench/planner_profile.py " + " ".join(sys.argv[1:]))
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps({"meta": meta, "rows": rows}, indent=2))
+        write_json(args.json, "planner_profile", rows=rows)
     return 0
 
 

@@ -19,9 +19,8 @@ import json
 import os
 import sys
 import tempfile
-from pathlib import Path
 
-from common import load_songs, machine_meta
+from common import load_songs, write_json
 
 os.environ.setdefault("MJLAB_WARP_QUIET", "1")
 PREFIXES = (0.1, 0.2, 0.3)  # fractions of the song whose closed-loop F1 is reported per variant
@@ -107,9 +106,7 @@ def main() -> int:
     mean = {k: sum(r.get(k, 0) for r in out) / len(out) for k in ks}
     print("| mean | | " + " | ".join(f"{mean[k]:+.4f}" for k in ks) + " |")
     if args.json:
-        meta = machine_meta("python bench/planner_variants.py " + " ".join(sys.argv[1:]))
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps({"meta": meta, "rows": out}, indent=2))
+        write_json(args.json, "planner_variants", rows=out)
     return 0
 
 
