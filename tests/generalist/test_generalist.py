@@ -11,13 +11,14 @@ import numpy as np
 import pytest
 import torch
 
-from robot_drummer.generalist.demos import Teacher, record
+from robot_drummer.generalist.demos import play_window, record
 from robot_drummer.generalist.learn import PROGRESS_FILE, STATE_FILE, Trainer, generalist_task
 from robot_drummer.metrics import timestep_prf
 from robot_drummer.music.gmd import GmdError, read_info, select
 from robot_drummer.music.song import load_song
 from robot_drummer.native.env import NativePlayEnv
 from robot_drummer.options.generalist import GeneralistOptions
+from robot_drummer.planner.plan import Planner
 from tests.floors import at_least
 from tests.helpers import excerpt, fake_gmd
 
@@ -31,7 +32,8 @@ def song(planner_caches):
 def _planner_by_hand(chain, task):
     """The planner's rollout stepped here: each observation, the action played, the hits."""
     env = NativePlayEnv(chain, task, 1)
-    plan = Teacher(chain, task, env).plan
+    plan = Planner(chain, task.planner_cfg(), *play_window(chain, task))
+    assert (plan.start_step, plan.end_step) == (env.start_step, env.end_step)
     obs, seen, actions, hits = env.reset(), [], [], np.zeros((chain.num_steps, 6), dtype=bool)
     for _ in range(env.end_step - env.start_step + 1):
         step = int(env.song_step[0])
@@ -48,7 +50,7 @@ def _planner_by_hand(chain, task):
 @pytest.mark.slow
 def test_the_demonstration_is_the_planners_rollout_step_by_step(song):
     task = generalist_task()
-    demo = record(song, task, None, rollouts=1, noise_std=0.3, seed=0)  # rollout 0 never has noise
+    demo = record(song, task, None, rollouts=1, noise_std=0.3, seed=0, teacher="table")  # rollout 0: no noise
     obs, actions, f1 = _planner_by_hand(song, task)
     np.testing.assert_array_equal(demo.labels, actions)
     np.testing.assert_allclose(demo.obs, obs, atol=1e-6)
@@ -59,8 +61,9 @@ def test_the_demonstration_is_the_planners_rollout_step_by_step(song):
 @pytest.mark.slow
 def test_dagger_relabels_the_states_the_network_visits_with_the_planners_action_there(song):
     task = generalist_task()
-    still = record(song, task, lambda o: torch.zeros(o.batch_size[0], 15), rollouts=2, noise_std=0.2, seed=1)
-    planner = record(song, task, None, rollouts=1, noise_std=0.0, seed=1)
+    zero = lambda o: torch.zeros(o.batch_size[0], 15)  # noqa: E731
+    still = record(song, task, zero, rollouts=2, noise_std=0.2, seed=1, teacher="table")
+    planner = record(song, task, None, rollouts=1, noise_std=0.0, seed=1, teacher="table")
     n = len(planner.labels)
     assert len(still.labels) == 2 * n
     # The same song step, the same label, whatever state the network put the robot in ...
@@ -69,6 +72,18 @@ def test_dagger_relabels_the_states_the_network_visits_with_the_planners_action_
     # ... and the states are the network's: it held the default pose (last_action = 0), hitting nothing.
     assert not np.allclose(still.obs[:n], planner.obs)
     assert still.f1[0] == 0.0
+    # The corrective teacher labels the same visits from their states: not the table's action there.
+    corrected = record(song, task, zero, rollouts=1, noise_std=0.0, seed=1, teacher="corrective")
+    np.testing.assert_allclose(corrected.obs, still.obs[:n], atol=1e-6)
+    assert np.abs(corrected.labels - planner.labels).max() > 0.1
+
+
+@pytest.mark.slow
+def test_the_corrective_teachers_demonstrations_keep_their_strikes_under_noise(song):
+    task = generalist_task()
+    table = record(song, task, None, rollouts=3, noise_std=0.05, seed=0, teacher="table")
+    corrective = record(song, task, None, rollouts=3, noise_std=0.05, seed=0, teacher="corrective")
+    assert corrective.f1[1:].mean() > table.f1[1:].mean() + 0.1  # DART's noisy rollouts, corrected as they go
 
 
 def test_info_csv_is_read_and_filtered(tmp_path):

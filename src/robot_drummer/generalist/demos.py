@@ -1,14 +1,21 @@
 """Demonstrations of the planner drummer, and DAgger's relabelled visits.
 
 A song is played from rest to its tail in the native play env, as ``evaluate``
-plays it, by either the planner (behaviour cloning's demonstrations) or the
-network being learned (DAgger). Every observation is labelled with what the
-planner's table does at that song step (:class:`Teacher`): the planner is a
-joint-target table over song time whose strikes were timed in closed-loop
-simulation, and its PD controller is the feedback, so its action at a visited
-state is its action at that state's song step. Rollout 0 plays without noise
-(its F1 is the player's own); the others add Gaussian action noise, which widens
-the states the labels cover.
+plays it, by either the teacher itself (behaviour cloning's demonstrations) or the
+network being learned (DAgger). Every observation is labelled by one of two teachers
+(``GeneralistOptions.teacher``):
+
+- ``corrective``: the planner's closed loop acting from the player's own state
+  (:mod:`robot_drummer.generalist.teacher`): off the planner's path its label is the
+  action that brings the strikes back into their steps.
+- ``table``: what the planner's table does at that song step, whatever the state (the
+  table's strikes were timed in closed-loop simulation; its PD controller is the only feedback).
+
+Rollout 0 plays without noise (its F1 is the player's own); the others add Gaussian action
+noise, which widens the states the labels cover (DART, Laskey et al. 2017: with the
+corrective teacher the labels are the noise-free actions at the noisy states).
+:class:`RecordJob` is one song's recording, written atomically, so that a round's songs are
+recorded side by side on the cores (:func:`robot_drummer.planner.variants.run_jobs`).
 """
 
 from __future__ import annotations
@@ -24,11 +31,16 @@ import torch
 from tensordict import TensorDict
 
 from robot_drummer.evaluate.rollout import rollout
+from robot_drummer.generalist.teacher import Teacher
+from robot_drummer.mdp.episode import split_song
 from robot_drummer.metrics import timestep_prf
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.native.env import NativePlayEnv
+from robot_drummer.options.perturb import Perturbation
 from robot_drummer.options.task import TaskOptions
 from robot_drummer.planner.plan import Planner
+from robot_drummer.planner.poses import build_poses
+from robot_drummer.planner.scene import Scene
 from robot_drummer.runs import make_env
 
 Actor = Callable[[TensorDict], torch.Tensor]
@@ -58,14 +70,48 @@ class Demo:
             return None
 
 
-class Teacher:
-    """The planner drummer over a play env's window: the label of any state is its action at that step."""
+class TableTeacher:
+    """The planner's table over a play env's window: the label of any state is its action at that step."""
 
-    def __init__(self, chain: ContactChain, task: TaskOptions, env: NativePlayEnv):
-        self.plan = Planner(chain, task.planner_cfg(), start_step=env.start_step, end_step=env.end_step)
+    def __init__(self, plan: Planner):
+        self.plan = plan
 
-    def labels(self, steps: np.ndarray) -> torch.Tensor:
-        return torch.as_tensor(self.plan.action_at(steps), dtype=torch.float32)
+    def labels(self, env: NativePlayEnv) -> torch.Tensor:
+        return torch.as_tensor(self.plan.action_at(env.song_step), dtype=torch.float32)
+
+
+class CorrectiveTeacher:
+    """One closed-loop :class:`~robot_drummer.generalist.teacher.Teacher` per rollout of a play env:
+    the label of each rollout's state is the action the planner's closed loop takes from it."""
+
+    def __init__(self, plan: Planner, env: NativePlayEnv):
+        if env.sim.feet is not None or len(env.sim.models) != 1 or env.perturbation != Perturbation():
+            raise ValueError("the corrective teacher simulates the nominal paper kit only")
+        cfg, window = plan.task, (env.start_step, env.end_step)
+        scene, poses = Scene(cfg), build_poses(cfg)
+        if scene.model.nq != env.model.nq or scene.model.nv != env.model.nv:
+            raise ValueError("the play env's scene is not the planner's")
+        damping = plan.waist_damping or 0.0
+        self.teachers = [Teacher(cfg, plan.assignment, damping, window, scene, poses) for _ in range(env.num_envs)]
+        self.scale = env.scale
+
+    def labels(self, env: NativePlayEnv) -> torch.Tensor:
+        steps, state, engaged = env.song_step, env.sim.state, env.sim.hit_state.engaged
+        rows = [t.label(int(steps[r]), state[r], engaged[r]) for r, t in enumerate(self.teachers)]
+        return torch.as_tensor((np.stack(rows) - self.teachers[0].rest) / self.scale, dtype=torch.float32)
+
+
+Labels = TableTeacher | CorrectiveTeacher
+
+
+def make_teacher(kind: str, chain: ContactChain, task: TaskOptions, env: NativePlayEnv) -> Labels:
+    """The ``kind`` teacher (``GeneralistOptions.teacher``) of a play env: its planner set-up is cached."""
+    plan = Planner(chain, task.planner_cfg(), start_step=env.start_step, end_step=env.end_step, workers=1)
+    if kind == "table":
+        return TableTeacher(plan)
+    if kind == "corrective":
+        return CorrectiveTeacher(plan, env)
+    raise ValueError(f"unknown teacher {kind!r}")
 
 
 class Recorder:
@@ -73,16 +119,20 @@ class Recorder:
     kept with the teacher's label."""
 
     def __init__(
-        self, env: NativePlayEnv, teacher: Teacher, actor: Actor | None, noise: torch.Tensor, gen: torch.Generator
-    ):
+        self, env: NativePlayEnv, teacher: Labels, actor: Actor | None, noise: torch.Tensor, gen: torch.Generator,
+        progress: Callable[[int], None] | None = None,
+    ):  # fmt: skip
         self.env, self.teacher, self.actor, self.noise, self.gen = env, teacher, actor, noise, gen
+        self.progress = progress
         self.obs: list[torch.Tensor] = []
         self.labels: list[torch.Tensor] = []
 
     def __call__(self, obs: TensorDict) -> torch.Tensor:
-        label = self.teacher.labels(self.env.song_step)
+        label = self.teacher.labels(self.env)
         self.obs.append(obs["actor"].clone())
         self.labels.append(label)
+        if self.progress is not None:
+            self.progress(self.env.num_envs)
         action = label if self.actor is None else self.actor(obs)
         return action + self.noise * torch.randn(action.shape, generator=self.gen)
 
@@ -93,20 +143,69 @@ class Recorder:
 
 
 def record(
-    chain: ContactChain, task: TaskOptions, actor: Actor | None, rollouts: int, noise_std: float, seed: int
+    chain: ContactChain,
+    task: TaskOptions,
+    actor: Actor | None,
+    rollouts: int,
+    noise_std: float,
+    seed: int,
+    teacher: str = "corrective",
+    progress: Callable[[int], None] | None = None,
 ) -> Demo:
-    """Play ``chain`` ``rollouts`` times (the planner when ``actor`` is None), every visit labelled by the planner."""
+    """Play ``chain`` ``rollouts`` times (the teacher when ``actor`` is None), every visit labelled by the
+    ``teacher`` (``progress``: called with the rollouts' steps after each step)."""
     env = cast(NativePlayEnv, make_env(chain, task, play=True, seed=seed, backend="native", num_envs=rollouts))
     try:
-        teacher = Teacher(chain, task, env)
+        labels = make_teacher(teacher, chain, task, env)
         noise = torch.full((rollouts, 1), noise_std)
         noise[0] = 0.0
-        rec = Recorder(env, teacher, actor, noise, torch.Generator().manual_seed(seed))
+        rec = Recorder(env, labels, actor, noise, torch.Generator().manual_seed(seed), progress)
         ro = rollout(chain, task, rec, rollouts, backend="native", env=env, seed=seed)
     finally:
         env.close()
     f1 = np.array([timestep_prf(chain.targets, ro.executed(r)).f1 for r in range(rollouts)])
     return Demo(*rec.arrays(), f1)
+
+
+def play_window(chain: ContactChain, task: TaskOptions) -> tuple[int, int]:
+    """The song steps a full-song rollout of the play env plays (its ``start_step``, ``end_step``)."""
+    seg = split_song(chain, task, play=True)[0]
+    return seg.first_step - task.lead_in_steps, seg.last_step + task.tail_steps
+
+
+def play_steps(chain: ContactChain, task: TaskOptions) -> int:
+    """Control steps of one full-song rollout (a progress bar's unit)."""
+    start, end = play_window(chain, task)
+    return end - start + 1
+
+
+@dataclass(frozen=True)
+class RecordJob:
+    """One song's demonstration, recorded into ``path`` (atomically) unless it is there: returns its F1s."""
+
+    path: Path
+    chain: ContactChain
+    task: TaskOptions
+    actor: Actor | None
+    rollouts: int
+    noise_std: float
+    seed: int
+    teacher: str
+
+    def __call__(self, progress: Callable[[int], None]) -> np.ndarray:
+        demo = Demo.load(self.path)
+        if demo is None:
+            threads = torch.get_num_threads()
+            torch.set_num_threads(1)  # a forked worker per core: no intra-op threads beside it
+            try:
+                demo = record(self.chain, self.task, self.actor, self.rollouts, self.noise_std, self.seed,
+                              self.teacher, progress)  # fmt: skip
+            finally:
+                torch.set_num_threads(threads)
+            demo.save(self.path)
+        else:
+            progress(self.rollouts * play_steps(self.chain, self.task))
+        return demo.f1
 
 
 def play_f1(chain: ContactChain, task: TaskOptions, actor: Actor, seed: int = 0) -> float:

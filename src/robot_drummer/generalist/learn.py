@@ -32,7 +32,7 @@ from tensordict import TensorDict
 from robot_drummer.atomic import write_json
 from robot_drummer.errors import UsageError
 from robot_drummer.generalist import STATE_FILE
-from robot_drummer.generalist.demos import Demo, play_f1, record
+from robot_drummer.generalist.demos import Demo, RecordJob, play_f1, play_steps, play_window
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.gmd import GmdFile
 from robot_drummer.music.song import load_song
@@ -45,6 +45,8 @@ from robot_drummer.options.generalist import (
 from robot_drummer.options.ppo import PPOOptions
 from robot_drummer.options.task import TaskOptions
 from robot_drummer.planner.params import PlannerParams
+from robot_drummer.planner.plan import Planner
+from robot_drummer.planner.variants import planner_workers, run_jobs
 from robot_drummer.runs import CHAIN_FILE, RUN_FILE, RunConfig, make_actor
 from robot_drummer.sim.robot import ACTUATED_JOINTS
 
@@ -155,35 +157,43 @@ class Trainer:
                 self.choose_songs(demos)
             loss, samples = self.fit(k)
             row = {"round": k, "samples": samples, "loss": loss}
-            row["train_f1"] = float(np.mean([d.f1[0] for d in demos])) if k else float("nan")
+            row["train_f1"] = float(np.mean([f[0] for f in demos])) if k else float("nan")
             row["validation_f1"] = self.validate()
             row["wall_s"] = round(self.wall_before + time.monotonic() - self.started, 1)
             self.log.append(row)
             self.save(k)
         return self.log
 
-    def collect(self, k: int) -> list[Demo]:
-        """Round k's demos of the songs it plays (recorded now unless on disk from a killed run)."""
+    def collect(self, k: int) -> list[np.ndarray]:
+        """Round k's demos of the songs it plays (recorded now, side by side on the cores, unless on disk
+        from a killed run): each song's rollout F1s."""
         from tqdm import tqdm
 
         folder = self.run_dir / DEMOS / f"round_{k}"
         folder.mkdir(parents=True, exist_ok=True)
-        idx = range(len(self.train)) if k == 0 else self.kept or []
-        who = "planner demos" if k == 0 else "DAgger"
-        demos = []
-        for i in tqdm(idx, desc=f"round {k}: {who}", unit="song", disable=not self.progress):
-            path = folder / f"{i:04d}.npz"
-            demo = Demo.load(path)
-            if demo is None:
-                actor = None if k == 0 else self.policy()
-                demo = record(self.train[i].chain, self.task, actor, self.opts.rollouts, self.opts.noise_std,
-                              self.opts.seed * 1000 + k)  # fmt: skip
-                demo.save(path)
-            demos.append(demo)
-        return demos
+        idx = list(range(len(self.train))) if k == 0 else self.kept or []
+        actor = None if k == 0 else self.policy()
+        o = self.opts
+        jobs = [RecordJob(folder / f"{i:04d}.npz", self.train[i].chain, self.task, actor, o.rollouts, o.noise_std,
+                          o.seed * 1000 + k, o.teacher) for i in idx]  # fmt: skip
+        self.set_up([i for i, job in zip(idx, jobs, strict=True) if Demo.load(job.path) is None])
+        who = "teacher demos" if k == 0 else "DAgger"
+        total = sum(o.rollouts * play_steps(self.train[i].chain, self.task) for i in idx)
+        desc = f"round {k}: {who} ({len(idx)} songs)"
+        with tqdm(total=total, desc=desc, unit="step", disable=not self.progress) as bar:
+            return run_jobs(jobs, planner_workers(), bar.update)
 
-    def choose_songs(self, demos: list[Demo]) -> None:
-        self.planner_f1 = [float(d.f1[0]) for d in demos]
+    def set_up(self, songs: list[int]) -> None:
+        """The planner set-ups of ``songs`` (each on every core, cached), before their recordings share the cores."""
+        from tqdm import tqdm
+
+        cfg = self.task.planner_cfg()
+        for i in tqdm(songs, desc="planner set-ups", unit="song", disable=not self.progress or not songs):
+            chain = self.train[i].chain
+            Planner(chain, cfg, *play_window(chain, self.task), progress=self.progress)
+
+    def choose_songs(self, f1s: list[np.ndarray]) -> None:
+        self.planner_f1 = [float(f[0]) for f in f1s]
         self.kept = [i for i, f in enumerate(self.planner_f1) if f >= self.opts.min_planner_f1]
         if not self.kept:
             raise UsageError(

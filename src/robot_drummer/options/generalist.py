@@ -16,6 +16,8 @@ from robot_drummer.options.fields import knob
 
 Split = Literal["train", "validation", "test"]
 SPLITS: tuple[str, ...] = get_args(Split)
+TeacherKind = Literal["corrective", "table"]
+TEACHERS: tuple[str, ...] = get_args(TeacherKind)
 # The generalist's layer sizes (PPOOptions.hidden_dims of its run): measured in BENCHMARKS.md, "Generalist drummer".
 GENERALIST_HIDDEN_DIMS = (512, 256, 128)
 # Its lookahead (TaskOptions.lookahead_s of its run), seconds.
@@ -36,6 +38,9 @@ class GeneralistOptions:
     max_songs: int | None = knob(None, "at most this many files, picked by a seeded shuffle (default: all)")
     # The weighting rule: a file the planner plays below this F1 is left out (its mistakes are not taught).
     min_planner_f1: float = knob(0.8, "leave out files the planner plays below this paper-metric F1")
+    # corrective: the planner's closed loop from each visited state (docs/generalist.md); table: its table's action
+    # at the visited state's song step, whatever the state.
+    teacher: TeacherKind = knob("corrective", "what labels a visited state: the closed loop from it, or the table")
     rollouts: int = knob(3, "rollouts per song and round of demonstrations")
     noise_std: float = knob(0.05, "std of the Gaussian action noise the demonstration rollouts play with")
     # Default 0: DAgger lowered the validation F1 in every round measured (BENCHMARKS.md, "Generalist drummer").
@@ -51,6 +56,8 @@ class GeneralistOptions:
         """Raise UsageError naming the first impossible setting."""
         if self.split not in SPLITS:
             raise UsageError(f"{self.split!r} is not one of {', '.join(SPLITS)}", "split")
+        if self.teacher not in TEACHERS:
+            raise UsageError(f"{self.teacher!r} is not one of {', '.join(TEACHERS)}", "teacher")
         for name in ("rollouts", "epochs", "dagger_epochs", "batch_size"):
             if getattr(self, name) < 1:
                 raise UsageError("must be >= 1", name)

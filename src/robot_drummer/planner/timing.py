@@ -420,8 +420,9 @@ class ClosedLoop:
             if d is not None:
                 st.down, st.depth = True, d
 
-    def control_step(self, t: int, last: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Decide, command and simulate step t: ``(nominal command, commanded row, onsets [2, 6])``."""
+    def command(self, t: int, last: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """Decide step t from the simulated state: ``(nominal command, commanded row)`` (the row is the
+        nominal command with the velocity feedback of the state; nothing is simulated)."""
         for st in self.sticks:
             st.advance(t)
         for st in self.sticks:
@@ -433,7 +434,11 @@ class ClosedLoop:
                 if not st.down and not st.done and self.near_head(st):
                     cmd = self.guard_travel(t, st, last, cmd)
         nominal = cmd if last is None else self.limit(last, cmd, down)
-        row = self.damped(self.sim, nominal, down)
+        return nominal, self.damped(self.sim, nominal, down)
+
+    def control_step(self, t: int, last: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Decide, command and simulate step t: ``(nominal command, commanded row, onsets [2, 6])``."""
+        nominal, row = self.command(t, last)
         hits, _ = self.sim.step(row)
         for st in self.sticks:
             if not st.done and hits[st.index, st.next.drum]:
