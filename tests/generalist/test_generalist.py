@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import torch
 
+from robot_drummer.errors import UsageError
 from robot_drummer.generalist.demos import play_window, record
 from robot_drummer.generalist.learn import PROGRESS_FILE, STATE_FILE, Trainer, generalist_task
 from robot_drummer.metrics import timestep_prf
@@ -180,3 +181,27 @@ def test_the_shipped_generalist_exports_to_onnx_like_any_run(tmp_path, capsys):
         [OUTPUT_NAME], {INPUT_NAME: obs.numpy()}
     )
     assert np.abs(got[0] - expected).max() <= 1e-5
+
+
+@pytest.mark.slow
+def test_the_corrective_teacher_labels_in_the_world_the_player_is_in(song):
+    from robot_drummer.options.perturb import Perturbation
+
+    weak = Perturbation(actuator_strength=0.85)  # motors 15 % weaker: the table's strikes come late
+    task = generalist_task()
+    table = record(song, task, None, rollouts=1, noise_std=0.0, seed=0, teacher="table", world=weak)
+    corrective = record(song, task, None, rollouts=1, noise_std=0.0, seed=0, teacher="corrective", world=weak)
+    assert table.f1[0] < 0.6 < 0.9 < corrective.f1[0]
+
+
+def test_dagger_rounds_play_in_seeded_randomized_worlds_round_0_in_the_nominal_one(tmp_path):
+    files = read_info(fake_gmd(tmp_path / "gmd"))
+    trainer = Trainer(tmp_path / "run", GeneralistOptions(randomize=1.0), select(files, "train"), [], progress=False)
+    assert trainer.world(0, 0) is None
+    w = trainer.world(1, 0)
+    assert w is not None and not w.is_nominal() and w.action_latency == 0
+    assert trainer.world(1, 0) == w != trainer.world(2, 0)  # drawn again alike on resume, anew each round
+    nominal = Trainer(tmp_path / "run2", GeneralistOptions(), select(files, "train"), [], progress=False)
+    assert nominal.world(1, 0) is None
+    with pytest.raises(UsageError, match="corrective"):
+        GeneralistOptions(randomize=1.0, teacher="table").validate()

@@ -20,12 +20,14 @@ recorded side by side on the cores (:func:`robot_drummer.planner.variants.run_jo
 
 from __future__ import annotations
 
+import copy
 import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import cast
 
+import mujoco
 import numpy as np
 import torch
 from tensordict import TensorDict
@@ -35,6 +37,7 @@ from robot_drummer.generalist.teacher import Teacher
 from robot_drummer.mdp.episode import split_song
 from robot_drummer.metrics import timestep_prf
 from robot_drummer.music.chain import ContactChain
+from robot_drummer.music.kit import DRUMS
 from robot_drummer.native.env import NativePlayEnv
 from robot_drummer.options.perturb import Perturbation
 from robot_drummer.options.task import TaskOptions
@@ -42,6 +45,7 @@ from robot_drummer.planner.plan import Planner
 from robot_drummer.planner.poses import build_poses
 from robot_drummer.planner.scene import Scene
 from robot_drummer.runs import make_env
+from robot_drummer.sim.names import KIT, scoped
 
 Actor = Callable[[TensorDict], torch.Tensor]
 
@@ -82,15 +86,18 @@ class TableTeacher:
 
 class CorrectiveTeacher:
     """One closed-loop :class:`~robot_drummer.generalist.teacher.Teacher` per rollout of a play env:
-    the label of each rollout's state is the action the planner's closed loop takes from it."""
+    the label of each rollout's state is the action the planner's closed loop takes from it, simulated
+    in the env's own world (its motors, damping, kit and sticks)."""
 
     def __init__(self, plan: Planner, env: NativePlayEnv):
-        if env.sim.feet is not None or len(env.sim.models) != 1 or env.perturbation != Perturbation():
-            raise ValueError("the corrective teacher simulates the nominal paper kit only")
+        if env.sim.feet is not None or len(env.sim.models) != 1 or env.perturbation.action_latency:
+            raise ValueError("the corrective teacher simulates one world of the paper kit, without latency")
         cfg, window = plan.task, (env.start_step, env.end_step)
         scene, poses = Scene(cfg), build_poses(cfg)
         if scene.model.nq != env.model.nq or scene.model.nv != env.model.nv:
             raise ValueError("the play env's scene is not the planner's")
+        if not env.perturbation.is_nominal():
+            scene = world_scene(scene, env.model)
         damping = plan.waist_damping or 0.0
         self.teachers = [Teacher(cfg, plan.assignment, damping, window, scene, poses) for _ in range(env.num_envs)]
         self.scale = env.scale
@@ -99,6 +106,15 @@ class CorrectiveTeacher:
         steps, state, engaged = env.song_step, env.sim.state, env.sim.hit_state.engaged
         rows = [t.label(int(steps[r]), state[r], engaged[r]) for r, t in enumerate(self.teachers)]
         return torch.as_tensor((np.stack(rows) - self.teachers[0].rest) / self.scale, dtype=torch.float32)
+
+
+def world_scene(scene: Scene, model: mujoco.MjModel) -> Scene:
+    """``scene`` simulating a perturbed ``model`` of the same scene instead (its drums where that model has them)."""
+    out = copy.copy(scene)
+    ids = [model.body(scoped(KIT, d)).id for d in DRUMS]
+    shift = model.body_pos[ids] - scene.model.body_pos[ids]  # a drum body moves its head with it
+    out.model, out.head_centres = model, scene.head_centres + shift
+    return out
 
 
 Labels = TableTeacher | CorrectiveTeacher
@@ -151,10 +167,12 @@ def record(
     seed: int,
     teacher: str = "corrective",
     progress: Callable[[int], None] | None = None,
+    world: Perturbation | None = None,
 ) -> Demo:
     """Play ``chain`` ``rollouts`` times (the teacher when ``actor`` is None), every visit labelled by the
-    ``teacher`` (``progress``: called with the rollouts' steps after each step)."""
-    env = cast(NativePlayEnv, make_env(chain, task, play=True, seed=seed, backend="native", num_envs=rollouts))
+    ``teacher`` (``progress``: called with the rollouts' steps after each step), in ``world`` (default nominal)."""
+    env = cast(NativePlayEnv, make_env(chain, task, play=True, seed=seed, backend="native", num_envs=rollouts,
+                                       perturbation=world))  # fmt: skip
     try:
         labels = make_teacher(teacher, chain, task, env)
         noise = torch.full((rollouts, 1), noise_std)
@@ -191,6 +209,7 @@ class RecordJob:
     noise_std: float
     seed: int
     teacher: str
+    world: Perturbation | None = None
 
     def __call__(self, progress: Callable[[int], None]) -> np.ndarray:
         demo = Demo.load(self.path)
@@ -199,7 +218,7 @@ class RecordJob:
             torch.set_num_threads(1)  # a forked worker per core: no intra-op threads beside it
             try:
                 demo = record(self.chain, self.task, self.actor, self.rollouts, self.noise_std, self.seed,
-                              self.teacher, progress)  # fmt: skip
+                              self.teacher, progress, self.world)  # fmt: skip
             finally:
                 torch.set_num_threads(threads)
             demo.save(self.path)

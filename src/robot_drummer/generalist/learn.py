@@ -42,6 +42,7 @@ from robot_drummer.options.generalist import (
     GENERALIST_LOOKAHEAD_S,
     GeneralistOptions,
 )
+from robot_drummer.options.perturb import Perturbation, randomized_world
 from robot_drummer.options.ppo import PPOOptions
 from robot_drummer.options.task import TaskOptions
 from robot_drummer.planner.params import PlannerParams
@@ -55,10 +56,10 @@ DEMOS = "demos"
 
 
 def generalist_task() -> TaskOptions:
-    """The generalist's MDP: the paper's observation (no planner term); its teacher the standalone planner
-    (timing ``best``) with strikes kept off the edges of their steps."""
+    """The generalist's MDP: the paper's observation and the contact goals' velocities (no planner term); its
+    teacher the standalone planner (timing ``best``) with strikes kept off the edges of their steps."""
     planner = PlannerParams(edge_margin=GENERALIST_EDGE_MARGIN)
-    return TaskOptions(guidance="none", planner=planner, lookahead_s=GENERALIST_LOOKAHEAD_S)
+    return TaskOptions(guidance="none", planner=planner, lookahead_s=GENERALIST_LOOKAHEAD_S, observe_velocity=True)
 
 
 def generalist_ppo() -> PPOOptions:
@@ -175,13 +176,21 @@ class Trainer:
         actor = None if k == 0 else self.policy()
         o = self.opts
         jobs = [RecordJob(folder / f"{i:04d}.npz", self.train[i].chain, self.task, actor, o.rollouts, o.noise_std,
-                          o.seed * 1000 + k, o.teacher) for i in idx]  # fmt: skip
+                          o.seed * 1000 + k, o.teacher, self.world(k, i)) for i in idx]  # fmt: skip
         self.set_up([i for i, job in zip(idx, jobs, strict=True) if Demo.load(job.path) is None])
         who = "teacher demos" if k == 0 else "DAgger"
         total = sum(o.rollouts * play_steps(self.train[i].chain, self.task) for i in idx)
         desc = f"round {k}: {who} ({len(idx)} songs)"
         with tqdm(total=total, desc=desc, unit="step", disable=not self.progress) as bar:
             return run_jobs(jobs, planner_workers(), bar.update)
+
+    def world(self, k: int, song: int) -> Perturbation | None:
+        """The world round k's rollouts of a song play in: nominal in round 0 (and without ``randomize``),
+        else one drawn for the round and song (seeded: a resumed run draws the same)."""
+        if k == 0 or not self.opts.randomize:
+            return None
+        rng = np.random.default_rng([self.opts.seed, k, song])
+        return randomized_world(self.opts.randomize, rng, latency=False)
 
     def set_up(self, songs: list[int]) -> None:
         """The planner set-ups of ``songs`` (each on every core, cached), before their recordings share the cores."""

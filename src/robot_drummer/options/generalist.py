@@ -45,6 +45,13 @@ class GeneralistOptions:
     noise_std: float = knob(0.05, "std of the Gaussian action noise the demonstration rollouts play with")
     # Default 0: DAgger lowered the validation F1 in every round measured (BENCHMARKS.md, "Generalist drummer").
     dagger_rounds: int = knob(0, "DAgger rounds after behaviour cloning: the network plays, the planner relabels")
+    # Robust by construction: the student's DAgger rollouts in randomized worlds, labelled there by the corrective
+    # teacher (whose simulation is that world: docs/generalist.md). Round 0 and the weighting rule: the nominal world.
+    randomize: float = knob(
+        0.0,
+        "DAgger rollouts each in a world drawn within this multiple of the robustness suite's perturbations"
+        " (motors, damping, kit, sticks, observation noise; no latency; as train --randomize; 0: nominal)",
+    )
     epochs: int = knob(60, "behaviour cloning: passes over the planner's demonstrations")
     dagger_epochs: int = knob(8, "passes over the aggregated dataset after each DAgger round (continuing the fit)")
     batch_size: int = knob(512, "behaviour-cloning minibatch size")
@@ -63,7 +70,9 @@ class GeneralistOptions:
                 raise UsageError("must be >= 1", name)
         if self.max_songs is not None and self.max_songs < 1:
             raise UsageError("must be >= 1", "max_songs")
-        for name in ("min_seconds", "noise_std", "dagger_rounds", "min_planner_f1"):
+        if self.randomize and self.teacher != "corrective":
+            raise UsageError("randomized worlds need the corrective teacher (a table cannot follow them)", "randomize")
+        for name in ("min_seconds", "noise_std", "dagger_rounds", "min_planner_f1", "randomize"):
             if getattr(self, name) < 0:
                 raise UsageError("must be >= 0", name)
         if self.max_seconds <= self.min_seconds:
