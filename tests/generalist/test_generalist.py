@@ -205,3 +205,19 @@ def test_dagger_rounds_play_in_seeded_randomized_worlds_round_0_in_the_nominal_o
     assert nominal.world(1, 0) is None
     with pytest.raises(UsageError, match="corrective"):
         GeneralistOptions(randomize=1.0, teacher="table").validate()
+
+
+def test_tempo_stretched_copies_are_songs_of_their_own(tmp_path):
+    files = read_info(fake_gmd(tmp_path / "gmd"))
+    trainer = Trainer(
+        tmp_path / "run", GeneralistOptions(tempo_stretch=0.1), select(files, "train"), [], progress=False
+    )
+    path = str(select(files, "train")[0].path)
+    assert [s.source for s in trainer.train] == [path, f"{path}@0.9x", f"{path}@1.1x"]
+    as_written, slow, fast = (s.chain for s in trainer.train)
+    # The same strikes, at 1/0.9 and 1/1.1 of the time: the same drums, the steps stretched.
+    np.testing.assert_array_equal(slow.drums, as_written.drums)
+    np.testing.assert_array_equal(fast.drums, as_written.drums)
+    np.testing.assert_allclose(slow.onset_times * 0.9, as_written.onset_times, atol=1e-9)
+    np.testing.assert_allclose(fast.onset_times * 1.1, as_written.onset_times, atol=1e-9)
+    assert trainer.state()["files"] == [path]

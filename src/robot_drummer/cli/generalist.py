@@ -78,7 +78,7 @@ class Generalist(Command):
             raise UsageError(
                 f"{run_dir}: not a generalist run to resume (no readable {STATE_FILE})", "resume"
             ) from None
-        self.train_files = [_file(p) for p in state["train_files"]]
+        self.train_files = [_file(p) for p in state.get("files", state["train_files"])]
         self.val_files = [_file(p) for p in state["validation_files"]]
         missing = next((f.path for f in self.train_files + self.val_files if not f.path.is_file()), None)
         if missing:

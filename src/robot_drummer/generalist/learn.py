@@ -35,7 +35,7 @@ from robot_drummer.generalist import STATE_FILE
 from robot_drummer.generalist.demos import Demo, RecordJob, play_f1, play_steps, play_window
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.gmd import GmdFile
-from robot_drummer.music.song import load_song
+from robot_drummer.music.song import load_track, song_from_track
 from robot_drummer.options.generalist import (
     GENERALIST_EDGE_MARGIN,
     GENERALIST_HIDDEN_DIMS,
@@ -68,14 +68,25 @@ def generalist_ppo() -> PPOOptions:
 
 @dataclass
 class Song:
-    """A song of the run: where it came from and its chain."""
+    """A song of the run: where it came from, at which tempo (× the file's), and its chain."""
 
     file: GmdFile
     chain: ContactChain
+    tempo: float = 1.0
 
     @property
     def source(self) -> str:
-        return str(self.file.path)
+        return str(self.file.path) + ("" if self.tempo == 1.0 else f"@{self.tempo:g}x")
+
+
+def load_songs(files: list[GmdFile], fps: float, stretch: float = 0.0) -> list[Song]:
+    """Each file as written, and (``stretch`` > 0) at ``1 - stretch`` and ``1 + stretch`` × its tempo."""
+    tempos = (1.0,) if not stretch else (1.0, 1.0 - stretch, 1.0 + stretch)
+    out = []
+    for f in files:
+        track, source = load_track(f.path)
+        out += [Song(f, song_from_track(track.stretched(t), source, fps=fps).chain, t) for t in tempos]
+    return out
 
 
 @dataclass
@@ -96,8 +107,8 @@ class Trainer:
 
     def __post_init__(self) -> None:
         fps = self.task.fps
-        self.train = [Song(f, load_song(f.path, fps=fps).chain) for f in self.train_files]
-        self.val = [Song(f, load_song(f.path, fps=fps).chain) for f in self.val_files]
+        self.train = load_songs(self.train_files, fps, self.opts.tempo_stretch)
+        self.val = load_songs(self.val_files, fps)
         if not self.train:
             raise UsageError("no training file matches the selection", "split")
         torch.manual_seed(self.opts.seed)
@@ -111,7 +122,8 @@ class Trainer:
         return {
             "command": self.command,
             "options": self.opts.to_dict(),
-            "train_files": [s.source for s in self.train],
+            "train_files": [s.source for s in self.train],  # the songs (a stretched copy: its file @ tempo)
+            "files": [str(f.path) for f in self.train_files],
             "planner_f1": self.planner_f1,
             "kept": self.kept,
             "validation_files": [s.source for s in self.val],

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import io
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import mido
@@ -71,6 +71,19 @@ class DrumTrack:
     def time_signature_changes(self) -> int:
         """Number of time-signature events that change the metre (first excluded)."""
         return _count_changes([(n, d) for _, n, d in self.time_signatures])
+
+    def stretched(self, tempo: float) -> DrumTrack:
+        """The same notes played at ``tempo`` × the tempo (1.1: 10 % faster; every time divided by it)."""
+        if not tempo > 0:
+            raise ValueError("tempo must be positive")
+        return replace(
+            self,
+            onset=self.onset / tempo,
+            offset=self.offset / tempo,
+            tempi=[(t / tempo, bpm * tempo) for t, bpm in self.tempi],
+            time_signatures=[(t / tempo, n, d) for t, n, d in self.time_signatures],
+            end_time=self.end_time / tempo,
+        )
 
 
 def _count_changes(values: list) -> int:

@@ -36,6 +36,8 @@ class GeneralistOptions:
     min_seconds: float = knob(5.0, "leave out files shorter than this (s)")
     max_seconds: float = knob(40.0, "leave out files longer than this (s)")
     max_songs: int | None = knob(None, "at most this many files, picked by a seeded shuffle (default: all)")
+    # More data: each file also at a faster and a slower tempo (each copy set up and played as a file of its own).
+    tempo_stretch: float = knob(0.0, "also learn from each file this fraction faster and slower (0.1: ×0.9, ×1.1)")
     # The weighting rule: a file the planner plays below this F1 is left out (its mistakes are not taught).
     min_planner_f1: float = knob(0.8, "leave out files the planner plays below this paper-metric F1")
     # corrective: the planner's closed loop from each visited state (docs/generalist.md); table: its table's action
@@ -72,6 +74,8 @@ class GeneralistOptions:
             raise UsageError("must be >= 1", "max_songs")
         if self.randomize and self.teacher != "corrective":
             raise UsageError("randomized worlds need the corrective teacher (a table cannot follow them)", "randomize")
+        if not 0 <= self.tempo_stretch < 0.5:
+            raise UsageError("must be in [0, 0.5)", "tempo_stretch")
         for name in ("min_seconds", "noise_std", "dagger_rounds", "min_planner_f1", "randomize"):
             if getattr(self, name) < 0:
                 raise UsageError("must be >= 0", name)
