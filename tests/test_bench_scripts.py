@@ -260,6 +260,29 @@ def test_guide_noise_plays_the_planner_alone_at_std_0_and_noisier_below_it(tmp_p
     assert alone["f1"] == round(planner["f1"]["mean"], 3) > noisy["f1"]
 
 
+def test_teacher_refuses_a_world_it_cannot_follow(tmp_path, monkeypatch, capsys):
+    assert bench_main("teacher", ["builtin:funk-16ths", "--worlds", "latency 1 step"], monkeypatch) == 2
+    assert "latency" in capsys.readouterr().err
+    assert bench_main("teacher", ["builtin:funk-16ths", "--worlds", "moon"], monkeypatch) == 2
+
+
+@pytest.mark.slow
+def test_teacher_plays_both_teachers_and_the_table_alone_is_the_planners_rollout(tmp_path, monkeypatch):
+    from robot_drummer.generalist.learn import generalist_task
+
+    out = tmp_path / "t"
+    argv = ["builtin:funk-16ths", "--std", "0", "--worlds", "nominal", "actuator -15 %", "--out", str(out)]
+    assert bench_main("teacher", argv, monkeypatch) == 0
+    rows = json.loads((out / "teacher.json").read_text())["rows"]
+    assert [(r["world"], r["teacher"]) for r in rows] == [
+        ("nominal", "table"), ("nominal", "corrective"), ("actuator -15 %", "table"), ("actuator -15 %", "corrective")
+    ]  # fmt: skip
+    planner = score_rollouts(rollout(load_song("builtin:funk-16ths").chain, generalist_task(), "planner", 1,
+                                     backend="native"))  # fmt: skip
+    assert rows[0]["f1"] == round(planner["f1"]["mean"], 3)
+    assert rows[3]["f1"] > rows[2]["f1"]  # weaker motors: the closed loop follows them, the table does not
+
+
 @pytest.mark.slow
 def test_generalist_fit_refits_a_runs_demonstrations_and_scores_the_validation_files(tmp_path, monkeypatch):
     from robot_drummer.generalist.learn import Trainer

@@ -20,24 +20,21 @@ recorded side by side on the cores (:func:`robot_drummer.planner.variants.run_jo
 
 from __future__ import annotations
 
-import copy
 import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import cast
 
-import mujoco
 import numpy as np
 import torch
 from tensordict import TensorDict
 
 from robot_drummer.evaluate.rollout import rollout
-from robot_drummer.generalist.teacher import Teacher
+from robot_drummer.generalist.teacher import Teacher, world_scene
 from robot_drummer.mdp.episode import split_song
 from robot_drummer.metrics import timestep_prf
 from robot_drummer.music.chain import ContactChain
-from robot_drummer.music.kit import DRUMS
 from robot_drummer.native.env import NativePlayEnv
 from robot_drummer.options.perturb import Perturbation
 from robot_drummer.options.task import TaskOptions
@@ -45,7 +42,6 @@ from robot_drummer.planner.plan import Planner
 from robot_drummer.planner.poses import build_poses
 from robot_drummer.planner.scene import Scene
 from robot_drummer.runs import make_env
-from robot_drummer.sim.names import KIT, scoped
 
 Actor = Callable[[TensorDict], torch.Tensor]
 
@@ -106,15 +102,6 @@ class CorrectiveTeacher:
         steps, state, engaged = env.song_step, env.sim.state, env.sim.hit_state.engaged
         rows = [t.label(int(steps[r]), state[r], engaged[r]) for r, t in enumerate(self.teachers)]
         return torch.as_tensor((np.stack(rows) - self.teachers[0].rest) / self.scale, dtype=torch.float32)
-
-
-def world_scene(scene: Scene, model: mujoco.MjModel) -> Scene:
-    """``scene`` simulating a perturbed ``model`` of the same scene instead (its drums where that model has them)."""
-    out = copy.copy(scene)
-    ids = [model.body(scoped(KIT, d)).id for d in DRUMS]
-    shift = model.body_pos[ids] - scene.model.body_pos[ids]  # a drum body moves its head with it
-    out.model, out.head_centres = model, scene.head_centres + shift
-    return out
 
 
 Labels = TableTeacher | CorrectiveTeacher

@@ -17,14 +17,18 @@ planner's own path its label is the closed loop's own action. The planner's *rep
 
 from __future__ import annotations
 
+import copy
+
 import mujoco
 import numpy as np
 
+from robot_drummer.music.kit import DRUMS
 from robot_drummer.planner.assign import LEFT, RIGHT, Assignment
 from robot_drummer.planner.cfg import PlannerCfg
 from robot_drummer.planner.poses import Poses, build_poses
 from robot_drummer.planner.scene import Scene
 from robot_drummer.planner.timing import ClosedLoop
+from robot_drummer.sim.names import KIT, scoped
 
 STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS  # the native env's state vector (NativeSim.state)
 
@@ -57,3 +61,12 @@ class Teacher:
         self.last, row = self.loop.command(t, self.last)
         self.t = t
         return row
+
+
+def world_scene(scene: Scene, model: mujoco.MjModel) -> Scene:
+    """``scene`` simulating a perturbed ``model`` of the same scene instead (its drums where that model has them)."""
+    out = copy.copy(scene)
+    ids = [model.body(scoped(KIT, d)).id for d in DRUMS]
+    shift = model.body_pos[ids] - scene.model.body_pos[ids]  # a drum body moves its head with it
+    out.model, out.head_centres = model, scene.head_centres + shift
+    return out
