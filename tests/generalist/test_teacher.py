@@ -37,11 +37,12 @@ def _play(chain, task, teacher, act):
     env = NativePlayEnv(chain, task, 1)
     env.reset()
     labels, hits = [], np.zeros((chain.num_steps, 2, 6), dtype=bool)
-    rest, scale = teacher.rest, task.action_scale
+    rest, scale, played = teacher.rest, task.action_scale, None
     for i in range(env.end_step - env.start_step + 1):
         t = int(env.song_step[0])
-        labels.append(teacher.label(t, env.sim.state[0], env.sim.hit_state.engaged[0]))
-        env.step(torch.as_tensor((act(i, t, labels[-1]) - rest)[None] / scale, dtype=torch.float32))
+        labels.append(teacher.label(t, env.sim.state[0], env.sim.hit_state.engaged[0], played))
+        played = act(i, t, labels[-1])
+        env.step(torch.as_tensor((played - rest)[None] / scale, dtype=torch.float32))
         if 0 <= t < chain.num_steps:
             hits[t] = env.step_hits()[0][0]
     env.close()
@@ -82,3 +83,24 @@ def test_a_stick_held_back_is_brought_back_into_its_step_where_the_table_strikes
 
     assert player("teacher") == (True, False)  # the closed loop from the late state: struck in its step
     assert player("table") == (False, True)  # the table's actions at those steps: a step late
+
+
+def test_the_travel_goes_on_from_what_the_player_commanded(setup):
+    """A player that commanded other joint targets than the teacher's: the teacher's bounded-speed travel
+    goes on from those (what the player sees as its last action), not from its own command."""
+    task, chain, cfg, window, plan = setup
+    a, damping = plan.assignment, plan.waist_damping or 0.0
+    told, seen = Teacher(cfg, a, damping, window), Teacher(cfg, a, damping, window)
+    env = NativePlayEnv(chain, task, 1)
+    env.reset()
+    state, engaged = env.sim.state[0], env.sim.hit_state.engaged[0]
+    t = window[0]
+    first = told.label(t, state, engaged)
+    assert np.array_equal(seen.label(t, state, engaged), first)
+    own = told.label(t + 1, state, engaged, played=first)  # it played the label: the teacher's own travel
+    held = seen.label(t + 1, state, engaged, played=first + 1.0)  # it commanded every joint 1 rad further
+    env.close()
+    rate = cfg.params.travel_rate
+    # The travelling joints come back from 1 rad further by at most the travel rate; the others (the waist, a
+    # stroke's arm) are not rate-limited and are the teacher's own.
+    assert np.abs(held - own).max() >= 1.0 - rate - 1e-6

@@ -31,6 +31,7 @@ from robot_drummer.planner.timing import ClosedLoop
 from robot_drummer.sim.names import KIT, scoped
 
 STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS  # the native env's state vector (NativeSim.state)
+FOLLOWED = 1e-5  # rad: a played row this close to the teacher's is the teacher's (float32 actions round it)
 
 
 class Teacher:
@@ -46,21 +47,29 @@ class Teacher:
         strikes = (assignment.for_stick(LEFT), assignment.for_stick(RIGHT))
         self.loop = ClosedLoop(self.scene, poses, cfg.params, strikes, window[0], window[1], waist_damping)
         self.rest = poses.rest
-        self.last: np.ndarray | None = None
+        self.last: np.ndarray | None = None  # the closed loop's nominal command of the step before
+        self.row: np.ndarray | None = None  # … and its row (the nominal less the velocity feedback)
         self.t = window[0] - 1
 
-    def label(self, t: int, state: np.ndarray, engaged: np.ndarray) -> np.ndarray:
+    def label(self, t: int, state: np.ndarray, engaged: np.ndarray, played: np.ndarray | None = None) -> np.ndarray:
         """The closed loop's joint-target row ``[15]`` for song step t from the player's ``state`` (a
-        FULLPHYSICS state vector of the scene) with hit engagement ``engaged [2, 6]``."""
+        FULLPHYSICS state vector of the scene) with hit engagement ``engaged [2, 6]``.
+
+        ``played``: the row the player commanded in the step before. Where it is not the teacher's own, the
+        closed loop's bounded-speed travel goes on from it (what the player sees as its last action), not
+        from the command the teacher would have given: the label is a function of what the player sees."""
         if t != self.t + 1:
             raise ValueError(f"a teacher labels consecutive steps: step {t} after {self.t}")
+        if played is not None and self.row is not None and self.last is not None:
+            if np.abs(played - self.row).max() > FOLLOWED:
+                self.last = played + (self.last - self.row)  # its nominal: the same feedback added back
         sim, model = self.loop.sim, self.scene.model
         mujoco.mj_setState(model, sim.data, state, STATE)
         mujoco.mj_forward(model, sim.data)
         sim.engaged = np.asarray(engaged, dtype=bool).copy()
-        self.last, row = self.loop.command(t, self.last)
+        self.last, self.row = self.loop.command(t, self.last)
         self.t = t
-        return row
+        return self.row
 
 
 def world_scene(scene: Scene, model: mujoco.MjModel) -> Scene:
