@@ -100,7 +100,7 @@ class CorrectiveTeacher:
 
     def labels(self, env: NativePlayEnv) -> torch.Tensor:
         steps, state, engaged = env.song_step, env.sim.state, env.sim.hit_state.engaged
-        played = (env.action.double().numpy() * self.scale + self.teachers[0].rest)  # each rollout's last row
+        played = env.action.double().numpy() * self.scale + self.teachers[0].rest  # each rollout's last row
         rows = [t.label(int(steps[r]), state[r], engaged[r], played[r]) for r, t in enumerate(self.teachers)]
         return torch.as_tensor((np.stack(rows) - self.teachers[0].rest) / self.scale, dtype=torch.float32)
 

@@ -29,7 +29,7 @@ GENERALIST_EDGE_MARGIN = 1
 
 @dataclass
 class GeneralistOptions:
-    """How the generalist is learned from the planner drummer (defaults: the shipped checkpoint's)."""
+    """How the generalist is learned from the planner drummer (docs/generalist.md: how the shipped one was)."""
 
     # Which Groove MIDI Dataset files the demonstrations come from (info.csv's columns).
     split: Split = knob("train", "the Groove MIDI Dataset split the demonstrations come from")
@@ -45,8 +45,9 @@ class GeneralistOptions:
     teacher: TeacherKind = knob("corrective", "what labels a visited state: the closed loop from it, or the table")
     rollouts: int = knob(3, "rollouts per song and round of demonstrations")
     noise_std: float = knob(0.05, "std of the Gaussian action noise the demonstration rollouts play with")
-    # Default 0: DAgger lowered the validation F1 in every round measured (BENCHMARKS.md, "Generalist drummer").
-    dagger_rounds: int = knob(0, "DAgger rounds after behaviour cloning: the network plays, the planner relabels")
+    # Default 0: DAgger lowered the validation F1 in every round measured, with either teacher (BENCHMARKS.md,
+    # "Generalist drummer" and "Generalist drummer: the corrective teacher").
+    dagger_rounds: int = knob(0, "DAgger rounds after behaviour cloning: the network plays, the teacher relabels")
     # Robust by construction: the student's DAgger rollouts in randomized worlds, labelled there by the corrective
     # teacher (whose simulation is that world: docs/generalist.md). Round 0 and the weighting rule: the nominal world.
     randomize: float = knob(
