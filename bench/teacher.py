@@ -65,6 +65,9 @@ def main() -> int:
     ap.add_argument("--rollouts", type=int, default=3, help="noise seeds per noisy row")
     ap.add_argument("--out", default="bench/results/teacher")
     args = ap.parse_args()
+    if args.rollouts < 1 or min(args.std) < 0:
+        print("error: --rollouts must be >= 1 and --std >= 0", file=sys.stderr)
+        return 2
     worlds = dict(suite("robustness"))
     unknown = [w for w in args.worlds if w not in worlds]
     if unknown:

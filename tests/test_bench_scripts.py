@@ -264,6 +264,7 @@ def test_teacher_refuses_a_world_it_cannot_follow(tmp_path, monkeypatch, capsys)
     assert bench_main("teacher", ["builtin:funk-16ths", "--worlds", "latency 1 step"], monkeypatch) == 2
     assert "latency" in capsys.readouterr().err
     assert bench_main("teacher", ["builtin:funk-16ths", "--worlds", "moon"], monkeypatch) == 2
+    assert bench_main("teacher", ["builtin:funk-16ths", "--rollouts", "0"], monkeypatch) == 2
 
 
 @pytest.mark.slow

@@ -1,11 +1,11 @@
 """Learning the generalist: behaviour cloning of the planner on many songs, then DAgger.
 
-Round 0 records the planner playing every training song (:func:`~robot_drummer.generalist.demos.record`)
+Round 0 records the teacher playing every training song (:func:`~robot_drummer.generalist.demos.record`)
 and leaves out the songs it plays below ``min_planner_f1`` (the weighting rule: a file
 the planner plays badly would teach its mistakes). Each round then fits the network to
 every labelled observation recorded so far (the aggregate, as DAgger does) and saves
 ``model_<round>.pt``; rounds 1, 2, … record the *network* playing the kept songs, each
-visit labelled with the planner's action there. After every round the network plays
+visit labelled by the teacher (the closed loop from it, or the table at its step). After every round the network plays
 the validation songs alone (no planner: what ``evaluate --policy generalist`` does) and
 the round's row goes to ``progress.csv`` and ``generalist.json``.
 
@@ -165,12 +165,12 @@ class Trainer:
         """Every round not yet finished; returns the log (one row per round)."""
         self.write_run()
         for k in range(len(self.log), self.opts.dagger_rounds + 1):
-            demos = self.collect(k)
+            f1s = self.collect(k)
             if k == 0:
-                self.choose_songs(demos)
+                self.choose_songs(f1s)
             loss, samples = self.fit(k)
             row = {"round": k, "samples": samples, "loss": loss}
-            row["train_f1"] = float(np.mean([f[0] for f in demos])) if k else float("nan")
+            row["train_f1"] = float(np.mean([f[0] for f in f1s])) if k else float("nan")
             row["validation_f1"] = self.validate()
             row["wall_s"] = round(self.wall_before + time.monotonic() - self.started, 1)
             self.log.append(row)
@@ -189,7 +189,7 @@ class Trainer:
         o = self.opts
         jobs = [RecordJob(folder / f"{i:04d}.npz", self.train[i].chain, self.task, actor, o.rollouts, o.noise_std,
                           o.seed * 1000 + k, o.teacher, self.world(k, i)) for i in idx]  # fmt: skip
-        self.set_up([i for i, job in zip(idx, jobs, strict=True) if Demo.load(job.path) is None])
+        self.set_up([i for i, job in zip(idx, jobs, strict=True) if not job.path.is_file()])
         who = "teacher demos" if k == 0 else "DAgger"
         total = sum(o.rollouts * play_steps(self.train[i].chain, self.task) for i in idx)
         desc = f"round {k}: {who} ({len(idx)} songs)"
