@@ -70,7 +70,7 @@ def test_the_table_is_what_the_mjlab_config_is_built_from():
     from robot_drummer.tasks.drumming.drumming_env_cfg import make_drumming_env_cfg
 
     chain = load_song("builtin:rock-beat").chain
-    task = TaskOptions(num_envs=2, observe_velocity=True, tolerance_steps=2)
+    task = TaskOptions(num_envs=2, observe_velocity=True, observe_sticks=True, tolerance_steps=2)
     cfg = make_drumming_env_cfg(chain, task, table=TABLE)
     assert list(cfg.rewards) == [t.name for t in TABLE.rewards]
     assert list(cfg.observations["actor"].terms) == list(TABLE.observation_terms(task))

@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 import torch
 
-from robot_drummer.generalist.demos import play_window
+from robot_drummer.generalist.demos import make_teacher, play_window
 from robot_drummer.generalist.learn import generalist_task
 from robot_drummer.generalist.teacher import Teacher
+from robot_drummer.mdp.sticks import stick_assignment
 from robot_drummer.music.song import load_song
 from robot_drummer.native.env import NativePlayEnv
 from robot_drummer.planner.assign import LEFT, RIGHT
@@ -104,3 +105,17 @@ def test_the_travel_goes_on_from_what_the_player_commanded(setup):
     # The travelling joints come back from 1 rad further by at most the travel rate; the others (the waist, a
     # stroke's arm) are not rate-limited and are the teacher's own.
     assert np.abs(held - own).max() >= 1.0 - rate - 1e-6
+
+
+def test_a_player_shown_the_stick_schedule_is_taught_with_its_assignment(setup):
+    task, chain, _, _, plan = setup
+    assert task.observe_sticks
+    env = NativePlayEnv(chain, task, 1)
+    try:
+        shown = make_teacher("corrective", chain, task, env).teachers[0].loop.strikes
+        hidden = make_teacher("corrective", chain, task.replace(observe_sticks=False), env).teachers[0].loop.strikes
+    finally:
+        env.close()
+    schedule = stick_assignment(chain, task)
+    assert [list(shown[s]) for s in (LEFT, RIGHT)] == [schedule.for_stick(s) for s in (LEFT, RIGHT)]
+    assert [list(hidden[s]) for s in (LEFT, RIGHT)] == [plan.assignment.for_stick(s) for s in (LEFT, RIGHT)]

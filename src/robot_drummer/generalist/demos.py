@@ -33,11 +33,13 @@ from tensordict import TensorDict
 from robot_drummer.evaluate.rollout import rollout
 from robot_drummer.generalist.teacher import Teacher, world_scene
 from robot_drummer.mdp.episode import split_song
+from robot_drummer.mdp.sticks import stick_assignment
 from robot_drummer.metrics import timestep_prf
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.native.env import NativePlayEnv
 from robot_drummer.options.perturb import Perturbation
 from robot_drummer.options.task import TaskOptions
+from robot_drummer.planner.assign import Assignment
 from robot_drummer.planner.plan import Planner
 from robot_drummer.planner.poses import build_poses
 from robot_drummer.planner.scene import Scene
@@ -83,9 +85,10 @@ class TableTeacher:
 class CorrectiveTeacher:
     """One closed-loop :class:`~robot_drummer.generalist.teacher.Teacher` per rollout of a play env:
     the label of each rollout's state is the action the planner's closed loop takes from it, simulated
-    in the env's own world (its motors, damping, kit and sticks)."""
+    in the env's own world (its motors, damping, kit and sticks), with the plan's stick assignment or
+    ``assignment`` (the stick schedule the player sees)."""
 
-    def __init__(self, plan: Planner, env: NativePlayEnv):
+    def __init__(self, plan: Planner, env: NativePlayEnv, assignment: Assignment | None = None):
         if env.sim.feet is not None or len(env.sim.models) != 1 or env.perturbation.action_latency:
             raise ValueError("the corrective teacher simulates one world of the paper kit, without latency")
         cfg, window = plan.task, (env.start_step, env.end_step)
@@ -95,7 +98,8 @@ class CorrectiveTeacher:
         if not env.perturbation.is_nominal():
             scene = world_scene(scene, env.model)
         damping = plan.waist_damping or 0.0
-        self.teachers = [Teacher(cfg, plan.assignment, damping, window, scene, poses) for _ in range(env.num_envs)]
+        a = plan.assignment if assignment is None else assignment
+        self.teachers = [Teacher(cfg, a, damping, window, scene, poses) for _ in range(env.num_envs)]
         self.scale = env.scale
 
     def labels(self, env: NativePlayEnv) -> torch.Tensor:
@@ -113,8 +117,8 @@ def make_teacher(kind: str, chain: ContactChain, task: TaskOptions, env: NativeP
     plan = Planner(chain, task.planner_cfg(), start_step=env.start_step, end_step=env.end_step, workers=1)
     if kind == "table":
         return TableTeacher(plan)
-    if kind == "corrective":
-        return CorrectiveTeacher(plan, env)
+    if kind == "corrective":  # a player shown the stick schedule is taught with that assignment
+        return CorrectiveTeacher(plan, env, stick_assignment(chain, task) if task.observe_sticks else None)
     raise ValueError(f"unknown teacher {kind!r}")
 
 

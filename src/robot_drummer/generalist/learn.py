@@ -59,7 +59,9 @@ def generalist_task() -> TaskOptions:
     """The generalist's MDP: the paper's observation and the contact goals' velocities (no planner term); its
     teacher the standalone planner (timing ``best``) with strikes kept off the edges of their steps."""
     planner = PlannerParams(edge_margin=GENERALIST_EDGE_MARGIN)
-    return TaskOptions(guidance="none", planner=planner, lookahead_s=GENERALIST_LOOKAHEAD_S, observe_velocity=True)
+    return TaskOptions(
+        guidance="none", planner=planner, lookahead_s=GENERALIST_LOOKAHEAD_S, observe_velocity=True, observe_sticks=True
+    )
 
 
 def generalist_ppo() -> PPOOptions:

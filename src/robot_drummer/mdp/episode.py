@@ -11,6 +11,7 @@ from dataclasses import asdict
 
 from robot_drummer.mdp.layout import LayoutPlan, SongLayout, plan_layout, song_gap_steps
 from robot_drummer.mdp.song import SongCfg
+from robot_drummer.mdp.sticks import stick_targets
 from robot_drummer.mdp.terms import lookahead_steps
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.segments import Segment, segment_chain
@@ -117,6 +118,8 @@ def song_cfg(
         song_first_step=list(layout.offsets),
         song_num_steps=[c.num_steps for c in chains],
     )
+    if opts.observe_sticks:
+        cfg.stick_targets = stick_targets(layout.chain, opts)
     if plan is not None and opts.planner_state_init and not play:
         cfg.start_qpos, cfg.start_qvel = plan.states()
         cfg.start_states_step = plan.start_step

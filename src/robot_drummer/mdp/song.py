@@ -60,6 +60,8 @@ class SongCfg:
     start_qvel: np.ndarray | None = None
     start_states_step: int = 0
     joint_names: tuple[str, ...] = ()
+    # The stick schedule (TaskOptions.observe_sticks; None: not shown): [T, 2·6] target rows per stick.
+    stick_targets: np.ndarray | None = None
 
     def fields(self) -> dict[str, Any]:
         """The fields by name (no copies: the arrays are shared)."""
@@ -93,6 +95,10 @@ class SongTimeline:
         # Target MIDI velocities / 127 on the same rows (TaskOptions.observe_velocity, the velocity reward).
         velocities = torch.tensor(chain.dense_velocities / 127.0, dtype=torch.float32, device=dev)
         self.velocities_padded = F.pad_targets(velocities, self.pad, pad_after)
+        self.sticks_padded = None
+        if cfg.stick_targets is not None:
+            sticks = torch.tensor(np.asarray(cfg.stick_targets), dtype=torch.float32, device=dev)
+            self.sticks_padded = F.pad_targets(sticks, self.pad, pad_after)
         self.song_steps = chain.num_steps
         self.contact_steps = longs(chain.steps)
         self.seg_first = longs(s.first_contact for s in segs)
@@ -134,6 +140,13 @@ class SongTimeline:
         return F.goal_window(
             self.velocities_padded, self.pad, self.step, self.lookahead, self.segment_last_step
         ).flatten(1)
+
+    @property
+    def stick_goals(self) -> torch.Tensor:
+        """The contact goals split by the stick the schedule gives them ``[B, (L+1)·2·6]``."""
+        if self.sticks_padded is None:
+            raise ValueError("the stick schedule is shown with TaskOptions.observe_sticks")
+        return F.goal_window(self.sticks_padded, self.pad, self.step, self.lookahead, self.segment_last_step).flatten(1)
 
     def current_velocities(self) -> torch.Tensor:
         """``[B, 6]`` target velocities / 127 of the step being played."""

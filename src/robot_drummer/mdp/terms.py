@@ -193,6 +193,13 @@ OBSERVATIONS: tuple[ObservationTerm, ...] = (
         " (TaskOptions.observe_velocity)",
     ),
     ObservationTerm(
+        "stick_goals",
+        lambda v: v.song.stick_goals,
+        lambda o: 2 * _goals_size(o),
+        "the contact goals of steps t … t+L split by the stick the planner's assignment gives them, row-major"
+        " [L+1, 2, 6] (left, then right; TaskOptions.observe_sticks)",
+    ),
+    ObservationTerm(
         "phase",
         lambda v: v.song.phase[:, None],
         lambda o: 1,
@@ -229,6 +236,8 @@ class TermTable:
         song = self.song_terms[opts.observation]
         if opts.observe_velocity:  # validate(): only with the contact goals
             song = (*song, "velocity_goals")
+        if opts.observe_sticks:  # validate(): only with the contact goals
+            song = (*song, "stick_goals")
         guided = ("planner_targets",) if opts.guidance == "residual" else ()
         return ("joint_pos", "joint_vel", "last_action", "drum_positions", "stick_tips", *song, *guided)
 

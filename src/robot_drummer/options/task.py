@@ -99,6 +99,11 @@ class TaskOptions:
         "the lookahead also shows each contact goal's target MIDI velocity (v/127): a policy that can"
         " play dynamics (off: the paper's observation)",
     )
+    observe_sticks: bool = knob(
+        False,
+        "the lookahead also shows which stick plays each contact goal: the planner's stick assignment, a"
+        " Viterbi pass over the song (no simulation; off: the paper's observation)",
+    )
     observation: Observation = knob(
         "goals", "what the policy sees of the song: contact goals, a phase variable, or neither (ablations)"
     )
@@ -166,10 +171,9 @@ class TaskOptions:
                 raise UsageError("must be >= 0", name)
         if self.restrike_window < 1:
             raise UsageError("must be >= 1", "restrike_window")
-        if self.observe_velocity and self.observation != "goals":
-            raise UsageError(
-                "target velocities are shown with the contact goals (--observation goals)", "observe_velocity"
-            )
+        for name, what in (("observe_velocity", "target velocities are"), ("observe_sticks", "the stick schedule is")):
+            if getattr(self, name) and self.observation != "goals":
+                raise UsageError(f"{what} shown with the contact goals (--observation goals)", name)
 
     @property
     def full_kit(self) -> bool:
