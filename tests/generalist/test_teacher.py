@@ -107,15 +107,19 @@ def test_the_travel_goes_on_from_what_the_player_commanded(setup):
     assert np.abs(held - own).max() >= 1.0 - rate - 1e-6
 
 
-def test_a_player_shown_the_stick_schedule_is_taught_with_its_assignment(setup):
+def test_a_player_shown_the_stick_schedule_is_taught_with_its_assignment_and_no_set_up(setup, monkeypatch):
+    import robot_drummer.generalist.demos as demos
+
     task, chain, _, _, plan = setup
     assert task.observe_sticks
     env = NativePlayEnv(chain, task, 1)
     try:
-        shown = make_teacher("corrective", chain, task, env).teachers[0].loop.strikes
-        hidden = make_teacher("corrective", chain, task.replace(observe_sticks=False), env).teachers[0].loop.strikes
+        hidden = make_teacher("corrective", chain, task.replace(observe_sticks=False), env).teachers[0].loop
+        monkeypatch.setattr(demos, "Planner", None)  # the schedule's teacher reads no set-up
+        shown = make_teacher("corrective", chain, task, env).teachers[0].loop
     finally:
         env.close()
     schedule = stick_assignment(chain, task)
-    assert [list(shown[s]) for s in (LEFT, RIGHT)] == [schedule.for_stick(s) for s in (LEFT, RIGHT)]
-    assert [list(hidden[s]) for s in (LEFT, RIGHT)] == [plan.assignment.for_stick(s) for s in (LEFT, RIGHT)]
+    assert [list(shown.strikes[s]) for s in (LEFT, RIGHT)] == [schedule.for_stick(s) for s in (LEFT, RIGHT)]
+    assert [list(hidden.strikes[s]) for s in (LEFT, RIGHT)] == [plan.assignment.for_stick(s) for s in (LEFT, RIGHT)]
+    assert shown.waist_damping == task.planner.waist_damping[0] and hidden.waist_damping == (plan.waist_damping or 0.0)

@@ -40,6 +40,7 @@ from robot_drummer.native.env import NativePlayEnv
 from robot_drummer.options.perturb import Perturbation
 from robot_drummer.options.task import TaskOptions
 from robot_drummer.planner.assign import Assignment
+from robot_drummer.planner.cfg import PlannerCfg
 from robot_drummer.planner.plan import Planner
 from robot_drummer.planner.poses import build_poses
 from robot_drummer.planner.scene import Scene
@@ -84,22 +85,20 @@ class TableTeacher:
 
 class CorrectiveTeacher:
     """One closed-loop :class:`~robot_drummer.generalist.teacher.Teacher` per rollout of a play env:
-    the label of each rollout's state is the action the planner's closed loop takes from it, simulated
-    in the env's own world (its motors, damping, kit and sticks), with the plan's stick assignment or
-    ``assignment`` (the stick schedule the player sees)."""
+    the label of each rollout's state is the action the planner's closed loop takes from it, with
+    ``assignment`` and ``waist_damping``, simulated in the env's own world (its motors, damping, kit and
+    sticks)."""
 
-    def __init__(self, plan: Planner, env: NativePlayEnv, assignment: Assignment | None = None):
+    def __init__(self, cfg: PlannerCfg, env: NativePlayEnv, assignment: Assignment, waist_damping: float):
         if env.sim.feet is not None or len(env.sim.models) != 1 or env.perturbation.action_latency:
             raise ValueError("the corrective teacher simulates one world of the paper kit, without latency")
-        cfg, window = plan.task, (env.start_step, env.end_step)
+        window = (env.start_step, env.end_step)
         scene, poses = Scene(cfg), build_poses(cfg)
         if scene.model.nq != env.model.nq or scene.model.nv != env.model.nv:
             raise ValueError("the play env's scene is not the planner's")
         if not env.perturbation.is_nominal():
             scene = world_scene(scene, env.model)
-        damping = plan.waist_damping or 0.0
-        a = plan.assignment if assignment is None else assignment
-        self.teachers = [Teacher(cfg, a, damping, window, scene, poses) for _ in range(env.num_envs)]
+        self.teachers = [Teacher(cfg, assignment, waist_damping, window, scene, poses) for _ in range(env.num_envs)]
         self.scale = env.scale
 
     def labels(self, env: NativePlayEnv) -> torch.Tensor:
@@ -112,14 +111,23 @@ class CorrectiveTeacher:
 Labels = TableTeacher | CorrectiveTeacher
 
 
+def needs_set_up(kind: str, task: TaskOptions) -> bool:
+    """Whether the ``kind`` teacher of ``task`` reads the planner's set-up of the song. The corrective teacher
+    of a player shown the stick schedule does not: it keeps that assignment, with the first waist feedback."""
+    return kind == "table" or not task.observe_sticks
+
+
 def make_teacher(kind: str, chain: ContactChain, task: TaskOptions, env: NativePlayEnv) -> Labels:
-    """The ``kind`` teacher (``GeneralistOptions.teacher``) of a play env: its planner set-up is cached."""
-    plan = Planner(chain, task.planner_cfg(), start_step=env.start_step, end_step=env.end_step, workers=1)
+    """The ``kind`` teacher (``GeneralistOptions.teacher``) of a play env (a planner set-up: cached)."""
+    if kind not in ("table", "corrective"):
+        raise ValueError(f"unknown teacher {kind!r}")
+    cfg = task.planner_cfg()
+    if not needs_set_up(kind, task):
+        return CorrectiveTeacher(cfg, env, stick_assignment(chain, task), (cfg.params.waist_damping or (0.0,))[0])
+    plan = Planner(chain, cfg, start_step=env.start_step, end_step=env.end_step, workers=1)
     if kind == "table":
         return TableTeacher(plan)
-    if kind == "corrective":  # a player shown the stick schedule is taught with that assignment
-        return CorrectiveTeacher(plan, env, stick_assignment(chain, task) if task.observe_sticks else None)
-    raise ValueError(f"unknown teacher {kind!r}")
+    return CorrectiveTeacher(cfg, env, plan.assignment, plan.waist_damping or 0.0)
 
 
 class Recorder:

@@ -32,7 +32,7 @@ from tensordict import TensorDict
 from robot_drummer.atomic import write_json
 from robot_drummer.errors import UsageError
 from robot_drummer.generalist import STATE_FILE
-from robot_drummer.generalist.demos import Demo, RecordJob, play_f1, play_steps, play_window
+from robot_drummer.generalist.demos import Demo, RecordJob, needs_set_up, play_f1, play_steps, play_window
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.gmd import GmdFile
 from robot_drummer.music.song import load_track, song_from_track
@@ -191,7 +191,8 @@ class Trainer:
         o = self.opts
         jobs = [RecordJob(folder / f"{i:04d}.npz", self.train[i].chain, self.task, actor, o.rollouts, o.noise_std,
                           o.seed * 1000 + k, o.teacher, self.world(k, i)) for i in idx]  # fmt: skip
-        self.set_up([i for i, job in zip(idx, jobs, strict=True) if not job.path.is_file()])
+        if needs_set_up(o.teacher, self.task):
+            self.set_up([i for i, job in zip(idx, jobs, strict=True) if not job.path.is_file()])
         who = "teacher demos" if k == 0 else "DAgger"
         total = sum(o.rollouts * play_steps(self.train[i].chain, self.task) for i in idx)
         desc = f"round {k}: {who} ({len(idx)} songs)"
