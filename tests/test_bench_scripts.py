@@ -297,12 +297,15 @@ def test_generalist_fit_refits_a_runs_demonstrations_and_scores_the_validation_f
     Trainer(run, opts, select(files, "train"), select(files, "validation"), progress=False).run()
     out = tmp_path / "fit"
     argv = [str(run), "--hidden-dims", "16,16", "32", "--epochs", "1", "--drop-last-action", "--out", str(out)]
-    assert bench_main("generalist_fit", argv, monkeypatch) == 0
+    assert bench_main("generalist_fit", [*argv, "--fraction", "0.5", "1"], monkeypatch) == 0
     rows = json.loads((out / "generalist_fit.json").read_text())["rows"]
-    assert [(r["hidden_dims"], r["epochs"], r["drop_last_action"]) for r in rows] == [
-        ("16,16", 1, True),
-        ("32", 1, True),
+    assert [(r["fraction"], r["hidden_dims"], r["epochs"], r["drop_last_action"]) for r in rows] == [
+        (f, dims, 1, True) for f in (0.5, 1.0) for dims in ("16,16", "32")
     ]
+    assert all(r["files"] == 1 for r in rows)  # the one train file: at least one file is kept
+    with pytest.raises(SystemExit) as bad:
+        bench_main("generalist_fit", [*argv, "--fraction", "0"], monkeypatch)
+    assert bad.value.code == 2
     assert all(0.0 <= r["validation_f1"] <= 1.0 and len(r["per_file"]) == 1 for r in rows)
 
 
