@@ -45,9 +45,9 @@ class GeneralistOptions:
     teacher: TeacherKind = knob("corrective", "what labels a visited state: the closed loop from it, or the table")
     rollouts: int = knob(3, "rollouts per song and round of demonstrations")
     noise_std: float = knob(0.05, "std of the Gaussian action noise the demonstration rollouts play with")
-    # Default 0: DAgger lowered the validation F1 in every round measured, with the table teacher
-    # (BENCHMARKS.md, "Generalist drummer") and with the corrective one
-    # (BENCHMARKS.md, "The generalist's corrective teacher").
+    # Default 0: DAgger lowered the validation F1 in every round measured with the table teacher
+    # (BENCHMARKS.md, "Generalist drummer") and with the corrective one, and moved it by no more than a fit's
+    # noise once the stick schedule was shown (BENCHMARKS.md, "The generalist's corrective teacher").
     dagger_rounds: int = knob(0, "DAgger rounds after behaviour cloning: the network plays, the teacher relabels")
     # Robust by construction: the student's DAgger rollouts in randomized worlds, labelled there by the corrective
     # teacher (whose simulation is that world: docs/generalist.md). Round 0 and the weighting rule: the nominal world.
