@@ -37,6 +37,7 @@ from robot_drummer.mdp.sticks import stick_assignment
 from robot_drummer.metrics import timestep_prf
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.native.env import NativePlayEnv
+from robot_drummer.options.generalist import TEACHERS
 from robot_drummer.options.perturb import Perturbation
 from robot_drummer.options.task import TaskOptions
 from robot_drummer.planner.assign import Assignment
@@ -119,7 +120,7 @@ def needs_set_up(kind: str, task: TaskOptions) -> bool:
 
 def make_teacher(kind: str, chain: ContactChain, task: TaskOptions, env: NativePlayEnv) -> Labels:
     """The ``kind`` teacher (``GeneralistOptions.teacher``) of a play env (a planner set-up: cached)."""
-    if kind not in ("table", "corrective"):
+    if kind not in TEACHERS:
         raise ValueError(f"unknown teacher {kind!r}")
     cfg = task.planner_cfg()
     if not needs_set_up(kind, task):
