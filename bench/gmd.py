@@ -15,8 +15,10 @@ a variant of the planner's PlannerParams; ``planner-full``: the planner on the f
 with F1 per limb and the articulation accuracy) and the wall-clock from the MIDI file to the score — the planner's
 set-up included (``--cold``: with an empty planner cache, as a user's first play), the
 generalist's none. Writes gmd.json/.csv (one row per file and policy), gmd_buckets.csv (mean
-F1 per style and tempo bucket) and gmd.png (F1 per file, one bar per policy) into ``--out``,
-and prints both tables. The random baseline is seeded (``--seed``).
+F1 per style and tempo bucket), gmd.png (F1 per file, one bar per policy) and the paper's Q1 —
+gmd_features.csv, Spearman ρ of each song feature (#drums, entropy, nPVI, BPM, polyphony: ``analyze``'s
+numbers) against each policy's F1 over the files, and gmd_features.png, F1 against each feature — into
+``--out``, and prints the tables. The random baseline is seeded (``--seed``).
 """
 
 from __future__ import annotations
@@ -203,6 +205,41 @@ def plot(rows: list[dict], path: Path) -> None:
     save_figure(fig, path)
 
 
+def feature_rho(rows: list[dict], feats: dict[str, dict]) -> list[dict]:
+    """Spearman ρ of each song feature against each policy's per-file F1 (the grids' report's function)."""
+    from robot_drummer.experiments.report import spearman
+
+    out = []
+    for pol in dict.fromkeys(r["policy"] for r in rows):
+        f1 = {r["file"]: r["f1"] for r in rows if r["policy"] == pol}
+        out += [{"policy": pol, **r} for r in spearman(feats, f1)]
+    return out
+
+
+def plot_features(rows: list[dict], feats: dict[str, dict], rho: list[dict], path: Path) -> None:
+    """F1 against each feature, one colour per policy, ρ in the legend."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from robot_drummer.atomic import save_figure
+    from robot_drummer.experiments.report import FEATURES
+
+    fig, axes = plt.subplots(1, len(FEATURES), figsize=(3.2 * len(FEATURES), 3.2), sharey=True)
+    for ax, (key, title) in zip(axes, FEATURES, strict=True):
+        for pol in dict.fromkeys(r["policy"] for r in rows):
+            sel = [r for r in rows if r["policy"] == pol]
+            r_ = next(x["rho"] for x in rho if x["policy"] == pol and x["key"] == key)
+            ax.scatter([feats[r["file"]][key] for r in sel], [r["f1"] for r in sel], s=14, label=f"{pol} ρ {r_:+.2f}")
+        ax.set_xlabel(title)
+        ax.legend(fontsize=6)
+    axes[0].set_ylabel("F1 (paper metric)")
+    axes[0].set_ylim(-0.05, 1.05)
+    fig.tight_layout()
+    save_figure(fig, path)
+
+
 def song_rows(specs: list[str]) -> list[dict]:
     """Rows of ``--songs`` (expanded as the CLI expands song arguments), no style or tempo."""
     from robot_drummer.music.arguments import expand_song_arguments, song_label
@@ -260,12 +297,22 @@ def main(argv: list[str] | None = None) -> int:
     table = buckets(rows)
     write_results(out, "gmd_buckets", meta, table)
     plot(rows, out / "gmd.png")
+    from robot_drummer.music.song import load_song
+
+    feats = {f["file"]: load_song(f["spec"]).report() for f in files}
+    rho = feature_rho(rows, feats)
+    write_results(out, "gmd_features", meta, rho)
+    plot_features(rows, feats, rho, out / "gmd_features.png")
     print()
     for r in table:
         print(f"{r['group']:<6} {r['value']:<14} {r['policy']:<13} {r['files']:3d} files  F1 {r['f1']:.3f}"
               f"  onset F1 {r['onset_f1']:.3f}  {dynamics_text(r)}{limbs_text(r)}"
               f"  {r['wall_s']:6.1f} s/file")  # fmt: skip
-    print(f"results: {out}/gmd.json, gmd.csv, gmd_buckets.csv, gmd.png")
+    print(f"\nSpearman ρ of song features vs F1 over {len(files)} files:")
+    for pol in dict.fromkeys(r["policy"] for r in rho):
+        print(f"  {pol:<13} " + "  ".join(f"{r['feature']} {r['rho']:+.2f} (p {r['p']:.2f})" for r in rho
+                                          if r["policy"] == pol))  # fmt: skip
+    print(f"results: {out}/gmd.json, gmd.csv, gmd_buckets.csv, gmd.png, gmd_features.csv, gmd_features.png")
     return 0
 
 

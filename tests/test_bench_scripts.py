@@ -4,6 +4,7 @@ import ast
 import csv
 import importlib
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -238,12 +239,22 @@ def test_gmd_benchmark_scores_each_policy_per_file_and_bucket_as_evaluate_does(t
     assert {(r["group"], r["policy"]) for r in table} >= {("all", "planner"), ("style", "random"), ("tempo", "planner")}
     assert (out / "gmd.png").stat().st_size > 0
     songs = tmp_path / "songs"
-    assert (
-        bench_main("gmd", ["--songs", "builtin:funk-16ths", "--policies", "random", "--out", str(songs)], monkeypatch)
-        == 0
-    )
-    (row,) = json.loads((songs / "gmd.json").read_text())["rows"]
-    assert (row["file"], row["style"], row["policy"]) == ("funk-16ths", "-", "random")
+    three = ["builtin:funk-16ths", "builtin:rock-beat", "builtin:five-four"]
+    assert bench_main("gmd", ["--songs", *three, "--policies", "random", "--out", str(songs)], monkeypatch) == 0
+    rows = json.loads((songs / "gmd.json").read_text())["rows"]
+    assert [(r["file"], r["style"], r["policy"]) for r in rows][0] == ("funk-16ths", "-", "random")
+    # Q1: ρ of each song feature against the policy's F1 over the files, as scipy computes it.
+    from scipy.stats import spearmanr
+
+    rho = {r["key"]: r for r in json.loads((songs / "gmd_features.json").read_text())["rows"]}
+    assert set(rho) == {"drums", "entropy", "npvi", "bpm", "polyphony"}
+    feats = [load_song(s).report() for s in three]
+    for key in ("npvi", "entropy"):
+        want = spearmanr([f[key] for f in feats], [r["f1"] for r in rows]).statistic
+        assert rho[key]["n"] == 3 and (
+            rho[key]["rho"] == pytest.approx(want) or (math.isnan(want) and math.isnan(rho[key]["rho"]))
+        )
+    assert (songs / "gmd_features.png").stat().st_size > 0
     assert bench_main("gmd", ["--gmd", str(tmp_path / "nope")], monkeypatch) == 2
     assert "no Groove MIDI Dataset" in capsys.readouterr().err
 

@@ -26,7 +26,16 @@ def default_out(spec: Spec, budget: str) -> Path:
     return Path("runs") / "experiments" / f"{spec.name}-{budget}"
 
 
+def song_features(songs) -> dict[str, dict]:
+    """The analyze report of every song (the paper's Table I features), kept in experiment.json so that a
+    committed grid's report needs no MIDI file."""
+    from robot_drummer.music.song import load_song
+
+    return {s: load_song(s).report() for s in songs}
+
+
 def experiment_record(spec: Spec, budget: str, device: str) -> dict:
+    songs = spec.songs_for(budget)
     return {
         "format": EXPERIMENT_FORMAT,
         "version": __version__,
@@ -34,11 +43,13 @@ def experiment_record(spec: Spec, budget: str, device: str) -> dict:
         "title": spec.title,
         "spec_path": str(spec.path),
         "spec": spec.raw,
-        "songs": list(spec.songs),
+        "songs": list(songs),
+        "features": song_features(songs),
         "reference": spec.reference,
+        "target_f1": spec.target_f1,
         "variants": {v.name: {"label": v.label, "multi_song": v.multi_song} for v in spec.variants},
         "budget": budget,
-        "budget_values": {k: list(v) if isinstance(v, tuple) else v for k, v in vars(spec.budgets[budget]).items()},
+        "budget_values": spec.budgets[budget].to_json(),
         "device": device,
         "jobs": [j.to_json() for j in spec.jobs(budget)],
     }

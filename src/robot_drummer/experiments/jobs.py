@@ -21,12 +21,14 @@ checkpoint, or start it afresh): the bench scripts that train runs call the same
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import shutil
 import time
 import traceback
 from collections.abc import Callable, Sequence
+from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -123,6 +125,57 @@ def train_run(
     )
 
 
+def job_fingerprint(spec: Spec, budget: str, job: Job, device: str) -> str:
+    """What makes two jobs the same job, whichever grid lists them: the run's settings (its songs by
+    absolute path), the iterations and the evaluation rollouts."""
+    cfg = spec.run_config(job, budget, device).to_json()
+    for key in ("command", "version"):
+        cfg.pop(key, None)
+    cfg["songs"] = [s if s.startswith("builtin:") else str(Path(s).resolve()) for s in cfg["songs"]]
+    cfg["song"] = cfg["songs"][0]
+    b = spec.budgets[budget]
+    blob = json.dumps({"run": cfg, "iterations": b.iterations, "rollouts": b.rollouts}, sort_keys=True)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def find_twin(exp_dir: Path, fingerprint: str) -> Path | None:
+    """A finished job with this fingerprint in another experiment directory beside ``exp_dir`` (None: none)."""
+    exp_dir = Path(exp_dir).resolve()
+    for rec_path in sorted(exp_dir.parent.glob(f"*/{JOBS_DIR}/*/{JOB_FILE}")):
+        d = rec_path.parent
+        if d.parents[1] == exp_dir or not (d.parents[1] / EXPERIMENT_FILE).is_file():
+            continue
+        rec = read_json(rec_path) or {}
+        if rec.get("fingerprint") == fingerprint and rec.get("status") == "done" and (d / EVAL_FILE).is_file():
+            return d
+    return None
+
+
+def adopt_twin(twin: Path, d: Path, job: Job) -> dict:
+    """Make ``d`` the finished ``twin`` (files hard-linked where the filesystem allows, else copied): the
+    job is trained once and counted in every grid that lists it."""
+
+    def link(src: str, dst: str) -> None:
+        try:
+            os.link(src, dst)
+        except OSError:
+            shutil.copy2(src, dst)
+
+    tmp = d.with_name(d.name + ".adopting")
+    shutil.rmtree(tmp, ignore_errors=True)
+    shutil.copytree(twin, tmp, copy_function=link, ignore=shutil.ignore_patterns(JOB_FILE, EVAL_FILE))
+    ev = read_json(twin / EVAL_FILE) or {}
+    write_json(tmp / EVAL_FILE, {**ev, "job": job.id, "variant": job.variant})
+    rec = {
+        **(read_json(twin / JOB_FILE) or {}),
+        **job.to_json(),
+        "reused_from": f"{twin.parents[1].name}/{JOBS_DIR}/{twin.name}",
+    }
+    write_json(tmp / JOB_FILE, rec)
+    tmp.rename(d)
+    return rec
+
+
 def run_job(spec: Spec, budget: str, job: Job, exp_dir: Path, device: str = "cpu", progress: bool = False) -> dict:
     """Bring one job to ``done`` (see the module docstring); returns its job.json record."""
     from robot_drummer.evaluate.report import score_run
@@ -133,6 +186,9 @@ def run_job(spec: Spec, budget: str, job: Job, exp_dir: Path, device: str = "cpu
     rec = read_json(rec_path) or {}
     if rec.get("status") == "done" and (d / EVAL_FILE).is_file():
         return rec
+    fingerprint = job_fingerprint(spec, budget, job, device)
+    if not d.exists() and (twin := find_twin(exp_dir, fingerprint)) is not None:
+        return adopt_twin(twin, d, job)
     b = spec.budgets[budget]
     attempts = rec.get("attempts", [])
     for a in attempts:  # an attempt without an end was killed: its machine share is unknown
@@ -143,7 +199,14 @@ def run_job(spec: Spec, budget: str, job: Job, exp_dir: Path, device: str = "cpu
         "resumed_from_iteration": done_its if done_its > 0 else None,
         "pid": os.getpid(),  # the process that ran it (a Ray worker's, with --launcher ray)
     }
-    rec = {**job.to_json(), "budget": budget, "device": device, "status": "running", "attempts": [*attempts, attempt]}
+    rec = {
+        **job.to_json(),
+        "budget": budget,
+        "device": device,
+        "fingerprint": fingerprint,
+        "status": "running",
+        "attempts": [*attempts, attempt],
+    }
     write_json(rec_path, rec)
     share = MachineShare()
     todo = b.iterations - done_its
@@ -154,15 +217,15 @@ def run_job(spec: Spec, budget: str, job: Job, exp_dir: Path, device: str = "cpu
             return cfg, new_run_chains(cfg, job.songs)
 
         t0 = time.monotonic()
-        train_run(d, start, todo, done_its, progress=progress)
+        train_run(d, start, todo, done_its, validation=partial(job_validation, d), progress=progress)
         attempt["train_s"] = round(time.monotonic() - t0, 2)
     attempt["iterations"] = max(todo, 0)
     t0 = time.monotonic()
-    scores = score_run(d, None, b.rollouts, device, seed=0, progress=progress)
+    scores = score_run(d, None, b.rollouts, device, seed=0, progress=progress, checkpoint="latest")
     attempt["eval_s"] = round(time.monotonic() - t0, 2)
     write_json(d / EVAL_FILE, {"job": job.id, "variant": job.variant, "seed": job.seed, "songs": scores})
     attempt.update(share.stop(), ended=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), interrupted=False)
-    rows = _progress_rows(d / PROGRESS_FILE)
+    rows = progress_rows(d / PROGRESS_FILE)
     rec.update(
         status="done",
         iterations=int(rows[-1]["iteration"]) + 1 if rows else 0,
@@ -175,6 +238,15 @@ def run_job(spec: Spec, budget: str, job: Job, exp_dir: Path, device: str = "cpu
     )
     write_json(rec_path, rec)
     return rec
+
+
+def job_validation(run_dir: Path, cfg: RunConfig, chains: list[ContactChain]) -> Validation | None:
+    """The budget's full-song validation (``eval_every``) of the run in ``run_dir``, as ``train --eval-every``."""
+    if cfg.eval_every < 1:
+        return None
+    from robot_drummer.evaluate.validation import FullSongValidation
+
+    return FullSongValidation(chains, cfg.task, run_dir, cfg.device)
 
 
 def run_job_safely(
@@ -194,10 +266,16 @@ def run_job_safely(
         return rec
 
 
-def _progress_rows(path: Path) -> list[dict]:
+def progress_rows(path: Path) -> list[dict]:
+    """The iteration rows of a run's progress.csv ([] without one)."""
     import csv
 
     if not path.is_file():
         return []
     with open(path, newline="") as fh:
         return [r for r in csv.DictReader(fh) if r.get("iteration", "").isdigit()]
+
+
+def seconds_to_f1(rows: list[dict], target: float) -> float | None:
+    """Train's wall clock at the first full-song validation of at least ``target`` (None: never reached)."""
+    return next((float(r["wall_s"]) for r in rows if r.get("eval_f1") and float(r["eval_f1"]) >= target), None)

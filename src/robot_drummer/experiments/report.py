@@ -32,8 +32,8 @@ from pathlib import Path
 import numpy as np
 
 from robot_drummer.atomic import save_figure, write_text
-from robot_drummer.experiments.grid import load_experiment
-from robot_drummer.experiments.jobs import EVAL_FILE, JOB_FILE, JOBS_DIR, read_json
+from robot_drummer.experiments.grid import load_experiment, song_features
+from robot_drummer.experiments.jobs import EVAL_FILE, JOB_FILE, JOBS_DIR, progress_rows, read_json, seconds_to_f1
 from robot_drummer.experiments.spec import Job
 from robot_drummer.metrics import mean_std
 from robot_drummer.music.arguments import song_label
@@ -62,9 +62,11 @@ def collect(exp_dir: Path) -> tuple[dict, list[dict], list[dict]]:
         state = rec.get("status", "missing") if ev is not None or rec else "missing"
         if state == "done" and ev is None:
             state = "missing"
-        status.append({"id": job.id, "status": state, "error": rec.get("error", "")})
+        status.append({"id": job.id, "status": state, "error": rec.get("error", ""), "record": rec})
         if state != "done" or ev is None:
             continue
+        target = exp.get("target_f1")
+        to_target = seconds_to_f1(progress_rows(d / "progress.csv"), target) if target else None
         for song, score in ev["songs"].items():
             rows.append(
                 {
@@ -77,6 +79,7 @@ def collect(exp_dir: Path) -> tuple[dict, list[dict], list[dict]]:
                     "recall": score["recall"]["mean"],
                     "onset_f1": score["onset_f1"]["mean"],
                     "train_wall_s": rec.get("train_wall_s"),
+                    "s_to_target": to_target,
                     "alone": bool(rec.get("alone", False)),
                 }
             )
@@ -91,13 +94,6 @@ def cell(rows: list[dict], song: str, variant: str, key: str = "f1", alone_only:
         if r["song"] == song and r["variant"] == variant and r[key] is not None and (r["alone"] or not alone_only)
     ]
     return mean_std(vals) | {"n": len(vals)} if vals else None
-
-
-def song_features(songs: list[str]) -> dict[str, dict]:
-    """The analyze report of every song (features of the paper's Table I)."""
-    from robot_drummer.music.song import load_song
-
-    return {s: load_song(s).report() for s in songs}
 
 
 def spearman(features: dict[str, dict], f1: dict[str, float]) -> list[dict]:
@@ -131,7 +127,7 @@ def write_report(exp_dir: Path) -> list[Path]:
     specialist = [v for v in names if not variants[v]["multi_song"]]
     multi = [v for v in names if variants[v]["multi_song"]]
     ref = exp["reference"]
-    feats = song_features(songs)
+    feats = exp.get("features") or song_features(songs)  # older experiment directories: from the MIDI
     labels = {s: song_label(s) for s in songs}
     written: list[Path] = []
     md = [f"# {exp['title']}", ""]
@@ -201,19 +197,25 @@ def write_report(exp_dir: Path) -> list[Path]:
     written.append(_write_csv(out / "variants.csv", csv_rows))
 
     # Decomposition-style table: F1 and wall clock of jobs that ran alone.
+    target = exp.get("target_f1")
     header = ["Song", *[f"F1 {v}" for v in names], *[f"train wall clock (s) {v}" for v in names]]
+    header += [f"s to F1 ≥ {target:g} {v}" for v in names] if target else []
     table, csv_rows = [], []
     for s in songs:
         walls = [cell(rows, s, v, "train_wall_s", alone_only=True) for v in names]
+        to_target = [cell(rows, s, v, "s_to_target", alone_only=True) for v in names]
         n_all = [len([r for r in rows if r["song"] == s and r["variant"] == v]) for v in names]
+        n_alone = [len([r for r in rows if r["song"] == s and r["variant"] == v and r["alone"]]) for v in names]
         table.append(
             [
                 labels[s],
                 *[_fmt(cell(rows, s, v)) for v in names],
                 *[f"{_fmt(w, 0)} ({w['n'] if w else 0}/{n} alone)" for w, n in zip(walls, n_all, strict=True)],
+                *[f"{_fmt(t, 0)} ({t['n'] if t else 0}/{n} reached)" for t, n in zip(to_target, n_alone, strict=True)]
+                * bool(target),
             ]
         )
-        for v, w, n in zip(names, walls, n_all, strict=True):
+        for v, w, t, n in zip(names, walls, to_target, n_all, strict=True):
             csv_rows.append(
                 {
                     "song": s,
@@ -222,13 +224,20 @@ def write_report(exp_dir: Path) -> list[Path]:
                     **_ms_cols(w, "train_wall_s"),
                     "jobs_alone": w["n"] if w else 0,
                     "jobs": n,
+                    **({"target_f1": target, **_ms_cols(t, "s_to_target")} if target else {}),
                 }
             )
     md += [
         "## F1 and training wall clock",
         "",
         "Wall clock: mean ± std over the jobs that ran alone on their machine (no other process used more than"
-        " 10 % of its CPU capacity); `(k/n alone)` counts them.",
+        " 10 % of its CPU capacity); `(k/n alone)` counts them."
+        + (
+            f" `s to F1 ≥ {target:g}`: train's wall clock at the first full-song validation of at least that F1,"
+            " over the jobs that ran alone and reached it (`k/n reached`)."
+            if target
+            else ""
+        ),
         "",
         *_md_table(header, table),
         "",
@@ -271,12 +280,71 @@ def write_report(exp_dir: Path) -> list[Path]:
             *_md_table(header, table),
             "",
         ]
+    jobs_md, jobs_csv = _jobs_table(status)
+    md += jobs_md
+    written.append(_write_csv(out / "jobs.csv", jobs_csv))
     written += _plots(out, songs, labels, feats, rows, names, variants, ref, rho_ref)
     md += ["## Figures", ""]
     md += [f"![{p.stem}]({p.name})" for p in written if p.suffix == ".png"]
     md.append("")
     written.insert(0, write_text(out / "report.md", "\n".join(md)))
     return written
+
+
+def _jobs_table(status: list[dict]) -> tuple[list[str], list[dict]]:
+    """Every job's iterations, env-steps and wall clock, and whether it had the machine to itself."""
+    rows = []
+    for s in status:
+        rec = s["record"]
+        attempts = rec.get("attempts", [])
+        share = max((a.get("others_cpu_share") or 0.0 for a in attempts), default=None)
+        rows.append(
+            {
+                "job": s["id"],
+                "status": s["status"],
+                "iterations": rec.get("iterations", ""),
+                "env_steps": rec.get("env_steps", ""),
+                "train_wall_s": rec.get("train_wall_s", ""),
+                "eval_s": sum(a.get("eval_s") or 0.0 for a in attempts) if attempts else "",
+                "attempts": len(attempts),
+                "others_cpu_share_max": share if share is not None else "",
+                "alone": rec.get("alone", ""),
+                "reused_from": rec.get("reused_from", ""),
+            }
+        )
+    header = ["Job", "Status", "Iterations", "Env-steps", "Train wall clock (s)", "Eval (s)", "Machine"]
+
+    def machine(r: dict) -> str:
+        if r["status"] != "done":
+            return ""
+        where = "alone" if r["alone"] else f"shared (others up to {float(r['others_cpu_share_max'] or 0):.0%})"
+        if r["attempts"] > 1:
+            where += f", {r['attempts']} attempts"
+        return where + (f"; trained as `{r['reused_from']}`" if r["reused_from"] else "")
+
+    table = [
+        [
+            f"`{r['job']}`",
+            r["status"],
+            r["iterations"],
+            f"{r['env_steps']:,}" if isinstance(r["env_steps"], int) else "",
+            f"{r['train_wall_s']:.0f}" if isinstance(r["train_wall_s"], float | int) else "",
+            f"{r['eval_s']:.0f}" if isinstance(r["eval_s"], float | int) else "",
+            machine(r),
+        ]
+        for r in rows
+    ]
+    md = [
+        "## Jobs",
+        "",
+        "Train wall clock: progress.csv's `wall_s` of the last iteration (env build and training, resumed runs"
+        " included); a job is alone when no other process used more than 10 % of the machine's CPU in any attempt"
+        " and no attempt was killed.",
+        "",
+        *_md_table(header, table),
+        "",
+    ]
+    return md, rows
 
 
 def _rho(x: float) -> str:

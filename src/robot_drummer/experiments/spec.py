@@ -13,6 +13,13 @@ A spec file (``experiments/*.toml``)::
     seeds = [1]
     rollouts = 1
     save_interval = 1
+    [budgets.cpu.songs]                                      # a budget's own songs (else the spec's): a list,
+    gmd = "../../shared/gmd"                                 # or a rule (SongRule): the first `count` GMD
+    split = "validation"                                     # performances of the split and kind within the
+    kind = "beat"                                            # duration range, in info.csv's order
+    min_seconds = 8
+    max_seconds = 20
+    count = 3
 
     [variants.full]                                          # a variant: named overrides of a new run
     label = "correct + wrong + missed"
@@ -50,10 +57,11 @@ from robot_drummer.options.fields import Setting, settings, table_changes
 from robot_drummer.options.presets import DEFAULT_PRESET, PRESETS
 
 BUDGETS = ("smoke", "cpu", "paper")
-BUDGET_KEYS = ("num_envs", "iterations", "seeds", "rollouts", "save_interval")
+BUDGET_KEYS = ("num_envs", "iterations", "seeds", "rollouts", "save_interval", "eval_every", "songs")
+RULE_KEYS = ("gmd", "split", "kind", "min_seconds", "max_seconds", "count")
 VARIANT_KEYS = ("label", "preset", "multi_song", "task", "ppo")
 MOVED_INTO_TASK = ("guidance", "rewards")  # variant keys of older specs, now fields of the task table
-SPEC_KEYS = ("name", "title", "description", "songs", "reference", "budgets", "variants")
+SPEC_KEYS = ("name", "title", "description", "songs", "reference", "target_f1", "budgets", "variants")
 # The budget sets these; a variant setting them would make budgets meaningless.
 BUDGET_OWNED = ("task.num_envs", "ppo.save_interval")
 NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
@@ -73,12 +81,50 @@ def variant_settings() -> tuple[Setting, ...]:
 
 
 @dataclass(frozen=True)
+class SongRule:
+    """The first ``count`` performances of the Groove MIDI Dataset at ``root`` of one split and kind within a
+    duration range, in its info.csv's order: a budget's songs chosen by a stated rule, not by hand."""
+
+    root: Path
+    split: str
+    kind: str
+    min_seconds: float
+    max_seconds: float
+    count: int
+
+    def resolve(self, where: str) -> tuple[str, ...]:
+        from robot_drummer.music.gmd import GmdError, read_info, select
+
+        try:
+            files = select(read_info(self.root), self.split, self.kind, self.min_seconds, self.max_seconds)
+        except GmdError as exc:
+            raise SpecError(f"{where}.gmd: {exc}") from None
+        if len(files) < self.count:
+            raise SpecError(
+                f"{where}: {self.root} has {len(files)} {self.split} {self.kind}s of {self.min_seconds:g}–"
+                f"{self.max_seconds:g} s, fewer than count = {self.count}"
+            )
+        return tuple(str(f.path) for f in files[: self.count])
+
+
+@dataclass(frozen=True)
 class Budget:
     num_envs: int
     iterations: int
     seeds: tuple[int, ...]
     rollouts: int
     save_interval: int
+    # Full-song validation every N iterations (train --eval-every; 0: none): the learning curve in
+    # progress.csv, from which the report reads the wall clock to the spec's target_f1. Jobs still score
+    # their last iteration.
+    eval_every: int = 0
+    songs: tuple[str, ...] | SongRule | None = None  # None: the spec's songs
+
+    def to_json(self) -> dict:
+        songs = self.songs
+        if isinstance(songs, SongRule):
+            songs = {**vars(songs), "root": str(songs.root)}
+        return {**vars(self), "seeds": list(self.seeds), "songs": list(songs) if isinstance(songs, tuple) else songs}
 
 
 @dataclass(frozen=True)
@@ -118,16 +164,25 @@ class Spec:
     budgets: dict[str, Budget]
     reference: str
     raw: dict[str, Any]  # the file's content, as parsed (stored with the experiment)
+    target_f1: float | None = None  # the report's wall clock to this full-song validation F1
 
     def variant(self, name: str) -> Variant:
         return next(v for v in self.variants if v.name == name)
 
+    def songs_for(self, budget: str) -> tuple[str, ...]:
+        """The songs of the grid at ``budget``: the budget's own (a list or a :class:`SongRule`), else the spec's."""
+        songs = self.budgets[budget].songs
+        if isinstance(songs, SongRule):
+            return songs.resolve(f"{self.path}: budgets.{budget}.songs")
+        return songs if songs is not None else self.songs
+
     def jobs(self, budget: str) -> list[Job]:
         """Every job of the grid at ``budget``: variants × songs × seeds (a multi-song variant: one job per seed)."""
         b = self.budgets[budget]
+        every = self.songs_for(budget)
         out = []
         for v in self.variants:
-            groups = [self.songs] if v.multi_song else [(s,) for s in self.songs]
+            groups = [every] if v.multi_song else [(s,) for s in every]
             for songs in groups:
                 who = f"multi{len(songs)}" if v.multi_song else song_label(songs[0])
                 out.extend(Job(f"{who}__{v.name}__seed{seed}", songs, v.name, seed) for seed in b.seeds)
@@ -141,7 +196,8 @@ class Spec:
 def variant_run_config(variant: Variant, budget: Budget, songs: tuple[str, ...], seed: int, device: str):
     """A new run's config: the variant's settings on the defaults, at the budget's scale.
 
-    Grid jobs score their last iteration (no full-song validation during training: ``eval_every`` 0).
+    Grid jobs score their last iteration (the paper's protocol), whether or not the budget validates
+    (``eval_every``) during training.
     """
     from robot_drummer.options.ppo import PPOOptions
     from robot_drummer.options.task import TaskOptions
@@ -156,7 +212,7 @@ def variant_run_config(variant: Variant, budget: Budget, songs: tuple[str, ...],
         seed=seed,
         device=device,
         songs=list(songs),
-        eval_every=0,
+        eval_every=budget.eval_every,
     )
 
 
@@ -175,15 +231,7 @@ def load_spec(path: str | Path, check_songs: bool = True) -> Spec:
     name = err.typed(raw, "name", str, "")
     if not NAME_RE.match(name):
         err.fail("name", f"{name!r} is not a file-name-safe name (letters, digits, . _ -)")
-    songs = err.typed(raw, "songs", list, "")
-    if not songs or not all(isinstance(s, str) for s in songs):
-        err.fail("songs", "must be a non-empty list of song arguments (MIDI paths or builtin:NAME)")
-    songs = [s if s.startswith("builtin:") or Path(s).is_absolute() else str(path.parent / s) for s in songs]
-    if len(set(songs)) != len(songs):
-        err.fail("songs", "a song is listed twice")
-    labels = [song_label(s) for s in songs]
-    if len(set(labels)) != len(labels):
-        err.fail("songs", "two songs have the same name (job ids and tables use it)")
+    songs = _song_list(err, err.typed(raw, "songs", list, ""), "songs")
 
     budgets_raw = err.typed(raw, "budgets", dict, "")
     missing = [b for b in BUDGETS if b not in budgets_raw]
@@ -191,6 +239,9 @@ def load_spec(path: str | Path, check_songs: bool = True) -> Spec:
         err.fail("budgets", f"missing budget(s) {', '.join(missing)} (every spec defines {', '.join(BUDGETS)})")
     err.keys(budgets_raw, BUDGETS, "budgets")
     budgets = {b: _budget(err, budgets_raw[b], f"budgets.{b}") for b in BUDGETS}
+    for b in budgets.values():
+        if isinstance(b.songs, tuple) and check_songs:
+            _check_songs(err, b.songs)
 
     variants_raw = err.typed(raw, "variants", dict, "")
     if not variants_raw:
@@ -199,8 +250,14 @@ def load_spec(path: str | Path, check_songs: bool = True) -> Spec:
     reference = raw.get("reference", next((v.name for v in variants if not v.multi_song), variants[0].name))
     if reference not in variants_raw:
         err.fail("reference", f"{reference!r} is not a variant ({', '.join(variants_raw)})")
+    target = raw.get("target_f1")
+    if target is not None:
+        target = err.typed(raw, "target_f1", float, "")
+        if not 0 < target <= 1:
+            err.fail("target_f1", "must be in (0, 1]")
     spec = Spec(
         name=name,
+        target_f1=target,
         title=str(raw.get("title", name)),
         description=str(raw.get("description", "")),
         path=path,
@@ -248,14 +305,54 @@ class _Errors:
         return value
 
 
+def _song_list(err: _Errors, songs: list, where: str) -> tuple[str, ...]:
+    """Song arguments with MIDI paths made relative to the spec file; each song once, each name once."""
+    if not songs or not all(isinstance(s, str) for s in songs):
+        err.fail(where, "must be a non-empty list of song arguments (MIDI paths or builtin:NAME)")
+    songs = [s if s.startswith("builtin:") or Path(s).is_absolute() else str(err.path.parent / s) for s in songs]
+    if len(set(songs)) != len(songs):
+        err.fail(where, "a song is listed twice")
+    labels = [song_label(s) for s in songs]
+    if len(set(labels)) != len(labels):
+        err.fail(where, "two songs have the same name (job ids and tables use it)")
+    return tuple(songs)
+
+
+def _song_rule(err: _Errors, table: dict, where: str) -> SongRule:
+    err.keys(table, RULE_KEYS, where)
+    root = err.typed(table, "gmd", str, where)
+    rule = SongRule(
+        root=Path(root) if Path(root).is_absolute() else err.path.parent / root,
+        split=err.typed(table, "split", str, where),
+        kind=err.typed(table, "kind", str, where),
+        min_seconds=err.typed(table, "min_seconds", float, where),
+        max_seconds=err.typed(table, "max_seconds", float, where),
+        count=err.typed(table, "count", int, where),
+    )
+    if rule.count < 1:
+        err.fail(f"{where}.count", "must be >= 1")
+    if not 0 <= rule.min_seconds <= rule.max_seconds:
+        err.fail(f"{where}.max_seconds", "must be >= min_seconds >= 0")
+    return rule
+
+
 def _budget(err: _Errors, table, where: str) -> Budget:
     if not isinstance(table, dict):
         err.fail(where, "must be a table")
     err.keys(table, BUDGET_KEYS, where)
+    songs = table.get("songs")
+    if isinstance(songs, dict):
+        songs = _song_rule(err, songs, f"{where}.songs")
+    elif songs is not None:
+        songs = _song_list(err, songs if isinstance(songs, list) else [], f"{where}.songs")
     ints = {k: err.typed(table, k, int, where) for k in ("num_envs", "iterations", "rollouts", "save_interval")}
     for k, v in ints.items():
         if v < 1:
             err.fail(f"{where}.{k}", "must be >= 1")
+    if "eval_every" in table:
+        ints["eval_every"] = err.typed(table, "eval_every", int, where)
+        if ints["eval_every"] < 0:
+            err.fail(f"{where}.eval_every", "must be >= 0 (0: no validation)")
     seeds = err.typed(table, "seeds", list, where)
     if (
         not seeds
@@ -263,7 +360,7 @@ def _budget(err: _Errors, table, where: str) -> Budget:
         or len(set(seeds)) != len(seeds)
     ):
         err.fail(f"{where}.seeds", "must be a non-empty list of distinct integers")
-    return Budget(seeds=tuple(seeds), **ints)
+    return Budget(seeds=tuple(seeds), songs=songs, **ints)
 
 
 def _variant(err: _Errors, name: str, table) -> Variant:
