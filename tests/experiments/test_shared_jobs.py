@@ -136,7 +136,9 @@ def test_a_job_another_grid_finished_is_adopted_not_trained_again(tmp_path, monk
     first.write_text(_spec("first", "[variants.full]\n", its=3, eval_every=1))
     # The same settings under another name (observation "goals" is the default), and one other variant.
     variants = '[variants.goals]\ntask = { observation = "goals" }\n[variants.none]\ntask = { observation = "none" }\n'
-    second.write_text(_spec("second", variants, its=3, eval_every=1, head="target_f1 = 0.01\nreference = 'goals'"))
+    second.write_text(
+        _spec("second", variants, its=3, eval_every=1, head="target_f1 = [0.01, 0.5]\nreference = 'goals'")
+    )
     assert main(["experiment", str(first), "--budget", "smoke", "--out", str(grids / "first"), "--no-progress"]) == 0
     trained = grids / "first" / "jobs" / "rock-beat__full__seed1"
     rec = _job(grids / "first", "rock-beat__full__seed1")
@@ -177,9 +179,10 @@ def test_a_job_another_grid_finished_is_adopted_not_trained_again(tmp_path, monk
     assert int(jobs["rock-beat__none__seed1"]["env_steps"]) == 3 * 8 * 24
     md = (rep / "report.md").read_text()
     assert "trained as `first/jobs/rock-beat__full__seed1`" in md
-    walls = {r["variant"]: r for r in _csv(rep / "wall_clock.csv")}
+    times = {r["variant"]: r for r in _csv(rep / "time_to_f1.csv")}
     for variant, d in (("goals", trained), ("none", grids / "second" / "jobs" / "rock-beat__none__seed1")):
-        want = seconds_to_f1(_csv(d / "progress.csv"), 0.01)
-        alone = _job(d.parents[1], d.name)["alone"]
-        got = walls[variant]["s_to_target_mean"]
-        assert (float(got) if got else None) == (want if alone else None), (variant, got, want, alone)
+        for target in (0.01, 0.5):
+            want = seconds_to_f1(_csv(d / "progress.csv"), target)
+            alone = _job(d.parents[1], d.name)["alone"]
+            got = times[variant][f"s_to_{target:g}_mean"]
+            assert (float(got) if got else None) == (want if alone else None), (variant, got, want, alone)

@@ -44,9 +44,9 @@ class Experiment(Command):
         if args.launcher == "local" and not args.dry_run:
             check_device(args)
         self.spec = load_spec(args.spec)
-        self.spec.songs_for(args.budget)  # a budget's song rule that cannot be met: one line, before anything runs
         self.out = Path(args.out) if args.out else default_out(self.spec, args.budget)
         check_experiment_dir(self.out, self.spec, args.budget)
+        self.spec.songs_for(args.budget)  # a budget's song rule that cannot be met: one line, before anything runs
         self.simulator = not args.dry_run
 
     def run(self) -> int:

@@ -46,7 +46,7 @@ def experiment_record(spec: Spec, budget: str, device: str) -> dict:
         "songs": list(songs),
         "features": song_features(songs),
         "reference": spec.reference,
-        "target_f1": spec.target_f1,
+        "target_f1": list(spec.target_f1),
         "variants": {v.name: {"label": v.label, "multi_song": v.multi_song} for v in spec.variants},
         "budget": budget,
         "budget_values": spec.budgets[budget].to_json(),

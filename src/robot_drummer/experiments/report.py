@@ -65,8 +65,8 @@ def collect(exp_dir: Path) -> tuple[dict, list[dict], list[dict]]:
         status.append({"id": job.id, "status": state, "error": rec.get("error", ""), "record": rec})
         if state != "done" or ev is None:
             continue
-        target = exp.get("target_f1")
-        to_target = seconds_to_f1(progress_rows(d / "progress.csv"), target) if target else None
+        curve = progress_rows(d / "progress.csv")
+        to_target = {f"s_to_{t:g}": seconds_to_f1(curve, t) for t in exp.get("target_f1") or ()}
         for song, score in ev["songs"].items():
             rows.append(
                 {
@@ -79,7 +79,7 @@ def collect(exp_dir: Path) -> tuple[dict, list[dict], list[dict]]:
                     "recall": score["recall"]["mean"],
                     "onset_f1": score["onset_f1"]["mean"],
                     "train_wall_s": rec.get("train_wall_s"),
-                    "s_to_target": to_target,
+                    **to_target,
                     "alone": bool(rec.get("alone", False)),
                 }
             )
@@ -197,25 +197,19 @@ def write_report(exp_dir: Path) -> list[Path]:
     written.append(_write_csv(out / "variants.csv", csv_rows))
 
     # Decomposition-style table: F1 and wall clock of jobs that ran alone.
-    target = exp.get("target_f1")
     header = ["Song", *[f"F1 {v}" for v in names], *[f"train wall clock (s) {v}" for v in names]]
-    header += [f"s to F1 ≥ {target:g} {v}" for v in names] if target else []
     table, csv_rows = [], []
     for s in songs:
         walls = [cell(rows, s, v, "train_wall_s", alone_only=True) for v in names]
-        to_target = [cell(rows, s, v, "s_to_target", alone_only=True) for v in names]
         n_all = [len([r for r in rows if r["song"] == s and r["variant"] == v]) for v in names]
-        n_alone = [len([r for r in rows if r["song"] == s and r["variant"] == v and r["alone"]]) for v in names]
         table.append(
             [
                 labels[s],
                 *[_fmt(cell(rows, s, v)) for v in names],
                 *[f"{_fmt(w, 0)} ({w['n'] if w else 0}/{n} alone)" for w, n in zip(walls, n_all, strict=True)],
-                *[f"{_fmt(t, 0)} ({t['n'] if t else 0}/{n} reached)" for t, n in zip(to_target, n_alone, strict=True)]
-                * bool(target),
             ]
         )
-        for v, w, t, n in zip(names, walls, to_target, n_all, strict=True):
+        for v, w, n in zip(names, walls, n_all, strict=True):
             csv_rows.append(
                 {
                     "song": s,
@@ -224,25 +218,22 @@ def write_report(exp_dir: Path) -> list[Path]:
                     **_ms_cols(w, "train_wall_s"),
                     "jobs_alone": w["n"] if w else 0,
                     "jobs": n,
-                    **({"target_f1": target, **_ms_cols(t, "s_to_target")} if target else {}),
                 }
             )
     md += [
         "## F1 and training wall clock",
         "",
         "Wall clock: mean ± std over the jobs that ran alone on their machine (no other process used more than"
-        " 10 % of its CPU capacity); `(k/n alone)` counts them."
-        + (
-            f" `s to F1 ≥ {target:g}`: train's wall clock at the first full-song validation of at least that F1,"
-            " over the jobs that ran alone and reached it (`k/n reached`)."
-            if target
-            else ""
-        ),
+        " 10 % of its CPU capacity); `(k/n alone)` counts them.",
         "",
         *_md_table(header, table),
         "",
     ]
     written.append(_write_csv(out / "wall_clock.csv", csv_rows))
+    if exp.get("target_f1"):
+        time_md, time_csv = _time_to_f1(rows, songs, labels, names, exp["target_f1"])
+        md += time_md
+        written.append(_write_csv(out / "time_to_f1.csv", time_csv))
 
     # Q3: specialists vs multi-song policies.
     if multi:
@@ -289,6 +280,34 @@ def write_report(exp_dir: Path) -> list[Path]:
     md.append("")
     written.insert(0, write_text(out / "report.md", "\n".join(md)))
     return written
+
+
+def _time_to_f1(rows, songs, labels, names, targets) -> tuple[list[str], list[dict]]:
+    """Per song and variant: train's wall clock to the first full-song validation of at least each target."""
+    header = ["Song", "Variant", "final F1", *[f"s to F1 ≥ {t:g}" for t in targets]]
+    table, csv_rows = [], []
+    for s in songs:
+        for v in names:
+            alone = [r for r in rows if r["song"] == s and r["variant"] == v and r["alone"]]
+            cells = []
+            csv_row = {"song": s, "variant": v, "jobs_alone": len(alone), **_ms_cols(cell(rows, s, v), "f1")}
+            for t in targets:
+                reached = [r[f"s_to_{t:g}"] for r in alone if r[f"s_to_{t:g}"] is not None]
+                ms = mean_std(reached) | {"n": len(reached)} if reached else None
+                cells.append(f"{_fmt(ms, 0)} ({len(reached)}/{len(alone)})")
+                csv_row |= {f"s_to_{t:g}_mean": ms["mean"] if ms else "", f"reached_{t:g}": len(reached)}
+            table.append([labels[s], v, _fmt(cell(rows, s, v)), *cells])
+            csv_rows.append(csv_row)
+    md = [
+        "## Wall clock to a validation F1",
+        "",
+        "Train's wall clock (s) at the first full-song validation (`eval_every`) of at least each F1: mean ± std"
+        " over the jobs that ran alone and reached it, `(reached/alone)`.",
+        "",
+        *_md_table(header, table),
+        "",
+    ]
+    return md, csv_rows
 
 
 def _jobs_table(status: list[dict]) -> tuple[list[str], list[dict]]:

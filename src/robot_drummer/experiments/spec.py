@@ -115,7 +115,7 @@ class Budget:
     rollouts: int
     save_interval: int
     # Full-song validation every N iterations (train --eval-every; 0: none): the learning curve in
-    # progress.csv, from which the report reads the wall clock to the spec's target_f1. Jobs still score
+    # progress.csv, from which the report reads the wall clock to each of the spec's target_f1. Jobs still score
     # their last iteration.
     eval_every: int = 0
     songs: tuple[str, ...] | SongRule | None = None  # None: the spec's songs
@@ -164,7 +164,7 @@ class Spec:
     budgets: dict[str, Budget]
     reference: str
     raw: dict[str, Any]  # the file's content, as parsed (stored with the experiment)
-    target_f1: float | None = None  # the report's wall clock to this full-song validation F1
+    target_f1: tuple[float, ...] = ()  # the report's wall clock to each of these full-song validation F1s
 
     def variant(self, name: str) -> Variant:
         return next(v for v in self.variants if v.name == name)
@@ -250,14 +250,14 @@ def load_spec(path: str | Path, check_songs: bool = True) -> Spec:
     reference = raw.get("reference", next((v.name for v in variants if not v.multi_song), variants[0].name))
     if reference not in variants_raw:
         err.fail("reference", f"{reference!r} is not a variant ({', '.join(variants_raw)})")
-    target = raw.get("target_f1")
-    if target is not None:
-        target = err.typed(raw, "target_f1", float, "")
-        if not 0 < target <= 1:
-            err.fail("target_f1", "must be in (0, 1]")
+    target = raw.get("target_f1", [])
+    if not isinstance(target, list) or not all(
+        isinstance(t, int | float) and not isinstance(t, bool) and 0 < t <= 1 for t in target
+    ):
+        err.fail("target_f1", "must be a list of F1 values in (0, 1]")
     spec = Spec(
         name=name,
-        target_f1=target,
+        target_f1=tuple(sorted(float(t) for t in target)),
         title=str(raw.get("title", name)),
         description=str(raw.get("description", "")),
         path=path,
