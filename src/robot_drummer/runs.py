@@ -304,6 +304,7 @@ def make_env(
     nthread: int | None = None,
     perturbation: Perturbation | None = None,
     progress: bool = False,
+    worlds: Sequence[Perturbation] | None = None,
 ):
     """The env of a chain (several: a multi-song training env) on a backend, from a run's options:
     the one place that builds a training or play env.
@@ -318,11 +319,12 @@ def make_env(
     envs (play: the rollouts; default ``task.num_envs``). ``seed``: of the envs (play on native:
     default 0). ``plan``: the planner data the env needs (:func:`~robot_drummer.mdp.episode.plan_for_env`);
     computed here (``progress``: with a bar; minutes on a long song with a cold cache) when the options
-    need one and none is given. ``perturbation``: play on native: the world (default: the nominal one).
+    need one and none is given. ``perturbation``: play on native: the world (default: the nominal one);
+    ``worlds``: play on native, instead: rollout r in ``worlds[r % W]``.
     """
     from robot_drummer.mdp.episode import plan_for_env
 
-    if perturbation is not None and not (play and backend == "native"):
+    if (perturbation is not None or worlds) and not (play and backend == "native"):
         raise ValueError("a perturbation is a native play env's world")
     if plan is None:
         plan = plan_for_env(chain, task, play=play, progress=progress)
@@ -343,6 +345,7 @@ def make_env(
             progress=progress,
             perturbation=perturbation,
             seed=0 if seed is None else seed,
+            worlds=worlds,
         )
     from mjlab.envs import ManagerBasedRlEnv
     from mjlab.rl import RslRlVecEnvWrapper

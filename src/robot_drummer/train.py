@@ -14,8 +14,8 @@ Given a ``validation`` (``train --eval-every N`` passes
 :class:`robot_drummer.evaluate.validation.FullSongValidation`), the actor is
 also played on the whole song before the first update and after every
 ``RunConfig.eval_every``-th iteration and the last: the score goes into
-progress.csv (``eval_f1``), the best actor into ``model_best.pt``, and the
-validation's wall clock counts in ``max_minutes``.
+progress.csv (``eval_f1``; a validation in several worlds adds a column per world and its selection
+score), the best actor into ``model_best.pt``, and the validation's wall clock counts in ``max_minutes``.
 
 A non-finite value anywhere in training stops it with
 :class:`~robot_drummer.tasks.drumming.rl.runner.NonFiniteError` (one line:
@@ -46,6 +46,10 @@ class Validation(Protocol):
     """Scores the runner's actor after ``iterations_trained`` PPO updates (and keeps the best)."""
 
     last_seconds: float  # wall clock of the last call
+    last_columns: dict[str, float]  # the values of :attr:`columns` at the last call
+
+    @property
+    def columns(self) -> tuple[str, ...]: ...  # progress.csv columns besides eval_f1 (e.g. each world's F1)
 
     def __call__(self, runner, iterations_trained: int, wall_s: float) -> float: ...
 
@@ -239,6 +243,9 @@ def _train(
         )
         if len(logger.song_scores) > 1:
             stats.update({f"train_f1[{name}]": s.f1 for name, s in logger.song_scores.items()})
+        if validation is not None and validation.columns:  # empty cells where this iteration validated not
+            validated = validation.last_columns if eval_f1 is not None else {}
+            stats.update({c: _cell(validated.get(c)) for c in validation.columns})
         t_last = time.time()  # validation time is not the next iteration's
         with open(csv_path, "a", newline="") as fh:
             w = csv.DictWriter(fh, fieldnames=header or list(stats), extrasaction="ignore")

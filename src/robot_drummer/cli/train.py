@@ -224,11 +224,9 @@ def _position(argv: list[str], flag: str) -> int:
 
 def _validation(cfg, chains: list, run_dir: Path):
     """The full-song validation of a run with ``eval_every`` > 0 (train closes it)."""
-    if cfg.eval_every < 1:
-        return None
     from robot_drummer.evaluate.validation import FullSongValidation
 
-    return FullSongValidation(chains, cfg.task, run_dir, cfg.device)
+    return FullSongValidation.for_run(cfg, chains, run_dir)
 
 
 def _print_summary(run_dir: Path, stats: dict) -> None:

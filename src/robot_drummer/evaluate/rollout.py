@@ -18,7 +18,7 @@ drummer, ``zero`` (hold the default pose) or ``random`` (uniform actions in [-1,
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
@@ -355,10 +355,12 @@ def make_play_env(
     seed: int = 0,
     progress: bool = False,
     perturbation: Perturbation | None = None,
+    worlds: Sequence[Perturbation] | None = None,
 ) -> PlayEnv:
     """The play env of a song on a backend; ``progress``: a bar while the planner's plan (residual
     guidance) is computed, which can take minutes on a long song with a cold cache. ``perturbation``:
-    a perturbed world (the native backend's), seeded by ``seed``."""
+    a perturbed world (the native backend's), seeded by ``seed``; ``worlds``: instead, rollout r in
+    ``worlds[r % W]`` (native), each seeded by ``seed``."""
     check_backend(backend, device)
     if backend != "native" and perturbation is not None and not perturbation.is_nominal():
         raise UsageError("perturbed worlds are simulated on the native backend", "perturb")
@@ -366,7 +368,15 @@ def make_play_env(
     if backend != "native":
         return MjlabPlayEnv(chain, task, num_rollouts, device, seed, plan=plan)
     return make_env(
-        chain, task, play=True, seed=seed, plan=plan, backend="native", num_envs=num_rollouts, perturbation=perturbation
+        chain,
+        task,
+        play=True,
+        seed=seed,
+        plan=plan,
+        backend="native",
+        num_envs=num_rollouts,
+        perturbation=perturbation,
+        worlds=worlds,
     )
 
 

@@ -242,11 +242,9 @@ def run_job(spec: Spec, budget: str, job: Job, exp_dir: Path, device: str = "cpu
 
 def job_validation(run_dir: Path, cfg: RunConfig, chains: list[ContactChain]) -> Validation | None:
     """The budget's full-song validation (``eval_every``) of the run in ``run_dir``, as ``train --eval-every``."""
-    if cfg.eval_every < 1:
-        return None
     from robot_drummer.evaluate.validation import FullSongValidation
 
-    return FullSongValidation(chains, cfg.task, run_dir, cfg.device)
+    return FullSongValidation.for_run(cfg, chains, run_dir)
 
 
 def run_job_safely(

@@ -21,7 +21,8 @@ the same MjSpec, stepped by ``mujoco.rollout`` on a persistent thread pool):
   observation noise here.
 
 ``play=True`` (:class:`NativePlayEnv`): R rollouts of one whole song from rest in one world (a
-perturbation of the nominal one, or the nominal one), no rewards and no resets: what ``evaluate``,
+perturbation of the nominal one, or the nominal one; or rollout r in world r mod W of several, each
+seeded as it would be alone), no rewards and no resets: what ``evaluate``,
 ``play``, ``view`` and ``export`` step. The interface of training is rsl_rl's
 :class:`~rsl_rl.env.VecEnv` (the same runner, PPO config, logger, checkpoints and validation train
 either backend). It runs on the CPU; the engine is MuJoCo C (float64) where mjlab's is MuJoCo Warp.
@@ -79,6 +80,7 @@ class NativeTrainEnv(VecEnv):
         play: whole-song rollouts from rest, no rewards, no resets (:class:`NativePlayEnv`).
         num_envs: the envs (default ``task.num_envs``; play: the rollouts).
         perturbation: play: the world (default: the nominal one), seeded by ``seed``.
+        worlds: play, instead of ``perturbation``: rollout r plays in ``worlds[r % W]``, each seeded by ``seed``.
         progress: play: a progress bar while the plan is computed (minutes on a long song, cold cache).
         table: the term table (:data:`~robot_drummer.mdp.terms.TERMS`, the mjlab config's too).
     """
@@ -97,6 +99,7 @@ class NativeTrainEnv(VecEnv):
         perturbation: Perturbation | None = None,
         progress: bool = False,
         table: TermTable = TERMS,
+        worlds: Sequence[Perturbation] | None = None,
     ):
         task.validate()
         chains = [chains] if isinstance(chains, ContactChain) else list(chains)
@@ -116,8 +119,14 @@ class NativeTrainEnv(VecEnv):
         self._rng = np.random.default_rng(seed)  # the worlds and which env plays in which
         self._noise = torch.Generator().manual_seed(0 if seed is None else seed)
         if play:
-            self.worlds = [perturbation or Perturbation()]
-            self.sim = NativeSim(task, n, nthread, perturbation=self.worlds[0], seed=seed or 0)
+            if worlds and perturbation is not None:
+                raise ValueError("a play env plays in one perturbation or in several worlds, not both")
+            self.worlds = list(worlds) if worlds else [perturbation or Perturbation()]
+            others = self.worlds[1:]
+            self.sim = NativeSim(
+                task, n, nthread, perturbation=self.worlds[0], seed=seed or 0, worlds=others,
+                world_seeds=[seed or 0] * len(others),
+            )  # fmt: skip
         else:
             self.worlds = draw_worlds(task.randomize, self._rng, task.randomize_latency) if task.randomize else []
             self.worlds = self.worlds or [Perturbation()]
@@ -185,8 +194,9 @@ class NativeTrainEnv(VecEnv):
             self.sim.reset(idx)
         else:
             self.sim.reset(idx, state[0].double().numpy(), state[1].double().numpy())
-        if len(self.worlds) > 1:
-            self.sim.set_worlds(idx, self._rng.integers(0, len(self.worlds), len(idx)))
+        if len(self.worlds) > 1:  # play: rollout r in world r mod W; training: a random world per episode
+            which = idx % len(self.worlds) if self.play else self._rng.integers(0, len(self.worlds), len(idx))
+            self.sim.set_worlds(idx, which)
         if self.play:  # until the first action arrives the motors get a = 0 (the default pose)
             self.sent[:, ids] = 0.0
         else:  # … hold the start pose
@@ -280,6 +290,7 @@ class NativePlayEnv(NativeTrainEnv):
         progress: bool = False,
         perturbation: Perturbation | None = None,
         seed: int = 0,
+        worlds: Sequence[Perturbation] | None = None,
     ):
         super().__init__(
             chain,
@@ -291,6 +302,7 @@ class NativePlayEnv(NativeTrainEnv):
             num_envs=num_rollouts,
             perturbation=perturbation,
             progress=progress,
+            worlds=worlds,
         )
         self.perturbation = self.worlds[0]
         # The observation noise of the rollouts starts at the caller's reset (the constructor's drew some).

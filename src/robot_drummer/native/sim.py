@@ -142,8 +142,9 @@ class NativeSim:
         nthread: threads of the rollout pool (default: the cores this process may use, at most N).
         reward_sensors: also read the stick tips and qacc before the last substep (training envs).
         perturbation: the model part of a perturbed world (motors, damping, kit, sticks), seeded by ``seed``.
-        worlds: the model parts of more worlds (domain randomization), world w seeded by ``seed + w``;
-            each env simulates world :attr:`world` ``[N]`` (0: the one above; :meth:`set_worlds`).
+        worlds: the model parts of more worlds (domain randomization), world w seeded by ``seed + w``
+            (``world_seeds``: by these); each env simulates world :attr:`world` ``[N]`` (0: the one above;
+            :meth:`set_worlds`).
     """
 
     def __init__(
@@ -155,6 +156,7 @@ class NativeSim:
         perturbation: Perturbation | None = None,
         seed: int = 0,
         worlds: Sequence[Perturbation] = (),
+        world_seeds: Sequence[int] | None = None,
     ):
         self.num_envs, self.decimation, self.threshold = num_envs, task.decimation, task.force_threshold
         m = self.model = compile_scene(
@@ -169,9 +171,10 @@ class NativeSim:
         if perturbation is not None:
             perturb_model(m, perturbation, seed)
         self.models = [m]
-        for w, p in enumerate(worlds, start=1):
+        seeds = list(world_seeds) if world_seeds is not None else [seed + w for w in range(1, len(worlds) + 1)]
+        for p, world_seed in zip(worlds, seeds, strict=True):
             self.models.append(copy.copy(m))
-            perturb_model(self.models[-1], p, seed + w)
+            perturb_model(self.models[-1], p, world_seed)
         self.world = np.zeros(num_envs, dtype=np.int64)
         self.qadr, self.dadr, self.act = actuated_joint_indices(m)
         self.tip_sites = np.array([m.site(scoped(ROBOT, s)).id for s in TIP_SITES])
