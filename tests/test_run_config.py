@@ -87,7 +87,7 @@ def test_a_format_5_run_keeps_its_planner_timing():
     old = {"format_version": 5, "song": "builtin:rock-beat", "songs": ["builtin:rock-beat"],
            "task": {"guidance": "residual", "planner_timing": "best"}, "ppo": {"hidden_dims": [8]}}  # fmt: skip
     new = upgrade_run_json(old)
-    assert new["format_version"] == FORMAT_VERSION == 11
+    assert new["format_version"] == FORMAT_VERSION == 12
     assert new["task"]["planner"] == {"timing": "best", "edge_margin": 0, "dynamics": False}
     assert "planner_timing" not in new["task"]
     assert old["task"]["planner_timing"] == "best"  # the input is not changed
@@ -95,6 +95,25 @@ def test_a_format_5_run_keeps_its_planner_timing():
     assert RunConfig.from_json(new).task.planner == PlannerParams(timing="best", edge_margin=0, dynamics=False)
     older = upgrade_run_json({**old, "format_version": 2, "task": {"guidance": "residual"}})
     assert older["task"]["planner"] == {"timing": "open-loop", "edge_margin": 0, "dynamics": False}  # format 2
+
+
+def test_a_format_11_latency_switch_becomes_the_largest_latency_it_drew():
+    base = {
+        "format_version": 11,
+        "song": "builtin:rock-beat",
+        "songs": ["builtin:rock-beat"],
+        "ppo": {"hidden_dims": [8]},
+    }
+    for task, want in (
+        ({"randomize": 1.0, "randomize_latency": True}, 1),
+        ({"randomize": 2.0, "randomize_latency": True}, 2),
+        ({"randomize": 0.3, "randomize_latency": True}, 1),
+        ({"randomize": 1.0, "randomize_latency": False}, 0),
+        ({}, 0),
+    ):
+        new = upgrade_run_json({**base, "task": task})
+        assert new["task"]["randomize_latency"] == want, task
+        assert RunConfig.from_json(new).task.history_steps == 0
 
 
 def test_a_run_before_format_8_keeps_a_planner_without_edge_margin():

@@ -191,6 +191,8 @@ TERM_SETTINGS = (
     "task.lookahead_s",
     "task.observation",
     "task.observe_velocity",
+    "task.observe_sticks",
+    "task.history_steps",
     "task.guidance",
 )
 
@@ -199,7 +201,7 @@ def _mdp(task: TaskOptions):
     from robot_drummer.mdp.terms import TERMS
 
     rewards = {t.name: (weight, params) for t, weight, params in TERMS.rewards_of(task)}
-    sizes = {t.name: t.size(task) for t in TERMS.observations}
+    sizes = {t.name: t.width(task) for t in TERMS.observations}
     return rewards, TERMS.observation_terms(task), sizes
 
 

@@ -66,8 +66,8 @@ def observation_layout(task) -> list[dict]:
     layout, start = [], 0
     for name in TERMS.observation_terms(task):
         row = TERMS.observation(name)
-        layout.append({"name": name, "start": start, "size": row.size(task), "meaning": row.doc})
-        start += row.size(task)
+        layout.append({"name": name, "start": start, "size": row.width(task), "meaning": row.doc})
+        start += row.width(task)
     return layout
 
 

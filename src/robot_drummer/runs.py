@@ -58,7 +58,9 @@ CKPT_RE = re.compile(r"model_(\d+)\.pt$")
 # 9: command (the command line that wrote the run; "" before);
 # 10: task.planner.dynamics (the planner of earlier runs played one intensity);
 # 11: preset (the named configuration the run started from; earlier runs recorded only its values: null).
-FORMAT_VERSION = 11
+# 12: task.randomize_latency is the largest latency drawn (steps), was a switch (0…round(randomize));
+#     task.history_steps (0 before).
+FORMAT_VERSION = 12
 
 
 class RunDirError(UsageError, FileNotFoundError):
@@ -185,6 +187,12 @@ def upgrade_run_json(d: dict) -> dict:
     if version == 10:  # their preset's values are recorded, not its name
         d["preset"] = d.get("preset")
         version = 11
+    if version == 11:  # the latency switch drew 0…round(randomize) steps
+        task = cast(dict[str, Any], dict(d["task"]))
+        on = bool(task.get("randomize_latency", False))
+        task["randomize_latency"] = max(1, round(float(task.get("randomize", 0.0)))) if on else 0
+        d["task"] = task
+        version = 12
     d["format_version"] = version
     return d
 

@@ -142,7 +142,7 @@ def test_a_job_another_grid_finished_is_adopted_not_trained_again(tmp_path, monk
     assert main(["experiment", str(first), "--budget", "smoke", "--out", str(grids / "first"), "--no-progress"]) == 0
     trained = grids / "first" / "jobs" / "rock-beat__full__seed1"
     rec = _job(grids / "first", "rock-beat__full__seed1")
-    assert rec["iterations"] == 3 and rec["fingerprint"]
+    assert rec["iterations"] == 3
     ev = json.loads((trained / "eval.json").read_text())
     # Validated every iteration (model_best.pt kept), but scored at its last iteration, the paper's protocol.
     assert ev["songs"]["builtin:rock-beat"]["checkpoint"] == "model_2.pt"
@@ -165,10 +165,10 @@ def test_a_job_another_grid_finished_is_adopted_not_trained_again(tmp_path, monk
     adopted = _job(grids / "second", "rock-beat__goals__seed1")
     assert adopted["reused_from"] == "first/jobs/rock-beat__full__seed1"
     assert adopted["id"] == "rock-beat__goals__seed1" and adopted["variant"] == "goals"
-    assert adopted["fingerprint"] == rec["fingerprint"] and adopted["train_wall_s"] == rec["train_wall_s"]
+    assert adopted["train_wall_s"] == rec["train_wall_s"] and adopted["attempts"] == rec["attempts"]
     ev2 = json.loads((grids / "second" / "jobs" / "rock-beat__goals__seed1" / "eval.json").read_text())
     assert ev2["songs"] == ev["songs"] and ev2["variant"] == "goals"
-    assert _job(grids / "second", "rock-beat__none__seed1")["fingerprint"] != rec["fingerprint"]
+    assert "reused_from" not in _job(grids / "second", "rock-beat__none__seed1")
 
     # The report: the jobs table (env-steps, wall clock, the machine, where an adopted job was trained) and
     # the wall clock to the target F1 from each job's learning curve.

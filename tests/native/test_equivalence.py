@@ -79,7 +79,8 @@ def test_lockstep_native_env_steps_as_the_mjlab_env():
     assert diffs.max() <= CONTACT_TOL, diffs.max()
     assert all(same for _, _, same in out), [k for k, (_, _, same) in enumerate(out) if not same]
 
-    dynamics = TaskOptions(num_envs=1, observe_velocity=True, observe_sticks=True)
+    # The dynamics terms, and the history of the joint positions and actions (mjlab's term history).
+    dynamics = TaskOptions(num_envs=1, observe_velocity=True, observe_sticks=True, history_steps=3)
     reset_diff, out = lockstep(chain, dynamics, steps=40)
     assert reset_diff < 1e-5 and max(d for d, _, _ in out) <= CONTACT_TOL
 

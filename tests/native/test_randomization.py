@@ -11,7 +11,7 @@ from robot_drummer.options.task import TaskOptions
 from robot_drummer.sim.names import KIT, scoped
 
 
-def _env(randomize=1.0, seed=3, num_envs=16, latency=True):
+def _env(randomize=1.0, seed=3, num_envs=16, latency=1):
     chain = load_song("builtin:rock-beat").chain
     task = TaskOptions(num_envs=num_envs, randomize=randomize, randomize_latency=latency)
     return NativeTrainEnv(chain, task, seed=seed)
@@ -20,11 +20,12 @@ def _env(randomize=1.0, seed=3, num_envs=16, latency=True):
 def test_a_randomized_world_stays_within_its_span_and_scale_zero_is_nominal():
     rng = np.random.default_rng(0)
     assert randomized_world(0.0, rng) == Perturbation()
-    worlds = [randomized_world(1.0, rng) for _ in range(200)]
+    worlds = [randomized_world(1.0, rng, max_latency=1) for _ in range(200)]
     a = np.array([w.actuator_strength for w in worlds])
     assert a.min() >= 0.85 and a.max() <= 1.15 and a.min() < 0.9 and a.max() > 1.1
     assert {w.action_latency for w in worlds} == {0, 1}
-    assert {randomized_world(1.0, rng, latency=False).action_latency for _ in range(50)} == {0}
+    assert {randomized_world(1.0, rng).action_latency for _ in range(50)} == {0}
+    assert {randomized_world(0.0, rng, max_latency=2).action_latency for _ in range(100)} == {0, 1, 2}
     for field in ("kit_shift_m", "observation_noise"):
         v = np.array([getattr(w, field) for w in worlds])
         assert v.min() >= 0 and v.max() <= RANDOMIZATION_SPAN[field] and v.max() > 0.8 * RANDOMIZATION_SPAN[field]
@@ -32,7 +33,7 @@ def test_a_randomized_world_stays_within_its_span_and_scale_zero_is_nominal():
 
 @pytest.mark.slow
 def test_each_world_has_its_own_model_the_nominal_one_untouched_and_the_same_seed_the_same_worlds():
-    env, same, nominal = _env(), _env(), _env(randomize=0.0, latency=False)
+    env, same, nominal = _env(), _env(), _env(randomize=0.0, latency=0)
     try:
         assert len(env.worlds) == NUM_WORLDS + 1 and env.worlds[0] == Perturbation()
         assert set(env.latency.tolist()) == {0, 1} and set(nominal.latency.tolist()) == {0}
@@ -47,8 +48,8 @@ def test_each_world_has_its_own_model_the_nominal_one_untouched_and_the_same_see
         np.testing.assert_allclose(env.sim.env_drums()[:, 0], env.sim.world_drums[env.sim.world, 0])
         assert len(set(env.sim.world.tolist())) > 4  # the envs play in many worlds
         assert env.worlds == same.worlds and np.array_equal(env.sim.world, same.sim.world)
-        assert draw_worlds(1.0, np.random.default_rng(4), True) != env.worlds  # another seed, other worlds
-        assert draw_worlds(1.0, np.random.default_rng(3), True) == env.worlds  # the env's seed, its worlds
+        assert draw_worlds(1.0, np.random.default_rng(4), 1) != env.worlds  # another seed, other worlds
+        assert draw_worlds(1.0, np.random.default_rng(3), 1) == env.worlds  # the env's seed, its worlds
     finally:
         for e in (env, same, nominal):
             e.close()

@@ -23,7 +23,7 @@ def test_each_env_simulates_its_worlds_motors_kit_and_sticks_and_senses_its_nois
     env = make_env(CHAIN, task, "cpu", seed=2).unwrapped
     try:
         term = mdp.world_term(env)
-        worlds = draw_worlds(1.0, np.random.default_rng(2), latency=False)
+        worlds = draw_worlds(1.0, np.random.default_rng(2))
         assert len(worlds) == NUM_WORLDS + 1
         np.testing.assert_allclose(term.world_noise.numpy(), [w.observation_noise for w in worlds], rtol=1e-6)
         env.reset()
@@ -59,4 +59,4 @@ def test_a_play_env_and_an_unrandomized_one_have_no_randomization_and_latency_is
     assert mdp.RANDOMIZE_EVENT not in make_drumming_env_cfg(CHAIN, TaskOptions()).events
     assert mdp.RANDOMIZE_EVENT not in make_drumming_env_cfg(CHAIN, TaskOptions(randomize=1.0), play=True).events
     with pytest.raises(UsageError, match="native backend only"):
-        make_drumming_env_cfg(CHAIN, TaskOptions(randomize=1.0, randomize_latency=True))
+        make_drumming_env_cfg(CHAIN, TaskOptions(randomize=1.0, randomize_latency=1))

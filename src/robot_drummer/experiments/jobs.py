@@ -125,28 +125,43 @@ def train_run(
     )
 
 
-def job_fingerprint(spec: Spec, budget: str, job: Job, device: str) -> str:
-    """What makes two jobs the same job, whichever grid lists them: the run's settings (its songs by
-    absolute path), the iterations and the evaluation rollouts."""
-    cfg = spec.run_config(job, budget, device).to_json()
-    for key in ("command", "version"):
-        cfg.pop(key, None)
-    cfg["songs"] = [s if s.startswith("builtin:") else str(Path(s).resolve()) for s in cfg["songs"]]
-    cfg["song"] = cfg["songs"][0]
-    b = spec.budgets[budget]
-    blob = json.dumps({"run": cfg, "iterations": b.iterations, "rollouts": b.rollouts}, sort_keys=True)
+def run_identity(cfg: RunConfig, iterations: int, rollouts: int) -> str:
+    """What makes two jobs the same job, whichever grid lists them: the run's settings in the current
+    run.json format (songs by absolute path; not the mapping its songs were read with, nor what wrote it),
+    the iterations and the evaluation rollouts."""
+    d = cfg.to_json()
+    for key in ("command", "version", "mapping", "format_version"):
+        d.pop(key, None)
+    d["songs"] = [s if s.startswith("builtin:") else str(Path(s).resolve()) for s in d["songs"]]
+    d["song"] = d["songs"][0]
+    blob = json.dumps({"run": d, "iterations": iterations, "rollouts": rollouts}, sort_keys=True)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
-def find_twin(exp_dir: Path, fingerprint: str) -> Path | None:
-    """A finished job with this fingerprint in another experiment directory beside ``exp_dir`` (None: none)."""
+def job_identity(spec: Spec, budget: str, job: Job, device: str) -> str:
+    """:func:`run_identity` of a job of a grid."""
+    b = spec.budgets[budget]
+    return run_identity(spec.run_config(job, budget, device), b.iterations, b.rollouts)
+
+
+def finished_identity(d: Path) -> str | None:
+    """:func:`run_identity` of a finished job's directory (its run.json read in today's format; None: not
+    a finished job)."""
+    from robot_drummer.runs import RUN_FILE, RunConfig
+
+    rec, exp = read_json(d / JOB_FILE) or {}, read_json(d.parents[1] / EXPERIMENT_FILE) or {}
+    run = read_json(d / RUN_FILE)
+    if rec.get("status") != "done" or not (d / EVAL_FILE).is_file() or run is None or not exp:
+        return None
+    return run_identity(RunConfig.from_json(run), int(rec["iterations"]), int(exp["budget_values"]["rollouts"]))
+
+
+def find_twin(exp_dir: Path, identity: str) -> Path | None:
+    """A finished job of this identity in another experiment directory beside ``exp_dir`` (None: none)."""
     exp_dir = Path(exp_dir).resolve()
     for rec_path in sorted(exp_dir.parent.glob(f"*/{JOBS_DIR}/*/{JOB_FILE}")):
         d = rec_path.parent
-        if d.parents[1] == exp_dir or not (d.parents[1] / EXPERIMENT_FILE).is_file():
-            continue
-        rec = read_json(rec_path) or {}
-        if rec.get("fingerprint") == fingerprint and rec.get("status") == "done" and (d / EVAL_FILE).is_file():
+        if d.parents[1] != exp_dir and finished_identity(d) == identity:
             return d
     return None
 
@@ -186,8 +201,7 @@ def run_job(spec: Spec, budget: str, job: Job, exp_dir: Path, device: str = "cpu
     rec = read_json(rec_path) or {}
     if rec.get("status") == "done" and (d / EVAL_FILE).is_file():
         return rec
-    fingerprint = job_fingerprint(spec, budget, job, device)
-    if not d.exists() and (twin := find_twin(exp_dir, fingerprint)) is not None:
+    if not d.exists() and (twin := find_twin(exp_dir, job_identity(spec, budget, job, device))) is not None:
         return adopt_twin(twin, d, job)
     b = spec.budgets[budget]
     attempts = rec.get("attempts", [])
@@ -203,7 +217,6 @@ def run_job(spec: Spec, budget: str, job: Job, exp_dir: Path, device: str = "cpu
         **job.to_json(),
         "budget": budget,
         "device": device,
-        "fingerprint": fingerprint,
         "status": "running",
         "attempts": [*attempts, attempt],
     }

@@ -205,7 +205,7 @@ class Trainer:
         if k == 0 or not self.opts.randomize:
             return None
         rng = np.random.default_rng([self.opts.seed, k, song])
-        return randomized_world(self.opts.randomize, rng, latency=False)
+        return randomized_world(self.opts.randomize, rng)
 
     def set_up(self, songs: list[int]) -> None:
         """The planner set-ups of ``songs`` (each on every core, cached), before their recordings share the cores."""

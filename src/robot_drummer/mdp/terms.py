@@ -98,6 +98,8 @@ class ObservationTerm:
 
     ``sensed``: what the robot senses (its joints, the kit, its sticks); observation noise perturbs
     these, never the song, the last action or the plan. ``doc``: its meaning in the ONNX metadata.
+    ``history``: with ``TaskOptions.history_steps`` K > 0 the term shows its values of the last K + 1
+    steps, oldest first (mjlab's term history: after a reset every slot holds the first value).
     """
 
     name: str
@@ -106,6 +108,15 @@ class ObservationTerm:
     doc: str
     sensed: bool = False
     params: Callable[[TaskOptions], dict[str, Any]] = _no_params
+    history: bool = False
+
+    def frames(self, opts: TaskOptions) -> int:
+        """How many steps' values the term shows (1: the current one only)."""
+        return opts.history_steps + 1 if self.history and opts.history_steps > 0 else 1
+
+    def width(self, opts: TaskOptions) -> int:
+        """The term's width in the observation vector: its size times its frames."""
+        return self.size(opts) * self.frames(opts)
 
 
 def lookahead_steps(opts: TaskOptions) -> int:
@@ -154,15 +165,19 @@ OBSERVATIONS: tuple[ObservationTerm, ...] = (
         "joint_pos",
         lambda v: F.joint_pos_rel(v.joint_pos, v.default_joint_pos),
         lambda o: J,
-        "q − q_rest of the 15 joints (rad), joint order; q_rest = rest_pose (the episode's initial state)",
+        "q − q_rest of the 15 joints (rad), joint order; q_rest = rest_pose (the episode's initial state)"
+        " (with TaskOptions.history_steps K: of steps t−K … t, oldest first)",
         sensed=True,
+        history=True,
     ),
     ObservationTerm("joint_vel", lambda v: v.joint_vel, lambda o: J, "q̇ of the 15 joints (rad/s), joint order", True),
     ObservationTerm(
         "last_action",
         lambda v: v.action,
         lambda o: J,
-        "the policy's previous output a_{t−1} (0 at the start), before clipping",
+        "the policy's previous output a_{t−1} (0 at the start), before clipping (with"
+        " TaskOptions.history_steps K: a_{t−1−K} … a_{t−1}, oldest first)",
+        history=True,
     ),
     ObservationTerm(
         "drum_positions",

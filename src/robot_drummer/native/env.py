@@ -144,6 +144,9 @@ class NativeTrainEnv(VecEnv):
         self.terms = list(table.observation_terms(task))  # the observation's terms, in order
         rows = [table.observation(name) for name in self.terms]
         self.observation_rows = [(row, row.params(task)) for row in rows]  # params: read once, not per step
+        # Terms that show their last K + 1 values (TaskOptions.history_steps): [N, K + 1, size], oldest first.
+        self.history: dict[str, torch.Tensor | None] = {row.name: None for row in rows if row.frames(task) > 1}
+        self.history_fresh = torch.ones(n, dtype=torch.bool)  # envs reset since the last push: backfilled
         self.rewards = [(row, w, p) for row, w, p in table.rewards_of(task) if w != 0.0 and not play]
         self.episode_sums = {row.name: torch.zeros(n) for row, _, _ in table.rewards_of(task)}
 
@@ -175,7 +178,7 @@ class NativeTrainEnv(VecEnv):
         ids = torch.arange(self.num_envs)
         self.reset_envs(ids)
         self.song.advance(ids)
-        return self.get_observations(), self.extras
+        return self._observe(push=True), self.extras
 
     def reset_envs(self, ids: torch.Tensor, starts: torch.Tensor | None = None) -> None:
         """New episodes of the envs ``ids`` (starting at song steps ``starts``, default: sampled)."""
@@ -202,6 +205,7 @@ class NativeTrainEnv(VecEnv):
         else:  # … hold the start pose
             self.sent[:, ids] = ((torch.from_numpy(self.sim.joint_pos[idx]) - self.offset) / self.scale).float()
         self.episode_length_buf[ids] = 0
+        self.history_fresh[ids] = True
 
     # ----------------------------------------------------------------- step
     def planner_action(self, offset: int = 0) -> torch.Tensor:
@@ -241,7 +245,7 @@ class NativeTrainEnv(VecEnv):
             self.reset_envs(ids)
             self.extras["log"]["Episode_Termination/segment_done"] = len(ids)  # as mjlab's termination manager
         self.song.advance()
-        return self.get_observations(), reward, done.long(), self.extras
+        return self._observe(push=True), reward, done.long(), self.extras
 
     def delayed(self, a: torch.Tensor) -> torch.Tensor:
         """What reaches the motors this step: the action of ``latency`` steps ago in each env's world."""
@@ -254,9 +258,32 @@ class NativeTrainEnv(VecEnv):
 
     # ---------------------------------------------------------- observation
     def get_observations(self) -> TensorDict:
-        """``{"actor", "critic"}`` observations ``[N, D]`` (float32): the terms' values in order."""
-        obs = torch.cat(list(self.term_values().values()), dim=-1)
+        """``{"actor", "critic"}`` observations ``[N, D]`` (float32): the terms' values in order (the history
+        terms' as of the last step, as mjlab's ``get_observations``)."""
+        return self._observe(push=False)
+
+    def _observe(self, push: bool) -> TensorDict:
+        """The observation; ``push``: a step (or reset) happened, so the history terms take this value."""
+        values = self.term_values()
+        for name, buf in self.history.items():
+            if push or buf is None:
+                buf = self._pushed(buf, values[name])
+                self.history[name] = buf
+            values[name] = buf.flatten(1)
+        if push:
+            self.history_fresh[:] = False
+        obs = torch.cat(list(values.values()), dim=-1)
         return TensorDict({"actor": obs, "critic": obs}, batch_size=[obs.shape[0]])
+
+    def _pushed(self, buf: torch.Tensor | None, value: torch.Tensor) -> torch.Tensor:
+        """A history buffer with ``value`` appended; envs reset since the last push hold it in every slot."""
+        frames = self.task.history_steps + 1
+        if buf is None:
+            return value[:, None].repeat(1, frames, 1)
+        buf = torch.cat([buf[:, 1:], value[:, None]], dim=1)
+        fresh = self.history_fresh
+        buf[fresh] = value[fresh][:, None].expand(-1, frames, -1)
+        return buf
 
     def term_values(self) -> dict[str, torch.Tensor]:
         """Each observation term's value (the actor's and the critic's: one group), with each world's

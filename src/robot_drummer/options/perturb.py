@@ -64,30 +64,27 @@ SUITES: dict[str, tuple[tuple[str, Perturbation], ...]] = {
 
 
 # Domain randomization (``train --randomize S``): how far each quantity of a training world may be
-# from the nominal one at S = 1, the magnitudes of the robustness suite (each alone).
+# from the nominal one at S = 1, the magnitudes of the robustness suite (each alone). The action
+# latency is not scaled: ``--randomize-latency K`` draws it in 0…K whole control steps.
 RANDOMIZATION_SPAN = {
     "actuator_strength": 0.15,  # ± (motors stronger or weaker)
     "joint_damping": 1.0,  # + (up to ×2)
-    "action_latency": 1,  # + whole control steps
     "kit_shift_m": 0.015,  # + (each drum, a random direction)
     "stick_mass": 0.3,  # + (heavier sticks)
     "observation_noise": 0.01,  # + (the noise's std)
 }
 
 
-def randomized_world(scale: float, rng: np.random.Generator, latency: bool = True) -> Perturbation:
-    """A training world drawn uniformly within ``scale`` × :data:`RANDOMIZATION_SPAN` of the nominal one.
-
-    The latency (``latency``: drawn at all) is a whole number of steps, uniform in 0…round(scale × span);
-    ``scale`` 0: the nominal world.
+def randomized_world(scale: float, rng: np.random.Generator, max_latency: int = 0) -> Perturbation:
+    """A training world drawn uniformly within ``scale`` × :data:`RANDOMIZATION_SPAN` of the nominal one,
+    its action latency uniform in 0…``max_latency`` control steps; ``scale`` 0 and no latency: the nominal world.
     """
     span = {k: scale * v for k, v in RANDOMIZATION_SPAN.items()}
-    span["action_latency"] *= latency
     a = span["actuator_strength"]
     return Perturbation(
         actuator_strength=float(rng.uniform(1.0 - a, 1.0 + a)),
         joint_damping=float(rng.uniform(1.0, 1.0 + span["joint_damping"])),
-        action_latency=int(rng.integers(0, round(span["action_latency"]) + 1)),
+        action_latency=int(rng.integers(0, max_latency + 1)),
         kit_shift_m=float(rng.uniform(0.0, span["kit_shift_m"])),
         stick_mass=float(rng.uniform(1.0, 1.0 + span["stick_mass"])),
         observation_noise=float(rng.uniform(0.0, span["observation_noise"])),
@@ -97,9 +94,9 @@ def randomized_world(scale: float, rng: np.random.Generator, latency: bool = Tru
 NUM_WORLDS = 32  # randomized worlds a training env's episodes are drawn from, besides the nominal one
 
 
-def draw_worlds(scale: float, rng: np.random.Generator, latency: bool) -> list[Perturbation]:
+def draw_worlds(scale: float, rng: np.random.Generator, max_latency: int = 0) -> list[Perturbation]:
     """A training env's worlds: the nominal one, then :data:`NUM_WORLDS` randomized ones (both backends)."""
-    return [Perturbation(), *(randomized_world(scale, rng, latency) for _ in range(NUM_WORLDS))]
+    return [Perturbation(), *(randomized_world(scale, rng, max_latency) for _ in range(NUM_WORLDS))]
 
 
 def suite(name: str) -> tuple[tuple[str, Perturbation], ...]:

@@ -130,9 +130,21 @@ class TaskOptions:
         " robustness suite's perturbations (motors, damping, kit, sticks, observation noise; 0: off)",
     )
     # Off by default: a policy that sees no history cannot tell a late world from the nominal one, and
-    # learns to strike a step early in every world (BENCHMARKS.md, "Domain randomization").
-    randomize_latency: bool = knob(
-        False, "with --randomize: also draw each world's action latency (0 to round(S) control steps; native backend)"
+    # learns to strike a step early in every world (BENCHMARKS.md, "Domain randomization"); with
+    # --history it can.
+    randomize_latency: int = knob(
+        0,
+        "with --randomize: each world's action latency drawn uniformly in 0…K control steps (0: none;"
+        " native backend)",
+        metavar="K",
+    )
+    # A short history lets a policy tell a late world (action latency) from the nominal one.
+    history_steps: int = knob(
+        0,
+        "the observation also shows the joint positions and the actions of this many past control steps"
+        " (0: none, the paper's observation)",
+        flag="history",
+        metavar="K",
     )
     # The planner drummer that guides RL (and starts episodes): every field is in run.json, only
     # its timing, edge margin and dynamics are flags (--guide-timing, --guide-edge-margin,
@@ -166,7 +178,8 @@ class TaskOptions:
                 raise UsageError("must be positive", name)
         if self.num_segments is not None and self.num_segments < 1:
             raise UsageError("must be >= 1", "num_segments")
-        for name in ("tolerance_steps", "lookahead_s", "force_threshold", "lead_in_steps", "tail_steps", "randomize"):
+        nonnegative = ("tolerance_steps", "lookahead_s", "force_threshold", "lead_in_steps", "tail_steps", "randomize")
+        for name in (*nonnegative, "randomize_latency", "history_steps"):
             if getattr(self, name) < 0:
                 raise UsageError("must be >= 0", name)
         if self.restrike_window < 1:

@@ -78,7 +78,10 @@ def observation_cfgs(opts: TaskOptions, randomize: bool, table: TermTable = TERM
     def term(name: str) -> ObservationTermCfg:
         row = table.observation(name)
         params = row.params(opts) | ({"noisy": True} if randomize and row.sensed else {})
-        return ObservationTermCfg(func=mdp.table_observation, params=mdp.term_params(row, params))
+        frames = row.frames(opts)  # mjlab's term history (backfilled after a reset), as the native env's
+        return ObservationTermCfg(
+            func=mdp.table_observation, params=mdp.term_params(row, params), history_length=frames if frames > 1 else 0
+        )
 
     actor = {name: term(name) for name in table.observation_terms(opts)}
     return {
@@ -144,7 +147,7 @@ def make_drumming_env_cfg(
     if randomize:
         if opts.randomize_latency:
             raise UsageError("action latency is randomized on the native backend only", "randomize_latency")
-        worlds = draw_worlds(opts.randomize, np.random.default_rng(seed), latency=False)
+        worlds = draw_worlds(opts.randomize, np.random.default_rng(seed))
         events[mdp.RANDOMIZE_EVENT] = EventTermCfg(
             func=mdp.randomize_world, mode="reset", params={"worlds": worlds, "seed": seed}
         )
