@@ -40,6 +40,14 @@ class PPOOptions:
     critic_warmup: int = knob(
         0, "update only the value function for the first N iterations, the actor as it starts (residual RL's burn-in)"
     )
+    # Exploration that keeps timing: noise correlated over a stroke's steps (tasks/drumming/rl/noise.py).
+    noise_beta: float = knob(
+        0.0,
+        "exploration noise with power spectrum 1/f^B over time (0: white, rsl_rl's; 0.5: Hollenstein et al."
+        " 2024's best for PPO)",
+        flag="noise-beta",
+        metavar="B",
+    )
     learning_rate: float = knob(3.0e-4, "learning rate", flag="lr")
     schedule: Schedule = knob("fixed", "learning-rate schedule")
     desired_kl: float = knob(0.01, "target KL divergence of the adaptive schedule")
@@ -65,7 +73,7 @@ class PPOOptions:
         for name in ("num_mini_batches", "clip_param", "max_grad_norm", "save_interval"):
             if not getattr(self, name) > 0:
                 raise UsageError("must be positive", name)
-        for name in ("critic_warmup", "entropy_coef"):
+        for name in ("critic_warmup", "entropy_coef", "noise_beta"):
             if getattr(self, name) < 0:
                 raise UsageError("must be >= 0", name)
         if not (0 < self.gamma <= 1 and 0 <= self.lam <= 1):

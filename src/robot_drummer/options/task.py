@@ -134,8 +134,7 @@ class TaskOptions:
     # --history it can.
     randomize_latency: int = knob(
         0,
-        "with --randomize: each world's action latency drawn uniformly in 0…K control steps (0: none;"
-        " native backend)",
+        "with --randomize: each world's action latency drawn uniformly in 0…K control steps (0: none; native backend)",
         metavar="K",
     )
     # A short history lets a policy tell a late world (action latency) from the nominal one.

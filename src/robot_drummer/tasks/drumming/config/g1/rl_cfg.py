@@ -7,6 +7,15 @@ from mjlab.rl import RslRlModelCfg, RslRlOnPolicyRunnerCfg, RslRlPpoAlgorithmCfg
 from robot_drummer.options.ppo import PPOOptions
 
 
+def distribution_cfg(ppo: PPOOptions, seed: int) -> dict:
+    """The actor's output head: rsl_rl's Gaussian, or its coloured-noise twin (``noise_beta`` > 0)."""
+    gaussian = {"init_std": ppo.init_std, "std_type": "scalar"}
+    if ppo.noise_beta == 0:
+        return {"class_name": "GaussianDistribution", **gaussian}
+    coloured = "robot_drummer.tasks.drumming.rl.noise:ColouredGaussianDistribution"
+    return {"class_name": coloured, "beta": ppo.noise_beta, "seed": seed, **gaussian}
+
+
 def unitree_g1_drumming_ppo_runner_cfg(
     ppo: PPOOptions | None = None, seed: int = 1, iterations: int = 1500
 ) -> RslRlOnPolicyRunnerCfg:
@@ -18,7 +27,7 @@ def unitree_g1_drumming_ppo_runner_cfg(
             hidden_dims=tuple(ppo.hidden_dims),
             activation="elu",
             obs_normalization=True,
-            distribution_cfg={"class_name": "GaussianDistribution", "init_std": ppo.init_std, "std_type": "scalar"},
+            distribution_cfg=distribution_cfg(ppo, seed),
         ),
         critic=RslRlModelCfg(hidden_dims=tuple(ppo.hidden_dims), activation="elu", obs_normalization=True),
         algorithm=RslRlPpoAlgorithmCfg(
