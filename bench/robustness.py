@@ -4,8 +4,12 @@ For one song, the planner drummer and each run directory (its last checkpoint un
 every world of the suite as ``robot-drummer evaluate --perturb SUITE --seed K --rollouts 1`` does, once per
 seed (the seed draws the kit's directions and the observation noise); per world and player the F1 is
 averaged over the seeds. A run's ``retained`` column is its mean F1 in a world over its nominal F1.
+``--checkpoint`` takes several (``latest``, ``best``: the checkpoint train kept, ``N``, and ``guide``: a
+residual run's actor with zero correction, i.e. its guide, the planner's table replayed in the run's task):
+each run then plays once per checkpoint, as the player ``RUN (CHECKPOINT)``.
 
     python bench/robustness.py ../shared/midi/gmd_soul-groove10_102_beat_4-4.mid runs/soul-dr --seeds 1 2 3 4 5 --jobs 2
+    python bench/robustness.py SONG runs/soul-dr --checkpoint best latest guide --jobs 2
 
 writes robustness.json/.csv (rows: world × player × seed) into --out and prints the mean table (markdown).
 """
@@ -23,6 +27,7 @@ import numpy as np
 from common import save_song_rows
 
 os.environ.setdefault("MJLAB_WARP_QUIET", "1")
+GUIDE = "guide"
 
 
 def evaluate(job: tuple[str, str, str, str, int]) -> list[dict]:
@@ -42,6 +47,11 @@ def evaluate(job: tuple[str, str, str, str, int]) -> list[dict]:
         if player == "planner":
             ro = rollout(chain, baseline_task(), "planner", 1, seed=seed, backend="native", perturbation=p)
             sc = score_rollouts(ro)
+        elif checkpoint == GUIDE:  # the run's task with a zero correction: its guide, replayed
+            from robot_drummer.runs import load_run
+
+            task = load_run(player)[0].task
+            sc = score_rollouts(rollout(chain, task, "zero", 1, seed=seed, backend="native", perturbation=p))
         else:
             songs = {spec: chain}
             sc = score_run(player, songs, 1, seed=seed, backend="native", checkpoint=checkpoint, perturbation=p)[spec]
@@ -86,16 +96,22 @@ def main() -> int:
     ap.add_argument("runs", nargs="*", help="run directories trained on the song")
     ap.add_argument("--suite", default="robustness")
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5])
-    ap.add_argument("--checkpoint", default="latest", help="the runs' checkpoint (default: the last iteration)")
+    ap.add_argument("--checkpoint", nargs="+", default=["latest"],
+                    help=f"the runs' checkpoints (default: the last iteration; best, N, {GUIDE})")  # fmt: skip
     ap.add_argument("--jobs", type=int, default=1, help="(player, seed) evaluations played at once (one core each)")
     ap.add_argument("--out", default="bench/results/robustness")
     args = ap.parse_args()
-    players = ["planner", *args.runs]
-    jobs = [(player, args.song, args.suite, args.checkpoint, seed) for seed in args.seeds for player in players]
+    several = len(args.checkpoint) > 1
+    entries = [("planner", "planner", "")] + [
+        (f"{run} ({ckpt})" if several else run, run, ckpt) for run in args.runs for ckpt in args.checkpoint
+    ]
+    players = [label for label, _, _ in entries]
+    jobs = [(run, args.song, args.suite, ckpt, seed) for seed in args.seeds for _, run, ckpt in entries]
+    labels = [label for _ in args.seeds for label, _, _ in entries]
     rows = []
-    for job, result in zip(jobs, play_all(jobs, args.jobs), strict=True):
-        rows += [{"player": job[0], "seed": job[4], **r} for r in result]
-        print(f"seed {job[4]}: {job[0]} done", file=sys.stderr)
+    for job, label, result in zip(jobs, labels, play_all(jobs, args.jobs), strict=True):
+        rows += [{"player": label, "checkpoint": job[3] or None, "seed": job[4], **r} for r in result]
+        print(f"seed {job[4]}: {label} done", file=sys.stderr)
     if save_song_rows(args.out, "robustness", rows, suite=args.suite, seeds=args.seeds) is None:
         return 2
     print(table(rows, players))

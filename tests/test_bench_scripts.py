@@ -202,6 +202,22 @@ def test_robustness_benchmark_plays_every_world_and_averages_over_the_seeds(tmp_
     assert "| x | 0.500 ± 0.000 | 0.600 ± 0.200 | 0.75 |" in text
 
 
+@pytest.mark.slow
+def test_robustness_benchmark_plays_several_checkpoints_and_the_guide_of_a_run(tmp_path_factory, monkeypatch):
+    """--checkpoint latest guide: each a player of its own; the guide is the run's task with zero correction."""
+    from tests.trained_run import tiny_run
+
+    run, out = tiny_run(tmp_path_factory), tmp_path_factory.mktemp("rb2")
+    argv = ["builtin:rock-beat", str(run), "--seeds", "1", "--checkpoint", "latest", "guide", "--out", str(out)]
+    assert bench_main("robustness", argv, monkeypatch) == 0
+    rows = json.loads((out / "robustness.json").read_text())["rows"]
+    players = list(dict.fromkeys(r["player"] for r in rows))
+    assert players == ["planner", f"{run} (latest)", f"{run} (guide)"]
+    guide = {r["perturbation"]: r["f1"] for r in rows if r["player"] == f"{run} (guide)"}
+    assert set(guide.values()) == {0.0}  # a pure-PPO run's guide is the zero action: the rest pose strikes nothing
+    assert {r["checkpoint"] for r in rows if r["player"] != "planner"} == {"latest", "guide"}
+
+
 def test_learning_curves_reads_when_each_threshold_was_first_reached(tmp_path, monkeypatch, capsys):
     run = tmp_path / "run"
     run.mkdir()
