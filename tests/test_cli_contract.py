@@ -90,18 +90,8 @@ def test_bad_input_is_one_stderr_line_and_exit_2_for_every_simulator_command(tmp
             "--observe-velocity target velocities are shown with the contact goals",
         ),
         (
-            [
-                "train",
-                "--song",
-                "builtin:rock-beat",
-                "--randomize",
-                "1",
-                "--randomize-latency",
-                "1",
-                "--backend",
-                "mjlab",
-            ],
-            "--randomize-latency action latency is randomized on the native backend only",
+            ["train", "--song", "builtin:rock-beat", "--randomize", "1", "--randomize-latency", "-1"],
+            "--randomize-latency must be >= 0",
         ),
     ]
     if not cuda_driver_present():  # on a GPU machine --device cuda is no error but a training run

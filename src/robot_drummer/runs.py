@@ -122,8 +122,6 @@ class RunConfig:
                 " (play/evaluate --policy planner --kit full)",
                 "task.drum_kit",
             )
-        if self.task.randomize and self.task.randomize_latency and self.backend != "native":
-            raise UsageError("action latency is randomized on the native backend only", "task.randomize_latency")
         for name in ("bc_steps", "bc_epochs"):
             if getattr(self, name) < 1:
                 raise UsageError("must be >= 1", name)

@@ -160,6 +160,13 @@ def test_a_job_another_grid_finished_is_adopted_not_trained_again(tmp_path, monk
 
     monkeypatch.setattr(train_module, "train", counting_train)
     capsys.readouterr()
+    # "none" was killed before its first checkpoint once: it starts afresh, and that attempt does not count.
+    from robot_drummer.experiments.grid import start_experiment
+
+    start_experiment(grids / "second", load_spec(second), "smoke", "cpu")
+    killed = grids / "second" / "jobs" / "rock-beat__none__seed1"
+    killed.mkdir(parents=True)
+    (killed / "job.json").write_text(json.dumps({"status": "running", "attempts": [{"started": "then", "pid": 1}]}))
     assert main(["experiment", str(second), "--budget", "smoke", "--out", str(grids / "second"), "--no-progress"]) == 0
     assert calls == ["rock-beat__none__seed1"]  # "goals" was first's "full": adopted
     adopted = _job(grids / "second", "rock-beat__goals__seed1")
@@ -168,7 +175,10 @@ def test_a_job_another_grid_finished_is_adopted_not_trained_again(tmp_path, monk
     assert adopted["train_wall_s"] == rec["train_wall_s"] and adopted["attempts"] == rec["attempts"]
     ev2 = json.loads((grids / "second" / "jobs" / "rock-beat__goals__seed1" / "eval.json").read_text())
     assert ev2["songs"] == ev["songs"] and ev2["variant"] == "goals"
-    assert "reused_from" not in _job(grids / "second", "rock-beat__none__seed1")
+    fresh = _job(grids / "second", "rock-beat__none__seed1")
+    assert "reused_from" not in fresh
+    assert [a.get("discarded", False) for a in fresh["attempts"]] == [True, False]
+    assert fresh["alone"] == (not fresh["attempts"][1]["shared"])
 
     # The report: the jobs table (env-steps, wall clock, the machine, where an adopted job was trained) and
     # the wall clock to the target F1 from each job's learning curve.

@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 import torch
 
-from robot_drummer.errors import UsageError
 from robot_drummer.music.song import load_song
 from robot_drummer.options.perturb import NUM_WORLDS, draw_worlds
 from robot_drummer.options.task import TaskOptions
@@ -55,8 +54,39 @@ def test_each_env_simulates_its_worlds_motors_kit_and_sticks_and_senses_its_nois
         env.close()
 
 
-def test_a_play_env_and_an_unrandomized_one_have_no_randomization_and_latency_is_refused():
+def test_a_play_env_and_an_unrandomized_one_have_no_randomization_and_no_latency():
     assert mdp.RANDOMIZE_EVENT not in make_drumming_env_cfg(CHAIN, TaskOptions()).events
     assert mdp.RANDOMIZE_EVENT not in make_drumming_env_cfg(CHAIN, TaskOptions(randomize=1.0), play=True).events
-    with pytest.raises(UsageError, match="native backend only"):
-        make_drumming_env_cfg(CHAIN, TaskOptions(randomize=1.0, randomize_latency=1))
+    late = TaskOptions(randomize=1.0, randomize_latency=2)
+    assert make_drumming_env_cfg(CHAIN, late).actions[mdp.ACTION_NAME].max_latency == 2
+    assert make_drumming_env_cfg(CHAIN, late, play=True).actions[mdp.ACTION_NAME].max_latency == 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("guidance", ["none", "residual"])
+def test_on_mjlab_a_latency_of_k_steps_delays_the_whole_action_by_exactly_k(guidance):
+    """As the native env (tests/native/test_history.py): the motors get the targets of k steps ago, the
+    start pose until the first action arrives; each env's latency is its world's."""
+    task = TaskOptions(num_envs=3, randomize=1.0, randomize_latency=2, guidance=guidance)
+    env = make_env(CHAIN, task, "cpu", seed=2).unwrapped
+    try:
+        term = mdp.world_term(env)
+        worlds = draw_worlds(1.0, np.random.default_rng(2), 2)
+        assert {w.action_latency for w in worlds} == {0, 1, 2}
+        np.testing.assert_array_equal(term.world_latency.numpy(), [w.action_latency for w in worlds])
+        action = env.action_manager.get_term(mdp.ACTION_NAME)
+        robot = env.scene["robot"]
+        for k in (1, 2):
+            env.reset()
+            term.latency[:] = k
+            start = robot.data.joint_pos[:, action.target_ids].clone()
+            acts = [torch.rand(3, 15) * 2 - 1 for _ in range(5)]
+            wanted = []
+            for a in acts:
+                env.step(a)
+                wanted.append(action._delay.sent[0].clone())  # this step's (undelayed) joint targets
+                got = robot.data.joint_pos_target[:, action.target_ids]
+                t = len(wanted) - 1
+                torch.testing.assert_close(got, wanted[t - k] if t >= k else start, atol=1e-5, rtol=0)
+    finally:
+        env.close()

@@ -208,6 +208,9 @@ def run_job(spec: Spec, budget: str, job: Job, exp_dir: Path, device: str = "cpu
     for a in attempts:  # an attempt without an end was killed: its machine share is unknown
         a.setdefault("interrupted", True)
     done_its = prepare_run_dir(d)
+    if done_its == 0:  # started afresh: what earlier attempts trained was discarded, their machine is not this run's
+        for a in attempts:
+            a["discarded"] = True
     attempt = {
         "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "resumed_from_iteration": done_its if done_its > 0 else None,
@@ -245,8 +248,12 @@ def run_job(spec: Spec, budget: str, job: Job, exp_dir: Path, device: str = "cpu
         env_steps=int(rows[-1]["env_steps"]) if rows else 0,
         # Training wall clock since the run began (resumed runs go on from their checkpoint's row).
         train_wall_s=float(rows[-1]["wall_s"]) if rows else None,
-        # Alone only if every attempt was measured and none shared the machine.
-        alone=all(a.get("interrupted") is False and not a.get("shared", True) for a in rec["attempts"]),
+        # Alone only if every attempt that trained what the run kept was measured and none shared the machine.
+        alone=all(
+            a.get("interrupted") is False and not a.get("shared", True)
+            for a in rec["attempts"]
+            if not a.get("discarded")
+        ),
         f1={s: v["f1"]["mean"] for s, v in scores.items()},
     )
     write_json(rec_path, rec)

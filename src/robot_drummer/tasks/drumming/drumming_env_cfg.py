@@ -27,7 +27,6 @@ from typing import TypedDict
 import numpy as np
 from mjlab.envs import ManagerBasedRlEnvCfg
 from mjlab.envs.mdp import reset_joints_by_offset
-from mjlab.envs.mdp.actions import JointPositionActionCfg
 from mjlab.managers.event_manager import EventTermCfg
 from mjlab.managers.observation_manager import ObservationGroupCfg, ObservationTermCfg
 from mjlab.managers.reward_manager import RewardTermCfg
@@ -36,7 +35,6 @@ from mjlab.managers.termination_manager import TerminationTermCfg
 from mjlab.sim import SimulationCfg
 from mjlab.viewer import ViewerConfig
 
-from robot_drummer.errors import UsageError
 from robot_drummer.mdp.episode import checked_plan, max_episode_steps, song_cfg
 from robot_drummer.mdp.layout import LayoutPlan
 from robot_drummer.mdp.terms import TERMS, TermTable
@@ -108,6 +106,7 @@ class _JointActionKw(TypedDict):
     use_default_offset: bool
     offset: dict[str, float]
     preserve_order: bool
+    max_latency: int
 
 
 def make_drumming_env_cfg(
@@ -144,10 +143,8 @@ def make_drumming_env_cfg(
         ),
         "record_hits": EventTermCfg(func=mdp.record_hits, mode="step"),
     }
-    if randomize:
-        if opts.randomize_latency:
-            raise UsageError("action latency is randomized on the native backend only", "randomize_latency")
-        worlds = draw_worlds(opts.randomize, np.random.default_rng(seed))
+    if randomize:  # the native env's worlds (the same seed draws the same ones)
+        worlds = draw_worlds(opts.randomize, np.random.default_rng(seed), opts.randomize_latency)
         events[mdp.RANDOMIZE_EVENT] = EventTermCfg(
             func=mdp.randomize_world, mode="reset", params={"worlds": worlds, "seed": seed}
         )
@@ -158,13 +155,14 @@ def make_drumming_env_cfg(
         use_default_offset=False,  # offset q0 = the commanded default pose, not the rest pose
         offset=dict(opts.drummer.default_pose),
         preserve_order=True,
+        max_latency=opts.randomize_latency if randomize else 0,
     )
     if plan is not None and opts.guidance == "residual":  # one planner per song, on the env's timeline
-        action: JointPositionActionCfg = mdp.ResidualJointPositionActionCfg(
+        action: mdp.DrummerJointPositionActionCfg = mdp.ResidualJointPositionActionCfg(
             residual_scale=opts.residual_scale, plan=plan.actions(), plan_start_step=plan.start_step, **action_kw
         )
     else:
-        action = JointPositionActionCfg(**action_kw)
+        action = mdp.DrummerJointPositionActionCfg(**action_kw)
     return ManagerBasedRlEnvCfg(
         decimation=opts.decimation,
         scene=drumming_scene_cfg(

@@ -1,7 +1,12 @@
 """mjlab terms of the drumming task: the song command, the residual action, the term table's rows
 (:mod:`.view`), the randomization event and the termination."""
 
-from robot_drummer.tasks.drumming.mdp.actions import ResidualJointPositionAction, ResidualJointPositionActionCfg
+from robot_drummer.tasks.drumming.mdp.actions import (
+    DrummerJointPositionAction,
+    DrummerJointPositionActionCfg,
+    ResidualJointPositionAction,
+    ResidualJointPositionActionCfg,
+)
 from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND, SongCommand, SongCommandCfg
 from robot_drummer.tasks.drumming.mdp.events import RANDOMIZE_EVENT, randomize_world, world_term
 from robot_drummer.tasks.drumming.mdp.terminations import record_hits, segment_done
@@ -22,6 +27,8 @@ __all__ = [
     "MjlabView",
     "ResidualJointPositionAction",
     "ResidualJointPositionActionCfg",
+    "DrummerJointPositionAction",
+    "DrummerJointPositionActionCfg",
     "SongCommand",
     "SongCommandCfg",
     "hit_sensor",

@@ -1,4 +1,10 @@
-"""Planner-guided learning: the residual action term and the planner observation.
+"""The drummer's joint-position action terms: action latency (domain randomization) and the residual on the planner.
+
+With ``TaskOptions(randomize_latency=K)`` each env's motors receive the joint targets of ``latency``
+control steps ago, its world's action latency (the ``randomize_world`` event's draw), as the native
+env's latency buffer does: until an episode's first action reaches them they hold its start pose.
+
+Planner-guided learning: the residual action term and the planner observation.
 
 With ``TaskOptions(guidance="residual")`` the policy's action is a bounded
 correction added to the planner drummer's action for the current song step:
@@ -22,13 +28,63 @@ from mjlab.envs.mdp.actions.actions import JointPositionAction
 
 from robot_drummer.functional import mdp as F
 from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND
+from robot_drummer.tasks.drumming.mdp.events import world_term
 from robot_drummer.tasks.drumming.mdp.view import song_command
 
 if TYPE_CHECKING:
     from mjlab.envs import ManagerBasedRlEnv
 
 
-class ResidualJointPositionAction(JointPositionAction):
+class LatencyBuffer:
+    """The joint targets of the last ``max_latency`` + 1 control steps per env (row k: k steps ago)."""
+
+    def __init__(self, num_envs: int, dim: int, max_latency: int, device) -> None:
+        self.sent = torch.zeros(max_latency + 1, num_envs, dim, device=device)
+        self.fresh = torch.ones(num_envs, dtype=torch.bool, device=device)  # reset since: fill with the start pose
+        self.envs = torch.arange(num_envs, device=device)
+
+    def __call__(self, targets: torch.Tensor, latency: torch.Tensor, start: torch.Tensor) -> torch.Tensor:
+        """This step's ``targets`` in, each env's targets of ``latency`` steps ago out (an env reset since
+        the last call holds ``start``, its joint positions, until its first action arrives)."""
+        if self.fresh.any():
+            self.sent[:, self.fresh] = start[self.fresh]
+            self.fresh[:] = False
+        self.sent = torch.roll(self.sent, 1, dims=0)
+        self.sent[0] = targets
+        return self.sent[latency, self.envs]
+
+
+class DrummerJointPositionAction(JointPositionAction):
+    """mjlab's joint-position action, each env's targets delayed by its world's action latency."""
+
+    cfg: DrummerJointPositionActionCfg
+
+    def __init__(self, cfg: DrummerJointPositionActionCfg, env: ManagerBasedRlEnv):
+        super().__init__(cfg, env)
+        self._env = env
+        self._delay = LatencyBuffer(self.num_envs, self.action_dim, cfg.max_latency, self.device)
+
+    def process_actions(self, actions: torch.Tensor):
+        super().process_actions(actions)
+        if self.cfg.max_latency > 0:
+            latency = world_term(self._env).latency
+            start = self._entity.data.joint_pos[:, self._target_ids]
+            self._processed_actions = self._delay(self._processed_actions, latency, start)
+
+    def reset(self, env_ids: torch.Tensor | slice | None = None) -> None:
+        super().reset(env_ids)
+        self._delay.fresh[slice(None) if env_ids is None else env_ids] = True
+
+
+@dataclass(kw_only=True)
+class DrummerJointPositionActionCfg(JointPositionActionCfg):
+    max_latency: int = 0  # the largest action latency of the randomized worlds (0: none)
+
+    def build(self, env) -> DrummerJointPositionAction:
+        return DrummerJointPositionAction(self, env)
+
+
+class ResidualJointPositionAction(DrummerJointPositionAction):
     def __init__(self, cfg: ResidualJointPositionActionCfg, env: ManagerBasedRlEnv):
         super().__init__(cfg, env)
         self._song = song_command(env, cfg.command_name)
@@ -46,7 +102,7 @@ class ResidualJointPositionAction(JointPositionAction):
 
 
 @dataclass(kw_only=True)
-class ResidualJointPositionActionCfg(JointPositionActionCfg):
+class ResidualJointPositionActionCfg(DrummerJointPositionActionCfg):
     residual_scale: float = 0.25
     plan: np.ndarray = field(
         default_factory=lambda: np.zeros((1, 15))
