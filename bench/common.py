@@ -97,9 +97,9 @@ def train_job(song: str, run_dir: Path, changes: dict, minutes: float) -> bool:
     import contextlib
     import io
     import shlex
+    from functools import partial
 
-    from robot_drummer.evaluate.validation import FullSongValidation
-    from robot_drummer.experiments.jobs import new_run_chains, prepare_run_dir, train_run
+    from robot_drummer.experiments.jobs import job_validation, new_run_chains, prepare_run_dir, train_run
     from robot_drummer.experiments.launch import init_worker
     from robot_drummer.runs import new_run_config
 
@@ -108,13 +108,10 @@ def train_job(song: str, run_dir: Path, changes: dict, minutes: float) -> bool:
         cfg = new_run_config(song, changes=changes, command=command)
         return cfg, new_run_chains(cfg, [song])
 
-    def validation(cfg, chains):
-        return FullSongValidation(chains, cfg.task, run_dir, cfg.device) if cfg.eval_every > 0 else None
-
     init_worker()  # warp quiet, as the CLI starts it
     try:
         with contextlib.redirect_stdout(io.StringIO()):  # train's own lines (warm start, validation)
-            train_run(run_dir, start, 1_000_000, prepare_run_dir(run_dir), minutes, validation)
+            train_run(run_dir, start, 1_000_000, prepare_run_dir(run_dir), minutes, partial(job_validation, run_dir))
     except Exception as exc:  # one run's failure is reported; the benchmark goes on with the next
         message = (str(exc).splitlines() or [""])[0]
         print(f"{run_dir.name}: training failed: {type(exc).__name__}: {message}", file=sys.stderr)

@@ -59,6 +59,21 @@ def evaluate(job: tuple[str, str, str, str, int]) -> list[dict]:
     return rows
 
 
+def not_guided(runs: list[str]) -> str | None:
+    """Why ``--checkpoint guide`` cannot play these runs (None: each is a residual run, whose guide it replays)."""
+    from robot_drummer.errors import UsageError
+    from robot_drummer.runs import load_run
+
+    for run in runs:
+        try:
+            guidance = load_run(run)[0].task.guidance
+        except (UsageError, OSError, ValueError) as exc:
+            return f"{run}: {exc}"
+        if guidance != "residual":
+            return f"{run} is not a residual run (guidance {guidance}): it has no guide"
+    return None
+
+
 def play_all(calls: list, jobs: int):
     """Each call's rows, in order; ``jobs`` > 1: that many at once (a rollout simulates on one core)."""
     if jobs <= 1:
@@ -101,9 +116,14 @@ def main() -> int:
     ap.add_argument("--jobs", type=int, default=1, help="(player, seed) evaluations played at once (one core each)")
     ap.add_argument("--out", default="bench/results/robustness")
     args = ap.parse_args()
+    if GUIDE in args.checkpoint and (problem := not_guided(args.runs)):
+        print(f"error: --checkpoint {GUIDE}: {problem}", file=sys.stderr)
+        return 2
     several = len(args.checkpoint) > 1
     entries = [("planner", "planner", "")] + [
-        (f"{run} ({ckpt})" if several else run, run, ckpt) for run in args.runs for ckpt in args.checkpoint
+        (f"{run} ({ckpt})" if several or ckpt == GUIDE else run, run, ckpt)
+        for run in args.runs
+        for ckpt in args.checkpoint
     ]
     players = [label for label, _, _ in entries]
     jobs = [(run, args.song, args.suite, ckpt, seed) for seed in args.seeds for _, run, ckpt in entries]

@@ -204,17 +204,29 @@ def test_robustness_benchmark_plays_every_world_and_averages_over_the_seeds(tmp_
 
 @pytest.mark.slow
 def test_robustness_benchmark_plays_several_checkpoints_and_the_guide_of_a_run(tmp_path_factory, monkeypatch):
-    """--checkpoint latest guide: each a player of its own; the guide is the run's task with zero correction."""
+    """--checkpoint latest guide: each a player of its own; the guide is a residual run's zero correction."""
+    import shutil
+
+    from robot_drummer.evaluate.report import score_rollouts
+    from robot_drummer.evaluate.rollout import rollout
     from tests.trained_run import tiny_run
 
-    run, out = tiny_run(tmp_path_factory), tmp_path_factory.mktemp("rb2")
-    argv = ["builtin:rock-beat", str(run), "--seeds", "1", "--checkpoint", "latest", "guide", "--out", str(out)]
-    assert bench_main("robustness", argv, monkeypatch) == 0
+    pure, out = tiny_run(tmp_path_factory), tmp_path_factory.mktemp("rb2")
+    argv = ["builtin:rock-beat", "--seeds", "1", "--checkpoint", "latest", "guide", "--out", str(out)]
+    assert bench_main("robustness", [*argv[:1], str(pure), *argv[1:]], monkeypatch) == 2  # pure PPO: no guide
+    run = out / "residual"  # the tiny run's files, as a residual run's (its actor then corrects the planner)
+    shutil.copytree(pure, run)
+    meta = json.loads((run / "run.json").read_text())
+    meta["task"]["guidance"] = "residual"
+    (run / "run.json").write_text(json.dumps(meta))
+    assert bench_main("robustness", [*argv[:1], str(run), *argv[1:]], monkeypatch) == 0
     rows = json.loads((out / "robustness.json").read_text())["rows"]
     players = list(dict.fromkeys(r["player"] for r in rows))
     assert players == ["planner", f"{run} (latest)", f"{run} (guide)"]
     guide = {r["perturbation"]: r["f1"] for r in rows if r["player"] == f"{run} (guide)"}
-    assert set(guide.values()) == {0.0}  # a pure-PPO run's guide is the zero action: the rest pose strikes nothing
+    task = TaskOptions.from_dict(meta["task"])
+    replay = score_rollouts(rollout(load_song("builtin:rock-beat").chain, task, "zero", 1, backend="native"))
+    assert guide["nominal"] == replay["f1"]["mean"] > 0.5  # the planner's table, replayed in the run's task
     assert {r["checkpoint"] for r in rows if r["player"] != "planner"} == {"latest", "guide"}
 
 

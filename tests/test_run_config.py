@@ -107,7 +107,7 @@ def test_a_format_11_latency_switch_becomes_the_largest_latency_it_drew():
     for task, want in (
         ({"randomize": 1.0, "randomize_latency": True}, 1),
         ({"randomize": 2.0, "randomize_latency": True}, 2),
-        ({"randomize": 0.3, "randomize_latency": True}, 1),
+        ({"randomize": 0.3, "randomize_latency": True}, 0),  # round(0.3): it never drew a latency
         ({"randomize": 1.0, "randomize_latency": False}, 0),
         ({}, 0),
     ):

@@ -66,7 +66,9 @@ def observation_layout(task) -> list[dict]:
     layout, start = [], 0
     for name in TERMS.observation_terms(task):
         row = TERMS.observation(name)
-        layout.append({"name": name, "start": start, "size": row.width(task), "meaning": row.doc})
+        layout.append(
+            {"name": name, "start": start, "size": row.width(task), "frames": row.frames(task), "meaning": row.doc}
+        )
         start += row.width(task)
     return layout
 

@@ -188,7 +188,7 @@ def upgrade_run_json(d: dict) -> dict:
     if version == 11:  # the latency switch drew 0…round(randomize) steps
         task = cast(dict[str, Any], dict(d["task"]))
         on = bool(task.get("randomize_latency", False))
-        task["randomize_latency"] = max(1, round(float(task.get("randomize", 0.0)))) if on else 0
+        task["randomize_latency"] = round(float(task.get("randomize", 0.0))) if on else 0
         d["task"] = task
         version = 12
     d["format_version"] = version

@@ -24,6 +24,7 @@ from robot_drummer.options.task import TaskOptions
 
 def test_robust_score_is_the_mean_over_worlds_above_the_nominal_floor():
     assert robust_score({"nominal": 0.8}, floor=0.9) == 0.8  # one world: its F1, whatever the floor
+    assert robust_score({"nominal": 0.1, "a": 0.9}, floor=None) == pytest.approx(0.5)  # a run from scratch: none
     worlds = {"nominal": 1.0, "a": 0.5, "b": 0.9}
     assert robust_score(worlds, floor=0.98) == pytest.approx(0.8)
     assert robust_score({**worlds, "nominal": 0.97}, floor=0.98) == pytest.approx(-0.03)  # below: nominal − 1
@@ -113,6 +114,9 @@ def test_a_randomized_run_is_validated_in_the_robustness_suite():
     randomized = new_run_config("builtin:rock-beat", TaskOptions(randomize=1.0), eval_every=25)
     assert FullSongValidation.for_run(plain, [], "/tmp/x").worlds == [("nominal", Perturbation())]
     assert FullSongValidation.for_run(randomized, [], "/tmp/x").worlds == list(suite("robustness"))
+    assert not FullSongValidation.for_run(randomized, [], "/tmp/x").guided  # pure PPO: no guide, no floor
+    residual = new_run_config("builtin:rock-beat", TaskOptions(randomize=1.0, guidance="residual"), eval_every=25)
+    assert FullSongValidation.for_run(residual, [], "/tmp/x").guided
     assert FullSongValidation.for_run(new_run_config("builtin:rock-beat", TaskOptions(), eval_every=0), [], "x") is None
 
 
@@ -129,6 +133,8 @@ def test_a_play_env_in_several_worlds_plays_each_as_that_world_alone():
         Perturbation(action_latency=1),
         Perturbation(kit_shift_m=0.015),
         Perturbation(stick_mass=1.3, joint_damping=2.0),
+        Perturbation(observation_noise=0.01),
+        dict(suite("robustness"))["all together"],
     ]
     multi = make_play_env(chain, task, len(worlds), "native", seed=3, worlds=worlds)
     alone = [make_play_env(chain, task, 1, "native", seed=3, perturbation=w) for w in worlds]

@@ -5,11 +5,12 @@ import numpy as np
 import pytest
 import torch
 
+from robot_drummer.functional import mdp as F
 from robot_drummer.music.song import load_song
 from robot_drummer.options.perturb import NUM_WORLDS, draw_worlds
 from robot_drummer.options.task import TaskOptions
 from robot_drummer.runs import make_env
-from robot_drummer.sim.names import KIT, scoped
+from robot_drummer.sim.names import ACTUATED_JOINTS, KIT, scoped
 from robot_drummer.tasks.drumming import mdp
 from robot_drummer.tasks.drumming.drumming_env_cfg import make_drumming_env_cfg
 
@@ -76,15 +77,20 @@ def test_on_mjlab_a_latency_of_k_steps_delays_the_whole_action_by_exactly_k(guid
         np.testing.assert_array_equal(term.world_latency.numpy(), [w.action_latency for w in worlds])
         action = env.action_manager.get_term(mdp.ACTION_NAME)
         robot = env.scene["robot"]
+        offset = torch.tensor([task.drummer.default_pose[j] for j in ACTUATED_JOINTS])
         for k in (1, 2):
             env.reset()
             term.latency[:] = k
             start = robot.data.joint_pos[:, action.target_ids].clone()
-            acts = [torch.rand(3, 15) * 2 - 1 for _ in range(5)]
             wanted = []
-            for a in acts:
+            for _ in range(5):
+                a = torch.rand(3, 15) * 2 - 1
+                if guidance == "residual":  # the planner's action of this step, corrected
+                    a_applied = F.residual_action(action.planner_action(), a, task.residual_scale)
+                else:
+                    a_applied = a
+                wanted.append(a_applied * task.action_scale + offset)  # q_d = β·a + q0, computed here
                 env.step(a)
-                wanted.append(action._delay.sent[0].clone())  # this step's (undelayed) joint targets
                 got = robot.data.joint_pos_target[:, action.target_ids]
                 t = len(wanted) - 1
                 torch.testing.assert_close(got, wanted[t - k] if t >= k else start, atol=1e-5, rtol=0)

@@ -362,7 +362,7 @@ def make_play_env(
     a perturbed world (the native backend's), seeded by ``seed``; ``worlds``: instead, rollout r in
     ``worlds[r % W]`` (native), each seeded by ``seed``."""
     check_backend(backend, device)
-    if backend != "native" and perturbation is not None and not perturbation.is_nominal():
+    if backend != "native" and (worlds or (perturbation is not None and not perturbation.is_nominal())):
         raise UsageError("perturbed worlds are simulated on the native backend", "perturb")
     plan = plan_for_env(chain, task, play=True, progress=progress)  # None unless the env needs one
     if backend != "native":

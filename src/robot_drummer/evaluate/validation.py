@@ -15,10 +15,11 @@ in every world of the robustness suite (``evaluate --perturb robustness``: the
 nominal world, each perturbation alone, all together; one rollout each, all
 worlds in one batched play env, each seeded as ``evaluate`` seeds it) and
 selected by :func:`robust_score`: the mean F1 over the suite's worlds, for a
-checkpoint whose nominal F1 is within :data:`NOMINAL_SLACK` of the run's first
-validation (for residual RL, the guide's); a checkpoint below that floor scores
-below every one above it. The guide is scored the same way before the first
-update, so it is kept only if it is also the most robust.
+checkpoint whose nominal F1 is within :data:`NOMINAL_SLACK` of the guide's (the
+run's first validation, before the first update, of a residual or warm-started
+run; a run from scratch has no floor); a checkpoint below that floor scores
+below every one above it. The guide is scored the same way, so it is kept only
+if it is also the most robust.
 
 Why: PPO's training F1 is measured with exploration noise on short segments,
 and the deterministic full-song score is not monotone in the iterations (a
@@ -52,14 +53,14 @@ SUITE = "robustness"  # the suite a randomized run is validated in
 NOMINAL_SLACK = 0.02
 
 
-def robust_score(f1: Mapping[str, float], floor: float) -> float:
+def robust_score(f1: Mapping[str, float], floor: float | None) -> float:
     """The selection score of a checkpoint validated in several worlds (``f1``: world → F1, with
     ``"nominal"``): the mean F1 over the worlds when the nominal F1 is at least ``floor``; else the
     nominal F1 − 1, below every checkpoint that meets the floor (and ordered by nominal F1 among
-    those that do not). One world (the nominal one): its F1."""
+    those that do not; None: no floor). One world (the nominal one): its F1."""
     if len(f1) == 1:
         return float(f1[NOMINAL])
-    if f1[NOMINAL] < floor:
+    if floor is not None and f1[NOMINAL] < floor:
         return float(f1[NOMINAL]) - 1.0
     return sum(f1.values()) / len(f1)
 
@@ -75,7 +76,8 @@ class FullSongValidation:
     ``chains``: the run's songs; ``task``: its TaskOptions (the play env is built
     from it as ``evaluate`` builds it). ``worlds``: (name, perturbation) pairs to
     validate in (default: the nominal world; :meth:`for_run`: the suite's for a
-    randomized run). One native play env per song, all worlds in it, built at the
+    randomized run). ``guided``: the first validation is a guide's, whose nominal
+    F1 sets the floor (False: no floor). One native play env per song, all worlds in it, built at the
     first validation (inside ``train``'s clock: a residual play env sets up its
     planner). Passed to :func:`robot_drummer.train.train` as ``validation``.
     """
@@ -87,6 +89,7 @@ class FullSongValidation:
         run_dir: str | Path,
         device: str = "cpu",
         worlds: Sequence[tuple[str, Perturbation]] | None = None,
+        guided: bool = True,
     ) -> None:
         self.chains, self.task, self.run_dir, self.device = list(chains), task, Path(run_dir), device
         self.worlds = list(worlds) if worlds else [(NOMINAL, Perturbation())]
@@ -95,7 +98,9 @@ class FullSongValidation:
         self.envs: list = []
         best = read_best(run_dir)  # a resumed run goes on from the best it kept, and from its floor
         self.best_score = float(best.get("score", best["f1"])) if best else -math.inf
+        self.guided = guided
         self.floor: float | None = best.get("floor") if best else None
+        self.started = best is not None  # the floor is set (a resumed run: by its first validation)
         self.last_seconds = 0.0  # of the last validation (train keeps that much of its budget for a final one)
         self.last_columns: dict[str, float] = {}  # the last validation's per-world F1 and score (progress.csv)
 
@@ -106,7 +111,7 @@ class FullSongValidation:
         if cfg.eval_every < 1:
             return None
         worlds = suite(SUITE) if cfg.task.randomize > 0 else None
-        return cls(chains, cfg.task, run_dir, cfg.device, worlds)
+        return cls(chains, cfg.task, run_dir, cfg.device, worlds, guided=cfg.task.guidance != "none")
 
     @property
     def columns(self) -> tuple[str, ...]:
@@ -146,8 +151,9 @@ class FullSongValidation:
         t0 = time.time()
         per_song = self.score(runner.alg.get_policy())
         f1 = {name: sum(s[name]["f1"] for s in per_song) / len(per_song) for name, _ in self.worlds}
-        if self.floor is None:  # the run's first validation (residual RL: the guide) sets the nominal floor
-            self.floor = f1[NOMINAL] - NOMINAL_SLACK
+        if not self.started:  # the run's first validation (a guided run's: the guide) sets the nominal floor
+            self.started = True
+            self.floor = f1[NOMINAL] - NOMINAL_SLACK if self.guided else None
         score = robust_score(f1, self.floor)
         self.last_columns = {column(w): v for w, v in f1.items()} | {"eval_score": score} if self.columns else {}
         if score > self.best_score:

@@ -180,11 +180,14 @@ def adopt_twin(twin: Path, d: Path, job: Job) -> dict:
     shutil.rmtree(tmp, ignore_errors=True)
     shutil.copytree(twin, tmp, copy_function=link, ignore=shutil.ignore_patterns(JOB_FILE, EVAL_FILE))
     ev = read_json(twin / EVAL_FILE) or {}
-    write_json(tmp / EVAL_FILE, {**ev, "job": job.id, "variant": job.variant})
+    # The scores under this grid's song arguments (the same files, perhaps reached by another relative path).
+    songs = dict(zip(job.songs, ev.get("songs", {}).values(), strict=True))
+    write_json(tmp / EVAL_FILE, {**ev, "job": job.id, "variant": job.variant, "songs": songs})
     rec = {
         **(read_json(twin / JOB_FILE) or {}),
         **job.to_json(),
         "reused_from": f"{twin.parents[1].name}/{JOBS_DIR}/{twin.name}",
+        "f1": {s: v["f1"]["mean"] for s, v in songs.items()},
     }
     write_json(tmp / JOB_FILE, rec)
     tmp.rename(d)
@@ -261,7 +264,8 @@ def run_job(spec: Spec, budget: str, job: Job, exp_dir: Path, device: str = "cpu
 
 
 def job_validation(run_dir: Path, cfg: RunConfig, chains: list[ContactChain]) -> Validation | None:
-    """The budget's full-song validation (``eval_every``) of the run in ``run_dir``, as ``train --eval-every``."""
+    """The full-song validation (``eval_every``) of the run in ``run_dir``, as ``train --eval-every`` makes it
+    (:meth:`FullSongValidation.for_run`: in every perturbed world for a randomized run)."""
     from robot_drummer.evaluate.validation import FullSongValidation
 
     return FullSongValidation.for_run(cfg, chains, run_dir)

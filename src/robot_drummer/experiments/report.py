@@ -230,7 +230,7 @@ def write_report(exp_dir: Path) -> list[Path]:
         "",
     ]
     written.append(_write_csv(out / "wall_clock.csv", csv_rows))
-    if exp.get("target_f1"):
+    if exp.get("target_f1") and bv.get("eval_every"):  # a budget that validates: the learning curve
         time_md, time_csv = _time_to_f1(rows, songs, labels, names, exp["target_f1"])
         md += time_md
         written.append(_write_csv(out / "time_to_f1.csv", time_csv))
@@ -315,7 +315,7 @@ def _jobs_table(status: list[dict]) -> tuple[list[str], list[dict]]:
     rows = []
     for s in status:
         rec = s["record"]
-        attempts = rec.get("attempts", [])
+        attempts = [a for a in rec.get("attempts", []) if not a.get("discarded")]  # a fresh start's earlier tries
         share = max((a.get("others_cpu_share") or 0.0 for a in attempts), default=None)
         rows.append(
             {
@@ -358,7 +358,8 @@ def _jobs_table(status: list[dict]) -> tuple[list[str], list[dict]]:
         "",
         "Train wall clock: progress.csv's `wall_s` of the last iteration (env build and training, resumed runs"
         " included); a job is alone when no other process used more than 10 % of the machine's CPU in any attempt"
-        " and no attempt was killed.",
+        " that trained what it kept and none of those was killed (an attempt killed before the first checkpoint"
+        " is discarded).",
         "",
         *_md_table(header, table),
         "",

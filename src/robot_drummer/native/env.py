@@ -118,9 +118,10 @@ class NativeTrainEnv(VecEnv):
         self.song.setup_song(song, n, self.device)
         self._rng = np.random.default_rng(seed)  # the worlds and which env plays in which
         self._noise = torch.Generator().manual_seed(0 if seed is None else seed)
+        self._rollout_noise: list[torch.Generator] | None = None  # a play env in several worlds: one per rollout
         if play:
-            if worlds and perturbation is not None:
-                raise ValueError("a play env plays in one perturbation or in several worlds, not both")
+            if worlds and (perturbation is not None or not worlds[0].is_nominal()):
+                raise ValueError("a play env in several worlds plays the nominal one first, and no other perturbation")
             self.worlds = list(worlds) if worlds else [perturbation or Perturbation()]
             others = self.worlds[1:]
             self.sim = NativeSim(
@@ -259,7 +260,7 @@ class NativeTrainEnv(VecEnv):
     # ---------------------------------------------------------- observation
     def get_observations(self) -> TensorDict:
         """``{"actor", "critic"}`` observations ``[N, D]`` (float32): the terms' values in order (the history
-        terms' as of the last step, as mjlab's ``get_observations``)."""
+        terms' as of the last step, as mjlab's ``get_observations``; the others, and their noise, drawn anew)."""
         return self._observe(push=False)
 
     def _observe(self, push: bool) -> TensorDict:
@@ -294,10 +295,15 @@ class NativeTrainEnv(VecEnv):
             sigma = self.noise_std[torch.from_numpy(self.sim.world)][:, None]
             for row, _ in self.observation_rows:
                 if row.sensed:
-                    values[row.name] = values[row.name] + sigma * torch.randn(
-                        values[row.name].shape, generator=self._noise
-                    )
+                    values[row.name] = values[row.name] + sigma * self._randn(values[row.name].shape)
         return values
+
+    def _randn(self, shape: torch.Size) -> torch.Tensor:
+        """Standard normal noise of ``shape`` [N, D]: one draw for all envs, or (a play env in several worlds)
+        one per rollout from its own generator, as a play env of its world alone would draw it."""
+        if self._rollout_noise is None:
+            return torch.randn(shape, generator=self._noise)
+        return torch.stack([torch.randn(shape[1:], generator=g) for g in self._rollout_noise])
 
     def close(self) -> None:
         self.sim.close()
@@ -334,6 +340,8 @@ class NativePlayEnv(NativeTrainEnv):
         self.perturbation = self.worlds[0]
         # The observation noise of the rollouts starts at the caller's reset (the constructor's drew some).
         self._noise = torch.Generator().manual_seed(seed)
+        if worlds:  # each rollout's noise as its world's play env alone draws it
+            self._rollout_noise = [torch.Generator().manual_seed(seed) for _ in range(num_rollouts)]
         # The play episode: one segment = the whole song, from its lead-in to its tail.
         self.start_step = int(self.song.contact_steps[self.song.seg_first[0]]) - task.lead_in_steps
         self.end_step = int(self.song.seg_end_step[0]) + task.tail_steps

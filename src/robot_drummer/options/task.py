@@ -134,7 +134,7 @@ class TaskOptions:
     # --history it can.
     randomize_latency: int = knob(
         0,
-        "with --randomize: each world's action latency drawn uniformly in 0…K control steps (0: none; native backend)",
+        "with --randomize: each world's action latency drawn uniformly in 0…K control steps (0: none)",
         metavar="K",
     )
     # A short history lets a policy tell a late world (action latency) from the nominal one.
@@ -183,6 +183,8 @@ class TaskOptions:
                 raise UsageError("must be >= 0", name)
         if self.restrike_window < 1:
             raise UsageError("must be >= 1", "restrike_window")
+        if self.randomize_latency and not self.randomize:
+            raise UsageError("is drawn for each randomized world: it needs --randomize S > 0", "randomize_latency")
         for name, what in (("observe_velocity", "target velocities are"), ("observe_sticks", "the stick schedule is")):
             if getattr(self, name) and self.observation != "goals":
                 raise UsageError(f"{what} shown with the contact goals (--observation goals)", name)
