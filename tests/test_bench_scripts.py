@@ -212,22 +212,32 @@ def test_robustness_benchmark_plays_several_checkpoints_and_the_guide_of_a_run(t
     from tests.trained_run import tiny_run
 
     pure, out = tiny_run(tmp_path_factory), tmp_path_factory.mktemp("rb2")
-    argv = ["builtin:rock-beat", "--seeds", "1", "--checkpoint", "latest", "guide", "--out", str(out)]
-    assert bench_main("robustness", [*argv[:1], str(pure), *argv[1:]], monkeypatch) == 2  # pure PPO: no guide
-    run = out / "residual"  # the tiny run's files, as a residual run's (its actor then corrects the planner)
+    argv = ["builtin:rock-beat", str(pure), "--seeds", "1", "--out", str(out)]
+    assert bench_main("robustness", [*argv, "--checkpoint", "latest", "0"], monkeypatch) == 0
+    rows = json.loads((out / "robustness.json").read_text())["rows"]
+    assert list(dict.fromkeys(r["player"] for r in rows)) == ["planner", f"{pure} (latest)", f"{pure} (0)"]
+    assert bench_main("robustness", [*argv, "--checkpoint", "guide"], monkeypatch) == 2  # pure PPO: no guide
+    run = out / "residual"  # the tiny run's settings as a residual run's (only its guide is played: no checkpoint)
     shutil.copytree(pure, run)
     meta = json.loads((run / "run.json").read_text())
     meta["task"]["guidance"] = "residual"
     (run / "run.json").write_text(json.dumps(meta))
-    assert bench_main("robustness", [*argv[:1], str(run), *argv[1:]], monkeypatch) == 0
+    assert (
+        bench_main(
+            "robustness",
+            ["builtin:rock-beat", str(run), "--seeds", "1", "--out", str(out), "--checkpoint", "guide"],
+            monkeypatch,
+        )
+        == 0
+    )
     rows = json.loads((out / "robustness.json").read_text())["rows"]
     players = list(dict.fromkeys(r["player"] for r in rows))
-    assert players == ["planner", f"{run} (latest)", f"{run} (guide)"]
+    assert players == ["planner", f"{run} (guide)"]
     guide = {r["perturbation"]: r["f1"] for r in rows if r["player"] == f"{run} (guide)"}
     task = TaskOptions.from_dict(meta["task"])
     replay = score_rollouts(rollout(load_song("builtin:rock-beat").chain, task, "zero", 1, backend="native"))
     assert guide["nominal"] == replay["f1"]["mean"] > 0.5  # the planner's table, replayed in the run's task
-    assert {r["checkpoint"] for r in rows if r["player"] != "planner"} == {"latest", "guide"}
+    assert {r["checkpoint"] for r in rows if r["player"] != "planner"} == {"guide"}
 
 
 def test_learning_curves_reads_when_each_threshold_was_first_reached(tmp_path, monkeypatch, capsys):
