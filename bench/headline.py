@@ -275,26 +275,26 @@ def rows(doc: str) -> list[Row]:
         )
     )
 
-    # Domain randomization: rows "all together" and "nominal" of both tables.
-    title, body = sec("Domain randomization")
-    soul = table(body, title, after="**GMD soul groove**")
-    slakh = table(body, title, after="**Slakh Track00001**")
-    planner, dr = "planner F1", "DR residual, last iteration"
-    seeds = sentence(body, title, r"Mean F1 over the (\d+) seeds").group(1)
+    # Robust residual RL: the summary table's columns, per song, in its order.
+    title, body = sec("Robust residual RL")
+    rob = table(body, title)
+    seeds = sentence(body, title, r"mean F1 over the (\d+) seeds").group(1)
+    songs = [plain(r[0]) for r in rob.rows]
 
-    def both(world: str, column: str) -> str:
-        return f"{first(soul.cell(world, column))} / {first(slakh.cell(world, column))}"
+    def per_song(column: str) -> str:
+        return " / ".join(first(rob.cell(song, column)) for song in songs)
 
     out.append(
         Row(
-            "Residual RL trained with domain randomization, every perturbation at once (weaker motors, doubled "
-            "damping, a moved kit, heavier sticks, observation noise): GMD soul groove / Slakh Track00001",
-            f"F1 {both('all together', dr)}, the velocity-blind planner that guides it "
-            f"{both('all together', planner)} (nominal world: {both('nominal', dr)} against "
-            f"{both('nominal', planner)}; means over {seeds} seeds)",
+            f"Residual RL with domain randomization, the checkpoint kept on the perturbation suite, on "
+            f"{len(songs)} GMD grooves ({', '.join(songs)}): every perturbation at once (weaker motors, doubled "
+            "damping, a moved kit, heavier sticks, observation noise)",
+            f"F1 {per_song('kept all together')}, the planner {per_song('planner all together')}, the last "
+            f"iteration {per_song('last all together')}; nominal world {per_song('kept nominal')} against the "
+            f"guide's {per_song('guide nominal')} (means over {seeds} seeds)",
             "trained and scored in the nominal world only",
             title,
-            "the two tables' rows nominal and all together",
+            "the summary table's kept, last, planner and guide columns",
         )
     )
 

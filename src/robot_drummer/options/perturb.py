@@ -41,7 +41,7 @@ class Perturbation:
 
 # The robustness suite: each perturbation alone, then all of them together but the latency. A step of
 # latency shifts every strike by a step whatever else happens; a policy that sees no history cannot tell
-# it apart (train --randomize-latency; BENCHMARKS.md, "Domain randomization"), so it stays its own entry.
+# it apart, and none trained here plays it (BENCHMARKS.md, "Robust residual RL"), so it stays its own entry.
 ROBUSTNESS = (
     ("actuator +15 %", Perturbation(actuator_strength=1.15)),
     ("actuator -15 %", Perturbation(actuator_strength=0.85)),

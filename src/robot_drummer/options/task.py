@@ -129,9 +129,9 @@ class TaskOptions:
         "domain randomization: each training episode in a world drawn within this multiple of the"
         " robustness suite's perturbations (motors, damping, kit, sticks, observation noise; 0: off)",
     )
-    # Off by default: a policy that sees no history cannot tell a late world from the nominal one, and
-    # learns to strike a step early in every world (BENCHMARKS.md, "Domain randomization"); with
-    # --history it can.
+    # Off by default: a policy that sees no history cannot tell a late world from the nominal one, and with
+    # --history 2 a residual still did not learn late worlds in 15 min and lost nominal F1 (BENCHMARKS.md,
+    # "Robust residual RL").
     randomize_latency: int = knob(
         0,
         "with --randomize: each world's action latency drawn uniformly in 0…K control steps (0: none)",
