@@ -18,7 +18,6 @@ import mujoco.rollout
 import numpy as np
 import pytest
 import torch
-from mjlab.envs.mdp.actions import JointPositionActionCfg
 
 import robot_drummer.planner
 from robot_drummer.mdp.episode import needs_plan, plan_for_env
@@ -31,7 +30,13 @@ from robot_drummer.options.task import TaskOptions
 from robot_drummer.planner.plan import Planner
 from robot_drummer.sim.robot import ACTUATED_JOINTS
 from robot_drummer.tasks.drumming.drumming_env_cfg import make_drumming_env_cfg
-from robot_drummer.tasks.drumming.mdp import ACTION_NAME, SONG_COMMAND, ResidualJointPositionActionCfg, SongCommandCfg
+from robot_drummer.tasks.drumming.mdp import (
+    ACTION_NAME,
+    SONG_COMMAND,
+    DrummerJointPositionActionCfg,
+    ResidualJointPositionActionCfg,
+    SongCommandCfg,
+)
 
 GUIDANCES = typing.get_args(typing.get_type_hints(TaskOptions)["guidance"])
 
@@ -109,7 +114,7 @@ def test_factory_builds_every_combination_without_simulating(no_simulator, plans
         assert action.plan is plan.actions() and action.plan_start_step == plan.start_step
         assert "planner_targets" in cfg.observations["actor"].terms
     else:
-        assert type(action) is JointPositionActionCfg
+        assert type(action) is DrummerJointPositionActionCfg and action.max_latency == 0
         assert "planner_targets" not in cfg.observations["actor"].terms
     if psi and not play:
         qpos, qvel = plan.states()
@@ -148,7 +153,7 @@ def test_native_env_reads_what_the_config_says(changes):
         assert env.terms == list(cfg.observations["actor"].terms)
         assert env.decimation == cfg.decimation
         action = cfg.actions[ACTION_NAME]
-        assert isinstance(action, JointPositionActionCfg) and isinstance(action.offset, dict)
+        assert isinstance(action, DrummerJointPositionActionCfg) and isinstance(action.offset, dict)
         assert env.scale == action.scale
         torch.testing.assert_close(env.offset, torch.tensor([action.offset[j] for j in ACTUATED_JOINTS]).double())
         assert env.residual == isinstance(action, ResidualJointPositionActionCfg)

@@ -129,9 +129,9 @@ class TaskOptions:
         "domain randomization: each training episode in a world drawn within this multiple of the"
         " robustness suite's perturbations (motors, damping, kit, sticks, observation noise; 0: off)",
     )
-    # Off by default: a policy that sees no history cannot tell a late world from the nominal one, and with
-    # --history 2 a residual still did not learn late worlds in 15 min and lost nominal F1 (BENCHMARKS.md,
-    # "Robust residual RL").
+    # Off by default: a policy that sees no history cannot tell a late world from the nominal one, and
+    # with --history 2 a residual still did not learn late worlds in 15 min, losing nominal F1:
+    # BENCHMARKS.md, "Robust residual RL".
     randomize_latency: int = knob(
         0,
         "with --randomize: each world's action latency drawn uniformly in 0…K control steps (0: none)",
@@ -183,8 +183,6 @@ class TaskOptions:
                 raise UsageError("must be >= 0", name)
         if self.restrike_window < 1:
             raise UsageError("must be >= 1", "restrike_window")
-        if self.randomize_latency and not self.randomize:
-            raise UsageError("is drawn for each randomized world: it needs --randomize S > 0", "randomize_latency")
         for name, what in (("observe_velocity", "target velocities are"), ("observe_sticks", "the stick schedule is")):
             if getattr(self, name) and self.observation != "goals":
                 raise UsageError(f"{what} shown with the contact goals (--observation goals)", name)

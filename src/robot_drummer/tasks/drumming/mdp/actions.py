@@ -57,16 +57,15 @@ class LatencyBuffer:
 class DrummerJointPositionAction(JointPositionAction):
     """mjlab's joint-position action, each env's targets delayed by its world's action latency."""
 
-    cfg: DrummerJointPositionActionCfg
-
     def __init__(self, cfg: DrummerJointPositionActionCfg, env: ManagerBasedRlEnv):
         super().__init__(cfg, env)
         self._env = env
+        self._max_latency = cfg.max_latency
         self._delay = LatencyBuffer(self.num_envs, self.action_dim, cfg.max_latency, self.device)
 
     def process_actions(self, actions: torch.Tensor):
         super().process_actions(actions)
-        if self.cfg.max_latency > 0:
+        if self._max_latency > 0:
             latency = world_term(self._env).latency
             start = self._entity.data.joint_pos[:, self._target_ids]
             self._processed_actions = self._delay(self._processed_actions, latency, start)
