@@ -98,7 +98,10 @@ def test_usage_errors_of_experiment_and_report(tmp_path, capsys, monkeypatch):
     cases = [
         (["experiment", str(tmp_path / "nope.toml")], "no such spec file"),
         (["experiment", str(spec), "--launcher", "ray"], "--address"),
-        (["experiment", str(spec), "--launcher", "ray", "--address", "127.0.0.1:1"], "no Ray cluster answers"),
+        (
+            ["experiment", str(spec), "--budget", "smoke", "--launcher", "ray", "--address", "127.0.0.1:1"],
+            "no Ray cluster answers",
+        ),
         (["experiment", str(spec), "--out", str(tmp_path / "full")], "not an experiment directory"),
         (["report", str(tmp_path / "missing")], "not an experiment directory"),
         (["experiment", str(spec), "--budget", "huge"], "invalid choice"),
