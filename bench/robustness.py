@@ -30,9 +30,10 @@ os.environ.setdefault("MJLAB_WARP_QUIET", "1")
 GUIDE = "guide"
 
 
-def evaluate(job: tuple[str, str, str, str, int]) -> list[dict]:
+def evaluate(job: tuple[str, str, str, str, int, tuple[str, ...]]) -> list[dict]:
     """One player's ``{perturbation, song, f1, onset_f1}`` rows in every world of the suite, for one seed:
-    ``job`` = (player, song, suite, checkpoint, seed); player "planner" or a run directory. What
+    ``job`` = (player, song, suite, checkpoint, seed, worlds: those only, or all when empty); player
+    "planner" or a run directory. What
     ``robot-drummer evaluate --perturb SUITE --seed K --rollouts 1`` plays."""
     from robot_drummer.evaluate.report import score_rollouts, score_run
     from robot_drummer.evaluate.rollout import rollout
@@ -40,10 +41,12 @@ def evaluate(job: tuple[str, str, str, str, int]) -> list[dict]:
     from robot_drummer.options.evaluate import baseline_task
     from robot_drummer.options.perturb import suite
 
-    player, spec, name, checkpoint, seed = job
+    player, spec, name, checkpoint, seed, only = job
     chain = load_song(spec).chain
     rows = []
     for world, p in suite(name):
+        if only and world not in only:
+            continue
         if player == "planner":
             ro = rollout(chain, baseline_task(), "planner", 1, seed=seed, backend="native", perturbation=p)
             sc = score_rollouts(ro)
@@ -113,9 +116,21 @@ def main() -> int:
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5])
     ap.add_argument("--checkpoint", nargs="+", default=["latest"],
                     help=f"the runs' checkpoints (default: the last iteration; best, N, {GUIDE})")  # fmt: skip
+    ap.add_argument("--worlds", nargs="+", default=[], metavar="WORLD", help="only these worlds of the suite")
     ap.add_argument("--jobs", type=int, default=1, help="(player, seed) evaluations played at once (one core each)")
     ap.add_argument("--out", default="bench/results/robustness")
     args = ap.parse_args()
+    from robot_drummer.errors import UsageError
+    from robot_drummer.options.perturb import suite
+
+    try:
+        names = [world for world, _ in suite(args.suite)]
+    except UsageError as exc:
+        print(f"error: --suite: {exc.problem}", file=sys.stderr)
+        return 2
+    if unknown := [w for w in args.worlds if w not in names]:
+        print(f"error: --worlds: {', '.join(unknown)} not in the suite ({', '.join(names)})", file=sys.stderr)
+        return 2
     if GUIDE in args.checkpoint and (problem := not_guided(args.runs)):
         print(f"error: --checkpoint {GUIDE}: {problem}", file=sys.stderr)
         return 2
@@ -126,7 +141,8 @@ def main() -> int:
         for ckpt in args.checkpoint
     ]
     players = [label for label, _, _ in entries]
-    jobs = [(run, args.song, args.suite, ckpt, seed) for seed in args.seeds for _, run, ckpt in entries]
+    only = tuple(args.worlds)
+    jobs = [(run, args.song, args.suite, ckpt, seed, only) for seed in args.seeds for _, run, ckpt in entries]
     labels = [label for _ in args.seeds for label, _, _ in entries]
     rows = []
     for job, label, result in zip(jobs, labels, play_all(jobs, args.jobs), strict=True):

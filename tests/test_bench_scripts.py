@@ -212,24 +212,20 @@ def test_robustness_benchmark_plays_several_checkpoints_and_the_guide_of_a_run(t
     from tests.trained_run import tiny_run
 
     pure, out = tiny_run(tmp_path_factory), tmp_path_factory.mktemp("rb2")
-    argv = ["builtin:rock-beat", str(pure), "--seeds", "1", "--out", str(out)]
+    argv = ["builtin:rock-beat", str(pure), "--seeds", "1", "--out", str(out), "--worlds", "nominal", "damping ×2"]
     assert bench_main("robustness", [*argv, "--checkpoint", "latest", "0"], monkeypatch) == 0
     rows = json.loads((out / "robustness.json").read_text())["rows"]
     assert list(dict.fromkeys(r["player"] for r in rows)) == ["planner", f"{pure} (latest)", f"{pure} (0)"]
+    assert {r["perturbation"] for r in rows} == {"nominal", "damping ×2"}  # --worlds: those only
+    assert bench_main("robustness", [*argv[:-2], "nowhere"], monkeypatch) == 2  # not a world of the suite
     assert bench_main("robustness", [*argv, "--checkpoint", "guide"], monkeypatch) == 2  # pure PPO: no guide
     run = out / "residual"  # the tiny run's settings as a residual run's (only its guide is played: no checkpoint)
     shutil.copytree(pure, run)
     meta = json.loads((run / "run.json").read_text())
     meta["task"]["guidance"] = "residual"
     (run / "run.json").write_text(json.dumps(meta))
-    assert (
-        bench_main(
-            "robustness",
-            ["builtin:rock-beat", str(run), "--seeds", "1", "--out", str(out), "--checkpoint", "guide"],
-            monkeypatch,
-        )
-        == 0
-    )
+    argv[1] = str(run)
+    assert bench_main("robustness", [*argv, "--checkpoint", "guide"], monkeypatch) == 0
     rows = json.loads((out / "robustness.json").read_text())["rows"]
     players = list(dict.fromkeys(r["player"] for r in rows))
     assert players == ["planner", f"{run} (guide)"]
