@@ -166,3 +166,18 @@ def other_value(s):
     if s.kind is int:
         return s.default + 1
     return s.default / 2 if s.default else 0.25
+
+
+def job_record(exp: Path, job_id: str) -> dict:
+    """The job.json of a grid's job."""
+    import json
+
+    return json.loads((exp / "jobs" / job_id / "job.json").read_text())
+
+
+def csv_rows(path: Path) -> list[dict]:
+    """A CSV file's rows as dicts."""
+    import csv
+
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))

@@ -7,7 +7,6 @@ job fails (reported, the others go on; the next re-run retries only it), and
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 import os
@@ -18,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from robot_drummer.cli import main
-from tests.helpers import sigkill_when
+from tests.helpers import csv_rows, job_record, sigkill_when
 
 CLI = str(Path(sys.executable).with_name("robot-drummer"))
 SONGS = ["builtin:funk-16ths", "builtin:five-four", "builtin:rock-beat"]
@@ -57,15 +56,6 @@ FIRST = "funk-16ths__full__seed1"
 FAILING = "rock-beat__correct-only__seed1"
 
 
-def _job(exp: Path, job_id: str) -> dict:
-    return json.loads((exp / "jobs" / job_id / "job.json").read_text())
-
-
-def _rows(path: Path) -> list[dict]:
-    with open(path, newline="") as fh:
-        return list(csv.DictReader(fh))
-
-
 @pytest.mark.slow
 def test_smoke_grid_killed_resumed_failed_retried_and_reported(tmp_path, monkeypatch, capsys):
     spec = tmp_path / "grid.toml"
@@ -85,7 +75,7 @@ def test_smoke_grid_killed_resumed_failed_retried_and_reported(tmp_path, monkeyp
         "the first job did not reach its second checkpoint",
         poll=0.05,
     )
-    assert _job(exp, FIRST)["status"] == "running"
+    assert job_record(exp, FIRST)["status"] == "running"
     assert not (exp / "jobs" / FIRST / "eval.json").exists()
 
     # 2. Re-run, in this process, with one job failing: reported, not fatal.
@@ -105,24 +95,24 @@ def test_smoke_grid_killed_resumed_failed_retried_and_reported(tmp_path, monkeyp
         f"robot-drummer: error: 1 of 6 jobs failed ({FAILING}); re-run the command to retry them"
     ]
     assert f"FAILED {FAILING}: RuntimeError: simulated failure" in out
-    assert _job(exp, FAILING)["status"] == "failed"
-    first = _job(exp, FIRST)
+    assert job_record(exp, FAILING)["status"] == "failed"
+    first = job_record(exp, FIRST)
     assert first["status"] == "done" and len(first["attempts"]) == 2
     assert first["attempts"][0]["interrupted"] is True
     resumed = first["attempts"][1]["resumed_from_iteration"]
     assert resumed >= 2  # model_1.pt existed: iterations 0 and 1 were not trained again
     assert first["attempts"][1]["iterations"] == 4 - resumed
     assert first["alone"] is False  # the killed attempt's machine share is unknown
-    rows = _rows(exp / "jobs" / FIRST / "progress.csv")
+    rows = csv_rows(exp / "jobs" / FIRST / "progress.csv")
     assert [int(r["iteration"]) for r in rows] == [0, 1, 2, 3]  # one row per iteration, none twice
 
     # 3. Re-run: only the failed job runs.
     monkeypatch.setattr(train_module, "train", real_train)
-    done_before = {j: _job(exp, j) for j in (FIRST, "five-four__full__seed1")}
+    done_before = {j: job_record(exp, j) for j in (FIRST, "five-four__full__seed1")}
     assert main(args) == 0
     out = capsys.readouterr().out
     assert "6 jobs, 5 done already, running 1" in out and f"done   {FAILING}" in out
-    assert {j: _job(exp, j) for j in done_before} == done_before  # finished jobs are skipped, untouched
+    assert {j: job_record(exp, j) for j in done_before} == done_before  # finished jobs are skipped, untouched
 
     # 4. The report, computed from the runs.
     assert main(["report", str(exp)]) == 0
@@ -139,7 +129,7 @@ def test_smoke_grid_killed_resumed_failed_retried_and_reported(tmp_path, monkeyp
         assert len(per) == 2
         return sum(r["f1"] for r in per) / 2  # the mean over rollouts of the paper's F1
 
-    cells = {(r["variant"], r["song"]): r for r in _rows(rep / "variants.csv")}
+    cells = {(r["variant"], r["song"]): r for r in csv_rows(rep / "variants.csv")}
     for variant in ("full", "correct-only"):
         for song in SONGS:
             job = f"{song.split(':')[1]}__{variant}__seed1"
@@ -163,7 +153,7 @@ def test_smoke_grid_killed_resumed_failed_retried_and_reported(tmp_path, monkeyp
         path.write_text(json.dumps(ev))
     assert main(["report", str(exp)]) == 0
     feats = [load_song(s).report() for s in SONGS]
-    rho = {(r["variant"], r["feature"]): r["rho"] for r in _rows(rep / "spearman.csv")}
+    rho = {(r["variant"], r["feature"]): r["rho"] for r in csv_rows(rep / "spearman.csv")}
     for key, title in (("npvi", "nPVI"), ("drums", "#Drums"), ("entropy", "Entropy"), ("bpm", "BPM")):
         want = spearmanr([f[key] for f in feats], [f1[s] for s in SONGS]).statistic
         assert not math.isnan(want), key  # every feature varies over these three songs
@@ -180,5 +170,5 @@ def test_local_pool_runs_jobs_in_worker_processes(tmp_path, capsys):
     assert main(["experiment", str(spec), "--budget", "smoke", "--out", str(exp), "--jobs", "2", "--no-progress"]) == 0
     assert "all 2 jobs done" in capsys.readouterr().out
     for song in songs:
-        rec = _job(exp, f"{song.split(':')[1]}__full__seed1")
+        rec = job_record(exp, f"{song.split(':')[1]}__full__seed1")
         assert rec["status"] == "done" and rec["attempts"][0]["pid"] != os.getpid()  # in a pool worker

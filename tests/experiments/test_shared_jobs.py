@@ -17,7 +17,7 @@ import pytest
 from robot_drummer.cli import main
 from robot_drummer.experiments.jobs import seconds_to_f1
 from robot_drummer.experiments.spec import load_spec
-from tests.helpers import make_midi
+from tests.helpers import csv_rows, job_record, make_midi
 
 BUDGETS = """
 [budgets.smoke]
@@ -120,15 +120,6 @@ def test_seconds_to_f1_reads_the_first_validation_at_or_above_the_target():
     assert seconds_to_f1(rows, 0.99) is None
 
 
-def _job(exp: Path, job_id: str) -> dict:
-    return json.loads((exp / "jobs" / job_id / "job.json").read_text())
-
-
-def _csv(path: Path) -> list[dict]:
-    with open(path, newline="") as fh:
-        return list(csv.DictReader(fh))
-
-
 @pytest.mark.slow
 def test_a_job_another_grid_finished_is_adopted_not_trained_again(tmp_path, monkeypatch, capsys):
     grids = tmp_path / "experiments"
@@ -141,12 +132,12 @@ def test_a_job_another_grid_finished_is_adopted_not_trained_again(tmp_path, monk
     )
     assert main(["experiment", str(first), "--budget", "smoke", "--out", str(grids / "first"), "--no-progress"]) == 0
     trained = grids / "first" / "jobs" / "rock-beat__full__seed1"
-    rec = _job(grids / "first", "rock-beat__full__seed1")
+    rec = job_record(grids / "first", "rock-beat__full__seed1")
     assert rec["iterations"] == 3
     ev = json.loads((trained / "eval.json").read_text())
     # Validated every iteration (model_best.pt kept), but scored at its last iteration, the paper's protocol.
     assert ev["songs"]["builtin:rock-beat"]["checkpoint"] == "model_2.pt"
-    curve = _csv(trained / "progress.csv")
+    curve = csv_rows(trained / "progress.csv")
     assert all(r["eval_f1"] != "" for r in curve)
 
     from robot_drummer import train as train_module
@@ -169,13 +160,13 @@ def test_a_job_another_grid_finished_is_adopted_not_trained_again(tmp_path, monk
     (killed / "job.json").write_text(json.dumps({"status": "running", "attempts": [{"started": "then", "pid": 1}]}))
     assert main(["experiment", str(second), "--budget", "smoke", "--out", str(grids / "second"), "--no-progress"]) == 0
     assert calls == ["rock-beat__none__seed1"]  # "goals" was first's "full": adopted
-    adopted = _job(grids / "second", "rock-beat__goals__seed1")
+    adopted = job_record(grids / "second", "rock-beat__goals__seed1")
     assert adopted["reused_from"] == "first/jobs/rock-beat__full__seed1"
     assert adopted["id"] == "rock-beat__goals__seed1" and adopted["variant"] == "goals"
     assert adopted["train_wall_s"] == rec["train_wall_s"] and adopted["attempts"] == rec["attempts"]
     ev2 = json.loads((grids / "second" / "jobs" / "rock-beat__goals__seed1" / "eval.json").read_text())
     assert ev2["songs"] == ev["songs"] and ev2["variant"] == "goals"
-    fresh = _job(grids / "second", "rock-beat__none__seed1")
+    fresh = job_record(grids / "second", "rock-beat__none__seed1")
     assert "reused_from" not in fresh
     assert [a.get("discarded", False) for a in fresh["attempts"]] == [True, False]
     assert fresh["alone"] == (not fresh["attempts"][1]["shared"])
@@ -184,15 +175,15 @@ def test_a_job_another_grid_finished_is_adopted_not_trained_again(tmp_path, monk
     # the wall clock to the target F1 from each job's learning curve.
     assert main(["report", str(grids / "second")]) == 0
     rep = grids / "second" / "report"
-    jobs = {r["job"]: r for r in _csv(rep / "jobs.csv")}
+    jobs = {r["job"]: r for r in csv_rows(rep / "jobs.csv")}
     assert jobs["rock-beat__goals__seed1"]["reused_from"] == "first/jobs/rock-beat__full__seed1"
     assert int(jobs["rock-beat__none__seed1"]["env_steps"]) == 3 * 8 * 24
     md = (rep / "report.md").read_text()
     assert "trained as `first/jobs/rock-beat__full__seed1`" in md
-    times = {r["variant"]: r for r in _csv(rep / "time_to_f1.csv")}
+    times = {r["variant"]: r for r in csv_rows(rep / "time_to_f1.csv")}
     for variant, d in (("goals", trained), ("none", grids / "second" / "jobs" / "rock-beat__none__seed1")):
         for target in (0.01, 0.5):
-            want = seconds_to_f1(_csv(d / "progress.csv"), target)
-            alone = _job(d.parents[1], d.name)["alone"]
+            want = seconds_to_f1(csv_rows(d / "progress.csv"), target)
+            alone = job_record(d.parents[1], d.name)["alone"]
             got = times[variant][f"s_to_{target:g}_mean"]
             assert (float(got) if got else None) == (want if alone else None), (variant, got, want, alone)
