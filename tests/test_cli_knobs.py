@@ -117,6 +117,10 @@ def test_each_flag_sets_its_field(s):
         with pytest.raises(UsageError, match="task.drum_kit full: training on the full kit"):
             new_run_config("builtin:rock-beat", changes=changes)
         return
+    if s.path == "task.plan_lead":  # it leads the planner's actions: refused without them
+        with pytest.raises(UsageError, match="plan_lead .*only with --guidance residual"):
+            new_run_config("builtin:rock-beat", changes=changes)
+        changes["task.guidance"] = "residual"
     cfg = new_run_config("builtin:rock-beat", changes=changes)
     assert operator.attrgetter(s.path)(cfg) == value
 

@@ -49,7 +49,7 @@ def test_export_matches_the_torch_actor_on_a_rollout(run, tmp_path, capsys):
 
     obs, steps = _recorded_observations(run)
     assert obs.shape[0] > 400 and obs.shape[1] == meta["observation"]["size"]
-    actor, _ = load_actor(run, obs.shape[1], len(ACTUATED_JOINTS), checkpoint=run / "model_1.pt")
+    actor, _ = load_actor(run, obs.shape[1], checkpoint=run / "model_1.pt")
     with torch.no_grad():
         expected = actor(TensorDict({"actor": obs}, batch_size=[obs.shape[0]])).numpy()
     onnx_run = ort.InferenceSession(str(out), providers=["CPUExecutionProvider"])

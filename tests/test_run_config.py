@@ -87,7 +87,7 @@ def test_a_format_5_run_keeps_its_planner_timing():
     old = {"format_version": 5, "song": "builtin:rock-beat", "songs": ["builtin:rock-beat"],
            "task": {"guidance": "residual", "planner_timing": "best"}, "ppo": {"hidden_dims": [8]}}  # fmt: skip
     new = upgrade_run_json(old)
-    assert new["format_version"] == FORMAT_VERSION == 12
+    assert new["format_version"] == FORMAT_VERSION == 13
     assert new["task"]["planner"] == {"timing": "best", "edge_margin": 0, "dynamics": False}
     assert "planner_timing" not in new["task"]
     assert old["task"]["planner_timing"] == "best"  # the input is not changed
@@ -114,6 +114,7 @@ def test_a_format_11_latency_switch_becomes_the_largest_latency_it_drew():
         new = upgrade_run_json({**base, "task": task})
         assert new["task"]["randomize_latency"] == want, task
         assert RunConfig.from_json(new).task.history_steps == 0
+        assert RunConfig.from_json(new).task.plan_lead == 0  # format 13
 
 
 def test_a_run_before_format_8_keeps_a_planner_without_edge_margin():

@@ -47,7 +47,10 @@ DERIVED = {
     "task.guidance": {"ppo.zero_init_mean": True},  # the other value of the guidance is "residual"
 }
 # Settings whose other value no run can train with: the CLI and a spec refuse it, naming the setting.
-REFUSED = {"task.drum_kit": "training on the full kit is not built"}
+REFUSED = {
+    "task.drum_kit": "training on the full kit is not built",
+    "task.plan_lead": "only with --guidance residual",
+}
 
 OPTION_SETTINGS = tuple(s for s in RUN_SETTINGS if s.path.startswith(("task.", "ppo.")))
 

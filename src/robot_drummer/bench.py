@@ -124,15 +124,15 @@ def bench_rollout(num_rollouts: int, steps: int = 300, song: str = "builtin:rock
     from robot_drummer.options.ppo import PPOOptions
     from robot_drummer.options.task import TaskOptions
     from robot_drummer.runs import make_actor, make_env
-    from robot_drummer.tasks.drumming.baselines import ACTION_DIM
 
     chain = load_song(song).chain
-    env = make_env(chain, TaskOptions(), play=True, backend="native", num_envs=num_rollouts)
+    task = TaskOptions()
+    env = make_env(chain, task, play=True, backend="native", num_envs=num_rollouts)
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # as evaluate does on the native backend
     try:
         obs = env.reset()
-        actor = make_actor(PPOOptions(), obs["actor"].shape[-1], ACTION_DIM).eval()
+        actor = make_actor(PPOOptions(), obs["actor"].shape[-1], task.action_dim).eval()
         with torch.inference_mode():
             for _ in range(10):  # warm-up
                 obs = env.step(actor(obs))

@@ -122,7 +122,6 @@ def export_policy(
 
     from robot_drummer.mdp.episode import plan_for_env
     from robot_drummer.native.env import NativePlayEnv
-    from robot_drummer.sim.robot import ACTUATED_JOINTS
 
     plan = plan_for_env(
         chain, cfg.task, play=True, progress=progress
@@ -142,7 +141,7 @@ def export_policy(
     if sum(t["size"] for t in layout) != obs_dim:
         raise ExportError(f"observation layout ({sum(t['size'] for t in layout)}) ≠ observation size {obs_dim}")
     try:
-        actor, _ = load_actor(run_dir, obs_dim, len(ACTUATED_JOINTS), "cpu", ckpt)
+        actor, _ = load_actor(run_dir, obs_dim, "cpu", ckpt)
         state = torch.load(ckpt, map_location="cpu", weights_only=False)
     except (RuntimeError, KeyError, EOFError, OSError) as exc:  # wrong shapes, truncated or foreign file
         raise ExportError(f"{ckpt}: not a checkpoint of this run ({str(exc).splitlines()[0]})") from None
@@ -237,7 +236,7 @@ def metadata(
             "file": out.name,
             "opset": ONNX_OPSET,
             "input": {"name": INPUT_NAME, "dtype": "float32", "shape": ["batch", int(obs0.shape[-1])]},
-            "output": {"name": OUTPUT_NAME, "dtype": "float32", "shape": ["batch", len(joints)]},
+            "output": {"name": OUTPUT_NAME, "dtype": "float32", "shape": ["batch", task.action_dim]},
             "contains": "observation normalizer (running mean/std of training) → MLP → mean action (deterministic)",
         },
         "run": {
@@ -285,6 +284,9 @@ def metadata(
         meta["residual"] = {
             "formula": "a = a_planner(t) + residual_scale · clip(a_policy, −1, 1); then q_d = default_pose + scale · a",
             "residual_scale": task.residual_scale,
+            "plan_lead": task.plan_lead,
+            "plan_lead_formula": "with plan_lead K > 0 the output's last column l is a lead λ = K·clip(l, 0, 1) "
+            "control steps, and a_planner is interpolated linearly at song step t + λ",
             "planner_inputs": "observation term planner_targets = [a_planner(t), a_planner(t+1)]; the last_action "
             "term is the policy's own output a_policy",
             "planner_actions_start_step": int(plan.start_step),

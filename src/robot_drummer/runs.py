@@ -60,7 +60,9 @@ CKPT_RE = re.compile(r"model_(\d+)\.pt$")
 # 11: preset (the named configuration the run started from; earlier runs recorded only its values: null).
 # 12: task.randomize_latency is the largest latency drawn (steps), was a switch (0…round(randomize));
 #     task.history_steps (0 before).
-FORMAT_VERSION = 12
+# 13: task.plan_lead (0 before); with task.history_steps the planner_targets term shows its history too
+#     (a format-12 residual run with a history observed the current targets only: it no longer loads).
+FORMAT_VERSION = 13
 
 
 class RunDirError(UsageError, FileNotFoundError):
@@ -191,6 +193,8 @@ def upgrade_run_json(d: dict) -> dict:
         task["randomize_latency"] = round(float(task.get("randomize", 0.0))) if on else 0
         d["task"] = task
         version = 12
+    if version == 12:  # no plan lead (its default)
+        version = 13
     d["format_version"] = version
     return d
 
@@ -411,10 +415,9 @@ def make_actor(ppo: PPOOptions, obs_dim: int, num_actions: int):
     return actor_cls(example, {"actor": ["actor"]}, "actor", num_actions, **actor_cfg)
 
 
-def load_actor(
-    run_dir: str | Path, obs_dim: int, num_actions: int, device: str = "cpu", checkpoint: str | Path | None = None
-):
-    """(trained actor with its observation normalizer, checkpoint path) of a run — no env needed.
+def load_actor(run_dir: str | Path, obs_dim: int, device: str = "cpu", checkpoint: str | Path | None = None):
+    """(trained actor with its observation normalizer, checkpoint path) of a run — no env needed (its
+    action size is the run's ``TaskOptions.action_dim``).
 
     Call it as ``actor(TensorDict({"actor": obs}), stochastic_output=...)``; ``checkpoint`` as
     :func:`resolve_checkpoint` reads it (default: the best, else the latest).
@@ -424,7 +427,7 @@ def load_actor(
     run_dir = Path(run_dir)
     cfg, _ = load_run(run_dir)
     ckpt = resolve_checkpoint(run_dir, None if checkpoint is None else str(checkpoint))
-    actor = make_actor(cfg.ppo, obs_dim, num_actions)
+    actor = make_actor(cfg.ppo, obs_dim, cfg.task.action_dim)
     actor.load_state_dict(torch.load(ckpt, map_location=device, weights_only=False)["actor_state_dict"])
     return actor.to(device).eval(), ckpt
 

@@ -116,7 +116,7 @@ def test_a_generalist_run_trains_resumes_and_plays_like_any_run(tmp_path, planne
         assert len(list(csv.DictReader(fh))) == 2
     cfg, _ = load_run(run)
     assert cfg.task.guidance == "none" and cfg.ppo.hidden_dims == (512, 256, 128)
-    actor, ckpt = load_actor(run, log_obs_dim(run), 15)
+    actor, ckpt = load_actor(run, log_obs_dim(run))
     assert ckpt.name == "model_1.pt"
 
     # Killed after round 0: the resumed run records round 1 again and ends as the first did.
@@ -172,7 +172,7 @@ def test_the_shipped_generalist_exports_to_onnx_like_any_run(tmp_path, capsys):
     assert main(["export", "--policy", "generalist", "--onnx", str(out)]) == 0, capsys.readouterr().err
     meta = json.loads(out.with_suffix(".json").read_text())
     obs = torch.randn(4, meta["observation"]["size"])
-    actor, _ = load_actor(shipped_run(), obs.shape[1], 15)
+    actor, _ = load_actor(shipped_run(), obs.shape[1])
     from tensordict import TensorDict
 
     with torch.no_grad():

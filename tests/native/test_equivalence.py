@@ -48,6 +48,8 @@ def lockstep(chain, task, steps, planner_every=2, seed=0):
                 a = torch.tensor(plan.action_at(ref.song_step), dtype=torch.float32)
             else:
                 a = torch.rand(1, 15, generator=gen) * 2 - 1
+            if task.action_dim > 15:  # the plan lead's action, anywhere in [0, K] and past both ends
+                a = torch.cat([a, torch.rand(1, task.action_dim - 15, generator=gen) * 1.6 - 0.3], dim=-1)
             with torch.inference_mode():
                 o_ref = ref.step(a)["actor"]
                 o_nat = nat.step(a)["actor"]
@@ -66,8 +68,9 @@ def test_lockstep_native_env_steps_as_the_mjlab_env():
     """Default observations and actions on rock-beat; the phase observation and the residual action on fill-groove.
 
     Rock-beat's 200 steps cover free flight and contacts (planner strokes every other step, random actions
-    between); fill-groove's six drums, the phase term, the planner targets in the observation and the residual
-    on the planner's action are the other code paths of the native env.
+    between); fill-groove's six drums, the phase term, the planner targets (and their history) in the observation
+    and the residual on the planner's action, led by the plan lead's action, are the other code paths of the
+    native env.
     """
     chain = load_song("builtin:rock-beat").chain
     reset_diff, out = lockstep(chain, TaskOptions(num_envs=1), steps=200)
@@ -84,7 +87,8 @@ def test_lockstep_native_env_steps_as_the_mjlab_env():
     reset_diff, out = lockstep(chain, dynamics, steps=40)
     assert reset_diff < 1e-5 and max(d for d, _, _ in out) <= CONTACT_TOL
 
-    variant = TaskOptions(num_envs=1, observation="phase", guidance="residual")
+    # … with the plan lead's action, and the planner targets' history.
+    variant = TaskOptions(num_envs=1, observation="phase", guidance="residual", plan_lead=2, history_steps=1)
     reset_diff, out = lockstep(load_song("builtin:fill-groove").chain, variant, steps=60)
     assert reset_diff < 1e-5
     assert max(d for d, _, _ in out) <= CONTACT_TOL

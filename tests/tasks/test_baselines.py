@@ -10,7 +10,9 @@ from robot_drummer.music.chain import ContactChain
 from robot_drummer.music.kit import DRUM_INDEX
 from robot_drummer.options.task import TaskOptions
 from robot_drummer.planner.plan import Planner
-from robot_drummer.tasks.drumming.baselines import ACTION_DIM, BASELINES, baseline_policy
+from robot_drummer.tasks.drumming.baselines import BASELINES, baseline_policy
+
+ACTION_DIM = TaskOptions().action_dim
 
 
 def _chain() -> ContactChain:

@@ -44,7 +44,7 @@ from robot_drummer.sim.names import HIT_SENSOR, KIT, PEDAL_SENSOR, ROBOT
 from robot_drummer.sim.pedals import hihat_closed
 from robot_drummer.sim.pedals import joint_name as pedal_joint_name
 from robot_drummer.sim.robot import LEG_JOINTS
-from robot_drummer.tasks.drumming.baselines import ACTION_DIM, baseline_policy
+from robot_drummer.tasks.drumming.baselines import baseline_policy
 from robot_drummer.tasks.drumming.mdp.commands import SONG_COMMAND
 
 STICK_NAMES = ("left", "right")
@@ -527,5 +527,5 @@ class RunPolicy:
 
     def __call__(self, obs: TensorDict) -> torch.Tensor:
         if self.model is None:
-            self.model, _ = load_actor(self.run_dir, obs["actor"].shape[-1], ACTION_DIM, self.device, self.checkpoint)
+            self.model, _ = load_actor(self.run_dir, obs["actor"].shape[-1], self.device, self.checkpoint)
         return self.model(obs.to(self.device), stochastic_output=self.stochastic)

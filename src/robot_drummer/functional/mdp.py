@@ -49,6 +49,38 @@ def plan_action(plan: torch.Tensor, plan_start: int, step: torch.Tensor) -> torc
     return plan[(step - plan_start).clamp(0, plan.shape[0] - 1)]
 
 
+def plan_action_ahead(plan: torch.Tensor, plan_start: int, step: torch.Tensor, lead: torch.Tensor) -> torch.Tensor:
+    """The planner's action ``lead [B]`` (fractional) control steps after song step ``step [B]``: linear
+    between its two nearest rows (each held at the table's ends, as :func:`plan_action`). → ``[B, J]``."""
+    base = torch.floor(lead)
+    w = (lead - base)[:, None]
+    first = step + base.long()
+    return (1.0 - w) * plan_action(plan, plan_start, first) + w * plan_action(plan, plan_start, first + 1)
+
+
+def residual_targets(
+    plan: torch.Tensor,
+    plan_start: int,
+    step: torch.Tensor,
+    policy_action: torch.Tensor,
+    residual_scale: float,
+    max_lead: int = 0,
+) -> torch.Tensor:
+    """A residual policy's action ``[B, J]`` (or ``[B, J + 1]`` with a plan lead) → the action applied.
+
+    Without a lead: a_planner(t) + s·clip(a_policy, −1, 1). With ``max_lead`` K > 0 the last column chooses
+    the lead λ = K·clip(a, 0, 1) control steps, and the correction is added to the planner's action of
+    t + λ: a policy that starts at 0 plays the plan on time; a late world can be met by playing it early.
+    """
+    joints = plan.shape[1]
+    if max_lead:
+        lead = max_lead * policy_action[:, joints].clamp(0.0, 1.0)
+        planner = plan_action_ahead(plan, plan_start, step, lead)
+    else:
+        planner = plan_action(plan, plan_start, step)
+    return residual_action(planner, policy_action[:, :joints], residual_scale)
+
+
 # ----------------------------------------------------------- observations
 def joint_pos_rel(joint_pos: torch.Tensor, default_joint_pos: torch.Tensor) -> torch.Tensor:
     """Joint positions relative to the episode's initial (rest) pose. ``[B, J]``."""

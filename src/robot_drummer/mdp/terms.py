@@ -174,9 +174,9 @@ OBSERVATIONS: tuple[ObservationTerm, ...] = (
     ObservationTerm(
         "last_action",
         lambda v: v.action,
-        lambda o: J,
-        "the policy's previous output a_{t−1} (0 at the start), before clipping (with"
-        " TaskOptions.history_steps K: a_{t−1−K} … a_{t−1}, oldest first)",
+        lambda o: o.action_dim,
+        "the policy's previous output a_{t−1} (0 at the start), before clipping; with TaskOptions.plan_lead the"
+        " lead's action last (with TaskOptions.history_steps K: a_{t−1−K} … a_{t−1}, oldest first)",
         history=True,
     ),
     ObservationTerm(
@@ -224,7 +224,10 @@ OBSERVATIONS: tuple[ObservationTerm, ...] = (
         "planner_targets",
         lambda v: torch.cat([v.planner_action(0), v.planner_action(1)], dim=-1),
         lambda o: 2 * J,
-        "the planner's actions for steps t and t+1 (15 + 15, joint order), from the planner table",
+        "the planner's actions for steps t and t+1 (15 + 15, joint order), from the planner table (with"
+        " TaskOptions.history_steps K: of steps t−K … t, oldest first: against the joint positions' history they"
+        " show how late the robot follows its plan)",
+        history=True,
     ),
 )
 

@@ -135,7 +135,7 @@ class NativeTrainEnv(VecEnv):
         self.model, self.nthread, self.decimation = self.sim.model, self.sim.nthread, task.decimation
         self.latency = torch.tensor([w.action_latency for w in self.worlds])
         self.noise_std = torch.tensor([w.observation_noise for w in self.worlds], dtype=torch.float32)
-        self.num_actions = len(ACTUATED_JOINTS)
+        self.num_actions = task.action_dim
         # As mjlab: ceil(episode_length_s / step_dt), episode_length_s = steps / fps.
         self.max_episode_length_s = max_episode_steps(segments, task) / task.fps
         self.max_episode_length = math.ceil(self.max_episode_length_s / (task.physics_dt * task.decimation))
@@ -159,10 +159,11 @@ class NativeTrainEnv(VecEnv):
             self.plan = torch.tensor(np.asarray(plan.actions()), dtype=torch.float32)
             self.plan_start = plan.start_step
             self.residual_scale = task.residual_scale
+            self.plan_lead = task.plan_lead
         self.action = torch.zeros(n, self.num_actions)
         self.prev_action = torch.zeros(n, self.num_actions)
         # The actions sent to the motors in the last steps (row k: k steps ago), for the action latency.
-        self.sent = torch.zeros(int(self.latency.max()) + 1, n, self.num_actions)
+        self.sent = torch.zeros(int(self.latency.max()) + 1, n, len(ACTUATED_JOINTS))
         self.feet_plan: FeetPlan | None = None  # play on the full kit: the legs' targets (else: the leg pose)
         self.extras: dict = {"log": {}}
         self.step_rewards: dict[str, torch.Tensor] = {}
@@ -214,11 +215,11 @@ class NativeTrainEnv(VecEnv):
         return F.plan_action(self.plan, self.plan_start, self.song.step + offset)
 
     def _simulate(self, actions: torch.Tensor) -> HitState:
-        """Simulate one env step with the policy's ``actions [N, 15]``; the step's hits."""
+        """Simulate one env step with the policy's ``actions [N, TaskOptions.action_dim]``; the step's hits."""
         a = actions.detach().to("cpu", torch.float32)
         self.prev_action, self.action = self.action, a.clone()
         if self.residual:
-            a = F.residual_action(self.planner_action(), a, self.residual_scale)
+            a = F.residual_targets(self.plan, self.plan_start, self.song.step, a, self.residual_scale, self.plan_lead)
         legs = None if self.feet_plan is None else self.feet_plan.targets_at(self.song.step.numpy())
         hits = self.sim.step(F.joint_targets(self.delayed(a).double(), self.scale, self.offset).numpy(), legs)
         self.episode_length_buf += 1
@@ -352,8 +353,8 @@ class NativePlayEnv(NativeTrainEnv):
         return obs
 
     def step(self, action: torch.Tensor) -> TensorDict:  # ty: ignore[incompatible-method-override]
-        """Step every rollout by one env step with ``action [R, 15]``; the next observation (its hits:
-        :meth:`step_hits`)."""
+        """Step every rollout by one env step with ``action [R, TaskOptions.action_dim]``; the next observation
+        (its hits: :meth:`step_hits`)."""
         obs, _, _, _ = super().step(action)
         return obs
 

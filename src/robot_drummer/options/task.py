@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any, Literal, TypeVar, get_args
 from robot_drummer.errors import UsageError
 from robot_drummer.options.fields import knob
 from robot_drummer.planner.params import PlannerParams, PlannerTiming
-from robot_drummer.scene_cfg import DrummerCfg, KitCfg, PDGains, StickCfg
+from robot_drummer.scene_cfg import ACTUATED_JOINTS, DrummerCfg, KitCfg, PDGains, StickCfg
 
 if TYPE_CHECKING:
     from robot_drummer.planner.cfg import PlannerCfg
@@ -122,6 +122,14 @@ class TaskOptions:
         " warm-start (behaviour-clone the planner first)",
     )
     residual_scale: float = knob(0.25, "residual guidance: the largest correction of the planner's action")
+    # A residual bounded by residual_scale cannot move a downstroke by a whole control step; a late world
+    # (action latency) needs the plan played that much earlier.
+    plan_lead: int = knob(
+        0,
+        "residual guidance: one more action chooses how far ahead, 0…K control steps, the planner's actions"
+        " are played (for latency; 0: off, the planner's action of the current step)",
+        metavar="K",
+    )
     # Domain randomization (options.perturb.randomized_world): each training episode in its own world,
     # so that a policy is a closed-loop controller rather than a replay. Evaluation: the nominal world.
     randomize: float = knob(
@@ -178,14 +186,21 @@ class TaskOptions:
         if self.num_segments is not None and self.num_segments < 1:
             raise UsageError("must be >= 1", "num_segments")
         nonnegative = ("tolerance_steps", "lookahead_s", "force_threshold", "lead_in_steps", "tail_steps", "randomize")
-        for name in (*nonnegative, "randomize_latency", "history_steps"):
+        for name in (*nonnegative, "randomize_latency", "history_steps", "plan_lead"):
             if getattr(self, name) < 0:
                 raise UsageError("must be >= 0", name)
+        if self.plan_lead and self.guidance != "residual":
+            raise UsageError("leads the planner's actions: only with --guidance residual", "plan_lead")
         if self.restrike_window < 1:
             raise UsageError("must be >= 1", "restrike_window")
         for name, what in (("observe_velocity", "target velocities are"), ("observe_sticks", "the stick schedule is")):
             if getattr(self, name) and self.observation != "goals":
                 raise UsageError(f"{what} shown with the contact goals (--observation goals)", name)
+
+    @property
+    def action_dim(self) -> int:
+        """The policy's action size: a target per actuated joint, and the plan lead's (``plan_lead`` > 0)."""
+        return len(ACTUATED_JOINTS) + (1 if self.plan_lead else 0)
 
     @property
     def full_kit(self) -> bool:

@@ -23,9 +23,6 @@ from robot_drummer.music.chain import ContactChain
 from robot_drummer.options.evaluate import BASELINES
 from robot_drummer.options.task import TaskOptions
 from robot_drummer.planner.plan import Planner
-from robot_drummer.sim.robot import ACTUATED_JOINTS
-
-ACTION_DIM = len(ACTUATED_JOINTS)
 
 Policy = Callable[[TensorDict], torch.Tensor]
 
@@ -51,16 +48,16 @@ def baseline_policy(
     generator: torch.Generator,
     progress: bool = False,
 ) -> tuple[Policy, Planner | None]:
-    """The baseline ``name``'s policy ``obs -> actions [R, 15]`` for ``env`` (after its reset), and with
-    ``planner`` the planner it plays (built here: its set-up can take minutes; ``progress``: its bars).
+    """The baseline ``name``'s policy ``obs -> actions [R, TaskOptions.action_dim]`` for ``env`` (after its
+    reset), and with ``planner`` the planner it plays (built here: its set-up can take minutes; ``progress``: its bars).
 
     Raises ValueError naming the baselines for an unknown name.
     """
     n = env.num_envs
     if name == "zero":
-        return (lambda obs: torch.zeros(n, ACTION_DIM)), None
+        return (lambda obs: torch.zeros(n, task.action_dim)), None
     if name == "random":
-        return (lambda obs: torch.rand(n, ACTION_DIM, generator=generator) * 2 - 1), None
+        return (lambda obs: torch.rand(n, task.action_dim, generator=generator) * 2 - 1), None
     if name != "planner":
         raise ValueError(f"policy must be a callable or one of {BASELINES}, got {name!r}")
     plan = Planner(chain, task.planner_cfg(), start_step=env.start_step, end_step=env.end_step, progress=progress)

@@ -159,7 +159,11 @@ def make_drumming_env_cfg(
     )
     if plan is not None and opts.guidance == "residual":  # one planner per song, on the env's timeline
         action: mdp.DrummerJointPositionActionCfg = mdp.ResidualJointPositionActionCfg(
-            residual_scale=opts.residual_scale, plan=plan.actions(), plan_start_step=plan.start_step, **action_kw
+            residual_scale=opts.residual_scale,
+            plan_lead=opts.plan_lead,
+            plan=plan.actions(),
+            plan_start_step=plan.start_step,
+            **action_kw,
         )
     else:
         action = mdp.DrummerJointPositionActionCfg(**action_kw)

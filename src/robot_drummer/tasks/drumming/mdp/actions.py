@@ -11,7 +11,9 @@ correction added to the planner drummer's action for the current song step:
 
     a_applied = a_planner(t) + residual_scale · clip(a_policy, −1, 1)
 
-and then goes through the usual q_d = β·a + q0. The policy also observes the
+and then goes through the usual q_d = β·a + q0. With ``TaskOptions(plan_lead=K)`` the policy has one more
+action, the lead λ = K·clip(a, 0, 1) control steps, and a_planner is the planner's action of t + λ
+(:func:`~robot_drummer.functional.mdp.residual_targets`, the native env's too). The policy also observes the
 planner's actions for steps t and t+1 (the term table's ``planner_targets``). The action-rate penalty and the
 ``last_action`` observation see the policy's own (residual) output.
 """
@@ -90,19 +92,32 @@ class ResidualJointPositionAction(DrummerJointPositionAction):
         self._plan = torch.tensor(np.asarray(cfg.plan), dtype=torch.float32, device=self.device)
         self._plan_start = cfg.plan_start_step
         self._residual_scale = cfg.residual_scale
+        self._plan_lead = cfg.plan_lead
+        self._action_dim += 1 if cfg.plan_lead else 0  # the lead's action (the action manager splits by this)
+        self._policy_actions = torch.zeros(self.num_envs, self.action_dim, device=self.device)
 
     def planner_action(self, offset: int = 0) -> torch.Tensor:
         """The planner's action for song step t + offset. Shape: [B, 15]."""
         return F.plan_action(self._plan, self._plan_start, self._song.step + offset)
 
+    @property
+    def raw_action(self) -> torch.Tensor:
+        return self._policy_actions  # regularizers and observations see the residual itself
+
     def process_actions(self, actions: torch.Tensor):
-        super().process_actions(F.residual_action(self.planner_action(), actions, self._residual_scale))
-        self._raw_actions[:] = actions  # regularizers and observations see the residual itself
+        plan = (self._plan, self._plan_start, self._song.step)
+        super().process_actions(F.residual_targets(*plan, actions, self._residual_scale, self._plan_lead))
+        self._policy_actions[:] = actions
+
+    def reset(self, env_ids: torch.Tensor | slice | None = None) -> None:
+        super().reset(env_ids)
+        self._policy_actions[slice(None) if env_ids is None else env_ids] = 0.0
 
 
 @dataclass(kw_only=True)
 class ResidualJointPositionActionCfg(DrummerJointPositionActionCfg):
     residual_scale: float = 0.25
+    plan_lead: int = 0  # the largest lead of the planner's actions (control steps; 0: none, no lead action)
     plan: np.ndarray = field(
         default_factory=lambda: np.zeros((1, 15))
     )  # [S, 15] planner actions of steps plan_start_step…

@@ -1,0 +1,49 @@
+"""The plan lead on the native backend: a lead of k undoes a latency of k (the mjlab action term is the
+same function, lockstep-tested in tests/native/test_equivalence.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from robot_drummer.mdp.layout import LayoutPlan
+from robot_drummer.mdp.terms import TERMS
+from robot_drummer.music.song import load_song
+from robot_drummer.native.env import NativeTrainEnv
+from robot_drummer.options.task import TaskOptions
+
+CHAIN = load_song("builtin:rock-beat").chain
+J = 15
+
+
+def _env(k_max: int) -> tuple[NativeTrainEnv, LayoutPlan]:
+    rows = 400
+    table = 0.3 * np.sin(np.arange(rows)[:, None] * 0.37 + np.arange(J)[None, :])  # a plan that moves every step
+    plan = LayoutPlan(-20, table.astype(np.float32))
+    task = TaskOptions(num_envs=3, guidance="residual", plan_lead=k_max, randomize=1.0, randomize_latency=k_max)
+    return NativeTrainEnv(CHAIN, task, seed=2, plan=plan), plan
+
+
+def _sent(env: NativeTrainEnv) -> np.ndarray:
+    """The motors' targets of this step as actions: (q_d − q0) / β."""
+    return ((torch.from_numpy(env.sim._ctrl[:, 0, env.sim.act]) - env.offset) / env.scale).numpy()
+
+
+@pytest.mark.parametrize("k", [1, 2])
+def test_a_lead_of_k_steps_undoes_a_latency_of_k(k):
+    env, plan = _env(2)
+    try:
+        assert env.num_actions == 16
+        env.latency[:] = k
+        lead = torch.zeros(3, 16)
+        lead[:, J] = k / 2  # λ = 2·clip(k/2, 0, 1) = k
+        for t in range(8):
+            step = env.song.step.numpy().copy()
+            env.step(lead)
+            if t >= k:  # sent k steps ago, for step t − k + k: the plan of this step
+                np.testing.assert_allclose(_sent(env), plan.action_at(step), atol=1e-5)
+        widths = {n: TERMS.observation(n).width(env.task) for n in env.terms}
+        assert widths["last_action"] == 16
+    finally:
+        env.close()
