@@ -8,6 +8,8 @@ iteration's F1.
     python bench/learning_curves.py runs/a runs/b --thresholds 0.5 0.8 0.9 0.95
 
 writes learning_curves.json/.csv (rows: one per run) and .png (the curves) into --out and prints a markdown table.
+``--column`` adds panels of other validation columns to the figure, e.g. a ``train --randomize`` run's
+``"eval_f1[all together]"`` and ``eval_score`` (the thresholds read ``eval_f1``, the nominal world).
 """
 
 from __future__ import annotations
@@ -20,14 +22,14 @@ from pathlib import Path
 from common import save_song_rows
 
 
-def validations(run: Path) -> list[tuple[int, float, float]]:
-    """(iterations trained, wall_s, F1) of each validation in the run's progress.csv, in order."""
+def validations(run: Path, column: str = "eval_f1") -> list[tuple[int, float, float]]:
+    """(iterations trained, wall_s, value of ``column``) of each validation in the run's progress.csv, in order."""
     with open(run / "progress.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
     out = []
     for r in rows:
-        if r.get("eval_f1"):
-            out.append((int(r["iteration"]) + 1, float(r["wall_s"]), float(r["eval_f1"])))
+        if r.get(column):
+            out.append((int(r["iteration"]) + 1, float(r["wall_s"]), float(r[column])))
     return out
 
 
@@ -45,19 +47,21 @@ def summary(run: Path, thresholds: list[float]) -> dict:
     return row
 
 
-def plot(runs: list[Path], path: Path) -> None:
+def plot(runs: list[Path], path: Path, columns: list[str]) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7, 4))
-    for run in runs:
-        curve = validations(run)
-        ax.plot([s / 60 for _, s, _ in curve], [f1 for *_, f1 in curve], marker=".", label=run.name)
-    ax.set(xlabel="train wall clock (min)", ylabel="full-song F1 (validation)", ylim=(0, 1.02))
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    fig, axes = plt.subplots(1, len(columns), figsize=(7 * len(columns), 4), squeeze=False)
+    for ax, column in zip(axes[0], columns, strict=True):
+        for run in runs:
+            curve = validations(run, column)
+            ax.plot([s / 60 for _, s, _ in curve], [f1 for *_, f1 in curve], marker=".", label=run.name)
+        label = "full-song F1 (validation)" if column == "eval_f1" else column
+        ax.set(xlabel="train wall clock (min)", ylabel=label, ylim=(0, 1.02))
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
@@ -68,16 +72,24 @@ def main() -> int:
     ap.add_argument("runs", nargs="+", help="run directories (each with a progress.csv)")
     ap.add_argument("--thresholds", type=float, nargs="+", default=[0.5, 0.8, 0.9, 0.95])
     ap.add_argument("--out", default="bench/results/learning_curves")
+    ap.add_argument("--column", nargs="+", default=[], help="more progress.csv columns to plot, a panel each")
     args = ap.parse_args()
     runs = [Path(r) for r in args.runs]
     missing = [str(r) for r in runs if not (r / "progress.csv").is_file()]
     if missing:
         print(f"error: no progress.csv in {', '.join(missing)}", file=sys.stderr)
         return 2
+    for r in runs:
+        with open(r / "progress.csv", newline="") as fh:
+            header = next(csv.reader(fh), [])
+        unknown = [c for c in args.column if c not in header]
+        if unknown:
+            print(f"error: {r / 'progress.csv'} has no column {', '.join(unknown)}", file=sys.stderr)
+            return 2
     rows = [summary(r, args.thresholds) for r in runs]
     if save_song_rows(args.out, "learning_curves", rows) is None:
         return 2
-    plot(runs, Path(args.out) / "learning_curves.png")
+    plot(runs, Path(args.out) / "learning_curves.png", ["eval_f1", *args.column])
     cols = [f"s_to_{t:g}" for t in args.thresholds]
     print("| run | " + " | ".join(f"s to F1 ≥ {t:g}" for t in args.thresholds) + " | iterations | wall s | last F1 |")
     print("| --- |" + " ---: |" * (len(cols) + 3))

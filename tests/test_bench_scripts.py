@@ -239,7 +239,8 @@ def test_robustness_benchmark_plays_several_checkpoints_and_the_guide_of_a_run(t
 def test_learning_curves_reads_when_each_threshold_was_first_reached(tmp_path, monkeypatch, capsys):
     run = tmp_path / "run"
     run.mkdir()
-    rows = ["iteration,wall_s,eval_f1", "0,1.0,", "24,30.0,0.40", "49,60.0,0.85", "74,90.0,0.80", "99,120.0,0.93"]
+    rows = ["iteration,wall_s,eval_f1,eval_score", "0,1.0,,", "24,30.0,0.40,0.3", "49,60.0,0.85,0.5"]
+    rows += ["74,90.0,0.80,0.6", "99,120.0,0.93,0.7"]
     (run / "progress.csv").write_text("\n".join(rows) + "\n")
     out = tmp_path / "lc"
     argv = [str(run), "--thresholds", "0.5", "0.9", "0.99", "--out", str(out)]
@@ -250,6 +251,10 @@ def test_learning_curves_reads_when_each_threshold_was_first_reached(tmp_path, m
     assert "| run | 60 | 120 | — | 100 | 120 | 0.930 |" in capsys.readouterr().out
     assert (out / "learning_curves.png").is_file()
     assert bench_main("learning_curves", [str(tmp_path)], monkeypatch) == 2  # not a run
+    (out / "learning_curves.png").unlink()
+    assert bench_main("learning_curves", [*argv, "--column", "eval_score"], monkeypatch) == 0  # a panel more
+    assert (out / "learning_curves.png").is_file()
+    assert bench_main("learning_curves", [*argv, "--column", "eval_f1[nominal]"], monkeypatch) == 2  # not there
 
 
 @pytest.mark.slow
