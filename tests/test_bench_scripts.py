@@ -379,3 +379,25 @@ def test_compare_applies_the_tolerance_rule(tmp_path, monkeypatch, capsys):
     assert "s0 lost 0.030" in capsys.readouterr().out
     assert bench_main("compare", [before, write("velocity_down", [0.90, 0.80, 0.95], r=0.4)], monkeypatch) == 1
     assert bench_main("compare", [before, str(tmp_path / "nowhere")], monkeypatch) == 2
+
+
+def test_paper_tables_puts_each_variants_f1_beside_the_papers(tmp_path, monkeypatch, capsys):
+    grid = tmp_path / "reward-ablation"
+    (grid / "report").mkdir(parents=True)
+    head = "variant,label,song,f1_mean,f1_std,seeds,precision_mean,recall_mean,onset_f1_mean"
+    cells = [
+        "full,full reward,x/a.mid,0.9,0.02,2,,,",
+        "full,full reward,x/b.mid,0.7,0.1,2,,,",
+        "correct-only,correct only,x/a.mid,,,0,,,",
+        "correct-only,correct only,x/b.mid,0.3,0.0,1,,,",
+    ]
+    (grid / "report" / "variants.csv").write_text("\n".join([head, *cells]) + "\n")
+    out = tmp_path / "pt"
+    assert bench_main("paper_tables", [str(grid), "--out", str(out)], monkeypatch) == 0
+    rows = {r["variant"]: r for r in json.loads((out / "paper_tables.json").read_text())["rows"]}
+    assert rows["full"]["f1_mean_over_songs"] == pytest.approx(0.8)
+    assert (rows["full"]["paper_min"], rows["full"]["paper_max"]) == (0.88, 0.99)  # the paper's Table II
+    assert rows["correct-only"]["f1[a]"] is None and rows["correct-only"]["f1_mean_over_songs"] == 0.3
+    printed = capsys.readouterr().out
+    assert "| full reward (`full`) | 0.90 ± 0.02 (2) | 0.70 ± 0.10 (2) | 0.80 | 0.88–0.99 | 0.92 |" in printed
+    assert bench_main("paper_tables", [str(tmp_path)], monkeypatch) == 2  # no report
