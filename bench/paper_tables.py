@@ -85,7 +85,8 @@ def main() -> int:
     grids = [Path(g) for g in args.grids]
     missing = [str(g) for g in grids if not (g / "report" / "variants.csv").is_file()]
     if missing:
-        print(f"error: no report/variants.csv in {', '.join(missing)} (run robot-drummer report first)", file=sys.stderr)
+        hint = "run robot-drummer report first"
+        print(f"error: no report/variants.csv in {', '.join(missing)} ({hint})", file=sys.stderr)
         return 2
     tables = {g.name: grid_rows(g) for g in grids}
     rows = [r for t in tables.values() for r in t]
