@@ -59,7 +59,9 @@ def plot(runs: list[Path], path: Path, columns: list[str]) -> None:
             curve = validations(run, column)
             ax.plot([s / 60 for _, s, _ in curve], [f1 for *_, f1 in curve], marker=".", label=run.name)
         label = "full-song F1 (validation)" if column == "eval_f1" else column
-        ax.set(xlabel="train wall clock (min)", ylabel=label, ylim=(0, 1.02))
+        ax.set(xlabel="train wall clock (min)", ylabel=label)
+        if column.startswith("eval_f1"):  # an F1; eval_score is nominal F1 − 1 below its floor: autoscaled
+            ax.set_ylim(0, 1.02)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     fig.tight_layout()

@@ -62,12 +62,14 @@ def grid_rows(exp_dir: Path) -> list[dict]:
 
 
 def markdown(rows: list[dict]) -> str:
-    songs = [k[3:-1] for k in rows[0] if k.startswith("f1[")]
+    songs = list(dict.fromkeys(k[3:-1] for r in rows for k in r if k.startswith("f1[")))
     head = "| variant | " + " | ".join(songs) + " | ours: mean | paper: range over 6 songs | paper: mean |"
     lines = [head, "| --- |" + " ---: |" * (len(songs) + 3)]
     for r in rows:
         cells = [
-            "—" if r[f"f1[{s}]"] is None else f"{r[f'f1[{s}]']:.2f} ± {r[f'std[{s}]'] or 0:.2f} ({r[f'seeds[{s}]']})"
+            "—"
+            if r.get(f"f1[{s}]") is None
+            else f"{r[f'f1[{s}]']:.2f} ± {r[f'std[{s}]'] or 0:.2f} ({r[f'seeds[{s}]']})"
             for s in songs
         ]
         mean = "—" if r["f1_mean_over_songs"] is None else f"{r['f1_mean_over_songs']:.2f}"
@@ -88,7 +90,7 @@ def main() -> int:
         hint = "run robot-drummer report first"
         print(f"error: no report/variants.csv in {', '.join(missing)} ({hint})", file=sys.stderr)
         return 2
-    tables = {g.name: grid_rows(g) for g in grids}
+    tables = {g.name: t for g in grids if (t := grid_rows(g))}
     rows = [r for t in tables.values() for r in t]
     if save_song_rows(args.out, "paper_tables", rows) is None:
         return 2

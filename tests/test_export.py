@@ -101,18 +101,20 @@ def test_export_matches_the_torch_actor_on_a_rollout(run, tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_export_of_a_residual_run_says_the_output_is_a_correction(run, tmp_path, capsys):
+@pytest.mark.parametrize("lead", [0, 2])
+def test_export_of_a_residual_run_says_the_output_is_a_correction(run, tmp_path, capsys, lead):
     from robot_drummer.atomic import write_json
     from robot_drummer.runs import make_actor, new_run_config
 
     cfg, chain = load_run(run)
     res = tmp_path / "residual"
     res.mkdir()
-    rcfg = new_run_config(cfg.song, cfg.task.replace(guidance="residual"))
+    rcfg = new_run_config(cfg.song, cfg.task.replace(guidance="residual", plan_lead=lead))
     write_json(res / "run.json", rcfg.to_json())
     shutil.copy(run / "chain.npz", res / "chain.npz")
-    obs_dim = 225 + 30  # planner_targets: a_planner(t), a_planner(t+1)
-    actor = make_actor(rcfg.ppo, obs_dim, 15)
+    # planner_targets: a_planner(t), a_planner(t+1); with a lead, last_action shows its action too.
+    obs_dim = 225 + 30 + (1 if lead else 0)
+    actor = make_actor(rcfg.ppo, obs_dim, rcfg.task.action_dim)
     torch.save({"actor_state_dict": actor.state_dict(), "iter": 0}, res / "model_0.pt")
 
     assert main(["export", str(res)]) == 0, capsys.readouterr().err
@@ -120,6 +122,7 @@ def test_export_of_a_residual_run_says_the_output_is_a_correction(run, tmp_path,
     assert meta["action"]["output_is"].startswith("a correction")
     r = meta["residual"]
     assert r["residual_scale"] == rcfg.task.residual_scale and "clip(a_policy" in r["formula"]
+    assert r["plan_lead"] == lead and meta["onnx"]["output"]["shape"] == ["batch", 15 + (1 if lead else 0)]
     assert meta["observation"]["terms"][-1] == {
         **meta["observation"]["terms"][-1],
         "name": "planner_targets",
@@ -135,7 +138,8 @@ def test_export_of_a_residual_run_says_the_output_is_a_correction(run, tmp_path,
     x = np.asarray([meta["observation"]["initial_observation"]], dtype=np.float32)
     with torch.no_grad():
         want = actor(TensorDict({"actor": torch.from_numpy(x)}, batch_size=[1])).numpy()
-    assert np.abs(onnx_run.run(None, {INPUT_NAME: x})[0] - want).max() <= 1e-5
+    got = onnx_run.run(None, {INPUT_NAME: x})[0]
+    assert got.shape == (1, rcfg.task.action_dim) and np.abs(got - want).max() <= 1e-5
 
 
 def test_export_bad_input_one_line_exit_2_no_files(run, tmp_path, capsys):

@@ -117,6 +117,19 @@ def test_a_format_11_latency_switch_becomes_the_largest_latency_it_drew():
         assert RunConfig.from_json(new).task.plan_lead == 0  # format 13
 
 
+def test_a_format_12_residual_run_with_a_history_is_refused():
+    base = {
+        "format_version": 12,
+        "song": "builtin:rock-beat",
+        "songs": ["builtin:rock-beat"],
+        "ppo": {"hidden_dims": [8]},
+    }
+    assert upgrade_run_json({**base, "task": {"guidance": "residual"}})["format_version"] == 13
+    assert upgrade_run_json({**base, "task": {"history_steps": 2}})["format_version"] == 13
+    with pytest.raises(ValueError, match="train it again"):
+        upgrade_run_json({**base, "task": {"guidance": "residual", "history_steps": 2}})
+
+
 def test_a_run_before_format_8_keeps_a_planner_without_edge_margin():
     old = {"format_version": 7, "song": "builtin:rock-beat", "songs": ["builtin:rock-beat"], "backend": "native",
            "task": {"planner": {"timing": "best", "edge_margin": 1}}, "ppo": {"hidden_dims": [8]}}  # fmt: skip

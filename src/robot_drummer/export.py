@@ -7,8 +7,8 @@
   mjlab's runner exports): the empirical observation normalizer, the MLP and
   the Gaussian head's mean — the deterministic action. Opset
   :data:`ONNX_OPSET`, one input ``obs`` ``float32 [batch, D]`` (raw, not
-  normalized), one output ``actions`` ``float32 [batch, 15]``; the batch axis
-  is dynamic. The legacy TorchScript exporter (``dynamo=False``) is used, as
+  normalized), one output ``actions`` ``float32 [batch, A]`` (A = TaskOptions.action_dim: 15, one more
+  with a plan lead); the batch axis is dynamic. The legacy TorchScript exporter (``dynamo=False``) is used, as
   mjlab's ``export_policy_to_onnx`` does.
 * the metadata (also attached to the ONNX file's ``metadata_props`` with
   mjlab's ``attach_metadata_to_onnx``, under mjlab's key names) says how to
@@ -42,7 +42,8 @@ if TYPE_CHECKING:  # the simulator stack loads only once the run is known to be 
 ONNX_OPSET = 18
 INPUT_NAME = "obs"
 OUTPUT_NAME = "actions"
-METADATA_FORMAT = 1
+# 2: a residual run's plan_lead and plan_lead_formula; the output has one more column with a plan lead.
+METADATA_FORMAT = 2
 DEFAULT_NAME = "policy.onnx"
 
 
@@ -56,6 +57,7 @@ class ExportResult:
     metadata: Path
     checkpoint: Path
     obs_dim: int
+    action_dim: int
 
 
 def observation_layout(task) -> list[dict]:
@@ -162,7 +164,7 @@ def export_policy(
     finally:
         tmp_onnx.unlink(missing_ok=True)
         tmp_meta.unlink(missing_ok=True)
-    return ExportResult(out, meta_path, ckpt, obs_dim)
+    return ExportResult(out, meta_path, ckpt, obs_dim, cfg.task.action_dim)
 
 
 def _write_onnx(actor, path: Path, meta: dict) -> None:
@@ -287,8 +289,8 @@ def metadata(
             "plan_lead": task.plan_lead,
             "plan_lead_formula": "with plan_lead K > 0 the output's last column l is a lead λ = K·clip(l, 0, 1) "
             "control steps, and a_planner is interpolated linearly at song step t + λ",
-            "planner_inputs": "observation term planner_targets = [a_planner(t), a_planner(t+1)]; the last_action "
-            "term is the policy's own output a_policy",
+            "planner_inputs": "observation term planner_targets = [a_planner(t), a_planner(t+1)] (with a history: "
+            "of each of the last K + 1 steps, oldest first); the last_action term is the policy's own output a_policy",
             "planner_actions_start_step": int(plan.start_step),
             "planner_actions": np.asarray(plan.actions()).round(6).tolist(),
             "planner_actions_note": "row k is a_planner at song step start_step + k; steps outside use the first "

@@ -194,6 +194,10 @@ def upgrade_run_json(d: dict) -> dict:
         d["task"] = task
         version = 12
     if version == 12:  # no plan lead (its default)
+        task = d.get("task", {})
+        if task.get("guidance") == "residual" and task.get("history_steps", 0) > 0:
+            raise ValueError("a format-12 residual run with a history: its observation (planner_targets without "
+                             "their history) is no longer built; train it again")  # fmt: skip
         version = 13
     d["format_version"] = version
     return d

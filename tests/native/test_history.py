@@ -34,6 +34,9 @@ def test_the_history_widens_exactly_the_joint_positions_and_the_last_action():
     widths = {n: TERMS.observation(n).width(plain) for n in TERMS.observation_terms(plain)}
     widths3 = {n: TERMS.observation(n).width(hist) for n in TERMS.observation_terms(hist)}
     assert widths3 == {**widths, "joint_pos": 3 * J, "last_action": 3 * J}
+    guided = TaskOptions(history_steps=2, guidance="residual", plan_lead=1)  # + the planner's targets, the lead
+    got = {n: TERMS.observation(n).width(guided) for n in TERMS.observation_terms(guided)}
+    assert got == {**widths, "joint_pos": 3 * J, "last_action": 3 * (J + 1), "planner_targets": 3 * 2 * J}
 
 
 @pytest.mark.slow

@@ -45,5 +45,7 @@ def test_a_lead_of_k_steps_undoes_a_latency_of_k(k):
                 np.testing.assert_allclose(_sent(env), plan.action_at(step), atol=1e-5)
         widths = {n: TERMS.observation(n).width(env.task) for n in env.terms}
         assert widths["last_action"] == 16
+        with pytest.raises(ValueError, match="width 16"):  # a policy of another action size, as mjlab refuses it
+            env.step(torch.zeros(3, 15))
     finally:
         env.close()

@@ -12,7 +12,7 @@ from robot_drummer.options.task import TaskOptions
 from robot_drummer.planner.plan import Planner
 from robot_drummer.tasks.drumming.baselines import BASELINES, baseline_policy
 
-ACTION_DIM = TaskOptions().action_dim
+ACTION_DIM = TaskOptions().action_dim  # 15: the joints (with a plan lead, 16: test below)
 
 
 def _chain() -> ContactChain:
@@ -47,6 +47,9 @@ def test_zero_and_random():
     assert first.shape == (3, ACTION_DIM) and first.min() >= -1 and first.max() <= 1
     assert first.std() > 0.3 and not torch.equal(first, second)  # uniform in [-1, 1], fresh every step
     assert torch.equal(first, b(None)) and torch.equal(second, b(None))  # the seed decides
+    led = TaskOptions(guidance="residual", plan_lead=2)  # the guide of a plan-lead run: zero correction, no lead
+    zero, _ = baseline_policy("zero", chain, led, FakeEnv(chain, led), torch.Generator())
+    assert torch.equal(zero(None), torch.zeros(3, 16))
 
 
 def test_planner_plays_its_table_at_the_envs_song_step():

@@ -71,7 +71,7 @@ class Export(Command):
 
         args = self.args
         res = export_policy(self.run_dir, self.onnx, args.checkpoint, progress=not args.no_progress)
-        print(f"exported {res.checkpoint} (observation size {res.obs_dim}, 15 actions)")
+        print(f"exported {res.checkpoint} (observation size {res.obs_dim}, {res.action_dim} actions)")
         print(f"  {res.onnx}")
         print(f"  {res.metadata}")
         return 0

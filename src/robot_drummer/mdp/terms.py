@@ -225,8 +225,8 @@ OBSERVATIONS: tuple[ObservationTerm, ...] = (
         lambda v: torch.cat([v.planner_action(0), v.planner_action(1)], dim=-1),
         lambda o: 2 * J,
         "the planner's actions for steps t and t+1 (15 + 15, joint order), from the planner table (with"
-        " TaskOptions.history_steps K: of steps t−K … t, oldest first: against the joint positions' history they"
-        " show how late the robot follows its plan)",
+        " TaskOptions.history_steps K: this pair of each of the steps t−K … t, oldest first: against the joint"
+        " positions' history they show how late the robot follows its plan)",
         history=True,
     ),
 )

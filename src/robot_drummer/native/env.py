@@ -217,6 +217,10 @@ class NativeTrainEnv(VecEnv):
     def _simulate(self, actions: torch.Tensor) -> HitState:
         """Simulate one env step with the policy's ``actions [N, TaskOptions.action_dim]``; the step's hits."""
         a = actions.detach().to("cpu", torch.float32)
+        if a.shape[-1] != self.num_actions:  # as mjlab's action manager
+            raise ValueError(
+                f"expected actions of width {self.num_actions} (TaskOptions.action_dim), got {a.shape[-1]}"
+            )
         self.prev_action, self.action = self.action, a.clone()
         if self.residual:
             a = F.residual_targets(self.plan, self.plan_start, self.song.step, a, self.residual_scale, self.plan_lead)

@@ -148,8 +148,8 @@ class TaskOptions:
     # A short history lets a policy tell a late world (action latency) from the nominal one.
     history_steps: int = knob(
         0,
-        "the observation also shows the joint positions and the actions of this many past control steps"
-        " (0: none, the paper's observation)",
+        "the observation also shows the joint positions and the actions (and a residual's planner targets) of"
+        " this many past control steps (0: none, the paper's observation)",
         flag="history",
         metavar="K",
     )
