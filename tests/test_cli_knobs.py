@@ -117,8 +117,8 @@ def test_each_flag_sets_its_field(s):
         with pytest.raises(UsageError, match="task.drum_kit full: training on the full kit"):
             new_run_config("builtin:rock-beat", changes=changes)
         return
-    if s.path == "task.plan_lead":  # it leads the planner's actions: refused without them
-        with pytest.raises(UsageError, match="plan_lead .*only with --guidance residual"):
+    if s.path in ("task.plan_lead", "task.observe_tracking"):  # they read the planner: refused without one
+        with pytest.raises(UsageError, match=f"{s.path.split('.')[1]} .*only with --guidance residual"):
             new_run_config("builtin:rock-beat", changes=changes)
         changes["task.guidance"] = "residual"
     cfg = new_run_config("builtin:rock-beat", changes=changes)

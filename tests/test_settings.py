@@ -50,6 +50,7 @@ DERIVED = {
 REFUSED = {
     "task.drum_kit": "training on the full kit is not built",
     "task.plan_lead": "only with --guidance residual",
+    "task.observe_tracking": "only with --guidance residual",
 }
 
 OPTION_SETTINGS = tuple(s for s in RUN_SETTINGS if s.path.startswith(("task.", "ppo.")))

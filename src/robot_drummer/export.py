@@ -42,7 +42,8 @@ if TYPE_CHECKING:  # the simulator stack loads only once the run is known to be 
 ONNX_OPSET = 18
 INPUT_NAME = "obs"
 OUTPUT_NAME = "actions"
-# 2: a residual run's plan_lead and plan_lead_formula; the output has one more column with a plan lead.
+# 2: a residual run's plan_lead and plan_lead_formula (the output has one more column with a plan lead), and
+#    with observe_tracking its planner_joint_positions.
 METADATA_FORMAT = 2
 DEFAULT_NAME = "policy.onnx"
 
@@ -296,4 +297,9 @@ def metadata(
             "planner_actions_note": "row k is a_planner at song step start_step + k; steps outside use the first "
             "or last row",
         }
+        if task.observe_tracking:  # the plan_tracking term reads the planner's performance
+            meta["residual"]["planner_joint_positions"] = np.asarray(plan.states()[0]).round(6).tolist()
+            meta["residual"]["planner_joint_positions_note"] = (
+                "row k: the planner's joint positions at the start of song step start_step + k (plan_tracking)"
+            )
     return meta

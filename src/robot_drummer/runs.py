@@ -60,7 +60,8 @@ CKPT_RE = re.compile(r"model_(\d+)\.pt$")
 # 11: preset (the named configuration the run started from; earlier runs recorded only its values: null).
 # 12: task.randomize_latency is the largest latency drawn (steps), was a switch (0…round(randomize));
 #     task.history_steps (0 before).
-# 13: task.plan_lead (0 before); with task.history_steps the planner_targets term shows its history too
+# 13: task.plan_lead (0 before), task.observe_tracking (off before); with task.history_steps the
+#     planner_targets term shows its history too
 #     (a format-12 residual run with a history observed the current targets only: it no longer loads).
 FORMAT_VERSION = 13
 

@@ -41,3 +41,6 @@ def test_the_lead_is_one_more_action_and_only_for_a_residual():
         with pytest.raises(UsageError) as err:
             bad.validate()
         assert err.value.setting == "plan_lead"
+    with pytest.raises(UsageError) as err:
+        TaskOptions(observe_tracking=True).validate()
+    assert err.value.setting == "observe_tracking"

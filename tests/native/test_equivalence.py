@@ -87,8 +87,10 @@ def test_lockstep_native_env_steps_as_the_mjlab_env():
     reset_diff, out = lockstep(chain, dynamics, steps=40)
     assert reset_diff < 1e-5 and max(d for d, _, _ in out) <= CONTACT_TOL
 
-    # … with the plan lead's action, and the planner targets' history.
-    variant = TaskOptions(num_envs=1, observation="phase", guidance="residual", plan_lead=2, history_steps=1)
+    # … with the plan lead's action, the planner targets' history and the tracking term.
+    variant = TaskOptions(
+        num_envs=1, observation="phase", guidance="residual", plan_lead=2, history_steps=1, observe_tracking=True
+    )
     reset_diff, out = lockstep(load_song("builtin:fill-groove").chain, variant, steps=60)
     assert reset_diff < 1e-5
     assert max(d for d, _, _ in out) <= CONTACT_TOL

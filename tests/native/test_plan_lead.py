@@ -1,5 +1,6 @@
-"""The plan lead on the native backend: a lead of k undoes a latency of k (the mjlab action term is the
-same function, lockstep-tested in tests/native/test_equivalence.py)."""
+"""The plan lead and the tracking observation on the native backend: a lead of k undoes a latency of k, and
+the tracking term is the joints against the planner's performance (the mjlab backend computes both with the
+same functions, lockstep-tested in tests/native/test_equivalence.py)."""
 
 from __future__ import annotations
 
@@ -17,11 +18,14 @@ CHAIN = load_song("builtin:rock-beat").chain
 J = 15
 
 
-def _env(k_max: int) -> tuple[NativeTrainEnv, LayoutPlan]:
+def _env(k_max: int, **task_kw) -> tuple[NativeTrainEnv, LayoutPlan]:
     rows = 400
     table = 0.3 * np.sin(np.arange(rows)[:, None] * 0.37 + np.arange(J)[None, :])  # a plan that moves every step
-    plan = LayoutPlan(-20, table.astype(np.float32))
-    task = TaskOptions(num_envs=3, guidance="residual", plan_lead=k_max, randomize=1.0, randomize_latency=k_max)
+    qpos = 0.2 * np.cos(np.arange(rows)[:, None] * 0.21 + np.arange(J)[None, :])  # … and its "performance"
+    plan = LayoutPlan(-20, table.astype(np.float32), qpos.astype(np.float32), np.zeros_like(qpos, np.float32))
+    task = TaskOptions(
+        num_envs=3, guidance="residual", plan_lead=k_max, randomize=1.0, randomize_latency=k_max, **task_kw
+    )
     return NativeTrainEnv(CHAIN, task, seed=2, plan=plan), plan
 
 
@@ -47,5 +51,26 @@ def test_a_lead_of_k_steps_undoes_a_latency_of_k(k):
         assert widths["last_action"] == 16
         with pytest.raises(ValueError, match="width 16"):  # a policy of another action size, as mjlab refuses it
             env.step(torch.zeros(3, 15))
+    finally:
+        env.close()
+
+
+def test_the_tracking_term_is_the_joints_against_the_planners_performance_oldest_first():
+    env, plan = _env(0, history_steps=2, observe_tracking=True)
+    try:
+        env.noise_std[:] = 0.0  # the randomized worlds' observation noise would blur the comparison
+        start = 0
+        for name in env.terms:
+            if name == "plan_tracking":
+                break
+            start += TERMS.observation(name).width(env.task)
+        for _ in range(4):
+            obs = env.step(torch.zeros(3, J))[0]["actor"]
+            q = torch.from_numpy(env.sim.joint_pos).float()
+            t = env.song.step.numpy()
+            qpos, _ = plan.states()
+            rows = [qpos[np.clip(t - j - plan.start_step, 0, len(qpos) - 1)] for j in (2, 1, 0)]
+            want = torch.cat([q - torch.from_numpy(r) for r in rows], dim=-1)
+            torch.testing.assert_close(obs[:, start : start + 3 * J], want, atol=1e-5, rtol=0)
     finally:
         env.close()

@@ -60,7 +60,7 @@ def plan_for_env(
     """
     if not needs_plan(opts, play):
         return None
-    states = opts.planner_state_init and not play
+    states = (opts.planner_state_init and not play) or opts.observe_tracking
     return plan_layout(song_layout(chain, opts), opts.planner_cfg(), states=states, progress=progress)
 
 
@@ -124,4 +124,6 @@ def song_cfg(
         cfg.start_qpos, cfg.start_qvel = plan.states()
         cfg.start_states_step = plan.start_step
         cfg.joint_names = tuple(ACTUATED_JOINTS)
+    if plan is not None and opts.observe_tracking:
+        cfg.track_qpos, cfg.track_step = plan.states()[0], plan.start_step
     return cfg, segments

@@ -62,6 +62,10 @@ class SongCfg:
     joint_names: tuple[str, ...] = ()
     # The stick schedule (TaskOptions.observe_sticks; None: not shown): [T, 2·6] target rows per stick.
     stick_targets: np.ndarray | None = None
+    # The planner's performance for the tracking observation (TaskOptions.observe_tracking; None: not
+    # shown): joint positions [S, J] at the start of timeline steps track_step …
+    track_qpos: np.ndarray | None = None
+    track_step: int = 0
 
     def fields(self) -> dict[str, Any]:
         """The fields by name (no copies: the arrays are shared)."""
@@ -124,6 +128,10 @@ class SongTimeline:
         if cfg.start_qpos is not None and cfg.start_qvel is not None:
             self.start_qpos = torch.tensor(np.asarray(cfg.start_qpos), dtype=torch.float32, device=dev)
             self.start_qvel = torch.tensor(np.asarray(cfg.start_qvel), dtype=torch.float32, device=dev)
+        self.track_step = cfg.track_step
+        self.track_qpos = None
+        if cfg.track_qpos is not None:
+            self.track_qpos = torch.tensor(np.asarray(cfg.track_qpos), dtype=torch.float32, device=dev)
         # Per song, (TP, FP, FN) of the paper's metric over the song steps played since
         # the last pop_counts(): the training F1, computed as evaluate computes it.
         self.counts = torch.zeros(self.num_songs, 3, device=dev)
@@ -212,6 +220,16 @@ class SongTimeline:
         self.end_step[env_ids] = self.seg_end_step[self.segment[env_ids]] + self.tail_steps
         self.hit_history[env_ids] = False
         self.fresh[env_ids] = True
+
+    def tracking(self, joint_pos: torch.Tensor, frames: int) -> torch.Tensor:
+        """``[B, frames·J]``: q − q_plan(t − j) for j = frames − 1 … 0 (oldest first), q_plan(s) the planner's
+        performance at the start of step s (held at its ends). On time the last frame is near 0; a world k
+        steps late is nearest the plan k frames back."""
+        if self.track_qpos is None:
+            raise ValueError("this song state has no planner performance (SongCfg.track_qpos)")
+        last = len(self.track_qpos) - 1
+        rows = [self.track_qpos[(self.step - j - self.track_step).clamp(0, last)] for j in range(frames - 1, -1, -1)]
+        return torch.cat([joint_pos - r for r in rows], dim=-1)
 
     def start_state(self, start: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor] | None:
         """Planner state initialization: (qpos, qvel) ``[n, J]`` of the planner's performance at ``start``."""

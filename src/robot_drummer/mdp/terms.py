@@ -229,6 +229,15 @@ OBSERVATIONS: tuple[ObservationTerm, ...] = (
         " positions' history they show how late the robot follows its plan)",
         history=True,
     ),
+    ObservationTerm(
+        "plan_tracking",
+        lambda v, frames: v.song.tracking(v.joint_pos, frames),
+        lambda o: J * (o.history_steps + 1),
+        "q − q_plan(t − j) of the 15 joints (rad), j = K … 0 (oldest first; K = TaskOptions.history_steps):"
+        " the joints against the planner's performance (its joint positions at the start of step t − j)",
+        sensed=True,
+        params=lambda o: {"frames": o.history_steps + 1},
+    ),
 )
 
 
@@ -257,6 +266,8 @@ class TermTable:
         if opts.observe_sticks:  # validate(): only with the contact goals
             song = (*song, "stick_goals")
         guided = ("planner_targets",) if opts.guidance == "residual" else ()
+        if opts.observe_tracking:  # validate(): only with residual guidance
+            guided = (*guided, "plan_tracking")
         return ("joint_pos", "joint_vel", "last_action", "drum_positions", "stick_tips", *song, *guided)
 
     def rewards_of(self, opts: TaskOptions) -> list[tuple[RewardTerm, float, dict[str, Any]]]:

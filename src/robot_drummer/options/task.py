@@ -130,6 +130,12 @@ class TaskOptions:
         " are played (for latency; 0: off, the planner's action of the current step)",
         metavar="K",
     )
+    # How many steps behind its plan the arm moves (a late world) is hard to read from raw histories.
+    observe_tracking: bool = knob(
+        False,
+        "residual guidance: the observation also shows q − q_plan(t − j), j = 0…K (K: --history), the joints"
+        " against the planner's performance of the last K + 1 steps (off: not shown)",
+    )
     # Domain randomization (options.perturb.randomized_world): each training episode in its own world,
     # so that a policy is a closed-loop controller rather than a replay. Evaluation: the nominal world.
     randomize: float = knob(
@@ -191,6 +197,8 @@ class TaskOptions:
                 raise UsageError("must be >= 0", name)
         if self.plan_lead and self.guidance != "residual":
             raise UsageError("leads the planner's actions: only with --guidance residual", "plan_lead")
+        if self.observe_tracking and self.guidance != "residual":
+            raise UsageError("shows the planner's performance: only with --guidance residual", "observe_tracking")
         if self.restrike_window < 1:
             raise UsageError("must be >= 1", "restrike_window")
         for name, what in (("observe_velocity", "target velocities are"), ("observe_sticks", "the stick schedule is")):
