@@ -40,7 +40,8 @@ class PPOOptions:
     critic_warmup: int = knob(
         0, "update only the value function for the first N iterations, the actor as it starts (residual RL's burn-in)"
     )
-    # Exploration that keeps timing: noise correlated over a stroke's steps (tasks/drumming/rl/noise.py).
+    # Noise correlated over a stroke's steps (tasks/drumming/rl/noise.py). Off by default: on a residual with
+    # --randomize it kept nominal timing worse than white noise (BENCHMARKS.md, "Robust residual RL").
     noise_beta: float = knob(
         0.0,
         "exploration noise with power spectrum 1/f^B over time (0: white, rsl_rl's; 0.5: Hollenstein et al."
