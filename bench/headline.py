@@ -282,12 +282,16 @@ def rows(doc: str) -> list[Row]:
     songs = [plain(r[0]) for r in rob.rows]
 
     def per_song(column: str) -> str:
-        return " / ".join(first(rob.cell(song, column)) for song in songs)
+        def cell(song: str) -> str:  # a run that kept its guide (iteration 0): the planner's table, not RL
+            kept_guide = column.startswith("kept") and plain(rob.cell(song, "kept at iteration")).startswith("0")
+            return first(rob.cell(song, column)) + (" (the guide)" if kept_guide else "")
+
+        return " / ".join(cell(song) for song in songs)
 
     out.append(
         Row(
             f"Residual RL with domain randomization, the checkpoint kept on the perturbation suite, on "
-            f"{len(songs)} GMD grooves ({', '.join(songs)}): every perturbation at once (weaker motors, doubled "
+            f"{len(songs)} songs ({', '.join(songs)}): every perturbation at once (weaker motors, doubled "
             "damping, a moved kit, heavier sticks, observation noise)",
             f"F1 {per_song('kept all together')}, the planner {per_song('planner all together')}, the last "
             f"iteration {per_song('last all together')}; nominal world {per_song('kept nominal')} against the "
