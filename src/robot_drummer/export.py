@@ -300,6 +300,7 @@ def metadata(
         if task.observe_tracking:  # the plan_tracking term reads the planner's performance
             meta["residual"]["planner_joint_positions"] = np.asarray(plan.states()[0]).round(6).tolist()
             meta["residual"]["planner_joint_positions_note"] = (
-                "row k: the planner's joint positions at the start of song step start_step + k (plan_tracking)"
+                "row k: the planner's joint positions at the start of song step start_step + k (plan_tracking); "
+                "steps outside use the first or last row"
             )
     return meta

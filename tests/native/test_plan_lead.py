@@ -74,3 +74,38 @@ def test_the_tracking_term_is_the_joints_against_the_planners_performance_oldest
             torch.testing.assert_close(obs[:, start : start + 3 * J], want, atol=1e-5, rtol=0)
     finally:
         env.close()
+
+
+def test_the_tracking_terms_noise_is_one_draw_per_reading_of_q():
+    row = TERMS.observation("plan_tracking")
+    gen = torch.Generator().manual_seed(0)
+    noise = row.noise((4, 3 * J), lambda s: torch.randn(s, generator=gen))
+    assert noise.shape == (4, 3 * J) and noise.std() > 0.5
+    torch.testing.assert_close(noise[:, :J], noise[:, 2 * J :])  # every frame: the same reading's noise
+    assert not torch.equal(noise[0, :J], noise[1, :J])
+    assert TERMS.observation("joint_pos").noise((4, 3 * J), lambda s: torch.randn(s, generator=gen)).std() > 0.5
+
+
+@pytest.mark.slow
+def test_with_the_real_plan_the_tracking_term_shows_on_time_and_one_step_late():
+    """No correction, the nominal world: the joints follow the planner's performance, the newest frame ~0;
+    one step late, the frame a step back is the nearest."""
+    from robot_drummer.native.env import NativePlayEnv
+    from robot_drummer.options.perturb import Perturbation
+
+    task = TaskOptions(guidance="residual", history_steps=2, observe_tracking=True)
+    for latency, nearest in ((0, 2), (1, 1)):  # frames oldest first: index 2 is j = 0
+        env = NativePlayEnv(CHAIN, task, 1, perturbation=Perturbation(action_latency=latency))
+        try:
+            start = sum(TERMS.observation(n).width(task) for n in env.terms[: env.terms.index("plan_tracking")])
+            obs, errs = env.reset()["actor"], []
+            for _ in range(120):
+                obs = env.step(torch.zeros(1, J))["actor"]
+                frames = obs[0, start : start + 3 * J].view(3, J)
+                errs.append(frames.abs().max(dim=1).values)
+            errs = torch.stack(errs[10:])  # past the first frames (before the first action arrives)
+            assert int(errs.mean(0).argmin()) == nearest, errs.mean(0)
+            if latency == 0:
+                assert float(errs[:, 2].max()) < 1e-3, float(errs[:, 2].max())
+        finally:
+            env.close()

@@ -26,9 +26,9 @@ def history_steps(opts: TaskOptions) -> int:
 
 def song_layout(chains: ContactChain | Sequence[ContactChain], opts: TaskOptions) -> SongLayout:
     """The songs of a training env on its timeline (what the song state and the residual plan use)."""
-    gap = song_gap_steps(
-        opts.lead_in_steps, opts.tail_steps, lookahead_steps(opts), opts.tolerance_steps, history_steps(opts)
-    )
+    # The history terms look back opts.history_steps (plan_tracking reads the timeline there).
+    back = max(history_steps(opts), opts.history_steps)
+    gap = song_gap_steps(opts.lead_in_steps, opts.tail_steps, lookahead_steps(opts), opts.tolerance_steps, back)
     return SongLayout.of(chains, gap)
 
 

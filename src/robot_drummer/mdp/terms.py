@@ -100,6 +100,8 @@ class ObservationTerm:
     these, never the song, the last action or the plan. ``doc``: its meaning in the ONNX metadata.
     ``history``: with ``TaskOptions.history_steps`` K > 0 the term shows its values of the last K + 1
     steps, oldest first (mjlab's term history: after a reset every slot holds the first value).
+    ``noise_period``: the term repeats one reading every that many columns (frames of one sensed value), so
+    its observation noise is one draw repeated as well (0: a draw per column).
     """
 
     name: str
@@ -109,6 +111,7 @@ class ObservationTerm:
     sensed: bool = False
     params: Callable[[TaskOptions], dict[str, Any]] = _no_params
     history: bool = False
+    noise_period: int = 0
 
     def frames(self, opts: TaskOptions) -> int:
         """How many steps' values the term shows (1: the current one only)."""
@@ -117,6 +120,12 @@ class ObservationTerm:
     def width(self, opts: TaskOptions) -> int:
         """The term's width in the observation vector: its size times its frames."""
         return self.size(opts) * self.frames(opts)
+
+    def noise(self, shape: tuple[int, ...], draw: Callable[[tuple[int, ...]], torch.Tensor]) -> torch.Tensor:
+        """Standard normal noise for a value of ``shape`` [B, D] from ``draw(shape)``, one draw per reading."""
+        if not self.noise_period:
+            return draw(shape)
+        return draw((shape[0], self.noise_period)).repeat(1, shape[1] // self.noise_period)
 
 
 def lookahead_steps(opts: TaskOptions) -> int:
@@ -237,6 +246,7 @@ OBSERVATIONS: tuple[ObservationTerm, ...] = (
         " the joints against the planner's performance (its joint positions at the start of step t − j)",
         sensed=True,
         params=lambda o: {"frames": o.history_steps + 1},
+        noise_period=J,  # every frame holds the same reading of q
     ),
 )
 

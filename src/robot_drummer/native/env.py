@@ -300,7 +300,7 @@ class NativeTrainEnv(VecEnv):
             sigma = self.noise_std[torch.from_numpy(self.sim.world)][:, None]
             for row, _ in self.observation_rows:
                 if row.sensed:
-                    values[row.name] = values[row.name] + sigma * self._randn(values[row.name].shape)
+                    values[row.name] = values[row.name] + sigma * row.noise(values[row.name].shape, self._randn)
         return values
 
     def _randn(self, shape: torch.Size) -> torch.Tensor:

@@ -145,7 +145,8 @@ class table_observation(_TableTerm):  # noqa: N801 -- mjlab names terms as funct
         if noisy:
             from robot_drummer.tasks.drumming.mdp.events import world_term
 
-            x = x + world_term(env).noise_std[:, None] * torch.randn_like(x)
+            noise = self.row.noise(tuple(x.shape), lambda s: torch.randn(s, device=x.device, dtype=x.dtype))
+            x = x + world_term(env).noise_std[:, None] * noise
         return x
 
 
