@@ -303,7 +303,7 @@ class NativeTrainEnv(VecEnv):
                     values[row.name] = values[row.name] + sigma * row.noise(values[row.name].shape, self._randn)
         return values
 
-    def _randn(self, shape: torch.Size) -> torch.Tensor:
+    def _randn(self, shape: tuple[int, ...]) -> torch.Tensor:
         """Standard normal noise of ``shape`` [N, D]: one draw for all envs, or (a play env in several worlds)
         one per rollout from its own generator, as a play env of its world alone would draw it."""
         if self._rollout_noise is None:

@@ -9,7 +9,7 @@ the row's params as the term's params.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import torch
 from mjlab.managers.scene_entity_config import SceneEntityCfg
@@ -145,7 +145,8 @@ class table_observation(_TableTerm):  # noqa: N801 -- mjlab names terms as funct
         if noisy:
             from robot_drummer.tasks.drumming.mdp.events import world_term
 
-            noise = self.row.noise(tuple(x.shape), lambda s: torch.randn(s, device=x.device, dtype=x.dtype))
+            sensed = cast("ObservationTerm", self.row)  # noisy: a sensed observation row
+            noise = sensed.noise(tuple(x.shape), lambda s: torch.randn(s, device=x.device, dtype=x.dtype))
             x = x + world_term(env).noise_std[:, None] * noise
         return x
 
