@@ -377,3 +377,23 @@ def test_strikes_keep_a_substep_from_the_edges_of_their_step():
         edges[margin] = float(np.isin(played, (0, 3)).mean())
         at_least(f"planner/edge-margin-{margin}/f1", score_rollouts(ro)["f1"]["mean"])
     at_least("planner/edge-margin/edge-share-drop", edges[0] - edges[1])
+
+
+def test_with_the_rushed_cost_a_loud_note_goes_to_the_stick_that_has_time_to_lift():
+    """Two loud snare notes 6 steps apart: a re-strike in time (no hurry) but short of the top lift's 8 steps.
+    Velocity-blind, the stick already on the snare plays both (no travel); with the rushed cost, the other."""
+    from robot_drummer.planner.params import AssignCosts
+
+    chain = ContactChain([10, 16], np.array([[True] + [False] * 5] * 2), velocities=[[110] + [0] * 5] * 2)
+    loud = (float(PARAMS.loud_velocity), PARAMS.lift_gap_steps)
+    assert PARAMS.lift_gap_steps > 6 >= AssignCosts().min_restrike_steps
+
+    def sticks(costs: AssignCosts, velocity: int = 110) -> list[int]:
+        c = ContactChain(chain.steps, chain.drums, velocities=np.where(chain.drums, velocity, 0))
+        return [s.stick for s in assign_sticks(c, DRUM_POS, REST, costs, loud=loud).strikes]
+
+    blind = sticks(AssignCosts())
+    assert blind[0] == blind[1]
+    aware = sticks(AssignCosts(rushed=1.0))
+    assert aware[0] != aware[1]
+    assert sticks(AssignCosts(rushed=1.0), velocity=40) == blind  # a soft note needs no lift: as before

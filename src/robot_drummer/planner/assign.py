@@ -13,7 +13,9 @@ sticks (one drum per stick). Costs:
 * crossed arms — left stick to the right of the right stick in one step;
 * skip — per drum left unplayed: a step's drums may go unstruck where the sticks have no time
   for them (a hurried stroke mostly misses and throws the arm off the strikes after it); these
-  are reported as skipped.
+  are reported as skipped;
+* rushed — per loud note (``loud``: its velocity and the gap its top lift needs) given to a stick
+  without that gap since its last strike, so that a loud note goes to the stick that has time to lift.
 
 Steps asking for more than two drums keep the two that matter most (highest
 MIDI velocity, ties in ``PRIORITY`` order) and report the rest as dropped. An
@@ -153,10 +155,13 @@ class _Strokes:
         return cls(travel, side, min_gap)
 
 
-def _viterbi(chain, costs: AssignCosts, strokes: _Strokes, drum_y: list[float], steps_opts, steps_keep) -> list:
+def _viterbi(
+    chain, costs: AssignCosts, strokes: _Strokes, drum_y: list[float], steps_opts, steps_keep, loud: tuple[float, int]
+) -> list:
     """The Viterbi tables of every contact step: state → (cost, previous state, option)."""
     skip = bool(np.isfinite(costs.skip))
     travel, side, min_gap = strokes.travel.tolist(), strokes.side.tolist(), strokes.min_gap.tolist()
+    velocities, (loud_velocity, lift_gap) = chain.velocities.tolist(), loud
     # State: (posL, posR, lastL, lastR) -> (cost, backpointer, option); last = step of that stick's
     # last strike, or NEVER once costs.memory steps have passed (states that differ only there merge).
     never = -(10**9)
@@ -180,6 +185,8 @@ def _viterbi(chain, costs: AssignCosts, strokes: _Strokes, drum_y: list[float], 
                     c += travel[stick][cur][d] / dt * costs.travel_period
                     c += costs.hurry * max(0, min_gap[stick][cur][d] - age)
                     c += side[stick][d]
+                    if costs.rushed and age < lift_gap and velocities[i][d] >= loud_velocity:
+                        c += costs.rushed
                 if dl >= 0 and dr >= 0 and drum_y[dl] < drum_y[dr] - costs.crossed_margin:
                     c += costs.crossed
                 nl = t if dl >= 0 else (tl if t - tl < costs.memory else never)
@@ -198,6 +205,7 @@ def assign_sticks(
     rest_pos: np.ndarray,
     costs: AssignCosts | None = None,
     min_gap: np.ndarray | None = None,
+    loud: tuple[float, int] = (128.0, 0),
 ) -> Assignment:
     """Minimum-cost stick assignment for a chain.
 
@@ -205,6 +213,8 @@ def assign_sticks(
         drum_pos: ``[6, 3]`` head centres; rest_pos: ``[2, 3]`` tip positions at rest.
         min_gap: ``[2, 7, 6]`` control steps stick s needs from a strike on drum a (index 6:
             rest) to a strike on drum b; default: ``min_restrike_steps`` for a re-strike, else 1.
+        loud: (velocity from which a note is loud, control steps a stick needs since its last strike to
+            land one) for ``costs.rushed``; default: no note is loud.
     """
     costs = AssignCosts() if costs is None else costs
     if len(chain) == 0:
@@ -215,7 +225,7 @@ def assign_sticks(
             min_gap[:, d, d] = costs.min_restrike_steps
     steps_opts, steps_keep, dropped = _step_options(chain, bool(np.isfinite(costs.skip)))
     strokes = _Strokes.of(costs, drum_pos, rest_pos, np.asarray(min_gap, dtype=int))
-    history = _viterbi(chain, costs, strokes, drum_pos[:, 1].tolist(), steps_opts, steps_keep)
+    history = _viterbi(chain, costs, strokes, drum_pos[:, 1].tolist(), steps_opts, steps_keep, loud)
     # Backtrack.
     last = history[-1]
     key = min(last, key=lambda k: last[k][0])

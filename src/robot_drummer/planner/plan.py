@@ -98,7 +98,8 @@ def assign(chain: ContactChain, cfg: PlannerCfg, poses: Poses, variant: int) -> 
     costs = p.assignments[variant] if p.assignments else AssignCosts()
     heads = cfg.kit.heads()
     drum_pos = np.stack([heads[d][0] for d in heads])
-    return assign_sticks(chain, drum_pos, rest_tips(cfg), costs, min_gap=min_gaps(poses, p))
+    loud = (float(p.loud_velocity), p.lift_gap_steps) if p.dynamics else (128.0, 0)
+    return assign_sticks(chain, drum_pos, rest_tips(cfg), costs, min_gap=min_gaps(poses, p), loud=loud)
 
 
 def song_reach_f1(chain: ContactChain, cfg: PlannerCfg, poses: Poses) -> float:
