@@ -56,7 +56,8 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--songs", nargs="+", metavar="SONG", help="score these songs instead of the dataset's")
     p.add_argument("--planner-set", nargs="+", default=[], metavar="FIELD=VALUE",
-                   help="PlannerParams fields of the planner policies (e.g. ghost_velocity=0)")  # fmt: skip
+                   help="PlannerParams fields of the planner policies (e.g. ghost_velocity=0; assign.rushed=4:"
+                        " an AssignCosts field of every assignment)")  # fmt: skip
     p.add_argument("--out", default="bench/results/gmd")
     args = p.parse_args(argv)
     if args.max_seconds <= args.min_seconds:
@@ -65,25 +66,31 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
 
 
 def planner_overrides(pairs: list[str]) -> dict | None:
-    """``{field: value}`` of ``--planner-set FIELD=VALUE`` pairs, each value typed as the field's default
-    (None: an error was printed)."""
+    """``{field: value}`` of ``--planner-set FIELD=VALUE`` pairs, each value typed as the field's default;
+    ``assign.FIELD`` sets an ``AssignCosts`` field in every assignment the planner tries (None: an error
+    was printed)."""
     from robot_drummer.planner.params import PlannerParams
 
-    defaults, out = PlannerParams(), {}
+    defaults, out, assign = PlannerParams(), {}, {}
     for pair in pairs:
         key, _, text = pair.partition("=")
-        kind = type(getattr(defaults, key, None))
-        if not hasattr(defaults, key) or not text or kind not in (bool, int, float, str):
+        target, name = (defaults.assignments[0], key[7:]) if key.startswith("assign.") else (defaults, key)
+        kind = type(getattr(target, name, None))
+        if not hasattr(target, name) or not text or kind not in (bool, int, float, str):
             print(
-                f"error: --planner-set wants FIELD=VALUE of a PlannerParams number or flag, got {pair!r}",
+                f"error: --planner-set wants FIELD=VALUE of a PlannerParams (or assign.FIELD of an AssignCosts)"
+                f" number or flag, got {pair!r}",
                 file=sys.stderr,
             )
             return None
         try:
-            out[key] = text.lower() in ("1", "true", "yes") if kind is bool else kind(text)
+            value = text.lower() in ("1", "true", "yes") if kind is bool else kind(text)
         except ValueError:
             print(f"error: --planner-set {key}: {text!r} is not a {kind.__name__}", file=sys.stderr)
             return None
+        (assign if target is not defaults else out)[name] = value
+    if assign:
+        out["assignments"] = tuple(dataclasses.replace(a, **assign) for a in defaults.assignments)
     return out
 
 

@@ -401,3 +401,19 @@ def test_paper_tables_puts_each_variants_f1_beside_the_papers(tmp_path, monkeypa
     printed = capsys.readouterr().out
     assert "| full reward (`full`) | 0.90 ± 0.02 (2) | 0.70 ± 0.10 (2) | 0.80 | 0.88–0.99 | 0.92 |" in printed
     assert bench_main("paper_tables", [str(tmp_path)], monkeypatch) == 2  # no report
+
+
+def test_gmd_planner_set_types_values_and_reaches_every_assignment(capsys):
+    sys.path.insert(0, str(ROOT / "bench"))
+    try:
+        from gmd import planner_overrides
+    finally:
+        sys.path.remove(str(ROOT / "bench"))
+    out = planner_overrides(["velocity_wait=6", "assign.rushed=4", "dynamics=0"])
+    assert out is not None and out["velocity_wait"] == 6 and out["dynamics"] is False
+    defaults = PlannerParams().assignments
+    assert len(out["assignments"]) == len(defaults) and all(a.rushed == 4.0 for a in out["assignments"])
+    assert [a.side for a in out["assignments"]] == [a.side for a in defaults]  # the others' own costs kept
+    for bad in ("assign.nope=1", "rushed=4", "assign.rushed=x", "velocity_wait="):
+        assert planner_overrides([bad]) is None
+        assert capsys.readouterr().err.startswith("error: --planner-set")
