@@ -57,7 +57,7 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--songs", nargs="+", metavar="SONG", help="score these songs instead of the dataset's")
     p.add_argument("--planner-set", nargs="+", default=[], metavar="FIELD=VALUE",
                    help="PlannerParams fields of the planner policies (e.g. ghost_velocity=0; assign.rushed=4:"
-                        " an AssignCosts field of every assignment)")  # fmt: skip
+                        " an AssignCosts field of every assignment; presses=0.02,0.06: a tuple)")  # fmt: skip
     p.add_argument("--out", default="bench/results/gmd")
     args = p.parse_args(argv)
     if args.max_seconds <= args.min_seconds:
@@ -75,7 +75,8 @@ def planner_overrides(pairs: list[str]) -> dict | None:
     for pair in pairs:
         key, _, text = pair.partition("=")
         target, name = (defaults.assignments[0], key[7:]) if key.startswith("assign.") else (defaults, key)
-        kind = type(getattr(target, name, None))
+        default = getattr(target, name, None)
+        kind = type(default[0]) if isinstance(default, tuple) and default else type(default)
         if not hasattr(target, name) or not text or kind not in (bool, int, float, str):
             print(
                 f"error: --planner-set wants FIELD=VALUE of a PlannerParams (or assign.FIELD of an AssignCosts)"
@@ -84,7 +85,10 @@ def planner_overrides(pairs: list[str]) -> dict | None:
             )
             return None
         try:
-            value = text.lower() in ("1", "true", "yes") if kind is bool else kind(text)
+            if isinstance(default, tuple):  # a tuple field: comma-separated values
+                value = tuple(kind(x) for x in text.split(","))
+            else:
+                value = text.lower() in ("1", "true", "yes") if kind is bool else kind(text)
         except ValueError:
             print(f"error: --planner-set {key}: {text!r} is not a {kind.__name__}", file=sys.stderr)
             return None

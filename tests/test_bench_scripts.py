@@ -409,11 +409,12 @@ def test_gmd_planner_set_types_values_and_reaches_every_assignment(capsys):
         from gmd import planner_overrides
     finally:
         sys.path.remove(str(ROOT / "bench"))
-    out = planner_overrides(["velocity_wait=6", "assign.rushed=4", "dynamics=0"])
+    out = planner_overrides(["velocity_wait=6", "assign.rushed=4", "dynamics=0", "presses=0.02,0.14"])
     assert out is not None and out["velocity_wait"] == 6 and out["dynamics"] is False
+    assert out["presses"] == (0.02, 0.14)
     defaults = PlannerParams().assignments
     assert len(out["assignments"]) == len(defaults) and all(a.rushed == 4.0 for a in out["assignments"])
     assert [a.side for a in out["assignments"]] == [a.side for a in defaults]  # the others' own costs kept
-    for bad in ("assign.nope=1", "rushed=4", "assign.rushed=x", "velocity_wait="):
+    for bad in ("assign.nope=1", "rushed=4", "assign.rushed=x", "velocity_wait=", "presses=0.1,x"):
         assert planner_overrides([bad]) is None
         assert capsys.readouterr().err.startswith("error: --planner-set")
