@@ -58,6 +58,8 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--planner-set", nargs="+", default=[], metavar="FIELD=VALUE",
                    help="PlannerParams fields of the planner policies (e.g. ghost_velocity=0; assign.rushed=4:"
                         " an AssignCosts field of every assignment; presses=0.02,0.06: a tuple)")  # fmt: skip
+    p.add_argument("--grip", choices=("rigid", "compliant"), default="rigid",
+                   help="how the planner policies hold the sticks (StickCfg.grip)")  # fmt: skip
     p.add_argument("--out", default="bench/results/gmd")
     args = p.parse_args(argv)
     if args.max_seconds <= args.min_seconds:
@@ -98,14 +100,15 @@ def planner_overrides(pairs: list[str]) -> dict | None:
     return out
 
 
-def policy_of(name: str, run_dir: Path | None, overrides: dict | None = None):
-    """(task, policy argument of rollout) of one policy name (``overrides``: PlannerParams fields)."""
+def policy_of(name: str, run_dir: Path | None, overrides: dict | None = None, grip: str = "rigid"):
+    """(task, policy argument of rollout) of one policy name (``overrides``: PlannerParams fields; ``grip``: the
+    planner's StickCfg.grip)."""
     from robot_drummer.evaluate.rollout import RunPolicy
     from robot_drummer.options.evaluate import baseline_task
     from robot_drummer.runs import load_run, resolve_checkpoint
 
     if name in ("planner", "planner-blind", "planner-full"):
-        task = baseline_task(kit="full" if name == "planner-full" else "paper")
+        task = baseline_task(kit="full" if name == "planner-full" else "paper", grip=grip)
         fields = (overrides or {}) | ({"dynamics": False} if name == "planner-blind" else {})
         return task.replace(planner=dataclasses.replace(task.planner, **fields)), "planner"
     if name != "generalist":
@@ -115,16 +118,19 @@ def policy_of(name: str, run_dir: Path | None, overrides: dict | None = None):
     return cfg.task, RunPolicy(run_dir, resolve_checkpoint(run_dir, None))
 
 
-def score_file(path: Path | str, name: str, run_dir: Path | None, seed: int, overrides: dict | None = None) -> dict:
+def score_file(
+    path: Path | str, name: str, run_dir: Path | None, seed: int, overrides: dict | None = None, grip: str = "rigid"
+) -> dict:
     """One policy's full play of one file, timed from reading the MIDI to the score."""
     from robot_drummer.evaluate.report import score_rollouts
     from robot_drummer.evaluate.rollout import rollout
     from robot_drummer.music.song import load_song
 
     t0 = time.perf_counter()
-    task, policy = policy_of(name, run_dir, overrides)
+    task, policy = policy_of(name, run_dir, overrides, grip)
     song = load_song(path, fps=task.fps, kit=task.drum_kit)
-    sc = score_rollouts(rollout(song.chain, task, policy, 1, seed=seed, backend="native", feet=song.feet))
+    ro = rollout(song.chain, task, policy, 1, seed=seed, backend="native", feet=song.feet)
+    sc = score_rollouts(ro)
     return {
         "f1": round(sc["f1"]["mean"], 4),
         "precision": round(sc["precision"]["mean"], 4),
@@ -133,6 +139,8 @@ def score_file(path: Path | str, name: str, run_dir: Path | None, seed: int, ove
         **{k: round(sc[k]["mean"], 4) for k in VELOCITY},
         "timing_mean_ms": round(1000 * sc["timing"]["mean_s"], 1),  # matched onsets, against the MIDI
         **full_kit_columns(sc),
+        # The planner's loud strikes too soon after their stick's last for the top lift (docs/dynamics.md).
+        "rushed": ro.planner["rushed"] if ro.planner else float("nan"),
         "wall_s": round(time.perf_counter() - t0, 1),
     }
 
@@ -154,7 +162,8 @@ def dynamics_text(row: dict) -> str:
     """The velocity columns of a row, for the printed tables."""
     return (f"timing {row['timing_mean_ms']:+5.1f} ms  velocity MAE {row['velocity_mae']:5.1f}"
             f"  r {row['velocity_pearson']:6.3f}  rho {row['velocity_spearman']:6.3f}"
-            f"  velocity onset F1 {row['velocity_onset_f1']:.3f}")  # fmt: skip
+            f"  velocity onset F1 {row['velocity_onset_f1']:.3f}"
+            + (f"  rushed {row['rushed']:g}" if row.get("rushed") == row.get("rushed") else ""))  # fmt: skip
 
 
 def limbs_text(row: dict) -> str:
@@ -186,7 +195,7 @@ def buckets(rows: list[dict]) -> list[dict]:
                     out.append({"group": kind, "value": value, "policy": pol, "files": len(sel),
                                 "f1": round(float(np.mean([r["f1"] for r in sel])), 4),
                                 "onset_f1": round(float(np.mean([r["onset_f1"] for r in sel])), 4),
-                                **{k: mean_of(sel, k) for k in VELOCITY + FULL_KIT},
+                                **{k: mean_of(sel, k) for k in (*VELOCITY, *FULL_KIT, "rushed")},
                                 "timing_mean_ms": round(float(np.nanmean([r["timing_mean_ms"] for r in sel])), 1),
                                 "wall_s": round(float(np.mean([r["wall_s"] for r in sel])), 1)})  # fmt: skip
     return out
@@ -297,7 +306,7 @@ def main(argv: list[str] | None = None) -> int:
     for f in files:
         for pol in args.policies:
             row = {k: v for k, v in f.items() if k != "spec"} | {"policy": pol}
-            row |= score_file(f["spec"], pol, run_dir, args.seed, overrides)
+            row |= score_file(f["spec"], pol, run_dir, args.seed, overrides, args.grip)
             rows.append(row)
             line = f"{f['file']:<42} {pol:<13} F1 {row['f1']:.3f}  onset F1 {row['onset_f1']:.3f}"
             print(f"{line}  {dynamics_text(row)}{limbs_text(row)}  {row['wall_s']:6.1f} s", flush=True)

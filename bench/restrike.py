@@ -2,6 +2,7 @@
 
     python bench/restrike.py                              # both sticks × hi-hat, snare, crash, ride; G = 3…12
     python bench/restrike.py --drums snare tom1 --gaps 4 6 8
+    python bench/restrike.py --grip compliant             # the sticks on the compliant grip (StickCfg.grip)
 
 For each (stick, drum, gap) a 20-strike chain with that stick prescribed (S_i)
 is played by the planner drummer (closed-loop timing) on the native backend;
@@ -28,6 +29,7 @@ def main() -> int:
     ap.add_argument("--drums", nargs="+", choices=DRUMS, default=["hihat", "snare", "cymbal1", "cymbal2"])
     ap.add_argument("--gaps", nargs="+", type=int, default=[3, 4, 5, 6, 7, 8, 10, 12])
     ap.add_argument("--strikes", type=int, default=20)
+    ap.add_argument("--grip", choices=("rigid", "compliant"), default="rigid", help="StickCfg.grip")
     ap.add_argument("--out", default="bench/results/restrike")
     args = ap.parse_args()
     if min(args.gaps) < 1 or args.strikes < 1:
@@ -41,8 +43,9 @@ def main() -> int:
     from robot_drummer.music.kit import DRUM_INDEX
     from robot_drummer.options.task import TaskOptions
     from robot_drummer.planner.params import PlannerParams
+    from robot_drummer.scene_cfg import DrummerCfg, StickCfg
 
-    task = TaskOptions(planner=PlannerParams(timing="closed-loop"))
+    task = TaskOptions(planner=PlannerParams(timing="closed-loop"), drummer=DrummerCfg(stick=StickCfg(grip=args.grip)))
     rows = []
     for stick, side in enumerate(("left", "right")):
         for drum in args.drums:

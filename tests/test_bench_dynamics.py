@@ -20,9 +20,11 @@ def test_gmd_benchmark_scores_the_velocity_blind_planner_and_the_dynamics(tmp_pa
     rows = {r["policy"]: r for r in json.loads((out / "gmd.json").read_text())["rows"]}
     chain = load_song("builtin:ghost-notes").chain
     for name, dynamics in (("planner", True), ("planner-blind", False)):
-        s = score_rollouts(rollout(chain, baseline_task(dynamics=dynamics), "planner", 1, backend="native"))
+        ro = rollout(chain, baseline_task(dynamics=dynamics), "planner", 1, backend="native")
+        s = score_rollouts(ro)
         for k in ("f1", "velocity_mae", "velocity_pearson", "velocity_onset_f1"):
             assert rows[name][k] == round(s[k]["mean"], 4), (name, k)
+        assert ro.planner is not None and rows[name]["rushed"] == ro.planner["rushed"]
     # The ghost-note groove is what dynamics are for: the velocity-aware planner follows its accents.
     assert rows["planner"]["velocity_pearson"] > rows["planner-blind"]["velocity_pearson"] + 0.3
     assert bench_main("gmd", ["--songs", "builtin:rock-beat", "--planner-set", "nope=1"], monkeypatch) == 2

@@ -81,6 +81,8 @@ NOT_THE_SETTING = {
     ("evaluate", "--kit"): "the kit a baseline policy plays and its song is read on (a run plays its own)",
     ("play", "--kit"): "the kit a baseline policy plays and its song is read on (a run plays its own)",
     ("view", "--kit"): "the kit a baseline policy plays and its song is read on (a run plays its own)",
+    ("evaluate", "--grip"): "the grip a baseline policy plays with (a run plays with its own)",
+    ("play", "--grip"): "the grip a baseline policy plays with (a run plays with its own)",
 }
 
 

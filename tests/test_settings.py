@@ -30,6 +30,7 @@ from robot_drummer.options.presets import DEFAULT_PRESET, PRESETS
 from robot_drummer.options.task import RewardWeights, TaskOptions
 from robot_drummer.planner.params import PlannerParams
 from robot_drummer.runs import RunConfig, new_run_config
+from robot_drummer.scene_cfg import DrummerCfg, StickCfg
 from tests.helpers import other_value
 
 SONG = "builtin:rock-beat"
@@ -37,11 +38,12 @@ SONG = "builtin:rock-beat"
 # no flag spells): they keep their defaults unless code sets them.
 NO_FLAG = {
     "task.kit": "the drum kit's geometry (KitCfg): data, not a knob",
-    "task.drummer": "the robot's stick, gains and pose (DrummerCfg): data, not a knob",
     "ppo.zero_init_mean": "set by the guidance (residual: the actor starts at the planner), new_run_config",
 }
 # TaskOptions.planner: only the guide's timing, edge margin and dynamics are flags; the rest is data.
 PLANNER_FLAGS = ("timing", "edge_margin", "dynamics")
+# TaskOptions.drummer (DrummerCfg): only the stick's grip is a flag; stick geometry, gains and pose are data.
+DRUMMER_FLAGS = ("task.drummer.stick.grip",)
 # Settings a change of which also changes another by rule (new_run_config): path → {other path: value}.
 DERIVED = {
     "task.guidance": {"ppo.zero_init_mean": True},  # the other value of the guidance is "residual"
@@ -64,6 +66,9 @@ def _field_paths(cls: type, prefix: str) -> set[str]:
             out |= _field_paths(RewardWeights, f"{path}.")
         elif f.name == "planner" and cls is TaskOptions:
             out |= {f"{path}.{name}" for name in (g.name for g in dataclasses.fields(PlannerParams))}
+        elif f.name == "drummer" and cls is TaskOptions:
+            out |= {f"{path}.{g.name}" for g in dataclasses.fields(DrummerCfg) if g.name != "stick"}
+            out |= {f"{path}.stick.{g.name}" for g in dataclasses.fields(StickCfg)}
         else:
             out.add(path)
     return out
@@ -73,7 +78,8 @@ def test_every_field_has_a_flag_or_is_listed_without_one():
     fields = _field_paths(TaskOptions, "task.") | _field_paths(PPOOptions, "ppo.")
     flagged = {s.path for s in OPTION_SETTINGS}
     planner_data = {p for p in fields if p.startswith("task.planner.") and p.rsplit(".", 1)[1] not in PLANNER_FLAGS}
-    assert fields - flagged == set(NO_FLAG) | planner_data
+    drummer_data = {p for p in fields if p.startswith("task.drummer.") and p not in DRUMMER_FLAGS}
+    assert fields - flagged == set(NO_FLAG) | planner_data | drummer_data
     assert flagged <= fields  # and no flag of a field that is gone
 
 
@@ -97,7 +103,7 @@ def _flat(cfg: RunConfig) -> dict[str, Any]:
 
     def walk(d: dict, prefix: str) -> None:
         for k, v in d.items():
-            if isinstance(v, dict) and k in ("task", "ppo", "rewards", "planner"):
+            if isinstance(v, dict) and k in ("task", "ppo", "rewards", "planner", "drummer", "stick"):
                 walk(v, f"{prefix}{k}.")
             else:
                 out[f"{prefix}{k}"] = v

@@ -8,7 +8,7 @@ the command line can build and check options without importing MuJoCo or mjlab.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal
 
 from robot_drummer.music.kit import DRUMS
 
@@ -64,6 +64,10 @@ class PDGains:
         raise KeyError(name)
 
 
+Grip = Literal["rigid", "compliant"]
+GRIPS: tuple[str, ...] = ("rigid", "compliant")
+
+
 @dataclass(frozen=True)
 class StickCfg:
     """Drumstick geometry, in the hand (wrist-yaw link) frame."""
@@ -76,6 +80,30 @@ class StickCfg:
     # Direction of the stick in the hand frame: forward, slightly down.
     direction: tuple[float, float, float] = (1.0, 0.0, -0.25)
     tip_radius: float = 0.012  # collision sphere at the tip
+    # How the hand holds the stick (docs/dynamics.md, "The compliant grip"). "help"/"only"/"flag_format"
+    # are the metadata keys options.fields reads (this module sits below options: no import).
+    grip: Grip = field(
+        default="rigid",
+        metadata={
+            "help": "how the hands hold the sticks: rigid (the paper's) or compliant (a passive spring-damper"
+            " pivot in the hand and a lively tip, so the stick rebounds off the head)"
+        },
+    )
+    # The compliant grip's pivot, about the hand's pitch axis (y) at the palm: with the stick's ≈1.2e-3 kg·m²
+    # about the grip, 4 N·m/rad is a ≈9-Hz spring and 0.1 N·m·s/rad a damping ratio ≈ 0.7. The damping and
+    # the tip's solref: the best of three pairs by the planner's F1 on train songs, python bench/grip.py
+    # (BENCHMARKS.md, "The compliant grip").
+    grip_stiffness: float = 4.0
+    grip_damping: float = 0.1
+    grip_range: float = 0.6  # rad the pivot may turn either way (the fingers stop it)
+    # The compliant stick's tip contact (MuJoCo solref: time constant s, damping ratio): under-damped, so the
+    # head gives some of a strike's energy back (the rigid grip's contact is MuJoCo's default, critically
+    # damped). 0.01 s is the shortest the 5-ms physics step resolves (MuJoCo's safe limit: two steps).
+    rebound_solref: tuple[float, float] = (0.01, 0.3)
+
+    @property
+    def compliant(self) -> bool:
+        return self.grip == "compliant"
 
 
 # Default pose q0 (rad): upper arms back, forearms and sticks forward and down,
@@ -119,7 +147,7 @@ LEG_POSE: dict[str, float] = {
 class DrummerCfg:
     """Everything that defines the simulated drummer."""
 
-    stick: StickCfg = field(default_factory=StickCfg)
+    stick: StickCfg = field(default_factory=StickCfg, metadata={"only": ("grip",), "flag_format": "{}"})
     gains: PDGains = field(default_factory=PDGains)
     default_pose: dict[str, float] = field(default_factory=lambda: dict(DEFAULT_POSE))
     leg_pose: dict[str, float] = field(default_factory=lambda: dict(LEG_POSE))

@@ -21,14 +21,16 @@ from robot_drummer.music.song import load_song
 from robot_drummer.native.env import NativePlayEnv
 from robot_drummer.options.task import TaskOptions
 from robot_drummer.planner.plan import Planner
+from robot_drummer.scene_cfg import DrummerCfg, StickCfg
 from robot_drummer.sim.names import HIT_SENSOR
 
 FREE_TOL = 1e-4  # no contact in the step
 CONTACT_TOL = 1e-3  # through contacts
 
 
-def lockstep(chain, task, steps, planner_every=2, seed=0):
-    """Per step: (max |obs diff|, contact in the step, hits equal) of mjlab vs native from the same state."""
+def lockstep(chain, task, steps, planner_every=2, seed=0, plan_task=None):
+    """Per step: (max |obs diff|, contact in the step, hits equal) of mjlab vs native from the same state
+    (the actions: every ``planner_every``-th the planner's of ``plan_task``, default ``task``)."""
     ref = MjlabPlayEnv(chain, task, 1)
     nat = NativePlayEnv(chain, task, 1)
     try:
@@ -36,7 +38,8 @@ def lockstep(chain, task, steps, planner_every=2, seed=0):
         obs_nat = nat.reset()["actor"]
         assert obs_ref.shape == obs_nat.shape
         reset_diff = float((obs_ref - obs_nat).abs().max())
-        plan = Planner(chain, task.planner_cfg(), start_step=ref.start_step, end_step=ref.end_step)
+        plan_cfg = (plan_task or task).planner_cfg()
+        plan = Planner(chain, plan_cfg, start_step=ref.start_step, end_step=ref.end_step)
         gen = torch.Generator().manual_seed(seed)
         sim, sensor = ref.env.sim, ref.env.scene[HIT_SENSOR]
         out = []
@@ -95,3 +98,16 @@ def test_lockstep_native_env_steps_as_the_mjlab_env():
     assert reset_diff < 1e-5
     assert max(d for d, _, _ in out) <= CONTACT_TOL
     assert all(same for _, _, same in out)
+
+
+@pytest.mark.slow
+def test_lockstep_with_the_compliant_grip():
+    """The grip's passive pivots and lively tips (StickCfg.grip) step alike on both backends, strikes included."""
+    chain = load_song("builtin:rock-beat").chain
+    task = TaskOptions(num_envs=1, drummer=DrummerCfg(stick=StickCfg(grip="compliant")))
+    # The rigid drummer's plan drives the strokes (its table is the first test's: no set-up here).
+    reset_diff, out = lockstep(chain, task, steps=80, plan_task=TaskOptions(num_envs=1))
+    assert reset_diff < 1e-5
+    assert sum(c for _, c, _ in out) >= 5  # strikes, and the rebounds after them
+    assert max(d for d, _, _ in out) <= CONTACT_TOL, max(d for d, _, _ in out)
+    assert all(same for _, _, same in out), [k for k, (_, _, same) in enumerate(out) if not same]

@@ -58,17 +58,21 @@ def add_playback(p: argparse.ArgumentParser) -> None:
 
 
 def _baseline(args: argparse.Namespace):
-    """The task a baseline --policy plays: the planner's flags and --kit on the default task."""
+    """The task a baseline --policy plays: the planner's flags, --grip and --kit on the default task."""
     from robot_drummer.options.fields import apply
 
     opts = apply(BaselineOptions(), {k.removeprefix("baseline."): v for k, v in given(args, BASELINE).items()})
-    return baseline_task(opts.planner.timing, opts.planner.dynamics, args.kit)
+    return baseline_task(opts.planner.timing, opts.planner.dynamics, args.kit, opts.stick.grip)
 
 
 def _check_playback(args: argparse.Namespace, runs: bool = False) -> None:
-    """Device, backend and kit (``runs``: a trained run plays, on the kit it was trained on; so does the generalist)."""
+    """Device, backend, grip and kit (``runs``: a trained run plays, on the kit and with the grip it was trained
+    with; the generalist plays the paper's kit)."""
     check_backend_argument(args)  # before the device: native + cuda is refused on any machine
     check_device(args)
+    grip = given(args, BASELINE).get("baseline.stick.grip", "rigid")
+    if grip != "rigid" and (runs or args.policy == GENERALIST):  # the flag has its default unless given
+        raise UsageError(f"{grip}: a trained policy plays with the grip it was trained with (its run.json)", "grip")
     if args.kit == "full" and (runs or args.policy == GENERALIST):
         raise UsageError(
             "full: trained policies play the paper's kit; the full kit plays with --policy planner, zero or random",

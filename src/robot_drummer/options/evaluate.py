@@ -10,6 +10,7 @@ from robot_drummer.errors import UsageError
 from robot_drummer.options.fields import knob
 from robot_drummer.options.task import Kit, TaskOptions
 from robot_drummer.planner.params import PlannerParams, PlannerTiming
+from robot_drummer.scene_cfg import DrummerCfg, Grip, StickCfg
 
 Backend = Literal["native", "mjlab"]
 BACKENDS: tuple[str, ...] = get_args(Backend)
@@ -31,14 +32,17 @@ class BaselineOptions:
     planner: PlannerParams = knob(
         help="with --policy planner", default_factory=PlannerParams, only=("timing", "dynamics")
     )
+    stick: StickCfg = knob(help="with --policy", default_factory=StickCfg, only=("grip",), flag_format="{}")
 
 
 def baseline_task(
-    timing: PlannerTiming = BASELINE_PLANNER_TIMING, dynamics: bool = True, kit: Kit = "paper"
+    timing: PlannerTiming = BASELINE_PLANNER_TIMING, dynamics: bool = True, kit: Kit = "paper", grip: Grip = "rigid"
 ) -> TaskOptions:
     """The task a standalone planner baseline plays: the default task with the baseline's planner
-    (``dynamics`` off: the velocity-blind planner, PlannerParams.dynamics) on ``kit`` (TaskOptions.drum_kit)."""
-    return TaskOptions(planner=PlannerParams(timing=timing, dynamics=dynamics), drum_kit=kit)
+    (``dynamics`` off: the velocity-blind planner, PlannerParams.dynamics) on ``kit`` (TaskOptions.drum_kit),
+    the sticks held with ``grip`` (StickCfg.grip)."""
+    drummer = DrummerCfg(stick=StickCfg(grip=grip))
+    return TaskOptions(planner=PlannerParams(timing=timing, dynamics=dynamics), drum_kit=kit, drummer=drummer)
 
 
 def default_backend(device: str) -> Backend:

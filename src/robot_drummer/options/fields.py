@@ -250,7 +250,7 @@ def table_changes(known: tuple[Setting, ...], table: Mapping[str, Any], prefix: 
     ``known``: the settings allowed here (paths with ``prefix``). UsageError names the setting.
     """
     by_path = {s.path: s for s in known}
-    groups = {p.rsplit(".", 1)[0] for p in by_path if "." in p}
+    groups = {p.rsplit(".", k)[0] for p in by_path for k in range(1, p.count(".") + 1)}  # every nested table
     out: dict[str, Any] = {}
     for key, value in table.items():
         path = f"{prefix}{key}"

@@ -176,7 +176,8 @@ class TaskOptions:
         flag="kit",
     )
     kit: KitCfg = knob(default_factory=KitCfg, expose=False)
-    drummer: DrummerCfg = knob(default_factory=DrummerCfg, expose=False)
+    # Only the grip is a setting (``--grip``); the rest of the drummer is data in run.json.
+    drummer: DrummerCfg = knob(default_factory=DrummerCfg, only=("stick",), flag_format="{}")
 
     def validate(self) -> None:
         """Raise UsageError naming the first impossible setting."""

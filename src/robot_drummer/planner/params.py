@@ -38,7 +38,8 @@ class AssignCosts:
     skip: float = 2.5
     memory: int = 24  # control steps after which a stick's last strike no longer constrains the next (≈ 0.5 s)
     # Per loud strike (PlannerParams.loud_velocity) given to a stick with less than lift_gap_steps since its
-    # last strike: it cannot lift high enough to land loud (PlannerParams.rushed). 0: velocity-blind.
+    # last strike: it cannot lift high enough to land loud (PlannerParams.rushed). 0: velocity-blind (1 and 3
+    # cost F1 on GMD train beats: BENCHMARKS.md, "Planner dynamics").
     rushed: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:

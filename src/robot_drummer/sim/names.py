@@ -25,6 +25,7 @@ ROOT_BODY = "mocap_base"
 
 TIP_GEOMS = ("left_stick_tip", "right_stick_tip")
 TIP_SITES = ("left_stick_tip_site", "right_stick_tip_site")
+GRIP_JOINTS = ("left_grip_joint", "right_grip_joint")  # the compliant grip's passive pivots (unactuated)
 
 
 def scoped(entity: str, name: str) -> str:

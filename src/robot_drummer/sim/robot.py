@@ -7,8 +7,10 @@ MjSpec edits on the asset-zoo G1 (``mjlab.asset_zoo.robots.unitree_g1``):
   their zero pose (the robot only drums with the upper body);
 * every robot geom stops colliding (contype = conaffinity = 0): only the stick
   tips touch anything, and only the drum heads (see ``sim/kit.py``);
-* a 0.40 m, ≈14 mm, 50 g drumstick is mounted rigidly in each hand, with a
-  collision sphere and a site at its tip.
+* a 0.40 m, ≈14 mm, 50 g drumstick is mounted in each hand, with a collision
+  sphere and a site at its tip: rigidly (the paper), or with ``StickCfg.grip``
+  "compliant" on a passive spring-damper pivot (``GRIP_JOINTS``) and a lively
+  tip contact, so it rebounds off a head.
 
 The 15 joints are PD position-controlled with the paper's gains (appendix
 table "PD Controller Parameters"); effort limits and armature come from the
@@ -31,7 +33,7 @@ from robot_drummer.sim.cache import cached_json
 if TYPE_CHECKING:
     from mjlab.actuator import BuiltinPositionActuatorCfg
     from mjlab.entity import EntityCfg
-from robot_drummer.sim.names import ACTUATED_JOINTS, LEG_JOINTS, STICKS, TIP_GEOMS, TIP_SITES
+from robot_drummer.sim.names import ACTUATED_JOINTS, GRIP_JOINTS, LEG_JOINTS, STICKS, TIP_GEOMS, TIP_SITES
 
 # Bits: stick tips collide only with drum heads (contype 2 vs conaffinity 2).
 TIP_CONTYPE = 2
@@ -59,6 +61,8 @@ def _add_stick(spec: mujoco.MjSpec, side: str, cfg: StickCfg) -> None:
     butt = grip - d * cfg.grip_from_butt
     tip = butt + d * cfg.length
     stick = hand.add_body(name=f"{side}_stick")
+    if cfg.compliant:
+        _add_grip(stick, side, cfg, grip)
     shaft_len = cfg.length - cfg.tip_radius
     volume = np.pi * cfg.radius**2 * shaft_len + 4 / 3 * np.pi * cfg.radius**3
     stick.add_geom(
@@ -83,8 +87,25 @@ def _add_stick(spec: mujoco.MjSpec, side: str, cfg: StickCfg) -> None:
         condim=1,
         group=1,
         rgba=[0.95, 0.9, 0.8, 1.0],
+        # The compliant stick's lively contact: with the higher priority its solref is the pair's own.
+        **({"priority": 1, "solref": list(cfg.rebound_solref)} if cfg.compliant else {}),
     )
     stick.add_site(name=TIP_SITES[STICKS.index(side)], pos=tip, size=[0.005, 0, 0])
+
+
+def _add_grip(stick: mujoco.MjsBody, side: str, cfg: StickCfg, grip: np.ndarray) -> None:
+    """The compliant grip's passive pivot: a hinge about the hand's pitch axis at the palm, a spring-damper
+    that holds the stick in its rigid pose (``springref`` 0) and lets it swing back up off a head."""
+    stick.add_joint(
+        name=GRIP_JOINTS[STICKS.index(side)],
+        type=mujoco.mjtJoint.mjJNT_HINGE,
+        pos=grip,
+        axis=[0.0, 1.0, 0.0],
+        stiffness=cfg.grip_stiffness,
+        damping=cfg.grip_damping,
+        range=[-cfg.grip_range, cfg.grip_range],
+        limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+    )
 
 
 def _add_foot(spec: mujoco.MjSpec, side: str) -> None:
