@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import os
 import sys
 import tempfile
@@ -33,6 +34,7 @@ from pathlib import Path
 
 from common import machine_meta, write_results
 from robot_drummer.music.gmd import GmdError, bpm_bucket, read_info, select
+from robot_drummer.scene_cfg import GRIPS
 
 os.environ.setdefault("MJLAB_WARP_QUIET", "1")
 SHARED_GMD = Path(__file__).resolve().parents[2] / "shared" / "gmd"
@@ -58,7 +60,7 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--planner-set", nargs="+", default=[], metavar="FIELD=VALUE",
                    help="PlannerParams fields of the planner policies (e.g. ghost_velocity=0; assign.rushed=4:"
                         " an AssignCosts field of every assignment; presses=0.02,0.06: a tuple)")  # fmt: skip
-    p.add_argument("--grip", choices=("rigid", "compliant"), default="rigid",
+    p.add_argument("--grip", choices=GRIPS, default="rigid",
                    help="how the planner policies hold the sticks (StickCfg.grip)")  # fmt: skip
     p.add_argument("--out", default="bench/results/gmd")
     args = p.parse_args(argv)
@@ -163,7 +165,7 @@ def dynamics_text(row: dict) -> str:
     return (f"timing {row['timing_mean_ms']:+5.1f} ms  velocity MAE {row['velocity_mae']:5.1f}"
             f"  r {row['velocity_pearson']:6.3f}  rho {row['velocity_spearman']:6.3f}"
             f"  velocity onset F1 {row['velocity_onset_f1']:.3f}"
-            + (f"  rushed {row['rushed']:g}" if row.get("rushed") == row.get("rushed") else ""))  # fmt: skip
+            + ("" if math.isnan(row.get("rushed", math.nan)) else f"  rushed {row['rushed']:g}"))  # fmt: skip
 
 
 def limbs_text(row: dict) -> str:

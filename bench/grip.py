@@ -1,6 +1,6 @@
 """The compliant grip's constants: the planner's F1 and velocity correlation per pivot damping and tip damping ratio.
 
-    python bench/grip.py                                   # rigid + four (damping, ζ) pairs on four train songs
+    python bench/grip.py                                   # rigid + three (damping, ζ) pairs on four train songs
     python bench/grip.py --pairs 0.1:0.3 --songs builtin:rock-beat
 
 Each pair is ``StickCfg(grip="compliant", grip_damping=D, rebound_solref=(0.01, ζ))`` (the stiffness stays
@@ -29,7 +29,11 @@ SONGS = (
 )
 
 
+KEYS = ("precision", "f1", "velocity_pearson", "velocity_onset_f1")
+
+
 def pair(text: str) -> tuple[float, float]:
+    """``DAMPING:ZETA`` (``--pairs``): the pivot's damping and the tip contact's damping ratio."""
     damping, _, zeta = text.partition(":")
     try:
         out = float(damping), float(zeta)
@@ -78,8 +82,6 @@ def main() -> int:
     write_results(Path(args.out), "grip", meta, rows)
     return 0
 
-
-KEYS = ("precision", "f1", "velocity_pearson", "velocity_onset_f1")
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -24,12 +24,13 @@ os.environ.setdefault("MJLAB_WARP_QUIET", "1")
 
 def main() -> int:
     from robot_drummer.music.kit import DRUMS
+    from robot_drummer.scene_cfg import GRIPS
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--drums", nargs="+", choices=DRUMS, default=["hihat", "snare", "cymbal1", "cymbal2"])
     ap.add_argument("--gaps", nargs="+", type=int, default=[3, 4, 5, 6, 7, 8, 10, 12])
     ap.add_argument("--strikes", type=int, default=20)
-    ap.add_argument("--grip", choices=("rigid", "compliant"), default="rigid", help="StickCfg.grip")
+    ap.add_argument("--grip", choices=GRIPS, default="rigid", help="StickCfg.grip")
     ap.add_argument("--out", default="bench/results/restrike")
     args = ap.parse_args()
     if min(args.gaps) < 1 or args.strikes < 1:

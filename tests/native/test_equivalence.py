@@ -22,15 +22,17 @@ from robot_drummer.native.env import NativePlayEnv
 from robot_drummer.options.task import TaskOptions
 from robot_drummer.planner.plan import Planner
 from robot_drummer.scene_cfg import DrummerCfg, StickCfg
-from robot_drummer.sim.names import HIT_SENSOR
+from robot_drummer.sim.names import GRIP_JOINTS, HIT_SENSOR, ROBOT, scoped
+from robot_drummer.sim.scene import compile_scene
 
 FREE_TOL = 1e-4  # no contact in the step
 CONTACT_TOL = 1e-3  # through contacts
 
 
-def lockstep(chain, task, steps, planner_every=2, seed=0, plan_task=None):
+def lockstep(chain, task, steps, planner_every=2, seed=0, plan_task=None, qpos=None):
     """Per step: (max |obs diff|, contact in the step, hits equal) of mjlab vs native from the same state
-    (the actions: every ``planner_every``-th the planner's of ``plan_task``, default ``task``)."""
+    (the actions: every ``planner_every``-th the planner's of ``plan_task``, default ``task``; ``qpos``: a
+    list that gets the native env's whole qpos after each step)."""
     ref = MjlabPlayEnv(chain, task, 1)
     nat = NativePlayEnv(chain, task, 1)
     try:
@@ -56,6 +58,8 @@ def lockstep(chain, task, steps, planner_every=2, seed=0, plan_task=None):
             with torch.inference_mode():
                 o_ref = ref.step(a)["actor"]
                 o_nat = nat.step(a)["actor"]
+            if qpos is not None:
+                qpos.append(nat.qpos[0].copy())
             hits_ref, force_ref, _ = ref.step_hits()
             hits_nat, force_nat, _ = nat.step_hits()
             contact = bool(force_ref.any() or force_nat.any() or sensor.state.engaged.any())
@@ -106,8 +110,13 @@ def test_lockstep_with_the_compliant_grip():
     chain = load_song("builtin:rock-beat").chain
     task = TaskOptions(num_envs=1, drummer=DrummerCfg(stick=StickCfg(grip="compliant")))
     # The rigid drummer's plan drives the strokes (its table is the first test's: no set-up here).
-    reset_diff, out = lockstep(chain, task, steps=80, plan_task=TaskOptions(num_envs=1))
+    qpos = []
+    reset_diff, out = lockstep(chain, task, steps=80, plan_task=TaskOptions(num_envs=1), qpos=qpos)
     assert reset_diff < 1e-5
+    # Both backends stepped the two pivots (the whole qpos is copied in), and the pivots swung.
+    model = compile_scene(task.drummer, task.kit, task.physics_dt)
+    adr = [model.jnt_qposadr[model.joint(scoped(ROBOT, j)).id] for j in GRIP_JOINTS]
+    assert len(qpos[0]) == model.nq and np.abs(np.array(qpos)[:, adr]).max() > 0.01
     assert sum(c for _, c, _ in out) >= 5  # strikes, and the rebounds after them
     assert max(d for d, _, _ in out) <= CONTACT_TOL, max(d for d, _, _ in out)
     assert all(same for _, _, same in out), [k for k, (_, _, same) in enumerate(out) if not same]

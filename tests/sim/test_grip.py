@@ -71,7 +71,7 @@ def test_grip_is_a_task_setting_kept_in_run_json():
     assert TaskOptions.from_dict(TaskOptions().to_dict()).drummer.stick.grip == "rigid"
 
 
-def test_a_trained_policy_keeps_its_grip(tmp_path, capsys, monkeypatch):
+def test_the_generalist_refuses_another_grip(tmp_path, capsys, monkeypatch):
     from robot_drummer.cli import main
 
     monkeypatch.chdir(tmp_path)

@@ -102,6 +102,7 @@ def _add_grip(stick: mujoco.MjsBody, side: str, cfg: StickCfg, grip: np.ndarray)
         pos=grip,
         axis=[0.0, 1.0, 0.0],
         stiffness=cfg.grip_stiffness,
+        springref=0.0,
         damping=cfg.grip_damping,
         range=[-cfg.grip_range, cfg.grip_range],
         limited=mujoco.mjtLimited.mjLIMITED_TRUE,
