@@ -83,6 +83,7 @@ NOT_THE_SETTING = {
     ("view", "--kit"): "the kit a baseline policy plays and its song is read on (a run plays its own)",
     ("evaluate", "--grip"): "the grip a baseline policy plays with (a run plays with its own)",
     ("play", "--grip"): "the grip a baseline policy plays with (a run plays with its own)",
+    ("view", "--grip"): "the grip a baseline policy plays with (a run plays with its own)",
 }
 
 

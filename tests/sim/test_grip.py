@@ -78,3 +78,13 @@ def test_the_generalist_refuses_another_grip(tmp_path, capsys, monkeypatch):
     assert main(["play", "--policy", "generalist", "--song", "builtin:rock-beat", "--grip", "compliant"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--grip" in err[0] and not any(tmp_path.iterdir())
+
+
+def test_view_of_a_run_refuses_another_grip(tmp_path, capsys):
+    from robot_drummer.cli import main
+
+    run = tmp_path / "run"
+    run.mkdir()
+    assert main(["view", str(run), "--grip", "compliant", "--viewer", "web"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--grip compliant: a trained policy plays with the grip" in err[0]

@@ -256,6 +256,13 @@ def given_backends(args: argparse.Namespace) -> list[str]:
 
 
 # ---------------------------------------------------------------------------- runs
+def check_run_grip(grip: str) -> None:
+    """A trained policy plays with the grip of its run.json: a ``--grip`` other than the default is refused
+    (the flag holds its default unless given)."""
+    if grip != "rigid":
+        raise UsageError(f"{grip}: a trained policy plays with the grip it was trained with (its run.json)", "grip")
+
+
 def check_run(run_dir: str, checkpoint: str | None = None):
     """(config, chains, checkpoint path) of a run directory — read, not yet loaded into torch."""
     from robot_drummer.runs import load_run_chains, resolve_checkpoint

@@ -25,6 +25,7 @@ from robot_drummer.cli.common import (
     check_device,
     check_policy_or_run,
     check_run,
+    check_run_grip,
     check_song_matches,
     device,
     given,
@@ -70,9 +71,8 @@ def _check_playback(args: argparse.Namespace, runs: bool = False) -> None:
     with; the generalist plays the paper's kit)."""
     check_backend_argument(args)  # before the device: native + cuda is refused on any machine
     check_device(args)
-    grip = given(args, BASELINE).get("baseline.stick.grip", "rigid")
-    if grip != "rigid" and (runs or args.policy == GENERALIST):  # the flag has its default unless given
-        raise UsageError(f"{grip}: a trained policy plays with the grip it was trained with (its run.json)", "grip")
+    if runs or args.policy == GENERALIST:
+        check_run_grip(given(args, BASELINE).get("baseline.stick.grip", "rigid"))
     if args.kit == "full" and (runs or args.policy == GENERALIST):
         raise UsageError(
             "full: trained policies play the paper's kit; the full kit plays with --policy planner, zero or random",

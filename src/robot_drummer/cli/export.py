@@ -15,12 +15,24 @@ from robot_drummer.cli.common import (
     add_song_loading,
     check_policy_or_run,
     check_run,
+    check_run_grip,
     check_song_matches,
     load_song_argument,
 )
 from robot_drummer.errors import UsageError
 from robot_drummer.generalist import shipped_run
-from robot_drummer.options.evaluate import BASELINES, GENERALIST, VIEWERS, baseline_task, check_viewer
+from robot_drummer.options.evaluate import (
+    BASELINES,
+    GENERALIST,
+    VIEWERS,
+    BaselineOptions,
+    baseline_task,
+    check_viewer,
+)
+from robot_drummer.options.fields import pick, settings
+
+# --grip: the grip a baseline policy plays with (BaselineOptions.stick; a run plays with its own).
+GRIP = pick(settings(BaselineOptions, "baseline.", "{}"), "baseline.stick.grip")
 
 VIEW_SPEEDS = {
     "1/32": 1 / 32,
@@ -88,7 +100,7 @@ class View(Command):
         p.add_argument("--policy", choices=BASELINES, help="policy without a run (needs --song)")
         p.add_argument("--song", help="MIDI file or builtin:NAME")
         add_song_loading(p)
-        add_options(p, CHECKPOINT)
+        add_options(p, CHECKPOINT + GRIP)
         p.add_argument(
             "--viewer",
             choices=VIEWERS,
@@ -112,6 +124,7 @@ class View(Command):
         if args.run:
             if args.kit == "full":
                 raise UsageError("full: trained policies play the paper's kit (--policy planner|zero|random)", "kit")
+            check_run_grip(vars(args)[GRIP[0].path])
             _, chains, _ = check_run(args.run, args.checkpoint)
             check_song_matches(args, chains[0])
         else:
@@ -122,7 +135,7 @@ class View(Command):
 
         args = self.args
         if args.policy:
-            task = baseline_task(kit=args.kit)
+            task = baseline_task(kit=args.kit, grip=vars(args)[GRIP[0].path])
             playback = Playback(self.song.chain, task, args.policy, seed=args.seed, feet=self.song.feet)
         else:
             playback = load_playback(args.run, args.checkpoint, seed=args.seed)
