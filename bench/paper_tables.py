@@ -6,7 +6,11 @@ over seeds, from its report's ``variants.csv``) next to the paper's numbers for 
 
 prints a markdown table per grid and writes paper_tables.json/.csv into --out. The paper's numbers are its
 Table II (reward and observation ablations) and its supplementary table of temporal decomposition, six songs,
-five seeds each (``../shared/paper/robot_drummer.tex``); its multi-song result is a figure, without numbers.
+five seeds each (``../shared/paper/robot_drummer.tex``). Two more tables where a grid's report has them:
+the wall clock to each target F1 with and without decomposition (``time_to_f1.csv``; the paper: 8–9 h without,
+2–3 h with, "similar F1") into paper_time_to_f1.json/.csv, and specialists against the multi-song policy
+(``multi_song.csv``; the paper's result is a figure without numbers: the multi-song policy "performed
+substantially worse on each song") into paper_multi_song.json/.csv.
 """
 
 from __future__ import annotations
@@ -17,7 +21,7 @@ import statistics
 import sys
 from pathlib import Path
 
-from common import save_song_rows
+from common import machine_meta, save_song_rows, write_results
 
 PAPER_SONGS = ("Rebel Rebel", "Lithium", "Fire", "In The End", "Livin' on a Prayer", "Roxanne")
 # Mean F1 over 5 seeds per song in PAPER_SONGS order, by grid and variant (the spec's variant names).
@@ -61,6 +65,128 @@ def grid_rows(exp_dir: Path) -> list[dict]:
     return list(rows.values())
 
 
+# The paper's wall clock to convergence (its Sec. V-B and supplementary text), hours.
+PAPER_HOURS = {"whole-song": (8.0, 9.0), "segments": (2.0, 3.0)}
+PAPER_RATIO = (
+    PAPER_HOURS["segments"][0] / PAPER_HOURS["whole-song"][1],
+    PAPER_HOURS["segments"][1] / PAPER_HOURS["whole-song"][0],
+)
+
+
+def _csv(path: Path) -> list[dict]:
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def _num(x: str) -> float | None:
+    return float(x) if x not in ("", None) else None
+
+
+def time_rows(exp_dir: Path) -> list[dict]:
+    """Per song and target F1: seconds to reach it with segments and with whole-song episodes (jobs that ran
+    alone and reached it), and their ratio beside the paper's 2–3 h / 8–9 h."""
+    path = exp_dir / "report" / "time_to_f1.csv"
+    if not path.is_file():
+        return []
+    cells = {(c["song"], c["variant"]): c for c in _csv(path)}
+    targets = sorted(
+        {k[len("s_to_") : -len("_mean")] for c in cells.values() for k in c if k.startswith("s_to_")}, key=float
+    )
+    rows = []
+    for song in dict.fromkeys(s for s, _ in cells):
+        seg, whole = cells.get((song, "segments")), cells.get((song, "whole-song"))
+        if seg is None or whole is None:
+            continue
+        for t in targets:
+            a, b = _num(seg[f"s_to_{t}_mean"]), _num(whole[f"s_to_{t}_mean"])
+            rows.append(
+                {
+                    "grid": exp_dir.name,
+                    "song": Path(song).stem,
+                    "target_f1": float(t),
+                    "segments_s": a,
+                    "segments_reached": f"{seg[f'reached_{t}']}/{seg['jobs_alone']}",
+                    "whole_song_s": b,
+                    "whole_song_reached": f"{whole[f'reached_{t}']}/{whole['jobs_alone']}",
+                    "ratio": a / b if a is not None and b else None,
+                    "paper_ratio_min": PAPER_RATIO[0],
+                    "paper_ratio_max": PAPER_RATIO[1],
+                }
+            )
+    return rows
+
+
+def multi_rows(exp_dir: Path) -> list[dict]:
+    """Per song: the specialist's F1 and each multi-song policy's, and the drop (multi − specialist)."""
+    path = exp_dir / "report" / "multi_song.csv"
+    if not path.is_file():
+        return []
+    cells = _csv(path)
+    rows = []
+    for song in dict.fromkeys(c["song"] for c in cells):
+        here = [c for c in cells if c["song"] == song]
+        spec = next((c for c in here if c["multi_song"] == "False"), None)
+        for c in here:
+            if c["multi_song"] != "True":
+                continue
+            a, b = _num(spec["f1_mean"]) if spec else None, _num(c["f1_mean"])
+            rows.append(
+                {
+                    "grid": exp_dir.name,
+                    "song": Path(song).stem,
+                    "specialist_f1": a,
+                    "specialist_std": _num(spec["f1_std"]) if spec else None,
+                    "specialist_seeds": int(spec["seeds"] or 0) if spec else 0,
+                    "policy": c["policy"],
+                    "multi_song_f1": b,
+                    "multi_song_std": _num(c["f1_std"]),
+                    "multi_song_seeds": int(c["seeds"] or 0),
+                    "drop": b - a if a is not None and b is not None else None,
+                }
+            )
+    return rows
+
+
+def _f(x: float | None, digits: int = 2) -> str:
+    return "—" if x is None else f"{x:.{digits}f}"
+
+
+def time_markdown(rows: list[dict]) -> str:
+    lo, hi = PAPER_RATIO
+    lines = [
+        f"Ratio: with / without decomposition; the paper's 2–3 h against 8–9 h is {lo:.2f}–{hi:.2f}.",
+        "",
+        "| song | target F1 | w/ decomposition (s) | w/o decomposition (s) | ratio |",
+        "| --- | ---: | ---: | ---: | ---: |",
+    ]
+    for r in rows:
+        seg = _f(r["segments_s"], 0) + f" ({r['segments_reached']})"
+        whole = _f(r["whole_song_s"], 0) + f" ({r['whole_song_reached']})"
+        lines.append(f"| {r['song']} | {r['target_f1']:g} | {seg} | {whole} | {_f(r['ratio'])} |")
+    return "\n".join(lines)
+
+
+def multi_markdown(rows: list[dict]) -> str:
+    lines = [
+        "| song | specialist | multi-song | multi − specialist |",
+        "| --- | ---: | ---: | ---: |",
+    ]
+    for r in rows:
+        spec = (
+            "—"
+            if r["specialist_f1"] is None
+            else f"{r['specialist_f1']:.2f} ± {r['specialist_std'] or 0:.2f} ({r['specialist_seeds']})"
+        )
+        multi = (
+            "—"
+            if r["multi_song_f1"] is None
+            else f"{r['multi_song_f1']:.2f} ± {r['multi_song_std'] or 0:.2f} ({r['multi_song_seeds']})"
+        )
+        drop = "—" if r["drop"] is None else f"{r['drop']:+.2f}"
+        lines.append(f"| {r['song']} | {spec} | {multi} | {drop} |")
+    return "\n".join(lines)
+
+
 def markdown(rows: list[dict]) -> str:
     songs = list(dict.fromkeys(k[3:-1] for r in rows for k in r if k.startswith("f1[")))
     head = "| variant | " + " | ".join(songs) + " | ours: mean | paper: range over 6 songs | paper: mean |"
@@ -97,6 +223,15 @@ def main() -> int:
     print(f"Paper: mean F1 over 5 seeds on each of {', '.join(PAPER_SONGS)}.\n")
     for name, t in tables.items():
         print(f"### {name}\n\n{markdown(t)}\n")
+    extra = {
+        "time_to_f1": ([r for g in grids for r in time_rows(g)], time_markdown),
+        "multi_song": ([r for g in grids for r in multi_rows(g)], multi_markdown),
+    }
+    meta = machine_meta("python bench/paper_tables.py " + " ".join(sys.argv[1:]))
+    for name, (extra_rows, md) in extra.items():
+        if extra_rows:
+            write_results(Path(args.out), f"paper_{name}", meta, extra_rows)
+            print(f"### {name.replace('_', ' ')}\n\n{md(extra_rows)}\n")
     return 0
 
 

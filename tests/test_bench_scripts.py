@@ -403,6 +403,29 @@ def test_paper_tables_puts_each_variants_f1_beside_the_papers(tmp_path, monkeypa
     assert bench_main("paper_tables", [str(tmp_path)], monkeypatch) == 2  # no report
 
 
+def test_paper_tables_puts_decomposition_time_and_multi_song_beside_the_papers(tmp_path, monkeypatch, capsys):
+    grid = tmp_path / "decomposition-ablation"
+    (grid / "report").mkdir(parents=True)
+    head = "variant,label,song,f1_mean,f1_std,seeds,precision_mean,recall_mean,onset_f1_mean"
+    (grid / "report" / "variants.csv").write_text(f"{head}\nsegments,seg,x/a.mid,0.5,0.1,2,,,\n")
+    head = "song,variant,jobs_alone,f1_mean,f1_std,seeds,s_to_0.1_mean,reached_0.1,s_to_0.5_mean,reached_0.5"
+    cells = ["x/a.mid,segments,2,0.5,0.1,2,100.0,2,300.0,1", "x/a.mid,whole-song,2,0.4,0.1,2,400.0,2,,0"]
+    (grid / "report" / "time_to_f1.csv").write_text("\n".join([head, *cells]) + "\n")
+    head = "song,policy,multi_song,f1_mean,f1_std,seeds"
+    cells = ["x/a.mid,specialist,False,0.9,0.05,2", "x/a.mid,multi-song,True,0.6,0.1,2"]
+    (grid / "report" / "multi_song.csv").write_text("\n".join([head, *cells]) + "\n")
+    out = tmp_path / "pt"
+    assert bench_main("paper_tables", [str(grid), "--out", str(out)], monkeypatch) == 0
+    times = json.loads((out / "paper_time_to_f1.json").read_text())["rows"]
+    assert [(r["target_f1"], r["ratio"]) for r in times] == [(0.1, 0.25), (0.5, None)]  # 0.5: whole-song never
+    assert times[0]["segments_reached"] == "2/2" and times[1]["whole_song_reached"] == "0/2"
+    (multi,) = json.loads((out / "paper_multi_song.json").read_text())["rows"]
+    assert multi["drop"] == pytest.approx(-0.3) and multi["specialist_seeds"] == 2
+    printed = capsys.readouterr().out
+    assert "| a | 0.1 | 100 (2/2) | 400 (2/2) | 0.25 |" in printed and "0.22–0.38" in printed
+    assert "| a | 0.90 ± 0.05 (2) | 0.60 ± 0.10 (2) | -0.30 |" in printed
+
+
 def test_gmd_planner_set_types_values_and_reaches_every_assignment(capsys):
     sys.path.insert(0, str(ROOT / "bench"))
     try:
