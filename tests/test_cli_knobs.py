@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import pytest
 
 from robot_drummer.cli import build_parser
-from robot_drummer.cli.common import FLAGS, RUN_SETTINGS, add_settings, given
+from robot_drummer.cli.common import FLAGS, GENERATED, RUN_SETTINGS, add_settings, given
 from robot_drummer.cli.train import TRAIN_SETTINGS
 from robot_drummer.errors import UsageError
 from robot_drummer.experiments.spec import variant_settings
@@ -216,7 +216,7 @@ def test_the_guide_is_one_field_with_its_timing_edge_margin_and_dynamics_flags()
     # The baseline's flag: the same field's help and choices, the standalone planner's default.
     for command in ("evaluate", "play"):
         flag = next(a for a in _subparser(command)._actions if "--planner-timing" in a.option_strings)
-        assert flag.default == PlannerParams().timing != GUIDE_PLANNER_TIMING
+        assert getattr(flag, GENERATED).default == PlannerParams().timing != GUIDE_PLANNER_TIMING
         field_help = next(f for f in dataclasses.fields(PlannerParams) if f.name == "timing").metadata["help"]
         assert field_help in flag.help and f"(default {PlannerParams().timing})" in flag.help
     for command in ("train", "evaluate", "play"):  # each flag is one command's or has one default

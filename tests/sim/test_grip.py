@@ -1,7 +1,10 @@
 """The compliant grip (StickCfg.grip): a passive spring-damper pivot per hand that lets the stick rebound."""
 
+from pathlib import Path
+
 import mujoco
 import numpy as np
+import pytest
 
 from robot_drummer.options.task import TaskOptions
 from robot_drummer.scene_cfg import DEFAULT_POSE, DrummerCfg, KitCfg, StickCfg
@@ -80,11 +83,34 @@ def test_the_generalist_refuses_another_grip(tmp_path, capsys, monkeypatch):
     assert len(err) == 1 and "--grip" in err[0] and not any(tmp_path.iterdir())
 
 
-def test_view_of_a_run_refuses_another_grip(tmp_path, capsys):
+def _run_dir(path: Path, grip: str) -> Path:
+    """A run directory's run.json, chain and an empty checkpoint (the grip is refused before it is read)."""
+    from robot_drummer.atomic import write_json
+    from robot_drummer.music.song import load_song
+    from robot_drummer.runs import RUN_FILE, new_run_config, save_chains
+
+    path.mkdir()
+    cfg = new_run_config("builtin:rock-beat", changes={"task.drummer.stick.grip": grip})
+    write_json(path / RUN_FILE, cfg.to_json())
+    save_chains(path, [load_song("builtin:rock-beat").chain])
+    (path / "model_0.pt").write_bytes(b"")
+    return path
+
+
+@pytest.mark.parametrize(
+    ("trained", "given"), [("rigid", "compliant"), ("compliant", "rigid")], ids=["rigid-run", "compliant-run"]
+)
+def test_a_run_refuses_a_grip_it_was_not_trained_with(tmp_path, capsys, trained, given):
     from robot_drummer.cli import main
 
-    run = tmp_path / "run"
-    run.mkdir()
-    assert main(["view", str(run), "--grip", "compliant", "--viewer", "web"]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "--grip compliant: a trained policy plays with the grip" in err[0]
+    run = _run_dir(tmp_path / "run", trained)
+    for argv in (
+        ["view", str(run), "--viewer", "web"],
+        ["evaluate", str(run)],
+        ["play", str(run), "--out", str(tmp_path / "out")],
+    ):
+        assert main([*argv, "--grip", given]) == 2, argv
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and f"--grip {given}: a trained policy plays with the grip it was trained with" in err[0]
+        assert f"({trained}, its run.json)" in err[0], err[0]
+    assert not (tmp_path / "out").exists()

@@ -256,11 +256,16 @@ def given_backends(args: argparse.Namespace) -> list[str]:
 
 
 # ---------------------------------------------------------------------------- runs
-def check_run_grip(grip: str) -> None:
-    """A trained policy plays with the grip of its run.json: a ``--grip`` other than the default is refused
-    (the flag holds its default unless given)."""
-    if grip != "rigid":
-        raise UsageError(f"{grip}: a trained policy plays with the grip it was trained with (its run.json)", "grip")
+def check_run_grip(given: str | None, cfgs: Iterable[RunConfig]) -> None:
+    """A trained policy plays with the grip of its run.json: a ``--grip`` the user gave (``given``; None: not
+    given) that is not every run's is refused."""
+    for cfg in cfgs:
+        if given is not None and given != cfg.task.drummer.stick.grip:
+            raise UsageError(
+                f"{given}: a trained policy plays with the grip it was trained with"
+                f" ({cfg.task.drummer.stick.grip}, its run.json)",
+                "grip",
+            )
 
 
 def check_run(run_dir: str, checkpoint: str | None = None):

@@ -55,7 +55,8 @@ def add_playback(p: argparse.ArgumentParser) -> None:
     add_song_loading(p)
     add_options(p, ROLLOUT + DEVICE)
     add_settings(p, BACKEND)  # unset: the device's backend
-    add_options(p, BASELINE + PROGRESS + CHECKPOINT)
+    add_settings(p, BASELINE)  # given only: a run plays its own grip unless --grip is given (check_run_grip)
+    add_options(p, PROGRESS + CHECKPOINT)
 
 
 def _baseline(args: argparse.Namespace):
@@ -66,13 +67,15 @@ def _baseline(args: argparse.Namespace):
     return baseline_task(opts.planner.timing, opts.planner.dynamics, args.kit, opts.stick.grip)
 
 
+def _given_grip(args: argparse.Namespace) -> str | None:
+    return given(args, BASELINE).get("baseline.stick.grip")
+
+
 def _check_playback(args: argparse.Namespace, runs: bool = False) -> None:
-    """Device, backend, grip and kit (``runs``: a trained run plays, on the kit and with the grip it was trained
-    with; the generalist plays the paper's kit)."""
+    """Device, backend and kit (``runs``: a trained run plays on the kit it was trained on; the generalist plays
+    the paper's kit)."""
     check_backend_argument(args)  # before the device: native + cuda is refused on any machine
     check_device(args)
-    if runs or args.policy == GENERALIST:
-        check_run_grip(given(args, BASELINE).get("baseline.stick.grip", "rigid"))
     if args.kit == "full" and (runs or args.policy == GENERALIST):
         raise UsageError(
             "full: trained policies play the paper's kit; the full kit plays with --policy planner, zero or random",
@@ -120,6 +123,7 @@ class Evaluate(Command):
         # A list, not a dict: the same run given twice is scored twice (as two seeds would be).
         runs = [str(shipped_run())] if args.policy == GENERALIST else args.runs
         self.runs = [(run_dir, *check_run(run_dir, args.checkpoint)[:2]) for run_dir in runs]
+        check_run_grip(_given_grip(args), [cfg for _, cfg, _ in self.runs])
         fps = self.runs[0][1].task.fps if self.runs else None  # a run's song at its control rate
         self.song = load_song_argument(args, fps=fps) if args.song else None
 
@@ -363,9 +367,11 @@ class Play(Command):
         _check_playback(args, bool(args.run))
         if args.policy == GENERALIST:
             self.cfg = check_run(str(shipped_run()))[0]
+            check_run_grip(_given_grip(args), [self.cfg])
             self.song = load_song_argument(args, fps=self.cfg.task.fps)
         elif args.run:
             self.cfg, chains, _ = check_run(args.run, args.checkpoint)
+            check_run_grip(_given_grip(args), [self.cfg])
             self.chain = chains[0]
             check_song_matches(args, self.chain)
         else:

@@ -12,6 +12,7 @@ from robot_drummer.cli.common import (
     ROLLOUT,
     Command,
     add_options,
+    add_settings,
     add_song_loading,
     check_policy_or_run,
     check_run,
@@ -100,7 +101,8 @@ class View(Command):
         p.add_argument("--policy", choices=BASELINES, help="policy without a run (needs --song)")
         p.add_argument("--song", help="MIDI file or builtin:NAME")
         add_song_loading(p)
-        add_options(p, CHECKPOINT + GRIP)
+        add_options(p, CHECKPOINT)
+        add_settings(p, GRIP)  # given only: a run plays its own grip unless --grip is given (check_run_grip)
         p.add_argument(
             "--viewer",
             choices=VIEWERS,
@@ -124,8 +126,8 @@ class View(Command):
         if args.run:
             if args.kit == "full":
                 raise UsageError("full: trained policies play the paper's kit (--policy planner|zero|random)", "kit")
-            check_run_grip(vars(args)[GRIP[0].path])
-            _, chains, _ = check_run(args.run, args.checkpoint)
+            cfg, chains, _ = check_run(args.run, args.checkpoint)
+            check_run_grip(vars(args).get(GRIP[0].path), [cfg])
             check_song_matches(args, chains[0])
         else:
             self.song = load_song_argument(args)
@@ -135,7 +137,7 @@ class View(Command):
 
         args = self.args
         if args.policy:
-            task = baseline_task(kit=args.kit, grip=vars(args)[GRIP[0].path])
+            task = baseline_task(kit=args.kit, grip=vars(args).get(GRIP[0].path, GRIP[0].default))
             playback = Playback(self.song.chain, task, args.policy, seed=args.seed, feet=self.song.feet)
         else:
             playback = load_playback(args.run, args.checkpoint, seed=args.seed)
