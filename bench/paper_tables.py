@@ -168,8 +168,8 @@ def time_markdown(rows: list[dict]) -> str:
 
 def multi_markdown(rows: list[dict]) -> str:
     lines = [
-        "| song | specialist | multi-song | multi − specialist |",
-        "| --- | ---: | ---: | ---: |",
+        "| song | specialist | multi-song policy | its F1 | multi − specialist |",
+        "| --- | ---: | --- | ---: | ---: |",
     ]
     for r in rows:
         spec = (
@@ -183,7 +183,7 @@ def multi_markdown(rows: list[dict]) -> str:
             else f"{r['multi_song_f1']:.2f} ± {r['multi_song_std'] or 0:.2f} ({r['multi_song_seeds']})"
         )
         drop = "—" if r["drop"] is None else f"{r['drop']:+.2f}"
-        lines.append(f"| {r['song']} | {spec} | {multi} | {drop} |")
+        lines.append(f"| {r['song']} | {spec} | `{r['policy']}` | {multi} | {drop} |")
     return "\n".join(lines)
 
 

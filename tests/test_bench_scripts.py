@@ -423,7 +423,7 @@ def test_paper_tables_puts_decomposition_time_and_multi_song_beside_the_papers(t
     assert multi["drop"] == pytest.approx(-0.3) and multi["specialist_seeds"] == 2
     printed = capsys.readouterr().out
     assert "| a | 0.1 | 100 (2/2) | 400 (2/2) | 0.25 |" in printed and "0.22–0.38" in printed
-    assert "| a | 0.90 ± 0.05 (2) | 0.60 ± 0.10 (2) | -0.30 |" in printed
+    assert "| a | 0.90 ± 0.05 (2) | `multi-song` | 0.60 ± 0.10 (2) | -0.30 |" in printed
 
 
 def test_gmd_planner_set_types_values_and_reaches_every_assignment(capsys):

@@ -78,9 +78,11 @@ def test_the_generalist_refuses_another_grip(tmp_path, capsys, monkeypatch):
     from robot_drummer.cli import main
 
     monkeypatch.chdir(tmp_path)
-    assert main(["play", "--policy", "generalist", "--song", "builtin:rock-beat", "--grip", "compliant"]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "--grip" in err[0] and not any(tmp_path.iterdir())
+    for command in ("play", "evaluate"):
+        assert main([command, "--policy", "generalist", "--song", "builtin:rock-beat", "--grip", "compliant"]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "--grip compliant: a trained policy plays with the grip" in err[0], command
+        assert not any(tmp_path.iterdir())
 
 
 def _run_dir(path: Path, grip: str) -> Path:
