@@ -10,13 +10,17 @@ five seeds each (``../shared/paper/robot_drummer.tex``). Two more tables where a
 the wall clock to each target F1 with and without decomposition (``time_to_f1.csv``; the paper: 8–9 h without,
 2–3 h with, "similar F1") into paper_time_to_f1.json/.csv, and specialists against the multi-song policy
 (``multi_song.csv``; the paper's result is a figure without numbers: the multi-song policy "performed
-substantially worse on each song") into paper_multi_song.json/.csv.
+substantially worse on each song") into paper_multi_song.json/.csv. And what training did, from every finished
+job's progress.csv (``--last`` iterations): the training episodes' precision and recall (how often the policy
+struck, and how many targets it struck) and the best full-song validation, per variant and song, mean over seeds,
+into paper_training.json/.csv.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import json
 import statistics
 import sys
 from pathlib import Path
@@ -147,6 +151,45 @@ def multi_rows(exp_dir: Path) -> list[dict]:
     return rows
 
 
+def training_rows(exp_dir: Path, last: int = 100) -> list[dict]:
+    """Per variant and song, over its finished jobs (mean over seeds): the training episodes' precision, recall
+    and F1 averaged over the last ``last`` iterations, the best full-song validation F1 and the last one."""
+    jobs: dict[tuple[str, str], list[dict]] = {}
+    for job_file in sorted((exp_dir / "jobs").glob("*/job.json")):
+        job = json.loads(job_file.read_text())
+        progress = job_file.parent / "progress.csv"
+        if job.get("status") != "done" or not progress.is_file() or len(job.get("songs", [])) != 1:
+            continue
+        rows = _csv(progress)[-last:]
+        evals = [v for r in _csv(progress) if (v := _num(r.get("eval_f1", ""))) is not None]
+        one = {k: statistics.fmean(float(r[f"train_{k}"]) for r in rows) for k in ("precision", "recall", "f1")}
+        one |= {"best_validation": max(evals) if evals else None, "last": next(iter(job["f1"].values()))}
+        jobs.setdefault((job["variant"], Path(job["songs"][0]).stem), []).append(one)
+    out = []
+    for (variant, song), runs in jobs.items():
+        row = {"grid": exp_dir.name, "variant": variant, "song": song, "seeds": len(runs), "last_iterations": last}
+        for k in ("precision", "recall", "f1", "best_validation", "last"):
+            vals = [r[k] for r in runs if r[k] is not None]
+            row[f"{k}_mean"] = statistics.fmean(vals) if vals else None
+        out.append(row)
+    return out
+
+
+def training_markdown(rows: list[dict]) -> str:
+    last = rows[0]["last_iterations"]
+    lines = [
+        f"Training episodes over the last {last} iterations (mean over seeds): precision (share of strikes that were"
+        " correct), recall (share of targets struck), F1; the best full-song validation and the last iteration's F1.",
+        "",
+        "| variant | song | seeds | train precision | train recall | train F1 | best validation F1 | F1 (last) |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for r in rows:
+        cells = [_f(r[f"{k}_mean"]) for k in ("precision", "recall", "f1", "best_validation", "last")]
+        lines.append(f"| `{r['variant']}` | {r['song']} | {r['seeds']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def _f(x: float | None, digits: int = 2) -> str:
     return "—" if x is None else f"{x:.{digits}f}"
 
@@ -209,6 +252,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("grids", nargs="+", help="experiment directories, each with report/variants.csv")
     ap.add_argument("--out", default="bench/results/paper_tables")
+    ap.add_argument("--last", type=int, default=100, help="iterations the training table averages (default 100)")
     args = ap.parse_args()
     grids = [Path(g) for g in args.grids]
     missing = [str(g) for g in grids if not (g / "report" / "variants.csv").is_file()]
@@ -226,6 +270,7 @@ def main() -> int:
     extra = {
         "time_to_f1": ([r for g in grids for r in time_rows(g)], time_markdown),
         "multi_song": ([r for g in grids for r in multi_rows(g)], multi_markdown),
+        "training": ([r for g in grids for r in training_rows(g, args.last)], training_markdown),
     }
     meta = machine_meta("python bench/paper_tables.py " + " ".join(sys.argv[1:]))
     for name, (extra_rows, md) in extra.items():

@@ -426,6 +426,33 @@ def test_paper_tables_puts_decomposition_time_and_multi_song_beside_the_papers(t
     assert "| a | 0.90 ± 0.05 (2) | `multi-song` | 0.60 ± 0.10 (2) | -0.30 |" in printed
 
 
+def test_paper_tables_says_what_training_did_per_variant(tmp_path, monkeypatch, capsys):
+    grid = tmp_path / "reward-ablation"
+    (grid / "report").mkdir(parents=True)
+    head = "variant,label,song,f1_mean,f1_std,seeds,precision_mean,recall_mean,onset_f1_mean"
+    (grid / "report" / "variants.csv").write_text(f"{head}\nfull,full,x/a.mid,0.5,0.1,2,,,\n")
+    head = "iteration,wall_s,env_steps,env_steps_per_s,mean_reward,train_f1,train_precision,train_recall,eval_f1"
+    for seed, (p_last, best, status) in enumerate([(0.5, 0.3, "done"), (0.7, 0.5, "done"), (0.9, 0.9, "running")]):
+        job = grid / "jobs" / f"a__full__seed{seed}"
+        job.mkdir(parents=True)
+        lines = [
+            head,
+            "0,1,1,1,0,0.1,0.1,0.1,0.0",
+            f"1,2,2,1,0,0.2,{p_last},0.2,",
+            f"2,3,3,1,0,0.3,{p_last},0.4,{best}",
+        ]
+        (job / "progress.csv").write_text("\n".join(lines) + "\n")
+        record = {"variant": "full", "songs": ["x/a.mid"], "status": status, "f1": {"x/a.mid": best - 0.1}}
+        (job / "job.json").write_text(json.dumps(record))
+    out = tmp_path / "pt"
+    assert bench_main("paper_tables", [str(grid), "--out", str(out), "--last", "2"], monkeypatch) == 0
+    (row,) = json.loads((out / "paper_training.json").read_text())["rows"]  # the running job is left out
+    assert row["seeds"] == 2 and row["precision_mean"] == pytest.approx(0.6)  # last 2 iterations, then seeds
+    assert row["recall_mean"] == pytest.approx(0.3) and row["best_validation_mean"] == pytest.approx(0.4)
+    assert row["last_mean"] == pytest.approx(0.3)
+    assert "| `full` | a | 2 | 0.60 | 0.30 | 0.25 | 0.40 | 0.30 |" in capsys.readouterr().out
+
+
 def test_gmd_planner_set_types_values_and_reaches_every_assignment(capsys):
     sys.path.insert(0, str(ROOT / "bench"))
     try:
