@@ -254,6 +254,32 @@ def rows(doc: str) -> list[Row]:
         )
     )
 
+    # The paper's reward ablation: the reward table's "ours: mean" and "paper: range over 6 songs" per variant;
+    # the scale (env-steps and seeds, ours and the paper's) from the section's first paragraph.
+    title, body = sec("The paper's ablations at CPU scale")
+    rew = table(body, title, after="**Reward ablation (Table II, top)")
+    names = {"correct-only": "correct strikes only", "correct-wrong": "+ wrong", "full": "+ missed (full)"}
+    picked = {v: next(r for r in rew.rows if plain(r[0]).endswith(f"({v})")) for v in names}
+    mean, theirs = rew.col("ours: mean"), rew.col("paper: range over 6 songs")
+    scale = sentence(body, title, r"([\d.]+) M env-steps per job \(the paper: [^)]*?([\d.]+) M")
+    seeds = sentence(body, title, r"seeds ([\d ,and]+) \(the paper: (\d+)\)")
+    ours_seeds = len(re.findall(r"\d+", seeds.group(1)))
+    first_beat = [first(r[1]) for r in picked.values()]
+    out.append(
+        Row(
+            f"The paper's reward ablation (Table II), pure PPO at CPU scale: {len(rew.header) - 4} GMD validation "
+            f"beats, {ours_seeds} seeds, {scale.group(1)} M env-steps per job",
+            "F1 mean over the beats: "
+            + ", ".join(f"{names[v]} {plain(r[mean])}" for v, r in picked.items())
+            + f"; {rew.header[1]} {min(first_beat)}–{max(first_beat)} with each",
+            "Table II: "
+            + ", ".join(f"{names[v]} {plain(r[theirs])}" for v, r in picked.items())
+            + f" over six songs, {seeds.group(2)} seeds, {scale.group(2)} M env-steps",
+            title,
+            'the reward table\'s columns "ours: mean" and "paper: range over 6 songs"',
+        )
+    )
+
     # Time to F1: the first row of each backend whose "F1" is 1.000, its "wall s".
     title, body = sec("Time to F1 on both training backends")
     ttf = table(body, title)
