@@ -403,11 +403,16 @@ def test_paper_tables_puts_each_variants_f1_beside_the_papers(tmp_path, monkeypa
     assert bench_main("paper_tables", [str(tmp_path)], monkeypatch) == 2  # no report
 
 
-def test_paper_tables_puts_decomposition_time_and_multi_song_beside_the_papers(tmp_path, monkeypatch, capsys):
-    grid = tmp_path / "decomposition-ablation"
+def _grid_report(grid: Path, variant: str) -> Path:
+    """A grid directory whose report/variants.csv has one cell: ``variant`` on song x/a.mid."""
     (grid / "report").mkdir(parents=True)
     head = "variant,label,song,f1_mean,f1_std,seeds,precision_mean,recall_mean,onset_f1_mean"
-    (grid / "report" / "variants.csv").write_text(f"{head}\nsegments,seg,x/a.mid,0.5,0.1,2,,,\n")
+    (grid / "report" / "variants.csv").write_text(f"{head}\n{variant},{variant},x/a.mid,0.5,0.1,2,,,\n")
+    return grid
+
+
+def test_paper_tables_puts_decomposition_time_and_multi_song_beside_the_papers(tmp_path, monkeypatch, capsys):
+    grid = _grid_report(tmp_path / "decomposition-ablation", "segments")
     head = "song,variant,jobs_alone,f1_mean,f1_std,seeds,s_to_0.1_mean,reached_0.1,s_to_0.5_mean,reached_0.5"
     cells = ["x/a.mid,segments,2,0.5,0.1,2,100.0,2,300.0,1", "x/a.mid,whole-song,2,0.4,0.1,2,400.0,2,,0"]
     (grid / "report" / "time_to_f1.csv").write_text("\n".join([head, *cells]) + "\n")
@@ -427,10 +432,7 @@ def test_paper_tables_puts_decomposition_time_and_multi_song_beside_the_papers(t
 
 
 def test_paper_tables_says_what_training_did_per_variant(tmp_path, monkeypatch, capsys):
-    grid = tmp_path / "reward-ablation"
-    (grid / "report").mkdir(parents=True)
-    head = "variant,label,song,f1_mean,f1_std,seeds,precision_mean,recall_mean,onset_f1_mean"
-    (grid / "report" / "variants.csv").write_text(f"{head}\nfull,full,x/a.mid,0.5,0.1,2,,,\n")
+    grid = _grid_report(tmp_path / "reward-ablation", "full")
     head = "iteration,wall_s,env_steps,env_steps_per_s,mean_reward,train_f1,train_precision,train_recall,eval_f1"
     for seed, (p_last, best, status) in enumerate([(0.5, 0.3, "done"), (0.7, 0.5, "done"), (0.9, 0.9, "running")]):
         job = grid / "jobs" / f"a__full__seed{seed}"
