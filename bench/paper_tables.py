@@ -11,8 +11,9 @@ the wall clock to each target F1 with and without decomposition (``time_to_f1.cs
 2–3 h with, "similar F1") into paper_time_to_f1.json/.csv, and specialists against the multi-song policy
 (``multi_song.csv``; the paper's result is a figure without numbers: the multi-song policy "performed
 substantially worse on each song") into paper_multi_song.json/.csv. And what training did, from every finished
-job's progress.csv (``--last`` iterations): the training episodes' precision and recall (how often the policy
-struck, and how many targets it struck) and the best full-song validation, per variant and song, mean over seeds,
+job's progress.csv (``--last`` iterations): the training episodes' precision and recall (the share of its strikes
+that were right, the share of targets it struck) and the best full-song validation, per variant and song, mean
+over seeds,
 into paper_training.json/.csv.
 """
 
@@ -160,8 +161,9 @@ def training_rows(exp_dir: Path, last: int = 100) -> list[dict]:
         progress = job_file.parent / "progress.csv"
         if job.get("status") != "done" or not progress.is_file() or len(job.get("songs", [])) != 1:
             continue
-        rows = _csv(progress)[-last:]
-        evals = [v for r in _csv(progress) if (v := _num(r.get("eval_f1", ""))) is not None]
+        history = _csv(progress)
+        rows = history[-last:]
+        evals = [v for r in history if (v := _num(r.get("eval_f1", ""))) is not None]
         one = {k: statistics.fmean(float(r[f"train_{k}"]) for r in rows) for k in ("precision", "recall", "f1")}
         one |= {"best_validation": max(evals) if evals else None, "last": next(iter(job["f1"].values()))}
         jobs.setdefault((job["variant"], Path(job["songs"][0]).stem), []).append(one)
@@ -190,6 +192,11 @@ def training_markdown(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def _pm(mean: float | None, std: float | None, n: int) -> str:
+    """``mean ± std (n)``, or — without a mean."""
+    return "—" if mean is None else f"{mean:.2f} ± {std or 0:.2f} ({n})"
+
+
 def _f(x: float | None, digits: int = 2) -> str:
     return "—" if x is None else f"{x:.{digits}f}"
 
@@ -215,16 +222,8 @@ def multi_markdown(rows: list[dict]) -> str:
         "| --- | ---: | --- | ---: | ---: |",
     ]
     for r in rows:
-        spec = (
-            "—"
-            if r["specialist_f1"] is None
-            else f"{r['specialist_f1']:.2f} ± {r['specialist_std'] or 0:.2f} ({r['specialist_seeds']})"
-        )
-        multi = (
-            "—"
-            if r["multi_song_f1"] is None
-            else f"{r['multi_song_f1']:.2f} ± {r['multi_song_std'] or 0:.2f} ({r['multi_song_seeds']})"
-        )
+        spec = _pm(r["specialist_f1"], r["specialist_std"], r["specialist_seeds"])
+        multi = _pm(r["multi_song_f1"], r["multi_song_std"], r["multi_song_seeds"])
         drop = "—" if r["drop"] is None else f"{r['drop']:+.2f}"
         lines.append(f"| {r['song']} | {spec} | `{r['policy']}` | {multi} | {drop} |")
     return "\n".join(lines)
@@ -235,12 +234,7 @@ def markdown(rows: list[dict]) -> str:
     head = "| variant | " + " | ".join(songs) + " | ours: mean | paper: range over 6 songs | paper: mean |"
     lines = [head, "| --- |" + " ---: |" * (len(songs) + 3)]
     for r in rows:
-        cells = [
-            "—"
-            if r.get(f"f1[{s}]") is None
-            else f"{r[f'f1[{s}]']:.2f} ± {r[f'std[{s}]'] or 0:.2f} ({r[f'seeds[{s}]']})"
-            for s in songs
-        ]
+        cells = [_pm(r.get(f"f1[{s}]"), r.get(f"std[{s}]"), r.get(f"seeds[{s}]", 0)) for s in songs]
         mean = "—" if r["f1_mean_over_songs"] is None else f"{r['f1_mean_over_songs']:.2f}"
         rng = "—" if r["paper_min"] is None else f"{r['paper_min']:.2f}–{r['paper_max']:.2f}"
         pmean = "—" if r["paper_mean"] is None else f"{r['paper_mean']:.2f}"

@@ -24,10 +24,11 @@ from robot_drummer.cli.options import (
     SongOptions,
 )
 from robot_drummer.errors import UsageError
-from robot_drummer.options.evaluate import Backend, check_backend, default_backend
+from robot_drummer.options.evaluate import Backend, BaselineOptions, check_backend, default_backend
 from robot_drummer.options.fields import Setting, pick, settings
 from robot_drummer.options.task import TaskOptions
 from robot_drummer.runs import RunConfig
+from robot_drummer.scene_cfg import Grip
 
 EXIT_USAGE = UsageError.exit_status
 # Every setting of a run (task, rewards, PPO, run), as train spells it: path → "--flag".
@@ -159,6 +160,9 @@ DEVICE = settings(DeviceOptions)  # --device, --gpu-ids
 PROGRESS = settings(ProgressOptions)  # --no-progress
 ROLLOUT = settings(RolloutOptions)  # --seed, --stochastic (of rollouts: train's --seed is the run's)
 CHECKPOINT = settings(CheckpointOptions)  # --checkpoint
+# --planner-timing, --no-planner-dynamics, --grip: a baseline policy's (PlannerParams' and StickCfg's defaults).
+BASELINE = settings(BaselineOptions, "baseline.", "{}")
+GRIP = pick(BASELINE, "baseline.stick.grip")  # a run plays with its own grip (check_run_grip)
 RUN_DIR = settings(RunDirOptions)  # --run-dir, --resume
 BACKEND = pick(RUN_SETTINGS, "backend")  # --backend: RunConfig.backend, unset → the device's default
 # --mapping, --merge-articulations (RunConfig's); --kit: TaskOptions.drum_kit, read as ``kit`` (a baseline's)
@@ -256,9 +260,15 @@ def given_backends(args: argparse.Namespace) -> list[str]:
 
 
 # ---------------------------------------------------------------------------- runs
-def check_run_grip(given: str | None, cfgs: Iterable[RunConfig]) -> None:
-    """A trained policy plays with the grip of its run.json: a ``--grip`` the user gave (``given``; None: not
-    given) that is not every run's is refused."""
+def given_grip(args: argparse.Namespace) -> Grip | None:
+    """The ``--grip`` the user gave (None: not given; the flag is parsed only when given)."""
+    return vars(args).get(GRIP[0].path)
+
+
+def check_run_grip(args: argparse.Namespace, cfgs: Iterable[RunConfig]) -> None:
+    """A trained policy plays with the grip of its run.json: a ``--grip`` the user gave that is not every
+    run's is refused."""
+    given = given_grip(args)
     for cfg in cfgs:
         if given is not None and given != cfg.task.drummer.stick.grip:
             raise UsageError(

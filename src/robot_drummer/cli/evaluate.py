@@ -12,6 +12,7 @@ from robot_drummer import __version__
 from robot_drummer.atomic import write_json
 from robot_drummer.cli.common import (
     BACKEND,
+    BASELINE,
     CHECKPOINT,
     DEVICE,
     PROGRESS,
@@ -37,11 +38,7 @@ from robot_drummer.errors import UsageError
 from robot_drummer.generalist import shipped_run
 from robot_drummer.music.arguments import song_label
 from robot_drummer.options.evaluate import GENERALIST, POLICIES, Backend, BaselineOptions, baseline_task
-from robot_drummer.options.fields import settings
 from robot_drummer.options.perturb import SUITES, Perturbation, suite
-
-# --planner-timing, --no-planner-dynamics: the standalone planner's (PlannerParams' defaults).
-BASELINE = settings(BaselineOptions, "baseline.", "{}")
 
 
 def add_playback(p: argparse.ArgumentParser) -> None:
@@ -65,10 +62,6 @@ def _baseline(args: argparse.Namespace):
 
     opts = apply(BaselineOptions(), {k.removeprefix("baseline."): v for k, v in given(args, BASELINE).items()})
     return baseline_task(opts.planner.timing, opts.planner.dynamics, args.kit, opts.stick.grip)
-
-
-def _given_grip(args: argparse.Namespace) -> str | None:
-    return given(args, BASELINE).get("baseline.stick.grip")
 
 
 def _check_playback(args: argparse.Namespace, runs: bool = False) -> None:
@@ -123,7 +116,7 @@ class Evaluate(Command):
         # A list, not a dict: the same run given twice is scored twice (as two seeds would be).
         runs = [str(shipped_run())] if args.policy == GENERALIST else args.runs
         self.runs = [(run_dir, *check_run(run_dir, args.checkpoint)[:2]) for run_dir in runs]
-        check_run_grip(_given_grip(args), [cfg for _, cfg, _ in self.runs])
+        check_run_grip(args, [cfg for _, cfg, _ in self.runs])
         fps = self.runs[0][1].task.fps if self.runs else None  # a run's song at its control rate
         self.song = load_song_argument(args, fps=fps) if args.song else None
 
@@ -367,11 +360,11 @@ class Play(Command):
         _check_playback(args, bool(args.run))
         if args.policy == GENERALIST:
             self.cfg = check_run(str(shipped_run()))[0]
-            check_run_grip(_given_grip(args), [self.cfg])
+            check_run_grip(args, [self.cfg])
             self.song = load_song_argument(args, fps=self.cfg.task.fps)
         elif args.run:
             self.cfg, chains, _ = check_run(args.run, args.checkpoint)
-            check_run_grip(_given_grip(args), [self.cfg])
+            check_run_grip(args, [self.cfg])
             self.chain = chains[0]
             check_song_matches(args, self.chain)
         else:

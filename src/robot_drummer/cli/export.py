@@ -8,6 +8,7 @@ from pathlib import Path
 
 from robot_drummer.cli.common import (
     CHECKPOINT,
+    GRIP,
     PROGRESS,
     ROLLOUT,
     Command,
@@ -18,22 +19,12 @@ from robot_drummer.cli.common import (
     check_run,
     check_run_grip,
     check_song_matches,
+    given_grip,
     load_song_argument,
 )
 from robot_drummer.errors import UsageError
 from robot_drummer.generalist import shipped_run
-from robot_drummer.options.evaluate import (
-    BASELINES,
-    GENERALIST,
-    VIEWERS,
-    BaselineOptions,
-    baseline_task,
-    check_viewer,
-)
-from robot_drummer.options.fields import pick, settings
-
-# --grip: the grip a baseline policy plays with (BaselineOptions.stick; a run plays with its own).
-GRIP = pick(settings(BaselineOptions, "baseline.", "{}"), "baseline.stick.grip")
+from robot_drummer.options.evaluate import BASELINES, GENERALIST, VIEWERS, baseline_task, check_viewer
 
 VIEW_SPEEDS = {
     "1/32": 1 / 32,
@@ -127,7 +118,7 @@ class View(Command):
             if args.kit == "full":
                 raise UsageError("full: trained policies play the paper's kit (--policy planner|zero|random)", "kit")
             cfg, chains, _ = check_run(args.run, args.checkpoint)
-            check_run_grip(vars(args).get(GRIP[0].path), [cfg])
+            check_run_grip(args, [cfg])
             check_song_matches(args, chains[0])
         else:
             self.song = load_song_argument(args)
@@ -137,7 +128,7 @@ class View(Command):
 
         args = self.args
         if args.policy:
-            task = baseline_task(kit=args.kit, grip=vars(args).get(GRIP[0].path, GRIP[0].default))
+            task = baseline_task(kit=args.kit, grip=given_grip(args) or GRIP[0].default)
             playback = Playback(self.song.chain, task, args.policy, seed=args.seed, feet=self.song.feet)
         else:
             playback = load_playback(args.run, args.checkpoint, seed=args.seed)
