@@ -3,6 +3,7 @@ files alone (no checkpoint, no MIDI): the tables are the same, every figure is d
 
 from __future__ import annotations
 
+import json
 import shutil
 import subprocess
 from pathlib import Path
@@ -45,3 +46,21 @@ def test_a_committed_grid_regenerates_its_report(grid, tmp_path):
         assert (here / "report" / name).read_text() == (committed / name).read_text(), f"{grid}: {name} differs"
     figures = {p.name for p in committed.glob("*.png")}
     assert figures <= {p.name for p in (here / "report").glob("*.png")}
+
+
+JOB_FILES = {"run.json", "progress.csv", "job.json", "eval.json"}
+
+
+@pytest.mark.skipif(not GRIDS, reason="no grid is committed under bench/results/experiments")
+@pytest.mark.parametrize("grid", GRIDS)
+def test_only_finished_jobs_are_committed(grid):
+    """A job still training when its grid was committed would make a clean clone's report differ."""
+    jobs: dict[str, set[str]] = {}
+    for f in FILES:
+        parts = Path(f).parts
+        if parts[3] == grid and parts[4] == "jobs":
+            jobs.setdefault(parts[5], set()).add(parts[-1])
+    for job, names in jobs.items():
+        assert names == JOB_FILES, f"{grid}/{job}: committed {sorted(names)}, want {sorted(JOB_FILES)}"
+        status = json.loads((ROOT / RESULTS / grid / "jobs" / job / "job.json").read_text())["status"]
+        assert status == "done", f"{grid}/{job}: committed with status {status}"
