@@ -181,3 +181,17 @@ def csv_rows(path: Path) -> list[dict]:
 
     with open(path, newline="") as fh:
         return list(csv.DictReader(fh))
+
+
+def fake_run_dir(path: Path, grip: str = "rigid") -> Path:
+    """A run directory's run.json, chain and an empty checkpoint: for what is refused before a checkpoint is read."""
+    from robot_drummer.atomic import write_json
+    from robot_drummer.music.song import load_song
+    from robot_drummer.runs import RUN_FILE, new_run_config, save_chains
+
+    path.mkdir()
+    cfg = new_run_config("builtin:rock-beat", changes={"task.drummer.stick.grip": grip})
+    write_json(path / RUN_FILE, cfg.to_json())
+    save_chains(path, [load_song("builtin:rock-beat").chain])
+    (path / "model_0.pt").write_bytes(b"")
+    return path

@@ -80,6 +80,15 @@ def test_bad_input_is_one_stderr_line_and_exit_2_for_every_simulator_command(tmp
         (["train", "--song", "builtin:rock-beat", "--guide-edge-margin", "-1"], "--guide-edge-margin must be >= 0"),
         # One default per flag: the guide's planner is train's --guide-*, --planner-* the standalone planner's.
         (["train", "--song", "builtin:rock-beat", "--planner-timing", "best"], "is --guide-timing on train"),
+        # The standalone planner's flags with another policy would be ignored: refused.
+        (
+            ["evaluate", "--policy", "zero", "--song", "builtin:rock-beat", "--planner-timing", "open-loop"],
+            "--planner-timing: sets the standalone planner (--policy planner); --policy zero plays without it",
+        ),
+        (
+            ["play", "--policy", "generalist", "--song", "builtin:rock-beat", "--no-planner-dynamics"],
+            "--no-planner-dynamics: sets the standalone planner (--policy planner); --policy generalist plays",
+        ),
         # One backend check, one message, whichever command asks.
         (
             ["evaluate", "--policy", "zero", "--song", "builtin:rock-beat", "--device", "cuda", "--backend", "native"],

@@ -9,7 +9,7 @@ from robot_drummer.cli import main
 from robot_drummer.music.chain import ContactChain
 from robot_drummer.planner.params import PlannerParams
 from robot_drummer.render.video import probe
-from tests.helpers import check_eval_report, check_play_summary, make_midi
+from tests.helpers import check_eval_report, check_play_summary, fake_run_dir, make_midi
 
 # A 1.6 s song: snare/hi-hat alternating every 0.2 s.
 NOTES = [(38 if i % 2 else 42, 0.2 + 0.2 * i, 100) for i in range(7)]
@@ -148,3 +148,16 @@ def test_usage_errors(argv, fragment, capsys):
     rc = main(argv)
     err = capsys.readouterr().err
     assert rc == 2 and len(err.strip().splitlines()) == 1 and fragment in err, err
+
+
+def test_a_trained_run_refuses_the_standalone_planners_flags(tmp_path, capsys):
+    run = fake_run_dir(tmp_path / "run")
+    for argv in (["evaluate", str(run)], ["play", str(run), "--out", str(tmp_path / "out")]):
+        for flag in (["--planner-timing", "best"], ["--no-planner-dynamics"]):
+            assert main([*argv, *flag]) == 2, (argv, flag)
+            err = capsys.readouterr().err.strip().splitlines()
+            assert err == [
+                f"robot-drummer: error: {flag[0]}: sets the standalone planner (--policy planner);"
+                " a trained run plays without it"
+            ], err
+    assert not (tmp_path / "out").exists()

@@ -151,6 +151,15 @@ def test_a_job_another_grid_finished_is_adopted_not_trained_again(tmp_path, monk
 
     monkeypatch.setattr(train_module, "train", counting_train)
     capsys.readouterr()
+    # A dry run says which jobs the first grid supplies.
+    assert main(["experiment", str(second), "--budget", "smoke", "--dry-run", "--out", str(grids / "second")]) == 0
+    out = capsys.readouterr().out
+    listed = {line.split()[0]: line for line in out.splitlines() if "__" in line}
+    assert f"{2 * 3 * 8 * 24:,} env-steps in all, {3 * 8 * 24:,} still to train" in out
+    assert listed["rock-beat__goals__seed1"].split()[1] == "reused"
+    assert listed["rock-beat__goals__seed1"].endswith("(trained as first/jobs/rock-beat__full__seed1)")
+    assert listed["rock-beat__none__seed1"].split()[1] == "new"
+    assert not (grids / "second").exists()
     # "none" was killed before its first checkpoint once: it starts afresh, and that attempt does not count.
     from robot_drummer.experiments.grid import start_experiment
 

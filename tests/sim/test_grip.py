@@ -1,7 +1,5 @@
 """The compliant grip (StickCfg.grip): a passive spring-damper pivot per hand that lets the stick rebound."""
 
-from pathlib import Path
-
 import mujoco
 import numpy as np
 import pytest
@@ -11,6 +9,7 @@ from robot_drummer.scene_cfg import DEFAULT_POSE, DrummerCfg, KitCfg, StickCfg
 from robot_drummer.sim.names import ACTUATED_JOINTS, GRIP_JOINTS, ROBOT, TIP_SITES, scoped
 from robot_drummer.sim.robot import rest_pose
 from robot_drummer.sim.scene import actuated_joint_indices, compile_scene
+from tests.helpers import fake_run_dir
 
 COMPLIANT = DrummerCfg(stick=StickCfg(grip="compliant"))
 
@@ -85,27 +84,13 @@ def test_the_generalist_refuses_another_grip(tmp_path, capsys, monkeypatch):
         assert not any(tmp_path.iterdir())
 
 
-def _run_dir(path: Path, grip: str) -> Path:
-    """A run directory's run.json, chain and an empty checkpoint (the grip is refused before it is read)."""
-    from robot_drummer.atomic import write_json
-    from robot_drummer.music.song import load_song
-    from robot_drummer.runs import RUN_FILE, new_run_config, save_chains
-
-    path.mkdir()
-    cfg = new_run_config("builtin:rock-beat", changes={"task.drummer.stick.grip": grip})
-    write_json(path / RUN_FILE, cfg.to_json())
-    save_chains(path, [load_song("builtin:rock-beat").chain])
-    (path / "model_0.pt").write_bytes(b"")
-    return path
-
-
 @pytest.mark.parametrize(
     ("trained", "given"), [("rigid", "compliant"), ("compliant", "rigid")], ids=["rigid-run", "compliant-run"]
 )
 def test_a_run_refuses_a_grip_it_was_not_trained_with(tmp_path, capsys, trained, given):
     from robot_drummer.cli import main
 
-    run = _run_dir(tmp_path / "run", trained)
+    run = fake_run_dir(tmp_path / "run", trained)
     for argv in (
         ["view", str(run), "--viewer", "web"],
         ["evaluate", str(run)],

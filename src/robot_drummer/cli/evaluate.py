@@ -15,6 +15,7 @@ from robot_drummer.cli.common import (
     BASELINE,
     CHECKPOINT,
     DEVICE,
+    GRIP,
     PROGRESS,
     ROLLOUT,
     Command,
@@ -64,11 +65,25 @@ def _baseline(args: argparse.Namespace):
     return baseline_task(opts.planner.timing, opts.planner.dynamics, args.kit, opts.stick.grip)
 
 
+def _check_planner_flags(args: argparse.Namespace, runs: bool) -> None:
+    """The standalone planner's flags (--planner-timing, --no-planner-dynamics) with any other policy would be
+    ignored: refused (a guided run's guide is its run.json's, set by ``train --guide-*``)."""
+    if args.policy == "planner":
+        return
+    values = vars(args)
+    for s in BASELINE:
+        if s.path in values and s.path != GRIP[0].path:
+            spelled = f"--{'no-' if s.kind is bool and not values[s.path] else ''}{s.flag}"
+            who = "a trained run" if runs else f"--policy {args.policy}"
+            raise UsageError(f"{spelled}: sets the standalone planner (--policy planner); {who} plays without it")
+
+
 def _check_playback(args: argparse.Namespace, runs: bool = False) -> None:
     """Device, backend and kit (``runs``: a trained run plays on the kit it was trained on; the generalist plays
-    the paper's kit)."""
+    the paper's kit), and no planner flag without the planner."""
     check_backend_argument(args)  # before the device: native + cuda is refused on any machine
     check_device(args)
+    _check_planner_flags(args, runs)
     if args.kit == "full" and (runs or args.policy == GENERALIST):
         raise UsageError(
             "full: trained policies play the paper's kit; the full kit plays with --policy planner, zero or random",

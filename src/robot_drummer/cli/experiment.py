@@ -89,7 +89,7 @@ class Experiment(Command):
         return 0
 
     def _dry_run(self, jobs) -> int:
-        from robot_drummer.experiments.jobs import job_status
+        from robot_drummer.experiments.jobs import find_twin, job_identity, job_status
 
         args, spec = self.args, self.spec
         b = spec.budgets[args.budget]
@@ -97,12 +97,19 @@ class Experiment(Command):
             f"{spec.path}: {spec.title} — {len(jobs)} jobs at budget {args.budget}"
             f" ({b.num_envs} envs × {b.iterations} iterations, seeds {list(b.seeds)}, {b.rollouts} rollouts)"
         )
-        total = 0
+        total = to_train = 0
         for j in jobs:
             steps = b.iterations * b.num_envs * spec.run_config(j, args.budget).ppo.num_steps_per_env
             total += steps
-            print(f"  {j.id:<48} {job_status(self.out, j):<8} {steps:>14,} env-steps  {', '.join(j.songs)}")
-        print(f"{total:,} env-steps in all; experiment directory: {self.out} (dry run: nothing written)")
+            status, source = job_status(self.out, j), ""
+            if status == "new" and (twin := find_twin(self.out, job_identity(spec, args.budget, j, args.device))):
+                status, source = "reused", f"  (trained as {twin.parents[1].name}/{twin.parent.name}/{twin.name})"
+            to_train += steps if status in ("new", "partial", "failed") else 0
+            print(f"  {j.id:<48} {status:<8} {steps:>14,} env-steps  {', '.join(j.songs)}{source}")
+        print(
+            f"{total:,} env-steps in all, {to_train:,} still to train; experiment directory: {self.out}"
+            " (dry run: nothing written)"
+        )
         return 0
 
 
