@@ -470,3 +470,31 @@ def test_gmd_planner_set_types_values_and_reaches_every_assignment(capsys):
     for bad in ("assign.nope=1", "rushed=4", "assign.rushed=x", "velocity_wait=", "presses=0.1,x"):
         assert planner_overrides([bad]) is None
         assert capsys.readouterr().err.startswith("error: --planner-set")
+
+
+@pytest.mark.slow
+def test_grip_benchmark_scores_the_rigid_grip_and_each_pair_as_evaluate_does(tmp_path, monkeypatch, capsys):
+    """bench/grip.py: one planner rollout per song and grip, each (damping, ζ) pair the compliant StickCfg."""
+    import dataclasses
+
+    from robot_drummer.options.evaluate import baseline_task
+    from robot_drummer.scene_cfg import DrummerCfg, StickCfg
+
+    out = tmp_path / "grip"
+    argv = ["--songs", "builtin:funk-16ths", "--pairs", "0.1:0.3", "--out", str(out)]
+    assert bench_main("grip", argv, monkeypatch) == 0
+    rows = json.loads((out / "grip.json").read_text())["rows"]
+    assert [(r["song"], r["grip"]) for r in rows] == [("funk-16ths", "rigid"), ("funk-16ths", "compliant 0.1:0.3")]
+    chain = load_song("builtin:funk-16ths").chain
+    compliant = StickCfg(grip="compliant", grip_damping=0.1, rebound_solref=(0.01, 0.3))
+    for row, stick in zip(rows, (StickCfg(), compliant), strict=True):
+        task = dataclasses.replace(baseline_task(), drummer=DrummerCfg(stick=stick))
+        want = score_rollouts(rollout(chain, task, "planner", 1, backend="native"))
+        assert row["f1"] == round(want["f1"]["mean"], 4) and row["precision"] == round(want["precision"]["mean"], 4)
+    assert (out / "grip.csv").is_file()
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as bad:
+        bench_main("grip", ["--pairs", "0.1"], monkeypatch)
+    assert bad.value.code == 2 and "want DAMPING:ZETA (two numbers), got '0.1'" in capsys.readouterr().err
+    assert bench_main("grip", ["--songs", str(tmp_path / "nope.mid"), "--out", str(tmp_path / "x")], monkeypatch) == 2
+    assert not (tmp_path / "x").exists()

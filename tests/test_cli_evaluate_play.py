@@ -133,6 +133,17 @@ def test_play_zero_policy_default_outputs(song, tmp_path, capsys):
     assert sorted(p.name for p in out.iterdir()) == ["drumroll.png", "hits.json", "performance.mid", "performance.wav"]
 
 
+def test_a_baselines_default_folder_names_a_kit_and_grip_that_are_not_the_default(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    argv = ["play", "--policy", "zero", "--song", "builtin:rock-beat", "--midi", "--no-progress"]
+    assert main([*argv, "--kit", "full", "--grip", "compliant"]) == 0
+    assert main(argv) == 0
+    assert sorted(p.name for p in (tmp_path / "outputs").iterdir()) == [
+        "rock-beat-zero",
+        "rock-beat-zero-full-kit-compliant-grip",
+    ]
+
+
 @pytest.mark.parametrize(
     "argv, fragment",
     [

@@ -81,6 +81,7 @@ def test_the_generalist_refuses_another_grip(tmp_path, capsys, monkeypatch):
         assert main([command, "--policy", "generalist", "--song", "builtin:rock-beat", "--grip", "compliant"]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and "--grip compliant: a trained policy plays with the grip" in err[0], command
+        assert err[0].endswith("(rigid, the generalist's run.json)"), err[0]
         assert not any(tmp_path.iterdir())
 
 
@@ -99,5 +100,9 @@ def test_a_run_refuses_a_grip_it_was_not_trained_with(tmp_path, capsys, trained,
         assert main([*argv, "--grip", given]) == 2, argv
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and f"--grip {given}: a trained policy plays with the grip it was trained with" in err[0]
-        assert f"({trained}, its run.json)" in err[0], err[0]
+        assert err[0].endswith(f"({trained}, {run / 'run.json'})"), err[0]
     assert not (tmp_path / "out").exists()
+    # Several runs: the one with the other grip is named.
+    other = fake_run_dir(tmp_path / "other", given)
+    assert main(["evaluate", str(other), str(run), "--grip", given]) == 2
+    assert capsys.readouterr().err.strip().endswith(f"({trained}, {run / 'run.json'})")

@@ -24,10 +24,10 @@ from robot_drummer.cli.options import (
     SongOptions,
 )
 from robot_drummer.errors import UsageError
-from robot_drummer.options.evaluate import Backend, BaselineOptions, check_backend, default_backend
+from robot_drummer.options.evaluate import GENERALIST, Backend, BaselineOptions, check_backend, default_backend
 from robot_drummer.options.fields import Setting, pick, settings
 from robot_drummer.options.task import TaskOptions
-from robot_drummer.runs import RunConfig
+from robot_drummer.runs import RUN_FILE, RunConfig
 from robot_drummer.scene_cfg import Grip
 
 EXIT_USAGE = UsageError.exit_status
@@ -265,15 +265,16 @@ def given_grip(args: argparse.Namespace) -> Grip | None:
     return vars(args).get(GRIP[0].path)
 
 
-def check_run_grip(args: argparse.Namespace, cfgs: Iterable[RunConfig]) -> None:
+def check_run_grip(args: argparse.Namespace, runs: Iterable[tuple[str, RunConfig]]) -> None:
     """A trained policy plays with the grip of its run.json: a ``--grip`` the user gave that is not every
-    run's is refused."""
+    run's is refused, naming the run (``runs``: (run directory or "the generalist", its config) pairs)."""
     given = given_grip(args)
-    for cfg in cfgs:
+    for where, cfg in runs:
         if given is not None and given != cfg.task.drummer.stick.grip:
+            source = "the generalist's run.json" if where == GENERALIST else str(Path(where) / RUN_FILE)
             raise UsageError(
                 f"{given}: a trained policy plays with the grip it was trained with"
-                f" ({cfg.task.drummer.stick.grip}, its run.json)",
+                f" ({cfg.task.drummer.stick.grip}, {source})",
                 "grip",
             )
 

@@ -16,6 +16,7 @@ from robot_drummer.cli.common import (
     CHECKPOINT,
     DEVICE,
     GRIP,
+    KIT,
     PROGRESS,
     ROLLOUT,
     Command,
@@ -32,6 +33,7 @@ from robot_drummer.cli.common import (
     device,
     given,
     given_backends,
+    given_grip,
     load_song_argument,
     out_dir_ok,
 )
@@ -131,7 +133,7 @@ class Evaluate(Command):
         # A list, not a dict: the same run given twice is scored twice (as two seeds would be).
         runs = [str(shipped_run())] if args.policy == GENERALIST else args.runs
         self.runs = [(run_dir, *check_run(run_dir, args.checkpoint)[:2]) for run_dir in runs]
-        check_run_grip(args, [cfg for _, cfg, _ in self.runs])
+        check_run_grip(args, [(GENERALIST if args.policy == GENERALIST else d, cfg) for d, cfg, _ in self.runs])
         fps = self.runs[0][1].task.fps if self.runs else None  # a run's song at its control rate
         self.song = load_song_argument(args, fps=fps) if args.song else None
 
@@ -358,7 +360,11 @@ class Play(Command):
         p.add_argument("run", nargs="?", metavar="RUN_DIR")
         p.add_argument("--song", help="MIDI file or builtin:NAME")
         add_playback(p)
-        p.add_argument("--out", metavar="DIR", help="output folder (default RUN_DIR/play, or outputs/<song>-<policy>)")
+        p.add_argument(
+            "--out",
+            metavar="DIR",
+            help="output folder (default RUN_DIR/play, or outputs/<song>-<policy>[-full-kit][-compliant-grip])",
+        )
         p.add_argument("--video", action="store_true", help="performance.mp4 with sound")
         p.add_argument("--audio", action="store_true", help="performance.wav")
         p.add_argument("--midi", action="store_true", help="performance.mid")
@@ -375,11 +381,11 @@ class Play(Command):
         _check_playback(args, bool(args.run))
         if args.policy == GENERALIST:
             self.cfg = check_run(str(shipped_run()))[0]
-            check_run_grip(args, [self.cfg])
+            check_run_grip(args, [(GENERALIST, self.cfg)])
             self.song = load_song_argument(args, fps=self.cfg.task.fps)
         elif args.run:
             self.cfg, chains, _ = check_run(args.run, args.checkpoint)
-            check_run_grip(args, [self.cfg])
+            check_run_grip(args, [(args.run, self.cfg)])
             self.chain = chains[0]
             check_song_matches(args, self.chain)
         else:
@@ -402,7 +408,7 @@ class Play(Command):
         elif args.policy:
             chain, task, song_spec = self.song.chain, _baseline(args), args.song
             ro = rollout(chain, task, args.policy, 1, dev, args.seed, sim, progress=progress, feet=self.song.feet)
-            out = Path(args.out) if args.out else Path("outputs") / f"{self.song.name}-{args.policy}"
+            out = Path(args.out) if args.out else Path("outputs") / _baseline_folder(self.song.name, args)
         else:
             cfg, chain, policy = load_run_policy(
                 args.run, device=dev, stochastic=args.stochastic, checkpoint=args.checkpoint
@@ -430,6 +436,17 @@ class Play(Command):
         for p in written + [out / "hits.json"]:
             print(f"  {p}")
         return 0
+
+
+def _baseline_folder(song: str, args: argparse.Namespace) -> str:
+    """``<song>-<policy>``, then the kit and the grip where they are not the default: two baselines that play
+    differently do not share a folder."""
+    parts = [song, args.policy]
+    if args.kit != KIT.default:
+        parts.append(f"{args.kit}-kit")
+    if (grip := given_grip(args)) not in (None, GRIP[0].default):
+        parts.append(f"{grip}-grip")
+    return "-".join(parts)
 
 
 def _full_kit_line(s: dict) -> str:

@@ -118,7 +118,7 @@ class View(Command):
             if args.kit == "full":
                 raise UsageError("full: trained policies play the paper's kit (--policy planner|zero|random)", "kit")
             cfg, chains, _ = check_run(args.run, args.checkpoint)
-            check_run_grip(args, [cfg])
+            check_run_grip(args, [(args.run, cfg)])
             check_song_matches(args, chains[0])
         else:
             self.song = load_song_argument(args)
