@@ -280,6 +280,27 @@ def rows(doc: str) -> list[Row]:
         )
     )
 
+    # The paper's observation ablation: the same columns of its table, and the first beat's cell per variant.
+    obs = table(body, title, after="**Observation ablation (Table II, bottom)")
+    names = {"none": "proprioception only", "phase": "+ phase", "goals": "+ contact goals"}
+    picked = {v: next(r for r in obs.rows if plain(r[0]).endswith(f"({v})")) for v in names}
+    mean, theirs = obs.col("ours: mean"), obs.col("paper: range over 6 songs")
+    out.append(
+        Row(
+            f"The paper's observation ablation (Table II), pure PPO at CPU scale: {len(obs.header) - 4} GMD "
+            f"validation beats, {ours_seeds} seeds, {scale.group(1)} M env-steps per job",
+            "F1 mean over the beats: "
+            + ", ".join(f"{names[v]} {plain(r[mean])}" for v, r in picked.items())
+            + f"; {obs.header[1]} "
+            + " / ".join(first(r[1]) for r in picked.values()),
+            "Table II: "
+            + ", ".join(f"{names[v]} {plain(r[theirs])}" for v, r in picked.items())
+            + f" over six songs, {seeds.group(2)} seeds, {scale.group(2)} M env-steps",
+            title,
+            'the observation table\'s columns "ours: mean" and "paper: range over 6 songs"',
+        )
+    )
+
     # Time to F1: the first row of each backend whose "F1" is 1.000, its "wall s".
     title, body = sec("Time to F1 on both training backends")
     ttf = table(body, title)
