@@ -154,19 +154,23 @@ def multi_rows(exp_dir: Path) -> list[dict]:
 
 def training_rows(exp_dir: Path, last: int = 100) -> list[dict]:
     """Per variant and song, over its finished jobs (mean over seeds): the training episodes' precision, recall
-    and F1 averaged over the last ``last`` iterations, the best full-song validation F1 and the last one."""
+    and F1 averaged over the last ``last`` iterations, the best full-song validation F1 and the last one. A job
+    that trains on several songs (the multi-song policy) is one row, "N songs together", its last F1 the mean
+    over its songs."""
     jobs: dict[tuple[str, str], list[dict]] = {}
     for job_file in sorted((exp_dir / "jobs").glob("*/job.json")):
         job = json.loads(job_file.read_text())
         progress = job_file.parent / "progress.csv"
-        if job.get("status") != "done" or not progress.is_file() or len(job.get("songs", [])) != 1:
+        songs = job.get("songs", [])
+        if job.get("status") != "done" or not progress.is_file() or not songs:
             continue
         history = _csv(progress)
         rows = history[-last:]
         evals = [v for r in history if (v := _num(r.get("eval_f1", ""))) is not None]
         one = {k: statistics.fmean(float(r[f"train_{k}"]) for r in rows) for k in ("precision", "recall", "f1")}
-        one |= {"best_validation": max(evals) if evals else None, "last": next(iter(job["f1"].values()))}
-        jobs.setdefault((job["variant"], Path(job["songs"][0]).stem), []).append(one)
+        one |= {"best_validation": max(evals) if evals else None, "last": statistics.fmean(job["f1"].values())}
+        song = Path(songs[0]).stem if len(songs) == 1 else f"{len(songs)} songs together"
+        jobs.setdefault((job["variant"], song), []).append(one)
     out = []
     for (variant, song), runs in jobs.items():
         row = {"grid": exp_dir.name, "variant": variant, "song": song, "seeds": len(runs), "last_iterations": last}

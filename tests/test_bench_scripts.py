@@ -446,9 +446,16 @@ def test_paper_tables_says_what_training_did_per_variant(tmp_path, monkeypatch, 
         (job / "progress.csv").write_text("\n".join(lines) + "\n")
         record = {"variant": "full", "songs": ["x/a.mid"], "status": status, "f1": {"x/a.mid": best - 0.1}}
         (job / "job.json").write_text(json.dumps(record))
+    # A multi-song job: one row for its songs together, its last F1 the mean over them.
+    job = grid / "jobs" / "multi2__multi-song__seed1"
+    job.mkdir(parents=True)
+    (job / "progress.csv").write_text(f"{head}\n0,1,1,1,0,0.1,0.1,0.1,0.2\n")
+    record = {"variant": "multi-song", "songs": ["x/a.mid", "x/b.mid"], "status": "done"}
+    (job / "job.json").write_text(json.dumps({**record, "f1": {"x/a.mid": 0.2, "x/b.mid": 0.4}}))
     out = tmp_path / "pt"
     assert bench_main("paper_tables", [str(grid), "--out", str(out), "--last", "2"], monkeypatch) == 0
-    (row,) = json.loads((out / "paper_training.json").read_text())["rows"]  # the running job is left out
+    row, multi = json.loads((out / "paper_training.json").read_text())["rows"]  # the running job is left out
+    assert (multi["song"], multi["seeds"], multi["last_mean"]) == ("2 songs together", 1, pytest.approx(0.3))
     assert row["seeds"] == 2 and row["precision_mean"] == pytest.approx(0.6)  # last 2 iterations, then seeds
     assert row["recall_mean"] == pytest.approx(0.3) and row["best_validation_mean"] == pytest.approx(0.4)
     assert row["last_mean"] == pytest.approx(0.3)
