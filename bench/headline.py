@@ -301,6 +301,22 @@ def rows(doc: str) -> list[Row]:
         )
     )
 
+    # The multi-song study: each beat's specialist against the one policy of all beats ("its F1").
+    multi = table(body, title, after="**The multi-song study")
+    spec_f1 = [first(r[multi.col("specialist")]) for r in multi.rows]
+    multi_f1 = [first(r[multi.col("its F1")]) for r in multi.rows]
+    out.append(
+        Row(
+            f"The paper's multi-song policy against specialists, pure PPO at CPU scale: {len(multi.rows)} GMD "
+            f"validation beats, {ours_seeds} seeds, {scale.group(1)} M env-steps per job",
+            f"F1 per beat: specialists {' / '.join(spec_f1)}, one policy of all {len(multi.rows)} beats "
+            + " / ".join(multi_f1),
+            "one policy of six songs plays each substantially worse than its specialist (a figure, no table)",
+            title,
+            'the multi-song table\'s columns "specialist" and "its F1"',
+        )
+    )
+
     # Time to F1: the first row of each backend whose "F1" is 1.000, its "wall s".
     title, body = sec("Time to F1 on both training backends")
     ttf = table(body, title)
