@@ -169,6 +169,45 @@ class Row:
     how: str  # which of its tables, columns or rows
 
 
+def ablation_scale(body: str, title: str) -> tuple[str, str]:
+    """(ours, the paper's) scale of the ablation grids from their section's first paragraph: "N seeds, X M
+    env-steps per job" and "N seeds, X M env-steps"."""
+    scale = sentence(body, title, r"([\d.]+) M env-steps per job \(the paper: [^)]*?([\d.]+) M")
+    seeds = sentence(body, title, r"seeds ([\d ,and]+) \(the paper: (\d+)\)")
+    n_seeds = len(re.findall(r"\d+", seeds.group(1)))
+    ours = f"{n_seeds} seeds, {scale.group(1)} M env-steps per job"
+    return ours, f"{seeds.group(2)} seeds, {scale.group(2)} M env-steps"
+
+
+def ablation_row(
+    body: str,
+    title: str,
+    study: str,
+    after: str,
+    names: dict[str, str],
+    ours: str,
+    paper: str,
+    first_beat: Callable[[list[str]], str],
+) -> Row:
+    """A Table II ablation's row: its table's "ours: mean" and "paper: range over 6 songs" per variant (``names``:
+    the spec's variant → how the row says it), and ``first_beat`` of the first beat's cells."""
+    t = table(body, title, after=after)
+    picked = {v: next(r for r in t.rows if plain(r[0]).endswith(f"({v})")) for v in names}
+    mean, theirs = t.col("ours: mean"), t.col("paper: range over 6 songs")
+    return Row(
+        f"The paper's {study} ablation (Table II), pure PPO at CPU scale: {len(t.header) - 4} GMD validation beats, "
+        + ours,
+        "F1 mean over the beats: "
+        + ", ".join(f"{names[v]} {plain(r[mean])}" for v, r in picked.items())
+        + f"; {t.header[1]} {first_beat([first(r[1]) for r in picked.values()])}",
+        "Table II: "
+        + ", ".join(f"{names[v]} {plain(r[theirs])}" for v, r in picked.items())
+        + f" over six songs, {paper}",
+        title,
+        f'the {study} table\'s columns "ours: mean" and "paper: range over 6 songs"',
+    )
+
+
 def rows(doc: str) -> list[Row]:
     out: list[Row] = []
 
@@ -254,52 +293,19 @@ def rows(doc: str) -> list[Row]:
         )
     )
 
-    # The paper's reward ablation: the reward table's "ours: mean" and "paper: range over 6 songs" per variant;
-    # the scale (env-steps and seeds, ours and the paper's) from the section's first paragraph.
+    # The paper's two Table II ablations, and the scale of every grid from the section's first paragraph.
     title, body = sec("The paper's ablations at CPU scale")
-    rew = table(body, title, after="**Reward ablation (Table II, top)")
+    ours, paper = ablation_scale(body, title)
     names = {"correct-only": "correct strikes only", "correct-wrong": "+ wrong", "full": "+ missed (full)"}
-    picked = {v: next(r for r in rew.rows if plain(r[0]).endswith(f"({v})")) for v in names}
-    mean, theirs = rew.col("ours: mean"), rew.col("paper: range over 6 songs")
-    scale = sentence(body, title, r"([\d.]+) M env-steps per job \(the paper: [^)]*?([\d.]+) M")
-    seeds = sentence(body, title, r"seeds ([\d ,and]+) \(the paper: (\d+)\)")
-    ours_seeds = len(re.findall(r"\d+", seeds.group(1)))
-    first_beat = [first(r[1]) for r in picked.values()]
     out.append(
-        Row(
-            f"The paper's reward ablation (Table II), pure PPO at CPU scale: {len(rew.header) - 4} GMD validation "
-            f"beats, {ours_seeds} seeds, {scale.group(1)} M env-steps per job",
-            "F1 mean over the beats: "
-            + ", ".join(f"{names[v]} {plain(r[mean])}" for v, r in picked.items())
-            + f"; {rew.header[1]} {min(first_beat)}–{max(first_beat)} with each",
-            "Table II: "
-            + ", ".join(f"{names[v]} {plain(r[theirs])}" for v, r in picked.items())
-            + f" over six songs, {seeds.group(2)} seeds, {scale.group(2)} M env-steps",
-            title,
-            'the reward table\'s columns "ours: mean" and "paper: range over 6 songs"',
-        )
-    )
-
-    # The paper's observation ablation: the same columns of its table, and the first beat's cell per variant.
-    obs = table(body, title, after="**Observation ablation (Table II, bottom)")
+        ablation_row(body, title, "reward", "**Reward ablation (Table II, top)", names, ours, paper,
+                     lambda xs: f"{min(xs)}–{max(xs)} with each")
+    )  # fmt: skip
     names = {"none": "proprioception only", "phase": "+ phase", "goals": "+ contact goals"}
-    picked = {v: next(r for r in obs.rows if plain(r[0]).endswith(f"({v})")) for v in names}
-    mean, theirs = obs.col("ours: mean"), obs.col("paper: range over 6 songs")
     out.append(
-        Row(
-            f"The paper's observation ablation (Table II), pure PPO at CPU scale: {len(obs.header) - 4} GMD "
-            f"validation beats, {ours_seeds} seeds, {scale.group(1)} M env-steps per job",
-            "F1 mean over the beats: "
-            + ", ".join(f"{names[v]} {plain(r[mean])}" for v, r in picked.items())
-            + f"; {obs.header[1]} "
-            + " / ".join(first(r[1]) for r in picked.values()),
-            "Table II: "
-            + ", ".join(f"{names[v]} {plain(r[theirs])}" for v, r in picked.items())
-            + f" over six songs, {seeds.group(2)} seeds, {scale.group(2)} M env-steps",
-            title,
-            'the observation table\'s columns "ours: mean" and "paper: range over 6 songs"',
-        )
-    )
+        ablation_row(body, title, "observation", "**Observation ablation (Table II, bottom)", names, ours, paper,
+                     " / ".join)
+    )  # fmt: skip
 
     # The multi-song study: each beat's specialist against the one policy of all beats ("its F1").
     multi = table(body, title, after="**The multi-song study")
@@ -308,7 +314,7 @@ def rows(doc: str) -> list[Row]:
     out.append(
         Row(
             f"The paper's multi-song policy against specialists, pure PPO at CPU scale: {len(multi.rows)} GMD "
-            f"validation beats, {ours_seeds} seeds, {scale.group(1)} M env-steps per job",
+            f"validation beats, {ours}",
             f"F1 per beat: specialists {' / '.join(spec_f1)}, one policy of all {len(multi.rows)} beats "
             + " / ".join(multi_f1),
             "one policy of six songs plays each substantially worse than its specialist (a figure, no table)",
