@@ -13,8 +13,7 @@ the wall clock to each target F1 with and without decomposition (``time_to_f1.cs
 substantially worse on each song") into paper_multi_song.json/.csv. And what training did, from every finished
 job's progress.csv (``--last`` iterations): the training episodes' precision and recall (the share of its strikes
 that were right, the share of targets it struck) and the best full-song validation, per variant and song, mean
-over seeds,
-into paper_training.json/.csv.
+over seeds, into paper_training.json/.csv.
 """
 
 from __future__ import annotations
@@ -252,6 +251,9 @@ def main() -> int:
     ap.add_argument("--out", default="bench/results/paper_tables")
     ap.add_argument("--last", type=int, default=100, help="iterations the training table averages (default 100)")
     args = ap.parse_args()
+    if args.last < 1:
+        print(f"error: --last must be >= 1, got {args.last}", file=sys.stderr)
+        return 2
     grids = [Path(g) for g in args.grids]
     missing = [str(g) for g in grids if not (g / "report" / "variants.csv").is_file()]
     if missing:

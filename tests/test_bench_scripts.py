@@ -459,6 +459,8 @@ def test_paper_tables_says_what_training_did_per_variant(tmp_path, monkeypatch, 
     assert row["seeds"] == 2 and row["precision_mean"] == pytest.approx(0.6)  # last 2 iterations, then seeds
     assert row["recall_mean"] == pytest.approx(0.3) and row["best_validation_mean"] == pytest.approx(0.4)
     assert row["last_mean"] == pytest.approx(0.3)
+    assert bench_main("paper_tables", [str(grid), "--out", str(tmp_path / "x"), "--last", "0"], monkeypatch) == 2
+    assert not (tmp_path / "x").exists()
     assert "| `full` | a | 2 | 0.60 | 0.30 | 0.25 | 0.40 | 0.30 |" in capsys.readouterr().out
 
 
