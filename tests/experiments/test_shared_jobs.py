@@ -15,8 +15,8 @@ from pathlib import Path
 import pytest
 
 from robot_drummer.cli import main
-from robot_drummer.experiments.jobs import seconds_to_f1
-from robot_drummer.experiments.spec import load_spec
+from robot_drummer.experiments.jobs import adopt_twin, seconds_to_f1
+from robot_drummer.experiments.spec import Job, load_spec
 from tests.helpers import csv_rows, job_record, make_midi
 
 BUDGETS = """
@@ -118,6 +118,30 @@ def test_seconds_to_f1_reads_the_first_validation_at_or_above_the_target():
     assert seconds_to_f1(rows, 0.81) == 7.5
     assert seconds_to_f1(rows, 0.9) == 9.0
     assert seconds_to_f1(rows, 0.99) is None
+
+
+def test_a_job_adopted_from_an_adopted_job_names_the_grid_that_trained_it(tmp_path):
+    def finished(grid: str, job_id: str, **rec) -> Path:
+        d = tmp_path / grid / "jobs" / job_id
+        d.mkdir(parents=True)
+        (d / "job.json").write_text(json.dumps({"id": job_id, "status": "done", **rec}))
+        (d / "eval.json").write_text(json.dumps({"songs": {"a.mid": {"f1": {"mean": 0.5}}}}))
+        return d
+
+    finished("first", "a__full__seed1")
+    second = finished("second", "a__goals__seed1", reused_from="first/jobs/a__full__seed1")
+    third = tmp_path / "third" / "jobs" / "a__segments__seed1"
+    third.parent.mkdir(parents=True)
+    rec = adopt_twin(second, third, Job("a__segments__seed1", ("a.mid",), "segments", 1))
+    assert rec["reused_from"] == "first/jobs/a__full__seed1"
+    assert json.loads((third / "job.json").read_text())["reused_from"] == "first/jobs/a__full__seed1"
+    # A twin trained where it is named after its own directory.
+    fourth = tmp_path / "fourth" / "jobs" / "a__x__seed1"
+    fourth.parent.mkdir(parents=True)
+    first = tmp_path / "first" / "jobs" / "a__full__seed1"
+    assert (
+        adopt_twin(first, fourth, Job("a__x__seed1", ("a.mid",), "x", 1))["reused_from"] == "first/jobs/a__full__seed1"
+    )
 
 
 @pytest.mark.slow

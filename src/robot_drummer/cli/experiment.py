@@ -89,7 +89,14 @@ class Experiment(Command):
         return 0
 
     def _dry_run(self, jobs) -> int:
-        from robot_drummer.experiments.jobs import completed_iterations, find_twin, job_dir, job_identity, job_status
+        from robot_drummer.experiments.jobs import (
+            completed_iterations,
+            find_twin,
+            job_dir,
+            job_identity,
+            job_status,
+            trained_as,
+        )
 
         args, spec = self.args, self.spec
         b = spec.budgets[args.budget]
@@ -103,7 +110,7 @@ class Experiment(Command):
             total += steps
             status, source = job_status(self.out, j), ""
             if status == "new" and (twin := find_twin(self.out, job_identity(spec, args.budget, j, args.device))):
-                status, source = "reused", f"  (trained as {twin.parents[1].name}/{twin.parent.name}/{twin.name})"
+                status, source = "reused", f"  (trained as {trained_as(twin)})"
             if status in ("new", "partial", "failed"):  # a partial job resumes from its last checkpoint
                 left = b.iterations - (completed_iterations(job_dir(self.out, j)) if status == "partial" else 0)
                 to_train += steps * max(left, 0) // b.iterations

@@ -166,6 +166,12 @@ def find_twin(exp_dir: Path, identity: str) -> Path | None:
     return None
 
 
+def trained_as(twin: Path) -> str:
+    """``GRID/jobs/ID`` of the directory that trained the finished ``twin`` (a twin may itself be adopted)."""
+    rec = read_json(twin / JOB_FILE) or {}
+    return rec.get("reused_from") or f"{twin.parents[1].name}/{JOBS_DIR}/{twin.name}"
+
+
 def adopt_twin(twin: Path, d: Path, job: Job) -> dict:
     """Make ``d`` the finished ``twin`` (files hard-linked where the filesystem allows, else copied): the
     job is trained once and counted in every grid that lists it."""
@@ -186,7 +192,7 @@ def adopt_twin(twin: Path, d: Path, job: Job) -> dict:
     rec = {
         **(read_json(twin / JOB_FILE) or {}),
         **job.to_json(),
-        "reused_from": f"{twin.parents[1].name}/{JOBS_DIR}/{twin.name}",
+        "reused_from": trained_as(twin),
         "f1": {s: v["f1"]["mean"] for s, v in songs.items()},
     }
     write_json(tmp / JOB_FILE, rec)
