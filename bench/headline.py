@@ -157,6 +157,9 @@ REAL_FILE = ("gmd_", "slakh_")  # the four files of ../shared/midi; the other ro
 PAPER_SPECIALISTS = "Table I: PPO specialists 0.878–0.985 on 8 rock and metal songs (not distributed)"
 PAPER_KIT = "six drums played by the sticks, no kick; one intensity"
 PAPER_GENERALIST = 'a six-song PPO policy is "substantially worse on each song than specialist policies"'
+PAPER_DECOMPOSITION = (
+    "similar F1 (0.86–0.99) in 2–3 h instead of 8–9 h (ratio 0.22–0.38) on six songs of several minutes"
+)
 PAPER_TIME = "2–3 h per song on an RTX 4090 with 8,192 envs (8–9 h without temporal decomposition)"
 
 
@@ -320,6 +323,28 @@ def rows(doc: str) -> list[Row]:
             "one policy of six songs plays each substantially worse than its specialist (a figure, no table)",
             title,
             'the multi-song table\'s columns "specialist" and "its F1"',
+        )
+    )
+
+    # The decomposition study: F1 with and without segments, and the wall clock at the highest target both reached.
+    dec = table(body, title, after="**The decomposition study")
+    dec_f1 = {v: next(r for r in dec.rows if plain(r[0]).endswith(f"({v})")) for v in ("whole-song", "segments")}
+    mean = dec.col("ours: mean")
+    ttf = table(body, title, after="**Wall clock to a target F1**")
+    timed = [r for r in ttf.rows if plain(r[ttf.col("ratio")]) != "—"]
+    top = max(timed, key=lambda r: num(r[ttf.col("target F1")]))
+    out.append(
+        Row(
+            f"The paper's temporal decomposition, pure PPO at CPU scale: {len(dec.header) - 4} GMD validation "
+            f"beats, {ours}",
+            f"F1 mean over the beats: whole-song episodes {plain(dec_f1['whole-song'][mean])}, 4-s segments "
+            f"{plain(dec_f1['segments'][mean])}; to F1 {plain(top[ttf.col('target F1')])} on {plain(top[0])}: "
+            f"{first(top[ttf.col('w/ decomposition (s)')])} s with segments, "
+            f"{first(top[ttf.col('w/o decomposition (s)')])} s without (ratio {plain(top[ttf.col('ratio')])})",
+            PAPER_DECOMPOSITION,
+            title,
+            "the decomposition table's column \"ours: mean\" and the wall-clock table's row of the highest "
+            "target F1 both reached",
         )
     )
 

@@ -13,7 +13,8 @@ the wall clock to each target F1 with and without decomposition (``time_to_f1.cs
 substantially worse on each song") into paper_multi_song.json/.csv. And what training did, from every finished
 job's progress.csv (``--last`` iterations): the training episodes' precision and recall (the share of its strikes
 that were right, the share of targets it struck) and the best full-song validation, per variant and song, mean
-over seeds, into paper_training.json/.csv.
+over seeds, into paper_training.json/.csv. And what the grids cost (each report's ``jobs.csv``: jobs trained in
+each grid, their summed train wall clock, the range of those that ran alone) into paper_cost.json/.csv.
 """
 
 from __future__ import annotations
@@ -180,6 +181,54 @@ def training_rows(exp_dir: Path, last: int = 100) -> list[dict]:
     return out
 
 
+def cost_rows(grids: list[Path]) -> list[dict]:
+    """What the grids cost, from each report's ``jobs.csv``: per grid and in all, the jobs trained there (an
+    adopted job, ``reused_from``, was trained in another grid and counts there), their summed train wall clock,
+    and the range of the jobs that ran alone."""
+    per = {}
+    for g in grids:
+        path = g / "report" / "jobs.csv"
+        if path.is_file():
+            per[g.name] = [r for r in _csv(path) if r["status"] == "done"]
+    if not per:
+        return []
+
+    def row(grid: str, jobs: list[dict]) -> dict:
+        trained = [r for r in jobs if not r["reused_from"]]
+        alone = [float(r["train_wall_s"]) for r in trained if r["alone"] == "True"]
+        return {
+            "grid": grid,
+            "jobs": len(jobs),
+            "trained": len(trained),
+            "reused": len(jobs) - len(trained),
+            "train_h": sum(float(r["train_wall_s"]) for r in trained) / 3600,
+            "alone": len(alone),
+            "alone_min_s": min(alone, default=None),
+            "alone_max_s": max(alone, default=None),
+            "alone_mean_s": statistics.mean(alone) if alone else None,
+        }
+
+    rows = [row(g, jobs) for g, jobs in per.items()]
+    return rows + [row("all", [r for jobs in per.values() for r in jobs])] if len(rows) > 1 else rows
+
+
+def cost_markdown(rows: list[dict]) -> str:
+    lines = [
+        "Jobs trained in each grid (the others adopted from another grid), their summed train wall clock, and"
+        " the jobs that ran alone.",
+        "",
+        "| grid | jobs | trained here | reused | train wall clock (h) | alone | alone: min–max (s) | alone: mean (s) |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for r in rows:
+        span = f"{_f(r['alone_min_s'], 0)}–{_f(r['alone_max_s'], 0)}" if r["alone"] else "—"
+        lines.append(
+            f"| {r['grid']} | {r['jobs']} | {r['trained']} | {r['reused']} | {r['train_h']:.2f} | {r['alone']} |"
+            f" {span} | {_f(r['alone_mean_s'], 0)} |"
+        )
+    return "\n".join(lines)
+
+
 def training_markdown(rows: list[dict]) -> str:
     last = rows[0]["last_iterations"]
     lines = [
@@ -271,6 +320,7 @@ def main() -> int:
         "time_to_f1": ([r for g in grids for r in time_rows(g)], time_markdown),
         "multi_song": ([r for g in grids for r in multi_rows(g)], multi_markdown),
         "training": ([r for g in grids for r in training_rows(g, args.last)], training_markdown),
+        "cost": (cost_rows(grids), cost_markdown),
     }
     meta = machine_meta("python bench/paper_tables.py " + " ".join(sys.argv[1:]))
     for name, (extra_rows, md) in extra.items():

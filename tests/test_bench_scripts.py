@@ -431,6 +431,25 @@ def test_paper_tables_puts_decomposition_time_and_multi_song_beside_the_papers(t
     assert "| a | 0.90 ± 0.05 (2) | `multi-song` | 0.60 ± 0.10 (2) | -0.30 |" in printed
 
 
+def test_paper_tables_says_what_the_grids_cost(tmp_path, monkeypatch, capsys):
+    head = "job,status,iterations,env_steps,train_wall_s,eval_s,attempts,others_cpu_share_max,alone,reused_from"
+    first = _grid_report(tmp_path / "reward-ablation", "full")
+    jobs = ["a,done,10,30,600,1,1,0,True,", "b,done,10,30,1200,1,1,0.5,False,", "c,running,5,15,300,,1,0,True,"]
+    (first / "report" / "jobs.csv").write_text("\n".join([head, *jobs]) + "\n")
+    second = _grid_report(tmp_path / "decomposition-ablation", "segments")
+    jobs = ["d,done,10,30,900,1,1,0,True,", "a2,done,10,30,600,1,1,0,True,reward-ablation/jobs/a"]
+    (second / "report" / "jobs.csv").write_text("\n".join([head, *jobs]) + "\n")
+    out = tmp_path / "pt"
+    assert bench_main("paper_tables", [str(first), str(second), "--out", str(out)], monkeypatch) == 0
+    rows = {r["grid"]: r for r in json.loads((out / "paper_cost.json").read_text())["rows"]}
+    # The running job is left out; the adopted one counts as a job of its grid, not as training there.
+    assert (rows["reward-ablation"]["jobs"], rows["reward-ablation"]["trained"]) == (2, 2)
+    assert rows["reward-ablation"]["train_h"] == pytest.approx(0.5) and rows["reward-ablation"]["alone"] == 1
+    assert (rows["decomposition-ablation"]["trained"], rows["decomposition-ablation"]["reused"]) == (1, 1)
+    assert rows["all"]["train_h"] == pytest.approx(0.75) and rows["all"]["alone_max_s"] == 900
+    assert "| all | 4 | 3 | 1 | 0.75 | 2 | 600–900 | 750 |" in capsys.readouterr().out
+
+
 def test_paper_tables_says_what_training_did_per_variant(tmp_path, monkeypatch, capsys):
     grid = _grid_report(tmp_path / "reward-ablation", "full")
     head = "iteration,wall_s,env_steps,env_steps_per_s,mean_reward,train_f1,train_precision,train_recall,eval_f1"
