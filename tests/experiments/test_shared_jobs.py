@@ -135,7 +135,7 @@ def test_a_job_adopted_from_an_adopted_job_names_the_grid_that_trained_it(tmp_pa
     rec = adopt_twin(second, third, Job("a__segments__seed1", ("a.mid",), "segments", 1))
     assert rec["reused_from"] == "first/jobs/a__full__seed1"
     assert json.loads((third / "job.json").read_text())["reused_from"] == "first/jobs/a__full__seed1"
-    # A twin trained where it is named after its own directory.
+    # A twin that trained itself is named by its own directory.
     fourth = tmp_path / "fourth" / "jobs" / "a__x__seed1"
     fourth.parent.mkdir(parents=True)
     first = tmp_path / "first" / "jobs" / "a__full__seed1"
