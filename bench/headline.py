@@ -80,6 +80,13 @@ class Table:
                 return r
         raise DocError(f'{self.where}: no row "{name}"')
 
+    def variant(self, name: str) -> list[str]:
+        """The row of a grid's variant ``name``: its first cell ends in "(name)"."""
+        for r in self.rows:
+            if plain(r[0]).endswith(f"({name})"):
+                return r
+        raise DocError(f'{self.where}: no row of variant "{name}"')
+
     def cell(self, row: str, column: str, nth: int = 0) -> str:
         return plain(self.row(row)[self.col(column, nth)])
 
@@ -195,7 +202,7 @@ def ablation_row(
     """A Table II ablation's row: its table's "ours: mean" and "paper: range over 6 songs" per variant (``names``:
     the spec's variant → how the row says it), and ``first_beat`` of the first beat's cells."""
     t = table(body, title, after=after)
-    picked = {v: next(r for r in t.rows if plain(r[0]).endswith(f"({v})")) for v in names}
+    picked = {v: t.variant(v) for v in names}
     mean, theirs = t.col("ours: mean"), t.col("paper: range over 6 songs")
     return Row(
         f"The paper's {study} ablation (Table II), pure PPO at CPU scale: {len(t.header) - 4} GMD validation beats, "
@@ -328,7 +335,7 @@ def rows(doc: str) -> list[Row]:
 
     # The decomposition study: F1 with and without segments, and the wall clock at the highest target both reached.
     dec = table(body, title, after="**The decomposition study")
-    dec_f1 = {v: next(r for r in dec.rows if plain(r[0]).endswith(f"({v})")) for v in ("whole-song", "segments")}
+    dec_f1 = {v: dec.variant(v) for v in ("whole-song", "segments")}
     mean = dec.col("ours: mean")
     ttf = table(body, title, after="**Wall clock to a target F1**")
     timed = [r for r in ttf.rows if plain(r[ttf.col("ratio")]) != "—"]

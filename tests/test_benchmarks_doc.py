@@ -13,10 +13,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "bench"))
 
-from headline import find_section, section_titles  # noqa: E402  (bench/ is not a package)
+from headline import DocError, find_section, section_titles, table  # noqa: E402  (bench/ is not a package)
 
 CITATION = re.compile(r'BENCHMARKS\.md, "([^"\n]+)"')
 # The generator itself names the file and its sections as data (and fails on a section it cannot find).
@@ -92,3 +94,11 @@ def test_the_citation_check_rejects_what_it_should():
     assert find_section(titles, "Planner: x") == titles[2]  # a whole heading, though a prefix of none other
     assert find_section(titles, "Planner") is None  # a prefix of several
     assert find_section(titles, "Planner: higher lifts") is None
+
+
+def test_a_grid_table_finds_a_variants_row_or_says_which_is_missing():
+    body = "**Ablation**\n\n| variant | a |\n| --- | ---: |\n| **correct strikes only** (`correct-only`) | 0.6 |\n"
+    t = table(body, "T", after="**Ablation")
+    assert t.variant("correct-only")[1] == "0.6"
+    with pytest.raises(DocError, match='no row of variant "full"'):
+        t.variant("full")
